@@ -1,0 +1,55 @@
+# impinn: `make` builds every example and benchmark into build/, `make test` runs the suite.
+#   make BLAS=openblas ...   route IMPINN_GEMM to OpenBLAS (Debian: libopenblas-dev)
+#   make run                 the main job: train on the default cloth (~3 minutes)
+CC ?= cc
+CXX ?= g++
+OPT ?= -O2 -march=native
+WARN = -Wall -Wextra -pedantic -Werror
+CFLAGS_BASE = -std=c99 -D_POSIX_C_SOURCE=200809L $(WARN)
+LDLIBS = -lm
+ifeq ($(BLAS),openblas)
+  BLAS_FLAGS = -DIMPINN_USE_CBLAS $(shell pkg-config --cflags openblas 2>/dev/null)
+  LDLIBS += $(shell pkg-config --libs openblas 2>/dev/null || echo -lopenblas)
+endif
+ifeq ($(OMP),1)
+  BLAS_FLAGS += -fopenmp
+endif
+CFLAGS = $(CFLAGS_BASE) $(OPT) $(BLAS_FLAGS)
+
+B = build
+EXAMPLES = $(patsubst examples/%.c,$(B)/%,$(wildcard examples/*.c))
+BENCHES = $(patsubst bench/%.c,$(B)/%,$(wildcard bench/*.c))
+TEST_SRC = tests/run.c tests/harness.h $(wildcard tests/test_*.c) impinn.h
+TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
+            $(B)/tests/run_static $(B)/tests/run_asan
+
+.PHONY: all test run clean fuzz
+all: $(EXAMPLES) $(BENCHES)
+
+$(B)/%: examples/%.c impinn.h | $(B)
+	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
+$(B)/%: bench/%.c impinn.h | $(B)
+	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
+
+$(B)/tests/run_float: $(TEST_SRC) | $(B)/tests
+	$(CC) $(CFLAGS) -o $@ tests/run.c $(LDLIBS)
+$(B)/tests/run_double: $(TEST_SRC) | $(B)/tests
+	$(CC) $(CFLAGS) -DIMPINN_DOUBLE -o $@ tests/run.c $(LDLIBS)
+$(B)/tests/run_cxx: $(TEST_SRC) | $(B)/tests
+	$(CXX) -x c++ -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Werror $(OPT) $(BLAS_FLAGS) -o $@ tests/run.c $(LDLIBS)
+$(B)/tests/run_static: $(TEST_SRC) | $(B)/tests
+	$(CC) $(CFLAGS) -DIMPINN_STATIC -DIMPINN_DOUBLE -o $@ tests/run.c $(LDLIBS)
+$(B)/tests/run_asan: $(TEST_SRC) | $(B)/tests
+	$(CC) $(CFLAGS_BASE) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(BLAS_FLAGS) -o $@ tests/run.c $(LDLIBS)
+
+test: $(TEST_BINS) all
+	@sh tests/run_all.sh $(TEST_BINS)
+
+run: $(B)/train
+	./$(B)/train
+
+$(B) $(B)/tests:
+	mkdir -p $@
+
+clean:
+	rm -rf $(B)

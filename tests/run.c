@@ -1,0 +1,30 @@
+/* The test runner: one translation unit with the implementation and every suite.
+   Built in several variants by the Makefile (float, double, C++, static, sanitizers).
+   Usage: run [substring]  (runs the tests whose names contain it). Ends with
+   "N passed, M failed" and a non-zero exit status on any failure. */
+#define IMPINN_IMPLEMENTATION
+#include "../impinn.h"
+#include "harness.h"
+
+#include "test_core.c"
+#include "test_gemm.c"
+#include "test_scene.c"
+#include "test_geometry.c"
+#include "test_output.c"
+
+int main(int argc, char **argv)
+{
+    if (argc > 1) harness_filter = argv[1];
+#ifdef IMPINN_DOUBLE
+    printf("impinn %s tests, real = double, gemm = %s\n", impinn_version(), impinn_gemm_backend());
+#else
+    printf("impinn %s tests, real = float, gemm = %s\n", impinn_version(), impinn_gemm_backend());
+#endif
+    suite_core();
+    suite_gemm();
+    suite_scene();
+    suite_geometry();
+    suite_output();
+    printf("%d passed, %d failed\n", harness_passed, harness_failed);
+    return harness_failed ? 1 : 0;
+}

@@ -1,0 +1,59 @@
+/* Basics: version, error strings, RNG streams. */
+
+static void rng_same_seed_gives_same_stream_and_known_first_values(void)
+{
+    impinn_rng a, b;
+    int i, same = 1;
+    impinn_rng_seed(&a, 42);
+    impinn_rng_seed(&b, 42);
+    for (i = 0; i < 1000; ++i) same &= impinn_rng_next(&a) == impinn_rng_next(&b);
+    CHECK(same);
+    /* splitmix64(0) first output is a published constant; pins the seeding across platforms */
+    {
+        uint64_t x = 0;
+        CHECK(impinn__splitmix64(&x) == 0xE220A8397B1DCDAFull);
+    }
+}
+
+static void rng_uniform_and_normal_have_right_moments(void)
+{
+    impinn_rng r;
+    double s = 0, s2 = 0, n = 200000, m = 0, m2 = 0, m4 = 0;
+    int i;
+    impinn_rng_seed(&r, 3);
+    for (i = 0; i < (int)n; ++i) {
+        double u = impinn_rng_uniform(&r), g = impinn_rng_normal(&r);
+        CHECK(u >= 0.0 && u < 1.0);
+        s += u; s2 += u * u;
+        m += g; m2 += g * g; m4 += g * g * g * g;
+    }
+    CHECK_NEAR(s / n, 0.5, 0.005);
+    CHECK_NEAR(s2 / n - (s / n) * (s / n), 1.0 / 12.0, 0.002);
+    CHECK_NEAR(m / n, 0.0, 0.01);
+    CHECK_NEAR(m2 / n, 1.0, 0.02);
+    CHECK_NEAR(m4 / n, 3.0, 0.1);
+}
+
+static void rng_streams_differ(void)
+{
+    impinn_rng a, b;
+    impinn_rng_stream(&a, 5, 0);
+    impinn_rng_stream(&b, 5, 1);
+    CHECK(impinn_rng_next(&a) != impinn_rng_next(&b));
+}
+
+static void error_strings_are_distinct_and_version_matches(void)
+{
+    CHECK(strcmp(impinn_error_string(IMPINN_OK), "ok") == 0);
+    CHECK(strcmp(impinn_error_string(IMPINN_ERR_NOMEM), impinn_error_string(IMPINN_ERR_IO)) != 0);
+    CHECK(strcmp(impinn_version(), IMPINN_VERSION_STRING) == 0);
+    CHECK(IMPINN_VERSION_MAJOR == 0 && IMPINN_VERSION_MINOR == 1);
+}
+
+static void suite_core(void)
+{
+    RUN(rng_same_seed_gives_same_stream_and_known_first_values);
+    RUN(rng_uniform_and_normal_have_right_moments);
+    RUN(rng_streams_differ);
+    RUN(error_strings_are_distinct_and_version_matches);
+}

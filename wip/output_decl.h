@@ -1,0 +1,1 @@
+/* output declarations: PNG, colormap, SVG, VTK (being written) */

@@ -1,0 +1,1 @@
+/* output implementation (being written) */
