@@ -41,7 +41,9 @@
      2. Linear algebra: the IMPINN_GEMM contract and the built-in kernel
      3. Scene: the struct, the text format, the default cloth, effects
      4. Geometry: height, metric, Laplace-Beltrami coefficients, curvature, statistics
-     5. Output: PNG heat maps, colormap, SVG plots, VTK
+     5. SFEM reference: mesh, cotangent stiffness, lumped mass, semi-implicit Euler
+     6. Metrics: manifold-weighted relative L2, mass balance
+     7. Output: PNG heat maps, colormap, SVG plots, VTK
 */
 #ifndef IMPINN_H
 #define IMPINN_H
@@ -337,6 +339,8 @@ typedef struct impinn_geometry_stats {
 IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, int n,
                                                     impinn_geometry_stats *out,
                                                     impinn_error *err);
+
+#include "wip/sfem_decl.h"
 
 #include "wip/output_decl.h"
 
@@ -907,6 +911,8 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *s, int n
     impinn__ok(err);
     return IMPINN_OK;
 }
+
+#include "wip/sfem_impl.h"
 
 #include "wip/output_impl.h"
 

@@ -11,6 +11,7 @@
 #include "test_scene.c"
 #include "test_geometry.c"
 #include "test_output.c"
+#include "test_sfem.c"
 
 int main(int argc, char **argv)
 {
@@ -25,6 +26,7 @@ int main(int argc, char **argv)
     suite_scene();
     suite_geometry();
     suite_output();
+    suite_sfem();
     printf("%d passed, %d failed\n", harness_passed, harness_failed);
     return harness_failed ? 1 : 0;
 }

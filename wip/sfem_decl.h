@@ -1,0 +1,1 @@
+/* SFEM and metrics declarations (being written) */

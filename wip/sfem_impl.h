@@ -1,0 +1,1 @@
+/* SFEM and metrics implementation (being written) */
