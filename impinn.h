@@ -323,6 +323,9 @@ typedef struct impinn_geom {
 IMPINN_DEF void impinn_height(const impinn_scene *scene, double u, double v, double h[6]);
 /* Everything in impinn_geom at (u,v). */
 IMPINN_DEF void impinn_geometry(const impinn_scene *scene, double u, double v, impinn_geom *g);
+/* The same from any height jet h = (z, z_u, z_v, z_uu, z_uv, z_vv): use it for your own graph
+   surfaces. Pure function, thread safe. */
+IMPINN_DEF void impinn_geometry_from_height(const double h[6], impinn_geom *g);
 
 typedef struct impinn_field_stats {
     double mean, std, min, max;
@@ -825,8 +828,14 @@ IMPINN_DEF void impinn_height(const impinn_scene *s, double u, double v, double 
 
 IMPINN_DEF void impinn_geometry(const impinn_scene *s, double u, double v, impinn_geom *g)
 {
-    double h[6], W2, iW2;
+    double h[6];
     impinn_height(s, u, v, h);
+    impinn_geometry_from_height(h, g);
+}
+
+IMPINN_DEF void impinn_geometry_from_height(const double h[6], impinn_geom *g)
+{
+    double W2, iW2;
     g->z = h[0];
     g->zu = h[1];
     g->zv = h[2];
