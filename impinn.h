@@ -41,9 +41,10 @@
      2. Linear algebra: the IMPINN_GEMM contract and the built-in kernel
      3. Scene: the struct, the text format, the default cloth, effects
      4. Geometry: height, metric, Laplace-Beltrami coefficients, curvature, statistics
-     5. SFEM reference: mesh, cotangent stiffness, lumped mass, semi-implicit Euler
-     6. Metrics: manifold-weighted relative L2, mass balance
-     7. Output: PNG heat maps, colormap, SVG plots, VTK
+     5. IM-PINN: Fourier-feature MLP, second-order jets, losses, Adam, trainer, checkpoints
+     6. SFEM reference: mesh, cotangent stiffness, lumped mass, semi-implicit Euler
+     7. Metrics: manifold-weighted relative L2, mass balance
+     8. Output: PNG heat maps, colormap, SVG plots, VTK
 */
 #ifndef IMPINN_H
 #define IMPINN_H
@@ -342,6 +343,8 @@ typedef struct impinn_geometry_stats {
 IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, int n,
                                                     impinn_geometry_stats *out,
                                                     impinn_error *err);
+
+#include "wip/pinn_decl.h"
 
 #include "wip/sfem_decl.h"
 
@@ -920,6 +923,8 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *s, int n
     impinn__ok(err);
     return IMPINN_OK;
 }
+
+#include "wip/pinn_impl.h"
 
 #include "wip/sfem_impl.h"
 

@@ -10,6 +10,7 @@
 #include "test_gemm.c"
 #include "test_scene.c"
 #include "test_geometry.c"
+#include "test_pinn.c"
 #include "test_output.c"
 #include "test_sfem.c"
 
@@ -25,6 +26,7 @@ int main(int argc, char **argv)
     suite_gemm();
     suite_scene();
     suite_geometry();
+    suite_pinn();
     suite_output();
     suite_sfem();
     printf("%d passed, %d failed\n", harness_passed, harness_failed);

@@ -1,0 +1,1 @@
+/* PINN (being written) */
