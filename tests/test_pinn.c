@@ -1,1 +1,404 @@
-static void suite_pinn(void) {}
+/* IM-PINN: jets vs finite differences, parameter gradients vs finite differences, Adam,
+   Monte-Carlo mass estimator, checkpoints, training, effects. */
+
+static impinn_pinn_config pinn_small_config(void)
+{
+    impinn_pinn_config c;
+    impinn_pinn_config_default(&c);
+    c.fourier_m = 6;
+    c.fourier_sigma = 1.5;
+    c.depth = 2;
+    c.width = 10;
+    c.n_pde = 24;
+    c.n_bc = 12;
+    c.n_ic = 12;
+    c.mass_slices = 4;
+    c.seed = 11;
+    return c;
+}
+
+/* A curved scene with every height effect and a potential, physics scaled so every term of the
+   residual matters at t ~ T. */
+static void pinn_curved_scene(impinn_scene *s)
+{
+    impinn_scene_defaults(s);
+    s->n_wrinkles = 2;
+    s->wrinkle[0].amplitude = 0.05;
+    s->wrinkle[0].freq_u = 1.5;
+    s->wrinkle[0].freq_v = 1.0;
+    s->wrinkle[0].phase = 0.3;
+    s->wrinkle[1].amplitude = 0.02;
+    s->wrinkle[1].freq_u = 3.0;
+    s->wrinkle[1].freq_v = 2.0;
+    s->grf_sigma = 0.01;
+    s->grf_length = 0.2;
+    s->grf_modes = 16;
+    s->sag = 0.1;
+    s->potential_eps = 0.3;
+    s->T = 3.0;
+    s->Du = 0.2;
+    s->Dv = 0.1;
+    s->F0 = 0.5;
+    s->k = 0.3;
+    impinn_scene_prepare(s, NULL);
+}
+
+static void pinn_param_count_matches_paper_82690(void)
+{
+    impinn_pinn_config c;
+    impinn_pinn_config_default(&c);
+    CHECK(impinn_pinn_param_count(&c) == 82690);
+}
+
+#ifdef IMPINN_DOUBLE
+/* U at (u, v, t) for finite differences. */
+static void pinn_uv(impinn_pinn *p, double u, double v, double t, double *U, double *V)
+{
+    double x[3];
+    impinn_sample o;
+    x[0] = u;
+    x[1] = v;
+    x[2] = t;
+    impinn_pinn_predict(p, 1, x, 0, &o, NULL);
+    *U = o.U;
+    *V = o.V;
+}
+
+/* Every jet channel vs central differences of the network at random cloth points: U_t, and
+   Delta_M against the divergence form (1/sqrt g) d_i (sqrt g g^ij d_j psi) built from finite
+   differences of the network and impinn_geometry at shifted points. */
+static void pinn_jets_match_finite_differences_on_cloth(void)
+{
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    impinn_rng r;
+    int k;
+    double worst_t = 0, worst_lap = 0;
+    pinn_curved_scene(&s);
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    impinn_rng_seed(&r, 5);
+    for (k = 0; k < 12; ++k) {
+        const double h = 1e-4, u = 0.1 + 0.8 * impinn_rng_uniform(&r),
+                     v = 0.1 + 0.8 * impinn_rng_uniform(&r), t = s.T * impinn_rng_uniform(&r);
+        double x[3], Up, Um, Vp, Vm, flux[2][2][2], lapU_fd, lapV_fd;
+        impinn_sample o;
+        int d, sgn, sp;
+        x[0] = u;
+        x[1] = v;
+        x[2] = t;
+        impinn_pinn_predict(p, 1, x, 1, &o, NULL);
+        pinn_uv(p, u, v, t + h, &Up, &Vp);
+        pinn_uv(p, u, v, t - h, &Um, &Vm);
+        CHECK_REL(o.U_t, (Up - Um) / (2 * h), 1e-5, 1e-3);
+        CHECK_REL(o.V_t, (Vp - Vm) / (2 * h), 1e-5, 1e-3);
+        if (fabs(o.U_t - (Up - Um) / (2 * h)) > worst_t) worst_t = fabs(o.U_t - (Up - Um) / (2 * h));
+        /* flux[d][sgn][sp] = sqrt(g) g^dj psi_j at the point shifted by +-H in direction d */
+        for (d = 0; d < 2; ++d) {
+            for (sgn = 0; sgn < 2; ++sgn) {
+                const double H = 5e-4, e = sgn ? H : -H;
+                double uu = u + (d == 0 ? e : 0), vv = v + (d == 1 ? e : 0);
+                double a1, a2, b1, b2, c1, c2, e1, e2;
+                impinn_geom g;
+                impinn_geometry(&s, uu, vv, &g);
+                pinn_uv(p, uu + h, vv, t, &a1, &a2);
+                pinn_uv(p, uu - h, vv, t, &b1, &b2);
+                pinn_uv(p, uu, vv + h, t, &c1, &c2);
+                pinn_uv(p, uu, vv - h, t, &e1, &e2);
+                for (sp = 0; sp < 2; ++sp) {
+                    double pu = sp ? (a2 - b2) / (2 * h) : (a1 - b1) / (2 * h);
+                    double pv = sp ? (c2 - e2) / (2 * h) : (c1 - e1) / (2 * h);
+                    double row = d == 0 ? g.gi11 * pu + g.gi12 * pv : g.gi12 * pu + g.gi22 * pv;
+                    flux[d][sgn][sp] = g.sqrt_g * row;
+                }
+            }
+        }
+        {
+            impinn_geom g0;
+            const double H = 5e-4;
+            impinn_geometry(&s, u, v, &g0);
+            lapU_fd = ((flux[0][1][0] - flux[0][0][0]) + (flux[1][1][0] - flux[1][0][0])) /
+                      (2 * H) / g0.sqrt_g;
+            lapV_fd = ((flux[0][1][1] - flux[0][0][1]) + (flux[1][1][1] - flux[1][0][1])) /
+                      (2 * H) / g0.sqrt_g;
+        }
+        CHECK_REL(o.lap_U, lapU_fd, 2e-3, 1.0);
+        CHECK_REL(o.lap_V, lapV_fd, 2e-3, 1.0);
+        if (fabs(o.lap_U - lapU_fd) > worst_lap) worst_lap = fabs(o.lap_U - lapU_fd);
+    }
+    impinn_pinn_destroy(p);
+}
+
+/* The parameter gradient of each loss term (others weighted 0) vs central differences. */
+static void pinn_gradient_check(double w_pde, double w_bc, double w_ic, double mass_weight,
+                                const char *what)
+{
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    impinn_losses L;
+    impinn_real *theta, grad_copy[2000];
+    size_t n, i, step;
+    int bad = 0;
+    pinn_curved_scene(&s);
+    s.mass_weight = mass_weight;
+    s.mass_warmup = 0;
+    impinn_scene_prepare(&s, NULL);
+    c.w_pde = w_pde;
+    c.w_bc = w_bc;
+    c.w_ic = w_ic;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    impinn_pinn_sample(p);
+    impinn_pinn_evaluate(p, 1, &L);
+    CHECK(L.total > 0);
+    theta = impinn_pinn_params(p, &n);
+    CHECK(n <= 2000);
+    memcpy(grad_copy, impinn_pinn_grad(p, NULL), n * sizeof(impinn_real));
+    step = n / 97 + 1;
+    for (i = 0; i < n; i += step) {
+        const double h = 1e-6;
+        double save = theta[i], lp, lm, fd;
+        impinn_losses a, b;
+        theta[i] = (impinn_real)(save + h);
+        impinn_pinn_evaluate(p, 0, &a);
+        theta[i] = (impinn_real)(save - h);
+        impinn_pinn_evaluate(p, 0, &b);
+        theta[i] = (impinn_real)save;
+        lp = a.total;
+        lm = b.total;
+        fd = (lp - lm) / (2 * h);
+        if (fabs(grad_copy[i] - fd) > 1e-5 * (fabs(fd) + 1e-3 * L.total + 1e-12)) {
+            if (bad++ < 3)
+                printf("    %s: param %zu grad %.10g fd %.10g\n", what, i, (double)grad_copy[i], fd);
+        }
+    }
+    CHECK(bad == 0);
+    impinn_pinn_destroy(p);
+}
+
+static void pinn_pde_loss_gradient_matches_finite_differences(void)
+{
+    pinn_gradient_check(1, 0, 0, 0, "pde");
+}
+static void pinn_neumann_loss_gradient_matches_finite_differences(void)
+{
+    pinn_gradient_check(0, 1, 0, 0, "bc");
+}
+static void pinn_initial_loss_gradient_matches_finite_differences(void)
+{
+    pinn_gradient_check(0, 0, 1, 0, "ic");
+}
+static void pinn_mass_loss_gradient_matches_finite_differences(void)
+{
+    pinn_gradient_check(0, 0, 0, 5.0, "mass");
+}
+static void pinn_total_loss_gradient_matches_finite_differences(void)
+{
+    pinn_gradient_check(0.7, 1.3, 2.0, 3.0, "total");
+}
+#endif
+
+/* One Adam step by hand: with m = v = 0, the first update is lr * g / (|g| + eps) per entry. */
+static void pinn_adam_first_and_second_steps_match_hand_computation(void)
+{
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    impinn_real before[2000], g1[2000];
+    impinn_real *theta;
+    size_t n, i;
+    double worst = 0;
+    impinn_scene_defaults(&s);
+    c.lr = 1e-2;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    theta = impinn_pinn_params(p, &n);
+    memcpy(before, theta, n * sizeof(impinn_real));
+    CHECK(impinn_pinn_step(p, NULL, NULL) == IMPINN_OK);
+    memcpy(g1, impinn_pinn_grad(p, NULL), n * sizeof(impinn_real));
+    for (i = 0; i < n; ++i) {
+        /* m1 = (1-b1) g, v1 = (1-b2) g^2; bias-corrected: g and g^2 */
+        double g = g1[i], expect = before[i] - c.lr * g / (fabs(g) + c.adam_eps);
+        double d = fabs(theta[i] - expect);
+        if (d > worst) worst = d;
+    }
+    CHECK_NEAR(worst, 0.0, sizeof(impinn_real) == 4 ? 1e-6 : 1e-12);
+    /* second step: m2 = b1 m1 + (1-b1) g2, v2 = b2 v1 + (1-b2) g2^2 */
+    memcpy(before, theta, n * sizeof(impinn_real));
+    CHECK(impinn_pinn_step(p, NULL, NULL) == IMPINN_OK);
+    worst = 0;
+    for (i = 0; i < n; ++i) {
+        double ga = g1[i], gb = impinn_pinn_grad(p, NULL)[i];
+        double m = c.beta1 * (1 - c.beta1) * ga + (1 - c.beta1) * gb;
+        double v = c.beta2 * (1 - c.beta2) * ga * ga + (1 - c.beta2) * gb * gb;
+        double mh = m / (1 - c.beta1 * c.beta1), vh = v / (1 - c.beta2 * c.beta2);
+        double expect = before[i] - c.lr * mh / (sqrt(vh) + c.adam_eps);
+        double d = fabs(theta[i] - expect);
+        if (d > worst) worst = d;
+    }
+    CHECK_NEAR(worst, 0.0, sizeof(impinn_real) == 4 ? 1e-6 : 1e-12);
+    impinn_pinn_destroy(p);
+}
+
+/* The mass loss integrates with dM = sqrt(g) du dv by Monte Carlo over the PDE points: its
+   estimate of the area int_M 1 dM must converge like 1/sqrt(N) to the fine-grid area. */
+static void pinn_monte_carlo_area_error_shrinks_like_inverse_sqrt_n(void)
+{
+    impinn_scene s;
+    impinn_geometry_stats st;
+    double rms[3];
+    int sizes[3] = {64, 256, 1024}, k;
+    pinn_curved_scene(&s);
+    s.sag = 0.3; /* a large area excess */
+    impinn_scene_prepare(&s, NULL);
+    impinn_geometry_statistics(&s, 600, &st, NULL);
+    for (k = 0; k < 3; ++k) {
+        impinn_pinn_config c = pinn_small_config();
+        impinn_pinn *p = NULL;
+        double acc = 0;
+        int rep, reps = 200, i;
+        c.n_pde = sizes[k];
+        c.sampler = IMPINN_SAMPLER_UNIFORM;
+        c.seed = 100 + (uint64_t)k;
+        CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+        if (!p) return;
+        for (rep = 0; rep < reps; ++rep) {
+            double est = 0;
+            impinn_pinn_sample(p);
+            for (i = 0; i < p->pde.n; ++i) est += p->pde.sqrt_g[i];
+            est /= p->pde.n;
+            acc += (est - st.area) * (est - st.area);
+        }
+        rms[k] = sqrt(acc / reps);
+        impinn_pinn_destroy(p);
+    }
+    /* 4x the points: error / 2 (1/sqrt(N)), within sampling noise of 200 repetitions */
+    CHECK(rms[0] / rms[1] > 1.6 && rms[0] / rms[1] < 2.5);
+    CHECK(rms[1] / rms[2] > 1.6 && rms[1] / rms[2] < 2.5);
+}
+
+static void pinn_flat_scene_step_evaluates_no_geometry(void)
+{
+    impinn_scene s;
+    impinn_counters cnt;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    impinn_scene_defaults(&s);
+    memset(&cnt, 0, sizeof cnt);
+    s.counters = &cnt;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    CHECK(impinn_pinn_step(p, NULL, NULL) == IMPINN_OK);
+    CHECK(cnt.geometry == 0 && cnt.potential == 0 && cnt.grf == 0);
+    impinn_pinn_destroy(p);
+    /* and a curved scene does evaluate it, once per PDE and boundary point */
+    pinn_curved_scene(&s);
+    s.counters = &cnt;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    CHECK(impinn_pinn_step(p, NULL, NULL) == IMPINN_OK);
+    CHECK(cnt.geometry == (uint64_t)(c.n_pde + c.n_bc));
+    CHECK(cnt.potential == (uint64_t)(c.n_pde + c.n_bc));
+    impinn_pinn_destroy(p);
+}
+
+/* NaN in the gradient never reaches the weights: the state rolls back and lr halves. */
+static void pinn_nan_gradient_rolls_back_and_halves_learning_rate(void)
+{
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    impinn_real before[2000];
+    size_t n, i;
+    int finite = 1;
+    impinn_error e;
+    impinn_scene_defaults(&s);
+    c.inject_nan_at = 3;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    for (i = 0; i < 3; ++i) CHECK(impinn_pinn_step(p, NULL, NULL) == IMPINN_OK);
+    memcpy(before, p->snap_params, p->n_params * sizeof(impinn_real));
+    CHECK(impinn_pinn_step(p, NULL, &e) == IMPINN_ERR_NUMERIC);
+    CHECK(strstr(e.message, "rolled back to iteration 2") != NULL);
+    CHECK(impinn_pinn_iteration(p) == 2);
+    CHECK(p->lr_scale == 0.5);
+    impinn_pinn_params(p, &n);
+    CHECK(memcmp(before, p->params, n * sizeof(impinn_real)) == 0);
+    for (i = 0; i < 5; ++i) CHECK(impinn_pinn_step(p, NULL, NULL) == IMPINN_OK);
+    for (i = 0; i < n; ++i) finite &= impinn__finite(p->params[i]);
+    CHECK(finite);
+    impinn_pinn_destroy(p);
+}
+
+/* A short seeded float run on a small scene lowers every loss term on a fixed batch. */
+static void pinn_short_training_lowers_every_loss_term(void)
+{
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    impinn_losses a, b;
+    pinn_curved_scene(&s);
+    s.mass_weight = 1.0;
+    s.mass_warmup = 0;
+    impinn_scene_prepare(&s, NULL);
+    c.fourier_m = 16;
+    c.width = 24;
+    c.n_pde = 256;
+    c.n_bc = 64;
+    c.n_ic = 128;
+    c.lr = 3e-3;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    impinn_pinn_sample(p);
+    impinn_pinn_evaluate(p, 0, &a);
+    CHECK(impinn_pinn_train(p, 300, NULL, NULL, NULL) == IMPINN_OK);
+    impinn_pinn_evaluate(p, 0, &b); /* the batch of the last step */
+    CHECK(impinn_pinn_iteration(p) == 300);
+    CHECK(b.total < 0.5 * a.total);
+    CHECK(b.pde < a.pde);
+    CHECK(b.bc < a.bc);
+    CHECK(b.ic < a.ic);
+    CHECK(b.mass < a.mass);
+    impinn_pinn_destroy(p);
+}
+
+static void pinn_bad_config_is_rejected_with_named_field(void)
+{
+    impinn_scene s;
+    impinn_pinn *p = (impinn_pinn *)&s; /* must be reset to NULL */
+    impinn_pinn_config c = pinn_small_config();
+    impinn_error e;
+    impinn_scene_defaults(&s);
+    c.width = 0;
+    CHECK(impinn_pinn_create(&p, &s, &c, &e) == IMPINN_ERR_RANGE);
+    CHECK(p == NULL);
+    CHECK(strstr(e.message, "width") != NULL);
+    c = pinn_small_config();
+    c.lr = NAN;
+    CHECK(impinn_pinn_create(&p, &s, &c, &e) == IMPINN_ERR_RANGE);
+    CHECK(strstr(e.message, "lr") != NULL);
+    c = pinn_small_config();
+    c.mass_slices = c.n_pde + 1;
+    CHECK(impinn_pinn_create(&p, &s, &c, &e) == IMPINN_ERR_RANGE);
+}
+
+static void suite_pinn(void)
+{
+    RUN(pinn_param_count_matches_paper_82690);
+#ifdef IMPINN_DOUBLE
+    RUN(pinn_jets_match_finite_differences_on_cloth);
+    RUN(pinn_pde_loss_gradient_matches_finite_differences);
+    RUN(pinn_neumann_loss_gradient_matches_finite_differences);
+    RUN(pinn_initial_loss_gradient_matches_finite_differences);
+    RUN(pinn_mass_loss_gradient_matches_finite_differences);
+    RUN(pinn_total_loss_gradient_matches_finite_differences);
+#endif
+    RUN(pinn_adam_first_and_second_steps_match_hand_computation);
+    RUN(pinn_monte_carlo_area_error_shrinks_like_inverse_sqrt_n);
+    RUN(pinn_flat_scene_step_evaluates_no_geometry);
+    RUN(pinn_nan_gradient_rolls_back_and_halves_learning_rate);
+    RUN(pinn_short_training_lowers_every_loss_term);
+    RUN(pinn_bad_config_is_rejected_with_named_field);
+}

@@ -1,1 +1,151 @@
-/* PINN (being written) */
+/* ==========================================================================================
+   5. IM-PINN: the network, its second-order jets, the losses, Adam, the trainer, checkpoints.
+
+   Network. x = (u, v, tau), tau = t / T. Gaussian Fourier features
+       gamma(x) = [cos(2 pi B x), sin(2 pi B x)],  B in R^{m x 3}, B_ij ~ N(0, sigma^2), fixed;
+   then `depth` tanh layers of `width` (Xavier-uniform weights, zero biases) and a linear head
+   with 2 outputs through softplus, so U, V >= 0. Parameters: W (out x in, row-major) then b,
+   layer by layer. The paper config (m 128, 4 x 128) has 82,690 parameters.
+
+   Jets. Every point carries channels of each activation: value, d/du, d/dv, d/dtau and the
+   metric second-order channel L = g^ij d_i d_j with the point's own inverse metric. A linear
+   layer maps every channel like a value (bias on the value only); an activation phi maps
+       y = phi(a),  y_c = phi'(a) a_c,  L y = phi'(a) L a + phi''(a) Q(a),
+       Q(a) = g^11 a_u^2 + 2 g^12 a_u a_v + g^22 a_v^2,
+   and on the outputs  Delta_M U = L U - c (z_u U_u + z_v U_v)  (section 4). PDE points carry
+   5 channels, boundary points 3 (value, d_u, d_v), initial points 1. All channels of a point
+   set pass a layer as ONE matrix product of (channels x points) rows through IMPINN_GEMM.
+
+   Losses (mean over each point set; a term with weight 0 is not computed):
+     r_U = U_t - Du Delta_M U + U V^2 - F (1 - U),   U_t = U_tau / T   (physical time)
+     r_V = V_t - Dv Delta_M V - U V^2 + (F + k) V
+     L_pde  = mean(r_U^2 + r_V^2)
+     L_bc   = mean(f_U^2 + f_V^2), conormal flux f = g^1j psi_j on u = 0, 1; g^2j psi_j on v = 0, 1
+     L_ic   = mean((U - U0)^2 + (V - V0)^2) at t = 0 with the scene's initial condition
+     L_mass = mean over S time slices of (MC estimate of int_M r_U dM)^2,
+              int_M r_U dM ~ (1/n_s) sum_i sqrt(g_i) r_U,i  over the slice's PDE points
+     total  = w_pde L_pde + w_bc L_bc + w_ic L_ic + lambda_mass(it) L_mass,
+     lambda_mass ramps linearly from 0 to scene.mass_weight over scene.mass_warmup iterations.
+   When the mass loss is on, the PDE points are drawn as S slices sharing one time each, so the
+   mass term reuses the PDE residuals (no extra network evaluations).
+   ========================================================================================== */
+
+typedef enum impinn_sampler {
+    IMPINN_SAMPLER_UNIFORM = 0,   /* i.i.d. uniform points */
+    IMPINN_SAMPLER_STRATIFIED = 1 /* Latin hypercube: one point per stratum in each coordinate */
+} impinn_sampler;
+
+typedef struct impinn_pinn_config {
+    /* network */
+    int fourier_m;        /* m, number of frequencies (features 2m); 128 */
+    double fourier_sigma; /* sigma of B; 10 */
+    int depth;            /* hidden tanh layers; 4 */
+    int width;            /* units per hidden layer; 128 */
+    /* batches, drawn fresh every iteration */
+    int n_pde;       /* collocation points in [0,1]^2 x [0,T]; 8192 */
+    int n_bc;        /* boundary points; 2048 */
+    int n_ic;        /* initial points; 2048 */
+    int mass_slices; /* S time slices of the mass loss; 32 */
+    impinn_sampler sampler;
+    /* loss weights (the mass weight and its ramp come from the scene) */
+    double w_pde, w_bc, w_ic;
+    /* Adam and the learning-rate schedule:
+       lr(it) = lr * min(1, (it + 1) / warmup_iters) * decay_rate^(it / decay_steps) */
+    double lr, beta1, beta2, adam_eps;
+    int warmup_iters;
+    double decay_rate;
+    int decay_steps;
+    double clip_norm; /* clip the gradient's 2-norm to this; 0 = off */
+    /* trainer */
+    uint64_t seed;     /* B, initial weights and every batch derive from it */
+    int log_every;     /* a progress line on stderr every N iterations; 0 = silent */
+    int max_rollbacks; /* consecutive divergence rollbacks before IMPINN_ERR_DIVERGED; 5 */
+    int inject_nan_at; /* test hook: poison the gradient at this iteration; -1 = never */
+} impinn_pinn_config;
+
+/* Loss terms of one iteration (unweighted), their weighted total, and gradient facts. */
+typedef struct impinn_losses {
+    double total;       /* weighted sum */
+    double pde, bc, ic, mass;
+    double mass_weight; /* lambda_mass used this iteration */
+    double grad_norm;   /* 2-norm of the total gradient (before clipping) */
+    double lr;          /* learning rate used */
+} impinn_losses;
+
+/* Passed to the training callback after every iteration. */
+typedef struct impinn_progress {
+    int64_t iteration;  /* iterations done so far (including resumed ones) */
+    int64_t target;     /* iteration count the current impinn_pinn_train call runs to */
+    impinn_losses losses;
+    double seconds;     /* wall time of this impinn_pinn_train call so far */
+    int rolled_back;    /* 1 when this iteration diverged and the state was rolled back */
+} impinn_progress;
+
+/* Return non-zero to stop training (impinn_pinn_train then returns IMPINN_ERR_INTERRUPTED). */
+typedef int (*impinn_progress_fn)(const impinn_progress *progress, void *user);
+
+/* The model and its trainer state: network, Adam moments, RNG, workspace. Opaque; one object
+   must not be used from two threads at once (different objects are independent). */
+typedef struct impinn_pinn impinn_pinn;
+
+/* Paper configuration: m 128, sigma 10, 4 x 128, 8192 / 2048 / 2048 points, Adam 1e-3. */
+IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
+/* Parameter count of an architecture: 2m*w + w + (depth-1)(w*w + w) + 2w + 2. */
+IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *config);
+
+/* Create a model for a prepared scene (copied; later edits to *scene do not reach the model).
+   Allocates all workspace once. Errors: IMPINN_ERR_ARGUMENT / RANGE for bad sizes (named),
+   IMPINN_ERR_NOMEM. On error *out is NULL. Free with impinn_pinn_destroy. */
+IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scene *scene,
+                                            const impinn_pinn_config *config, impinn_error *err);
+IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *pinn);
+
+/* Read-only views of the model's scene and configuration. */
+IMPINN_DEF const impinn_scene *impinn_pinn_scene(const impinn_pinn *pinn);
+IMPINN_DEF const impinn_pinn_config *impinn_pinn_get_config(const impinn_pinn *pinn);
+/* Parameters (count in *n): writable, e.g. for tests or for loading weights yourself. */
+IMPINN_DEF impinn_real *impinn_pinn_params(impinn_pinn *pinn, size_t *n);
+/* Gradient of the last impinn_pinn_evaluate (count in *n). */
+IMPINN_DEF const impinn_real *impinn_pinn_grad(const impinn_pinn *pinn, size_t *n);
+/* Iterations done. */
+IMPINN_DEF int64_t impinn_pinn_iteration(const impinn_pinn *pinn);
+
+/* Draw a fresh batch (PDE, boundary and initial points) from the model's RNG. */
+IMPINN_DEF void impinn_pinn_sample(impinn_pinn *pinn);
+/* Losses on the current batch at the current parameters and, when want_grad, their gradient
+   (impinn_pinn_grad). Uses lambda_mass of the current iteration. Deterministic. */
+IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *pinn, int want_grad, impinn_losses *out);
+/* One training iteration: sample, evaluate, guard, clip, Adam. When the loss or gradient is not
+   finite, the update is not applied: the state rolls back to the last good snapshot, the
+   learning rate is halved, and IMPINN_ERR_NUMERIC is returned (the caller may go on); after
+   config.max_rollbacks consecutive rollbacks it returns IMPINN_ERR_DIVERGED. */
+IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *pinn, impinn_losses *out,
+                                          impinn_error *err);
+/* Train until impinn_pinn_iteration() == iterations (an absolute count, so a resumed run
+   continues to the same end). Prints a progress line on stderr every config.log_every
+   iterations (iteration, each loss term, iterations/s, ETA). callback may be NULL. */
+IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *pinn, int64_t iterations,
+                                           impinn_progress_fn callback, void *user,
+                                           impinn_error *err);
+
+/* Inference at n points uvt[3i..3i+2] = (u, v, t), t in physical time units. Fills U, V and,
+   when derivatives != 0, U_t, V_t (per time unit) and lap_U, lap_V (Delta_M, per parametric
+   length^2). Chunked through preallocated workspace: no allocation. */
+typedef struct impinn_sample {
+    double U, V, U_t, V_t, lap_U, lap_V;
+} impinn_sample;
+IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const double *uvt,
+                                             int derivatives, impinn_sample *out,
+                                             impinn_error *err);
+
+/* Checkpoints (format in README "Checkpoint format"): scene text, configuration, B, weights,
+   Adam moments, iteration, learning-rate scale and RNG state, little-endian with a CRC-32.
+   Saving is atomic (temporary file, fsync, rename). */
+IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *pinn, const char *path,
+                                          impinn_error *err);
+/* Create a model from a checkpoint (its own scene and configuration). On error *out = NULL. */
+IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, impinn_error *err);
+/* Restore a checkpoint into an existing model of the same architecture (resume). A truncated,
+   corrupt or mismatched file fails and leaves *pinn untouched. */
+IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *pinn, const char *path,
+                                             impinn_error *err);
