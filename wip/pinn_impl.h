@@ -448,30 +448,69 @@ static void impinn__activation(int softplus, double a, double d[4])
     }
 }
 
+#ifdef IMPINN_DOUBLE
+#define IMPINN__TANH(x) tanh(x)
+#else
+#define IMPINN__TANH(x) tanhf(x)
+#endif
+
+/* Channel c of point i in a (channels * n) x width jet matrix. */
+#define IMPINN__ROW(M, c, i) ((M) + ((size_t)(c) * n + (size_t)(i)) * (size_t)width)
+
 /* Activation jets, rows of `width` columns:  y = phi(a), y_c = phi' a_c,
-   L y = phi' L a + phi'' Q(a),  Q(a) = g^11 a_u^2 + 2 g^12 a_u a_v + g^22 a_v^2. */
+   L y = phi' L a + phi'' Q(a),  Q(a) = g^11 a_u^2 + 2 g^12 a_u a_v + g^22 a_v^2.
+   tanh works in impinn_real over whole rows (vectorizable); softplus (the 2-wide head) in
+   double through impinn__activation. */
 static void impinn__act_forward(int softplus, const impinn__pointset *ps, int width,
                                 const impinn_real *Z, impinn_real *H)
 {
     const int n = ps->n, nch = ps->nch;
-    const size_t blk = (size_t)n * width;
     int i, k;
     for (i = 0; i < n; ++i) {
-        const size_t r = (size_t)i * width;
-        const double g11 = ps->curved ? ps->gi11[i] : 1.0, g12 = ps->curved ? ps->gi12[i] : 0.0,
-                     g22 = ps->curved ? ps->gi22[i] : 1.0;
-        for (k = 0; k < width; ++k) {
-            double d[4];
-            impinn__activation(softplus, Z[r + k], d);
-            H[r + k] = (impinn_real)d[0];
-            if (nch >= 3) {
-                double au = Z[blk + r + k], av = Z[2 * blk + r + k];
-                H[blk + r + k] = (impinn_real)(d[1] * au);
-                H[2 * blk + r + k] = (impinn_real)(d[1] * av);
-                if (nch == 5) {
-                    double q = g11 * au * au + 2.0 * g12 * au * av + g22 * av * av;
-                    H[3 * blk + r + k] = (impinn_real)(d[1] * Z[3 * blk + r + k]);
-                    H[4 * blk + r + k] = (impinn_real)(d[1] * Z[4 * blk + r + k] + d[2] * q);
+        const impinn_real g11 = (impinn_real)(ps->curved ? ps->gi11[i] : 1.0);
+        const impinn_real g12 = (impinn_real)(ps->curved ? 2.0 * ps->gi12[i] : 0.0);
+        const impinn_real g22 = (impinn_real)(ps->curved ? ps->gi22[i] : 1.0);
+        const impinn_real *z0 = IMPINN__ROW(Z, 0, i);
+        impinn_real *h0 = IMPINN__ROW(H, 0, i);
+        if (softplus) {
+            for (k = 0; k < width; ++k) {
+                double d[4];
+                impinn__activation(1, z0[k], d);
+                h0[k] = (impinn_real)d[0];
+                if (nch >= 3) {
+                    double au = IMPINN__ROW(Z, 1, i)[k], av = IMPINN__ROW(Z, 2, i)[k];
+                    IMPINN__ROW(H, 1, i)[k] = (impinn_real)(d[1] * au);
+                    IMPINN__ROW(H, 2, i)[k] = (impinn_real)(d[1] * av);
+                    if (nch == 5) {
+                        double q = g11 * au * au + g12 * au * av + g22 * av * av;
+                        IMPINN__ROW(H, 3, i)[k] = (impinn_real)(d[1] * IMPINN__ROW(Z, 3, i)[k]);
+                        IMPINN__ROW(H, 4, i)[k] =
+                            (impinn_real)(d[1] * IMPINN__ROW(Z, 4, i)[k] + d[2] * q);
+                    }
+                }
+            }
+            continue;
+        }
+        for (k = 0; k < width; ++k) h0[k] = IMPINN__TANH(z0[k]);
+        if (nch >= 3) {
+            const impinn_real *zu = IMPINN__ROW(Z, 1, i), *zv = IMPINN__ROW(Z, 2, i);
+            impinn_real *hu = IMPINN__ROW(H, 1, i), *hv = IMPINN__ROW(H, 2, i);
+            if (nch == 5) {
+                const impinn_real *zt = IMPINN__ROW(Z, 3, i), *zl = IMPINN__ROW(Z, 4, i);
+                impinn_real *ht = IMPINN__ROW(H, 3, i), *hl = IMPINN__ROW(H, 4, i);
+                for (k = 0; k < width; ++k) {
+                    impinn_real y = h0[k], t = 1 - y * y, au = zu[k], av = zv[k];
+                    impinn_real q = g11 * au * au + g12 * au * av + g22 * av * av;
+                    hu[k] = t * au;
+                    hv[k] = t * av;
+                    ht[k] = t * zt[k];
+                    hl[k] = t * (zl[k] - 2 * y * q);
+                }
+            } else {
+                for (k = 0; k < width; ++k) {
+                    impinn_real y = h0[k], t = 1 - y * y;
+                    hu[k] = t * zu[k];
+                    hv[k] = t * zv[k];
                 }
             }
         }
@@ -480,40 +519,70 @@ static void impinn__act_forward(int softplus, const impinn__pointset *ps, int wi
 
 /* Reverse of impinn__act_forward: given the adjoints Hb of (y, y_c, L y), the adjoints Zb of
    (a, a_c, L a):  Zb_c = Hb_c phi' + Hb_L phi'' dQ/da_c,  Zb_L = Hb_L phi',
-   Zb = Hb phi' + sum_c Hb_c phi'' a_c + Hb_L (phi'' L a + phi''' Q). */
+   Zb = Hb phi' + sum_c Hb_c phi'' a_c + Hb_L (phi'' L a + phi''' Q).
+   For tanh every derivative follows from the stored y = H (no tanh is recomputed). */
 static void impinn__act_backward(int softplus, const impinn__pointset *ps, int width,
-                                 const impinn_real *Z, const impinn_real *Hb, impinn_real *Zb)
+                                 const impinn_real *Z, const impinn_real *H,
+                                 const impinn_real *Hb, impinn_real *Zb)
 {
     const int n = ps->n, nch = ps->nch;
-    const size_t blk = (size_t)n * width;
     int i, k;
     for (i = 0; i < n; ++i) {
-        const size_t r = (size_t)i * width;
-        const double g11 = ps->curved ? ps->gi11[i] : 1.0, g12 = ps->curved ? ps->gi12[i] : 0.0,
-                     g22 = ps->curved ? ps->gi22[i] : 1.0;
-        for (k = 0; k < width; ++k) {
-            double d[4], zb;
-            impinn__activation(softplus, Z[r + k], d);
-            zb = Hb[r + k] * d[1];
-            if (nch >= 3) {
-                double au = Z[blk + r + k], av = Z[2 * blk + r + k];
-                double hu = Hb[blk + r + k], hv = Hb[2 * blk + r + k];
-                double zu = hu * d[1], zv = hv * d[1];
-                zb += d[2] * (hu * au + hv * av);
-                if (nch == 5) {
-                    double at = Z[3 * blk + r + k], al = Z[4 * blk + r + k];
-                    double ht = Hb[3 * blk + r + k], hl = Hb[4 * blk + r + k];
-                    double q = g11 * au * au + 2.0 * g12 * au * av + g22 * av * av;
-                    zu += hl * d[2] * 2.0 * (g11 * au + g12 * av);
-                    zv += hl * d[2] * 2.0 * (g12 * au + g22 * av);
-                    zb += d[2] * ht * at + hl * (d[2] * al + d[3] * q);
-                    Zb[3 * blk + r + k] = (impinn_real)(ht * d[1]);
-                    Zb[4 * blk + r + k] = (impinn_real)(hl * d[1]);
-                }
-                Zb[blk + r + k] = (impinn_real)zu;
-                Zb[2 * blk + r + k] = (impinn_real)zv;
+        const impinn_real g11 = (impinn_real)(ps->curved ? ps->gi11[i] : 1.0);
+        const impinn_real g12 = (impinn_real)(ps->curved ? ps->gi12[i] : 0.0);
+        const impinn_real g22 = (impinn_real)(ps->curved ? ps->gi22[i] : 1.0);
+        const impinn_real *z0 = IMPINN__ROW(Z, 0, i), *y0 = IMPINN__ROW(H, 0, i);
+        const impinn_real *b0 = IMPINN__ROW(Hb, 0, i);
+        impinn_real *o0 = IMPINN__ROW(Zb, 0, i);
+        if (nch == 1) {
+            for (k = 0; k < width; ++k) {
+                double d[4];
+                if (softplus) impinn__activation(1, z0[k], d);
+                else d[1] = 1 - (double)y0[k] * y0[k];
+                o0[k] = (impinn_real)(b0[k] * d[1]);
             }
-            Zb[r + k] = (impinn_real)zb;
+            continue;
+        }
+        {
+            const impinn_real *zu = IMPINN__ROW(Z, 1, i), *zv = IMPINN__ROW(Z, 2, i);
+            const impinn_real *bu = IMPINN__ROW(Hb, 1, i), *bv = IMPINN__ROW(Hb, 2, i);
+            impinn_real *ou = IMPINN__ROW(Zb, 1, i), *ov = IMPINN__ROW(Zb, 2, i);
+            const int five = nch == 5;
+            const impinn_real *zt = five ? IMPINN__ROW(Z, 3, i) : NULL;
+            const impinn_real *zl = five ? IMPINN__ROW(Z, 4, i) : NULL;
+            const impinn_real *bt = five ? IMPINN__ROW(Hb, 3, i) : NULL;
+            const impinn_real *bl = five ? IMPINN__ROW(Hb, 4, i) : NULL;
+            impinn_real *ot = five ? IMPINN__ROW(Zb, 3, i) : NULL;
+            impinn_real *ol = five ? IMPINN__ROW(Zb, 4, i) : NULL;
+            for (k = 0; k < width; ++k) {
+                impinn_real d1, d2, d3, au = zu[k], av = zv[k], hu = bu[k], hv = bv[k], zb;
+                if (softplus) {
+                    double d[4];
+                    impinn__activation(1, z0[k], d);
+                    d1 = (impinn_real)d[1];
+                    d2 = (impinn_real)d[2];
+                    d3 = (impinn_real)d[3];
+                } else {
+                    impinn_real y = y0[k], t = 1 - y * y;
+                    d1 = t;
+                    d2 = -2 * y * t;
+                    d3 = -2 * t * (t - 2 * y * y);
+                }
+                zb = b0[k] * d1 + d2 * (hu * au + hv * av);
+                if (five) {
+                    impinn_real hl = bl[k], at = zt[k];
+                    impinn_real q = g11 * au * au + 2 * g12 * au * av + g22 * av * av;
+                    ou[k] = hu * d1 + hl * d2 * 2 * (g11 * au + g12 * av);
+                    ov[k] = hv * d1 + hl * d2 * 2 * (g12 * au + g22 * av);
+                    zb += d2 * bt[k] * at + hl * (d2 * zl[k] + d3 * q);
+                    ot[k] = bt[k] * d1;
+                    ol[k] = hl * d1;
+                } else {
+                    ou[k] = hu * d1;
+                    ov[k] = hv * d1;
+                }
+                o0[k] = zb;
+            }
         }
     }
 }
@@ -550,7 +619,7 @@ static void impinn__backward(impinn_pinn *p, impinn__pointset *ps)
     const impinn_pinn_config *c = &p->cfg;
     const int rows = ps->nch * ps->n;
     int l, i, k;
-    impinn__act_backward(1, ps, 2, ps->Z[c->depth], ps->Ybar, p->Zbar);
+    impinn__act_backward(1, ps, 2, ps->Z[c->depth], ps->Y, ps->Ybar, p->Zbar);
     for (l = c->depth; l >= 0; --l) {
         const int in = l == 0 ? 2 * c->fourier_m : c->width, out = l == c->depth ? 2 : c->width;
         const impinn_real *prev = l == 0 ? ps->X : ps->H[l - 1];
@@ -563,7 +632,7 @@ static void impinn__backward(impinn_pinn *p, impinn__pointset *ps)
         if (l == 0) break; /* the Fourier features have no parameters */
         IMPINN_GEMM(0, 0, rows, in, out, (impinn_real)1, p->Zbar, out, W, in, (impinn_real)0,
                     p->Hbar, in);
-        impinn__act_backward(0, ps, in, ps->Z[l - 1], p->Hbar, p->Zbar);
+        impinn__act_backward(0, ps, in, ps->Z[l - 1], ps->H[l - 1], p->Hbar, p->Zbar);
     }
 }
 
