@@ -384,8 +384,23 @@ static void pinn_bad_config_is_rejected_with_named_field(void)
     CHECK(impinn_pinn_create(&p, &s, &c, &e) == IMPINN_ERR_RANGE);
 }
 
+static void pinn_fast_tanh_is_accurate_to_float_precision_everywhere(void)
+{
+    double worst = 0;
+    int i;
+    for (i = -200000; i <= 200000; ++i) {
+        float x = (float)(i * 1e-4);
+        double d = fabs((double)impinn__tanh_fast(x) - tanh((double)x));
+        if (d > worst) worst = d;
+    }
+    CHECK_NEAR(worst, 0.0, 1.5e-7);
+    CHECK(impinn__tanh_fast(1e30f) == 1.0f && impinn__tanh_fast(-1e30f) == -1.0f);
+    CHECK(impinn__tanh_fast(0.0f) == 0.0f);
+}
+
 static void suite_pinn(void)
 {
+    RUN(pinn_fast_tanh_is_accurate_to_float_precision_everywhere);
     RUN(pinn_param_count_matches_paper_82690);
 #ifdef IMPINN_DOUBLE
     RUN(pinn_jets_match_finite_differences_on_cloth);

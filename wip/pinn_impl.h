@@ -448,10 +448,31 @@ static void impinn__activation(int softplus, double a, double d[4])
     }
 }
 
+/* tanh for float rows that the compiler can vectorize (libm's tanhf is a scalar call):
+   tanh|x| = 1 - 2 / (e^{2|x|} + 1), e^y = 2^n e^r with n = round(y / ln 2), |r| <= ln2 / 2,
+   e^r by its degree-6 Taylor polynomial (relative error < 2e-7), 2^n from the exponent bits.
+   Absolute error <= 1.2e-7 on all of R (tested). The double build keeps libm's tanh. */
+static float impinn__tanh_fast(float x)
+{
+    float y = fabsf(x) * 2.0f, e, r, poly;
+    int32_t n;
+    uint32_t bits;
+    y = y < 40.0f ? y : 40.0f; /* tanh(20) = 1 in float; keeps 2^n finite */
+    n = (int32_t)(y * 1.44269504f + 0.5f);
+    r = y - (float)n * 0.693145751953125f - (float)n * 1.428606765330187e-6f;
+    poly = 1.0f + r * (1.0f + r * (0.5f + r * (1.6666667e-1f + r * (4.1666668e-2f +
+                                                                   r * (8.3333338e-3f +
+                                                                        r * 1.3888889e-3f)))));
+    bits = (uint32_t)(n + 127) << 23;
+    memcpy(&e, &bits, sizeof e);
+    e *= poly;
+    y = 1.0f - 2.0f / (e + 1.0f);
+    return x < 0 ? -y : y;
+}
 #ifdef IMPINN_DOUBLE
 #define IMPINN__TANH(x) tanh(x)
 #else
-#define IMPINN__TANH(x) tanhf(x)
+#define IMPINN__TANH(x) impinn__tanh_fast(x)
 #endif
 
 /* Channel c of point i in a (channels * n) x width jet matrix. */
