@@ -19,16 +19,17 @@ CFLAGS = $(CFLAGS_BASE) $(OPT) $(BLAS_FLAGS)
 B = build
 EXAMPLES = $(patsubst examples/%.c,$(B)/%,$(wildcard examples/*.c))
 BENCHES = $(patsubst bench/%.c,$(B)/%,$(wildcard bench/*.c))
-TEST_SRC = tests/run.c tests/harness.h $(wildcard tests/test_*.c) impinn.h
+HEADER = impinn.h $(wildcard wip/*.h)
+TEST_SRC = tests/run.c tests/harness.h $(wildcard tests/test_*.c) $(HEADER)
 TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
             $(B)/tests/run_static $(B)/tests/run_asan
 
 .PHONY: all test run clean fuzz
 all: $(EXAMPLES) $(BENCHES)
 
-$(B)/%: examples/%.c impinn.h | $(B)
+$(B)/%: examples/%.c $(HEADER) | $(B)
 	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
-$(B)/%: bench/%.c impinn.h | $(B)
+$(B)/%: bench/%.c $(HEADER) | $(B)
 	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
 
 $(B)/tests/run_float: $(TEST_SRC) | $(B)/tests
