@@ -363,6 +363,7 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
 #ifndef IMPINN_IMPLEMENTATION_DONE
 #define IMPINN_IMPLEMENTATION_DONE
 
+#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -550,7 +551,9 @@ IMPINN__PRIVATE impinn_result impinn__outfile_open(impinn__outfile *o, const cha
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "output path is longer than 1024 bytes");
     snprintf(o->tmp, sizeof o->tmp, "%s.tmp", path);
     o->f = fopen(o->tmp, "wb");
-    if (!o->f) return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot open for writing", o->tmp);
+    if (!o->f)
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot create %s: %s", path, o->tmp,
+                            strerror(errno));
     return IMPINN_OK;
 }
 

@@ -398,6 +398,112 @@ static void pinn_fast_tanh_is_accurate_to_float_precision_everywhere(void)
     CHECK(impinn__tanh_fast(0.0f) == 0.0f);
 }
 
+
+static int pinn_same_state(impinn_pinn *a, impinn_pinn *b)
+{
+    size_t bytes = a->n_params * sizeof(impinn_real);
+    return a->n_params == b->n_params && memcmp(a->params, b->params, bytes) == 0 &&
+           memcmp(a->adam_m, b->adam_m, bytes) == 0 && memcmp(a->adam_v, b->adam_v, bytes) == 0 &&
+           memcmp(a->B, b->B, (size_t)a->cfg.fourier_m * 3 * sizeof(double)) == 0 &&
+           a->iteration == b->iteration && memcmp(&a->rng, &b->rng, sizeof a->rng) == 0;
+}
+
+static void pinn_write_bytes(const char *path, const unsigned char *p, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+    if (f) {
+        fwrite(p, 1, n, f);
+        fclose(f);
+    }
+}
+
+static void pinn_checkpoint_round_trip_is_bit_exact_and_bad_files_are_rejected(void)
+{
+    const char *path = "build/tests/pinn_ckpt.bin", *bad = "build/tests/pinn_ckpt_bad.bin";
+    impinn_scene s;
+    impinn_pinn *p = NULL, *q = NULL, *other = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    impinn_error e;
+    unsigned char *bytes = NULL;
+    size_t n = 0;
+    impinn_real keep[2000];
+    pinn_curved_scene(&s);
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    CHECK(impinn_pinn_train(p, 5, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_save(p, path, &e) == IMPINN_OK);
+    CHECK(impinn_pinn_load(&q, path, &e) == IMPINN_OK);
+    if (q) {
+        CHECK(pinn_same_state(p, q));
+        CHECK(q->scene.n_wrinkles == 2 && q->scene.wrinkle[1].freq_u == 3.0);
+        CHECK(q->cfg.width == c.width && q->cfg.n_pde == c.n_pde);
+        impinn_pinn_destroy(q);
+        q = NULL;
+    }
+    CHECK(impinn__read_file(path, 1u << 30, &bytes, &n, NULL) == IMPINN_OK);
+    if (bytes && n > 200) {
+        bytes[n / 2] ^= 0x10; /* one flipped bit */
+        pinn_write_bytes(bad, bytes, n);
+        CHECK(impinn_pinn_load(&q, bad, &e) == IMPINN_ERR_FORMAT && q == NULL);
+        CHECK(strstr(e.message, "CRC") != NULL && strstr(e.message, bad) != NULL);
+        bytes[n / 2] ^= 0x10;
+        pinn_write_bytes(bad, bytes, n - 100); /* truncated */
+        CHECK(impinn_pinn_load(&q, bad, &e) == IMPINN_ERR_FORMAT && q == NULL);
+        pinn_write_bytes(bad, bytes, 5);
+        CHECK(impinn_pinn_load(&q, bad, &e) == IMPINN_ERR_FORMAT);
+        memcpy(bytes, "NOTACKPT", 8);
+        pinn_write_bytes(bad, bytes, n);
+        CHECK(impinn_pinn_load(&q, bad, &e) == IMPINN_ERR_FORMAT);
+        CHECK(strstr(e.message, "magic") != NULL);
+    }
+    CHECK(impinn_pinn_load(&q, "build/tests/no_such_checkpoint.bin", &e) == IMPINN_ERR_IO);
+    /* restoring into a different architecture fails and leaves the model as it was */
+    c.width = 12;
+    CHECK(impinn_pinn_create(&other, &s, &c, NULL) == IMPINN_OK);
+    if (other) {
+        memcpy(keep, other->params, other->n_params * sizeof(impinn_real));
+        CHECK(impinn_pinn_restore(other, path, &e) == IMPINN_ERR_MISMATCH);
+        CHECK(strstr(e.message, "architecture") != NULL);
+        CHECK(memcmp(keep, other->params, other->n_params * sizeof(impinn_real)) == 0);
+        CHECK(impinn_pinn_restore(other, bad, &e) == IMPINN_ERR_FORMAT);
+        impinn_pinn_destroy(other);
+    }
+    free(bytes);
+    remove(bad);
+    impinn_pinn_destroy(p);
+}
+
+static void pinn_resume_from_checkpoint_equals_uninterrupted_run(void)
+{
+    const char *path = "build/tests/pinn_resume.bin";
+    impinn_scene s;
+    impinn_pinn *a = NULL, *b = NULL, *r = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    pinn_curved_scene(&s);
+    s.mass_weight = 2.0;
+    s.mass_warmup = 10;
+    impinn_scene_prepare(&s, NULL);
+    c.warmup_iters = 4;
+    c.decay_rate = 0.9;
+    c.decay_steps = 7;
+    CHECK(impinn_pinn_create(&a, &s, &c, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_create(&b, &s, &c, NULL) == IMPINN_OK);
+    if (!a || !b) return;
+    CHECK(impinn_pinn_train(a, 24, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_train(b, 11, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_save(b, path, NULL) == IMPINN_OK);
+    impinn_pinn_destroy(b);
+    CHECK(impinn_pinn_load(&r, path, NULL) == IMPINN_OK);
+    if (r) {
+        CHECK(impinn_pinn_iteration(r) == 11);
+        CHECK(impinn_pinn_train(r, 24, NULL, NULL, NULL) == IMPINN_OK);
+        CHECK(pinn_same_state(a, r));
+        impinn_pinn_destroy(r);
+    }
+    impinn_pinn_destroy(a);
+    remove(path);
+}
+
 static void suite_pinn(void)
 {
     RUN(pinn_fast_tanh_is_accurate_to_float_precision_everywhere);
@@ -416,4 +522,6 @@ static void suite_pinn(void)
     RUN(pinn_nan_gradient_rolls_back_and_halves_learning_rate);
     RUN(pinn_short_training_lowers_every_loss_term);
     RUN(pinn_bad_config_is_rejected_with_named_field);
+    RUN(pinn_checkpoint_round_trip_is_bit_exact_and_bad_files_are_rejected);
+    RUN(pinn_resume_from_checkpoint_equals_uninterrupted_run);
 }

@@ -987,19 +987,6 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const dou
 
 /* --- checkpoints -------------------------------------------------------------------------- */
 
-/* CRC-32 (IEEE 802.3, reflected 0xEDB88320), bitwise: a checkpoint is hashed once. */
-static uint32_t impinn__ckpt_crc32(const unsigned char *p, size_t n)
-{
-    uint32_t c = 0xFFFFFFFFu;
-    size_t i;
-    int k;
-    for (i = 0; i < n; ++i) {
-        c ^= p[i];
-        for (k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-    }
-    return c ^ 0xFFFFFFFFu;
-}
-
 /* Little-endian byte stream writer/reader over a buffer; the reader flags overruns. */
 typedef struct impinn__bytes {
     unsigned char *p;
@@ -1104,7 +1091,7 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->params[i]);
     for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_m[i]);
     for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_v[i]);
-    impinn__put(&b, impinn__ckpt_crc32(b.p, b.n), 4);
+    impinn__put(&b, impinn_crc32(b.p, b.n), 4);
     IMPINN_ASSERT(!b.bad);
     if ((r = impinn__outfile_open(&f, path, err)) != IMPINN_OK) {
         IMPINN_FREE(b.p);
@@ -1179,7 +1166,7 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     }
     crc_file = (uint32_t)b.p[b.n - 4] | (uint32_t)b.p[b.n - 3] << 8 |
                (uint32_t)b.p[b.n - 2] << 16 | (uint32_t)b.p[b.n - 1] << 24;
-    if (impinn__ckpt_crc32(b.p, b.n - 4) != crc_file) {
+    if (impinn_crc32(b.p, b.n - 4) != crc_file) {
         r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: CRC mismatch (corrupt or truncated file)",
                          path);
         goto done;
