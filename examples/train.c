@@ -1,0 +1,252 @@
+/* train: the main job. Trains an IM-PINN on a scene (default: the embedded cloth) and writes
+   U and V heat maps at five times, the loss history (CSV and SVG) and a checkpoint.
+     build/train [scene] [--iters N] [--batch N] [--seed S] [--out DIR] [--resume CKPT]
+   Ctrl-C (SIGINT) or SIGTERM stops cleanly: the checkpoint is written atomically first, and
+   `--resume DIR/model.ckpt` continues exactly where the run stopped. */
+#define IMPINN_IMPLEMENTATION
+#include "impinn.h"
+
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+static volatile sig_atomic_t stop_requested;
+static void on_signal(int sig)
+{
+    (void)sig;
+    stop_requested = 1;
+}
+
+typedef struct history {
+    int64_t n, cap;
+    double *it, *total, *pde, *bc, *ic, *mass, *seconds;
+} history;
+
+static int record(const impinn_progress *pr, void *user)
+{
+    history *h = (history *)user;
+    if (h->n < h->cap) {
+        int64_t k = h->n++;
+        h->it[k] = (double)pr->iteration;
+        h->total[k] = pr->losses.total;
+        h->pde[k] = pr->losses.pde;
+        h->bc[k] = pr->losses.bc;
+        h->ic[k] = pr->losses.ic;
+        h->mass[k] = pr->losses.mass;
+        h->seconds[k] = pr->seconds;
+    }
+    return stop_requested != 0;
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: train [scene] [--iters N] [--batch N] [--seed S] [--out DIR] [--resume CKPT]\n"
+               "  scene        scene file (default: the embedded cloth)\n"
+               "  --iters N    total iterations (default 1500, ~3 minutes on 2 cores)\n"
+               "  --batch N    PDE points per iteration; boundary and initial get N/4 (default 2048)\n"
+               "  --seed S     seed of B, weights and batches (default 1)\n"
+               "  --out DIR    output folder (default out/train)\n"
+               "  --resume CK  continue from a checkpoint (its scene and settings)\n");
+}
+
+static int parse_long(const char *flag, const char *s, long lo, long hi, long *out)
+{
+    char *end;
+    long v;
+    if (!s) {
+        fprintf(stderr, "train: %s needs a value\n", flag);
+        return 0;
+    }
+    v = strtol(s, &end, 10);
+    if (end == s || *end || v < lo || v > hi) {
+        fprintf(stderr, "train: %s '%s': expected an integer in [%ld, %ld]\n", flag, s, lo, hi);
+        return 0;
+    }
+    *out = v;
+    return 1;
+}
+
+static int write_fields(impinn_pinn *p, const char *dir, impinn_error *err)
+{
+    enum { N = 128 };
+    static double pts[N * N * 3], U[N * N], V[N * N];
+    static impinn_sample out[N * N];
+    const double T = impinn_pinn_scene(p)->T;
+    int f, i;
+    char path[1200], title[64];
+    for (f = 0; f <= 4; ++f) {
+        double t = T * f / 4.0;
+        for (i = 0; i < N * N; ++i) {
+            pts[3 * i] = (i % N + 0.5) / N;
+            pts[3 * i + 1] = (i / N + 0.5) / N;
+            pts[3 * i + 2] = t;
+        }
+        if (impinn_pinn_predict(p, N * N, pts, 0, out, err) != IMPINN_OK) return 0;
+        for (i = 0; i < N * N; ++i) {
+            U[i] = out[i].U;
+            V[i] = out[i].V;
+        }
+        snprintf(path, sizeof path, "%s/U_t%g.png", dir, t);
+        snprintf(title, sizeof title, "U AT T = %g", t);
+        if (impinn_heatmap_write(path, U, N, N, 0, 0, title, err) != IMPINN_OK) return 0;
+        snprintf(path, sizeof path, "%s/V_t%g.png", dir, t);
+        snprintf(title, sizeof title, "V AT T = %g", t);
+        if (impinn_heatmap_write(path, V, N, N, 0, 0, title, err) != IMPINN_OK) return 0;
+    }
+    return 1;
+}
+
+static int write_history(const history *h, const char *dir, impinn_error *err)
+{
+    char path[1200];
+    impinn_plot plot;
+    FILE *f;
+    int64_t k;
+    snprintf(path, sizeof path, "%s/loss.csv", dir);
+    f = fopen(path, "w");
+    if (!f) {
+        fprintf(stderr, "train: %s: cannot write\n", path);
+        return 0;
+    }
+    fprintf(f, "iteration,total,pde,bc,ic,mass,seconds\n");
+    for (k = 0; k < h->n; ++k)
+        fprintf(f, "%.0f,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", h->it[k], h->total[k], h->pde[k],
+                h->bc[k], h->ic[k], h->mass[k], h->seconds[k]);
+    if (fclose(f) != 0) return 0;
+    impinn_plot_init(&plot, "IM-PINN TRAINING", "iteration", "loss");
+    plot.log_y = 1;
+    impinn_plot_add(&plot, "total", (int)h->n, h->it, h->total);
+    impinn_plot_add(&plot, "pde", (int)h->n, h->it, h->pde);
+    impinn_plot_add(&plot, "bc", (int)h->n, h->it, h->bc);
+    impinn_plot_add(&plot, "ic", (int)h->n, h->it, h->ic);
+    impinn_plot_add(&plot, "mass", (int)h->n, h->it, h->mass);
+    snprintf(path, sizeof path, "%s/loss.svg", dir);
+    return impinn_plot_write_svg(path, &plot, err) == IMPINN_OK;
+}
+
+int main(int argc, char **argv)
+{
+    const char *scene_path = NULL, *out = "out/train", *resume = NULL;
+    long iters = 1500, batch = 2048, seed = 1;
+    int i, have_iters = 0;
+    impinn_scene *scene = (impinn_scene *)malloc(sizeof *scene);
+    impinn_pinn_config cfg;
+    impinn_pinn *p = NULL;
+    impinn_error err;
+    impinn_result r;
+    history h;
+    char effects[128], path[1200];
+    double t0;
+    if (!scene) return 1;
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            usage(stdout);
+            return 0;
+        } else if (!strcmp(a, "--iters")) {
+            if (!parse_long(a, v, 1, 100000000L, &iters)) return 2;
+            have_iters = 1;
+            ++i;
+        } else if (!strcmp(a, "--batch")) {
+            if (!parse_long(a, v, 4, 4194304L, &batch)) return 2;
+            ++i;
+        } else if (!strcmp(a, "--seed")) {
+            if (!parse_long(a, v, 0, 2147483647L, &seed)) return 2;
+            ++i;
+        } else if (!strcmp(a, "--out") || !strcmp(a, "--resume")) {
+            if (!v || !*v) {
+                fprintf(stderr, "train: %s needs a value\n", a);
+                return 2;
+            }
+            if (!strcmp(a, "--out")) out = v;
+            else resume = v;
+            ++i;
+        } else if (a[0] == '-') {
+            fprintf(stderr, "train: unknown option '%s' (see --help)\n", a);
+            return 2;
+        } else if (!scene_path) {
+            scene_path = a;
+        } else {
+            fprintf(stderr, "train: more than one scene given ('%s')\n", a);
+            return 2;
+        }
+    }
+    if (resume) {
+        if (scene_path) {
+            fprintf(stderr, "train: --resume takes the checkpoint's scene; drop '%s'\n", scene_path);
+            return 2;
+        }
+        r = impinn_pinn_load(&p, resume, &err);
+    } else {
+        r = scene_path ? impinn_scene_load(scene, scene_path, &err) : impinn_scene_default(scene, &err);
+        if (r == IMPINN_OK) {
+            impinn_pinn_config_default(&cfg);
+            cfg.n_pde = (int)batch;
+            cfg.n_bc = cfg.n_ic = (int)(batch / 4);
+            if (cfg.mass_slices > cfg.n_pde) cfg.mass_slices = cfg.n_pde;
+            cfg.seed = (uint64_t)seed;
+            cfg.log_every = 50;
+            r = impinn_pinn_create(&p, scene, &cfg, &err);
+        }
+    }
+    if (r != IMPINN_OK) {
+        fprintf(stderr, "train: %s\n", err.message);
+        return 1;
+    }
+    if (resume && !have_iters) iters = 1500;
+    mkdir("out", 0777);
+    if (mkdir(out, 0777) != 0) {
+        struct stat st;
+        if (stat(out, &st) != 0 || !S_ISDIR(st.st_mode)) {
+            fprintf(stderr, "train: cannot create the output folder '%s'\n", out);
+            return 1;
+        }
+    }
+    cfg = *impinn_pinn_get_config(p);
+    printf("train: effects %s | m %d, %d x %d, %zu parameters | batch %d/%d/%d | %ld iterations "
+           "from %lld | gemm %s | real %s\n",
+           impinn_scene_effects_string(impinn_pinn_scene(p), effects, sizeof effects),
+           cfg.fourier_m, cfg.depth, cfg.width, impinn_pinn_param_count(&cfg), cfg.n_pde,
+           cfg.n_bc, cfg.n_ic, iters, (long long)impinn_pinn_iteration(p), impinn_gemm_backend(),
+           sizeof(impinn_real) == 4 ? "float" : "double");
+    h.n = 0;
+    h.cap = iters > impinn_pinn_iteration(p) ? iters - impinn_pinn_iteration(p) : 1;
+    h.it = (double *)calloc((size_t)h.cap * 7, sizeof(double));
+    if (!h.it) return 1;
+    h.total = h.it + h.cap;
+    h.pde = h.total + h.cap;
+    h.bc = h.pde + h.cap;
+    h.ic = h.bc + h.cap;
+    h.mass = h.ic + h.cap;
+    h.seconds = h.mass + h.cap;
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    t0 = impinn_seconds();
+    r = impinn_pinn_train(p, iters, record, &h, &err);
+    snprintf(path, sizeof path, "%s/model.ckpt", out);
+    if (r != IMPINN_OK && r != IMPINN_ERR_INTERRUPTED && r != IMPINN_ERR_DIVERGED) {
+        fprintf(stderr, "train: %s\n", err.message);
+        return 1;
+    }
+    if (r != IMPINN_OK) fprintf(stderr, "train: %s\n", err.message);
+    /* The checkpoint first: it is what an interrupted run needs to resume. */
+    if (impinn_pinn_save(p, path, &err) != IMPINN_OK) {
+        fprintf(stderr, "train: %s\n", err.message);
+        return 1;
+    }
+    printf("train: %lld iterations in %.1f s (%.2f it/s); checkpoint %s\n",
+           (long long)impinn_pinn_iteration(p), impinn_seconds() - t0,
+           h.n / (impinn_seconds() - t0 + 1e-9), path);
+    if (r == IMPINN_ERR_INTERRUPTED) return 130;
+    if (!write_history(&h, out, &err) || !write_fields(p, out, &err)) {
+        fprintf(stderr, "train: %s\n", err.message);
+        return 1;
+    }
+    printf("train: wrote %s/loss.csv, loss.svg, U_t*.png, V_t*.png\n", out);
+    free(h.it);
+    free(scene);
+    impinn_pinn_destroy(p);
+    return r == IMPINN_OK ? 0 : 1;
+}
