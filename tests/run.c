@@ -13,6 +13,7 @@
 #include "test_pinn.c"
 #include "test_output.c"
 #include "test_sfem.c"
+#include "test_stability.c"
 
 int main(int argc, char **argv)
 {
@@ -29,6 +30,7 @@ int main(int argc, char **argv)
     suite_pinn();
     suite_output();
     suite_sfem();
+    suite_stability();
     printf("%d passed, %d failed\n", harness_passed, harness_failed);
     return harness_failed ? 1 : 0;
 }

@@ -1,9 +1,13 @@
 #!/bin/sh
 # Runs each test binary (a build variant), then prints the total "N passed, M failed".
 passed=0; failed=0; status=0
+# Arguments are test binaries or shell scripts (*.sh); each ends with "N passed, M failed".
 for bin in "$@"; do
     echo "== $bin"
-    out=$("$bin" 2>&1); rc=$?
+    case "$bin" in
+        *.sh) out=$(sh "$bin" 2>&1); rc=$? ;;
+        *) out=$("$bin" 2>&1); rc=$? ;;
+    esac
     printf '%s\n' "$out" | grep -v '^ok ' 
     line=$(printf '%s\n' "$out" | tail -n 1)
     p=$(printf '%s\n' "$line" | sed -n 's/^\([0-9]*\) passed, \([0-9]*\) failed$/\1/p')
