@@ -262,17 +262,21 @@ typedef struct impinn_scene {
    seeds initial condition) and prepare it. Never fails. */
 IMPINN_DEF void impinn_scene_defaults(impinn_scene *scene);
 /* The embedded default cloth: wrinkles + GRF + sag + potential, statistics near the paper's
-   Table 2. Returns IMPINN_OK (the embedded text is tested). */
+   Table 2 (README "Scenes"). *scene may be uninitialised; its counters pointer is set to NULL.
+   Returns IMPINN_OK (the embedded text is tested). */
 IMPINN_DEF impinn_result impinn_scene_default(impinn_scene *scene, impinn_error *err);
 /* The embedded default scene as text (static storage). */
 IMPINN_DEF const char *impinn_scene_default_text(void);
-/* Parse scene text on top of the key defaults. `source` names the text in messages (a file
-   name, "<string>"). On error *scene is unchanged and err names source, line and key. Unknown
-   keys, duplicate keys (except wrinkle), malformed numbers, NaN/Inf, out-of-range values and
-   lines longer than 1023 characters are errors. */
+/* Parse scene text on top of the key defaults (keys not in the text get their defaults).
+   `source` names the text in messages (a file name; NULL means "<string>"). On error *scene is
+   unchanged and err names source, line and key: "cloth.txt:12: key 'Du': ...". Unknown keys,
+   duplicate keys (except wrinkle), malformed numbers, NaN/Inf, out-of-range values, NUL bytes
+   and lines longer than 1023 characters are errors; NULL scene or text is IMPINN_ERR_ARGUMENT.
+   scene->counters is kept, so *scene must be initialised (impinn_scene_defaults or = {0}). */
 IMPINN_DEF impinn_result impinn_scene_parse(impinn_scene *scene, const char *text,
                                             const char *source, impinn_error *err);
-/* Read and parse a scene file. */
+/* Read and parse a scene file of at most 1 MiB. Missing, unreadable or oversized files are
+   IMPINN_ERR_IO naming the path; otherwise as impinn_scene_parse. */
 IMPINN_DEF impinn_result impinn_scene_load(impinn_scene *scene, const char *path,
                                            impinn_error *err);
 /* Write the scene as text that impinn_scene_parse reads back to the same scene (17 significant
