@@ -92,7 +92,8 @@ static int write_maps(const impinn_scene *scene, const char *dir, int px)
             fprintf(stderr, "geometry: %s\n", err.message);
             rc = 1;
         } else {
-            printf("wrote %-28s colours [%10.4g, %10.4g]  %s\n", path, lo, hi, title[k]);
+            printf("wrote %s/%-9s colours [%10.4g, %10.4g]  %s\n", dir, file[k], lo, hi,
+                   title[k]);
         }
     }
     for (k = 0; k < 4; ++k) free(f[k]);

@@ -452,7 +452,7 @@ static void impinn__activation(int softplus, double a, double d[4])
    tanh|x| = 1 - 2 / (e^{2|x|} + 1), e^y = 2^n e^r with n = round(y / ln 2), |r| <= ln2 / 2,
    e^r by its degree-6 Taylor polynomial (relative error < 2e-7), 2^n from the exponent bits.
    Absolute error <= 1.2e-7 on all of R (tested). The double build keeps libm's tanh. */
-static float impinn__tanh_fast(float x)
+IMPINN__PRIVATE float impinn__tanh_fast(float x)
 {
     float y = fabsf(x) * 2.0f, e, r, poly;
     int32_t n;
