@@ -44,7 +44,7 @@ $(B)/tests/run_asan: $(TEST_SRC) | $(B)/tests
 	$(CC) $(CFLAGS_BASE) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(BLAS_FLAGS) -o $@ tests/run.c $(LDLIBS)
 
 test: $(TEST_BINS) all
-	@sh tests/run_all.sh $(TEST_BINS)
+	@sh tests/run_all.sh tests/header_check.sh $(TEST_BINS)
 
 run: $(B)/train
 	./$(B)/train
