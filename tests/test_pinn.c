@@ -130,6 +130,15 @@ static void pinn_jets_match_finite_differences_on_cloth(void)
     impinn_pinn_destroy(p);
 }
 
+static int pinn_causal; /* pinn_gradient_check with causal weights and a time window */
+
+static void pinn_ic_wave(void *user, double u, double v, double *U, double *V)
+{
+    (void)user;
+    *U = 0.8 + 0.1 * cos(3 * u) * v;
+    *V = 0.1 + 0.05 * sin(2 * v);
+}
+
 /* The parameter gradient of each loss term (others weighted 0) vs central differences. */
 static void pinn_gradient_check(double w_pde, double w_bc, double w_ic, double mass_weight,
                                 const char *what)
@@ -148,9 +157,23 @@ static void pinn_gradient_check(double w_pde, double w_bc, double w_ic, double m
     c.w_pde = w_pde;
     c.w_bc = w_bc;
     c.w_ic = w_ic;
+    if (pinn_causal) {
+        c.causal_eps = 0.5;
+        c.t_start = 0.4 * s.T;
+        c.t_end = 0.9 * s.T;
+        c.ic_fn = pinn_ic_wave;
+    }
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
     impinn_pinn_sample(p);
+    if (pinn_causal) {
+        impinn_pinn_evaluate(p, 0, &L);
+        CHECK(p->pde.tau[0] >= 0.4 - 1e-12 && p->pde.tau[p->pde.n - 1] <= 0.9 + 1e-12);
+        CHECK(p->pde.tau[0] <= p->pde.tau[p->pde.n - 1]);
+        CHECK(p->ic.tau[0] == 0.4 * s.T / s.T && p->ic.a[0] < 0.91);
+        CHECK(L.causal_min < 1.0 && L.causal_min > 0.0);
+        CHECK(L.pde_weighted < L.pde);
+    }
     impinn_pinn_evaluate(p, 1, &L);
     CHECK(L.total > 0);
     theta = impinn_pinn_params(p, &n);
@@ -197,6 +220,14 @@ static void pinn_mass_loss_gradient_matches_finite_differences(void)
 static void pinn_total_loss_gradient_matches_finite_differences(void)
 {
     pinn_gradient_check(0.7, 1.3, 2.0, 3.0, "total");
+}
+
+/* Causal weights (held constant) and a time window with a callback initial condition. */
+static void pinn_causal_windowed_gradient_matches_finite_differences(void)
+{
+    pinn_causal = 1;
+    pinn_gradient_check(1.0, 0.5, 1.0, 2.0, "causal");
+    pinn_causal = 0;
 }
 #endif
 
@@ -515,6 +546,7 @@ static void suite_pinn(void)
     RUN(pinn_initial_loss_gradient_matches_finite_differences);
     RUN(pinn_mass_loss_gradient_matches_finite_differences);
     RUN(pinn_total_loss_gradient_matches_finite_differences);
+    RUN(pinn_causal_windowed_gradient_matches_finite_differences);
 #endif
     RUN(pinn_adam_first_and_second_steps_match_hand_computation);
     RUN(pinn_monte_carlo_area_error_shrinks_like_inverse_sqrt_n);

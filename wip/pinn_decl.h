@@ -26,14 +26,19 @@
               int_M r_U dM ~ (1/n_s) sum_i sqrt(g_i) r_U,i  over the slice's PDE points
      total  = w_pde L_pde + w_bc L_bc + w_ic L_ic + lambda_mass(it) L_mass,
      lambda_mass ramps linearly from 0 to scene.mass_weight over scene.mass_warmup iterations.
-   When the mass loss is on, the PDE points are drawn as S slices sharing one time each, so the
-   mass term reuses the PDE residuals (no extra network evaluations).
+   When the mass loss or causal weighting is on, the PDE points are drawn as S slices sharing
+   one time each (increasing with s), so those terms reuse the PDE residuals (no extra network
+   evaluations).
    ========================================================================================== */
 
 typedef enum impinn_sampler {
     IMPINN_SAMPLER_UNIFORM = 0,   /* i.i.d. uniform points */
     IMPINN_SAMPLER_STRATIFIED = 1 /* Latin hypercube: one point per stratum in each coordinate */
 } impinn_sampler;
+
+/* An initial condition for a time window: writes U, V at (u, v). Must be thread-compatible
+   with the model (called from impinn_pinn_sample). */
+typedef void (*impinn_ic_fn)(void *user, double u, double v, double *U, double *V);
 
 typedef struct impinn_pinn_config {
     /* network */
@@ -61,13 +66,24 @@ typedef struct impinn_pinn_config {
     int log_every;     /* a progress line on stderr every N iterations; 0 = silent */
     int max_rollbacks; /* consecutive divergence rollbacks before IMPINN_ERR_DIVERGED; 5 */
     int inject_nan_at; /* test hook: poison the gradient at this iteration; -1 = never */
+    /* Time window and causality (time-marching): PDE points lie in [t_start, t_end] (physical
+       time; t_end <= 0 means T) and initial points at t_start, with targets from ic_fn (NULL:
+       the scene's initial condition; then t_start should be 0). causal_eps > 0 weights the
+       residual of time slice s by w_s = exp(-causal_eps sum_{k<s} L_k), L_k the slice's mean
+       squared residual, held constant in the gradient (Wang, Sankaran, Perdikaris 2022). */
+    double t_start, t_end;
+    double causal_eps;
+    impinn_ic_fn ic_fn;
+    void *ic_user;
 } impinn_pinn_config;
 
 /* Loss terms of one iteration (unweighted), their weighted total, and gradient facts. */
 typedef struct impinn_losses {
-    double total;       /* weighted sum */
+    double total;        /* weighted sum */
     double pde, bc, ic, mass;
+    double pde_weighted; /* the causally weighted PDE mean the total uses (= pde without causality) */
     double mass_weight; /* lambda_mass used this iteration */
+    double causal_min;  /* smallest causal slice weight (1 when causality is off) */
     double grad_norm;   /* 2-norm of the total gradient (before clipping) */
     double lr;          /* learning rate used */
 } impinn_losses;
@@ -99,6 +115,13 @@ IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *config);
 IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scene *scene,
                                             const impinn_pinn_config *config, impinn_error *err);
 IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *pinn);
+
+/* Move the model to the time window [t_start, t_end] (physical time) with initial
+   condition ic_fn (NULL: the scene's), keeping weights and Adam state (a warm start).
+   Errors: IMPINN_ERR_RANGE unless 0 <= t_start < t_end <= T. */
+IMPINN_DEF impinn_result impinn_pinn_set_window(impinn_pinn *pinn, double t_start, double t_end,
+                                                impinn_ic_fn ic_fn, void *ic_user,
+                                                impinn_error *err);
 
 /* Read-only views of the model's scene and configuration. */
 IMPINN_DEF const impinn_scene *impinn_pinn_scene(const impinn_pinn *pinn);

@@ -14,8 +14,9 @@ typedef struct impinn__pointset {
     double *gi11, *gi12, *gi22; /* inverse metric */
     double *cu, *cv;            /* lb_c * z_u, lb_c * z_v: the first-order part of Delta_M */
     double *sqrt_g, *F;         /* area element, feed rate */
-    double *a, *b;              /* boundary: conormal row (g^k1, g^k2); initial: U0, V0 */
-    double *res;                /* PDE: r_U per point (mass loss) */
+    double *a, *b;              /* boundary: conormal row (g^k1, g^k2); initial: U0, V0;
+                                   PDE: a = slice mass means, b = r_V per point */
+    double *res, *w;            /* PDE: r_U per point; causal weight per slice */
     impinn_real *X;             /* Fourier features, rows x 2m */
     impinn_real **Z, **H;       /* per layer: pre- and post-activation, rows x width */
     impinn_real *Y, *Ybar;      /* softplus outputs (U, V) and their adjoints, rows x 2 */
@@ -68,6 +69,11 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
     c->log_every = 0;
     c->max_rollbacks = 5;
     c->inject_nan_at = -1;
+    c->t_start = 0.0;
+    c->t_end = 0.0;
+    c->causal_eps = 0.0;
+    c->ic_fn = NULL;
+    c->ic_user = NULL;
 }
 
 IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
@@ -105,6 +111,9 @@ static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_er
     IMPINN__RULE(clip_norm, 0, 1e12);
     IMPINN__RULE(log_every, 0, 1e9);
     IMPINN__RULE(max_rollbacks, 0, 1000);
+    IMPINN__RULE(t_start, 0, 1e9);
+    IMPINN__RULE(t_end, 0, 1e9);
+    IMPINN__RULE(causal_eps, 0, 1e12);
 #undef IMPINN__RULE
     return IMPINN_OK;
 }
@@ -113,7 +122,7 @@ static void impinn__pointset_free(impinn__pointset *ps, int depth)
 {
     int l;
     double **d[] = {&ps->u, &ps->v, &ps->tau, &ps->gi11, &ps->gi12, &ps->gi22, &ps->cu,
-                    &ps->cv, &ps->sqrt_g, &ps->F, &ps->a, &ps->b, &ps->res};
+                    &ps->cv, &ps->sqrt_g, &ps->F, &ps->a, &ps->b, &ps->res, &ps->w};
     size_t i;
     for (i = 0; i < sizeof d / sizeof d[0]; ++i) {
         IMPINN_FREE(*d[i]);
@@ -137,7 +146,7 @@ static int impinn__pointset_alloc(impinn__pointset *ps, int cap, int nch,
     size_t rows = (size_t)cap * (size_t)nch, w = (size_t)c->width;
     int l, ok = 1;
     double **d[] = {&ps->u, &ps->v, &ps->tau, &ps->gi11, &ps->gi12, &ps->gi22, &ps->cu,
-                    &ps->cv, &ps->sqrt_g, &ps->F, &ps->a, &ps->b, &ps->res};
+                    &ps->cv, &ps->sqrt_g, &ps->F, &ps->a, &ps->b, &ps->res, &ps->w};
     size_t i;
     memset(ps, 0, sizeof *ps);
     ps->cap = cap;
@@ -340,19 +349,67 @@ static int impinn__mass_on(const impinn_pinn *p)
     return (p->scene.effects & IMPINN_EFFECT_MASS) != 0;
 }
 
+/* PDE points come in S time slices when a slice-wise term (mass, causality) needs them. */
+static int impinn__sliced(const impinn_pinn *p)
+{
+    return impinn__mass_on(p) || p->cfg.causal_eps > 0.0;
+}
+
+/* The training window as tau = t / T. */
+static void impinn__window(const impinn_pinn *p, double *lo, double *hi)
+{
+    double T = p->scene.T, t1 = p->cfg.t_end > 0.0 ? p->cfg.t_end : T;
+    *lo = p->cfg.t_start / T;
+    *hi = t1 / T;
+}
+
+IMPINN_DEF impinn_result impinn_pinn_set_window(impinn_pinn *p, double t_start, double t_end,
+                                                impinn_ic_fn ic_fn, void *ic_user,
+                                                impinn_error *err)
+{
+    if (!p) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_set_window: NULL model");
+    if (!impinn__finite(t_start) || !impinn__finite(t_end) || t_start < 0.0 ||
+        t_end <= t_start || t_end > p->scene.T)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_pinn_set_window: window [%g, %g] is not inside [0, T = %g]",
+                            t_start, t_end, p->scene.T);
+    p->cfg.t_start = t_start;
+    p->cfg.t_end = t_end;
+    p->cfg.ic_fn = ic_fn;
+    p->cfg.ic_user = ic_user;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
 IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
 {
     impinn__pointset *ps = &p->pde;
     int i, S = p->cfg.mass_slices;
-    /* PDE points: space-filling (u, v); with the mass loss, S slices share one time each. */
+    double lo, hi;
+    impinn__window(p, &lo, &hi);
+    /* PDE points: space-filling (u, v); sliced: S slices share one time each, increasing. */
     ps->n = p->cfg.n_pde;
     impinn__draw(p, ps->u, ps->n, 1);
     impinn__draw(p, ps->v, ps->n, 1);
-    if (impinn__mass_on(p)) {
-        impinn__draw(p, ps->res, S, 1); /* res as scratch for the slice times */
-        for (i = 0; i < ps->n; ++i) ps->tau[i] = ps->res[(int)((int64_t)i * S / ps->n)];
+    if (impinn__sliced(p)) {
+        double *slice_t = ps->res; /* scratch until the residuals are computed */
+        for (i = 0; i < S; ++i) {
+            double x = impinn_rng_uniform(&p->rng);
+            if (p->cfg.sampler == IMPINN_SAMPLER_STRATIFIED) x = (i + x) / S;
+            slice_t[i] = lo + (hi - lo) * x;
+        }
+        if (p->cfg.sampler != IMPINN_SAMPLER_STRATIFIED) { /* sort (insertion; S is small) */
+            for (i = 1; i < S; ++i) {
+                double x = slice_t[i];
+                int j = i - 1;
+                for (; j >= 0 && slice_t[j] > x; --j) slice_t[j + 1] = slice_t[j];
+                slice_t[j + 1] = x;
+            }
+        }
+        for (i = 0; i < ps->n; ++i) ps->tau[i] = slice_t[(int)((int64_t)i * S / ps->n)];
     } else {
         impinn__draw(p, ps->tau, ps->n, 1);
+        for (i = 0; i < ps->n; ++i) ps->tau[i] = lo + (hi - lo) * ps->tau[i];
     }
     impinn__pointset_geometry(&p->scene, ps);
 
@@ -364,6 +421,7 @@ IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
         impinn__draw(p, ps->tau, ps->n, 1);
         for (i = 0; i < ps->n; ++i) {
             int side = i & 3;
+            ps->tau[i] = lo + (hi - lo) * ps->tau[i];
             double s = ps->a[i];
             ps->u[i] = side == 0 ? 0.0 : side == 1 ? 1.0 : s;
             ps->v[i] = side == 2 ? 0.0 : side == 3 ? 1.0 : s;
@@ -384,8 +442,9 @@ IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
         impinn__draw(p, ps->v, ps->n, 1);
         ps->curved = 0; /* one channel: the metric is never used */
         for (i = 0; i < ps->n; ++i) {
-            ps->tau[i] = 0.0;
-            impinn_initial_condition(&p->scene, ps->u[i], ps->v[i], &ps->a[i], &ps->b[i]);
+            ps->tau[i] = lo;
+            if (p->cfg.ic_fn) p->cfg.ic_fn(p->cfg.ic_user, ps->u[i], ps->v[i], &ps->a[i], &ps->b[i]);
+            else impinn_initial_condition(&p->scene, ps->u[i], ps->v[i], &ps->a[i], &ps->b[i]);
         }
     }
 }
@@ -670,22 +729,23 @@ static double impinn__mass_weight_at(const impinn_pinn *p, int64_t it)
     return s->mass_weight * (double)it / (double)s->mass_warmup;
 }
 
-/* PDE and mass losses of the PDE set; with want_grad, the output adjoints in Ybar. */
-static void impinn__loss_pde(impinn_pinn *p, int want_grad, double lambda_mass, double *pde,
-                             double *mass)
+/* PDE, mass and causal terms of the PDE set; with want_grad, the output adjoints in Ybar. */
+static void impinn__loss_pde(impinn_pinn *p, int want_grad, double lambda_mass,
+                             impinn_losses *L)
 {
     impinn__pointset *ps = &p->pde;
     const impinn_scene *s = &p->scene;
-    const int n = ps->n, S = p->cfg.mass_slices, mass_on = impinn__mass_on(p);
-    const double invT = 1.0 / s->T, wp = p->cfg.w_pde;
-    double sum = 0.0, msum = 0.0;
-    int i, slice;
+    const int n = ps->n, S = impinn__sliced(p) ? p->cfg.mass_slices : 1;
+    const int mass_on = impinn__mass_on(p);
+    const double invT = 1.0 / s->T, wp = p->cfg.w_pde, eps = p->cfg.causal_eps;
+    double sum = 0.0, msum = 0.0, weighted = 0.0, before = 0.0;
+    int i, slice, lo, hi;
     for (i = 0; i < n; ++i) {
         double U = IMPINN__OUT(ps, Y, 0, i, 0), V = IMPINN__OUT(ps, Y, 0, i, 1);
-        double lapU = IMPINN__OUT(ps, Y, 4, i, 0) -
-                      (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, 0) + ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, 0));
-        double lapV = IMPINN__OUT(ps, Y, 4, i, 1) -
-                      (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, 1) + ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, 1));
+        double lapU = IMPINN__OUT(ps, Y, 4, i, 0) - (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, 0) +
+                                                     ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, 0));
+        double lapV = IMPINN__OUT(ps, Y, 4, i, 1) - (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, 1) +
+                                                     ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, 1));
         double uvv = U * V * V, F = ps->F[i];
         double rU = IMPINN__OUT(ps, Y, 3, i, 0) * invT - s->Du * lapU + uvv - F * (1.0 - U);
         double rV = IMPINN__OUT(ps, Y, 3, i, 1) * invT - s->Dv * lapV - uvv + (F + s->k) * V;
@@ -693,46 +753,53 @@ static void impinn__loss_pde(impinn_pinn *p, int want_grad, double lambda_mass, 
         ps->res[i] = rU;
         ps->b[i] = rV;
     }
-    *pde = sum / n;
-    /* Mass: m_s = (1/n_s) sum_{i in slice s} sqrt(g_i) r_U,i;  L_mass = (1/S) sum_s m_s^2.
-       Slice means are kept in ps->a[s] for the gradient. */
-    if (mass_on) {
-        int lo = 0;
-        for (slice = 0; slice < S; ++slice) {
-            int hi = (int)(((int64_t)slice + 1) * n / S);
-            double acc = 0.0;
-            for (i = lo; i < hi; ++i) acc += ps->sqrt_g[i] * ps->res[i];
-            ps->a[slice] = hi > lo ? acc / (hi - lo) : 0.0;
-            msum += ps->a[slice] * ps->a[slice];
-            lo = hi;
+    L->pde = sum / n;
+    /* Per slice s (points [lo, hi)):
+         mass   m_s = (1/n_s) sum_i sqrt(g_i) r_U,i,   L_mass = (1/S) sum_s m_s^2
+         causal w_s = exp(-eps sum_{k<s} L_k),  L_k = mean of r_U^2 + r_V^2 over slice k,
+                weighted pde = (1/S) sum_s w_s L_s  (w_s held constant: no gradient through it)
+       m_s is kept in ps->a[s] and w_s in ps->w[s] for the gradient. */
+    L->causal_min = 1.0;
+    for (slice = 0, lo = 0; slice < S; ++slice, lo = hi) {
+        double acc = 0.0, sq = 0.0;
+        hi = (int)(((int64_t)slice + 1) * n / S);
+        for (i = lo; i < hi; ++i) {
+            acc += ps->sqrt_g[i] * ps->res[i];
+            sq += ps->res[i] * ps->res[i] + ps->b[i] * ps->b[i];
         }
-        *mass = msum / S;
-    } else {
-        *mass = 0.0;
+        sq = hi > lo ? sq / (hi - lo) : 0.0;
+        ps->a[slice] = hi > lo ? acc / (hi - lo) : 0.0;
+        ps->w[slice] = eps > 0.0 ? exp(-eps * before) : 1.0;
+        if (ps->w[slice] < L->causal_min) L->causal_min = ps->w[slice];
+        msum += ps->a[slice] * ps->a[slice];
+        weighted += ps->w[slice] * sq;
+        before += sq;
     }
+    L->mass = mass_on ? msum / S : 0.0;
+    L->pde_weighted = eps > 0.0 ? weighted / S : L->pde;
     if (!want_grad) return;
-    slice = 0;
-    for (i = 0; i < n; ++i) {
-        double U = IMPINN__OUT(ps, Y, 0, i, 0), V = IMPINN__OUT(ps, Y, 0, i, 1);
-        double F = ps->F[i], gU = wp * 2.0 * ps->res[i] / n, gV = wp * 2.0 * ps->b[i] / n;
-        if (mass_on && lambda_mass > 0.0) {
-            int lo, hi;
-            while ((int64_t)(slice + 1) * n / S <= i) ++slice;
-            lo = (int)((int64_t)slice * n / S);
-            hi = (int)(((int64_t)slice + 1) * n / S);
-            gU += lambda_mass * 2.0 * ps->a[slice] * ps->sqrt_g[i] / ((double)(hi - lo) * S);
+    for (slice = 0, lo = 0; slice < S; ++slice, lo = hi) {
+        hi = (int)(((int64_t)slice + 1) * n / S);
+        for (i = lo; i < hi; ++i) {
+            double U = IMPINN__OUT(ps, Y, 0, i, 0), V = IMPINN__OUT(ps, Y, 0, i, 1), F = ps->F[i];
+            double scale = eps > 0.0 ? wp * ps->w[slice] * 2.0 / ((double)(hi - lo) * S)
+                                     : wp * 2.0 / n;
+            double gU = scale * ps->res[i], gV = scale * ps->b[i];
+            if (mass_on && lambda_mass > 0.0)
+                gU += lambda_mass * 2.0 * ps->a[slice] * ps->sqrt_g[i] / ((double)(hi - lo) * S);
+            /* d r_U: U_tau/T, -Du L U, +Du (cu U_u + cv U_v), U (V^2 + F), V 2UV; likewise r_V */
+            IMPINN__OUT(ps, Ybar, 0, i, 0) = (impinn_real)(gU * (V * V + F) - gV * V * V);
+            IMPINN__OUT(ps, Ybar, 0, i, 1) =
+                (impinn_real)(gU * 2.0 * U * V + gV * (F + s->k - 2.0 * U * V));
+            IMPINN__OUT(ps, Ybar, 1, i, 0) = (impinn_real)(s->Du * ps->cu[i] * gU);
+            IMPINN__OUT(ps, Ybar, 1, i, 1) = (impinn_real)(s->Dv * ps->cu[i] * gV);
+            IMPINN__OUT(ps, Ybar, 2, i, 0) = (impinn_real)(s->Du * ps->cv[i] * gU);
+            IMPINN__OUT(ps, Ybar, 2, i, 1) = (impinn_real)(s->Dv * ps->cv[i] * gV);
+            IMPINN__OUT(ps, Ybar, 3, i, 0) = (impinn_real)(gU * invT);
+            IMPINN__OUT(ps, Ybar, 3, i, 1) = (impinn_real)(gV * invT);
+            IMPINN__OUT(ps, Ybar, 4, i, 0) = (impinn_real)(-s->Du * gU);
+            IMPINN__OUT(ps, Ybar, 4, i, 1) = (impinn_real)(-s->Dv * gV);
         }
-        /* d r_U: U_tau/T, -Du L U, +Du (cu U_u + cv U_v), U (V^2 + F), V 2UV; likewise r_V */
-        IMPINN__OUT(ps, Ybar, 0, i, 0) = (impinn_real)(gU * (V * V + F) - gV * V * V);
-        IMPINN__OUT(ps, Ybar, 0, i, 1) = (impinn_real)(gU * 2.0 * U * V + gV * (F + s->k - 2.0 * U * V));
-        IMPINN__OUT(ps, Ybar, 1, i, 0) = (impinn_real)(s->Du * ps->cu[i] * gU);
-        IMPINN__OUT(ps, Ybar, 1, i, 1) = (impinn_real)(s->Dv * ps->cu[i] * gV);
-        IMPINN__OUT(ps, Ybar, 2, i, 0) = (impinn_real)(s->Du * ps->cv[i] * gU);
-        IMPINN__OUT(ps, Ybar, 2, i, 1) = (impinn_real)(s->Dv * ps->cv[i] * gV);
-        IMPINN__OUT(ps, Ybar, 3, i, 0) = (impinn_real)(gU * invT);
-        IMPINN__OUT(ps, Ybar, 3, i, 1) = (impinn_real)(gV * invT);
-        IMPINN__OUT(ps, Ybar, 4, i, 0) = (impinn_real)(-s->Du * gU);
-        IMPINN__OUT(ps, Ybar, 4, i, 1) = (impinn_real)(-s->Dv * gV);
     }
 }
 
@@ -787,7 +854,7 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
     L.mass_weight = lambda;
     if (c->w_pde > 0.0 || lambda > 0.0) {
         impinn__forward(p, &p->pde);
-        impinn__loss_pde(p, want_grad, lambda, &L.pde, &L.mass);
+        impinn__loss_pde(p, want_grad, lambda, &L);
         if (want_grad) impinn__backward(p, &p->pde);
     }
     if (c->w_bc > 0.0 && p->bc.n > 0) {
@@ -800,7 +867,7 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
         L.ic = impinn__loss_ic(p, want_grad);
         if (want_grad) impinn__backward(p, &p->ic);
     }
-    L.total = c->w_pde * L.pde + c->w_bc * L.bc + c->w_ic * L.ic + lambda * L.mass;
+    L.total = c->w_pde * L.pde_weighted + c->w_bc * L.bc + c->w_ic * L.ic + lambda * L.mass;
     if (want_grad) {
         for (i = 0; i < p->n_params; ++i) norm += (double)p->grad[i] * p->grad[i];
         L.grad_norm = sqrt(norm);
@@ -1034,14 +1101,18 @@ static double impinn__get_f64(impinn__bytes *b)
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
 #define IMPINN__CKPT_VERSION 1u
 
-/* The configuration fields, in file order: 12 int32 then 10 float64 then the seed. */
+/* The configuration fields, in file order: 12 int32, 13 float64, the seed. The initial
+   condition callback is code, not data: a loaded model has the scene's (set it again with
+   impinn_pinn_set_window). */
 static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int write)
 {
     int *ints[] = {&c->fourier_m,    &c->depth,       &c->width,      &c->n_pde,
                    &c->n_bc,         &c->n_ic,        &c->mass_slices, NULL,
                    &c->warmup_iters, &c->decay_steps, &c->log_every,  &c->max_rollbacks};
-    double *reals[] = {&c->fourier_sigma, &c->w_pde, &c->w_bc,     &c->w_ic,     &c->lr,
-                       &c->beta1,         &c->beta2, &c->adam_eps, &c->decay_rate, &c->clip_norm};
+    double *reals[] = {&c->fourier_sigma, &c->w_pde,    &c->w_bc,       &c->w_ic,
+                       &c->lr,            &c->beta1,    &c->beta2,      &c->adam_eps,
+                       &c->decay_rate,    &c->clip_norm, &c->t_start,   &c->t_end,
+                       &c->causal_eps};
     size_t i;
     for (i = 0; i < 12; ++i) {
         if (write) impinn__put(b, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
@@ -1051,7 +1122,7 @@ static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int wri
             else c->sampler = v == 1 ? IMPINN_SAMPLER_STRATIFIED : IMPINN_SAMPLER_UNIFORM;
         }
     }
-    for (i = 0; i < 10; ++i) {
+    for (i = 0; i < 13; ++i) {
         if (write) impinn__put_f64(b, *reals[i]);
         else *reals[i] = impinn__get_f64(b);
     }
@@ -1071,7 +1142,7 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     text_len = impinn_scene_to_text(&p->scene, NULL, 0);
     m3 = (size_t)p->cfg.fourier_m * 3;
     memset(&b, 0, sizeof b);
-    b.cap = 8 + 4 + 12 * 4 + 10 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
+    b.cap = 8 + 4 + 12 * 4 + 13 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
             24 * p->n_params + 4;
     b.p = IMPINN__CAST(unsigned char *, impinn__alloc(b.cap));
     if (!b.p) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
