@@ -1,1 +1,772 @@
-static void suite_sfem(void) {}
+/* SFEM reference and metrics: assembly properties, manufactured solutions (L2 order 2),
+   an independent finite-difference Gray-Scott, exact discrete mass balance, positivity with
+   intrinsic Delaunay flips, the shared metric routines, bad arguments. */
+
+/* A steep cloth: wrinkles + GRF + sag, slopes up to ~2 (many negative weights when lifted). */
+static void sfem_steep_cloth(impinn_scene *sc)
+{
+    impinn_scene_defaults(sc);
+    sc->n_wrinkles = 2;
+    sc->wrinkle[0].amplitude = 0.06;
+    sc->wrinkle[0].freq_u = 3;
+    sc->wrinkle[0].freq_v = 2;
+    sc->wrinkle[0].phase = 0.4;
+    sc->wrinkle[1].amplitude = 0.03;
+    sc->wrinkle[1].freq_u = 5;
+    sc->wrinkle[1].freq_v = 6;
+    sc->wrinkle[1].phase = 1.1;
+    sc->grf_sigma = 0.02;
+    sc->grf_modes = 16;
+    sc->sag = 0.15;
+    sc->potential_eps = 0.3;
+    impinn_scene_prepare(sc, NULL);
+}
+
+/* z = a cos(pi u) cos(pi v) as one wrinkle: A sin(2 pi 0.5 u + pi/2) cos(2 pi 0.5 v). Its
+   slope vanishes on the boundary, so u* = cos(pi u) cos(pi v) satisfies the conormal
+   (Neumann) condition. */
+static void sfem_bump_scene(impinn_scene *sc, double a)
+{
+    impinn_scene_defaults(sc);
+    sc->n_wrinkles = 1;
+    sc->wrinkle[0].amplitude = a;
+    sc->wrinkle[0].freq_u = 0.5;
+    sc->wrinkle[0].freq_v = 0.5;
+    sc->wrinkle[0].phase = 0.5 * IMPINN__PI;
+    impinn_scene_prepare(sc, NULL);
+}
+
+/* u* = cos(pi u) cos(pi v) and Delta_M u* in closed form from the geometry coefficients:
+   Delta_M psi = g^ij psi_ij - c (z_u psi_u + z_v psi_v). */
+static double sfem_ustar(double u, double v) { return cos(IMPINN__PI * u) * cos(IMPINN__PI * v); }
+
+static double sfem_lap_ustar(const impinn_scene *sc, double u, double v)
+{
+    const double pi = IMPINN__PI;
+    impinn_geom g;
+    double pu = -pi * sin(pi * u) * cos(pi * v), pv = -pi * cos(pi * u) * sin(pi * v);
+    double puu = -pi * pi * sfem_ustar(u, v), pvv = puu, puv = pi * pi * sin(pi * u) * sin(pi * v);
+    impinn_geometry(sc, u, v, &g);
+    return g.gi11 * puu + 2.0 * g.gi12 * puv + g.gi22 * pvv - g.lb_c * (g.zu * pu + g.zv * pv);
+}
+
+static impinn_sfem_options sfem_opts(int n, double dt, int delaunay)
+{
+    impinn_sfem_options o;
+    impinn_sfem_options_defaults(&o);
+    o.n = n;
+    o.dt = dt;
+    o.delaunay = delaunay;
+    return o;
+}
+
+/* Dense symmetric eigenvalues by cyclic Jacobi rotations (independent of the library). */
+static void sfem_jacobi_eigen(double *A, int n, double *eig)
+{
+    int sweep, p, q, k;
+    for (sweep = 0; sweep < 60; ++sweep) {
+        double off = 0.0;
+        for (p = 0; p < n; ++p)
+            for (q = p + 1; q < n; ++q) off += A[p * n + q] * A[p * n + q];
+        if (off < 1e-30) break;
+        for (p = 0; p < n; ++p)
+            for (q = p + 1; q < n; ++q) {
+                double apq = A[p * n + q], th, t, c, s;
+                if (fabs(apq) < 1e-300) continue;
+                th = (A[q * n + q] - A[p * n + p]) / (2.0 * apq);
+                t = (th >= 0 ? 1.0 : -1.0) / (fabs(th) + sqrt(th * th + 1.0));
+                c = 1.0 / sqrt(t * t + 1.0);
+                s = t * c;
+                for (k = 0; k < n; ++k) { /* columns p, q */
+                    double akp = A[k * n + p], akq = A[k * n + q];
+                    A[k * n + p] = c * akp - s * akq;
+                    A[k * n + q] = s * akp + c * akq;
+                }
+                for (k = 0; k < n; ++k) { /* rows p, q */
+                    double apk = A[p * n + k], aqk = A[q * n + k];
+                    A[p * n + k] = c * apk - s * aqk;
+                    A[q * n + k] = s * apk + c * aqk;
+                }
+            }
+    }
+    for (p = 0; p < n; ++p) eig[p] = A[p * n + p];
+}
+
+static void sfem_stiffness_is_symmetric_with_zero_row_sums_and_psd(void)
+{
+    impinn_scene sc;
+    int pass;
+    sfem_steep_cloth(&sc);
+    for (pass = 0; pass < 2; ++pass) { /* lifted grid (negative weights), then flipped */
+        impinn_sfem s;
+        impinn_sfem_options o = sfem_opts(7, 1.0, pass);
+        double *A, *eig, kmax = 0.0, emin = 1e300, e2 = 1e300;
+        int i, e, asym = 0, nv, zeros = 0;
+        CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+        nv = s.nv;
+        if (pass == 0) CHECK(s.quality.negative_weights > 0);
+        A = (double *)calloc((size_t)nv * nv, sizeof(double));
+        eig = (double *)calloc((size_t)nv, sizeof(double));
+        for (i = 0; i < nv; ++i) {
+            double row = s.K_diag[i];
+            A[i * nv + i] = s.K_diag[i];
+            if (s.K_diag[i] > kmax) kmax = s.K_diag[i];
+            for (e = s.row_ptr[i]; e < s.row_ptr[i + 1]; ++e) {
+                A[i * nv + s.col[e]] += s.K_off[e];
+                row += s.K_off[e];
+            }
+            CHECK(fabs(row) <= 1e-14 * s.K_diag[i]);
+        }
+        for (i = 0; i < nv * nv; ++i)
+            if (A[i] != A[(i % nv) * nv + i / nv]) asym++;
+        CHECK(asym == 0); /* bit-exact: both halves are summed in the same order */
+        /* x^T K x >= 0 for random x; impinn_sfem_apply(0, 1) is the dense K */
+        {
+            impinn_rng rng;
+            double *x = (double *)calloc((size_t)nv, sizeof(double));
+            double *y = (double *)calloc((size_t)nv, sizeof(double));
+            int trial, j;
+            impinn_rng_seed(&rng, 11);
+            for (trial = 0; trial < 20; ++trial) {
+                double q = 0.0, dmax = 0.0;
+                for (i = 0; i < nv; ++i) x[i] = impinn_rng_normal(&rng);
+                impinn_sfem_apply(&s, 0.0, 1.0, x, y);
+                for (i = 0; i < nv; ++i) {
+                    double ref = 0.0;
+                    for (j = 0; j < nv; ++j) ref += A[i * nv + j] * x[j];
+                    if (fabs(ref - y[i]) > dmax) dmax = fabs(ref - y[i]);
+                    q += x[i] * y[i];
+                }
+                CHECK(q >= 0.0);
+                CHECK(dmax <= 1e-13 * kmax * nv);
+            }
+            free(x);
+            free(y);
+        }
+        sfem_jacobi_eigen(A, nv, eig);
+        for (i = 0; i < nv; ++i) {
+            if (eig[i] < emin) {
+                e2 = emin;
+                emin = eig[i];
+            } else if (eig[i] < e2) {
+                e2 = eig[i];
+            }
+            if (fabs(eig[i]) < 1e-10 * kmax) zeros++;
+        }
+        CHECK(emin >= -1e-12 * kmax); /* PSD */
+        CHECK(zeros == 1);            /* kernel = constants: connected mesh */
+        CHECK(e2 > 1e-4 * kmax);
+        free(A);
+        free(eig);
+        impinn_sfem_free(&s);
+    }
+}
+
+static void sfem_fast_operator_matches_csr_including_long_intrinsic_edges(void)
+{
+    impinn_scene sc;
+    impinn_sfem s;
+    impinn_sfem_options o = sfem_opts(41, 1.0, 1);
+    impinn_cg_info info;
+    impinn_rng rng;
+    double *rhs, *x, *y, rr = 0.0, bb = 0.0;
+    int i;
+    sfem_steep_cloth(&sc);
+    o.consistent_mass = 1;
+    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(s.nrem_ > 0); /* flips made edges outside the 4-offset stencil */
+    rhs = (double *)calloc((size_t)s.nv, sizeof(double));
+    x = (double *)calloc((size_t)s.nv, sizeof(double));
+    y = (double *)calloc((size_t)s.nv, sizeof(double));
+    impinn_rng_seed(&rng, 5);
+    for (i = 0; i < s.nv; ++i) rhs[i] = impinn_rng_normal(&rng);
+    CHECK(impinn_sfem_solve(&s, 1.0, 0.3, rhs, x, &info, NULL) == IMPINN_OK);
+    CHECK(info.residual <= 1e-10);
+    impinn_sfem_apply(&s, 1.0, 0.3, x, y); /* the plain CSR product */
+    for (i = 0; i < s.nv; ++i) {
+        rr += (y[i] - rhs[i]) * (y[i] - rhs[i]);
+        bb += rhs[i] * rhs[i];
+    }
+    CHECK(sqrt(rr / bb) <= 2e-10);
+    free(rhs);
+    free(x);
+    free(y);
+    impinn_sfem_free(&s);
+}
+
+static void sfem_lumped_mass_sums_to_the_surface_area(void)
+{
+    impinn_scene sc;
+    impinn_geometry_stats st;
+    double err_prev = 0.0, area_flip = 0.0;
+    int n, k = 0;
+    sfem_steep_cloth(&sc);
+    CHECK(impinn_geometry_statistics(&sc, 512, &st, NULL) == IMPINN_OK);
+    for (n = 17; n <= 65; n = 2 * n - 1, ++k) {
+        impinn_sfem s, f;
+        impinn_sfem_options o = sfem_opts(n, 1.0, 0), of = sfem_opts(n, 1.0, 1);
+        double sum = 0.0, sumf = 0.0, e;
+        int i;
+        CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_init(&f, &sc, &of, NULL) == IMPINN_OK);
+        for (i = 0; i < s.nv; ++i) {
+            sum += s.mass[i];
+            sumf += f.mass[i];
+        }
+        CHECK_REL(sum, s.quality.area, 1e-13, 1.0);
+        CHECK_REL(sumf, sum, 1e-12, 1.0); /* flips keep the polyhedral area */
+        e = fabs(sum - st.area) / st.area;
+        CHECK(e < 0.1); /* 5.8e-2, 1.4e-2, 3.6e-3 */
+        if (k > 0) CHECK(e < 0.35 * err_prev); /* O(h^2): about 1/4 per halving */
+        err_prev = e;
+        area_flip = sumf;
+        impinn_sfem_free(&s);
+        impinn_sfem_free(&f);
+    }
+    CHECK(area_flip < st.area); /* an inscribed polyhedron has less area */
+}
+
+/* Steady -Delta_M u + u = f on the bump, f = u* - Delta_M u*: (M + K) x = M f. Returns the
+   manifold-weighted relative L2 error on a fine metric grid. */
+static double sfem_steady_error(const impinn_scene *sc, const impinn_metric_grid *g, int n,
+                                int delaunay, int consistent)
+{
+    impinn_sfem s;
+    impinn_sfem_options o = sfem_opts(n, 1.0, delaunay);
+    double *f, *rhs, *x, *a, *b, e;
+    int i;
+    size_t p, np = (size_t)g->n * g->n;
+    o.consistent_mass = consistent;
+    o.cg_tol = 1e-12;
+    if (impinn_sfem_init(&s, sc, &o, NULL) != IMPINN_OK) return 1e9;
+    f = (double *)calloc((size_t)s.nv, sizeof(double));
+    rhs = (double *)calloc((size_t)s.nv, sizeof(double));
+    x = (double *)calloc((size_t)s.nv, sizeof(double));
+    for (i = 0; i < s.nv; ++i) {
+        double u = (i % n) / (n - 1.0), v = (i / n) / (n - 1.0);
+        f[i] = sfem_ustar(u, v) - sfem_lap_ustar(sc, u, v);
+    }
+    impinn_sfem_apply(&s, 1.0, 0.0, f, rhs); /* M f */
+    CHECK(impinn_sfem_solve(&s, 1.0, 1.0, rhs, x, NULL, NULL) == IMPINN_OK);
+    a = (double *)calloc(np, sizeof(double));
+    b = (double *)calloc(np, sizeof(double));
+    for (p = 0; p < np; ++p) {
+        a[p] = impinn_sfem_interpolate(&s, x, g->u[p], g->v[p]);
+        b[p] = sfem_ustar(g->u[p], g->v[p]);
+    }
+    e = impinn_rel_l2(a, b, g);
+    free(f);
+    free(rhs);
+    free(x);
+    free(a);
+    free(b);
+    impinn_sfem_free(&s);
+    return e;
+}
+
+static void sfem_steady_manufactured_solution_converges_at_order_two(void)
+{
+    impinn_scene sc;
+    impinn_metric_grid g;
+    int variant;
+    sfem_bump_scene(&sc, 0.3);
+    CHECK(impinn_metric_grid_init(&g, &sc, 192, NULL) == IMPINN_OK);
+    for (variant = 0; variant < 3; ++variant) { /* lifted; Delaunay; Delaunay + consistent */
+        double e1 = sfem_steady_error(&sc, &g, 17, variant > 0, variant == 2);
+        double e2 = sfem_steady_error(&sc, &g, 33, variant > 0, variant == 2);
+        double e3 = sfem_steady_error(&sc, &g, 65, variant > 0, variant == 2);
+        double p1 = log(e1 / e2) / log(2.0), p2 = log(e2 / e3) / log(2.0);
+        CHECK(e1 < 0.05);
+        CHECK(p1 >= 1.8 && p1 <= 2.2);
+        CHECK(p2 >= 1.8 && p2 <= 2.2);
+        if (!(p1 >= 1.8 && p1 <= 2.2 && p2 >= 1.8 && p2 <= 2.2))
+            printf("    steady variant %d: errors %.3e %.3e %.3e orders %.3f %.3f\n", variant, e1,
+                   e2, e3, p1, p2);
+    }
+    impinn_metric_grid_free(&g);
+}
+
+/* Heat equation u_t = Delta_M u + f with u*(t) = exp(-t) cos(pi u) cos(pi v), so
+   f = -u* - Delta_M u*; backward Euler (M + dt K) x' = M (x + dt f(t')) with dt = h^2/4, so the
+   time error is O(h^2) too. Relative L2 error at T. */
+static double sfem_heat_error(const impinn_scene *sc, const impinn_metric_grid *g, int n)
+{
+    impinn_sfem s;
+    impinn_sfem_options o = sfem_opts(n, 1.0, 1);
+    const double h = 1.0 / (n - 1), dt = 0.25 * h * h, T = 0.0625;
+    int steps = (int)(T / dt + 0.5), i, q;
+    double *phi, *x, *tmp, *rhs, *a, *b, e;
+    size_t p, np = (size_t)g->n * g->n;
+    o.cg_tol = 1e-12;
+    if (impinn_sfem_init(&s, sc, &o, NULL) != IMPINN_OK) return 1e9;
+    phi = (double *)calloc((size_t)s.nv, sizeof(double));
+    x = (double *)calloc((size_t)s.nv, sizeof(double));
+    tmp = (double *)calloc((size_t)s.nv, sizeof(double));
+    rhs = (double *)calloc((size_t)s.nv, sizeof(double));
+    for (i = 0; i < s.nv; ++i) {
+        double u = (i % n) * h, v = (i / n) * h;
+        x[i] = sfem_ustar(u, v);
+        phi[i] = -sfem_ustar(u, v) - sfem_lap_ustar(sc, u, v); /* f = exp(-t) phi */
+    }
+    for (q = 1; q <= steps; ++q) {
+        double tq = q * dt;
+        for (i = 0; i < s.nv; ++i) tmp[i] = x[i] + dt * exp(-tq) * phi[i];
+        impinn_sfem_apply(&s, 1.0, 0.0, tmp, rhs);
+        CHECK(impinn_sfem_solve(&s, 1.0, dt, rhs, x, NULL, NULL) == IMPINN_OK);
+    }
+    a = (double *)calloc(np, sizeof(double));
+    b = (double *)calloc(np, sizeof(double));
+    for (p = 0; p < np; ++p) {
+        a[p] = impinn_sfem_interpolate(&s, x, g->u[p], g->v[p]);
+        b[p] = exp(-steps * dt) * sfem_ustar(g->u[p], g->v[p]);
+    }
+    e = impinn_rel_l2(a, b, g);
+    free(phi);
+    free(x);
+    free(tmp);
+    free(rhs);
+    free(a);
+    free(b);
+    impinn_sfem_free(&s);
+    return e;
+}
+
+static void sfem_heat_manufactured_solution_converges_at_order_two(void)
+{
+    impinn_scene sc;
+    impinn_metric_grid g;
+    double e1, e2, e3, p1, p2;
+    sfem_bump_scene(&sc, 0.3);
+    CHECK(impinn_metric_grid_init(&g, &sc, 128, NULL) == IMPINN_OK);
+    e1 = sfem_heat_error(&sc, &g, 9);
+    e2 = sfem_heat_error(&sc, &g, 17);
+    e3 = sfem_heat_error(&sc, &g, 33);
+    p1 = log(e1 / e2) / log(2.0);
+    p2 = log(e2 / e3) / log(2.0);
+    CHECK(p1 >= 1.8 && p1 <= 2.2);
+    CHECK(p2 >= 1.8 && p2 <= 2.2);
+    if (!(p1 >= 1.8 && p1 <= 2.2 && p2 >= 1.8 && p2 <= 2.2))
+        printf("    heat: errors %.3e %.3e %.3e orders %.3f %.3f\n", e1, e2, e3, p1, p2);
+    impinn_metric_grid_free(&g);
+}
+
+/* Independent reference: vertex-centred 5-point finite differences with mirror (Neumann)
+   ghosts, forward Euler with a small step, on the flat square. */
+static void sfem_fd_gray_scott(const impinn_scene *sc, int n, double T, double dt, double *U,
+                               double *V)
+{
+    const double h = 1.0 / (n - 1);
+    double *u2 = (double *)calloc((size_t)n * n, sizeof(double));
+    double *v2 = (double *)calloc((size_t)n * n, sizeof(double));
+    int steps = (int)(T / dt + 0.5), q, i, j;
+    for (j = 0; j < n; ++j)
+        for (i = 0; i < n; ++i)
+            impinn_initial_condition(sc, i * h, j * h, &U[j * n + i], &V[j * n + i]);
+    for (q = 0; q < steps; ++q) {
+        for (j = 0; j < n; ++j)
+            for (i = 0; i < n; ++i) {
+                int c = j * n + i;
+                int w = i > 0 ? c - 1 : c + 1, e = i < n - 1 ? c + 1 : c - 1;
+                int s = j > 0 ? c - n : c + n, no = j < n - 1 ? c + n : c - n;
+                double lu = (U[w] + U[e] + U[s] + U[no] - 4.0 * U[c]) / (h * h);
+                double lv = (V[w] + V[e] + V[s] + V[no] - 4.0 * V[c]) / (h * h);
+                double uvv = U[c] * V[c] * V[c], F = sc->F0;
+                u2[c] = U[c] + dt * (sc->Du * lu - uvv + F * (1.0 - U[c]));
+                v2[c] = V[c] + dt * (sc->Dv * lv + uvv - (F + sc->k) * V[c]);
+            }
+        memcpy(U, u2, sizeof(double) * n * n);
+        memcpy(V, v2, sizeof(double) * n * n);
+    }
+    free(u2);
+    free(v2);
+}
+
+static void sfem_flat_scene_matches_an_independent_finite_difference_solver(void)
+{
+    impinn_scene sc;
+    const int n = 33;
+    const double T = 60.0;
+    double *Uf = (double *)calloc(n * n, sizeof(double));
+    double *Vf = (double *)calloc(n * n, sizeof(double));
+    double err[2], dts[2] = {1.0, 0.5}, scale = 0.0, floor_;
+    int k, i;
+    impinn_scene_defaults(&sc);
+    sc.Du = 2e-3; /* diffusion that matters on a 33 x 33 grid: D dt / h^2 = 2 */
+    sc.Dv = 1e-3;
+    sc.ic_radius = 0.15;
+    sc.ic_count = 3;
+    impinn_scene_prepare(&sc, NULL);
+    sfem_fd_gray_scott(&sc, n, T, 0.02, Uf, Vf);
+    for (i = 0; i < n * n; ++i) scale += Vf[i] * Vf[i];
+    for (k = 0; k < 2; ++k) {
+        impinn_sfem s;
+        impinn_sfem_options o = sfem_opts(n, dts[k], 1);
+        double d = 0.0;
+        CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+        CHECK(s.quality.flips == 0 && s.quality.negative_weights == 0);
+        CHECK(impinn_sfem_advance_to(&s, T, NULL) == IMPINN_OK);
+        for (i = 0; i < n * n; ++i) d += (s.V[i] - Vf[i]) * (s.V[i] - Vf[i]);
+        err[k] = sqrt(d / scale);
+        impinn_sfem_free(&s);
+    }
+    /* V moves by O(1) over the run. The semi-implicit step is first order in dt (measured
+       8.8e-2 at dt 1, 5.0e-2 at dt 0.5); what remains as dt -> 0 (Richardson, 1.2e-2) is the
+       spatial difference of the two discretizations (the P1 lumped operator differs from the
+       mirror-ghost stencil at the corners) plus the FD's own time error. */
+    floor_ = 2.0 * err[1] - err[0];
+    CHECK(err[0] < 0.15);
+    CHECK(err[1] > 0.45 * err[0] && err[1] < 0.7 * err[0]);
+    CHECK(fabs(floor_) < 0.03);
+    if (!(err[0] < 0.15 && err[1] > 0.45 * err[0] && err[1] < 0.7 * err[0] && fabs(floor_) < 0.03))
+        printf("    FD vs SFEM: %.4e (dt 1) %.4e (dt 0.5)\n", err[0], err[1]);
+    free(Uf);
+    free(Vf);
+}
+
+static void sfem_discrete_mass_balance_is_exact(void)
+{
+    impinn_scene sc;
+    int variant;
+    sfem_steep_cloth(&sc);
+    sc.Du = 2e-3;
+    sc.Dv = 1e-3;
+    impinn_scene_prepare(&sc, NULL);
+    for (variant = 0; variant < 6; ++variant) {
+        impinn_sfem s;
+        impinn_sfem_options o = sfem_opts(25, 2.0, 1);
+        impinn_sfem_balance b;
+        o.scheme = variant & 1 ? IMPINN_SFEM_LINEARIZED : IMPINN_SFEM_IMEX;
+        o.consistent_mass = (variant >> 1) & 1;
+        o.mass_fix = variant < 4;
+        CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_step(&s, 40, NULL) == IMPINN_OK);
+        b = impinn_sfem_mass_balance(&s);
+        CHECK(fabs(b.drift) > 1e-3 * b.mass); /* Gray-Scott is not conservative */
+        if (o.mass_fix) CHECK(fabs(b.residual_rel) < 1e-12);
+        else CHECK(fabs(b.residual_rel) < 1e-7); /* the solver's 1^T r, tol 1e-10 */
+        CHECK(s.last_resid[0] <= 1e-10 && s.last_resid[1] <= 1e-10);
+        impinn_sfem_free(&s);
+    }
+}
+
+static double sfem_min_after(const impinn_scene *sc, int n, double dt, int delaunay, int scheme,
+                             double T, double *umin)
+{
+    impinn_sfem s;
+    impinn_sfem_options o = sfem_opts(n, dt, delaunay);
+    double vmin = 1e9;
+    int i;
+    o.scheme = (impinn_sfem_scheme)scheme;
+    *umin = 1e9;
+    CHECK(impinn_sfem_init(&s, sc, &o, NULL) == IMPINN_OK);
+    if (delaunay) CHECK(s.quality.negative_weights == 0);
+    CHECK(impinn_sfem_advance_to(&s, T, NULL) == IMPINN_OK);
+    for (i = 0; i < s.nv; ++i) {
+        if (s.U[i] < *umin) *umin = s.U[i];
+        if (s.V[i] < vmin) vmin = s.V[i];
+    }
+    impinn_sfem_free(&s);
+    return vmin;
+}
+
+static void sfem_delaunay_flips_remove_negative_weights_and_keep_fields_nonnegative(void)
+{
+    impinn_scene sc[2];
+    int k;
+    sfem_steep_cloth(&sc[0]);
+    CHECK(impinn_scene_default(&sc[1], NULL) == IMPINN_OK);
+    for (k = 0; k < 2; ++k) {
+        impinn_sfem s;
+        impinn_sfem_options o = sfem_opts(65, 1.0, 1);
+        double umin, vmin;
+        CHECK(impinn_sfem_init(&s, &sc[k], &o, NULL) == IMPINN_OK);
+        CHECK(s.quality.negative_lifted > 1000);
+        CHECK(s.quality.flips >= s.quality.negative_lifted / 2);
+        CHECK(s.quality.negative_weights == 0);
+        CHECK(s.quality.clamped <= 10); /* a handful of unflippable boundary edges at most */
+        CHECK(s.quality.min_weight >= -1e-12);
+        CHECK(s.quality.min_angle_deg > 0.0 && s.quality.max_angle_deg < 180.0);
+        impinn_sfem_free(&s);
+        /* the paper's physics from the seeds, 33 x 33: fronts a few cells wide */
+        vmin = sfem_min_after(&sc[k], 33, 1.0, 1, IMPINN_SFEM_IMEX, 200.0, &umin);
+        CHECK(umin >= -1e-9 && vmin >= -1e-9); /* non-negative up to the solver tolerance */
+        vmin = sfem_min_after(&sc[k], 33, 25.0, 1, IMPINN_SFEM_LINEARIZED, 200.0, &umin);
+        CHECK(umin >= -1e-9 && vmin >= -1e-9); /* M-matrix: any dt */
+    }
+    /* the lifted grid of the steep cloth (450 negative weights) undershoots visibly */
+    {
+        double umin, vmin = sfem_min_after(&sc[0], 33, 1.0, 0, IMPINN_SFEM_IMEX, 200.0, &umin);
+        CHECK(vmin < -1e-4);
+    }
+}
+
+static void sfem_mollification_and_stable_area_handle_slivers(void)
+{
+    /* needle: Kahan's Heron against the isosceles closed form (c/4) sqrt(4 a^2 - c^2) */
+    double a = 1.0, c = 1e-9, ref = 0.25 * c * sqrt(4.0 * a * a - c * c);
+    double len[6] = {1.0, 1.0, 2.0 + 1e-7, 1.0, 1.0, 1.0}, eps;
+    CHECK_REL(impinn__tri_area(a, a, c), ref, 1e-14, 0.0);
+    CHECK_REL(impinn__tri_area(c, a, a), ref, 1e-14, 0.0);
+    CHECK(impinn__tri_area(1.0, 1.0, 2.5) == 0.0); /* violates the inequality: 0, not NaN */
+    CHECK(impinn__tri_area(1.0, NAN, 1.0) == 0.0);
+    eps = impinn__mollify(len, 2, 1e-6);
+    CHECK(eps > 0.0);
+    CHECK(len[0] + len[1] - len[2] >= 1e-6 * (1.0 - 1e-9));
+    CHECK(impinn__tri_area(len[0], len[1], len[2]) > 0.0);
+    CHECK(len[3] == 1.0 + eps);
+    CHECK(impinn__mollify(len, 2, 1e-6) < 1e-15); /* already fine: nothing (but round-off) */
+}
+
+static void sfem_extreme_slopes_give_finite_matrices_and_steps(void)
+{
+    impinn_scene sc;
+    impinn_sfem s;
+    impinn_sfem_options o = sfem_opts(9, 1.0, 1);
+    int i, finite = 1;
+    impinn_scene_defaults(&sc);
+    sc.n_wrinkles = 1;
+    sc.wrinkle[0].amplitude = 10.0; /* slopes ~ 6e4 against cells of 1/8 */
+    sc.wrinkle[0].freq_u = 997;
+    sc.wrinkle[0].freq_v = 3;
+    impinn_scene_prepare(&sc, NULL);
+    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(s.quality.min_angle_deg > 0.0);
+    CHECK(impinn_sfem_step(&s, 3, NULL) == IMPINN_OK);
+    for (i = 0; i < s.nv; ++i) finite &= impinn__finite(s.U[i]) && impinn__finite(s.V[i]) &&
+                                         impinn__finite(s.K_diag[i]) && s.mass[i] > 0.0;
+    CHECK(finite);
+    impinn_sfem_free(&s);
+}
+
+static void sfem_interpolation_reproduces_linear_fields(void)
+{
+    impinn_scene sc;
+    impinn_sfem s;
+    impinn_sfem_options o = sfem_opts(11, 1.0, 1);
+    impinn_rng rng;
+    double *f, worst = 0.0, Uv;
+    int i, k;
+    sfem_steep_cloth(&sc);
+    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    f = (double *)calloc((size_t)s.nv, sizeof(double));
+    for (i = 0; i < s.nv; ++i) f[i] = 0.3 + 2.0 * (i % 11) / 10.0 - 0.7 * (i / 11) / 10.0;
+    impinn_rng_seed(&rng, 3);
+    for (k = 0; k < 1000; ++k) {
+        double u = impinn_rng_uniform(&rng), v = impinn_rng_uniform(&rng);
+        double d = impinn_sfem_interpolate(&s, f, u, v) - (0.3 + 2.0 * u - 0.7 * v);
+        if (fabs(d) > worst) worst = fabs(d);
+    }
+    CHECK(worst < 1e-14);
+    impinn_sfem_eval(&s, 0.3, 0.6, &Uv, NULL); /* vertex (3, 6) */
+    CHECK_NEAR(Uv, s.U[6 * 11 + 3], 1e-15);
+    CHECK_NEAR(impinn_sfem_interpolate(&s, f, -1.0, 2.0), f[10 * 11], 1e-15); /* clamped */
+    free(f);
+    impinn_sfem_free(&s);
+}
+
+static void sfem_initial_condition_is_the_scene_function_and_advance_lands_on_time(void)
+{
+    impinn_scene sc;
+    impinn_sfem s;
+    impinn_sfem_options o = sfem_opts(21, 1.0, 1);
+    double U, V;
+    sfem_steep_cloth(&sc);
+    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    impinn_initial_condition(&sc, 7 * (1.0 / 20), 16 * (1.0 / 20), &U, &V);
+    CHECK(s.U[16 * 21 + 7] == U && s.V[16 * 21 + 7] == V);
+    CHECK_NEAR(s.F[3], impinn_feed_rate(&sc, 0.15, 0.0), 1e-15);
+    CHECK(impinn_sfem_advance_to(&s, 2.5, NULL) == IMPINN_OK);
+    CHECK(s.t == 2.5 && s.steps == 3);
+    CHECK(fabs(impinn_sfem_mass_balance(&s).residual_rel) < 1e-12);
+    impinn_sfem_free(&s);
+}
+
+static void sfem_metric_grid_weights_and_relative_l2(void)
+{
+    impinn_scene sc;
+    impinn_metric_grid g;
+    impinn_geometry_stats st;
+    double *a, *b, *z;
+    size_t p, np;
+    sfem_steep_cloth(&sc);
+    CHECK(impinn_metric_grid_init(&g, &sc, 64, NULL) == IMPINN_OK);
+    CHECK(impinn_geometry_statistics(&sc, 64, &st, NULL) == IMPINN_OK);
+    CHECK_REL(g.area, st.area, 1e-13, 1.0); /* the same midpoint rule */
+    np = (size_t)g.n * g.n;
+    a = (double *)calloc(np, sizeof(double));
+    b = (double *)calloc(np, sizeof(double));
+    z = (double *)calloc(np, sizeof(double));
+    for (p = 0; p < np; ++p) {
+        b[p] = 1.0 + g.u[p] * g.v[p];
+        a[p] = 1.01 * b[p];
+    }
+    CHECK_NEAR(impinn_rel_l2(a, b, &g), 0.01, 1e-14);
+    CHECK(impinn_rel_l2(b, b, &g) == 0.0);
+    CHECK(impinn_rel_l2(a, z, &g) == HUGE_VAL);
+    CHECK(impinn_rel_l2(z, z, &g) == 0.0);
+    CHECK_REL(impinn_metric_integral(b, &g), impinn_metric_integral(a, &g) / 1.01, 1e-14, 1.0);
+    CHECK_NEAR(g.F[0], impinn_feed_rate(&sc, g.u[0], g.v[0]), 1e-15);
+    free(a);
+    free(b);
+    free(z);
+    impinn_metric_grid_free(&g);
+    CHECK(impinn_metric_grid_init(&g, &sc, 1, NULL) == IMPINN_ERR_RANGE);
+}
+
+/* U(t) = 1 - (1 - U0) exp(-F t), V = 0 solves dU/dt = F (1 - U) = R_U exactly: the
+   trapezoid balance residual falls like the snapshot spacing squared. */
+static void sfem_mass_balance_accumulator_converges_on_an_exact_solution(void)
+{
+    impinn_scene sc;
+    impinn_metric_grid g;
+    double res[2];
+    int k;
+    sfem_steep_cloth(&sc);
+    sc.potential_eps = 0.0; /* uniform F, so U stays uniform */
+    impinn_scene_prepare(&sc, NULL);
+    CHECK(impinn_metric_grid_init(&g, &sc, 16, NULL) == IMPINN_OK);
+    for (k = 0; k < 2; ++k) {
+        impinn_mass_balance mb;
+        size_t np = (size_t)g.n * g.n, p;
+        double *U = (double *)calloc(np, sizeof(double)), *V = (double *)calloc(np, sizeof(double));
+        int q, snaps = k ? 40 : 20;
+        impinn_mass_balance_init(&mb);
+        for (q = 0; q <= snaps; ++q) {
+            double t = 50.0 * q / snaps, u = 1.0 - 0.7 * exp(-sc.F0 * t);
+            for (p = 0; p < np; ++p) U[p] = u;
+            CHECK(impinn_mass_balance_add(&mb, &g, t, U, V, NULL) == IMPINN_OK);
+        }
+        CHECK_REL(mb.mass, g.area * (1.0 - 0.7 * exp(-sc.F0 * 50.0)), 1e-13, 1.0);
+        CHECK_REL(mb.drift, mb.reaction, 1e-3, 1e-9);
+        res[k] = fabs(mb.residual_rel);
+        /* errors leave mb unchanged */
+        {
+            impinn_mass_balance copy = mb;
+            impinn_error err;
+            CHECK(impinn_mass_balance_add(&mb, &g, 50.0, U, V, &err) == IMPINN_ERR_ARGUMENT);
+            CHECK(strstr(err.message, "t = 50") != NULL);
+            U[3] = NAN;
+            CHECK(impinn_mass_balance_add(&mb, &g, 60.0, U, V, NULL) == IMPINN_ERR_NUMERIC);
+            CHECK(memcmp(&copy, &mb, sizeof mb) == 0);
+        }
+        free(U);
+        free(V);
+    }
+    CHECK(res[0] < 1e-3);
+    CHECK(res[1] < 0.3 * res[0]); /* trapezoid: about 1/4 per halving */
+    impinn_metric_grid_free(&g);
+}
+
+static void sfem_sfem_on_the_metric_grid_balances_to_discretization_accuracy(void)
+{
+    impinn_scene sc;
+    impinn_sfem s;
+    impinn_sfem_options o = sfem_opts(41, 1.0, 1);
+    impinn_metric_grid g;
+    impinn_mass_balance mb;
+    double *U, *V;
+    int q;
+    sfem_steep_cloth(&sc);
+    sc.Du = 1e-3;
+    sc.Dv = 5e-4;
+    impinn_scene_prepare(&sc, NULL);
+    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_metric_grid_init(&g, &sc, 40, NULL) == IMPINN_OK);
+    U = (double *)calloc(1600, sizeof(double));
+    V = (double *)calloc(1600, sizeof(double));
+    impinn_mass_balance_init(&mb);
+    for (q = 0; q <= 60; ++q) {
+        if (q) CHECK(impinn_sfem_step(&s, 1, NULL) == IMPINN_OK);
+        impinn_sfem_sample(&s, &g, U, V);
+        CHECK(impinn_mass_balance_add(&mb, &g, s.t, U, V, NULL) == IMPINN_OK);
+    }
+    /* the SFEM's own balance is exact; the shared quadrature sees O(dt) + O(h^2) */
+    CHECK(fabs(impinn_sfem_mass_balance(&s).residual_rel) < 1e-12);
+    CHECK(fabs(mb.residual_rel) < 0.05);
+    CHECK_REL(mb.drift, impinn_sfem_mass_balance(&s).drift, 0.05, 1e-6);
+    free(U);
+    free(V);
+    impinn_metric_grid_free(&g);
+    impinn_sfem_free(&s);
+}
+
+static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
+{
+    impinn_scene sc;
+    impinn_sfem s, copy;
+    impinn_sfem_options o;
+    impinn_error err;
+    double *U0;
+    int i;
+    sfem_steep_cloth(&sc);
+    memset(&s, 0xA5, sizeof s);
+    copy = s;
+    o = sfem_opts(1, 1.0, 1);
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(strstr(err.message, "n = 1") != NULL);
+    o = sfem_opts(-3, 1.0, 1);
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    o = sfem_opts(8, 0.0, 1);
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(strstr(err.message, "dt") != NULL);
+    o = sfem_opts(8, -1.0, 1);
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    o = sfem_opts(8, NAN, 1);
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    o = sfem_opts(8, 1.0, 1);
+    o.cg_tol = NAN;
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    o = sfem_opts(8, 1.0, 1);
+    o.mollify = NAN;
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    o = sfem_opts(8, 1.0, 1);
+    sc.T = 0.0;
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(strstr(err.message, "T = 0") != NULL);
+    sc.T = 2000.0;
+    sc.Du = NAN;
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    sc.Du = 2e-5;
+    CHECK(impinn_sfem_init(NULL, &sc, &o, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_sfem_init(&s, NULL, &o, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(memcmp(&s, &copy, sizeof s) == 0); /* untouched by every failure */
+    /* a working solver: bad step arguments leave the state as it was */
+    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_step(&s, 2, NULL) == IMPINN_OK);
+    U0 = (double *)calloc((size_t)s.nv, sizeof(double));
+    memcpy(U0, s.U, sizeof(double) * s.nv);
+    CHECK(impinn_sfem_step(&s, -1, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_sfem_advance_to(&s, NAN, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_sfem_advance_to(&s, 1.0, &err) == IMPINN_ERR_ARGUMENT); /* before t = 2 */
+    CHECK(strstr(err.message, "t_end = 1") != NULL);
+    U0[5] = NAN;
+    CHECK(impinn_sfem_set_state(&s, 0.0, U0, s.V, &err) == IMPINN_ERR_NUMERIC);
+    U0[5] = s.U[5];
+    CHECK(impinn_sfem_solve(&s, 0.0, 1.0, U0, U0, NULL, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(s.t == 2.0 && s.steps == 2);
+    for (i = 0; i < s.nv; ++i) CHECK(s.U[i] == U0[i]);
+    free(U0);
+    impinn_sfem_free(&s);
+    impinn_sfem_free(NULL);
+    impinn_sfem_free(&s); /* zeroed: fine twice */
+}
+
+static void suite_sfem(void)
+{
+    RUN(sfem_stiffness_is_symmetric_with_zero_row_sums_and_psd);
+    RUN(sfem_fast_operator_matches_csr_including_long_intrinsic_edges);
+    RUN(sfem_lumped_mass_sums_to_the_surface_area);
+    RUN(sfem_steady_manufactured_solution_converges_at_order_two);
+    RUN(sfem_heat_manufactured_solution_converges_at_order_two);
+    RUN(sfem_flat_scene_matches_an_independent_finite_difference_solver);
+    RUN(sfem_discrete_mass_balance_is_exact);
+    RUN(sfem_delaunay_flips_remove_negative_weights_and_keep_fields_nonnegative);
+    RUN(sfem_mollification_and_stable_area_handle_slivers);
+    RUN(sfem_extreme_slopes_give_finite_matrices_and_steps);
+    RUN(sfem_interpolation_reproduces_linear_fields);
+    RUN(sfem_initial_condition_is_the_scene_function_and_advance_lands_on_time);
+    RUN(sfem_metric_grid_weights_and_relative_l2);
+    RUN(sfem_mass_balance_accumulator_converges_on_an_exact_solution);
+    RUN(sfem_sfem_on_the_metric_grid_balances_to_discretization_accuracy);
+    RUN(sfem_bad_arguments_get_clear_errors_and_change_nothing);
+}
