@@ -352,6 +352,8 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
 
 #include "wip/sfem_decl.h"
 
+#include "wip/stats_decl.h"
+
 #include "wip/output_decl.h"
 
 #ifdef __cplusplus
@@ -934,6 +936,8 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *s, int n
 #include "wip/pinn_impl.h"
 
 #include "wip/sfem_impl.h"
+
+#include "wip/stats_impl.h"
 
 #include "wip/output_impl.h"
 

@@ -1,0 +1,1 @@
+/* pattern statistics (being written) */
