@@ -15,10 +15,26 @@
          #include "impinn.h"
      Everywhere else just #include "impinn.h". Link with -lm.
 
-         impinn_scene scene; impinn_error err;
-         if (impinn_scene_default(&scene, &err) != IMPINN_OK) { puts(err.message); return 1; }
-         impinn_geometry_stats st;
-         impinn_geometry_statistics(&scene, 512, &st, &err);   // the paper's Table 2
+     A PINN on the default cloth, then the SFEM reference and one shared error metric:
+
+         impinn_scene scene; impinn_error err; impinn_pinn_config cfg; impinn_pinn *pinn;
+         impinn_scene_default(&scene, &err);             // embedded cloth (section 3)
+         impinn_pinn_config_default(&cfg);               // the paper's network (section 5)
+         cfg.log_every = 100;                            // progress on stderr
+         if (impinn_pinn_create(&pinn, &scene, &cfg, &err)) { puts(err.message); return 1; }
+         impinn_pinn_train(pinn, 2000, NULL, NULL, &err);
+         impinn_pinn_save(pinn, "cloth.ckpt", &err);     // atomic write
+
+         impinn_sfem sfem; impinn_sfem_options opt;      // section 6
+         impinn_sfem_options_defaults(&opt);             // n = 200, dt = 1, Delaunay flips
+         impinn_sfem_init(&sfem, &scene, &opt, &err);
+         impinn_sfem_advance_to(&sfem, 500.0, &err);
+         // impinn_metric_grid_init + impinn_sfem_sample + impinn_pinn_predict + impinn_rel_l2
+         // compare the two at t = 500 on one quadrature (section 7).
+         impinn_sfem_free(&sfem); impinn_pinn_destroy(pinn);
+
+     Every public function is documented where it is declared: what it does, units, who owns
+     what, thread safety, and the errors it returns.
 
    COMPILE-TIME OPTIONS (define before the #include that has IMPINN_IMPLEMENTATION)
      IMPINN_STATIC          all functions static (private to one translation unit)
