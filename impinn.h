@@ -143,6 +143,11 @@ IMPINN_DEF double impinn_rng_normal(impinn_rng *rng);
 /* Independent stream `index` derived from `seed` (rank- or thread-partitioned sampling). */
 IMPINN_DEF void impinn_rng_stream(impinn_rng *rng, uint64_t seed, uint64_t index);
 
+/* Create a folder and its missing parents (mkdir -p), for output folders. POSIX builds only
+   (compile with _POSIX_C_SOURCE >= 200112L, as `cc` does by default); elsewhere it returns
+   IMPINN_ERR_IO unless the folder exists. Errors name the path. */
+IMPINN_DEF impinn_result impinn_make_dirs(const char *path, impinn_error *err);
+
 /* Wall-clock seconds from an arbitrary origin (monotonic where POSIX clocks exist, else
    processor time). For progress lines and benchmarks. Thread safe. */
 IMPINN_DEF double impinn_seconds(void);
@@ -394,6 +399,7 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
 #include <time.h>
 
 #if defined(_POSIX_C_SOURCE) && _POSIX_C_SOURCE >= 199309L
+#include <sys/stat.h>
 #include <unistd.h>
 #define IMPINN__POSIX 1
 #endif
@@ -602,6 +608,41 @@ IMPINN__PRIVATE impinn_result impinn__outfile_commit(impinn__outfile *o, impinn_
         remove(o->tmp);
         return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot replace the file", o->path);
     }
+    return IMPINN_OK;
+}
+
+IMPINN_DEF impinn_result impinn_make_dirs(const char *path, impinn_error *err)
+{
+    char buf[1024];
+    size_t i, len = path ? strlen(path) : 0;
+    if (len == 0 || len >= sizeof buf)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "folder path is empty or too long");
+    memcpy(buf, path, len + 1);
+    for (i = 1; i <= len; ++i) {
+        if (buf[i] == '/' || buf[i] == '\0') {
+            char c = buf[i];
+            buf[i] = '\0';
+#ifdef IMPINN__POSIX
+            if (mkdir(buf, 0777) != 0 && errno != EEXIST)
+                return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot create folder %s: %s", path,
+                                    buf, strerror(errno));
+#endif
+            buf[i] = c;
+        }
+    }
+#ifndef IMPINN__POSIX
+    {
+        FILE *probe;
+        char name[1100];
+        snprintf(name, sizeof name, "%s/.impinn_probe", path);
+        probe = fopen(name, "wb");
+        if (!probe)
+            return impinn__fail(err, IMPINN_ERR_IO, "%s: folder missing (no mkdir without POSIX)",
+                                path);
+        fclose(probe);
+        remove(name);
+    }
+#endif
     return IMPINN_OK;
 }
 

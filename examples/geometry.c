@@ -13,7 +13,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 static void usage(FILE *f)
 {
@@ -24,23 +23,6 @@ static void usage(FILE *f)
                "(default out/geometry)\n");
 }
 
-/* mkdir -p: create every missing component of `path`. Returns 0 on success. */
-static int make_dirs(const char *path)
-{
-    char buf[1024];
-    size_t i, len = strlen(path);
-    if (len == 0 || len >= sizeof buf) return -1;
-    memcpy(buf, path, len + 1);
-    for (i = 1; i <= len; ++i) {
-        if (buf[i] == '/' || buf[i] == '\0') {
-            char c = buf[i];
-            buf[i] = '\0';
-            if (mkdir(buf, 0777) != 0 && errno != EEXIST) return -1;
-            buf[i] = c;
-        }
-    }
-    return 0;
-}
 
 /* One Table-2 row: ours, the paper's, and our std over the paper's. */
 static void row(const char *name, impinn_field_stats s, const double paper[4])
@@ -176,7 +158,7 @@ int main(int argc, char **argv)
     printf("%-6s %10.4g %32s | %9.6g %29s | %6.2f\n\n", "area", st.area, "", parea, "",
            st.area / parea);
 
-    if (make_dirs(out) != 0) {
+    if (impinn_make_dirs(out, NULL) != IMPINN_OK) {
         fprintf(stderr, "geometry: cannot create directory '%s'\n", out);
         return 1;
     }

@@ -13,7 +13,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #define GRID 256 /* metric and picture grid: GRID x GRID cell centres */
 
@@ -30,21 +29,6 @@ static void usage(FILE *f)
                "  --delaunay D 1 flips + boundary clamp (default), 2 flips only, 0 lifted grid\n");
 }
 
-static int make_dirs(const char *path) /* mkdir -p */
-{
-    char buf[1024];
-    size_t i, len = strlen(path);
-    if (len == 0 || len >= sizeof buf) return -1;
-    memcpy(buf, path, len + 1);
-    for (i = 1; i <= len; ++i)
-        if (buf[i] == '/' || buf[i] == '\0') {
-            char c = buf[i];
-            buf[i] = '\0';
-            if (mkdir(buf, 0777) != 0 && errno != EEXIST) return -1;
-            buf[i] = c;
-        }
-    return 0;
-}
 
 /* A number in [lo, hi] (an integer when integral is set). Returns 0 after a message. */
 static int parse_num(const char *opt, const char *v, double lo, double hi, int integral,
@@ -174,7 +158,7 @@ int main(int argc, char **argv)
            s.quality.min_angle_deg, s.quality.max_angle_deg, s.quality.area,
            s.quality.mollify_eps, s.quality.negative_lifted, s.quality.negative_weights,
            s.quality.flips, s.quality.clamped, s.quality.min_weight);
-    if (make_dirs(out) != 0) return fprintf(stderr, "sfem: cannot create '%s'\n", out), 1;
+    if (impinn_make_dirs(out, NULL) != IMPINN_OK) return fprintf(stderr, "sfem: cannot create '%s'\n", out), 1;
     snprintf(path, sizeof path, "%s/mass.csv", out);
     U = (double *)malloc(sizeof(double) * GRID * GRID);
     V = (double *)malloc(sizeof(double) * GRID * GRID);

@@ -10,7 +10,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 static volatile sig_atomic_t stop_requested;
 static void on_signal(int sig)
@@ -196,13 +195,9 @@ int main(int argc, char **argv)
         return 1;
     }
     if (resume && !have_iters) iters = 1500;
-    mkdir("out", 0777);
-    if (mkdir(out, 0777) != 0) {
-        struct stat st;
-        if (stat(out, &st) != 0 || !S_ISDIR(st.st_mode)) {
-            fprintf(stderr, "train: cannot create the output folder '%s'\n", out);
-            return 1;
-        }
+    if (impinn_make_dirs(out, &err) != IMPINN_OK) {
+        fprintf(stderr, "train: %s\n", err.message);
+        return 1;
     }
     cfg = *impinn_pinn_get_config(p);
     printf("train: effects %s | m %d, %d x %d, %zu parameters | batch %d/%d/%d | %ld iterations "
