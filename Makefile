@@ -16,13 +16,15 @@ ifeq ($(OMP),1)
 endif
 CFLAGS = $(CFLAGS_BASE) $(OPT) $(BLAS_FLAGS)
 
-B = build
+# One build folder per configuration, so switching BLAS= or OMP= always rebuilds.
+B = build$(if $(BLAS),_$(BLAS))$(if $(filter 1,$(OMP)),_omp)
 EXAMPLES = $(patsubst examples/%.c,$(B)/%,$(wildcard examples/*.c))
 BENCHES = $(patsubst bench/%.c,$(B)/%,$(wildcard bench/*.c))
 HEADER = impinn.h $(wildcard wip/*.h)
 TEST_SRC = tests/run.c tests/harness.h $(wildcard tests/test_*.c) $(HEADER)
 TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
-            $(B)/tests/run_static $(B)/tests/run_asan
+            $(B)/tests/run_static $(B)/tests/run_asan $(B)/tests/run_avx2 \
+            $(B)/tests/run_portable
 
 .PHONY: all test run clean fuzz
 all: $(EXAMPLES) $(BENCHES)
@@ -40,10 +42,15 @@ $(B)/tests/run_cxx: $(TEST_SRC) | $(B)/tests
 	$(CXX) -x c++ -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Werror $(OPT) $(BLAS_FLAGS) -o $@ tests/run.c $(LDLIBS)
 $(B)/tests/run_static: $(TEST_SRC) | $(B)/tests
 	$(CC) $(CFLAGS) -DIMPINN_STATIC -DIMPINN_DOUBLE -o $@ tests/run.c $(LDLIBS)
+$(B)/tests/run_avx2: $(TEST_SRC) | $(B)/tests
+	$(CC) $(CFLAGS) -mno-avx512f -o $@ tests/run.c $(LDLIBS)
+$(B)/tests/run_portable: $(TEST_SRC) | $(B)/tests
+	$(CC) $(CFLAGS_BASE) -O2 $(BLAS_FLAGS) -o $@ tests/run.c $(LDLIBS)
 $(B)/tests/run_asan: $(TEST_SRC) | $(B)/tests
 	$(CC) $(CFLAGS_BASE) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(BLAS_FLAGS) -o $@ tests/run.c $(LDLIBS)
 
 test: $(TEST_BINS) all
+	@mkdir -p build/tests  # scratch files of the suites, whatever the configuration
 	@sh tests/run_all.sh tests/header_check.sh $(TEST_BINS)
 
 run: $(B)/train
@@ -53,4 +60,4 @@ $(B) $(B)/tests:
 	mkdir -p $@
 
 clean:
-	rm -rf $(B)
+	rm -rf build build_*

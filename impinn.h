@@ -160,13 +160,15 @@ IMPINN_DEF double impinn_seconds(void);
        C[M x N] = alpha * op(A)[M x K] * op(B)[K x N] + beta * C
      transA, transB: int, 0 = as stored, 1 = transposed. op(A) = A (M x K, row stride lda >= K)
      or A^T (A stored K x M, lda >= M); likewise B (K x N, ldb >= N, or N x K, ldb >= K).
-     ldc >= N. When beta == 0, C is never read (it may hold NaN). M, N or K may be 0 (K = 0:
-     C = beta C). All pointers are impinn_real.
+     ldc >= N. When beta == 0, C is never read (it may hold NaN). M, N or K may be 0, and
+     alpha may be 0: then A and B are not read and C = beta C. All pointers are impinn_real.
    Define IMPINN_GEMM yourself (before the implementation) to use another BLAS, e.g. a GPU one.
    ========================================================================================== */
 
-/* The built-in kernel: cache-blocked, vectorized by the compiler (AVX2/AVX-512 paths when the
-   compiler targets them). Thread safe (no shared state). */
+/* The built-in kernel: cache-blocked (packed B panels, register-blocked micro-kernels with
+   AVX-512 or AVX2 intrinsics when the compiler targets them, portable C otherwise). No heap;
+   about 62 KiB of stack. Thread safe (no shared state). With -fopenmp, row blocks are split
+   across threads and the result is bit-identical for every thread count. */
 IMPINN_DEF void impinn_gemm_builtin(int transA, int transB, int M, int N, int K, impinn_real alpha,
                                     const impinn_real *A, int lda, const impinn_real *B, int ldb,
                                     impinn_real beta, impinn_real *C, int ldc);
