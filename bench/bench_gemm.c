@@ -1,6 +1,7 @@
 /* bench_gemm: GFLOP/s of the built-in GEMM and of impinn_gemm (the compiled backend: OpenBLAS
    in a `make BLAS=openblas` build) on the PINN's layer shapes, 7 jet channels x 8192 points.
-   Usage: bench_gemm [--quick] [--help]. Median of repeats after one warm-up call. */
+   Usage: bench_gemm [--quick] [--help]. Median (and best) of repeats; the two functions run
+   interleaved so that load from other processes hits both alike. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 
@@ -35,31 +36,48 @@ static int cmp_double(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-/* Median seconds of `reps` calls (after one warm-up). */
-static double time_gemm(gemm_fn fn, const shape *s, const impinn_real *A, const impinn_real *B,
-                        impinn_real *C, int reps)
+static double median(double *t, int n)
 {
-    double t[64];
-    int r, lda = s->ta ? s->M : s->K, ldb = s->tb ? s->K : s->N;
+    qsort(t, (size_t)n, sizeof t[0], cmp_double);
+    return n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
+}
+
+static double time_one(gemm_fn fn, const shape *s, const impinn_real *A, const impinn_real *B,
+                       impinn_real *C)
+{
+    int lda = s->ta ? s->M : s->K, ldb = s->tb ? s->K : s->N;
+    double t0 = impinn_seconds();
     fn(s->ta, s->tb, s->M, s->N, s->K, 1, A, lda, B, ldb, 0, C, s->N);
+    return impinn_seconds() - t0;
+}
+
+/* Seconds per call of both functions, median and best of `reps` interleaved calls (after one
+   warm-up call each). */
+static void time_pair(const shape *s, const impinn_real *A, const impinn_real *B,
+                      impinn_real *C1, impinn_real *C2, int reps, double out[4])
+{
+    double t1[64], t2[64];
+    int r;
+    time_one(impinn_gemm_builtin, s, A, B, C1);
+    time_one(impinn_gemm, s, A, B, C2);
     for (r = 0; r < reps; ++r) {
-        double t0 = impinn_seconds();
-        fn(s->ta, s->tb, s->M, s->N, s->K, 1, A, lda, B, ldb, 0, C, s->N);
-        t[r] = impinn_seconds() - t0;
+        t1[r] = time_one(impinn_gemm_builtin, s, A, B, C1);
+        t2[r] = time_one(impinn_gemm, s, A, B, C2);
     }
-    qsort(t, (size_t)reps, sizeof t[0], cmp_double);
-    return reps % 2 ? t[reps / 2] : 0.5 * (t[reps / 2 - 1] + t[reps / 2]);
+    out[0] = median(t1, reps);
+    out[1] = t1[0];
+    out[2] = median(t2, reps);
+    out[3] = t2[0];
 }
 
 static void usage(FILE *f)
 {
     fprintf(f, "usage: bench_gemm [--quick] [--help]\n"
-               "  GFLOP/s (median of repeats) of impinn_gemm_builtin and impinn_gemm (the\n"
-               "  compiled backend; build with `make BLAS=openblas` to compare with OpenBLAS)\n"
-               "  on the PINN layer shapes (%d rows = 7 jet channels x 8192 points).\n"
+               "  GFLOP/s (median and best of repeats) of impinn_gemm_builtin and of\n"
+               "  impinn_gemm (the compiled backend: `make BLAS=openblas` compares with\n"
+               "  OpenBLAS) on the PINN layer shapes (%d rows = 7 jet channels x 8192 points).\n"
                "  --quick  3 repeats instead of 15 (whole run well under 20 s)\n"
-               "  For single-thread numbers run with OPENBLAS_NUM_THREADS=1 (and OMP_NUM_THREADS=1\n"
-               "  in an OMP=1 build).\n",
+               "  Single thread: OPENBLAS_NUM_THREADS=1 (OMP=1 build: OMP_NUM_THREADS=1)\n",
                ROWS);
 }
 
@@ -101,27 +119,27 @@ int main(int argc, char **argv)
     printf("OpenBLAS: %d thread(s), core %s (OPENBLAS_NUM_THREADS, OPENBLAS_CORETYPE)\n",
            openblas_get_num_threads(), openblas_get_corename());
 #endif
-    printf("%-20s %2s %2s %6s %4s %6s  %9s %9s  %6s  %s\n", "layer", "tA", "tB", "M", "N", "K",
-           "builtin", "backend", "ratio", "max|diff|/max|C|");
-    printf("%-20s %2s %2s %6s %4s %6s  %9s %9s  %6s\n", "", "", "", "", "", "", "GFLOP/s",
-           "GFLOP/s", "b/be");
+    printf("%-20s %2s %2s %6s %4s %6s  %15s  %15s  %6s  %s\n", "layer", "tA", "tB", "M", "N",
+           "K", "builtin", "backend", "ratio", "max|diff|");
+    printf("%-20s %2s %2s %6s %4s %6s  %15s  %15s  %6s  %s\n", "", "", "", "", "", "",
+           "GFLOP/s med/best", "GFLOP/s med/best", "(med)", "/ max|C|");
     for (i = 0; i < n; ++i) {
         const shape *s = &shapes[i];
-        double flop = 2.0 * s->M * s->N * s->K, tb, tg, dmax = 0, cmax = 0;
+        double flop = 2.0 * s->M * s->N * s->K, t[4], dmax = 0, cmax = 0;
         size_t m = (size_t)s->M * s->N;
-        tb = time_gemm(impinn_gemm_builtin, s, A, B, C1, reps);
-        tg = time_gemm(impinn_gemm, s, A, B, C2, reps);
+        time_pair(s, A, B, C1, C2, reps, t);
         for (k = 0; k < m; ++k) {
             double d = C1[k] - C2[k], c = C2[k] < 0 ? -C2[k] : C2[k];
             if (d < 0) d = -d;
             if (d > dmax) dmax = d;
             if (c > cmax) cmax = c;
         }
-        printf("%-20s %2d %2d %6d %4d %6d  %9.1f %9.1f  %6.2f  %.1e\n", s->what, s->ta, s->tb,
-               s->M, s->N, s->K, flop / tb * 1e-9, flop / tg * 1e-9, tg / tb,
-               cmax > 0 ? dmax / cmax : dmax);
+        printf("%-20s %2d %2d %6d %4d %6d  %7.1f %7.1f  %7.1f %7.1f  %6.2f  %.1e\n", s->what,
+               s->ta, s->tb, s->M, s->N, s->K, flop / t[0] * 1e-9, flop / t[1] * 1e-9,
+               flop / t[2] * 1e-9, flop / t[3] * 1e-9, t[2] / t[0], cmax > 0 ? dmax / cmax : dmax);
     }
-    printf("ratio = builtin GFLOP/s / backend GFLOP/s (1.00 when the backend is the builtin)\n");
+    printf("ratio = builtin / backend GFLOP/s, from the medians (1.00: the backend is the "
+           "builtin)\n");
     free(A);
     free(B);
     free(C1);

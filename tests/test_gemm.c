@@ -72,8 +72,8 @@ static int gemm_check(const char *what, gemm_test_fn fn, int ta, int tb, int M, 
             ref *= alpha;
             mag *= fabs(alpha);
             if (beta != 0) {
-                ref += beta * C0[(size_t)i * ldc + j];
-                mag += fabs(beta * C0[(size_t)i * ldc + j]);
+                ref += beta * (double)C0[(size_t)i * ldc + j];
+                mag += fabs(beta * (double)C0[(size_t)i * ldc + j]);
             }
             tol = (K + 4) * GEMM_EPS * mag + 1e-300;
             if (!(fabs(got - ref) <= tol) && bad++ == 0) {
@@ -121,7 +121,7 @@ static void gemm_naive_matches_hand_computed_2x3_times_3x2(void)
     impinn_gemm_naive(1, 1, 2, 2, 3, 1, At, 2, Bt, 3, 0, D, 2);
     CHECK(D[0] == 58 && D[1] == 64 && D[2] == 139 && D[3] == 154);
     impinn_gemm_naive(0, 0, 2, 2, 3, 0.5, A, 3, B, 2, -2, C, 2); /* 0.5 AB - 2 C */
-    CHECK(C[0] == 27 && C[1] == 28 && C[2] == 63.5 && C[3] == 69);
+    CHECK(C[0] == 27 && C[1] == 28 && C[2] == (impinn_real)63.5 && C[3] == 69);
 }
 
 static void gemm_1x1x1_all_transposes_and_scalars(void)
@@ -169,7 +169,7 @@ static void gemm_zero_sizes_leave_c_or_scale_it(void)
         fns[f](1, 1, 1, 0, 2, 1, A, 1, B, 2, 0, C, 1); /* N = 0: nothing */
         CHECK(C[0] == 5);
         fns[f](0, 0, 2, 2, 0, 1, A, 1, B, 2, 0.5, C, 2); /* K = 0: C = beta C */
-        CHECK(C[0] == 2.5 && C[1] == 3 && C[2] == 3.5 && C[3] == 4);
+        CHECK(C[0] == (impinn_real)2.5 && C[1] == 3 && C[2] == (impinn_real)3.5 && C[3] == 4);
     }
     gemm_check_both(5, 4, 0, 1, 1.0, -1.25, 0);
     gemm_check_both(5, 4, 0, 1, 1.0, 0.0, 1); /* K = 0, beta = 0, C = NaN: zeros */

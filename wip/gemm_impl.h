@@ -1,16 +1,17 @@
 /* The reference loop, the built-in blocked GEMM, the cblas wrapper and the IMPINN_GEMM choice.
 
    Built-in kernel (Goto/BLIS scheme, row-major):
-     C rows are cut into super blocks of MO rows (so their A rows and C block stay in L2),
-     N into blocks of NC columns, K into equal chunks of at most KC. Per (block, chunk) the
-     slice op(B)[kc x nc] is packed into NR-wide panels (zero-padded), and an MR x NR register
-     tile of C is computed by the micro-kernel, reading A in place (rows, or columns for
-     transA) and B from the panel. Edge tiles run the same micro-kernel on a packed A edge
-     panel and/or a local C tile, so every C element sees the same operations wherever it
-     lies: C(i,j) = alpha * sum_p A(i,p) B(p,j) + beta C(i,j), with the sum taken in order of
-     p within each K chunk (FMA), chunk results added in order. Hence the result does not
-     depend on how rows are split between threads. Workspace: about 60 KiB of stack, no
-     heap. Very small N (<= 8, A not transposed) uses dot products along K instead. */
+     C rows are cut into super blocks of MO rows (their A rows and C rows stay in L2), K into
+     equal chunks of at most KC, N into blocks of NC columns. Per (chunk, block) the slice
+     op(B)[kc x nc] is packed into NR-wide zero-padded panels, and the micro-kernel computes
+     an MR x NR register tile of C, reading A in place (rows, or columns when transA; the
+     portable build packs row panels) and B from the panel. Edge tiles run the same kernel on
+     a packed A edge panel and/or a local C tile. So every C element gets the same operations
+     wherever it lies: with acc_q = sum over p in chunk q, in order of p (fused multiply-add),
+       C = alpha acc_0 + beta C,  then  C = alpha acc_q + C  for q = 1, 2, ...
+     and the result does not depend on how rows are split between threads. Workspace: at most
+     about 62 KiB of stack (float, AVX-512), no heap. Very small N (<= 8, A not transposed:
+     the output head) takes dot products along K instead, 4 rows x 2 columns at a time. */
 
 IMPINN_DEF void impinn_gemm_naive(int transA, int transB, int M, int N, int K, impinn_real alpha,
                                   const impinn_real *A, int lda, const impinn_real *B, int ldb,
@@ -26,7 +27,7 @@ IMPINN_DEF void impinn_gemm_naive(int transA, int transB, int M, int N, int K, i
                 acc += a * b;
             }
             /* beta == 0: C is not read (it may hold NaN) */
-            c = beta == 0 ? 0.0 : (double)beta * C[(size_t)i * ldc + j];
+            c = beta == 0 ? 0.0 : (double)beta * (double)C[(size_t)i * ldc + j];
             C[(size_t)i * ldc + j] = (impinn_real)((double)alpha * acc + c);
         }
     }
@@ -62,12 +63,17 @@ static void impinn__gemm_scale(int M, int N, impinn_real beta, impinn_real *C, i
 #include <immintrin.h>
 #endif
 
+/* INLINE: the kernel body, specialized at each call. NOINLINE: the two drivers, whose ~60 and
+   ~32 KiB stack buffers must not add up in one inlined frame. */
 #if defined(__GNUC__) || defined(__clang__)
 #define IMPINN__GEMM_INLINE static inline __attribute__((always_inline))
+#define IMPINN__GEMM_NOINLINE static __attribute__((noinline))
 #elif defined(_MSC_VER)
 #define IMPINN__GEMM_INLINE static __forceinline
+#define IMPINN__GEMM_NOINLINE static __declspec(noinline)
 #else
 #define IMPINN__GEMM_INLINE static
+#define IMPINN__GEMM_NOINLINE static
 #endif
 
 /* impinn__v: one SIMD register of reals, VL lanes. A micro-tile is MR rows x NR = 2 VL
@@ -142,6 +148,13 @@ IMPINN__GEMM_INLINE float impinn__gemm_hsum(__m256 v)
     s = _mm_add_ps(s, _mm_movehl_ps(s, s));
     return _mm_cvtss_f32(_mm_add_ss(s, _mm_shuffle_ps(s, s, 1)));
 }
+#else
+typedef impinn_real impinn__v; /* portable: one lane (used by the dot-product path) */
+#define IMPINN__VL 1
+#define IMPINN__VLOAD(p) (*(p))
+#define IMPINN__VFMA(x, y, z) ((x) * (y) + (z))
+#define IMPINN__VZERO() ((impinn_real)0)
+#define IMPINN__VHSUM(x) (x)
 #endif
 
 #if IMPINN__GEMM_ISA == 2
@@ -152,11 +165,18 @@ IMPINN__GEMM_INLINE float impinn__gemm_hsum(__m256 v)
 #define IMPINN__GEMM_MR 6
 #define IMPINN__GEMM_ROWS(X) X(0) X(1) X(2) X(3) X(4) X(5)
 #else
-#define IMPINN__GEMM_MR 4 /* portable: 4 x 8 accumulators, auto-vectorized by the compiler */
+#define IMPINN__GEMM_MR 4 /* portable: 4 x 8 (float) or 4 x 4 (double) scalar accumulators */
+#define IMPINN__GEMM_ROWS(X) X(0) X(1) X(2) X(3)
 #endif
+
+/* The portable kernel is vectorized (by gcc) only when it reads A by columns: there A's row
+   panels are packed too. */
+#define IMPINN__GEMM_PACK_ROWS (!IMPINN__GEMM_ISA)
 
 #if IMPINN__GEMM_ISA
 #define IMPINN__GEMM_NR (2 * IMPINN__VL)
+#elif defined(IMPINN_DOUBLE)
+#define IMPINN__GEMM_NR 4
 #else
 #define IMPINN__GEMM_NR 8
 #endif
@@ -243,32 +263,55 @@ IMPINN__GEMM_INLINE void impinn__gemm_kernel(int rows, int kc, const impinn_real
     }
 }
 #else
+/* Portable: MR x NR scalar accumulators written out one by one, so that they live in registers
+   and the compiler's SLP vectorizer (gcc -O2) packs each row into SIMD registers. */
+#ifdef IMPINN_DOUBLE
+#define IMPINN__GEMM_COLS(X, i) X(i, 0) X(i, 1) X(i, 2) X(i, 3)
+#else
+#define IMPINN__GEMM_COLS(X, i) X(i, 0) X(i, 1) X(i, 2) X(i, 3) X(i, 4) X(i, 5) X(i, 6) X(i, 7)
+#endif
 IMPINN__GEMM_INLINE void impinn__gemm_kernel(int rows, int kc, const impinn_real *a,
                                              size_t rsa, size_t csa, const impinn_real *b,
                                              impinn_real *c, size_t ldc, impinn_real alpha,
                                              impinn_real beta)
 {
-    impinn_real acc[IMPINN__GEMM_MR][IMPINN__GEMM_NR];
-    int i, j, p;
-    for (i = 0; i < IMPINN__GEMM_MR; ++i)
-        for (j = 0; j < IMPINN__GEMM_NR; ++j) acc[i][j] = 0;
+    int p;
+#define IMPINN__K_DECL1(i, j) impinn_real c##i##_##j = 0;
+#define IMPINN__K_DECL(i) IMPINN__GEMM_COLS(IMPINN__K_DECL1, i)
+    IMPINN__GEMM_ROWS(IMPINN__K_DECL)
     for (p = 0; p < kc; ++p) {
-        for (i = 0; i < rows; ++i) {
-            impinn_real ai = a[i * rsa];
-            for (j = 0; j < IMPINN__GEMM_NR; ++j) acc[i][j] += ai * b[j];
-        }
+#define IMPINN__K_FMA1(i, j) c##i##_##j += a##i * b[j];
+#define IMPINN__K_FMA(i)                                                                      \
+    if ((i) < rows) {                                                                         \
+        impinn_real a##i = a[(i) * rsa];                                                      \
+        IMPINN__GEMM_COLS(IMPINN__K_FMA1, i)                                                  \
+    }
+        IMPINN__GEMM_ROWS(IMPINN__K_FMA)
         a += csa;
         b += IMPINN__GEMM_NR;
     }
-    for (i = 0; i < rows; ++i) {
-        impinn_real *ci = c + i * ldc;
-        if (beta == 0)
-            for (j = 0; j < IMPINN__GEMM_NR; ++j) ci[j] = alpha * acc[i][j];
-        else if (beta == 1)
-            for (j = 0; j < IMPINN__GEMM_NR; ++j) ci[j] = alpha * acc[i][j] + ci[j];
-        else
-            for (j = 0; j < IMPINN__GEMM_NR; ++j) ci[j] = alpha * acc[i][j] + beta * ci[j];
+#define IMPINN__K_ROW(i)                                                                      \
+    if ((i) < rows) {                                                                         \
+        IMPINN__GEMM_COLS(IMPINN__K_ST, i)                                                    \
     }
+    if (beta == 0) {
+#define IMPINN__K_ST(i, j) c[(i) * ldc + (j)] = alpha * c##i##_##j;
+        IMPINN__GEMM_ROWS(IMPINN__K_ROW)
+#undef IMPINN__K_ST
+    } else if (beta == 1) {
+#define IMPINN__K_ST(i, j) c[(i) * ldc + (j)] = alpha * c##i##_##j + c[(i) * ldc + (j)];
+        IMPINN__GEMM_ROWS(IMPINN__K_ROW)
+#undef IMPINN__K_ST
+    } else {
+#define IMPINN__K_ST(i, j) c[(i) * ldc + (j)] = alpha * c##i##_##j + beta * c[(i) * ldc + (j)];
+        IMPINN__GEMM_ROWS(IMPINN__K_ROW)
+#undef IMPINN__K_ST
+    }
+#undef IMPINN__K_DECL1
+#undef IMPINN__K_DECL
+#undef IMPINN__K_FMA1
+#undef IMPINN__K_FMA
+#undef IMPINN__K_ROW
 }
 #endif
 
@@ -347,10 +390,10 @@ static void impinn__gemm_pack_a_edge(int transA, int mr, int kc, const impinn_re
 
 /* ---- The blocked product for rows [m0, m1) ------------------------------------------- */
 
-static void impinn__gemm_blocked(int transA, int transB, int m0, int m1, int N, int K,
-                                 impinn_real alpha, const impinn_real *A, size_t lda,
-                                 const impinn_real *B, size_t ldb, impinn_real beta,
-                                 impinn_real *C, size_t ldc)
+IMPINN__GEMM_NOINLINE void impinn__gemm_blocked(int transA, int transB, int m0, int m1, int N,
+                                                int K, impinn_real alpha, const impinn_real *A,
+                                                size_t lda, const impinn_real *B, size_t ldb,
+                                                impinn_real beta, impinn_real *C, size_t ldc)
 {
     enum { MR = IMPINN__GEMM_MR, NR = IMPINN__GEMM_NR, KC = IMPINN__GEMM_KC };
     enum { NC = IMPINN__GEMM_NC, PAD = IMPINN__GEMM_PAD };
@@ -374,7 +417,7 @@ static void impinn__gemm_blocked(int transA, int transB, int m0, int m1, int N, 
             int kc = K - pc < kcu ? K - pc : kcu;
             impinn_real bk = pc == 0 ? beta : (impinn_real)1; /* later chunks accumulate */
             int ir_edge = io + (ie - io) / MR * MR; /* the block's last, partial panel */
-            if (ir_edge < ie) /* packed once, used for every NC block */
+            if (ir_edge < ie && !IMPINN__GEMM_PACK_ROWS) /* packed once for every NC block */
                 impinn__gemm_pack_a_edge(transA, ie - ir_edge, kc,
                                          transA ? A + (size_t)pc * lda + ir_edge
                                                 : A + (size_t)ir_edge * lda + pc,
@@ -388,6 +431,20 @@ static void impinn__gemm_blocked(int transA, int transB, int m0, int m1, int N, 
                     int mr = ie - ir < MR ? ie - ir : MR;
                     const impinn_real *a =
                         transA ? A + (size_t)pc * lda + ir : A + (size_t)ir * lda + pc;
+                    int packed = mr < MR || (IMPINN__GEMM_PACK_ROWS && !transA);
+                    if (packed && IMPINN__GEMM_PACK_ROWS)
+                        impinn__gemm_pack_a_edge(transA, mr, kc, a, lda, ep);
+#if IMPINN__GEMM_ISA
+                    if (!transA && jc == 0 && ir + 2 * MR <= ie) {
+                        /* The next panel's A rows come from memory on the first NC block:
+                           ask for them now (a few % on the 57344-row layers). */
+                        const char *nx = (const char *)(a + MR * lda);
+                        size_t bytes = (size_t)kc * sizeof(impinn_real), row, off;
+                        for (row = 0; row < MR; ++row, nx += lda * sizeof(impinn_real))
+                            for (off = 0; off < bytes; off += 64)
+                                _mm_prefetch(nx + off, _MM_HINT_T0);
+                    }
+#endif
                     for (jr = 0; jr < nc; jr += NR) {
                         int nr = nc - jr < NR ? nc - jr : NR;
                         const impinn_real *b = bp + (size_t)jr * kc;
@@ -400,7 +457,7 @@ static void impinn__gemm_blocked(int transA, int transB, int m0, int m1, int N, 
                                 for (i = 0; i < mr; ++i)
                                     for (j = 0; j < nr; ++j) tile[i * NR + j] = c[i * ldc + j];
                         }
-                        if (mr < MR)
+                        if (packed)
                             impinn__gemm_micro_edge(mr, kc, ep, MR, b, ct, ldt, alpha, bk);
                         else if (transA)
                             impinn__gemm_micro_cols(kc, a, lda, b, ct, ldt, alpha, bk);
@@ -416,7 +473,6 @@ static void impinn__gemm_blocked(int transA, int transB, int m0, int m1, int N, 
     }
 }
 
-#if IMPINN__GEMM_ISA
 /* s[2r + c] = sum_{p<k} a_r[p] b_c[p] for 4 rows a_r and 2 columns b_c (8 accumulators, one
    per FMA in flight), lanes summed by a fixed tree, then the k % VL tail in order. */
 static void impinn__gemm_dot4x2(int k, const impinn_real *const *a, const impinn_real *b0,
@@ -460,9 +516,10 @@ static void impinn__gemm_dot4x2(int k, const impinn_real *const *a, const impinn
 /* Small N, A as stored: C(i,j) = alpha dot(A row i, op(B) column j) + beta C(i,j), 4 rows x 2
    columns at a time (edge rows/columns repeat the last one and are not stored). op(B)
    columns are rows of B when transB; else they are packed in chunks of DOT_KC. */
-static void impinn__gemm_small_n(int transB, int m0, int m1, int N, int K, impinn_real alpha,
-                                 const impinn_real *A, size_t lda, const impinn_real *B,
-                                 size_t ldb, impinn_real beta, impinn_real *C, size_t ldc)
+IMPINN__GEMM_NOINLINE void impinn__gemm_small_n(int transB, int m0, int m1, int N, int K,
+                                                impinn_real alpha, const impinn_real *A,
+                                                size_t lda, const impinn_real *B, size_t ldb,
+                                                impinn_real beta, impinn_real *C, size_t ldc)
 {
     enum { KD = IMPINN__GEMM_DOT_KC, PAD = IMPINN__GEMM_PAD };
     impinn_real tbuf[IMPINN__GEMM_SMALL_N * KD + PAD], *bt = IMPINN__GEMM_ALIGN(tbuf), s[8];
@@ -491,7 +548,6 @@ static void impinn__gemm_small_n(int transB, int m0, int m1, int N, int K, impin
         }
     }
 }
-#endif
 
 /* Rows [m0, m1) of C; the path depends only on the shape, never on m0, m1. */
 static void impinn__gemm_rows(int transA, int transB, int m0, int m1, int N, int K,
@@ -499,12 +555,10 @@ static void impinn__gemm_rows(int transA, int transB, int m0, int m1, int N, int
                               const impinn_real *B, size_t ldb, impinn_real beta, impinn_real *C,
                               size_t ldc)
 {
-#if IMPINN__GEMM_ISA
     if (!transA && N <= IMPINN__GEMM_SMALL_N) {
         impinn__gemm_small_n(transB, m0, m1, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
         return;
     }
-#endif
     impinn__gemm_blocked(transA, transB, m0, m1, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
 }
 
