@@ -50,8 +50,24 @@ static void error_strings_are_distinct_and_version_matches(void)
     CHECK(IMPINN_VERSION_MAJOR == 0 && IMPINN_VERSION_MINOR == 1);
 }
 
+static void make_dirs_creates_nested_folders_and_reports_failures(void)
+{
+    impinn_error e;
+    FILE *f;
+    CHECK(impinn_make_dirs("build/tests/dirs_a/b/c", &e) == IMPINN_OK);
+    f = fopen("build/tests/dirs_a/b/c/x.txt", "w");
+    CHECK(f != NULL);
+    if (f) fclose(f);
+    CHECK(impinn_make_dirs("build/tests/dirs_a/b/c", &e) == IMPINN_OK); /* exists: fine */
+    CHECK(impinn_make_dirs("", &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_make_dirs("build/tests/dirs_a/b/c/x.txt/d", &e) == IMPINN_ERR_IO);
+    CHECK(strstr(e.message, "x.txt/d") != NULL);
+    remove("build/tests/dirs_a/b/c/x.txt");
+}
+
 static void suite_core(void)
 {
+    RUN(make_dirs_creates_nested_folders_and_reports_failures);
     RUN(rng_same_seed_gives_same_stream_and_known_first_values);
     RUN(rng_uniform_and_normal_have_right_moments);
     RUN(rng_streams_differ);
