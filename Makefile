@@ -51,7 +51,7 @@ $(B)/tests/run_asan: $(TEST_SRC) | $(B)/tests
 
 test: $(TEST_BINS) all
 	@mkdir -p build/tests  # scratch files of the suites, whatever the configuration
-	@sh tests/run_all.sh tests/header_check.sh $(TEST_BINS)
+	@IMPINN_BIN=$(B) sh tests/run_all.sh tests/header_check.sh $(TEST_BINS) tests/cli.sh
 
 run: $(B)/train
 	./$(B)/train
@@ -61,3 +61,25 @@ $(B) $(B)/tests:
 
 clean:
 	rm -rf build build_*
+
+# libFuzzer harnesses (clang with its fuzzer runtime; Debian: clang libclang-rt-14-dev).
+FUZZ_CC ?= clang
+FUZZ_SECONDS ?= 30
+FUZZ_FLAGS = -std=c99 -D_POSIX_C_SOURCE=200809L $(WARN) -g -O1 \
+             -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
+FUZZERS = build/fuzz/fuzz_scene build/fuzz/fuzz_checkpoint
+
+build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(HEADER)
+	@mkdir -p build/fuzz
+	$(FUZZ_CC) $(FUZZ_FLAGS) -o $@ $< $(LDLIBS)
+
+fuzz: $(FUZZERS)
+	@for f in scene checkpoint; do \
+	    rm -rf build/fuzz/new_$$f && mkdir -p build/fuzz/new_$$f build/fuzz/crashes && \
+	    echo "== fuzz_$$f, $(FUZZ_SECONDS) s" && \
+	    if build/fuzz/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -max_len=8192 -timeout=10 \
+	        -rss_limit_mb=2048 -artifact_prefix=build/fuzz/crashes/$$f- -print_final_stats=1 \
+	        build/fuzz/new_$$f tests/fuzz/corpus_$$f >build/fuzz/fuzz_$$f.log 2>&1; then \
+	        grep -E '^Done|exec_per_sec' build/fuzz/fuzz_$$f.log; \
+	    else tail -n 40 build/fuzz/fuzz_$$f.log; exit 1; fi; \
+	done

@@ -920,11 +920,11 @@ IMPINN_DEF void impinn_geometry_from_height(const double h[6], impinn_geom *g)
     g->g11 = 1.0 + h[1] * h[1];
     g->g12 = h[1] * h[2];
     g->g22 = 1.0 + h[2] * h[2];
-    /* delta - z_i z_j / W^2 keeps full precision for any slope (no 1/det of a near-singular
-       2x2 formed from large numbers). */
-    g->gi11 = 1.0 - h[1] * h[1] * iW2;
+    /* g^-1 = adj(g) / W^2: products only, full precision at any slope (the equal form
+       delta_ij - z_i z_j / W^2 cancels: at |z_u| = 1e8, 1 - z_u^2 / W^2 is 0). */
+    g->gi11 = g->g22 * iW2;
     g->gi12 = -h[1] * h[2] * iW2;
-    g->gi22 = 1.0 - h[2] * h[2] * iW2;
+    g->gi22 = g->g11 * iW2;
     g->lb_c = (g->gi11 * h[3] + 2.0 * g->gi12 * h[4] + g->gi22 * h[5]) * iW2;
     g->K = (h[3] * h[5] - h[4] * h[4]) * iW2 * iW2;
     g->H = (g->g22 * h[3] - 2.0 * h[1] * h[2] * h[4] + g->g11 * h[5]) / (2.0 * W2 * g->sqrt_g);

@@ -159,7 +159,7 @@ int main(int argc, char **argv)
            s.quality.mollify_eps, s.quality.negative_lifted, s.quality.negative_weights,
            s.quality.flips, s.quality.clamped, s.quality.min_weight);
     if (impinn_make_dirs(out, NULL) != IMPINN_OK) return fprintf(stderr, "sfem: cannot create '%s'\n", out), 1;
-    snprintf(path, sizeof path, "%s/mass.csv", out);
+    snprintf(path, sizeof path, "%s/mass.csv.tmp", out); /* renamed to mass.csv when complete */
     U = (double *)malloc(sizeof(double) * GRID * GRID);
     V = (double *)malloc(sizeof(double) * GRID * GRID);
     times = (double *)malloc(sizeof(double) * (size_t)(steps + 1));
@@ -197,7 +197,15 @@ int main(int argc, char **argv)
             t_map = scene.T * (double)++maps / 4.0;
         }
     }
-    if (fclose(csv) != 0 || !ok) return fprintf(stderr, "sfem: %s\n", ok ? path : err.message), 1;
+    if (fclose(csv) != 0 || !ok) {
+        remove(path); /* no half-written mass.csv */
+        return fprintf(stderr, "sfem: %s\n", ok ? path : err.message), 1;
+    }
+    {
+        char done[1100];
+        snprintf(done, sizeof done, "%s/mass.csv", out);
+        if (rename(path, done) != 0) return remove(path), fprintf(stderr, "sfem: %s\n", done), 1;
+    }
     if (!write_vtk(&s, out)) return 1;
     qsort(times, (size_t)steps, sizeof(double), cmp_double);
     mean_it = (double)s.total_iters / (2.0 * (double)s.steps);

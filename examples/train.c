@@ -99,11 +99,12 @@ static int write_fields(impinn_pinn *p, const char *dir, impinn_error *err)
 
 static int write_history(const history *h, const char *dir, impinn_error *err)
 {
-    char path[1200];
+    char path[1200], done[1200];
     impinn_plot plot;
     FILE *f;
     int64_t k;
-    snprintf(path, sizeof path, "%s/loss.csv", dir);
+    snprintf(path, sizeof path, "%s/loss.csv.tmp", dir); /* renamed when complete */
+    snprintf(done, sizeof done, "%s/loss.csv", dir);
     f = fopen(path, "w");
     if (!f) {
         fprintf(stderr, "train: %s: cannot write\n", path);
@@ -113,7 +114,11 @@ static int write_history(const history *h, const char *dir, impinn_error *err)
     for (k = 0; k < h->n; ++k)
         fprintf(f, "%.0f,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", h->it[k], h->total[k], h->pde[k],
                 h->bc[k], h->ic[k], h->mass[k], h->seconds[k]);
-    if (fclose(f) != 0) return 0;
+    if (fclose(f) != 0 || rename(path, done) != 0) {
+        remove(path);
+        fprintf(stderr, "train: %s: write failed\n", done);
+        return 0;
+    }
     impinn_plot_init(&plot, "IM-PINN TRAINING", "iteration", "loss");
     plot.log_y = 1;
     impinn_plot_add(&plot, "total", (int)h->n, h->it, h->total);

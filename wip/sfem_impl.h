@@ -136,8 +136,12 @@ IMPINN__PRIVATE double impinn__mollify(double *len, int ntri, double delta)
 /* Flip the interior edge of `slot` (triangle t = (k, i, j), its corner k opposite the edge
    i-j; twin triangle (l, j, i)). The two triangles are laid out in the plane, i at the origin
    and j on the positive x axis, k above, l below; the new edge is k-l. Afterwards
-   t = (k, i, l) and t2 = (l, j, k), both counter-clockwise. */
-static void impinn__itri_flip(impinn__itri *m, int slot)
+   t = (k, i, l) and t2 = (l, j, k), both counter-clockwise. The two triangles may share more
+   than the edge i-j (k = l around a vertex of degree 2, as intrinsic triangulations allow):
+   a twin that is one of the four outer slots of the pair is renamed to its new slot, so the
+   gluing survives. Returns 0 and changes nothing when the edge cannot flip: both sides in
+   one triangle, or a new triangle that would have no area in floating point (a sliver). */
+static int impinn__itri_flip(impinn__itri *m, int slot)
 {
     int t = slot / 3, so = m->twin[slot], t2 = so / 3;
     int s1 = impinn__next3(slot), s2 = impinn__next3(s1);
@@ -145,24 +149,38 @@ static void impinn__itri_flip(impinn__itri *m, int slot)
     int k = m->vert[slot], i = m->vert[s1], j = m->vert[s2], l = m->vert[so];
     double lij = m->len[slot], ljk = m->len[s1], lki = m->len[s2];
     double lil = m->len[o1], llj = m->len[o2];
-    int tw_ki = m->twin[s2], tw_jk = m->twin[s1], tw_il = m->twin[o1], tw_lj = m->twin[o2];
     double At = impinn__slot_area(m, t), At2 = impinn__slot_area(m, t2);
     double xk = (lij * lij + lki * lki - ljk * ljk) / (2.0 * lij), yk = 2.0 * At / lij;
     double xl = (lij * lij + lil * lil - llj * llj) / (2.0 * lij), yl = -2.0 * At2 / lij;
     double lkl = sqrt((xk - xl) * (xk - xl) + (yk - yl) * (yk - yl));
-    int a = 3 * t, b = 3 * t2;
+    int a = 3 * t, b = 3 * t2, q, r;
+    int olds[4], news[4], tw[4]; /* the outer edges i-l, k-i, j-k, l-j: old and new slots */
+    if (t == t2 || !(impinn__tri_area(lil, lkl, lki) > 0.0) ||
+        !(impinn__tri_area(ljk, lkl, llj) > 0.0))
+        return 0;
+    olds[0] = o1; olds[1] = s2; olds[2] = s1; olds[3] = o2;
+    news[0] = a; news[1] = a + 2; news[2] = b; news[3] = b + 2;
+    for (q = 0; q < 4; ++q) {
+        tw[q] = m->twin[olds[q]];
+        for (r = 0; r < 4; ++r)
+            if (tw[q] == olds[r]) {
+                tw[q] = news[r];
+                break;
+            }
+    }
     /* t = (k, i, l): opposite k is i-l, opposite i is l-k (new), opposite l is k-i */
     m->vert[a] = k; m->vert[a + 1] = i; m->vert[a + 2] = l;
     m->len[a] = lil; m->len[a + 1] = lkl; m->len[a + 2] = lki;
-    m->twin[a] = tw_il; m->twin[a + 1] = b + 1; m->twin[a + 2] = tw_ki;
     /* t2 = (l, j, k): opposite l is j-k, opposite j is k-l (new), opposite k is l-j */
     m->vert[b] = l; m->vert[b + 1] = j; m->vert[b + 2] = k;
     m->len[b] = ljk; m->len[b + 1] = lkl; m->len[b + 2] = llj;
-    m->twin[b] = tw_jk; m->twin[b + 1] = a + 1; m->twin[b + 2] = tw_lj;
-    if (tw_il >= 0) m->twin[tw_il] = a;
-    if (tw_ki >= 0) m->twin[tw_ki] = a + 2;
-    if (tw_jk >= 0) m->twin[tw_jk] = b;
-    if (tw_lj >= 0) m->twin[tw_lj] = b + 2;
+    m->twin[a + 1] = b + 1;
+    m->twin[b + 1] = a + 1;
+    for (q = 0; q < 4; ++q) {
+        m->twin[news[q]] = tw[q];
+        if (tw[q] >= 0) m->twin[tw[q]] = news[q];
+    }
+    return 1;
 }
 
 /* Weight-sign census: negative edges (interior and boundary) and the smallest weight. */
@@ -230,7 +248,7 @@ static long impinn__itri_delaunay(impinn__itri *m)
         o = m->twin[s];
         if (o < 0) continue;
         if (!impinn__weight_negative(impinn__slot_cot(m, s), impinn__slot_cot(m, o))) continue;
-        impinn__itri_flip(m, s);
+        if (!impinn__itri_flip(m, s)) continue; /* stays negative: counted in the quality */
         if (++flips > cap) {
             flips = -2;
             break;

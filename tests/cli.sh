@@ -1,0 +1,321 @@
+#!/bin/sh
+# Command-line tests of the examples (issue 7): every bad flag, scene, points file and
+# checkpoint gets a message naming what and where, a non-zero exit status and no partial
+# output; SIGINT / SIGTERM during build/train write a checkpoint atomically and exit 130, and
+# resuming it gives the same model as an uninterrupted run. Uses the binaries in build/ (run
+# `make` first), or in $IMPINN_BIN when set (the Makefile's $(B), e.g. build_openblas); a
+# missing one is reported as "skip" and does not count.
+# Prints "ok   name", "FAIL name: why" or "skip name" lines, then "N passed, M failed"; exits
+# non-zero on any failure. PENDING=1 also runs the cases of known bugs that wait for a fix
+# (see tests/STABILITY.md); they are skipped otherwise.
+cd "$(dirname "$0")/.." || exit 1
+B=${IMPINN_BIN:-build}
+case $B in /*) ;; *) B=$(pwd)/$B ;; esac
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/impinn_cli.XXXXXX") || exit 1
+trap 'rm -rf "$tmp"' EXIT
+trap 'exit 1' INT TERM
+work=$tmp/work # every command runs here, so a stray relative output would show up
+mkdir "$work"
+passed=0
+failed=0
+
+ok() { echo "ok   $1"; passed=$((passed + 1)); }
+fail() { echo "FAIL $1: $2"; failed=$((failed + 1)); }
+skip() { echo "skip $1"; }
+have() { [ -x "$B/$1" ] || { skip "$1 (build/$1 not built)"; return 1; }; }
+pending() { [ "${PENDING:-0}" = 1 ] || { skip "$1 (pending fix, PENDING=1 runs it)"; return 1; }; }
+
+# expect NAME STATUS PATTERN PROGRAM ARGS...: run build/PROGRAM in $work; the exit status must
+# be STATUS and stderr must contain PATTERN (a fixed string). On an error (STATUS != 0) stdout
+# must stay empty and $work must stay empty: no partial output anywhere.
+expect() {
+    e_name=$1 e_rc=$2 e_pat=$3 e_prog=$4
+    shift 4
+    (cd "$work" && exec "$B/$e_prog" "$@") >"$tmp/stdout" 2>"$tmp/stderr"
+    e_got=$?
+    if [ "$e_got" -ne "$e_rc" ]; then
+        fail "$e_name" "exit $e_got, expected $e_rc; stderr: $(head -c 300 "$tmp/stderr")"
+    elif ! grep -qF -e "$e_pat" "$tmp/stderr"; then
+        fail "$e_name" "stderr lacks '$e_pat': $(head -c 300 "$tmp/stderr")"
+    elif [ "$e_rc" -ne 0 ] && [ -s "$tmp/stdout" ]; then
+        fail "$e_name" "output on stdout after an error: $(head -c 200 "$tmp/stdout")"
+    elif [ -n "$(ls -A "$work")" ]; then
+        fail "$e_name" "left files behind: $(ls -A "$work" | head -5 | tr '\n' ' ')"
+        rm -rf "${work:?}"/* "$work"/.[!.]* 2>/dev/null
+    else
+        ok "$e_name"
+    fi
+}
+
+# gone NAME PATH: PATH must not exist (an output folder that a failed run must not create).
+gone() {
+    if [ -e "$2" ]; then fail "$1" "$2 exists after a failed run"; rm -rf "$2"; else ok "$1"; fi
+}
+
+# help NAME PROGRAM: --help prints usage on stdout and exits 0.
+help() {
+    "$B/$2" --help >"$tmp/stdout" 2>"$tmp/stderr"
+    h_rc=$?
+    if [ "$h_rc" -ne 0 ] || ! grep -q "usage" "$tmp/stdout"; then
+        fail "$1" "exit $h_rc; stdout: $(head -c 200 "$tmp/stdout")"
+    else
+        ok "$1"
+    fi
+}
+
+# --- inputs ----------------------------------------------------------------------------------
+printf 'Du = 2e-5\n# a comment\nDx = 1\n' >"$tmp/bad_key.txt"
+printf 'T = 100\nDu = -1\n' >"$tmp/bad_range.txt"
+printf 'T = abc\n' >"$tmp/bad_number.txt"
+printf 'wrinkle = 0.1 2 3\n' >"$tmp/bad_wrinkle.txt"
+printf 'T = 100\nT = 200\n' >"$tmp/bad_duplicate.txt"
+printf 'T = 10\nic_count = 2\n' >"$tmp/small.txt"
+: >"$tmp/empty.ckpt"
+cp "$tmp/small.txt" "$tmp/text.ckpt"
+
+# --- train: flags and scenes -----------------------------------------------------------------
+if have train; then
+    o=$tmp/train_out
+    help train_help train
+    expect train_iters_missing 2 "--iters needs a value" train --out "$o" --iters
+    expect train_iters_not_a_number 2 "--iters 'abc': expected an integer" train --out "$o" \
+        --iters abc
+    expect train_iters_zero 2 "--iters '0'" train --out "$o" --iters 0
+    expect train_iters_trailing 2 "--iters '5x'" train --out "$o" --iters 5x
+    expect train_batch_too_small 2 "--batch '3'" train --out "$o" --batch 3
+    expect train_batch_too_large 2 "--batch '99999999999'" train --out "$o" --batch 99999999999
+    expect train_seed_negative 2 "--seed '-1'" train --out "$o" --seed -1
+    expect train_unknown_option 2 "unknown option '--bogus'" train --out "$o" --bogus
+    expect train_out_empty 2 "--out needs a value" train --out ""
+    expect train_resume_missing_value 2 "--resume needs a value" train --out "$o" --resume
+    expect train_two_scenes 2 "more than one scene given ('$tmp/small.txt')" train --out "$o" \
+        "$tmp/small.txt" "$tmp/small.txt"
+    expect train_resume_with_scene 2 "--resume takes the checkpoint's scene" train --out "$o" \
+        --resume "$tmp/x.ckpt" "$tmp/small.txt"
+    expect train_scene_missing 1 "$tmp/nope.txt: cannot open" train --out "$o" "$tmp/nope.txt"
+    expect train_scene_unknown_key 1 "$tmp/bad_key.txt:3: key 'Dx': unknown key" train \
+        --out "$o" "$tmp/bad_key.txt"
+    expect train_scene_out_of_range 1 "$tmp/bad_range.txt:2: key 'Du'" train --out "$o" \
+        "$tmp/bad_range.txt"
+    expect train_scene_not_a_number 1 "$tmp/bad_number.txt:1: key 'T': 'abc' is not a number" \
+        train --out "$o" "$tmp/bad_number.txt"
+    expect train_scene_short_wrinkle 1 "$tmp/bad_wrinkle.txt:1: key 'wrinkle': expected 4" \
+        train --out "$o" "$tmp/bad_wrinkle.txt"
+    expect train_scene_duplicate_key 1 "$tmp/bad_duplicate.txt:2: key 'T': duplicate" \
+        train --out "$o" "$tmp/bad_duplicate.txt"
+    expect train_resume_missing_file 1 "$tmp/nope.ckpt: cannot open" train --out "$o" \
+        --resume "$tmp/nope.ckpt"
+    expect train_resume_empty_file 1 "$tmp/empty.ckpt: not an impinn checkpoint" train \
+        --out "$o" --resume "$tmp/empty.ckpt"
+    expect train_resume_text_file 1 "$tmp/text.ckpt: not an impinn checkpoint" train \
+        --out "$o" --resume "$tmp/text.ckpt"
+    gone train_errors_create_no_output_folder "$o"
+    : >"$tmp/a_file"
+    expect train_out_under_a_file 1 "$tmp/a_file/sub" train --batch 8 --iters 1 \
+        --out "$tmp/a_file/sub" "$tmp/small.txt"
+fi
+
+# --- train: SIGINT, SIGTERM, SIGKILL and resume -------------------------------------------------
+ckpt=
+if have train && have probe; then
+    d=$tmp/interrupted
+    (cd "$work" && exec "$B/train" --batch 64 --iters 10000000 --seed 3 --out "$d") \
+        >"$tmp/int.out" 2>"$tmp/int.err" &
+    pid=$!
+    sleep 3
+    kill -INT "$pid"
+    wait "$pid"
+    rc=$?
+    n=$(sed -n 's/^train: \([0-9]*\) iterations in .*/\1/p' "$tmp/int.out")
+    if [ "$rc" -ne 130 ] || [ -z "$n" ] || [ ! -f "$d/model.ckpt" ]; then
+        fail train_sigint_saves_and_exits_130 \
+            "exit $rc, iterations '$n'; $(tail -c 300 "$tmp/int.err")"
+    else
+        ok train_sigint_saves_and_exits_130
+        ckpt=$d/model.ckpt
+    fi
+    if [ -n "$(find "$d" "$work" -name '*.tmp')" ] || [ -n "$(ls -A "$work")" ]; then
+        fail train_sigint_leaves_no_temporary "$(ls "$d" "$work")"
+    else
+        ok train_sigint_leaves_no_temporary
+    fi
+fi
+if [ -n "$ckpt" ]; then
+    if "$B/probe" "$ckpt" >"$tmp/probe_int.csv" 2>"$tmp/stderr" &&
+        [ "$(wc -l <"$tmp/probe_int.csv")" -eq 76 ]; then
+        ok probe_answers_for_the_interrupted_checkpoint
+    else
+        fail probe_answers_for_the_interrupted_checkpoint "$(head -c 300 "$tmp/stderr")"
+    fi
+    # resume to n + 25 iterations == an uninterrupted run of n + 25 with the same seed
+    total=$((n + 25))
+    (cd "$work" && "$B/train" --resume "$ckpt" --iters "$total" --out "$tmp/resumed") \
+        >"$tmp/res.out" 2>"$tmp/res.err"
+    rc1=$?
+    (cd "$work" && "$B/train" --batch 64 --iters "$total" --seed 3 --out "$tmp/straight") \
+        >"$tmp/str.out" 2>"$tmp/str.err"
+    rc2=$?
+    "$B/probe" "$tmp/resumed/model.ckpt" >"$tmp/probe_res.csv" 2>/dev/null
+    "$B/probe" "$tmp/straight/model.ckpt" >"$tmp/probe_str.csv" 2>/dev/null
+    if [ "$rc1" -ne 0 ] || [ "$rc2" -ne 0 ]; then
+        fail train_resume_equals_uninterrupted_run "exit $rc1 / $rc2: $(tail -c 200 "$tmp/res.err")"
+    elif [ ! -s "$tmp/probe_res.csv" ] || ! cmp -s "$tmp/probe_res.csv" "$tmp/probe_str.csv"; then
+        fail train_resume_equals_uninterrupted_run "probe outputs differ (n = $n)"
+    elif cmp -s "$tmp/probe_res.csv" "$tmp/probe_int.csv"; then
+        fail train_resume_equals_uninterrupted_run "the resumed run did not train"
+    else
+        ok train_resume_equals_uninterrupted_run
+    fi
+    # SIGTERM behaves like SIGINT
+    (cd "$work" && exec "$B/train" --batch 64 --iters 10000000 --out "$tmp/term") \
+        >"$tmp/term.out" 2>&1 &
+    pid=$!
+    sleep 2
+    kill -TERM "$pid"
+    wait "$pid"
+    rc=$?
+    if [ "$rc" -eq 130 ] && "$B/probe" "$tmp/term/model.ckpt" >/dev/null 2>&1; then
+        ok train_sigterm_saves_and_exits_130
+    else
+        fail train_sigterm_saves_and_exits_130 "exit $rc; $(tail -c 200 "$tmp/term.out")"
+    fi
+    # SIGKILL mid-run (no chance to save): the checkpoint it resumed from stays intact
+    cp "$ckpt" "$tmp/before.ckpt"
+    (cd "$work" && exec "$B/train" --resume "$ckpt" --iters 10000000 --out "$(dirname "$ckpt")") \
+        >/dev/null 2>&1 &
+    pid=$!
+    sleep 2
+    kill -KILL "$pid"
+    wait "$pid" 2>/dev/null
+    if cmp -s "$ckpt" "$tmp/before.ckpt" && "$B/probe" "$ckpt" >/dev/null 2>&1; then
+        ok train_sigkill_keeps_the_previous_checkpoint
+    else
+        fail train_sigkill_keeps_the_previous_checkpoint "checkpoint changed or unreadable"
+    fi
+    # corrupt and truncated copies
+    cp "$ckpt" "$tmp/flipped.ckpt"
+    printf 'X' | dd of="$tmp/flipped.ckpt" bs=1 seek=5000 conv=notrunc 2>/dev/null
+    head -c 10000 "$ckpt" >"$tmp/truncated.ckpt"
+    expect train_resume_corrupt_file 1 "$tmp/flipped.ckpt: CRC mismatch" train --out "$tmp/o2" \
+        --resume "$tmp/flipped.ckpt"
+    expect train_resume_truncated_file 1 "$tmp/truncated.ckpt: CRC mismatch" train \
+        --out "$tmp/o2" --resume "$tmp/truncated.ckpt"
+    gone train_resume_errors_create_no_output_folder "$tmp/o2"
+elif have probe; then
+    skip "probe checkpoint cases (no checkpoint from build/train)"
+fi
+
+# --- probe -----------------------------------------------------------------------------------
+if have probe; then
+    help probe_help probe
+    expect probe_no_arguments 2 "usage: probe" probe
+    expect probe_unknown_option 2 "usage: probe" probe -x
+    expect probe_too_many_arguments 2 "usage: probe" probe a b c
+    expect probe_checkpoint_missing 1 "$tmp/nope.ckpt: cannot open" probe "$tmp/nope.ckpt"
+    expect probe_checkpoint_empty 1 "$tmp/empty.ckpt: not an impinn checkpoint" probe \
+        "$tmp/empty.ckpt"
+    expect probe_checkpoint_text 1 "$tmp/text.ckpt: not an impinn checkpoint" probe \
+        "$tmp/text.ckpt"
+fi
+if have probe && [ -n "$ckpt" ]; then
+    expect probe_checkpoint_corrupt 1 "$tmp/flipped.ckpt: CRC mismatch" probe "$tmp/flipped.ckpt"
+    expect probe_checkpoint_truncated 1 "$tmp/truncated.ckpt: CRC" probe "$tmp/truncated.ckpt"
+    p=$tmp/pts
+    printf 'u,v,t\n0.5,0.5,0\n# c\n0.25, 0.75 ,1000\n' >"$p.good.csv"
+    printf '0.5,0.5,0\n0.5,abc,1\n' >"$p.nan2.csv"
+    printf 'nan,0.5,1\n' >"$p.nan1.csv"
+    printf '0.5,0.5\n' >"$p.short.csv"
+    printf '0.5,0.5,1,7\n' >"$p.trail.csv"
+    printf '0.5,1.5,1\n' >"$p.outside.csv"
+    printf '0.5,0.5,1e9\n' >"$p.late.csv"
+    awk 'BEGIN { s = "0.5,0.5,1"; for (i = 0; i < 1100; i++) s = s " "; print s }' >"$p.long.csv"
+    expect probe_points_missing 1 "$tmp/nope.csv: cannot open" probe "$ckpt" "$tmp/nope.csv"
+    expect probe_points_not_a_number 1 "$p.nan2.csv:2: value 2 is not a finite number" probe \
+        "$ckpt" "$p.nan2.csv"
+    expect probe_points_nan 1 "$p.nan1.csv:1: value 1 is not a finite number" probe "$ckpt" \
+        "$p.nan1.csv"
+    expect probe_points_missing_value 1 "$p.short.csv:1: expected 'u,v,t'" probe "$ckpt" \
+        "$p.short.csv"
+    expect probe_points_trailing 1 "$p.trail.csv:1: trailing characters" probe "$ckpt" \
+        "$p.trail.csv"
+    expect probe_points_outside_the_square 1 "$p.outside.csv:1: point (0.5, 1.5, 1) outside" \
+        probe "$ckpt" "$p.outside.csv"
+    expect probe_points_after_T 1 "$p.late.csv:1: point (0.5, 0.5, 1e+09) outside" probe \
+        "$ckpt" "$p.late.csv"
+    expect probe_points_line_too_long 1 "$p.long.csv:1: line longer than 1023" probe "$ckpt" \
+        "$p.long.csv"
+    if "$B/probe" "$ckpt" "$p.good.csv" >"$tmp/stdout" 2>"$tmp/stderr" &&
+        [ "$(wc -l <"$tmp/stdout")" -eq 3 ] && head -n 1 "$tmp/stdout" | grep -q '^u,v,t,U,V'; then
+        ok probe_points_good_file
+    else
+        fail probe_points_good_file "$(head -c 300 "$tmp/stderr")"
+    fi
+fi
+
+# --- geometry ----------------------------------------------------------------------------------
+if have geometry; then
+    o=$tmp/geometry_out
+    help geometry_help geometry
+    expect geometry_n_missing 2 "--n needs a value" geometry --out "$o" --n
+    expect geometry_n_too_small 2 "--n '1': need an integer in 2..100000" geometry --out "$o" --n 1
+    expect geometry_n_too_large 2 "--n '100001'" geometry --out "$o" --n 100001
+    expect geometry_n_overflow 2 "--n '99999999999999999999999'" geometry --out "$o" \
+        --n 99999999999999999999999
+    expect geometry_n_not_a_number 2 "--n 'abc'" geometry --out "$o" --n abc
+    expect geometry_out_missing 2 "--out needs a directory" geometry --out
+    expect geometry_out_empty 2 "--out needs a directory" geometry --out ""
+    expect geometry_unknown_option 2 "unknown option '--bogus'" geometry --out "$o" --bogus
+    expect geometry_two_scenes 2 "more than one scene file" geometry --out "$o" \
+        "$tmp/small.txt" "$tmp/small.txt"
+    expect geometry_scene_missing 1 "$tmp/nope.txt: cannot open" geometry --out "$o" "$tmp/nope.txt"
+    expect geometry_scene_unknown_key 1 "$tmp/bad_key.txt:3: key 'Dx'" geometry --out "$o" \
+        "$tmp/bad_key.txt"
+    expect geometry_scene_out_of_range 1 "$tmp/bad_range.txt:2: key 'Du'" geometry --out "$o" \
+        "$tmp/bad_range.txt"
+    gone geometry_errors_create_no_output_folder "$o"
+    : >"$tmp/a_file"
+    "$B/geometry" --n 8 --out "$tmp/a_file/sub" >/dev/null 2>"$tmp/stderr"
+    rc=$?
+    if [ "$rc" -ne 0 ] && grep -qF "$tmp/a_file/sub" "$tmp/stderr"; then
+        ok geometry_out_under_a_file
+    else
+        fail geometry_out_under_a_file "exit $rc: $(head -c 200 "$tmp/stderr")"
+    fi
+fi
+
+# --- sfem ----------------------------------------------------------------------------------------
+if have sfem; then
+    o=$tmp/sfem_out
+    help sfem_help sfem
+    expect sfem_n_missing 2 "--n needs a value" sfem --out "$o" --n
+    expect sfem_n_too_small 2 "--n '1': need an integral number in [2, 4096]" sfem --out "$o" --n 1
+    expect sfem_n_fraction 2 "--n '20.5'" sfem --out "$o" --n 20.5
+    expect sfem_dt_zero 2 "--dt '0'" sfem --out "$o" --dt 0
+    expect sfem_dt_not_a_number 2 "--dt 'nan'" sfem --out "$o" --dt nan
+    expect sfem_T_negative 2 "--T '-5'" sfem --out "$o" --T -5
+    expect sfem_delaunay_out_of_range 2 "--delaunay '3'" sfem --out "$o" --delaunay 3
+    expect sfem_scheme_unknown 2 "bad option or value at '--scheme'" sfem --out "$o" --scheme rk4
+    expect sfem_out_empty 2 "bad option or value at '--out'" sfem --out ""
+    expect sfem_unknown_option 2 "bad option or value at '--bogus'" sfem --out "$o" --bogus
+    expect sfem_too_many_steps 2 "steps is too many" sfem --out "$o" --dt 1e-9
+    expect sfem_two_scenes 2 "more than one scene" sfem --out "$o" "$tmp/small.txt" "$tmp/small.txt"
+    expect sfem_scene_missing 1 "$tmp/nope.txt: cannot open" sfem --out "$o" "$tmp/nope.txt"
+    expect sfem_scene_unknown_key 1 "$tmp/bad_key.txt:3: key 'Dx'" sfem --out "$o" \
+        "$tmp/bad_key.txt"
+    gone sfem_errors_create_no_output_folder "$o"
+    if pending sfem_unstable_dt_leaves_no_partial_file; then
+        # IMEX past its limit: the run stops with a message; mass.csv must not stay half written
+        "$B/sfem" --n 12 --dt 1000 --T 10000 --out "$o" >/dev/null 2>"$tmp/stderr"
+        rc=$?
+        if [ "$rc" -ne 0 ] && grep -q "NaN" "$tmp/stderr" && [ ! -e "$o/mass.csv" ]; then
+            ok sfem_unstable_dt_leaves_no_partial_file
+        else
+            fail sfem_unstable_dt_leaves_no_partial_file \
+                "exit $rc, files: $(ls "$o" 2>&1 | tr '\n' ' ')"
+        fi
+        rm -rf "$o"
+    fi
+fi
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
