@@ -131,6 +131,7 @@ static void pinn_jets_match_finite_differences_on_cloth(void)
 }
 
 static int pinn_causal; /* pinn_gradient_check with causal weights and a time window */
+static int pinn_big;    /* pinn_gradient_check with several chunks a set and vector blocks */
 
 static void pinn_ic_wave(void *user, double u, double v, double *U, double *V)
 {
@@ -157,8 +158,20 @@ static void pinn_gradient_check(double w_pde, double w_bc, double w_ic, double m
     c.w_pde = w_pde;
     c.w_bc = w_bc;
     c.w_ic = w_ic;
+    if (pinn_big) {
+        /* 2m = 20 and width 20: one full vector block of 16 and a tail; 600 PDE points in 7
+           slices of 85-86 (chunks of 2 whole slices), 300 boundary and initial points (chunks
+           of IMPINN_PINN_CHUNK = 256 and 44) */
+        c.fourier_m = 10;
+        c.width = 20;
+        c.n_pde = 600;
+        c.n_bc = 300;
+        c.n_ic = 300;
+        c.mass_slices = 7;
+    }
     if (pinn_causal) {
-        c.causal_eps = 0.5;
+        c.causal_eps = 0.5; /* w_s ~ 0 after the first slices: the held-constant weights
+                               then barely change the loss, so differences can check it */
         c.t_start = 0.4 * s.T;
         c.t_end = 0.9 * s.T;
         c.ic_fn = pinn_ic_wave;
@@ -171,7 +184,7 @@ static void pinn_gradient_check(double w_pde, double w_bc, double w_ic, double m
         CHECK(p->pde.tau[0] >= 0.4 - 1e-12 && p->pde.tau[p->pde.n - 1] <= 0.9 + 1e-12);
         CHECK(p->pde.tau[0] <= p->pde.tau[p->pde.n - 1]);
         CHECK(p->ic.tau[0] == 0.4 * s.T / s.T && p->ic.a[0] < 0.91);
-        CHECK(L.causal_min < 1.0 && L.causal_min > 0.0);
+        CHECK(L.causal_min < 1.0 && (L.causal_min > 0.0 || pinn_big)); /* big: underflows */
         CHECK(L.pde_weighted < L.pde);
     }
     impinn_pinn_evaluate(p, 1, &L);
@@ -229,7 +242,179 @@ static void pinn_causal_windowed_gradient_matches_finite_differences(void)
     pinn_gradient_check(1.0, 0.5, 1.0, 2.0, "causal");
     pinn_causal = 0;
 }
+
+/* Sets larger than a chunk (slices kept whole) and rows longer than a vector block. */
+static void pinn_multi_chunk_gradient_matches_finite_differences(void)
+{
+    pinn_big = 1;
+    pinn_gradient_check(0.7, 1.3, 2.0, 3.0, "chunks");
+    pinn_causal = 1;
+    pinn_gradient_check(1.0, 0.5, 1.0, 2.0, "chunks causal");
+    pinn_causal = 0;
+    pinn_big = 0;
+}
 #endif
+
+/* Chunking is an evaluation order only: one slice (100 points) per chunk gives the losses and
+   the gradient of the default chunks up to round-off, with mass, causal weights across chunk
+   borders and a time window. */
+static void pinn_chunk_size_changes_results_only_by_round_off(void)
+{
+    impinn_scene s;
+    impinn_pinn *p[2] = {NULL, NULL};
+    impinn_pinn_config c = pinn_small_config();
+    impinn_losses L[2];
+    double gmax = 0, dmax = 0, tol = sizeof(impinn_real) == 4 ? 1e-4 : 1e-11;
+    size_t i;
+    int r;
+    pinn_curved_scene(&s);
+    s.mass_weight = 2.0;
+    s.mass_warmup = 0;
+    impinn_scene_prepare(&s, NULL);
+    c.fourier_m = 10;
+    c.width = 20;
+    c.n_pde = 600;
+    c.n_bc = 300;
+    c.n_ic = 300;
+    c.mass_slices = 7;
+    c.causal_eps = 0.003;
+    c.t_start = 0.2 * s.T;
+    c.t_end = 0.7 * s.T;
+    for (r = 0; r < 2; ++r) {
+        CHECK(impinn_pinn_create(&p[r], &s, &c, NULL) == IMPINN_OK);
+        if (!p[r]) return;
+        CHECK(p[r]->chunk == 256);
+        if (r) p[r]->chunk = 100; /* within the workspace and the task list; PDE chunks:
+                                     one slice each, boundary and initial: 100, 100, 100 */
+        impinn_pinn_sample(p[r]);
+        impinn_pinn_evaluate(p[r], 1, &L[r]);
+    }
+    CHECK(L[0].causal_min < 0.5 && L[0].causal_min > 1e-6);
+    CHECK_REL(L[1].total, L[0].total, tol, 0.0);
+    CHECK_REL(L[1].pde_weighted, L[0].pde_weighted, tol, 0.0);
+    CHECK_REL(L[1].mass, L[0].mass, tol, 0.0);
+    CHECK_REL(L[1].bc, L[0].bc, tol, 0.0);
+    CHECK_REL(L[1].ic, L[0].ic, tol, 0.0);
+    CHECK_REL(L[1].causal_min, L[0].causal_min, tol, 0.0);
+    for (i = 0; i < p[0]->n_params; ++i) {
+        double a = p[0]->grad[i], d = fabs(a - p[1]->grad[i]);
+        if (fabs(a) > gmax) gmax = fabs(a);
+        if (d > dmax) dmax = d;
+    }
+    CHECK(gmax > 0);
+    CHECK_NEAR(dmax / gmax, 0.0, tol);
+    impinn_pinn_destroy(p[0]);
+    impinn_pinn_destroy(p[1]);
+}
+
+/* The vectorized sin/cos kernel of the features and the geometry against libm. */
+static void pinn_fast_sincos_matches_libm(void)
+{
+    double worst = 0, s, c, x;
+    int i;
+    for (i = -400000; i <= 400000; ++i) {
+        /* |x| <= 1000, every quadrant many times; one rounding at most (a contracted
+           a * b + c in C++ would shift the test point between the two calls) */
+        x = i % 2 ? i * 2.44140625e-3 : i * 2.5e-3;
+        impinn__sincos(x, &s, &c);
+        if (fabs(s - sin(x)) > worst) worst = fabs(s - sin(x));
+        if (fabs(c - cos(x)) > worst) worst = fabs(c - cos(x));
+    }
+    for (i = 0; i < 2000; ++i) {
+        x = (i - 1000) * 999.37; /* up to the 1e6 limit of the polynomial path */
+        impinn__sincos(x, &s, &c);
+        if (fabs(s - sin(x)) > worst) worst = fabs(s - sin(x));
+        if (fabs(c - cos(x)) > worst) worst = fabs(c - cos(x));
+    }
+    CHECK_NEAR(worst, 0.0, 4e-16);
+    impinn__sincos(3e7, &s, &c); /* beyond: libm */
+    CHECK(s == sin(3e7) && c == cos(3e7));
+    impinn__sincos(NAN, &s, &c);
+    CHECK(s != s && c != c);
+    impinn__sincos(0.0, &s, &c);
+    CHECK(s == 0.0 && c == 1.0);
+}
+
+/* The batched per-point geometry of a sampled batch equals impinn_geometry and
+   impinn_feed_rate at the same points (all effects of the default cloth, and a tail block). */
+static void pinn_batched_geometry_matches_impinn_geometry(void)
+{
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    double worst = 0;
+    int i, k;
+    CHECK(impinn_scene_default(&s, NULL) == IMPINN_OK);
+    c.n_pde = 203;
+    c.n_bc = 37;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    impinn_pinn_sample(p);
+    for (k = 0; k < 2; ++k) {
+        const impinn__pointset *ps = k ? &p->bc : &p->pde;
+        CHECK(ps->curved);
+        for (i = 0; i < ps->n; ++i) {
+            impinn_geom g;
+            double d[7];
+            int j;
+            impinn_geometry(&s, ps->u[i], ps->v[i], &g);
+            d[0] = fabs(ps->gi11[i] - g.gi11);
+            d[1] = fabs(ps->gi12[i] - g.gi12);
+            d[2] = fabs(ps->gi22[i] - g.gi22);
+            d[3] = fabs(ps->cu[i] - g.lb_c * g.zu) / (1 + fabs(g.lb_c * g.zu));
+            d[4] = fabs(ps->cv[i] - g.lb_c * g.zv) / (1 + fabs(g.lb_c * g.zv));
+            d[5] = fabs(ps->sqrt_g[i] - g.sqrt_g);
+            d[6] = fabs(ps->F[i] - impinn_feed_rate(&s, ps->u[i], ps->v[i])) / s.F0;
+            for (j = 0; j < 7; ++j)
+                if (d[j] > worst) worst = d[j];
+        }
+    }
+    CHECK_NEAR(worst, 0.0, 1e-13);
+    impinn_pinn_destroy(p);
+}
+
+static int pinn_same_state(impinn_pinn *a, impinn_pinn *b);
+
+/* Training is bit-identical run to run; with OpenMP and the built-in GEMM also for 1 and 2
+   threads (every parallel loop writes disjoint points; sums over points stay serial). */
+static void pinn_training_is_bit_identical_run_to_run_and_across_threads(void)
+{
+    impinn_scene s;
+    impinn_pinn *p[2] = {NULL, NULL};
+    impinn_pinn_config c = pinn_small_config();
+    impinn_losses L[2];
+    int r;
+#ifdef _OPENMP
+    int keep = omp_get_max_threads();
+#endif
+    pinn_curved_scene(&s);
+    s.mass_weight = 1.0;
+    s.mass_warmup = 0;
+    impinn_scene_prepare(&s, NULL);
+    c.fourier_m = 24;
+    c.width = 40;
+    c.n_pde = 700;
+    c.n_bc = 300;
+    c.n_ic = 300;
+    c.mass_slices = 5;
+    for (r = 0; r < 2; ++r) {
+#if defined(_OPENMP) && !defined(IMPINN_USE_CBLAS)
+        omp_set_num_threads(r + 1);
+#endif
+        CHECK(impinn_pinn_create(&p[r], &s, &c, NULL) == IMPINN_OK);
+        if (!p[r]) return;
+        CHECK(impinn_pinn_train(p[r], 3, NULL, NULL, NULL) == IMPINN_OK);
+        impinn_pinn_evaluate(p[r], 1, &L[r]);
+    }
+#ifdef _OPENMP
+    omp_set_num_threads(keep);
+#endif
+    CHECK(pinn_same_state(p[0], p[1]));
+    CHECK(memcmp(p[0]->grad, p[1]->grad, p[0]->n_params * sizeof(impinn_real)) == 0);
+    CHECK(L[0].total == L[1].total && L[0].mass == L[1].mass);
+    impinn_pinn_destroy(p[0]);
+    impinn_pinn_destroy(p[1]);
+}
 
 /* One Adam step by hand: with m = v = 0, the first update is lr * g / (|g| + eps) per entry. */
 static void pinn_adam_first_and_second_steps_match_hand_computation(void)
@@ -547,7 +732,12 @@ static void suite_pinn(void)
     RUN(pinn_mass_loss_gradient_matches_finite_differences);
     RUN(pinn_total_loss_gradient_matches_finite_differences);
     RUN(pinn_causal_windowed_gradient_matches_finite_differences);
+    RUN(pinn_multi_chunk_gradient_matches_finite_differences);
 #endif
+    RUN(pinn_chunk_size_changes_results_only_by_round_off);
+    RUN(pinn_fast_sincos_matches_libm);
+    RUN(pinn_batched_geometry_matches_impinn_geometry);
+    RUN(pinn_training_is_bit_identical_run_to_run_and_across_threads);
     RUN(pinn_adam_first_and_second_steps_match_hand_computation);
     RUN(pinn_monte_carlo_area_error_shrinks_like_inverse_sqrt_n);
     RUN(pinn_flat_scene_step_evaluates_no_geometry);

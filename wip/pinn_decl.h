@@ -14,7 +14,10 @@
        Q(a) = g^11 a_u^2 + 2 g^12 a_u a_v + g^22 a_v^2,
    and on the outputs  Delta_M U = L U - c (z_u U_u + z_v U_v)  (section 4). PDE points carry
    5 channels, boundary points 3 (value, d_u, d_v), initial points 1. All channels of a point
-   set pass a layer as ONE matrix product of (channels x points) rows through IMPINN_GEMM.
+   set pass a layer as ONE matrix product of (channels x points) rows through IMPINN_GEMM,
+   chunk by chunk: up to IMPINN_PINN_CHUNK (256) points at a time (whole time slices when
+   the mass loss or causality slices the PDE points), so a chunk's activations stay in cache
+   from its forward pass to its backward pass and the workspace is a few MB at any batch size.
 
    Losses (mean over each point set; a term with weight 0 is not computed):
      r_U = U_t - Du Delta_M U + U V^2 - F (1 - U),   U_t = U_tau / T   (physical time)
@@ -29,6 +32,20 @@
    When the mass loss or causal weighting is on, the PDE points are drawn as S slices sharing
    one time each (increasing with s), so those terms reuse the PDE residuals (no extra network
    evaluations).
+
+   Cost. An iteration is R = 5 n_pde + 3 n_bc + n_ic rows through the GEMMs: forward
+   2R(2m w + (depth-1) w^2 + 2w) FLOPs, weight gradients as many, input gradients
+   2R((depth-1) w^2 + 2w): 21.0 GFLOP at the paper config. Everything else (features, jets,
+   losses, geometry, sampling, Adam) is vectorized elementwise work, under 20% of an
+   iteration; bench/PERFORMANCE.md has the measured tables. impinn_pinn_get_timings says
+   where the time of a model goes.
+   Threads (optional: compile with -fopenmp, `make OMP=1`). The chunks of an evaluation are
+   cut into IMPINN_PINN_GROUPS (8) groups of about equal work, each with its own gradient,
+   added in group order; min(OpenMP threads at impinn_pinn_create, 8) threads run the groups.
+   So with the built-in GEMM the results are bit-identical for every thread count (with a
+   BLAS, for a fixed one when the BLAS is deterministic). Set OPENBLAS_NUM_THREADS=1 with
+   OMP=1 and OpenBLAS, so OpenBLAS does not start threads inside ours. Causal weighting runs
+   its PDE chunks in order (threads only inside each chunk's GEMMs and loops).
    ========================================================================================== */
 
 typedef enum impinn_sampler {
@@ -101,7 +118,8 @@ typedef struct impinn_progress {
 typedef int (*impinn_progress_fn)(const impinn_progress *progress, void *user);
 
 /* The model and its trainer state: network, Adam moments, RNG, workspace. Opaque; one object
-   must not be used from two threads at once (different objects are independent). */
+   must not be used from two threads at once (different objects are independent; its own
+   OpenMP threads are internal). */
 typedef struct impinn_pinn impinn_pinn;
 
 /* Paper configuration: m 128, sigma 10, 4 x 128, 8192 / 2048 / 2048 points, Adam 1e-3. */
@@ -110,8 +128,10 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
 IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *config);
 
 /* Create a model for a prepared scene (copied; later edits to *scene do not reach the model).
-   Allocates all workspace once. Errors: IMPINN_ERR_ARGUMENT / RANGE for bad sizes (named),
-   IMPINN_ERR_NOMEM. On error *out is NULL. Free with impinn_pinn_destroy. */
+   Allocates all workspace once (the point sets, and one chunk workspace, 8 MB at the paper
+   size, per thread that may run chunks); nothing is allocated per iteration. Errors:
+   IMPINN_ERR_ARGUMENT / RANGE for bad sizes (named), IMPINN_ERR_NOMEM. On error *out is
+   NULL. Free with impinn_pinn_destroy. */
 IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scene *scene,
                                             const impinn_pinn_config *config, impinn_error *err);
 IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *pinn);
@@ -132,6 +152,28 @@ IMPINN_DEF impinn_real *impinn_pinn_params(impinn_pinn *pinn, size_t *n);
 IMPINN_DEF const impinn_real *impinn_pinn_grad(const impinn_pinn *pinn, size_t *n);
 /* Iterations done. */
 IMPINN_DEF int64_t impinn_pinn_iteration(const impinn_pinn *pinn);
+
+/* Where the time goes: wall seconds accumulated inside the model since it was created or
+   last reset (a few clock reads per layer and chunk; negligible). Elementwise work is
+   features + jets + loss. The parts count every call (impinn_pinn_sample, _evaluate, _step,
+   _predict); total and steps count impinn_pinn_step only, so total - (sum of the parts) is
+   the rest of a step (gradient zeroing, bookkeeping). With OpenMP the times are wall times
+   of the calling thread (parallel loops included). */
+typedef struct impinn_pinn_timings {
+    double sampling;  /* drawing points and the initial-condition targets */
+    double geometry;  /* metric, Laplace-Beltrami coefficients and feed rate at the points */
+    double features;  /* Fourier features and their jets */
+    double gemm;      /* every IMPINN_GEMM call (forward, input and weight gradients) */
+    double jets;      /* activation jets forward and backward, biases, head */
+    double loss;      /* residuals, loss terms and output adjoints */
+    double optimizer; /* gradient norm, divergence snapshot, Adam */
+    double total;     /* impinn_pinn_step calls, end to end */
+    int64_t steps;    /* impinn_pinn_step calls timed */
+} impinn_pinn_timings;
+/* Copy the accumulated timings into *out. */
+IMPINN_DEF void impinn_pinn_get_timings(const impinn_pinn *pinn, impinn_pinn_timings *out);
+/* Zero them (e.g. after warm-up iterations). */
+IMPINN_DEF void impinn_pinn_reset_timings(impinn_pinn *pinn);
 
 /* Draw a fresh batch (PDE, boundary and initial points) from the model's RNG. */
 IMPINN_DEF void impinn_pinn_sample(impinn_pinn *pinn);
