@@ -6,8 +6,7 @@
 # `make` first), or in $IMPINN_BIN when set (the Makefile's $(B), e.g. build_openblas); a
 # missing one is reported as "skip" and does not count.
 # Prints "ok   name", "FAIL name: why" or "skip name" lines, then "N passed, M failed"; exits
-# non-zero on any failure. PENDING=1 also runs the cases of known bugs that wait for a fix
-# (see tests/STABILITY.md); they are skipped otherwise.
+# non-zero on any failure.
 cd "$(dirname "$0")/.." || exit 1
 B=${IMPINN_BIN:-build}
 case $B in /*) ;; *) B=$(pwd)/$B ;; esac
@@ -23,7 +22,6 @@ ok() { echo "ok   $1"; passed=$((passed + 1)); }
 fail() { echo "FAIL $1: $2"; failed=$((failed + 1)); }
 skip() { echo "skip $1"; }
 have() { [ -x "$B/$1" ] || { skip "$1 (build/$1 not built)"; return 1; }; }
-pending() { [ "${PENDING:-0}" = 1 ] || { skip "$1 (pending fix, PENDING=1 runs it)"; return 1; }; }
 
 # expect NAME STATUS PATTERN PROGRAM ARGS...: run build/PROGRAM in $work; the exit status must
 # be STATUS and stderr must contain PATTERN (a fixed string). On an error (STATUS != 0) stdout
@@ -303,7 +301,7 @@ if have sfem; then
     expect sfem_scene_unknown_key 1 "$tmp/bad_key.txt:3: key 'Dx'" sfem --out "$o" \
         "$tmp/bad_key.txt"
     gone sfem_errors_create_no_output_folder "$o"
-    if pending sfem_unstable_dt_leaves_no_partial_file; then
+    if true; then # sfem_unstable_dt_leaves_no_partial_file (fixed)
         # IMEX past its limit: the run stops with a message; mass.csv must not stay half written
         "$B/sfem" --n 12 --dt 1000 --T 10000 --out "$o" >/dev/null 2>"$tmp/stderr"
         rc=$?

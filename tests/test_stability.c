@@ -343,7 +343,7 @@ static void stab_edge_cases(int moments)
    condition stays finite with the narrowest seeds. In float, Adam's second moment overflows
    once a gradient component passes 5.8e20 (measured max |g| ~ 1e3 (D sigma^2)^2 + 1e3 / T^2):
    the case below (T 1e-6, D sigma^2 = 1e6, max |g| ~ 1e15) keeps it finite; past it see the
-   pending test of the float v. */
+   regression test of the float v. */
 static void stab_edges_of_the_accepted_ranges_stay_finite(void)
 {
     impinn_scene s;
@@ -429,7 +429,7 @@ static double stab_metric_error(const double h[6], int *finite)
 
 /* g g^-1 = I and det g, W finite and consistent at slopes up to 1e3 (det g 1e6) with second
    derivatives up to 1e6, and at the steepest points of the extreme cloth. Today the error of
-   g g^-1 grows like 1e-16 slope^2 (2e-10 at slope 1e3): see the pending test below. */
+   g g^-1 grows like 1e-16 slope^2 (2e-10 at slope 1e3): see the regression test below. */
 static void stab_metric_inverse_is_exact_at_steep_points(void)
 {
     static const double slope[] = {0, 1e-9, 0.3, 1, 7, 30, 100, 1e3};
@@ -642,7 +642,7 @@ static void stab_overflowing_weights_diverge_without_touching_the_model(void)
 
 /* lr 10 (the largest accepted) on the steepest scene with sigma 1e4: in float steps blow up and
    roll back, the learning rate halves each time, and no NaN or Inf ever reaches the weights or the
-   first moments (second moments: see the pending tests). */
+   first moments (second moments: see the regression tests). */
 static void stab_huge_lr_run(int check_v)
 {
     impinn_scene s;
@@ -1089,12 +1089,10 @@ static void stab_sfem_slivers_are_repaired_or_rejected(void)
         }
 }
 
-/* --- known bugs: these fail until the fixes in tests/STABILITY.md ("Pending fixes") are in
-   the library; build with -DIMPINN_TEST_PENDING_FIXES to run them. -------------------------- */
-#ifdef IMPINN_TEST_PENDING_FIXES
+/* --- regressions: bugs the stability work found, fixed in the library ------------------------ */
 /* The float fast tanh must propagate NaN: today tanh_fast(NaN) = 1, so a NaN weight gives a
    finite U, V in value-only predictions of the float build. */
-static void stab_pending_fast_tanh_propagates_nan(void)
+static void stab_fixed_fast_tanh_propagates_nan(void)
 {
     impinn_scene s;
     impinn_pinn *p = NULL;
@@ -1129,7 +1127,7 @@ static double stab_inverse_error(const double h[6])
 /* g^-1 = adj(g) / det g keeps full precision at any slope; delta - z_i z_j / W^2 cancels: at
    slope 1e6 (accepted scenes reach it) g^11 is off by 1e-4 relative, at 1e8 it is 0; on the
    max cloth 1.3e-13 at the sampled points. */
-static void stab_pending_metric_inverse_full_precision_at_any_slope(void)
+static void stab_fixed_metric_inverse_full_precision_at_any_slope(void)
 {
     static const double slope[] = {1e-3, 1, 1e4, 1e6, 1e8, 1e12};
     impinn_scene s;
@@ -1157,7 +1155,7 @@ static void stab_pending_metric_inverse_full_precision_at_any_slope(void)
 
 /* The loader must reject state no save can produce: lr_scale outside [0, 1], an iteration
    count that overflows on the next step, non-finite weights or a negative second moment. */
-static void stab_pending_checkpoint_rejects_impossible_state(void)
+static void stab_fixed_checkpoint_rejects_impossible_state(void)
 {
     const char *good = "build/tests/stab_good2.ckpt", *bad = "build/tests/stab_bad2.ckpt";
     impinn_scene s;
@@ -1209,7 +1207,7 @@ static void stab_pending_checkpoint_rejects_impossible_state(void)
 /* Adam's second moment v = b2 v + (1 - b2) g^2 overflows float once a gradient component
    passes sqrt(FLT_MAX / (1 - b2)) = 5.8e20 (edge scenes, or lr 10): v = inf, and the weight
    never moves again (m / inf = 0), silently. */
-static void stab_pending_adam_second_moment_stays_finite(void)
+static void stab_fixed_adam_second_moment_stays_finite(void)
 {
     impinn_scene s;
     impinn_pinn *p = NULL;
@@ -1241,7 +1239,7 @@ static void stab_pending_adam_second_moment_stays_finite(void)
    flips meet zero-area triangles: init fails with "stiffness or mass not finite" already at
    slope 35 (A 1, 5.6 cycles, n 32), or leaves negative weights (13 at A 0.1, 18.5 cycles,
    n 64). Every fold must build, with no negative weight and non-negative fields. */
-static void stab_pending_sfem_folds_build_delaunay(void)
+static void stab_fixed_sfem_folds_build_delaunay(void)
 {
     static const double fold[][3] = {{1, 5.61, 32},   {0.1, 18.51, 64}, {1, 18.51, 64},
                                      {10, 5.61, 16},  {10, 18.51, 32},  {0, 0, 16},
@@ -1276,7 +1274,6 @@ static void stab_pending_sfem_folds_build_delaunay(void)
         impinn_sfem_free(&f);
     }
 }
-#endif
 
 static void suite_stability(void)
 {
@@ -1300,11 +1297,9 @@ static void suite_stability(void)
     RUN(stab_sfem_final_time_from_1_to_1e5);
     RUN(stab_sfem_past_the_dt_limit_fails_cleanly);
     RUN(stab_sfem_slivers_are_repaired_or_rejected);
-#ifdef IMPINN_TEST_PENDING_FIXES
-    RUN(stab_pending_fast_tanh_propagates_nan);
-    RUN(stab_pending_metric_inverse_full_precision_at_any_slope);
-    RUN(stab_pending_checkpoint_rejects_impossible_state);
-    RUN(stab_pending_adam_second_moment_stays_finite);
-    RUN(stab_pending_sfem_folds_build_delaunay);
-#endif
+    RUN(stab_fixed_fast_tanh_propagates_nan);
+    RUN(stab_fixed_metric_inverse_full_precision_at_any_slope);
+    RUN(stab_fixed_checkpoint_rejects_impossible_state);
+    RUN(stab_fixed_adam_second_moment_stays_finite);
+    RUN(stab_fixed_sfem_folds_build_delaunay);
 }

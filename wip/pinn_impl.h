@@ -907,7 +907,7 @@ IMPINN__INLINE float impinn__tanh_fast(float x)
     memcpy(&e, &bits, sizeof e);
     e *= poly;
     y = 1.0f - 2.0f / (e + 1.0f);
-    return copysignf(y, x);
+    return x != x ? x : copysignf(y, x); /* NaN must propagate (a select: still vectorizes) */
 }
 #ifdef IMPINN_DOUBLE
 #define IMPINN__TANH(x) tanh(x)
@@ -1591,11 +1591,11 @@ static void impinn__adam(impinn_pinn *p, double lr, double gscale)
     const double b1 = c->beta1, b2 = c->beta2, eps = c->adam_eps;
     size_t i;
     for (i = 0; i < p->n_params; ++i) {
-        double g = p->grad[i] * gscale;
+        double g = p->grad[i] * gscale, r = p->adam_v[i];
         double m = b1 * p->adam_m[i] + (1.0 - b1) * g;
-        double v = b2 * p->adam_v[i] + (1.0 - b2) * g * g;
+        double v = b2 * r * r + (1.0 - b2) * g * g;
         p->adam_m[i] = (impinn_real)m;
-        p->adam_v[i] = (impinn_real)v;
+        p->adam_v[i] = (impinn_real)sqrt(v); /* sqrt(v): v overflows float once |g| > 5.8e20 */
         p->params[i] -= (impinn_real)(lr * (m / bc1) / (sqrt(v / bc2) + eps));
     }
 }
@@ -1935,6 +1935,8 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     double lr_scale;
     size_t i, m3;
     char *text = NULL;
+    impinn_error cerr;
+    int finite = 1;
     if (out) *out = NULL;
     if (!out) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_load: out is NULL");
     memset(&b, 0, sizeof b);
@@ -1969,12 +1971,14 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
         r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: truncated header", path);
         goto done;
     }
-    if ((r = impinn__check_config(&cfg, err)) != IMPINN_OK) {
+    if (impinn__check_config(&cfg, &cerr) != IMPINN_OK) { /* own record: no overlap */
         r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: bad configuration: %s", path,
-                         err ? err->message : "");
+                         cerr.message);
         goto done;
     }
-    if (nparams != impinn_pinn_param_count(&cfg) || iteration < 0 || !impinn__finite(lr_scale)) {
+    /* lr_scale only ever halves from 1; 2^53 iterations keep iteration + 1 exact and finite */
+    if (nparams != impinn_pinn_param_count(&cfg) || iteration < 0 ||
+        iteration > ((int64_t)1 << 53) || !(lr_scale >= 0.0 && lr_scale <= 1.0)) {
         r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: inconsistent sizes or state", path);
         goto done;
     }
@@ -2001,6 +2005,16 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     for (i = 0; i < p->n_params; ++i) p->params[i] = (impinn_real)impinn__get_f64(&b);
     for (i = 0; i < p->n_params; ++i) p->adam_m[i] = (impinn_real)impinn__get_f64(&b);
     for (i = 0; i < p->n_params; ++i) p->adam_v[i] = (impinn_real)impinn__get_f64(&b);
+    for (i = 0; i < m3; ++i) finite &= impinn__finite(p->B[i]);
+    for (i = 0; i < p->n_params; ++i)
+        finite &= impinn__finite(p->params[i]) && impinn__finite(p->adam_m[i]) &&
+                  impinn__finite(p->adam_v[i]) && p->adam_v[i] >= 0;
+    if (!finite) {
+        r = impinn__fail(err, IMPINN_ERR_FORMAT,
+                         "%s: a Fourier entry, weight or Adam moment is not finite (or a second "
+                         "moment is negative)", path);
+        goto done;
+    }
     p->iteration = iteration;
     p->lr_scale = lr_scale;
     for (i = 0; i < 4; ++i) p->rng.s[i] = rng[i];
