@@ -43,6 +43,10 @@
      IMPINN_GEMM(...)       your own GEMM (a GPU BLAS); contract in section 2
      IMPINN_MALLOC(sz) / IMPINN_FREE(p)   your allocator (define both or neither)
      IMPINN_ASSERT(x)       your assert (default: assert from <assert.h>)
+     IMPINN_PINN_CHUNK      points per network chunk (default 256; sliced PDE sets: whole slices)
+     IMPINN_PINN_GROUPS     chunk groups with their own gradient; at most this many threads (8)
+     -fopenmp               threads over chunk groups and GEMM row blocks (bit-identical results
+                            for the built-in GEMM at any thread count)
 
    CONVENTIONS
      Errors are values: every fallible function returns impinn_result and fills an optional
