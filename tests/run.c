@@ -14,6 +14,7 @@
 #include "test_output.c"
 #include "test_sfem.c"
 #include "test_stability.c"
+#include "test_stats.c"
 
 int main(int argc, char **argv)
 {
@@ -31,6 +32,7 @@ int main(int argc, char **argv)
     suite_output();
     suite_sfem();
     suite_stability();
+    suite_stats();
     printf("%d passed, %d failed\n", harness_passed, harness_failed);
     return harness_failed ? 1 : 0;
 }

@@ -1,0 +1,260 @@
+/* compare: a trained IM-PINN checkpoint against the SFEM on the checkpoint's own scene, as the
+   paper's Tables 3 and 4 (our PINN, our SFEM, the paper's numbers), plus the paper's analysis
+   pictures at t = T: U, V (PINN and SFEM), |U_pinn - U_sfem|, |V_pinn - V_sfem|, the flux
+   magnitude |grad_M U| = sqrt(g^ij U_i U_j) (central differences of the PINN, h = 1e-3), the
+   reaction rate U V^2 and the potential phi.
+     build/compare CKPT [--n N] [--dt DT] [--out DIR]
+   Initial L2: space-time relative L2 of U over t = k T/40 < T/4 (t < 500 at T = 2000). Mass: both
+   solvers through impinn_mass_balance on one 64^2 grid, snapshots every T/200. */
+#define IMPINN_IMPLEMENTATION
+#include "impinn.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#define G 128 /* pictures and errors */
+#define GM 64 /* mass balance */
+
+static impinn_pinn *p;
+static double pts[3 * G * G], PU[G * G], PV[G * G], SU[G * G], SV[G * G], W[G * G];
+static impinn_sample smp[G * G];
+static char tab[12][2][96];
+static const char *metric[12] = {
+    "Initial rel. L2 of U (t < T/4)", "rel. L2 of U / V at t = T",
+    "Mass: balance residual at T (rel.)", "Mass: drift of int U dM at T (physics)",
+    "Pattern at T: mean V, area V>0.1, wavelength", "Training / solver time",
+    "Time per iteration / step", "Parameter count / DoF", "Model size",
+    "Inference time (per point)", "Scheme's own mass balance", "Batch (PDE points)"};
+static const char *paper[12] = {
+    "2.31e-2 / -", "not given", "not given", "E_mass 0.157 / 0.258 (definition not given)",
+    "anisotropic spots (both)", "773 s / 0.54 s per step", "0.077 s / 0.54 s",
+    "82,690 / ~40,000 DoF", "~0.33 MB / > 5.0 MB", "< 1 ms / N/A (re-solve)", "-", "8192"};
+
+/* Cell (r, c) of the table: c = 0 our PINN, 1 our SFEM. */
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 4)))
+#endif
+static void put(int r, int c, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(tab[r][c], sizeof tab[r][c], fmt, ap);
+    va_end(ap);
+}
+
+static int predict(const impinn_metric_grid *g, double t, double du, double dv, double *U,
+                   double *V, impinn_error *err)
+{
+    int i, n = g->n * g->n;
+    for (i = 0; i < n; ++i)
+        pts[3 * i] = g->u[i] + du, pts[3 * i + 1] = g->v[i] + dv, pts[3 * i + 2] = t;
+    if (impinn_pinn_predict(p, (size_t)n, pts, 0, smp, err) != IMPINN_OK) return 0;
+    for (i = 0; i < n; ++i) {
+        U[i] = smp[i].U;
+        if (V) V[i] = smp[i].V;
+    }
+    return 1;
+}
+
+/* A heat map; lo == hi: the field's own range. */
+static int picture(const char *dir, const char *name, const double *f, double lo, double hi,
+                   const char *title, impinn_error *err)
+{
+    char path[1100];
+    snprintf(path, sizeof path, "%s/%s.png", dir, name);
+    return impinn_heatmap_write(path, f, G, G, lo, hi, title, err) == IMPINN_OK;
+}
+
+static double num(const char *flag, const char *v, double lo, double hi)
+{
+    char *end;
+    double x = v ? strtod(v, &end) : 0;
+    if (!v || end == v || *end || !(x >= lo && x <= hi)) {
+        fprintf(stderr, "compare: %s needs a number in [%g, %g]\n", flag, lo, hi);
+        exit(2);
+    }
+    return x;
+}
+
+/* The training time train wrote: the last "seconds" of loss.csv beside the checkpoint. */
+static double logged_seconds(const char *ckpt)
+{
+    char path[1100], line[512];
+    double s = -1, x;
+    const char *slash = strrchr(ckpt, '/');
+    FILE *f;
+    snprintf(path, sizeof path, "%.*sloss.csv", slash ? (int)(slash - ckpt + 1) : 0, ckpt);
+    if (!(f = fopen(path, "r"))) return -1;
+    while (fgets(line, sizeof line, f)) {
+        const char *c = strrchr(line, ',');
+        if (c && sscanf(c + 1, "%lf", &x) == 1) s = x;
+    }
+    fclose(f);
+    return s;
+}
+
+int main(int argc, char **argv)
+{
+    const char *ckpt = NULL, *out = "out/compare";
+    impinn_sfem_options o;
+    impinn_sfem s;
+    impinn_metric_grid g, gm;
+    impinn_mass_balance mp, ms;
+    impinn_pattern_stats stp, sts;
+    impinn_error err;
+    impinn_losses L;
+    const impinn_scene *sc;
+    double T, num2 = 0, den2 = 0, solve = 0, t0, tinf, tint, logged, per_it, *Um, *Vm, *Sm, *Tm;
+    double mb_sfem, sfem_bytes, eU, eV, it, steps[5], lo, hi;
+    const impinn_pinn_config *c;
+    char path[1100];
+    FILE *f;
+    int i, k, ok;
+    struct stat st;
+    impinn_sfem_options_defaults(&o);
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            printf("usage: compare CKPT [--n N] [--dt DT] [--out DIR]\n"
+                   "  CKPT      a checkpoint from build/train (e.g. out/train/model.ckpt)\n"
+                   "  --n N     SFEM vertices per side, 8..1000 (default 200: the paper's 40,000)\n"
+                   "  --dt DT   SFEM time step, 0.01..10 (default 1)\n"
+                   "  --out DIR pictures and compare.md (default out/compare)\n");
+            return 0;
+        } else if (!strcmp(a, "--n")) o.n = (int)num(a, v, 8, 1000), ++i;
+        else if (!strcmp(a, "--dt")) o.dt = num(a, v, 0.01, 10), ++i;
+        else if (!strcmp(a, "--out") && v && *v) out = v, ++i;
+        else if (a[0] == '-' || ckpt) return fprintf(stderr, "compare: bad argument '%s'\n", a), 2;
+        else ckpt = a;
+    }
+    if (!ckpt) return fprintf(stderr, "compare: no checkpoint given (see --help)\n"), 2;
+    if (impinn_pinn_load(&p, ckpt, &err) != IMPINN_OK)
+        return fprintf(stderr, "compare: %s\n", err.message), 1;
+    sc = impinn_pinn_scene(p), c = impinn_pinn_get_config(p);
+    T = sc->T;
+    if (mkdir(out, 0777) != 0 && (stat(out, &st) != 0 || !S_ISDIR(st.st_mode)))
+        return fprintf(stderr, "compare: cannot create '%s'\n", out), 1;
+    Um = (double *)malloc(sizeof(double) * GM * GM * 4);
+    if (!Um || impinn_metric_grid_init(&g, sc, G, &err) ||
+        impinn_metric_grid_init(&gm, sc, GM, &err))
+        return fprintf(stderr, "compare: %s\n", Um ? err.message : "out of memory"), 1;
+    Vm = Um + GM * GM, Sm = Vm + GM * GM, Tm = Sm + GM * GM;
+    t0 = impinn_seconds();
+    if (impinn_sfem_init(&s, sc, &o, &err) != IMPINN_OK)
+        return fprintf(stderr, "compare: %s\n", err.message), 1;
+    solve = impinn_seconds() - t0;
+    impinn_mass_balance_init(&mp), impinn_mass_balance_init(&ms);
+    printf("compare: %s (%lld iterations), SFEM n %d (%d vertices), dt %g, T %g\n", ckpt,
+           (long long)impinn_pinn_iteration(p), o.n, s.nv, o.dt, T);
+    for (k = 0, ok = 1; k <= 200 && ok; ++k) { /* snapshots every T/200 */
+        double t = T * k / 200.0;
+        t0 = impinn_seconds();
+        ok = impinn_sfem_advance_to(&s, t, &err) == IMPINN_OK;
+        solve += impinn_seconds() - t0;
+        impinn_sfem_sample(&s, &gm, Sm, Tm);
+        ok = ok && predict(&gm, t, 0, 0, Um, Vm, &err) &&
+             !impinn_mass_balance_add(&mp, &gm, t, Um, Vm, &err) &&
+             !impinn_mass_balance_add(&ms, &gm, t, Sm, Tm, &err);
+        if (ok && k % 5 == 0 && k > 0 && k < 50) { /* the early window t < T/4 */
+            impinn_sfem_sample(&s, &g, SU, SV);
+            ok = predict(&g, t, 0, 0, PU, PV, &err);
+            for (i = 0; i < G * G; ++i)
+                num2 += g.w[i] * (PU[i] - SU[i]) * (PU[i] - SU[i]), den2 += g.w[i] * SU[i] * SU[i];
+        }
+    }
+    if (!ok) return fprintf(stderr, "compare: %s\n", err.message), 1;
+    /* Fields at T, errors and pictures. */
+    t0 = impinn_seconds();
+    ok = predict(&g, T, 0, 0, PU, PV, &err);
+    tinf = (impinn_seconds() - t0) / (G * G);
+    t0 = impinn_seconds();
+    impinn_sfem_sample(&s, &g, SU, SV);
+    tint = (impinn_seconds() - t0) / (2.0 * G * G);
+    eU = impinn_rel_l2(PU, SU, &g), eV = impinn_rel_l2(PV, SV, &g);
+    ok = ok && !impinn_pattern_statistics(PV, &g, 0.1, &stp, &err) &&
+         !impinn_pattern_statistics(SV, &g, 0.1, &sts, &err) &&
+         picture(out, "U_sfem", SU, 0, 0, "SFEM U AT T", &err) &&
+         picture(out, "V_sfem", SV, 0, 0, "SFEM V AT T", &err);
+    /* the PINN on the SFEM's colour scale, so that equal colours mean equal values */
+    impinn_field_range(SU, G * G, &lo, &hi);
+    ok = ok && picture(out, "U_pinn", PU, lo, hi, "PINN U AT T (SFEM SCALE)", &err);
+    impinn_field_range(SV, G * G, &lo, &hi);
+    ok = ok && picture(out, "V_pinn", PV, lo, hi, "PINN V AT T (SFEM SCALE)", &err);
+    for (k = 0; k < 3 && ok; ++k) { /* |U_p - U_s|, |V_p - V_s|, U V^2 */
+        static const char *name[3] = {"error_U", "error_V", "reaction"}, *title[3] = {
+            "|U_PINN - U_SFEM| AT T", "|V_PINN - V_SFEM| AT T", "REACTION RATE U V^2 (PINN) AT T"};
+        for (i = 0; i < G * G; ++i)
+            W[i] = k == 0   ? fabs(PU[i] - SU[i])
+                   : k == 1 ? fabs(PV[i] - SV[i])
+                            : PU[i] * PV[i] * PV[i];
+        ok = picture(out, name[k], W, 0, 0, title[k], &err);
+    }
+    for (i = 0; i < G * G; ++i) W[i] = impinn_potential(sc, g.u[i], g.v[i]);
+    ok = ok && picture(out, "potential", W, 0, 0, "POTENTIAL PHI", &err);
+    {   /* |grad_M U|^2 = g^ij U_i U_j with U_u, U_v by central differences */
+        static double Up[G * G], Un[G * G], Vp[G * G], Vn[G * G];
+        const double h = 1e-3;
+        ok = ok && predict(&g, T, h, 0, Up, NULL, &err) && predict(&g, T, -h, 0, Un, NULL, &err) &&
+             predict(&g, T, 0, h, Vp, NULL, &err) && predict(&g, T, 0, -h, Vn, NULL, &err);
+        for (i = 0; i < G * G && ok; ++i) {
+            impinn_geom ge;
+            double du = (Up[i] - Un[i]) / (2 * h), dv = (Vp[i] - Vn[i]) / (2 * h);
+            impinn_geometry(sc, g.u[i], g.v[i], &ge);
+            W[i] = sqrt(fmax(0.0, ge.gi11 * du * du + 2 * ge.gi12 * du * dv + ge.gi22 * dv * dv));
+        }
+        ok = ok && picture(out, "flux_U", W, 0, 0, "FLUX |GRAD_M U| (PINN) AT T", &err);
+    }
+    if (!ok) return fprintf(stderr, "compare: %s\n", err.message), 1;
+    mb_sfem = impinn_sfem_mass_balance(&s).residual_rel;
+    sfem_bytes = 8.0 * s.nv * 7 + 4.0 * (s.nv + 1) + 12.0 * s.nnz + 12.0 * s.ntri;
+    logged = logged_seconds(ckpt);
+    it = (double)impinn_pinn_iteration(p);
+    for (i = 0; i < 5; ++i) { /* last: training steps change the loaded model; median of 5 */
+        t0 = impinn_seconds();
+        impinn_pinn_step(p, &L, NULL);
+        steps[i] = impinn_seconds() - t0;
+        for (k = i; k > 0 && steps[k - 1] > steps[k]; --k)
+            t0 = steps[k], steps[k] = steps[k - 1], steps[k - 1] = t0;
+    }
+    per_it = steps[2];
+    stat(ckpt, &st);
+    put(0, 0, "%.3g", sqrt(num2 / den2)), put(0, 1, "(reference)");
+    put(1, 0, "%.3g / %.3g", eU, eV), put(1, 1, "(reference)");
+    put(2, 0, "%+.3g", mp.residual_rel), put(2, 1, "%+.3g", ms.residual_rel);
+    put(3, 0, "%+.3g (%+.1f%%)", mp.drift, 100 * mp.drift / mp.mass0);
+    put(3, 1, "%+.3g (%+.1f%%)", ms.drift, 100 * ms.drift / ms.mass0);
+    put(4, 0, "%.3f, %.2f, %.3f", stp.mean, stp.area_fraction, stp.wavelength);
+    put(4, 1, "%.3f, %.2f, %.3f", sts.mean, sts.area_fraction, sts.wavelength);
+    if (logged >= 0) put(5, 0, "%.1f s (loss.csv)", logged);
+    else put(5, 0, "~%.0f s (%.0f it x %.3f s)", per_it * it, it, per_it);
+    put(5, 1, "%.2f s (%ld steps)", solve, s.steps);
+    put(6, 0, "%.3f s", per_it), put(6, 1, "%.2f ms", 1e3 * s.total_step_seconds / s.steps);
+    put(7, 0, "%zu", impinn_pinn_param_count(c));
+    put(7, 1, "%d vertices (%d unknowns)", s.nv, 2 * s.nv);
+    put(8, 0, "%.2f MB (float; file %.2f MB)", 4e-6 * (double)impinn_pinn_param_count(c),
+        (double)st.st_size * 1e-6);
+    put(8, 1, "%.2f MB (K, mass, mesh, fields)", sfem_bytes * 1e-6);
+    put(9, 0, "%.3g us", 1e6 * tinf);
+    put(9, 1, "%.3g us interpolation (after a solve)", 1e6 * tint);
+    put(10, 0, "-"), put(10, 1, "%+.1e", mb_sfem);
+    put(11, 0, "%d", c->n_pde), put(11, 1, "-");
+    snprintf(path, sizeof path, "%s/compare.md", out);
+    f = fopen(path, "w");
+    for (k = 0; k < 2; ++k) {
+        FILE *o2 = k ? f : stdout;
+        if (!o2) break;
+        fprintf(o2, "| metric | our IM-PINN | our SFEM | paper (PINN / SFEM) |\n"
+                    "| --- | --- | --- | --- |\n");
+        for (i = 0; i < 12; ++i)
+            fprintf(o2, "| %s | %s | %s | %s |\n", metric[i], tab[i][0], tab[i][1], paper[i]);
+    }
+    if (!f || fclose(f)) return fprintf(stderr, "compare: cannot write %s\n", path), 1;
+    printf("wrote %s/compare.md and U_pinn, V_pinn, U_sfem, V_sfem, error_U, error_V, flux_U, "
+           "reaction, potential .png\n", out);
+    impinn_sfem_free(&s), impinn_metric_grid_free(&g), impinn_metric_grid_free(&gm);
+    impinn_pinn_destroy(p), free(Um);
+    return 0;
+}
