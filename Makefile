@@ -20,7 +20,7 @@ CFLAGS = $(CFLAGS_BASE) $(OPT) $(BLAS_FLAGS)
 B = build$(if $(BLAS),_$(BLAS))$(if $(filter 1,$(OMP)),_omp)
 EXAMPLES = $(patsubst examples/%.c,$(B)/%,$(wildcard examples/*.c))
 BENCHES = $(patsubst bench/%.c,$(B)/%,$(wildcard bench/*.c))
-HEADER = impinn.h $(wildcard wip/*.h)
+HEADER = impinn.h
 TEST_SRC = tests/run.c tests/harness.h $(wildcard tests/test_*.c) $(HEADER)
 TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
             $(B)/tests/run_static $(B)/tests/run_asan $(B)/tests/run_avx2 \

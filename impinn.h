@@ -63,7 +63,7 @@
      4. Geometry: height, metric, Laplace-Beltrami coefficients, curvature, statistics
      5. IM-PINN: Fourier-feature MLP, second-order jets, losses, Adam, trainer, checkpoints
      6. SFEM reference: mesh, cotangent stiffness, lumped mass, semi-implicit Euler
-     7. Metrics: manifold-weighted relative L2, mass balance
+     7. Metrics: manifold-weighted relative L2, mass balance, pattern statistics
      8. Output: PNG heat maps, colormap, SVG plots, VTK
 */
 #ifndef IMPINN_H
@@ -375,13 +375,647 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
                                                     impinn_geometry_stats *out,
                                                     impinn_error *err);
 
-#include "wip/pinn_decl.h"
+/* ==========================================================================================
+   5. IM-PINN: the network, its second-order jets, the losses, Adam, the trainer, checkpoints.
 
-#include "wip/sfem_decl.h"
+   Network. x = (u, v, tau), tau = t / T. Gaussian Fourier features
+       gamma(x) = [cos(2 pi B x), sin(2 pi B x)],  B in R^{m x 3}, B_ij ~ N(0, sigma^2), fixed;
+   then `depth` tanh layers of `width` (Xavier-uniform weights, zero biases) and a linear head
+   with 2 outputs through softplus, so U, V >= 0. Parameters: W (out x in, row-major) then b,
+   layer by layer. The paper config (m 128, 4 x 128) has 82,690 parameters.
 
-#include "wip/stats_decl.h"
+   Jets. Every point carries channels of each activation: value, d/du, d/dv, d/dtau and the
+   metric second-order channel L = g^ij d_i d_j with the point's own inverse metric. A linear
+   layer maps every channel like a value (bias on the value only); an activation phi maps
+       y = phi(a),  y_c = phi'(a) a_c,  L y = phi'(a) L a + phi''(a) Q(a),
+       Q(a) = g^11 a_u^2 + 2 g^12 a_u a_v + g^22 a_v^2,
+   and on the outputs  Delta_M U = L U - c (z_u U_u + z_v U_v)  (section 4). PDE points carry
+   5 channels, boundary points 3 (value, d_u, d_v), initial points 1. All channels of a point
+   set pass a layer as ONE matrix product of (channels x points) rows through IMPINN_GEMM,
+   chunk by chunk: up to IMPINN_PINN_CHUNK (256) points at a time (whole time slices when
+   the mass loss or causality slices the PDE points), so a chunk's activations stay in cache
+   from its forward pass to its backward pass and the workspace is a few MB at any batch size.
 
-#include "wip/output_decl.h"
+   Losses (mean over each point set; a term with weight 0 is not computed):
+     r_U = U_t - Du Delta_M U + U V^2 - F (1 - U),   U_t = U_tau / T   (physical time)
+     r_V = V_t - Dv Delta_M V - U V^2 + (F + k) V
+     L_pde  = mean(r_U^2 + r_V^2)
+     L_bc   = mean(f_U^2 + f_V^2), conormal flux f = g^1j psi_j on u = 0, 1; g^2j psi_j on v = 0, 1
+     L_ic   = mean((U - U0)^2 + (V - V0)^2) at t = 0 with the scene's initial condition
+     L_mass = mean over S time slices of (MC estimate of int_M r_U dM)^2,
+              int_M r_U dM ~ (1/n_s) sum_i sqrt(g_i) r_U,i  over the slice's PDE points
+     total  = w_pde L_pde + w_bc L_bc + w_ic L_ic + lambda_mass(it) L_mass,
+     lambda_mass ramps linearly from 0 to scene.mass_weight over scene.mass_warmup iterations.
+   When the mass loss or causal weighting is on, the PDE points are drawn as S slices sharing
+   one time each (increasing with s), so those terms reuse the PDE residuals (no extra network
+   evaluations).
+
+   Cost. An iteration is R = 5 n_pde + 3 n_bc + n_ic rows through the GEMMs: forward
+   2R(2m w + (depth-1) w^2 + 2w) FLOPs, weight gradients as many, input gradients
+   2R((depth-1) w^2 + 2w): 21.0 GFLOP at the paper config. Everything else (features, jets,
+   losses, geometry, sampling, Adam) is vectorized elementwise work, under 20% of an
+   iteration; bench/PERFORMANCE.md has the measured tables. impinn_pinn_get_timings says
+   where the time of a model goes.
+   Threads (optional: compile with -fopenmp, `make OMP=1`). The chunks of an evaluation are
+   cut into IMPINN_PINN_GROUPS (8) groups of about equal work, each with its own gradient,
+   added in group order; min(OpenMP threads at impinn_pinn_create, 8) threads run the groups.
+   So with the built-in GEMM the results are bit-identical for every thread count (with a
+   BLAS, for a fixed one when the BLAS is deterministic). Set OPENBLAS_NUM_THREADS=1 with
+   OMP=1 and OpenBLAS, so OpenBLAS does not start threads inside ours. Causal weighting runs
+   its PDE chunks in order (threads only inside each chunk's GEMMs and loops).
+   ========================================================================================== */
+
+typedef enum impinn_sampler {
+    IMPINN_SAMPLER_UNIFORM = 0,   /* i.i.d. uniform points */
+    IMPINN_SAMPLER_STRATIFIED = 1 /* Latin hypercube: one point per stratum in each coordinate */
+} impinn_sampler;
+
+/* An initial condition for a time window: writes U, V at (u, v). Must be thread-compatible
+   with the model (called from impinn_pinn_sample). */
+typedef void (*impinn_ic_fn)(void *user, double u, double v, double *U, double *V);
+
+typedef struct impinn_pinn_config {
+    /* network */
+    int fourier_m;        /* m, number of frequencies (features 2m); 128 */
+    double fourier_sigma; /* sigma of B; 10 */
+    int depth;            /* hidden tanh layers; 4 */
+    int width;            /* units per hidden layer; 128 */
+    /* batches, drawn fresh every iteration */
+    int n_pde;       /* collocation points in [0,1]^2 x [0,T]; 8192 */
+    int n_bc;        /* boundary points; 2048 */
+    int n_ic;        /* initial points; 2048 */
+    int mass_slices; /* S time slices of the mass loss; 32 */
+    impinn_sampler sampler;
+    /* loss weights (the mass weight and its ramp come from the scene) */
+    double w_pde, w_bc, w_ic;
+    /* Adam and the learning-rate schedule:
+       lr(it) = lr * min(1, (it + 1) / warmup_iters) * decay_rate^(it / decay_steps) */
+    double lr, beta1, beta2, adam_eps;
+    int warmup_iters;
+    double decay_rate;
+    int decay_steps;
+    double clip_norm; /* clip the gradient's 2-norm to this; 0 = off */
+    /* trainer */
+    uint64_t seed;     /* B, initial weights and every batch derive from it */
+    int log_every;     /* a progress line on stderr every N iterations; 0 = silent */
+    int max_rollbacks; /* consecutive divergence rollbacks before IMPINN_ERR_DIVERGED; 5 */
+    int inject_nan_at; /* test hook: poison the gradient at this iteration; -1 = never */
+    /* Time window and causality (time-marching): PDE points lie in [t_start, t_end] (physical
+       time; t_end <= 0 means T) and initial points at t_start, with targets from ic_fn (NULL:
+       the scene's initial condition; then t_start should be 0). causal_eps > 0 weights the
+       residual of time slice s by w_s = exp(-causal_eps sum_{k<s} L_k), L_k the slice's mean
+       squared residual, held constant in the gradient (Wang, Sankaran, Perdikaris 2022). */
+    double t_start, t_end;
+    double causal_eps;
+    impinn_ic_fn ic_fn;
+    void *ic_user;
+} impinn_pinn_config;
+
+/* Loss terms of one iteration (unweighted), their weighted total, and gradient facts. */
+typedef struct impinn_losses {
+    double total;        /* weighted sum */
+    double pde, bc, ic, mass;
+    double pde_weighted; /* the causally weighted PDE mean the total uses (= pde without causality) */
+    double mass_weight; /* lambda_mass used this iteration */
+    double causal_min;  /* smallest causal slice weight (1 when causality is off) */
+    double grad_norm;   /* 2-norm of the total gradient (before clipping) */
+    double lr;          /* learning rate used */
+} impinn_losses;
+
+/* Passed to the training callback after every iteration. */
+typedef struct impinn_progress {
+    int64_t iteration;  /* iterations done so far (including resumed ones) */
+    int64_t target;     /* iteration count the current impinn_pinn_train call runs to */
+    impinn_losses losses;
+    double seconds;     /* wall time of this impinn_pinn_train call so far */
+    int rolled_back;    /* 1 when this iteration diverged and the state was rolled back */
+} impinn_progress;
+
+/* Return non-zero to stop training (impinn_pinn_train then returns IMPINN_ERR_INTERRUPTED). */
+typedef int (*impinn_progress_fn)(const impinn_progress *progress, void *user);
+
+/* The model and its trainer state: network, Adam moments, RNG, workspace. Opaque; one object
+   must not be used from two threads at once (different objects are independent; its own
+   OpenMP threads are internal). */
+typedef struct impinn_pinn impinn_pinn;
+
+/* Paper configuration: m 128, sigma 10, 4 x 128, 8192 / 2048 / 2048 points, Adam 1e-3. */
+IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
+/* Parameter count of an architecture: 2m*w + w + (depth-1)(w*w + w) + 2w + 2. */
+IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *config);
+
+/* Create a model for a prepared scene (copied; later edits to *scene do not reach the model).
+   Allocates all workspace once (the point sets, and one chunk workspace, 8 MB at the paper
+   size, per thread that may run chunks); nothing is allocated per iteration. Errors:
+   IMPINN_ERR_ARGUMENT / RANGE for bad sizes (named), IMPINN_ERR_NOMEM. On error *out is
+   NULL. Free with impinn_pinn_destroy. */
+IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scene *scene,
+                                            const impinn_pinn_config *config, impinn_error *err);
+IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *pinn);
+
+/* Move the model to the time window [t_start, t_end] (physical time) with initial
+   condition ic_fn (NULL: the scene's), keeping weights and Adam state (a warm start).
+   Errors: IMPINN_ERR_RANGE unless 0 <= t_start < t_end <= T. */
+IMPINN_DEF impinn_result impinn_pinn_set_window(impinn_pinn *pinn, double t_start, double t_end,
+                                                impinn_ic_fn ic_fn, void *ic_user,
+                                                impinn_error *err);
+
+/* Read-only views of the model's scene and configuration. */
+IMPINN_DEF const impinn_scene *impinn_pinn_scene(const impinn_pinn *pinn);
+IMPINN_DEF const impinn_pinn_config *impinn_pinn_get_config(const impinn_pinn *pinn);
+/* Parameters (count in *n): writable, e.g. for tests or for loading weights yourself. */
+IMPINN_DEF impinn_real *impinn_pinn_params(impinn_pinn *pinn, size_t *n);
+/* Gradient of the last impinn_pinn_evaluate (count in *n). */
+IMPINN_DEF const impinn_real *impinn_pinn_grad(const impinn_pinn *pinn, size_t *n);
+/* Iterations done. */
+IMPINN_DEF int64_t impinn_pinn_iteration(const impinn_pinn *pinn);
+
+/* Where the time goes: wall seconds accumulated inside the model since it was created or
+   last reset (a few clock reads per layer and chunk; negligible). Elementwise work is
+   features + jets + loss. The parts count every call (impinn_pinn_sample, _evaluate, _step,
+   _predict); total and steps count impinn_pinn_step only, so total - (sum of the parts) is
+   the rest of a step (gradient zeroing, bookkeeping). With OpenMP the times are wall times
+   of the calling thread (parallel loops included). */
+typedef struct impinn_pinn_timings {
+    double sampling;  /* drawing points and the initial-condition targets */
+    double geometry;  /* metric, Laplace-Beltrami coefficients and feed rate at the points */
+    double features;  /* Fourier features and their jets */
+    double gemm;      /* every IMPINN_GEMM call (forward, input and weight gradients) */
+    double jets;      /* activation jets forward and backward, biases, head */
+    double loss;      /* residuals, loss terms and output adjoints */
+    double optimizer; /* gradient norm, divergence snapshot, Adam */
+    double total;     /* impinn_pinn_step calls, end to end */
+    int64_t steps;    /* impinn_pinn_step calls timed */
+} impinn_pinn_timings;
+/* Copy the accumulated timings into *out. */
+IMPINN_DEF void impinn_pinn_get_timings(const impinn_pinn *pinn, impinn_pinn_timings *out);
+/* Zero them (e.g. after warm-up iterations). */
+IMPINN_DEF void impinn_pinn_reset_timings(impinn_pinn *pinn);
+
+/* Draw a fresh batch (PDE, boundary and initial points) from the model's RNG. */
+IMPINN_DEF void impinn_pinn_sample(impinn_pinn *pinn);
+/* Losses on the current batch at the current parameters and, when want_grad, their gradient
+   (impinn_pinn_grad). Uses lambda_mass of the current iteration. Deterministic. */
+IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *pinn, int want_grad, impinn_losses *out);
+/* One training iteration: sample, evaluate, guard, clip, Adam. When the loss or gradient is not
+   finite, the update is not applied: the state rolls back to the last good snapshot, the
+   learning rate is halved, and IMPINN_ERR_NUMERIC is returned (the caller may go on); after
+   config.max_rollbacks consecutive rollbacks it returns IMPINN_ERR_DIVERGED. */
+IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *pinn, impinn_losses *out,
+                                          impinn_error *err);
+/* Train until impinn_pinn_iteration() == iterations (an absolute count, so a resumed run
+   continues to the same end). Prints a progress line on stderr every config.log_every
+   iterations (iteration, each loss term, iterations/s, ETA). callback may be NULL. */
+IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *pinn, int64_t iterations,
+                                           impinn_progress_fn callback, void *user,
+                                           impinn_error *err);
+
+/* Inference at n points uvt[3i..3i+2] = (u, v, t), t in physical time units. Fills U, V and,
+   when derivatives != 0, U_t, V_t (per time unit) and lap_U, lap_V (Delta_M, per parametric
+   length^2). Chunked through preallocated workspace: no allocation. */
+typedef struct impinn_sample {
+    double U, V, U_t, V_t, lap_U, lap_V;
+} impinn_sample;
+IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const double *uvt,
+                                             int derivatives, impinn_sample *out,
+                                             impinn_error *err);
+
+/* Checkpoints (format in README "Checkpoint format"): scene text, configuration, B, weights,
+   Adam moments, iteration, learning-rate scale and RNG state, little-endian with a CRC-32.
+   Saving is atomic (temporary file, fsync, rename). */
+IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *pinn, const char *path,
+                                          impinn_error *err);
+/* Create a model from a checkpoint (its own scene and configuration). On error *out = NULL. */
+IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, impinn_error *err);
+/* Restore a checkpoint into an existing model of the same architecture (resume). A truncated,
+   corrupt or mismatched file fails and leaves *pinn untouched. */
+IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *pinn, const char *path,
+                                             impinn_error *err);
+
+/* ==========================================================================================
+   6. SFEM reference: P1 surface finite elements for Gray-Scott on the lifted grid.
+
+   Mesh. n x n vertices x_ij = (u_i, v_j, z(u_i, v_j)), u_i = i/(n-1), v_j = j/(n-1), vertex
+     index j*n + i. Cell (i,j) is split along its diagonal (i,j)-(i+1,j+1). Edge lengths are
+     the 3D chords |x_a - x_b|. All further geometry is intrinsic (lengths only):
+       area      Kahan's stable Heron, a >= b >= c:
+                 A = sqrt((a+(b+c)) (c-(a-b)) (c+(a-b)) (a+(b-c))) / 4
+       cot       cot(angle opposite a) = (b^2 + c^2 - a^2) / (4 A)
+       weight    w_ij = (cot alpha_ij + cot beta_ij) / 2 over the one or two opposite angles
+     Mollification (Sharp-Crane): with delta = mollify * (mean edge length), the smallest
+       eps = max(0, max over triangles and corners of delta - (l_i + l_j - l_k)) is added to
+       every length, so every triangle inequality holds with margin delta. On a lifted smooth
+       graph eps is 0 (every lifted triangle has area >= h^2/2); it guards slivers.
+     Intrinsic Delaunay (Fisher-Springborn-Bobenko-Schroder): while an interior edge has
+       w_ij < 0 it is flipped in the intrinsic metric (the two triangles are unfolded into
+       the plane; the new edge length is the distance of the two opposite corners). The
+       polyhedral surface and its vertices are unchanged; only the connectivity and the
+       weights change, and every interior weight ends >= 0. A boundary edge cannot flip: the
+       few whose one opposite angle stays obtuse (a handful on a steep 200 x 200 cloth) get
+       w = 0 with delaunay = 1, a rank-one PSD change of K local to that edge (K stays
+       symmetric with zero row sums). Then every off-diagonal of K is <= 0, M + dt D K is an
+       M-matrix with lumped mass, and the discrete maximum principle holds.
+   Assembly. K_ij = -w_ij (i != j), K_ii = sum_j w_ij: symmetric, zero row sums, PSD.
+     Lumped (barycentric) mass m_i = sum over triangles at i of A_t / 3. Consistent mass
+     (option): M_ij = sum A_t / 12 (i != j), M_ii = sum A_t / 6; its row sums are m_i.
+   Time stepping (semi-implicit Euler, Neumann natural; R_U = -U V^2 + F (1 - U),
+     R_V = U V^2 - (F + k) V, F = impinn_feed_rate at the vertices). The reaction always uses
+     the lumped mass m (diagonal), the time derivative M (lumped m or consistent):
+       IMEX        (M + dt Du K) U' = M U + dt m R_U(U, V)        (reaction explicit)
+                   (M + dt Dv K) V' = M V + dt m R_V(U, V)
+       LINEARIZED  (M + dt Du K + dt m (V^2 + F)) U' = M U + dt m F
+                   (M + dt Dv K + dt m (F + k))   V' = M V + dt m U V^2
+                   the loss terms -(V^2 + F) U and -(F + k) V implicit on the diagonal, the
+                   sources F and U V^2 explicit: with lumped mass and all weights >= 0 the
+                   matrices are M-matrices and U', V' >= 0 for every dt > 0.
+     The two systems are solved together by Jacobi-preconditioned CG (SPD, mass-dominated:
+     condition about 1 + 8 dt D / h^2), started from the Lagrange extrapolation of the last
+     opt.extrapolate + 1 solutions to t + dt (error O(dt^(p+1)): at the paper's parameters
+     3 to 6 iterations a solve instead of 15 from X^n). The matrix is applied as a symmetric
+     4-offset stencil (offsets 1, n-1, n, n+1 of the vertex index, which hold every lifted
+     edge and most flipped ones) plus a short list of longer intrinsic edges.
+   Mass balance (discrete, exact). Since 1^T K = 0 and 1^T M = m^T:
+       m^T U^(n+1) - m^T U^n = dt m^T R_U^n        (R_U^n the reaction the step used)
+     so int U dM(t) - int U dM(0) - sum_n dt_n int R_U^n dM is zero up to the solver's
+     residual 1^T r. With mass_fix (default) each solution is shifted by the constant
+     c = 1^T r / 1^T A 1 (a direction K does not see; |c| ~ cg_tol), which makes it zero to
+     round-off. IMEX keeps U, V >= 0 (all weights >= 0, lumped mass) while
+     dt (V^2 + F) <= 1 and dt (F + k) <= 1; LINEARIZED for any dt.
+   ========================================================================================== */
+
+typedef enum impinn_sfem_scheme {
+    IMPINN_SFEM_IMEX = 0,      /* diffusion implicit, reaction explicit */
+    IMPINN_SFEM_LINEARIZED = 1 /* also the linear loss terms implicit (positivity for any dt) */
+} impinn_sfem_scheme;
+
+/* Options for impinn_sfem_init. Start from impinn_sfem_options_defaults and edit. */
+typedef struct impinn_sfem_options {
+    int n;                     /* vertices per side, 2..4096 (default 200: 40,000 vertices) */
+    double dt;                 /* time step, > 0 (default 1; t in scene time units) */
+    int delaunay;              /* 1: intrinsic Delaunay flips, and boundary edges (which
+                                  cannot flip) whose opposite angle stays obtuse get weight 0
+                                  (default); 2: flips only; 0: the lifted grid as it is */
+    int consistent_mass;       /* 1: consistent mass in the time derivative (default 0) */
+    impinn_sfem_scheme scheme; /* default IMPINN_SFEM_IMEX */
+    double mollify;            /* margin delta / mean edge length, <= 0.1 (default 1e-6);
+                                  <= 0: off, a degenerate triangle is then rejected */
+    double cg_tol;             /* stop at ||b - A x||_2 <= cg_tol ||b||_2 (default 1e-10) */
+    int cg_max_iter;           /* per solve (default 1000); reaching it is not an error */
+    int mass_fix;              /* 1: shift each solution onto the exact balance (default 1) */
+    int extrapolate;           /* CG starts from the Lagrange extrapolation of this order of
+                                  the last steps, 0..5 (default 4); 0: from X^n */
+} impinn_sfem_options;
+
+/* Mesh quality of the triangulation in use (after mollification and flips). */
+typedef struct impinn_mesh_quality {
+    int vertices, triangles, edges; /* edges: distinct vertex pairs after flips */
+    double min_angle_deg, max_angle_deg;
+    int negative_lifted;   /* edges with w < 0 on the lifted grid, before any flip */
+    int negative_weights;  /* edges with w < 0 in the operator in use (after flips and
+                              clamping; w < 0 means below -1e-12 (1 + |cot a| + |cot b|)) */
+    int negative_boundary; /* boundary edges with w < 0 after the flips (not flippable) */
+    int clamped;           /* of these, set to w = 0 (delaunay = 1) */
+    double min_weight;     /* smallest w_ij in use */
+    int flips;             /* intrinsic edge flips performed */
+    double mollify_eps;    /* length added to every edge (0 when none was needed) */
+    double area;           /* sum of triangle areas (= sum of lumped masses) */
+} impinn_mesh_quality;
+
+/* Solver state. Allocated by impinn_sfem_init, released by impinn_sfem_free. Fields are
+   read-only for users except U and V (see impinn_sfem_set_state). Not thread safe: one
+   thread per object (different objects in different threads are fine). */
+typedef struct impinn_sfem {
+    impinn_sfem_options opt;
+    impinn_mesh_quality quality;
+    int n, nv;          /* vertices per side, n*n vertices */
+    double Du, Dv, k;   /* from the scene */
+    double *z;          /* heights at the vertices [nv] */
+    double *F;          /* feed rate at the vertices [nv] */
+    double *U, *V;      /* current fields [nv] */
+    double *mass;       /* lumped mass m_i [nv]: the dM weights of the vertices */
+    /* stiffness: diagonal and CSR off-diagonal part (rows = vertices, columns ascending) */
+    double *K_diag;     /* [nv] */
+    int *row_ptr;       /* [nv + 1] */
+    int *col;           /* [nnz] */
+    double *K_off;      /* [nnz] */
+    double *M_diag, *M_off; /* consistent mass ([nv], [nnz]); NULL when lumped */
+    int nnz;            /* off-diagonal entries */
+    int ntri;           /* triangles of the triangulation in use */
+    int *tri;           /* [3 ntri] vertex indices (counter-clockwise in (u,v) before flips) */
+    /* time and statistics */
+    double t;           /* current time */
+    long steps;         /* steps taken */
+    int last_iters[2];  /* CG iterations of the last step, U and V */
+    double last_resid[2]; /* relative residuals ||b - A x|| / ||b|| of the last step */
+    long total_iters;   /* CG iterations, U and V summed, since init */
+    double last_step_seconds, total_step_seconds;
+    /* mass balance of the scheme (U): see the section comment */
+    double mass0;       /* m^T U at t = 0 (or at impinn_sfem_set_state) */
+    double reaction;    /* sum_n dt_n m^T R_U^n */
+    double reaction_abs; /* sum_n dt_n m^T |R_U^n| */
+    /* private */
+    double *w_;          /* workspace: pair vectors, 2 blocks of nv + 2 halo_ each */
+    double *ks_, *ms_;   /* K (and consistent M) off-diagonals as 4 offset arrays */
+    double *as_;         /* consistent mass: a M + b K per component [2][4] */
+    double as_key_[4];   /* the (a_0, b_0, a_1, b_1) as_ holds */
+    int *rem_row_, *rem_col_; /* off-diagonals outside the stencil, both directions, by row */
+    double *rem_k_, *rem_m_;
+    int nrem_, halo_, lag_, off_[4];
+    int prev_valid_;     /* steps of extrapolation history held */
+    int hist_[8];        /* ring of history slots: X^(n-1), X^(n-2), ... */
+    double hdt_[8];      /* t^n - t^(n-1), t^(n-1) - t^(n-2), ... */
+} impinn_sfem;
+
+/* Mass figures of the scheme at the current time (all integrals with dM = lumped mass). */
+typedef struct impinn_sfem_balance {
+    double t;
+    double mass;        /* int U dM */
+    double drift;       /* int U dM(t) - int U dM(0): the physical change, not an error */
+    double reaction;    /* int_0^t int R_U dM dt, the scheme's own left-endpoint sum */
+    double residual;    /* drift - reaction */
+    double residual_rel; /* residual / int_0^t int |R_U| dM dt (0 before the first step) */
+    double mass_V;      /* int V dM */
+} impinn_sfem_balance;
+
+/* CG report for impinn_sfem_solve. */
+typedef struct impinn_cg_info {
+    int iterations;
+    double residual; /* ||b - A x||_2 / ||b||_2 (recursive residual) */
+} impinn_cg_info;
+
+/* n = 200, dt = 1, delaunay = 1 (flips + boundary clamp), lumped, IMEX, mollify = 1e-6,
+   cg_tol = 1e-10, cg_max_iter = 1000, mass_fix = 1, extrapolate = 4. */
+IMPINN_DEF void impinn_sfem_options_defaults(impinn_sfem_options *opt);
+
+/* Build the mesh, its quality report, K and M, F at the vertices and the scene's initial
+   condition (impinn_initial_condition) at the vertices; t = 0. `opt` NULL means defaults.
+   Errors (*s is then untouched): ARGUMENT for NULL pointers; RANGE for n outside 2..4096,
+   dt <= 0 or not finite, NaN or out-of-range options, a scene with negative or non-finite
+   Du, Dv, F0, k or T <= 0; NUMERIC when a height is not finite or a triangle is degenerate
+   with mollification off; NOMEM. The scene is read, not kept. Cost: O(n^2) time plus n^2
+   height evaluations; memory about 50 n^2 doubles kept, 85 n^2 at the peak of the build
+   (n = 1000: 0.7 GB). Release with impinn_sfem_free. */
+IMPINN_DEF impinn_result impinn_sfem_init(impinn_sfem *s, const impinn_scene *scene,
+                                          const impinn_sfem_options *opt, impinn_error *err);
+/* Release everything; *s is zeroed. NULL or a zeroed struct is fine. */
+IMPINN_DEF void impinn_sfem_free(impinn_sfem *s);
+
+/* Take `steps` time steps of opt.dt. No allocation. Errors: ARGUMENT (steps < 0),
+   NUMERIC when a field turns NaN/Inf (the state is then restored to before the failing
+   step). CG stopping at cg_max_iter is reported in last_resid, not as an error. */
+IMPINN_DEF impinn_result impinn_sfem_step(impinn_sfem *s, int steps, impinn_error *err);
+/* Advance to time t_end exactly: steps of dt, the last one shortened to land on t_end.
+   t_end < s->t (or NaN) is an ARGUMENT error; t_end == s->t does nothing. */
+IMPINN_DEF impinn_result impinn_sfem_advance_to(impinn_sfem *s, double t_end, impinn_error *err);
+/* Replace the state: t, U, V (nv values each, copied) and restart the balance at t.
+   Errors: NULL, non-finite values. On error nothing changes. */
+IMPINN_DEF impinn_result impinn_sfem_set_state(impinn_sfem *s, double t, const double *U,
+                                               const double *V, impinn_error *err);
+/* The scheme's mass figures now. */
+IMPINN_DEF impinn_sfem_balance impinn_sfem_mass_balance(const impinn_sfem *s);
+
+/* Values of the P1 fields at (u,v) (clamped into [0,1]^2) by barycentric interpolation in
+   the parametric triangle of the lifted grid (also with flips: the intrinsic triangulation
+   shares the vertices and nodal values). U or V may be NULL. */
+IMPINN_DEF void impinn_sfem_eval(const impinn_sfem *s, double u, double v, double *U, double *V);
+/* The same for any nodal field f[nv]. */
+IMPINN_DEF double impinn_sfem_interpolate(const impinn_sfem *s, const double *f, double u,
+                                          double v);
+
+/* y = (a M + b K) x for the mesh's M (lumped, or consistent when enabled) and K. */
+IMPINN_DEF void impinn_sfem_apply(const impinn_sfem *s, double a, double b, const double *x,
+                                  double *y);
+/* Solve (a M + b K) x = rhs by Jacobi-PCG with x as the initial guess (a > 0, b >= 0), to
+   opt.cg_tol within opt.cg_max_iter. Uses s's workspace (not during a step). Errors:
+   ARGUMENT (a <= 0, b < 0, NaN, NULL), NUMERIC (breakdown). */
+IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, const double *rhs,
+                                           double *x, impinn_cg_info *info, impinn_error *err);
+
+/* ==========================================================================================
+   7. Metrics: one quadrature for every solver (the SFEM, the PINN, anything).
+     Grid: the n x n parametric cell centres u_i = (i + 1/2)/n, v_j = (j + 1/2)/n, index
+       j*n + i, weights w = sqrt(det g)(u_i, v_j) / n^2 (midpoint rule for dM = W du dv;
+       sum w = the area of impinn_geometry_statistics at the same n).
+     Relative L2 (the paper's manifold-weighted error):
+       rel_l2(a, b) = sqrt( sum w (a - b)^2 / sum w b^2 )
+     Mass balance from snapshots (t_k, U_k, V_k), k = 0..K on the grid:
+       mass_k = sum w U_k,  R_k = sum w R_U(U_k, V_k),  A_k = sum w |R_U(U_k, V_k)|,
+       R_U = -U V^2 + F (1 - U) with F = impinn_feed_rate at the grid points,
+       drift = mass_K - mass_0,  reaction = sum_k (t_k - t_(k-1)) (R_k + R_(k-1)) / 2,
+       reaction_abs likewise with A,  residual = drift - reaction,
+       residual_rel = residual / reaction_abs (0 while reaction_abs is 0).
+     residual_rel measures how well a solution obeys d/dt int U dM = int R_U dM, with the
+     same quadrature whatever produced it; it tends to 0 with the snapshot spacing and the
+     grid for any consistent solution. drift is physics (Gray-Scott is not conservative).
+   ========================================================================================== */
+
+typedef struct impinn_metric_grid {
+    int n;         /* cells per side; n*n points */
+    double *u, *v; /* [n*n] cell centres */
+    double *w;     /* [n*n] quadrature weights sqrt(g) / n^2 */
+    double *F;     /* [n*n] feed rate at the points */
+    double area;   /* sum w */
+} impinn_metric_grid;
+
+/* Build the grid for a scene: n in 2..8192. On error *g is zeroed. Thread safe per object. */
+IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const impinn_scene *scene,
+                                                 int n, impinn_error *err);
+IMPINN_DEF void impinn_metric_grid_free(impinn_metric_grid *g);
+/* The manifold-weighted relative L2 of a against the reference b (n*n values each, on the
+   grid). Returns 0 when a == b everywhere, +Inf when b is zero but a is not; NaN inputs give
+   NaN. Pure function. */
+IMPINN_DEF double impinn_rel_l2(const double *a, const double *b, const impinn_metric_grid *g);
+/* sum w f: the integral of f dM. */
+IMPINN_DEF double impinn_metric_integral(const double *f, const impinn_metric_grid *g);
+/* Sample the SFEM fields onto the grid (barycentric interpolation). U or V may be NULL. */
+IMPINN_DEF void impinn_sfem_sample(const impinn_sfem *s, const impinn_metric_grid *g, double *U,
+                                   double *V);
+
+/* Mass-balance accumulator: zero it with impinn_mass_balance_init, feed snapshots in
+   increasing time. Plain struct, caller-owned. */
+typedef struct impinn_mass_balance {
+    int count;           /* snapshots fed */
+    double t0, t;        /* first and last snapshot times */
+    double mass0, mass;  /* int U dM at t0 and at t */
+    double drift;        /* mass - mass0 */
+    double reaction;     /* int_t0^t int R_U dM dt (trapezoid) */
+    double reaction_abs; /* int_t0^t int |R_U| dM dt (trapezoid) */
+    double residual;     /* drift - reaction */
+    double residual_rel; /* residual / reaction_abs (0 while reaction_abs == 0) */
+    double R_last, A_last; /* int R_U dM and int |R_U| dM at the last snapshot */
+} impinn_mass_balance;
+
+IMPINN_DEF void impinn_mass_balance_init(impinn_mass_balance *mb);
+/* Add the snapshot (t, U, V) (n*n values each on g). Errors: ARGUMENT for NULL, t not finite
+   or t <= the previous t; NUMERIC when a field holds NaN/Inf. On error mb is unchanged. */
+IMPINN_DEF impinn_result impinn_mass_balance_add(impinn_mass_balance *mb,
+                                                 const impinn_metric_grid *g, double t,
+                                                 const double *U, const double *V,
+                                                 impinn_error *err);
+
+/* ==========================================================================================
+   Metrics, continued: pattern statistics. At late times a Gray-Scott labyrinth moves, and a
+   copy shifted by half a wavelength has a relative L2 error near 1 although it is the same
+   pattern; these numbers compare patterns instead of points. All live on an
+   impinn_metric_grid (n x n cell centres, weights w = sqrt(det g) / n^2, see Metrics):
+     mean          = sum w V / sum w                  (= int V dM / area)
+     std           = sqrt( sum w (V - mean)^2 / sum w )
+     area_fraction = sum over V > threshold of w / sum w   (a fraction of the surface area)
+   The spectrum is over the parametric square, the grid read as an n x n image (unweighted):
+     f_ij = V_ij - (1/n^2) sum V,   F(kx, ky) = sum_ij f_ij exp(-2 pi i (kx i + ky j) / n)
+     kx, ky integers in (-n/2, n/2] (cycles per unit side),  P(kx, ky) = |F|^2 / n^4,
+     so sum over all modes of P = (1/n^2) sum f^2 (Parseval: the unweighted variance).
+     Ring kappa = 1..n/2 holds the modes with round(sqrt(kx^2 + ky^2)) = kappa; the radially
+     averaged power spectrum is A(kappa) = (sum of P over the ring) / (modes in the ring).
+     Dominant wavenumber: kappa* = argmax A, refined by the vertex of the parabola through
+     A(kappa* - 1), A(kappa*), A(kappa* + 1):  d = (A- - A+) / (2 (A- - 2 A0 + A+)), |d| <= 1/2
+     (no refinement at kappa* = 1 or n/2); wavelength = 1 / (kappa* + d), parametric units.
+   The DFT is plain (separable, O(n^3)): n = 256 takes ~0.1 s. It treats the square as
+   periodic: a field that differs at opposite edges leaks some power into the low rings
+   (~1/kappa^2), which a pattern's peak dominates. The wavelength is parametric: on the
+   surface, lengths are stretched by up to sqrt(det g) along the slope.
+   ========================================================================================== */
+
+typedef struct impinn_pattern_stats {
+    double mean, std;        /* manifold-weighted mean and standard deviation of the field */
+    double min, max;         /* over the grid */
+    double threshold;        /* the threshold of area_fraction */
+    double area_fraction;    /* fraction of the surface area where the field > threshold */
+    double wavenumber;       /* kappa* + d, cycles per unit parametric length; 0: none */
+    double wavelength;       /* 1 / wavenumber, parametric units; 0 when the field is constant
+                                (spectral power <= (1e-12 max |V|)^2: round-off only) */
+    double peak_fraction;    /* power in rings round(kappa*) +- 1 / power in rings 1..n/2 */
+} impinn_pattern_stats;
+
+/* The radially averaged power spectrum of f (n x n values, f[j*n + i] at column i, row j, as
+   on a metric grid) into A[0..n/2] (A[0] = 0: the mean is removed) and, when count is
+   non-NULL, the number of modes in each ring into count[0..n/2]. n in 2..2048. Allocates
+   O(n^2) scratch and frees it. Thread safe. Errors: ARGUMENT (NULL, n out of range), NUMERIC
+   (f holds NaN/Inf), NOMEM; on error A and count are unchanged. */
+IMPINN_DEF impinn_result impinn_radial_spectrum(const double *f, int n, double *A, int *count,
+                                                impinn_error *err);
+
+/* The dominant wavenumber of a ring spectrum A[0..kmax] (argmax over 1..kmax, refined by the
+   parabola above); 0 when every A[1..kmax] is 0 or kmax < 1. Pure function. */
+IMPINN_DEF double impinn_spectrum_peak(const double *A, int kmax);
+
+/* Mean, std, min, max, area fraction (field > threshold) and dominant wavelength of the field
+   V on the grid g (g->n^2 values; g->n <= 2048 for the spectrum). Thread safe. Errors:
+   ARGUMENT (NULL, g->n > 2048), NUMERIC (NaN/Inf in V), NOMEM; on error *out is unchanged. */
+IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn_metric_grid *g,
+                                                   double threshold, impinn_pattern_stats *out,
+                                                   impinn_error *err);
+
+/* ==========================================================================================
+   8. Output: pictures where people would rather look than read.
+     PNG      8-bit RGB, no dependency (stored deflate blocks: exact bytes, ~3 bytes a pixel)
+     heat map a scalar field over the parametric square in viridis, with a labelled colour bar
+     SVG      line plots (loss histories, accuracy vs time) with linear or log axes
+     VTK      legacy ASCII polydata: a triangle mesh with per-vertex fields (ParaView, VisIt)
+   Every writer replaces its file atomically: <path> keeps its old content or gets the complete
+   new one, never a partial file (a "<path>.tmp" is written, then renamed). Each returns
+   impinn_result and, on error, names the path in err. Thread safe when threads write different
+   paths. Numbers are printed with printf: keep LC_NUMERIC at "C" (a decimal point, not a comma).
+   ========================================================================================== */
+
+/* CRC-32 of n bytes: the one of PNG, zlib, gzip and ZIP (reflected polynomial 0xEDB88320,
+   initial value and final xor 0xFFFFFFFF). impinn_crc32("123456789", 9) == 0xCBF43926.
+   data may be NULL when n == 0. Thread safe (constant tables only). */
+IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n);
+/* Continue a CRC-32 over more bytes, like zlib's crc32(crc, buf, len): start from crc = 0;
+   impinn_crc32_update(impinn_crc32(a, na), b, nb) is the CRC-32 of a followed by b. */
+IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n);
+
+/* Write an 8-bit RGB PNG. rgb holds width * height * 3 bytes: row-major, top row first, R G B
+   per pixel (sRGB). width, height >= 1 and the image must fit one IDAT chunk (3 w h + h < 2^31,
+   about 700 megapixels). Uncompressed, so the file is ~3 w h bytes. Errors: IMPINN_ERR_ARGUMENT
+   (NULL, sizes), IMPINN_ERR_IO (cannot create or write the file). */
+IMPINN_DEF impinn_result impinn_png_write_rgb(const char *path, int width, int height,
+                                              const unsigned char *rgb, impinn_error *err);
+
+/* The viridis colour map (matplotlib's: perceptually uniform, lightness increasing, readable in
+   grey and by colour-blind viewers). t in [0, 1] -> 8-bit sRGB in rgb[0..2]: t = 0 is #440154
+   (dark purple), t = 1 is #FDE725 (yellow). t is clamped to [0, 1] (+Inf gives the t = 1 colour);
+   NaN gives magenta #FF00FF, which viridis never uses. Piecewise linear through 52 of the 256
+   table entries (within 1/255 of the full table). Thread safe. */
+IMPINN_DEF void impinn_colormap(double t, unsigned char rgb[3]);
+
+/* Smallest and largest finite value of f[0..n-1], NaN and +-Inf ignored. Returns how many values
+   are finite; when none, *lo = *hi = 0. lo or hi may be NULL; f may be NULL when n == 0. */
+IMPINN_DEF size_t impinn_field_range(const double *f, size_t n, double *lo, double *hi);
+
+/* Heat map PNG of a field on an nx x ny grid over the parametric square: field[j * nx + i] is
+   the value at (u_i, v_j); u runs left to right and v bottom to top (v = 1 is the top row).
+   Colours: impinn_colormap((value - lo) / (hi - lo)); values outside [lo, hi] clamp to the end
+   colours and NaN is magenta. lo == hi (e.g. both 0) means the data's range, exactly as
+   impinn_field_range computes it (call that to print the range; a constant field shows the middle
+   colour). Each axis with fewer than 256 cells is enlarged by pixel repetition (an integer
+   factor per axis) to at least 256 pixels. A colour bar on the right is labelled with hi, the
+   middle and lo (printf "%.4g") and title (NULL: none) is printed above the map, in a built-in
+   5x7 pixel font: digits, A-Z, space and + - . , : = ( ) [ ] / _ % ' ! ? < > * ^ |; lower case
+   prints as upper case, other characters as '?'. Errors: IMPINN_ERR_ARGUMENT (NULL, nx or ny < 1,
+   nx or ny > 16384, non-finite lo or hi, lo > hi), IMPINN_ERR_NOMEM, IMPINN_ERR_IO. */
+IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *field, int nx,
+                                              int ny, double lo, double hi, const char *title,
+                                              impinn_error *err);
+
+/* SVG line plots. A zero-filled impinn_plot is a valid empty plot with every default; fill it
+   directly or with impinn_plot_init and impinn_plot_add. The plot only points at the caller's
+   strings and arrays (nothing is copied or freed): they must live until it is written. */
+#define IMPINN_PLOT_MAX_SERIES 16
+
+typedef struct impinn_plot_series {
+    const char *name;  /* legend text; NULL or "": not in the legend */
+    int n;             /* number of points, >= 0 */
+    const double *x;   /* n abscissae; NULL: x_i = i (0, 1, 2, ...) */
+    const double *y;   /* n ordinates; non-NULL when n > 0 */
+    const char *color; /* any SVG colour ("#d62728", "black"); NULL: palette colour number k */
+    int markers;       /* nonzero: a dot at every drawn point */
+    int no_line;       /* nonzero: no connecting line (markers only, if markers is set) */
+} impinn_plot_series;
+
+typedef struct impinn_plot {
+    const char *title, *xlabel, *ylabel; /* NULL: none */
+    int log_x, log_y;     /* nonzero: logarithmic axis, ticks at decades */
+    double x_min, x_max;  /* axis range; x_min == x_max (e.g. both 0): from the data */
+    double y_min, y_max;  /* likewise; a given range clips what lies outside it */
+    int width, height;    /* picture size in pixels, 160..16384; 0: 640 and 400 */
+    int legend;           /* 0: upper right, 1: upper left, 2: lower left, 3: lower right,
+                             -1: no legend */
+    int n_series;         /* 0..IMPINN_PLOT_MAX_SERIES */
+    impinn_plot_series series[IMPINN_PLOT_MAX_SERIES];
+} impinn_plot;
+
+/* Zero *plot (every default) and set its title and axis labels (each may be NULL). */
+IMPINN_DEF void impinn_plot_init(impinn_plot *plot, const char *title, const char *xlabel,
+                                 const char *ylabel);
+/* Append a series of n points (x may be NULL: x_i = i); other fields of the series stay zero,
+   set them through plot->series[index]. Returns the index, or -1 when the plot already has
+   IMPINN_PLOT_MAX_SERIES series or n < 0. */
+IMPINN_DEF int impinn_plot_add(impinn_plot *plot, const char *name, int n, const double *x,
+                               const double *y);
+/* Write the plot as SVG 1.1: a frame with ticks, numeric tick labels and light grid lines (on a
+   log axis at decades, labelled 10^k, with unlabelled ticks at 2..9 x 10^k), title, axis labels,
+   a legend and one <path> per series that has a drawable point (distinct palette colours; each
+   path breaks where points are skipped). A point is skipped when x or y is NaN or +-Inf, or is
+   <= 0 on a log axis. Text is XML-escaped. Errors: IMPINN_ERR_ARGUMENT (NULL plot, n_series,
+   a series with n < 0 or a NULL y, size, legend, a range that is not finite, min > max or
+   <= 0 on a log axis), IMPINN_ERR_IO. */
+IMPINN_DEF impinn_result impinn_plot_write_svg(const char *path, const impinn_plot *plot,
+                                               impinn_error *err);
+
+/* Write a triangle mesh as legacy VTK (ASCII "# vtk DataFile Version 3.0", DATASET POLYDATA):
+   POINTS from xyz (3 doubles per vertex), POLYGONS from tri (3 zero-based vertex indices per
+   triangle, left out when n_triangles == 0) and, when n_fields > 0, POINT_DATA with one
+   "SCALARS <name> double 1" / "LOOKUP_TABLE default" block per field (fields[f][v] is field f at
+   vertex v; whitespace in names becomes '_'). Numbers use the shortest of %.15g and %.17g that
+   reads back to the same double, so the file round-trips exactly. Errors: IMPINN_ERR_ARGUMENT
+   (n_vertices < 1, NULL arrays, a triangle index outside [0, n_vertices), a non-finite
+   coordinate or field value, an empty field name), IMPINN_ERR_IO. Nothing is written on error. */
+IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, const double *xyz,
+                                          int n_triangles, const int *tri, int n_fields,
+                                          const char *const *field_names,
+                                          const double *const *fields, impinn_error *err);
 
 #ifdef __cplusplus
 }
@@ -659,7 +1293,645 @@ IMPINN__PRIVATE int impinn__finite(double x) { return x - x == 0.0; }
    2. Linear algebra
    ------------------------------------------------------------------------------------------ */
 
-#include "wip/gemm_impl.h"
+/* The reference loop, the built-in blocked GEMM, the cblas wrapper and the IMPINN_GEMM choice.
+
+   Built-in kernel (Goto/BLIS scheme, row-major):
+     C rows are cut into super blocks of MO rows (their A rows and C rows stay in L2), K into
+     equal chunks of at most KC, N into blocks of NC columns. Per (chunk, block) the slice
+     op(B)[kc x nc] is packed into NR-wide zero-padded panels, and the micro-kernel computes
+     an MR x NR register tile of C, reading A in place (rows, or columns when transA; the
+     portable build packs row panels) and B from the panel. Edge tiles run the same kernel on
+     a packed A edge panel and/or a local C tile. So every C element gets the same operations
+     wherever it lies: with acc_q = sum over p in chunk q, in order of p (fused multiply-add),
+       C = alpha acc_0 + beta C,  then  C = alpha acc_q + C  for q = 1, 2, ...
+     and the result does not depend on how rows are split between threads. Workspace: at most
+     about 62 KiB of stack (float, AVX-512), no heap. Very small N (<= 8, A not transposed:
+     the output head) takes dot products along K instead, 4 rows x 2 columns at a time. */
+
+IMPINN_DEF void impinn_gemm_naive(int transA, int transB, int M, int N, int K, impinn_real alpha,
+                                  const impinn_real *A, int lda, const impinn_real *B, int ldb,
+                                  impinn_real beta, impinn_real *C, int ldc)
+{
+    int i, j, p;
+    for (i = 0; i < M; ++i) {
+        for (j = 0; j < N; ++j) {
+            double acc = 0.0, c;
+            for (p = 0; p < K; ++p) {
+                double a = transA ? A[(size_t)p * lda + i] : A[(size_t)i * lda + p];
+                double b = transB ? B[(size_t)j * ldb + p] : B[(size_t)p * ldb + j];
+                acc += a * b;
+            }
+            /* beta == 0: C is not read (it may hold NaN) */
+            c = beta == 0 ? 0.0 : (double)beta * (double)C[(size_t)i * ldc + j];
+            C[(size_t)i * ldc + j] = (impinn_real)((double)alpha * acc + c);
+        }
+    }
+}
+
+/* C = beta C for an M x N block (K = 0 or alpha = 0); beta == 0 writes zeros without reading. */
+static void impinn__gemm_scale(int M, int N, impinn_real beta, impinn_real *C, int ldc)
+{
+    int i, j;
+    for (i = 0; i < M; ++i) {
+        impinn_real *c = C + (size_t)i * ldc;
+        if (beta == 0)
+            for (j = 0; j < N; ++j) c[j] = 0;
+        else if (beta != 1)
+            for (j = 0; j < N; ++j) c[j] *= beta;
+    }
+}
+
+/* ---- Instruction set and register blocking -------------------------------------------- */
+
+#if defined(__AVX512F__) && defined(__FMA__)
+#define IMPINN__GEMM_ISA 2
+#define IMPINN__GEMM_BUILTIN_NAME "builtin-avx512"
+#elif defined(__AVX2__) && defined(__FMA__)
+#define IMPINN__GEMM_ISA 1
+#define IMPINN__GEMM_BUILTIN_NAME "builtin-avx2"
+#else
+#define IMPINN__GEMM_ISA 0
+#define IMPINN__GEMM_BUILTIN_NAME "builtin"
+#endif
+
+#if IMPINN__GEMM_ISA
+#include <immintrin.h>
+#endif
+
+/* INLINE: the kernel body, specialized at each call. NOINLINE: the two drivers, whose ~60 and
+   ~32 KiB stack buffers must not add up in one inlined frame. */
+#if defined(__GNUC__) || defined(__clang__)
+#define IMPINN__GEMM_INLINE static inline __attribute__((always_inline))
+#define IMPINN__GEMM_NOINLINE static __attribute__((noinline))
+#elif defined(_MSC_VER)
+#define IMPINN__GEMM_INLINE static __forceinline
+#define IMPINN__GEMM_NOINLINE static __declspec(noinline)
+#else
+#define IMPINN__GEMM_INLINE static
+#define IMPINN__GEMM_NOINLINE static
+#endif
+
+/* impinn__v: one SIMD register of reals, VL lanes. A micro-tile is MR rows x NR = 2 VL
+   columns: AVX-512 14 x 2 accumulators (28 of 32 zmm), AVX2 6 x 2 (12 of 16 ymm). */
+#if IMPINN__GEMM_ISA == 2 && defined(IMPINN_DOUBLE)
+typedef __m512d impinn__v;
+#define IMPINN__VL 8
+#define IMPINN__VLOAD _mm512_loadu_pd
+#define IMPINN__VSTORE _mm512_storeu_pd
+#define IMPINN__VSET1 _mm512_set1_pd
+#define IMPINN__VFMA _mm512_fmadd_pd
+#define IMPINN__VMUL _mm512_mul_pd
+#define IMPINN__VZERO _mm512_setzero_pd
+#define IMPINN__VHSUM impinn__gemm_hsum
+/* Lane sum by a fixed tree. (_mm512_reduce_add_* trips -Wmaybe-uninitialized in g++ 12; the
+   zero-masked extracts below have no undefined source operand.) */
+IMPINN__GEMM_INLINE double impinn__gemm_hsum(__m512d v)
+{
+    __m256d h = _mm256_add_pd(_mm512_maskz_extractf64x4_pd(0xF, v, 0),
+                              _mm512_maskz_extractf64x4_pd(0xF, v, 1));
+    __m128d s = _mm_add_pd(_mm256_castpd256_pd128(h), _mm256_extractf128_pd(h, 1));
+    return _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)));
+}
+#elif IMPINN__GEMM_ISA == 2
+typedef __m512 impinn__v;
+#define IMPINN__VL 16
+#define IMPINN__VLOAD _mm512_loadu_ps
+#define IMPINN__VSTORE _mm512_storeu_ps
+#define IMPINN__VSET1 _mm512_set1_ps
+#define IMPINN__VFMA _mm512_fmadd_ps
+#define IMPINN__VMUL _mm512_mul_ps
+#define IMPINN__VZERO _mm512_setzero_ps
+#define IMPINN__VHSUM impinn__gemm_hsum
+IMPINN__GEMM_INLINE float impinn__gemm_hsum(__m512 v) /* see the double version */
+{
+    __m128 lo = _mm_add_ps(_mm512_maskz_extractf32x4_ps(0xF, v, 0),
+                           _mm512_maskz_extractf32x4_ps(0xF, v, 1));
+    __m128 hi = _mm_add_ps(_mm512_maskz_extractf32x4_ps(0xF, v, 2),
+                           _mm512_maskz_extractf32x4_ps(0xF, v, 3));
+    __m128 s = _mm_add_ps(lo, hi);
+    s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+    return _mm_cvtss_f32(_mm_add_ss(s, _mm_shuffle_ps(s, s, 1)));
+}
+#elif IMPINN__GEMM_ISA == 1 && defined(IMPINN_DOUBLE)
+typedef __m256d impinn__v;
+#define IMPINN__VL 4
+#define IMPINN__VLOAD _mm256_loadu_pd
+#define IMPINN__VSTORE _mm256_storeu_pd
+#define IMPINN__VSET1 _mm256_set1_pd
+#define IMPINN__VFMA _mm256_fmadd_pd
+#define IMPINN__VMUL _mm256_mul_pd
+#define IMPINN__VZERO _mm256_setzero_pd
+#define IMPINN__VHSUM impinn__gemm_hsum
+IMPINN__GEMM_INLINE double impinn__gemm_hsum(__m256d v)
+{
+    __m128d s = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd(v, 1));
+    return _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)));
+}
+#elif IMPINN__GEMM_ISA == 1
+typedef __m256 impinn__v;
+#define IMPINN__VL 8
+#define IMPINN__VLOAD _mm256_loadu_ps
+#define IMPINN__VSTORE _mm256_storeu_ps
+#define IMPINN__VSET1 _mm256_set1_ps
+#define IMPINN__VFMA _mm256_fmadd_ps
+#define IMPINN__VMUL _mm256_mul_ps
+#define IMPINN__VZERO _mm256_setzero_ps
+#define IMPINN__VHSUM impinn__gemm_hsum
+IMPINN__GEMM_INLINE float impinn__gemm_hsum(__m256 v)
+{
+    __m128 s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
+    s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+    return _mm_cvtss_f32(_mm_add_ss(s, _mm_shuffle_ps(s, s, 1)));
+}
+#else
+typedef impinn_real impinn__v; /* portable: one lane (used by the dot-product path) */
+#define IMPINN__VL 1
+#define IMPINN__VLOAD(p) (*(p))
+#define IMPINN__VFMA(x, y, z) ((x) * (y) + (z))
+#define IMPINN__VZERO() ((impinn_real)0)
+#define IMPINN__VHSUM(x) (x)
+#endif
+
+#if IMPINN__GEMM_ISA == 2
+#define IMPINN__GEMM_MR 14
+#define IMPINN__GEMM_ROWS(X) X(0) X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8) X(9) X(10) X(11) \
+    X(12) X(13)
+#elif IMPINN__GEMM_ISA == 1
+#define IMPINN__GEMM_MR 6
+#define IMPINN__GEMM_ROWS(X) X(0) X(1) X(2) X(3) X(4) X(5)
+#else
+#define IMPINN__GEMM_MR 4 /* portable: 4 x 8 (float) or 4 x 4 (double) scalar accumulators */
+#define IMPINN__GEMM_ROWS(X) X(0) X(1) X(2) X(3)
+#endif
+
+/* The portable kernel is vectorized (by gcc) only when it reads A by columns: there A's row
+   panels are packed too. */
+#define IMPINN__GEMM_PACK_ROWS (!IMPINN__GEMM_ISA)
+
+#if IMPINN__GEMM_ISA
+#define IMPINN__GEMM_NR (2 * IMPINN__VL)
+#elif defined(IMPINN_DOUBLE)
+#define IMPINN__GEMM_NR 4
+#else
+#define IMPINN__GEMM_NR 8
+#endif
+
+/* Cache blocking. The packed B slice (KC x NC) is 48 KiB (float) or 32 KiB (double); with the
+   A edge panel and a C tile the stack workspace stays near 60 KiB. NC is a multiple of NR. */
+#ifdef IMPINN_DOUBLE
+#define IMPINN__GEMM_KC 128
+#define IMPINN__GEMM_NC 32
+#else
+#define IMPINN__GEMM_KC 192
+#define IMPINN__GEMM_NC 64
+#endif
+#define IMPINN__GEMM_L2 (384 * 1024) /* bytes of A rows a super block may keep in L2 */
+#define IMPINN__GEMM_SMALL_N 8       /* N up to this (and transA = 0): dot-product path */
+/* K chunk of the dot-product path when op(B) columns are packed: SMALL_N x DOT_KC = 32 KiB */
+#define IMPINN__GEMM_DOT_KC (4096 / sizeof(impinn_real))
+
+/* 64-byte aligned pointer into a stack array that has 64 spare bytes. */
+#define IMPINN__GEMM_ALIGN(buf) ((impinn_real *)(((uintptr_t)(buf) + 63) & ~(uintptr_t)63))
+#define IMPINN__GEMM_PAD (64 / sizeof(impinn_real))
+
+/* ---- Micro-kernel ---------------------------------------------------------------------
+   acc(i,j) = sum_{p<kc} a(i,p) b[p NR + j]  for i < rows, j < NR, with a(i,p) = a[i rsa + p csa]
+   c(i,j) = alpha acc + beta c   (beta == 0: c is not read; beta == 1: alpha acc + c).
+   rows (<= MR) is a constant at each call site, so unused rows compile away; each row gets the
+   same operations whatever `rows` is. */
+
+#if IMPINN__GEMM_ISA
+IMPINN__GEMM_INLINE void impinn__gemm_kernel(int rows, int kc, const impinn_real *a,
+                                             size_t rsa, size_t csa, const impinn_real *b,
+                                             impinn_real *c, size_t ldc, impinn_real alpha,
+                                             impinn_real beta)
+{
+    int p;
+    impinn__v va;
+#define IMPINN__K_DECL(i) impinn__v c##i##l = IMPINN__VZERO(), c##i##h = IMPINN__VZERO();
+    IMPINN__GEMM_ROWS(IMPINN__K_DECL)
+#undef IMPINN__K_DECL
+    for (p = 0; p < kc; ++p) {
+        impinn__v b0 = IMPINN__VLOAD(b), b1 = IMPINN__VLOAD(b + IMPINN__VL);
+#define IMPINN__K_FMA(i)                                                                      \
+    if ((i) < rows) {                                                                         \
+        impinn__v ai = IMPINN__VSET1(a[(i) * rsa]);                                           \
+        c##i##l = IMPINN__VFMA(ai, b0, c##i##l);                                              \
+        c##i##h = IMPINN__VFMA(ai, b1, c##i##h);                                              \
+    }
+        IMPINN__GEMM_ROWS(IMPINN__K_FMA)
+#undef IMPINN__K_FMA
+        a += csa;
+        b += IMPINN__GEMM_NR;
+    }
+    va = IMPINN__VSET1(alpha);
+    if (beta == 0) {
+#define IMPINN__K_ST(i)                                                                       \
+    if ((i) < rows) {                                                                         \
+        IMPINN__VSTORE(c + (i) * ldc, IMPINN__VMUL(va, c##i##l));                             \
+        IMPINN__VSTORE(c + (i) * ldc + IMPINN__VL, IMPINN__VMUL(va, c##i##h));                \
+    }
+        IMPINN__GEMM_ROWS(IMPINN__K_ST)
+#undef IMPINN__K_ST
+    } else if (beta == 1) {
+#define IMPINN__K_ST(i)                                                                       \
+    if ((i) < rows) {                                                                         \
+        impinn_real *ci = c + (i) * ldc;                                                      \
+        IMPINN__VSTORE(ci, IMPINN__VFMA(va, c##i##l, IMPINN__VLOAD(ci)));                     \
+        IMPINN__VSTORE(ci + IMPINN__VL,                                                       \
+                       IMPINN__VFMA(va, c##i##h, IMPINN__VLOAD(ci + IMPINN__VL)));            \
+    }
+        IMPINN__GEMM_ROWS(IMPINN__K_ST)
+#undef IMPINN__K_ST
+    } else {
+        impinn__v vb = IMPINN__VSET1(beta);
+#define IMPINN__K_ST(i)                                                                       \
+    if ((i) < rows) {                                                                         \
+        impinn_real *ci = c + (i) * ldc;                                                      \
+        IMPINN__VSTORE(ci, IMPINN__VFMA(va, c##i##l, IMPINN__VMUL(vb, IMPINN__VLOAD(ci))));   \
+        IMPINN__VSTORE(ci + IMPINN__VL,                                                       \
+                       IMPINN__VFMA(va, c##i##h,                                              \
+                                    IMPINN__VMUL(vb, IMPINN__VLOAD(ci + IMPINN__VL))));       \
+    }
+        IMPINN__GEMM_ROWS(IMPINN__K_ST)
+#undef IMPINN__K_ST
+    }
+}
+#else
+/* Portable: MR x NR scalar accumulators written out one by one, so that they live in registers
+   and the compiler's SLP vectorizer (gcc -O2) packs each row into SIMD registers. */
+#ifdef IMPINN_DOUBLE
+#define IMPINN__GEMM_COLS(X, i) X(i, 0) X(i, 1) X(i, 2) X(i, 3)
+#else
+#define IMPINN__GEMM_COLS(X, i) X(i, 0) X(i, 1) X(i, 2) X(i, 3) X(i, 4) X(i, 5) X(i, 6) X(i, 7)
+#endif
+IMPINN__GEMM_INLINE void impinn__gemm_kernel(int rows, int kc, const impinn_real *a,
+                                             size_t rsa, size_t csa, const impinn_real *b,
+                                             impinn_real *c, size_t ldc, impinn_real alpha,
+                                             impinn_real beta)
+{
+    int p;
+#define IMPINN__K_DECL1(i, j) impinn_real c##i##_##j = 0;
+#define IMPINN__K_DECL(i) IMPINN__GEMM_COLS(IMPINN__K_DECL1, i)
+    IMPINN__GEMM_ROWS(IMPINN__K_DECL)
+    for (p = 0; p < kc; ++p) {
+#define IMPINN__K_FMA1(i, j) c##i##_##j += a##i * b[j];
+#define IMPINN__K_FMA(i)                                                                      \
+    if ((i) < rows) {                                                                         \
+        impinn_real a##i = a[(i) * rsa];                                                      \
+        IMPINN__GEMM_COLS(IMPINN__K_FMA1, i)                                                  \
+    }
+        IMPINN__GEMM_ROWS(IMPINN__K_FMA)
+        a += csa;
+        b += IMPINN__GEMM_NR;
+    }
+#define IMPINN__K_ROW(i)                                                                      \
+    if ((i) < rows) {                                                                         \
+        IMPINN__GEMM_COLS(IMPINN__K_ST, i)                                                    \
+    }
+    if (beta == 0) {
+#define IMPINN__K_ST(i, j) c[(i) * ldc + (j)] = alpha * c##i##_##j;
+        IMPINN__GEMM_ROWS(IMPINN__K_ROW)
+#undef IMPINN__K_ST
+    } else if (beta == 1) {
+#define IMPINN__K_ST(i, j) c[(i) * ldc + (j)] = alpha * c##i##_##j + c[(i) * ldc + (j)];
+        IMPINN__GEMM_ROWS(IMPINN__K_ROW)
+#undef IMPINN__K_ST
+    } else {
+#define IMPINN__K_ST(i, j) c[(i) * ldc + (j)] = alpha * c##i##_##j + beta * c[(i) * ldc + (j)];
+        IMPINN__GEMM_ROWS(IMPINN__K_ROW)
+#undef IMPINN__K_ST
+    }
+#undef IMPINN__K_DECL1
+#undef IMPINN__K_DECL
+#undef IMPINN__K_FMA1
+#undef IMPINN__K_FMA
+#undef IMPINN__K_ROW
+}
+#endif
+
+/* The two A layouts the kernel reads: rows (A as stored, a(i,p) = a[i lda + p]) and columns
+   (A^T as stored, or a packed edge panel: a(i,p) = a[p lda + i]); edge panels of at most 4
+   rows (M = 2 output head, M = 128 = 9 x 14 + 2) run a 4-row kernel. */
+static void impinn__gemm_micro_rows(int kc, const impinn_real *a, size_t lda,
+                                    const impinn_real *b, impinn_real *c, size_t ldc,
+                                    impinn_real alpha, impinn_real beta)
+{
+    impinn__gemm_kernel(IMPINN__GEMM_MR, kc, a, lda, 1, b, c, ldc, alpha, beta);
+}
+
+static void impinn__gemm_micro_cols(int kc, const impinn_real *a, size_t lda,
+                                    const impinn_real *b, impinn_real *c, size_t ldc,
+                                    impinn_real alpha, impinn_real beta)
+{
+    impinn__gemm_kernel(IMPINN__GEMM_MR, kc, a, 1, lda, b, c, ldc, alpha, beta);
+}
+
+static void impinn__gemm_micro_edge(int mr, int kc, const impinn_real *a, size_t lda,
+                                    const impinn_real *b, impinn_real *c, size_t ldc,
+                                    impinn_real alpha, impinn_real beta)
+{
+    if (mr <= 4 && IMPINN__GEMM_MR > 4)
+        impinn__gemm_kernel(4, kc, a, 1, lda, b, c, ldc, alpha, beta);
+    else
+        impinn__gemm_kernel(IMPINN__GEMM_MR, kc, a, 1, lda, b, c, ldc, alpha, beta);
+}
+
+/* ---- Packing ------------------------------------------------------------------------- */
+
+/* bp[q][p][jj] = op(B)(p, q NR + jj) for p < kc, q NR + jj < nc, zero beyond nc (panels are
+   always NR wide). b points at op(B)(0, 0) of the slice. */
+static void impinn__gemm_pack_b(int transB, int kc, int nc, const impinn_real *b, size_t ldb,
+                                impinn_real *bp)
+{
+    const int NR = IMPINN__GEMM_NR;
+    int q, p, jj;
+    for (q = 0; q < nc; q += NR, bp += (size_t)kc * NR) {
+        int nr = nc - q < NR ? nc - q : NR;
+        if (!transB) {
+            for (p = 0; p < kc; ++p) {
+                const impinn_real *src = b + (size_t)p * ldb + q;
+                impinn_real *dst = bp + (size_t)p * NR;
+                if (nr == NR) { /* constant size: the compiler emits vector moves */
+                    memcpy(dst, src, NR * sizeof *dst);
+                    continue;
+                }
+                for (jj = 0; jj < nr; ++jj) dst[jj] = src[jj];
+                for (; jj < NR; ++jj) dst[jj] = 0;
+            }
+        } else {
+            /* op(B)(p, j) = b[j ldb + p]: read along rows of B, write panel columns */
+            for (jj = 0; jj < nr; ++jj) {
+                const impinn_real *src = b + (size_t)(q + jj) * ldb;
+                for (p = 0; p < kc; ++p) bp[(size_t)p * NR + jj] = src[p];
+            }
+            for (; jj < NR; ++jj)
+                for (p = 0; p < kc; ++p) bp[(size_t)p * NR + jj] = 0;
+        }
+    }
+}
+
+/* ep[p MR + i] = op(A)(i, p) for i < mr, zero for mr <= i < MR; a points at op(A)(0, 0). */
+static void impinn__gemm_pack_a_edge(int transA, int mr, int kc, const impinn_real *a,
+                                     size_t lda, impinn_real *ep)
+{
+    const int MR = IMPINN__GEMM_MR;
+    int i, p;
+    for (p = 0; p < kc; ++p, ep += MR) {
+        for (i = 0; i < mr; ++i) ep[i] = transA ? a[(size_t)p * lda + i] : a[(size_t)i * lda + p];
+        for (; i < MR; ++i) ep[i] = 0;
+    }
+}
+
+/* ---- The blocked product for rows [m0, m1) ------------------------------------------- */
+
+IMPINN__GEMM_NOINLINE void impinn__gemm_blocked(int transA, int transB, int m0, int m1, int N,
+                                                int K, impinn_real alpha, const impinn_real *A,
+                                                size_t lda, const impinn_real *B, size_t ldb,
+                                                impinn_real beta, impinn_real *C, size_t ldc)
+{
+    enum { MR = IMPINN__GEMM_MR, NR = IMPINN__GEMM_NR, KC = IMPINN__GEMM_KC };
+    enum { NC = IMPINN__GEMM_NC, PAD = IMPINN__GEMM_PAD };
+    impinn_real bbuf[KC * NC + PAD], ebuf[MR * KC + PAD], tbuf[MR * NR + PAD];
+    impinn_real *bp = IMPINN__GEMM_ALIGN(bbuf), *ep = IMPINN__GEMM_ALIGN(ebuf);
+    impinn_real *tile = IMPINN__GEMM_ALIGN(tbuf);
+    /* K in equal chunks of at most KC: a short last chunk would waste kernel calls */
+    int nchunks = (K + KC - 1) / KC, kcu = (K + nchunks - 1) / nchunks;
+    int mo = m1 - m0, io, jc, pc, ir, jr, i, j;
+    for (i = 0; i < MR * NR; ++i) tile[i] = 0; /* its padding lanes are computed, not stored */
+    if (N > NC || nchunks > 1) {
+        /* The super block's A slice (mo x kc, reused for every NC block) and, with several K
+           chunks, its C rows (mo x N, reused for every chunk) stay in L2. */
+        size_t per_row = (size_t)kcu + (nchunks > 1 ? (size_t)N : 0);
+        mo = (int)(IMPINN__GEMM_L2 / (per_row * sizeof(impinn_real))) / MR * MR;
+        if (mo < 4 * MR) mo = 4 * MR;
+    }
+    for (io = m0; io < m1; io += mo) {
+        int ie = m1 - io < mo ? m1 : io + mo;
+        for (pc = 0; pc < K; pc += kcu) {
+            int kc = K - pc < kcu ? K - pc : kcu;
+            impinn_real bk = pc == 0 ? beta : (impinn_real)1; /* later chunks accumulate */
+            int ir_edge = io + (ie - io) / MR * MR; /* the block's last, partial panel */
+            if (ir_edge < ie && !IMPINN__GEMM_PACK_ROWS) /* packed once for every NC block */
+                impinn__gemm_pack_a_edge(transA, ie - ir_edge, kc,
+                                         transA ? A + (size_t)pc * lda + ir_edge
+                                                : A + (size_t)ir_edge * lda + pc,
+                                         lda, ep);
+            for (jc = 0; jc < N; jc += NC) {
+                int nc = N - jc < NC ? N - jc : NC;
+                impinn__gemm_pack_b(transB, kc, nc,
+                                    transB ? B + (size_t)jc * ldb + pc : B + (size_t)pc * ldb + jc,
+                                    ldb, bp);
+                for (ir = io; ir < ie; ir += MR) {
+                    int mr = ie - ir < MR ? ie - ir : MR;
+                    const impinn_real *a =
+                        transA ? A + (size_t)pc * lda + ir : A + (size_t)ir * lda + pc;
+                    int packed = mr < MR || (IMPINN__GEMM_PACK_ROWS && !transA);
+                    if (packed && IMPINN__GEMM_PACK_ROWS)
+                        impinn__gemm_pack_a_edge(transA, mr, kc, a, lda, ep);
+#if IMPINN__GEMM_ISA
+                    if (!transA && jc == 0 && ir + 2 * MR <= ie) {
+                        /* The next panel's A rows come from memory on the first NC block:
+                           ask for them now (a few % on the 57344-row layers). */
+                        const char *nx = (const char *)(a + MR * lda);
+                        size_t bytes = (size_t)kc * sizeof(impinn_real), row, off;
+                        for (row = 0; row < MR; ++row, nx += lda * sizeof(impinn_real))
+                            for (off = 0; off < bytes; off += 64)
+                                _mm_prefetch(nx + off, _MM_HINT_T0);
+                    }
+#endif
+                    for (jr = 0; jr < nc; jr += NR) {
+                        int nr = nc - jr < NR ? nc - jr : NR;
+                        const impinn_real *b = bp + (size_t)jr * kc;
+                        impinn_real *c = C + (size_t)ir * ldc + jc + jr, *ct = c;
+                        size_t ldt = ldc;
+                        if (mr < MR || nr < NR) { /* edge: full kernel on a local tile */
+                            ct = tile;
+                            ldt = NR;
+                            if (bk != 0)
+                                for (i = 0; i < mr; ++i)
+                                    for (j = 0; j < nr; ++j) tile[i * NR + j] = c[i * ldc + j];
+                        }
+                        if (packed)
+                            impinn__gemm_micro_edge(mr, kc, ep, MR, b, ct, ldt, alpha, bk);
+                        else if (transA)
+                            impinn__gemm_micro_cols(kc, a, lda, b, ct, ldt, alpha, bk);
+                        else
+                            impinn__gemm_micro_rows(kc, a, lda, b, ct, ldt, alpha, bk);
+                        if (ct == tile)
+                            for (i = 0; i < mr; ++i)
+                                for (j = 0; j < nr; ++j) c[i * ldc + j] = tile[i * NR + j];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/* s[2r + c] = sum_{p<k} a_r[p] b_c[p] for 4 rows a_r and 2 columns b_c (8 accumulators, one
+   per FMA in flight), lanes summed by a fixed tree, then the k % VL tail in order. */
+static void impinn__gemm_dot4x2(int k, const impinn_real *const *a, const impinn_real *b0,
+                                const impinn_real *b1, impinn_real *s)
+{
+    impinn__v s00 = IMPINN__VZERO(), s01 = IMPINN__VZERO(), s10 = IMPINN__VZERO();
+    impinn__v s11 = IMPINN__VZERO(), s20 = IMPINN__VZERO(), s21 = IMPINN__VZERO();
+    impinn__v s30 = IMPINN__VZERO(), s31 = IMPINN__VZERO();
+    const impinn_real *a0 = a[0], *a1 = a[1], *a2 = a[2], *a3 = a[3];
+    int p, r;
+    for (p = 0; p + IMPINN__VL <= k; p += IMPINN__VL) {
+        impinn__v y0 = IMPINN__VLOAD(b0 + p), y1 = IMPINN__VLOAD(b1 + p), x;
+        x = IMPINN__VLOAD(a0 + p);
+        s00 = IMPINN__VFMA(x, y0, s00);
+        s01 = IMPINN__VFMA(x, y1, s01);
+        x = IMPINN__VLOAD(a1 + p);
+        s10 = IMPINN__VFMA(x, y0, s10);
+        s11 = IMPINN__VFMA(x, y1, s11);
+        x = IMPINN__VLOAD(a2 + p);
+        s20 = IMPINN__VFMA(x, y0, s20);
+        s21 = IMPINN__VFMA(x, y1, s21);
+        x = IMPINN__VLOAD(a3 + p);
+        s30 = IMPINN__VFMA(x, y0, s30);
+        s31 = IMPINN__VFMA(x, y1, s31);
+    }
+    s[0] = IMPINN__VHSUM(s00);
+    s[1] = IMPINN__VHSUM(s01);
+    s[2] = IMPINN__VHSUM(s10);
+    s[3] = IMPINN__VHSUM(s11);
+    s[4] = IMPINN__VHSUM(s20);
+    s[5] = IMPINN__VHSUM(s21);
+    s[6] = IMPINN__VHSUM(s30);
+    s[7] = IMPINN__VHSUM(s31);
+    for (; p < k; ++p)
+        for (r = 0; r < 4; ++r) {
+            s[2 * r] += a[r][p] * b0[p];
+            s[2 * r + 1] += a[r][p] * b1[p];
+        }
+}
+
+/* Small N, A as stored: C(i,j) = alpha dot(A row i, op(B) column j) + beta C(i,j), 4 rows x 2
+   columns at a time (edge rows/columns repeat the last one and are not stored). op(B)
+   columns are rows of B when transB; else they are packed in chunks of DOT_KC. */
+IMPINN__GEMM_NOINLINE void impinn__gemm_small_n(int transB, int m0, int m1, int N, int K,
+                                                impinn_real alpha, const impinn_real *A,
+                                                size_t lda, const impinn_real *B, size_t ldb,
+                                                impinn_real beta, impinn_real *C, size_t ldc)
+{
+    enum { KD = IMPINN__GEMM_DOT_KC, PAD = IMPINN__GEMM_PAD };
+    impinn_real tbuf[IMPINN__GEMM_SMALL_N * KD + PAD], *bt = IMPINN__GEMM_ALIGN(tbuf), s[8];
+    int kd = transB ? K : KD, pc, i, j, r, p;
+    for (pc = 0; pc < K; pc += kd) {
+        int kc = K - pc < kd ? K - pc : kd;
+        impinn_real bk = pc == 0 ? beta : (impinn_real)1;
+        if (!transB)
+            for (p = 0; p < kc; ++p)
+                for (j = 0; j < N; ++j) bt[(size_t)j * kc + p] = B[(size_t)(pc + p) * ldb + j];
+        for (i = m0; i < m1; i += 4) {
+            const impinn_real *a[4];
+            for (r = 0; r < 4; ++r) a[r] = A + (size_t)(i + r < m1 ? i + r : m1 - 1) * lda + pc;
+            for (j = 0; j < N; j += 2) {
+                int j1 = j + 1 < N ? j + 1 : j;
+                const impinn_real *b0 = transB ? B + (size_t)j * ldb + pc : bt + (size_t)j * kc;
+                const impinn_real *b1 = transB ? B + (size_t)j1 * ldb + pc : bt + (size_t)j1 * kc;
+                impinn__gemm_dot4x2(kc, a, b0, b1, s);
+                for (r = 0; r < 4 && i + r < m1; ++r) {
+                    impinn_real *c = C + (size_t)(i + r) * ldc + j;
+                    c[0] = bk == 0 ? alpha * s[2 * r] : alpha * s[2 * r] + bk * c[0];
+                    if (j1 == j) continue;
+                    c[1] = bk == 0 ? alpha * s[2 * r + 1] : alpha * s[2 * r + 1] + bk * c[1];
+                }
+            }
+        }
+    }
+}
+
+/* Rows [m0, m1) of C; the path depends only on the shape, never on m0, m1. */
+static void impinn__gemm_rows(int transA, int transB, int m0, int m1, int N, int K,
+                              impinn_real alpha, const impinn_real *A, size_t lda,
+                              const impinn_real *B, size_t ldb, impinn_real beta, impinn_real *C,
+                              size_t ldc)
+{
+    if (!transA && N <= IMPINN__GEMM_SMALL_N) {
+        impinn__gemm_small_n(transB, m0, m1, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
+        return;
+    }
+    impinn__gemm_blocked(transA, transB, m0, m1, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
+}
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+IMPINN_DEF void impinn_gemm_builtin(int transA, int transB, int M, int N, int K, impinn_real alpha,
+                                    const impinn_real *A, int lda, const impinn_real *B, int ldb,
+                                    impinn_real beta, impinn_real *C, int ldc)
+{
+    if (M <= 0 || N <= 0) return;
+    if (K <= 0 || alpha == 0) { /* op(A) op(B) is not needed (as in BLAS) */
+        impinn__gemm_scale(M, N, beta, C, ldc);
+        return;
+    }
+#ifdef _OPENMP
+    {
+        /* Contiguous MR-aligned row ranges, one per thread, each computed exactly as a serial
+           call would: the result is the same for every thread count. */
+        int panels = (M + IMPINN__GEMM_MR - 1) / IMPINN__GEMM_MR, nt = omp_get_max_threads(), t;
+        if (nt > panels) nt = panels;
+        if (2.0 * M * N * K < 4e6 || omp_in_parallel()) nt = 1;
+        if (nt > 1) {
+#pragma omp parallel for num_threads(nt) schedule(static)
+            for (t = 0; t < nt; ++t) {
+                int m0 = (int)((long long)panels * t / nt) * IMPINN__GEMM_MR;
+                int m1 = (int)((long long)panels * (t + 1) / nt) * IMPINN__GEMM_MR;
+                impinn__gemm_rows(transA, transB, m0, m1 < M ? m1 : M, N, K, alpha, A,
+                                  (size_t)lda, B, (size_t)ldb, beta, C, (size_t)ldc);
+            }
+            return;
+        }
+    }
+#endif
+    impinn__gemm_rows(transA, transB, 0, M, N, K, alpha, A, (size_t)lda, B, (size_t)ldb, beta, C,
+                      (size_t)ldc);
+}
+
+/* ---- Backend choice: the user's IMPINN_GEMM, cblas, or the built-in ------------------- */
+
+#if defined(IMPINN_GEMM)
+#define IMPINN__GEMM_NAME "user"
+#elif defined(IMPINN_USE_CBLAS)
+#include <cblas.h>
+/* cblas with the empty cases done here (cblas rejects lda = 0 when K = 0). */
+static void impinn__gemm_cblas(int transA, int transB, int M, int N, int K, impinn_real alpha,
+                               const impinn_real *A, int lda, const impinn_real *B, int ldb,
+                               impinn_real beta, impinn_real *C, int ldc)
+{
+    if (M <= 0 || N <= 0) return;
+    if (K <= 0) {
+        impinn__gemm_scale(M, N, beta, C, ldc);
+        return;
+    }
+#ifdef IMPINN_DOUBLE
+    cblas_dgemm(CblasRowMajor, transA ? CblasTrans : CblasNoTrans,
+                transB ? CblasTrans : CblasNoTrans, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
+#else
+    cblas_sgemm(CblasRowMajor, transA ? CblasTrans : CblasNoTrans,
+                transB ? CblasTrans : CblasNoTrans, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
+#endif
+}
+#define IMPINN_GEMM impinn__gemm_cblas
+#define IMPINN__GEMM_NAME "cblas"
+#else
+#define IMPINN_GEMM impinn_gemm_builtin
+#define IMPINN__GEMM_NAME IMPINN__GEMM_BUILTIN_NAME
+#endif
+
+IMPINN_DEF void impinn_gemm(int transA, int transB, int M, int N, int K, impinn_real alpha,
+                            const impinn_real *A, int lda, const impinn_real *B, int ldb,
+                            impinn_real beta, impinn_real *C, int ldc)
+{
+    IMPINN_GEMM(transA, transB, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
+}
+
+IMPINN_DEF const char *impinn_gemm_backend(void) { return IMPINN__GEMM_NAME; }
 
 /* ------------------------------------------------------------------------------------------
    3. Scene
@@ -844,7 +2116,577 @@ IMPINN_DEF void impinn_initial_condition(const impinn_scene *s, double u, double
     }
 }
 
-#include "wip/scene_impl.h"
+/* Scene text: the embedded default cloth, parsing, loading and writing. */
+
+/* The default cloth. The paper gives only the statistics of its cloth (Table 2), not the
+   wrinkle parameters; these were tuned to match them (see the comment in the text). Kept below
+   the 4095 characters every C99 compiler must accept in one string literal. */
+static const char impinn__default_scene_text[] =
+    "# impinn default scene: the paper's stochastic cloth and Gray-Scott physics.\n"
+    "#\n"
+    "# The paper gives no cloth parameters, only the cloth's statistics (its Table 2). These\n"
+    "# were tuned to them with impinn_geometry_statistics on a 1000 x 1000 grid:\n"
+    "#            this cloth                    paper (Table 2)\n"
+    "#   z        std 0.0377 in [-0.131, 0.114]  std 0.038 in [-0.114, 0.117]\n"
+    "#   K        std 453 in [-3401, 4934]       std 448 in [-2489, 3580]\n"
+    "#   H        std 14.4 in [-70.5, 65.6]      std 14.5 in [-59.9, 58.2]\n"
+    "#   det g    mean 2.50 std 1.33 max 9.33    mean 2.62 std 1.29 max 8.50\n"
+    "#   area     1.534                          1.62 (mean W <= sqrt(mean det g) = 1.619)\n"
+    "\n"
+    "# geometry: z = sum A sin(2 pi wu u + phase) cos(2 pi wv v) + grf_sigma G - sag S\n"
+    "#          A       wu     wv     phase\n"
+    "wrinkle = 0.047    5.3    3.8    0\n"
+    "wrinkle = 0.029    3.2    5.25   1.3\n"
+    "wrinkle = 0.008    5.9    3.0    2.1\n"
+    "grf_sigma = 0.027\n"
+    "grf_length = 0.066\n"
+    "grf_modes = 128\n"
+    "grf_seed = 1\n"
+    "sag = 0.009\n"
+    "\n"
+    "# physics (the paper's)\n"
+    "Du = 2e-5\n"
+    "Dv = 1e-5\n"
+    "F0 = 0.04\n"
+    "k = 0.06\n"
+    "T = 2000\n"
+    "\n"
+    "# chemical potential: F = F0 (1 + eps cos(4 pi u) sin(4 pi v))\n"
+    "potential_eps = 0.1\n"
+    "potential_freq = 2 2\n"
+    "\n"
+    "# initial condition: seeds (the paper's noise start decays to U = 1, V = 0)\n"
+    "ic = seeds\n"
+    "ic_amplitude = 0.01\n"
+    "ic_count = 8\n"
+    "ic_radius = 0.06\n"
+    "ic_seed = 7\n"
+    "\n"
+    "# mass loss: lambda_mass ramps 0 -> 1 over 5000 iterations\n"
+    "mass_weight = 1\n"
+    "mass_warmup = 5000\n";
+
+#define IMPINN__SCENE_LINE_MAX 1023         /* longest accepted line, excluding the newline */
+#define IMPINN__SCENE_FILE_MAX (1ul << 20) /* impinn_scene_load reads at most 1 MiB */
+
+enum {
+    IMPINN__SK_REAL,    /* one double */
+    IMPINN__SK_INT,     /* one int (written as an integer, range checked by prepare) */
+    IMPINN__SK_SEED,    /* one uint64_t, decimal digits only */
+    IMPINN__SK_WRINKLE, /* A wu wv phase, appended to scene->wrinkle */
+    IMPINN__SK_FREQ,    /* potential_freq: two ints p q */
+    IMPINN__SK_IC       /* seeds | noise */
+};
+
+typedef struct impinn__scene_key {
+    const char *name;
+    int kind;
+    size_t offset; /* of the field, for REAL, INT and SEED */
+} impinn__scene_key;
+
+/* Every key, in the order impinn_scene_to_text writes them. */
+static const impinn__scene_key impinn__scene_keys[] = {
+    {"wrinkle", IMPINN__SK_WRINKLE, 0},
+    {"grf_sigma", IMPINN__SK_REAL, offsetof(impinn_scene, grf_sigma)},
+    {"grf_length", IMPINN__SK_REAL, offsetof(impinn_scene, grf_length)},
+    {"grf_modes", IMPINN__SK_INT, offsetof(impinn_scene, grf_modes)},
+    {"grf_seed", IMPINN__SK_SEED, offsetof(impinn_scene, grf_seed)},
+    {"sag", IMPINN__SK_REAL, offsetof(impinn_scene, sag)},
+    {"Du", IMPINN__SK_REAL, offsetof(impinn_scene, Du)},
+    {"Dv", IMPINN__SK_REAL, offsetof(impinn_scene, Dv)},
+    {"F0", IMPINN__SK_REAL, offsetof(impinn_scene, F0)},
+    {"k", IMPINN__SK_REAL, offsetof(impinn_scene, k)},
+    {"T", IMPINN__SK_REAL, offsetof(impinn_scene, T)},
+    {"potential_eps", IMPINN__SK_REAL, offsetof(impinn_scene, potential_eps)},
+    {"potential_freq", IMPINN__SK_FREQ, 0},
+    {"ic", IMPINN__SK_IC, 0},
+    {"ic_amplitude", IMPINN__SK_REAL, offsetof(impinn_scene, ic_amplitude)},
+    {"ic_count", IMPINN__SK_INT, offsetof(impinn_scene, ic_count)},
+    {"ic_radius", IMPINN__SK_REAL, offsetof(impinn_scene, ic_radius)},
+    {"ic_seed", IMPINN__SK_SEED, offsetof(impinn_scene, ic_seed)},
+    {"mass_weight", IMPINN__SK_REAL, offsetof(impinn_scene, mass_weight)},
+    {"mass_warmup", IMPINN__SK_INT, offsetof(impinn_scene, mass_warmup)},
+};
+#define IMPINN__SCENE_NKEYS ((int)(sizeof impinn__scene_keys / sizeof impinn__scene_keys[0]))
+
+/* The field at offset `off`, for writing (REAL, INT, SEED keys). */
+static void *impinn__scene_field(impinn_scene *s, size_t off) { return (char *)s + off; }
+
+static int impinn__scene_key_index(const char *name)
+{
+    int i;
+    for (i = 0; i < IMPINN__SCENE_NKEYS; ++i)
+        if (strcmp(impinn__scene_keys[i].name, name) == 0) return i;
+    return -1;
+}
+
+/* Equal ignoring ASCII case (for the hint on "du = ..."). */
+static int impinn__scene_same_letters(const char *a, const char *b)
+{
+    for (; *a && *b; ++a, ++b) {
+        char x = (*a >= 'A' && *a <= 'Z') ? (char)(*a - 'A' + 'a') : *a;
+        char y = (*b >= 'A' && *b <= 'Z') ? (char)(*b - 'A' + 'a') : *b;
+        if (x != y) return 0;
+    }
+    return *a == *b;
+}
+
+/* ASCII only: the locale's isspace would also take bytes of UTF-8 text. */
+static int impinn__scene_space(char c)
+{
+    return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+}
+
+/* Where a message points: "<source>:<line>: key '<key>': ". */
+typedef struct impinn__scene_where {
+    const char *source;
+    int line;
+    const char *key; /* NULL or "" when the line has none */
+    impinn_error *err;
+} impinn__scene_where;
+
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((format(printf, 3, 4)))
+#endif
+static impinn_result impinn__scene_fail(const impinn__scene_where *at, impinn_result code,
+                                        const char *fmt, ...)
+{
+    char what[sizeof at->err->message];
+    va_list ap;
+    if (!at->err) return code;
+    va_start(ap, fmt);
+    vsnprintf(what, sizeof what, fmt, ap);
+    va_end(ap);
+    if (at->key && at->key[0])
+        return impinn__fail(at->err, code, "%s:%d: key '%s': %s", at->source, at->line, at->key,
+                            what);
+    return impinn__fail(at->err, code, "%s:%d: %s", at->source, at->line, what);
+}
+
+/* A whole token as a finite double: strtod must consume all of it. */
+static impinn_result impinn__scene_number(const impinn__scene_where *at, const char *tok,
+                                          double *x)
+{
+    char *end;
+    double v = strtod(tok, &end);
+    if (end == tok || *end != '\0')
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "'%s' is not a number", tok);
+    if (!impinn__finite(v))
+        return impinn__scene_fail(at, IMPINN_ERR_RANGE, "'%s' is not a finite number", tok);
+    *x = v;
+    return IMPINN_OK;
+}
+
+/* A number with an integral value that fits an int (its real range is checked by prepare). */
+static impinn_result impinn__scene_integer(const impinn__scene_where *at, const char *tok, int *n)
+{
+    double x = 0.0;
+    impinn_result r = impinn__scene_number(at, tok, &x);
+    if (r) return r;
+    if (x != floor(x))
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "'%s' is not an integer", tok);
+    if (x < -2147483647.0 || x > 2147483647.0)
+        return impinn__scene_fail(at, IMPINN_ERR_RANGE, "%s is out of range for an integer",
+                                  tok);
+    *n = (int)x;
+    return IMPINN_OK;
+}
+
+/* Decimal digits only (strtoull alone would take "-1" as 2^64 - 1 and "0x10" as 16). */
+static impinn_result impinn__scene_seed(const impinn__scene_where *at, const char *tok,
+                                        uint64_t *seed)
+{
+    const char *p = tok;
+    uint64_t v = 0;
+    if (*p == '+') ++p;
+    if (*p == '-' && p[1] >= '0' && p[1] <= '9') {
+        for (++p; *p >= '0' && *p <= '9'; ++p) {}
+        if (*p == '\0')
+            return impinn__scene_fail(at, IMPINN_ERR_RANGE, "seed %s is negative (need >= 0)",
+                                      tok);
+        p = tok;
+    }
+    if (*p < '0' || *p > '9')
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "'%s' is not a non-negative integer",
+                                  tok);
+    for (; *p >= '0' && *p <= '9'; ++p) {
+        uint64_t d = (uint64_t)(*p - '0');
+        if (v > (UINT64_MAX - d) / 10)
+            return impinn__scene_fail(at, IMPINN_ERR_RANGE,
+                                      "seed %s does not fit 64 bits (max 18446744073709551615)",
+                                      tok);
+        v = 10 * v + d;
+    }
+    if (*p != '\0')
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "'%s' is not a non-negative integer",
+                                  tok);
+    *seed = v;
+    return IMPINN_OK;
+}
+
+/* Copies the leading key-like word of a raw line into key (for messages about lines that are
+   rejected before they are split: overlong, NUL byte). */
+static void impinn__scene_peek_key(const char *line, size_t n, char *key, size_t cap)
+{
+    size_t i = 0, k = 0;
+    while (i < n && impinn__scene_space(line[i])) ++i;
+    while (i < n && k + 1 < cap && line[i] != '\0' && line[i] != '=' && line[i] != '#' &&
+           !impinn__scene_space(line[i]))
+        key[k++] = line[i++];
+    key[k] = '\0';
+}
+
+/* Parse state: the working scene and where each key was set (0: not set). */
+typedef struct impinn__scene_parser {
+    impinn_scene *s;
+    int key_line[IMPINN__SCENE_NKEYS];
+    int wrinkle_line[IMPINN_MAX_WRINKLES];
+} impinn__scene_parser;
+
+/* One line of n bytes (no newline). */
+static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_where *at,
+                                        const char *raw, size_t n)
+{
+    char buf[IMPINN__SCENE_LINE_MAX + 1], peek[64], *p, *key, *val, *eq, *hash, *end;
+    char *tok[5] = {NULL, NULL, NULL, NULL, NULL};
+    int ntok = 0, want, ki, i;
+    const impinn__scene_key *sk;
+    impinn_scene *s = ps->s;
+    impinn_result r;
+
+    at->key = NULL;
+    if (n > IMPINN__SCENE_LINE_MAX || memchr(raw, '\0', n)) {
+        impinn__scene_peek_key(raw, n, peek, sizeof peek);
+        at->key = peek;
+        if (n > IMPINN__SCENE_LINE_MAX)
+            return impinn__scene_fail(at, IMPINN_ERR_PARSE,
+                                      "line is longer than %d characters (%lu)",
+                                      IMPINN__SCENE_LINE_MAX, (unsigned long)n);
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "NUL byte in the text");
+    }
+    memcpy(buf, raw, n);
+    buf[n] = '\0';
+    hash = strchr(buf, '#');
+    if (hash) *hash = '\0';
+    for (p = buf; impinn__scene_space(*p); ++p) {}
+    for (end = p + strlen(p); end > p && impinn__scene_space(end[-1]); --end) {}
+    *end = '\0';
+    if (*p == '\0') return IMPINN_OK; /* blank or comment */
+
+    eq = strchr(p, '=');
+    if (!eq) {
+        impinn__scene_peek_key(p, strlen(p), peek, sizeof peek);
+        at->key = peek;
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "missing '=' (expected 'key = value')");
+    }
+    *eq = '\0';
+    key = p;
+    for (end = eq; end > key && impinn__scene_space(end[-1]); --end) {}
+    *end = '\0';
+    if (*key == '\0') return impinn__scene_fail(at, IMPINN_ERR_PARSE, "missing key before '='");
+    ki = impinn__scene_key_index(key);
+    if (ki < 0) {
+        at->key = key;
+        for (i = 0; i < IMPINN__SCENE_NKEYS; ++i)
+            if (impinn__scene_same_letters(impinn__scene_keys[i].name, key))
+                return impinn__scene_fail(at, IMPINN_ERR_PARSE,
+                                          "unknown key (did you mean '%s'? case matters)",
+                                          impinn__scene_keys[i].name);
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "unknown key");
+    }
+    sk = &impinn__scene_keys[ki];
+    at->key = sk->name;
+    if (sk->kind != IMPINN__SK_WRINKLE && ps->key_line[ki])
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "duplicate key (first set on line %d)",
+                                  ps->key_line[ki]);
+
+    for (val = eq + 1; impinn__scene_space(*val); ++val) {}
+    if (*val == '\0') return impinn__scene_fail(at, IMPINN_ERR_PARSE, "empty value");
+    /* Split on whitespace; count every token, keep the first five. */
+    for (p = val; *p;) {
+        if (ntok < 5) tok[ntok] = p;
+        ++ntok;
+        while (*p && !impinn__scene_space(*p)) ++p;
+        if (*p) *p++ = '\0';
+        while (impinn__scene_space(*p)) ++p;
+    }
+    want = sk->kind == IMPINN__SK_WRINKLE ? 4 : sk->kind == IMPINN__SK_FREQ ? 2 : 1;
+    if (ntok != want) {
+        if (sk->kind == IMPINN__SK_WRINKLE)
+            return impinn__scene_fail(at, IMPINN_ERR_PARSE,
+                                      "expected 4 values (A wu wv phase), got %d", ntok);
+        if (sk->kind == IMPINN__SK_FREQ)
+            return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 2 integers (p q), got %d",
+                                      ntok);
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 1 value, got %d", ntok);
+    }
+
+    switch (sk->kind) {
+    case IMPINN__SK_REAL: {
+        double x = 0.0;
+        if ((r = impinn__scene_number(at, tok[0], &x))) return r;
+        memcpy(impinn__scene_field(s, sk->offset), &x, sizeof x);
+        break;
+    }
+    case IMPINN__SK_INT: {
+        int v = 0;
+        if ((r = impinn__scene_integer(at, tok[0], &v))) return r;
+        memcpy(impinn__scene_field(s, sk->offset), &v, sizeof v);
+        break;
+    }
+    case IMPINN__SK_SEED: {
+        uint64_t v = 0;
+        if ((r = impinn__scene_seed(at, tok[0], &v))) return r;
+        memcpy(impinn__scene_field(s, sk->offset), &v, sizeof v);
+        break;
+    }
+    case IMPINN__SK_WRINKLE: {
+        double x[4] = {0.0, 0.0, 0.0, 0.0};
+        impinn_wrinkle *w;
+        if (s->n_wrinkles >= IMPINN_MAX_WRINKLES)
+            return impinn__scene_fail(at, IMPINN_ERR_RANGE,
+                                      "too many wrinkle lines (at most %d)", IMPINN_MAX_WRINKLES);
+        for (i = 0; i < 4; ++i)
+            if ((r = impinn__scene_number(at, tok[i], &x[i]))) return r;
+        ps->wrinkle_line[s->n_wrinkles] = at->line;
+        w = &s->wrinkle[s->n_wrinkles++];
+        w->amplitude = x[0];
+        w->freq_u = x[1];
+        w->freq_v = x[2];
+        w->phase = x[3];
+        break;
+    }
+    case IMPINN__SK_FREQ: {
+        int p_ = 0, q_ = 0;
+        if ((r = impinn__scene_integer(at, tok[0], &p_)) ||
+            (r = impinn__scene_integer(at, tok[1], &q_)))
+            return r;
+        s->potential_p = p_;
+        s->potential_q = q_;
+        break;
+    }
+    default: /* IMPINN__SK_IC */
+        if (strcmp(tok[0], "seeds") == 0) s->ic = IMPINN_IC_SEEDS;
+        else if (strcmp(tok[0], "noise") == 0) s->ic = IMPINN_IC_NOISE;
+        else
+            return impinn__scene_fail(at, IMPINN_ERR_PARSE, "'%s' is not 'seeds' or 'noise'",
+                                      tok[0]);
+        break;
+    }
+    ps->key_line[ki] = at->line;
+    return IMPINN_OK;
+}
+
+/* The key a message of impinn_scene_prepare names ("key 'Du': ..."), or -1. */
+static int impinn__scene_message_key(const char *message)
+{
+    char name[32];
+    const char *p = strstr(message, "key '"), *q;
+    if (!p) return -1;
+    p += 5;
+    q = strchr(p, '\'');
+    if (!q || (size_t)(q - p) >= sizeof name) return -1;
+    memcpy(name, p, (size_t)(q - p));
+    name[q - p] = '\0';
+    return impinn__scene_key_index(name);
+}
+
+/* Range errors come from impinn_scene_prepare (one set of limits); this finds the line that
+   set the key it names. Wrinkles: prepare checks them in order, so the first prefix of the
+   wrinkle list that fails on 'wrinkle' ends at the bad one. */
+static int impinn__scene_range_line(impinn__scene_parser *ps, int ki)
+{
+    impinn_scene *s = ps->s;
+    impinn_error e;
+    int i, keep = s->n_wrinkles, line = 0;
+    if (impinn__scene_keys[ki].kind != IMPINN__SK_WRINKLE) return ps->key_line[ki];
+    for (i = 0; i < keep && !line; ++i) {
+        s->n_wrinkles = i + 1;
+        if (impinn_scene_prepare(s, &e) != IMPINN_OK && impinn__scene_message_key(e.message) == ki)
+            line = ps->wrinkle_line[i];
+    }
+    s->n_wrinkles = keep;
+    return line;
+}
+
+/* Parses len bytes (a NUL among them is an error). keep_counters: keep scene->counters
+   (impinn_scene_parse), or set it to NULL (impinn_scene_default: *scene may be garbage). */
+static impinn_result impinn__scene_parse_n(impinn_scene *scene, const char *text, size_t len,
+                                           const char *source, int keep_counters,
+                                           impinn_error *err)
+{
+    impinn__scene_parser ps;
+    impinn__scene_where at;
+    impinn_error perr;
+    impinn_result r = IMPINN_OK;
+    size_t pos = 0;
+
+    if (!source) source = "<string>";
+    if (!scene || !text)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: impinn_scene_parse: %s is NULL",
+                            source, scene ? "text" : "scene");
+    memset(&ps, 0, sizeof ps);
+    /* The scene is ~60 KB: too big for every caller's stack. */
+    ps.s = IMPINN__CAST(impinn_scene *, impinn__alloc(sizeof *ps.s));
+    if (!ps.s) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", source);
+    impinn_scene_defaults(ps.s);
+    at.source = source;
+    at.line = 0;
+    at.key = NULL;
+    at.err = err;
+
+    if (len >= 3 && memcmp(text, "\xEF\xBB\xBF", 3) == 0) pos = 3; /* UTF-8 byte order mark */
+    while (pos < len && r == IMPINN_OK) {
+        const char *line = text + pos;
+        const char *nl = IMPINN__CAST(const char *, memchr(line, '\n', len - pos));
+        size_t n = nl ? (size_t)(nl - line) : len - pos;
+        pos += n + (nl ? 1 : 0);
+        at.line++;
+        r = impinn__scene_line(&ps, &at, line, n);
+    }
+    if (r == IMPINN_OK && impinn_scene_prepare(ps.s, &perr) != IMPINN_OK) {
+        int ki = impinn__scene_message_key(perr.message);
+        int line = ki >= 0 ? impinn__scene_range_line(&ps, ki) : 0;
+        r = perr.code;
+        if (line > 0)
+            impinn__fail(err, r, "%s:%d: %s", source, line, perr.message);
+        else
+            impinn__fail(err, r, "%s: %s", source, perr.message);
+    }
+    if (r == IMPINN_OK) {
+        impinn_counters *counters = keep_counters ? scene->counters : NULL;
+        memcpy(scene, ps.s, sizeof *scene); /* memcpy: padding bytes too */
+        scene->counters = counters;
+        impinn__ok(err);
+    }
+    IMPINN_FREE(ps.s);
+    return r;
+}
+
+IMPINN_DEF const char *impinn_scene_default_text(void) { return impinn__default_scene_text; }
+
+IMPINN_DEF impinn_result impinn_scene_default(impinn_scene *scene, impinn_error *err)
+{
+    return impinn__scene_parse_n(scene, impinn__default_scene_text,
+                                 sizeof impinn__default_scene_text - 1, "<default>", 0, err);
+}
+
+IMPINN_DEF impinn_result impinn_scene_parse(impinn_scene *scene, const char *text,
+                                            const char *source, impinn_error *err)
+{
+    return impinn__scene_parse_n(scene, text, text ? strlen(text) : 0, source, 1, err);
+}
+
+IMPINN_DEF impinn_result impinn_scene_load(impinn_scene *scene, const char *path,
+                                           impinn_error *err)
+{
+    FILE *f;
+    char *buf;
+    size_t len = 0, cap = IMPINN__SCENE_FILE_MAX + 1; /* one byte more tells "too large" */
+    int bad, errnum;
+    impinn_result r;
+    if (!scene || !path)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_load: %s is NULL",
+                            scene ? "path" : "scene");
+    f = fopen(path, "rb");
+    if (!f)
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot open the scene file: %s", path,
+                            strerror(errno));
+    buf = IMPINN__CAST(char *, impinn__alloc(cap));
+    if (!buf) {
+        fclose(f);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
+    }
+    errno = 0;
+    while (len < cap) {
+        size_t got = fread(buf + len, 1, cap - len, f);
+        len += got;
+        if (got == 0 || ferror(f) || feof(f)) break;
+    }
+    bad = ferror(f);
+    errnum = errno;
+    fclose(f);
+    if (bad)
+        r = impinn__fail(err, IMPINN_ERR_IO, "%s: read error: %s", path,
+                         errnum ? strerror(errnum) : "unknown cause");
+    else if (len > IMPINN__SCENE_FILE_MAX)
+        r = impinn__fail(err, IMPINN_ERR_IO, "%s: larger than 1 MiB, not a scene file", path);
+    else
+        r = impinn__scene_parse_n(scene, buf, len, path, 1, err);
+    IMPINN_FREE(buf);
+    return r;
+}
+
+/* snprintf into a fixed buffer that keeps counting past its end. */
+typedef struct impinn__textbuf {
+    char *buf;
+    size_t cap, len;
+} impinn__textbuf;
+
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((format(printf, 2, 3)))
+#endif
+static void impinn__textbuf_printf(impinn__textbuf *tb, const char *fmt, ...)
+{
+    va_list ap;
+    int n;
+    va_start(ap, fmt);
+    if (tb->len < tb->cap)
+        n = vsnprintf(tb->buf + tb->len, tb->cap - tb->len, fmt, ap);
+    else
+        n = vsnprintf(NULL, 0, fmt, ap);
+    va_end(ap);
+    if (n > 0) tb->len += (size_t)n;
+}
+
+IMPINN_DEF size_t impinn_scene_to_text(const impinn_scene *scene, char *buf, size_t cap)
+{
+    impinn__textbuf tb;
+    const char *base = (const char *)scene;
+    int i, j;
+    tb.buf = buf;
+    tb.cap = buf ? cap : 0;
+    tb.len = 0;
+    if (tb.cap) buf[0] = '\0';
+    if (!scene) return 0;
+    impinn__textbuf_printf(&tb, "# impinn scene (every key; 17 significant digits)\n");
+    for (i = 0; i < IMPINN__SCENE_NKEYS; ++i) {
+        const impinn__scene_key *sk = &impinn__scene_keys[i];
+        double x;
+        int n;
+        uint64_t seed;
+        switch (sk->kind) {
+        case IMPINN__SK_REAL:
+            memcpy(&x, base + sk->offset, sizeof x);
+            impinn__textbuf_printf(&tb, "%s = %.17g\n", sk->name, x);
+            break;
+        case IMPINN__SK_INT:
+            memcpy(&n, base + sk->offset, sizeof n);
+            impinn__textbuf_printf(&tb, "%s = %d\n", sk->name, n);
+            break;
+        case IMPINN__SK_SEED:
+            memcpy(&seed, base + sk->offset, sizeof seed);
+            impinn__textbuf_printf(&tb, "%s = %llu\n", sk->name, (unsigned long long)seed);
+            break;
+        case IMPINN__SK_WRINKLE:
+            for (j = 0; j < scene->n_wrinkles && j < IMPINN_MAX_WRINKLES; ++j) {
+                const impinn_wrinkle *w = &scene->wrinkle[j];
+                impinn__textbuf_printf(&tb, "wrinkle = %.17g %.17g %.17g %.17g\n", w->amplitude,
+                                       w->freq_u, w->freq_v, w->phase);
+            }
+            break;
+        case IMPINN__SK_FREQ:
+            impinn__textbuf_printf(&tb, "potential_freq = %d %d\n", scene->potential_p,
+                                   scene->potential_q);
+            break;
+        default:
+            impinn__textbuf_printf(&tb, "ic = %s\n",
+                                   scene->ic == IMPINN_IC_NOISE ? "noise" : "seeds");
+            break;
+        }
+    }
+    return tb.len;
+}
 
 /* ------------------------------------------------------------------------------------------
    4. Geometry
@@ -996,13 +2838,4655 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *s, int n
     return IMPINN_OK;
 }
 
-#include "wip/pinn_impl.h"
+/* ------------------------------------------------------------------------------------------
+   5. IM-PINN
+   ------------------------------------------------------------------------------------------ */
 
-#include "wip/sfem_impl.h"
+/* Jet channels, in this order, as row blocks of every activation matrix: row c*n + i holds
+   channel c of point i (n points in the chunk). PDE sets carry 5, boundary sets 3, initial
+   sets 1. */
+enum { IMPINN__CH_VAL = 0, IMPINN__CH_U = 1, IMPINN__CH_V = 2, IMPINN__CH_T = 3, IMPINN__CH_L = 4 };
 
-#include "wip/stats_impl.h"
+/* Points pass the network in chunks of at most this many points (a PDE set with mass or
+   causal slices in chunks of whole slices). The activations of a chunk live in one workspace
+   (8 MB at the paper size, whatever the batch) that stays in cache from the forward pass to
+   the backward pass; layer products are (channels x chunk points) x width GEMMs. Results
+   depend on the chunk size only through the order of sums (fixed: runs are reproducible). */
+#ifndef IMPINN_PINN_CHUNK
+#define IMPINN_PINN_CHUNK 256
+#endif
 
-#include "wip/output_impl.h"
+/* Chunks are split into this many groups of about equal work, each accumulating its own
+   gradient (summed in group order at the end), so results never depend on which thread ran
+   which group, nor on the thread count. With OpenMP, up to min(threads, groups) threads run
+   groups at once (dynamic schedule: a thread slowed by other load takes fewer groups). */
+#ifndef IMPINN_PINN_GROUPS
+#define IMPINN_PINN_GROUPS 8
+#endif
+
+/* Elementwise loops run over blocks of exactly IMPINN__VB elements (then one shorter block):
+   a loop with a constant trip count that is a multiple of the vector length is what gcc -O2
+   (its "very cheap" cost model) vectorizes; restrict tells it the rows do not overlap. */
+#define IMPINN__VB 16
+#if defined(__cplusplus)
+#define IMPINN__NOALIAS __restrict
+#else
+#define IMPINN__NOALIAS restrict
+#endif
+#if defined(__GNUC__) || defined(__clang__)
+#define IMPINN__INLINE static inline __attribute__((always_inline))
+#elif defined(_MSC_VER)
+#define IMPINN__INLINE static __forceinline
+#else
+#define IMPINN__INLINE static inline
+#endif
+
+/* Optional threads (compile with -fopenmp): groups of chunks run in parallel (above); loops
+   over independent points (geometry, and inside a chunk when it runs alone) are split
+   statically; sums over points stay serial. */
+#ifdef _OPENMP
+#include <omp.h>
+#define IMPINN__PRAGMA(x) _Pragma(#x)
+#define IMPINN__OMP_FOR(cond)                                                                  \
+    IMPINN__PRAGMA(omp parallel for schedule(static) if ((cond) && !omp_in_parallel()))
+#else
+#define IMPINN__OMP_FOR(cond)
+#endif
+/* Elements (points x channels x columns) below which a loop is not worth a parallel region. */
+#define IMPINN__OMP_MIN 32768
+
+/* One batch of points with its per-point geometry and its outputs. */
+typedef struct impinn__pointset {
+    int cap, n, nch; /* capacity, points in use, channels */
+    int curved;      /* per-point metric present (else the identity metric is implied) */
+    double *u, *v, *tau;
+    double *gi11, *gi12, *gi22; /* inverse metric */
+    double *cu, *cv;            /* lb_c * z_u, lb_c * z_v: the first-order part of Delta_M */
+    double *sqrt_g, *F;         /* area element, feed rate */
+    double *a, *b;              /* boundary: conormal row (g^k1, g^k2); initial: U0, V0;
+                                   PDE: a = slice mass means, b = r_V per point */
+    double *res, *w;            /* PDE: r_U per point; causal weight per slice */
+    impinn_real *Y, *Ybar;      /* softplus outputs (U, V) with their jets and their adjoints:
+                                   row c n + i, 2 columns */
+} impinn__pointset;
+
+/* The activations of one chunk: rows = channels x points, at most 5 x p->chunk. */
+typedef struct impinn__work {
+    impinn_real *X;           /* Fourier features, rows x 2m */
+    impinn_real **Z, **H;     /* per hidden layer: pre- and post-activation, rows x width */
+    impinn_real *Zo, *Yo;     /* head: pre-activation and softplus output, rows x 2 */
+    impinn_real *Zbar, *Hbar; /* backward scratch, rows x max(width, 2) */
+    impinn_pinn_timings t;    /* time spent with this workspace (one thread at a time) */
+} impinn__work;
+
+/* One chunk of an evaluation: points [i0, i1) of a set (IMPINN__SET_*), holding the PDE time
+   slices [s0, s1) when the PDE set is sliced. */
+typedef struct impinn__task {
+    int kind, i0, i1, s0, s1;
+} impinn__task;
+enum { IMPINN__SET_PDE = 0, IMPINN__SET_BC = 1, IMPINN__SET_IC = 2 };
+
+struct impinn_pinn {
+    impinn_scene scene;
+    impinn_pinn_config cfg;
+    size_t n_params;
+    size_t *offset;     /* start of layer l's W in params; b follows W */
+    double *B;          /* Fourier matrix m x 3 (as drawn, N(0, sigma^2)) */
+    double *Bf;         /* derived, 6 rows of m: 2 pi B_j1, 2 pi B_j2, 2 pi B_j3 (bu, bv, bt),
+                           bu^2, 2 bu bv, bv^2 (the metric form of feature j) */
+    impinn_real *params, *grad, *adam_m, *adam_v;
+    impinn_real *snap_params, *snap_m, *snap_v; /* last good state (divergence guard) */
+    int64_t snap_iteration;
+    int64_t iteration;
+    double lr_scale; /* halved on every rollback */
+    int consecutive_rollbacks;
+    int nan_injected; /* the test hook fires once */
+    impinn_rng rng;
+    impinn__pointset pde, bc, ic, inf;
+    int chunk;                /* points per chunk (capacity of a workspace) */
+    int nwork;                /* workspaces: one per thread that may run chunks at once */
+    impinn__work *work;
+    impinn_real *ggrad;       /* IMPINN_PINN_GROUPS gradients, n_params each */
+    impinn__task *tasks;      /* the chunks of one evaluation, and their loss sums */
+    double *task_sum;
+    int max_tasks;
+    int *perm;                /* sampler scratch */
+    impinn_pinn_timings timing;
+};
+
+IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
+{
+    memset(c, 0, sizeof *c);
+    c->fourier_m = 128;
+    c->fourier_sigma = 10.0;
+    c->depth = 4;
+    c->width = 128;
+    c->n_pde = 8192;
+    c->n_bc = 2048;
+    c->n_ic = 2048;
+    c->mass_slices = 32;
+    c->sampler = IMPINN_SAMPLER_STRATIFIED;
+    c->w_pde = 1.0;
+    c->w_bc = 1.0;
+    c->w_ic = 1.0;
+    c->lr = 1e-3;
+    c->beta1 = 0.9;
+    c->beta2 = 0.999;
+    c->adam_eps = 1e-8;
+    c->warmup_iters = 0;
+    c->decay_rate = 1.0;
+    c->decay_steps = 1000;
+    c->clip_norm = 0.0;
+    c->seed = 1;
+    c->log_every = 0;
+    c->max_rollbacks = 5;
+    c->inject_nan_at = -1;
+    c->t_start = 0.0;
+    c->t_end = 0.0;
+    c->causal_eps = 0.0;
+    c->ic_fn = NULL;
+    c->ic_user = NULL;
+}
+
+IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
+{
+    size_t m2 = 2 * (size_t)c->fourier_m, w = (size_t)c->width;
+    return m2 * w + w + (size_t)(c->depth - 1) * (w * w + w) + 2 * w + 2;
+}
+
+static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_error *err)
+{
+    impinn_result r;
+#define IMPINN__RULE(field, lo, hi)                                                            \
+    if ((r = impinn__check_range(err, "pinn." #field, (double)c->field, lo, hi,                \
+                                 #lo " <= " #field " <= " #hi)) != IMPINN_OK)                 \
+        return r
+    IMPINN__RULE(fourier_m, 1, 4096);
+    IMPINN__RULE(fourier_sigma, 0, 1e4);
+    IMPINN__RULE(depth, 1, 64);
+    IMPINN__RULE(width, 1, 4096);
+    IMPINN__RULE(n_pde, 1, 4194304);
+    IMPINN__RULE(n_bc, 0, 4194304);
+    IMPINN__RULE(n_ic, 0, 4194304);
+    IMPINN__RULE(mass_slices, 1, c->n_pde);
+    IMPINN__RULE(sampler, 0, 1);
+    IMPINN__RULE(w_pde, 0, 1e12);
+    IMPINN__RULE(w_bc, 0, 1e12);
+    IMPINN__RULE(w_ic, 0, 1e12);
+    IMPINN__RULE(lr, 1e-12, 10);
+    IMPINN__RULE(beta1, 0, 0.999999);
+    IMPINN__RULE(beta2, 0, 0.99999999);
+    IMPINN__RULE(adam_eps, 1e-30, 1);
+    IMPINN__RULE(warmup_iters, 0, 1e9);
+    IMPINN__RULE(decay_rate, 1e-6, 1);
+    IMPINN__RULE(decay_steps, 1, 1e9);
+    IMPINN__RULE(clip_norm, 0, 1e12);
+    IMPINN__RULE(log_every, 0, 1e9);
+    IMPINN__RULE(max_rollbacks, 0, 1000);
+    IMPINN__RULE(t_start, 0, 1e9);
+    IMPINN__RULE(t_end, 0, 1e9);
+    IMPINN__RULE(causal_eps, 0, 1e12);
+#undef IMPINN__RULE
+    return IMPINN_OK;
+}
+
+static void impinn__pointset_free(impinn__pointset *ps)
+{
+    double **d[] = {&ps->u, &ps->v, &ps->tau, &ps->gi11, &ps->gi12, &ps->gi22, &ps->cu,
+                    &ps->cv, &ps->sqrt_g, &ps->F, &ps->a, &ps->b, &ps->res, &ps->w};
+    size_t i;
+    for (i = 0; i < sizeof d / sizeof d[0]; ++i) {
+        IMPINN_FREE(*d[i]);
+        *d[i] = NULL;
+    }
+    IMPINN_FREE(ps->Y);
+    IMPINN_FREE(ps->Ybar);
+    memset(ps, 0, sizeof *ps);
+}
+
+static int impinn__pointset_alloc(impinn__pointset *ps, int cap, int nch)
+{
+    size_t rows = (size_t)cap * (size_t)nch;
+    int ok = 1;
+    double **d[] = {&ps->u, &ps->v, &ps->tau, &ps->gi11, &ps->gi12, &ps->gi22, &ps->cu,
+                    &ps->cv, &ps->sqrt_g, &ps->F, &ps->a, &ps->b, &ps->res, &ps->w};
+    size_t i;
+    memset(ps, 0, sizeof *ps);
+    ps->cap = cap;
+    ps->nch = nch;
+    for (i = 0; i < sizeof d / sizeof d[0]; ++i)
+        ok &= (*d[i] = IMPINN__CAST(double *, impinn__calloc((size_t)cap, sizeof(double)))) != 0;
+    ok &= (ps->Y = IMPINN__CAST(impinn_real *, impinn__calloc(rows * 2, sizeof(impinn_real)))) != 0;
+    ok &= (ps->Ybar = IMPINN__CAST(impinn_real *, impinn__calloc(rows * 2, sizeof(impinn_real)))) != 0;
+    return ok;
+}
+
+static void impinn__work_free(impinn__work *w, int depth)
+{
+    int l;
+    if (w->Z)
+        for (l = 0; l < depth; ++l) IMPINN_FREE(w->Z[l]);
+    if (w->H)
+        for (l = 0; l < depth; ++l) IMPINN_FREE(w->H[l]);
+    IMPINN_FREE(w->Z);
+    IMPINN_FREE(w->H);
+    IMPINN_FREE(w->X);
+    IMPINN_FREE(w->Zo);
+    IMPINN_FREE(w->Yo);
+    IMPINN_FREE(w->Zbar);
+    IMPINN_FREE(w->Hbar);
+    memset(w, 0, sizeof *w);
+}
+
+/* Workspace for chunks of `rows` rows (5 channels x chunk points). */
+static int impinn__work_alloc(impinn__work *w, size_t rows, const impinn_pinn_config *c)
+{
+    size_t wd = (size_t)c->width, m2 = 2 * (size_t)c->fourier_m, cols = wd > 2 ? wd : 2;
+    int l, ok = 1;
+    memset(w, 0, sizeof *w);
+    w->Z = IMPINN__CAST(impinn_real **, impinn__calloc((size_t)c->depth, sizeof(void *)));
+    w->H = IMPINN__CAST(impinn_real **, impinn__calloc((size_t)c->depth, sizeof(void *)));
+    if (!w->Z || !w->H) return 0;
+    for (l = 0; l < c->depth; ++l) {
+        ok &= (w->Z[l] = IMPINN__CAST(impinn_real *, impinn__calloc(rows * wd, sizeof(impinn_real)))) != 0;
+        ok &= (w->H[l] = IMPINN__CAST(impinn_real *, impinn__calloc(rows * wd, sizeof(impinn_real)))) != 0;
+    }
+    ok &= (w->X = IMPINN__CAST(impinn_real *, impinn__calloc(rows * m2, sizeof(impinn_real)))) != 0;
+    ok &= (w->Zo = IMPINN__CAST(impinn_real *, impinn__calloc(rows * 2, sizeof(impinn_real)))) != 0;
+    ok &= (w->Yo = IMPINN__CAST(impinn_real *, impinn__calloc(rows * 2, sizeof(impinn_real)))) != 0;
+    ok &= (w->Zbar = IMPINN__CAST(impinn_real *, impinn__calloc(rows * cols, sizeof(impinn_real)))) != 0;
+    ok &= (w->Hbar = IMPINN__CAST(impinn_real *, impinn__calloc(rows * cols, sizeof(impinn_real)))) != 0;
+    return ok;
+}
+
+IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
+{
+    if (!p) return;
+    impinn__pointset_free(&p->pde);
+    impinn__pointset_free(&p->bc);
+    impinn__pointset_free(&p->ic);
+    impinn__pointset_free(&p->inf);
+    if (p->work) {
+        int k;
+        for (k = 0; k < p->nwork; ++k) impinn__work_free(&p->work[k], p->cfg.depth);
+    }
+    IMPINN_FREE(p->work);
+    IMPINN_FREE(p->ggrad);
+    IMPINN_FREE(p->tasks);
+    IMPINN_FREE(p->task_sum);
+    IMPINN_FREE(p->offset);
+    IMPINN_FREE(p->B);
+    IMPINN_FREE(p->Bf);
+    IMPINN_FREE(p->params);
+    IMPINN_FREE(p->grad);
+    IMPINN_FREE(p->adam_m);
+    IMPINN_FREE(p->adam_v);
+    IMPINN_FREE(p->snap_params);
+    IMPINN_FREE(p->snap_m);
+    IMPINN_FREE(p->snap_v);
+    IMPINN_FREE(p->perm);
+    IMPINN_FREE(p);
+}
+
+/* The feature rows derived from B (after drawing or loading it). */
+static void impinn__fourier_derive(impinn_pinn *p)
+{
+    const int m = p->cfg.fourier_m;
+    double *bu = p->Bf, *bv = bu + m, *bt = bv + m, *quu = bt + m, *quv = quu + m;
+    double *qvv = quv + m;
+    int j;
+    for (j = 0; j < m; ++j) {
+        bu[j] = 2.0 * IMPINN__PI * p->B[3 * j];
+        bv[j] = 2.0 * IMPINN__PI * p->B[3 * j + 1];
+        bt[j] = 2.0 * IMPINN__PI * p->B[3 * j + 2];
+        quu[j] = bu[j] * bu[j];
+        quv[j] = 2.0 * bu[j] * bv[j];
+        qvv[j] = bv[j] * bv[j];
+    }
+}
+
+IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scene *scene,
+                                            const impinn_pinn_config *config, impinn_error *err)
+{
+    impinn_pinn *p;
+    impinn_result r;
+    const impinn_pinn_config *c = config;
+    size_t P, i, off;
+    int l, ok = 1, maxn, chunk, slice, k;
+    if (out) *out = NULL;
+    if (!out || !scene || !config)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_create: NULL argument");
+    if ((r = impinn__check_config(config, err)) != IMPINN_OK) return r;
+    p = IMPINN__CAST(impinn_pinn *, impinn__calloc(1, sizeof *p));
+    if (!p) return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_pinn_create: out of memory");
+    p->scene = *scene;
+    p->scene.counters = scene->counters;
+    if ((r = impinn_scene_prepare(&p->scene, err)) != IMPINN_OK) {
+        IMPINN_FREE(p);
+        return r;
+    }
+    p->cfg = *config;
+    P = impinn_pinn_param_count(c);
+    p->n_params = P;
+    p->offset = IMPINN__CAST(size_t *, impinn__calloc((size_t)c->depth + 1, sizeof(size_t)));
+    p->B = IMPINN__CAST(double *, impinn__calloc((size_t)c->fourier_m * 3, sizeof(double)));
+    p->Bf = IMPINN__CAST(double *, impinn__calloc((size_t)c->fourier_m * 6, sizeof(double)));
+    p->params = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->grad = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->adam_m = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->adam_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->snap_params = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->snap_m = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->snap_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    maxn = c->n_pde;
+    if (c->n_bc > maxn) maxn = c->n_bc;
+    if (c->n_ic > maxn) maxn = c->n_ic;
+    p->perm = IMPINN__CAST(int *, impinn__calloc((size_t)maxn * 3, sizeof(int)));
+    /* Chunk capacity: IMPINN_PINN_CHUNK points (fewer when every set is smaller), and at
+       least the largest PDE time slice, ceil(n_pde / S), since slices are never split. */
+    chunk = IMPINN_PINN_CHUNK > 0 ? IMPINN_PINN_CHUNK : 1;
+    if (chunk > maxn) chunk = maxn;
+    slice = (c->n_pde + c->mass_slices - 1) / c->mass_slices;
+    if (slice > chunk) chunk = slice;
+    p->chunk = chunk;
+#ifdef _OPENMP
+    p->nwork = omp_get_max_threads();
+#else
+    p->nwork = 1;
+#endif
+    if (p->nwork > IMPINN_PINN_GROUPS) p->nwork = IMPINN_PINN_GROUPS;
+    if (p->nwork < 1) p->nwork = 1;
+    /* chunks: at most S sliced PDE chunks or ceil(n / chunk) per set */
+    p->max_tasks = c->mass_slices + (c->n_pde + chunk - 1) / chunk + (c->n_bc + chunk - 1) / chunk +
+                   (c->n_ic + chunk - 1) / chunk + 3;
+    p->work = IMPINN__CAST(impinn__work *, impinn__calloc((size_t)p->nwork, sizeof(impinn__work)));
+    p->ggrad = IMPINN__CAST(impinn_real *, impinn__calloc(P * IMPINN_PINN_GROUPS, sizeof(impinn_real)));
+    p->tasks = IMPINN__CAST(impinn__task *,
+                            impinn__calloc((size_t)p->max_tasks, sizeof(impinn__task)));
+    p->task_sum = IMPINN__CAST(double *, impinn__calloc((size_t)p->max_tasks, sizeof(double)));
+    ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_v &&
+         p->snap_params && p->snap_m && p->snap_v && p->perm && p->work && p->ggrad &&
+         p->tasks && p->task_sum;
+    ok = ok && impinn__pointset_alloc(&p->pde, c->n_pde, 5);
+    ok = ok && impinn__pointset_alloc(&p->bc, c->n_bc > 0 ? c->n_bc : 1, 3);
+    ok = ok && impinn__pointset_alloc(&p->ic, c->n_ic > 0 ? c->n_ic : 1, 1);
+    ok = ok && impinn__pointset_alloc(&p->inf, chunk, 5);
+    for (k = 0; k < p->nwork && ok; ++k)
+        ok = impinn__work_alloc(&p->work[k], (size_t)chunk * 5, c);
+    if (!ok) {
+        impinn_pinn_destroy(p);
+        return impinn__fail(err, IMPINN_ERR_NOMEM,
+                            "impinn_pinn_create: out of memory for %zu parameters and %d points",
+                            P, maxn);
+    }
+    /* Layer offsets; B and Xavier-uniform weights from the seed, biases zero. */
+    impinn_rng_seed(&p->rng, c->seed);
+    for (i = 0; i < (size_t)c->fourier_m * 3; ++i)
+        p->B[i] = c->fourier_sigma * impinn_rng_normal(&p->rng);
+    impinn__fourier_derive(p);
+    off = 0;
+    for (l = 0; l <= c->depth; ++l) {
+        size_t in = l == 0 ? 2 * (size_t)c->fourier_m : (size_t)c->width;
+        size_t outn = l == c->depth ? 2 : (size_t)c->width;
+        double a = sqrt(6.0 / (double)(in + outn));
+        p->offset[l] = off;
+        for (i = 0; i < in * outn; ++i)
+            p->params[off + i] = (impinn_real)(a * (2.0 * impinn_rng_uniform(&p->rng) - 1.0));
+        off += in * outn + outn;
+    }
+    IMPINN_ASSERT(off == P);
+    p->lr_scale = 1.0;
+    memcpy(p->snap_params, p->params, P * sizeof(impinn_real));
+    *out = p;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF const impinn_scene *impinn_pinn_scene(const impinn_pinn *p) { return &p->scene; }
+IMPINN_DEF const impinn_pinn_config *impinn_pinn_get_config(const impinn_pinn *p)
+{
+    return &p->cfg;
+}
+IMPINN_DEF impinn_real *impinn_pinn_params(impinn_pinn *p, size_t *n)
+{
+    if (n) *n = p->n_params;
+    return p->params;
+}
+IMPINN_DEF const impinn_real *impinn_pinn_grad(const impinn_pinn *p, size_t *n)
+{
+    if (n) *n = p->n_params;
+    return p->grad;
+}
+IMPINN_DEF int64_t impinn_pinn_iteration(const impinn_pinn *p) { return p->iteration; }
+
+IMPINN_DEF void impinn_pinn_get_timings(const impinn_pinn *p, impinn_pinn_timings *out)
+{
+    if (p && out) *out = p->timing;
+}
+IMPINN_DEF void impinn_pinn_reset_timings(impinn_pinn *p)
+{
+    if (p) memset(&p->timing, 0, sizeof p->timing);
+}
+
+/* --- vectorizable sin and cos ------------------------------------------------------------- */
+
+/* sin x and cos x in double for |x| <= 1e6, to about 1 ulp of 1 (error <= 2.3e-16, tested):
+   k = nearest integer to x / (pi/2) by the 1.5 * 2^52 rounding trick (its low bits are k mod 4),
+   r = x - k pi/2 in two parts (Cody-Waite; pio2_1 has 33 bits, so k pio2_1 is exact for
+   |k| < 2^20), then the fdlibm minimax polynomials on |r| <= pi/4,
+     sin r = r + r^3 (S1 + z S2 + ... + z^5 S6),  cos r = 1 - z/2 + z^2 (C1 + ... + z^5 C6),
+   z = r^2, and the quadrant k mod 4 swaps and negates them with bit masks (no branches, so
+   the compiler vectorizes it). Larger or non-finite |x| go to libm (impinn__sincos_block). */
+IMPINN__INLINE void impinn__sincos1(double x, double *s, double *c)
+{
+    const double M = 6755399441055744.0; /* 1.5 * 2^52 */
+    double t = x * 6.36619772367581382433e-01 + M, k = t - M, z, sp, cp;
+    double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
+    uint64_t tb, sb, cb, odd, sv, cv;
+    z = r * r;
+    sp = r + r * z * (-1.66666666666666324348e-01 +
+                      z * (8.33333333332248946124e-03 +
+                           z * (-1.98412698298579493134e-04 +
+                                z * (2.75573137070700676789e-06 +
+                                     z * (-2.50507602534068634195e-08 +
+                                          z * 1.58969099521155010221e-10)))));
+    cp = 1.0 - 0.5 * z +
+         z * z * (4.16666666666666019037e-02 +
+                  z * (-1.38888888888741095749e-03 +
+                       z * (2.48015872894767294178e-05 +
+                            z * (-2.75573143513906633035e-07 +
+                                 z * (2.08757232129817482790e-09 +
+                                      z * -1.13596475577881948265e-11)))));
+    memcpy(&tb, &t, 8);
+    memcpy(&sb, &sp, 8);
+    memcpy(&cb, &cp, 8);
+    odd = (uint64_t)0 - (tb & 1); /* k odd: sin x = +-cos r, cos x = -+sin r */
+    sv = ((cb & odd) | (sb & ~odd)) ^ ((tb & 2) << 62);       /* k = 2, 3: sin x < 0 */
+    cv = ((sb & odd) | (cb & ~odd)) ^ (((tb + 1) & 2) << 62); /* k = 1, 2: cos x < 0 */
+    memcpy(s, &sv, 8);
+    memcpy(c, &cv, 8);
+}
+
+/* s[j], c[j] = sin, cos of x[j] for j < len (len <= IMPINN__VB; a constant at hot call sites). */
+IMPINN__INLINE void impinn__sincos_block(int len, const double *IMPINN__NOALIAS x,
+                                         double *IMPINN__NOALIAS s, double *IMPINN__NOALIAS c)
+{
+    int j, bad = 0;
+    for (j = 0; j < len; ++j) impinn__sincos1(x[j], &s[j], &c[j]);
+    for (j = 0; j < len; ++j) bad |= !(fabs(x[j]) <= 1e6);
+    if (bad)
+        for (j = 0; j < len; ++j)
+            if (!(fabs(x[j]) <= 1e6)) {
+                s[j] = sin(x[j]);
+                c[j] = cos(x[j]);
+            }
+}
+
+/* The public-facing check of the kernel above (tests): sin and cos of x. */
+IMPINN__PRIVATE void impinn__sincos(double x, double *s, double *c)
+{
+    impinn__sincos_block(1, &x, s, c);
+}
+
+/* --- geometry and sampling ---------------------------------------------------------------- */
+
+/* impinn_geometry (section 4) for len <= VB points at once: the heights of impinn_height by
+   the same formulas in the same order of sums, with impinn__sincos_block for the modes (the
+   cost: every GRF mode at every point), then impinn_geometry_from_height point by point. */
+IMPINN__INLINE void impinn__geometry_block(int len, const impinn_scene *s,
+                                           const double *IMPINN__NOALIAS u,
+                                           const double *IMPINN__NOALIAS v,
+                                           impinn__pointset *ps, int i0)
+{
+    const double tp = 2.0 * IMPINN__PI, pi = IMPINN__PI;
+    double h0[IMPINN__VB], h1[IMPINN__VB], h2[IMPINN__VB], h3[IMPINN__VB], h4[IMPINN__VB];
+    double h5[IMPINN__VB], x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB];
+    double s2[IMPINN__VB], c2[IMPINN__VB];
+    int j, k;
+    for (j = 0; j < len; ++j) h0[j] = h1[j] = h2[j] = h3[j] = h4[j] = h5[j] = 0.0;
+    if (s->effects & IMPINN_EFFECT_WRINKLES) {
+        for (k = 0; k < s->n_wrinkles; ++k) {
+            const impinn_wrinkle *w = &s->wrinkle[k];
+            const double a = tp * w->freq_u, b = tp * w->freq_v, A = w->amplitude;
+            for (j = 0; j < len; ++j) {
+                x1[j] = a * u[j] + w->phase;
+                x2[j] = b * v[j];
+            }
+            impinn__sincos_block(len, x1, s1, c1); /* su, cu */
+            impinn__sincos_block(len, x2, s2, c2); /* sv, cv */
+            for (j = 0; j < len; ++j) {
+                h0[j] += A * s1[j] * c2[j];
+                h1[j] += A * a * c1[j] * c2[j];
+                h2[j] -= A * b * s1[j] * s2[j];
+                h3[j] -= A * a * a * s1[j] * c2[j];
+                h4[j] -= A * a * b * c1[j] * s2[j];
+                h5[j] -= A * b * b * s1[j] * c2[j];
+            }
+        }
+    }
+    if (s->effects & IMPINN_EFFECT_GRF) {
+        const double cg = s->grf_sigma * sqrt(2.0 / s->grf_modes);
+        for (k = 0; k < s->grf_modes; ++k) {
+            const double ku = tp * s->grf_kx[k], kv = tp * s->grf_ky[k], th = s->grf_theta[k];
+            for (j = 0; j < len; ++j) x1[j] = ku * u[j] + kv * v[j] + th;
+            impinn__sincos_block(len, x1, s1, c1);
+            for (j = 0; j < len; ++j) {
+                const double cs = cg * c1[j], sn = cg * s1[j];
+                h0[j] += cs;
+                h1[j] -= ku * sn;
+                h2[j] -= kv * sn;
+                h3[j] -= ku * ku * cs;
+                h4[j] -= ku * kv * cs;
+                h5[j] -= kv * kv * cs;
+            }
+        }
+    }
+    if (s->effects & IMPINN_EFFECT_SAG) {
+        const double d = -s->sag;
+        for (j = 0; j < len; ++j) {
+            x1[j] = pi * u[j];
+            x2[j] = pi * v[j];
+        }
+        impinn__sincos_block(len, x1, s1, c1);
+        impinn__sincos_block(len, x2, s2, c2);
+        for (j = 0; j < len; ++j) {
+            h0[j] += d * s1[j] * s2[j];
+            h1[j] += d * pi * c1[j] * s2[j];
+            h2[j] += d * pi * s1[j] * c2[j];
+            h3[j] -= d * pi * pi * s1[j] * s2[j];
+            h4[j] += d * pi * pi * c1[j] * c2[j];
+            h5[j] -= d * pi * pi * s1[j] * s2[j];
+        }
+    }
+    for (j = 0; j < len; ++j) { /* the metric from the heights: section 4's own formulas */
+        double h[6];
+        impinn_geom g;
+        h[0] = h0[j];
+        h[1] = h1[j];
+        h[2] = h2[j];
+        h[3] = h3[j];
+        h[4] = h4[j];
+        h[5] = h5[j];
+        impinn_geometry_from_height(h, &g);
+        ps->gi11[i0 + j] = g.gi11;
+        ps->gi12[i0 + j] = g.gi12;
+        ps->gi22[i0 + j] = g.gi22;
+        ps->cu[i0 + j] = g.lb_c * g.zu;
+        ps->cv[i0 + j] = g.lb_c * g.zv;
+        ps->sqrt_g[i0 + j] = g.sqrt_g;
+    }
+}
+
+/* F = F0 (1 + eps cos(2 pi p u) sin(2 pi q v)) (impinn_feed_rate) for len <= VB points. */
+IMPINN__INLINE void impinn__feed_block(int len, const impinn_scene *s,
+                                       const double *IMPINN__NOALIAS u,
+                                       const double *IMPINN__NOALIAS v,
+                                       double *IMPINN__NOALIAS F)
+{
+    double x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB], s2[IMPINN__VB];
+    double c2[IMPINN__VB];
+    const double a = 2.0 * IMPINN__PI * s->potential_p, b = 2.0 * IMPINN__PI * s->potential_q;
+    int j;
+    for (j = 0; j < len; ++j) {
+        x1[j] = a * u[j];
+        x2[j] = b * v[j];
+    }
+    impinn__sincos_block(len, x1, s1, c1);
+    impinn__sincos_block(len, x2, s2, c2);
+    for (j = 0; j < len; ++j) F[j] = s->F0 * (1.0 + s->potential_eps * (c1[j] * s2[j]));
+}
+
+/* Per-point metric data and feed rate for points [0, n) of a set whose u, v are filled. The
+   scene's counters advance as if impinn_geometry and impinn_feed_rate ran per point. */
+static void impinn__pointset_geometry(impinn_pinn *p, impinn__pointset *ps)
+{
+    const impinn_scene *s = &p->scene;
+    const int n = ps->n, nb = (n + IMPINN__VB - 1) / IMPINN__VB;
+    const int pot = (s->effects & IMPINN_EFFECT_POTENTIAL) != 0;
+    double t0 = impinn_seconds();
+    int blk;
+    ps->curved = (s->effects & IMPINN_EFFECT_CURVED) != 0;
+    IMPINN__OMP_FOR(ps->curved && n >= 256)
+    for (blk = 0; blk < nb; ++blk) {
+        const int i = blk * IMPINN__VB, len = n - i < IMPINN__VB ? n - i : IMPINN__VB;
+        int j;
+        if (ps->curved) {
+            if (len == IMPINN__VB)
+                impinn__geometry_block(IMPINN__VB, s, ps->u + i, ps->v + i, ps, i);
+            else
+                impinn__geometry_block(len, s, ps->u + i, ps->v + i, ps, i);
+        } else {
+            for (j = i; j < i + len; ++j) {
+                ps->gi11[j] = ps->gi22[j] = ps->sqrt_g[j] = 1.0;
+                ps->gi12[j] = ps->cu[j] = ps->cv[j] = 0.0;
+            }
+        }
+        if (!pot) {
+            for (j = i; j < i + len; ++j) ps->F[j] = s->F0;
+        } else if (len == IMPINN__VB) {
+            impinn__feed_block(IMPINN__VB, s, ps->u + i, ps->v + i, ps->F + i);
+        } else {
+            impinn__feed_block(len, s, ps->u + i, ps->v + i, ps->F + i);
+        }
+    }
+    if (s->counters) {
+        impinn_counters *cn = s->counters;
+        if (ps->curved) {
+            cn->geometry += (uint64_t)n;
+            if (s->effects & IMPINN_EFFECT_WRINKLES) cn->wrinkles += (uint64_t)n * s->n_wrinkles;
+            if (s->effects & IMPINN_EFFECT_GRF) cn->grf += (uint64_t)n * s->grf_modes;
+            if (s->effects & IMPINN_EFFECT_SAG) cn->sag += (uint64_t)n;
+        }
+        if (pot) cn->potential += (uint64_t)n;
+    }
+    p->timing.geometry += impinn_seconds() - t0;
+}
+/* perm[0..n) = a random permutation of 0..n-1 (Fisher-Yates). */
+static void impinn__permutation(impinn_rng *rng, int *perm, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) perm[i] = i;
+    for (i = n - 1; i > 0; --i) {
+        int j = (int)(impinn_rng_uniform(rng) * (i + 1)), t = perm[i];
+        perm[i] = perm[j];
+        perm[j] = t;
+    }
+}
+
+/* n draws in [0, 1): i.i.d. uniform, or one per stratum [k/n, (k+1)/n) in random order. */
+static void impinn__draw(impinn_pinn *p, double *x, int n, int stride)
+{
+    int i;
+    if (p->cfg.sampler == IMPINN_SAMPLER_STRATIFIED) {
+        impinn__permutation(&p->rng, p->perm, n);
+        for (i = 0; i < n; ++i)
+            x[(size_t)i * stride] = (p->perm[i] + impinn_rng_uniform(&p->rng)) / n;
+    } else {
+        for (i = 0; i < n; ++i) x[(size_t)i * stride] = impinn_rng_uniform(&p->rng);
+    }
+}
+
+static int impinn__mass_on(const impinn_pinn *p)
+{
+    return (p->scene.effects & IMPINN_EFFECT_MASS) != 0;
+}
+
+/* PDE points come in S time slices when a slice-wise term (mass, causality) needs them. */
+static int impinn__sliced(const impinn_pinn *p)
+{
+    return impinn__mass_on(p) || p->cfg.causal_eps > 0.0;
+}
+
+/* The training window as tau = t / T. */
+static void impinn__window(const impinn_pinn *p, double *lo, double *hi)
+{
+    double T = p->scene.T, t1 = p->cfg.t_end > 0.0 ? p->cfg.t_end : T;
+    *lo = p->cfg.t_start / T;
+    *hi = t1 / T;
+}
+
+IMPINN_DEF impinn_result impinn_pinn_set_window(impinn_pinn *p, double t_start, double t_end,
+                                                impinn_ic_fn ic_fn, void *ic_user,
+                                                impinn_error *err)
+{
+    if (!p) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_set_window: NULL model");
+    if (!impinn__finite(t_start) || !impinn__finite(t_end) || t_start < 0.0 ||
+        t_end <= t_start || t_end > p->scene.T)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_pinn_set_window: window [%g, %g] is not inside [0, T = %g]",
+                            t_start, t_end, p->scene.T);
+    p->cfg.t_start = t_start;
+    p->cfg.t_end = t_end;
+    p->cfg.ic_fn = ic_fn;
+    p->cfg.ic_user = ic_user;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
+{
+    impinn__pointset *ps = &p->pde;
+    int i, S = p->cfg.mass_slices;
+    double lo, hi, t0 = impinn_seconds(), geo0 = p->timing.geometry;
+    impinn__window(p, &lo, &hi);
+    /* PDE points: space-filling (u, v); sliced: S slices share one time each, increasing. */
+    ps->n = p->cfg.n_pde;
+    impinn__draw(p, ps->u, ps->n, 1);
+    impinn__draw(p, ps->v, ps->n, 1);
+    if (impinn__sliced(p)) {
+        double *slice_t = ps->res; /* scratch until the residuals are computed */
+        for (i = 0; i < S; ++i) {
+            double x = impinn_rng_uniform(&p->rng);
+            if (p->cfg.sampler == IMPINN_SAMPLER_STRATIFIED) x = (i + x) / S;
+            slice_t[i] = lo + (hi - lo) * x;
+        }
+        if (p->cfg.sampler != IMPINN_SAMPLER_STRATIFIED) { /* sort (insertion; S is small) */
+            for (i = 1; i < S; ++i) {
+                double x = slice_t[i];
+                int j = i - 1;
+                for (; j >= 0 && slice_t[j] > x; --j) slice_t[j + 1] = slice_t[j];
+                slice_t[j + 1] = x;
+            }
+        }
+        for (i = 0; i < ps->n; ++i) ps->tau[i] = slice_t[(int)((int64_t)i * S / ps->n)];
+    } else {
+        impinn__draw(p, ps->tau, ps->n, 1);
+        for (i = 0; i < ps->n; ++i) ps->tau[i] = lo + (hi - lo) * ps->tau[i];
+    }
+    impinn__pointset_geometry(p, ps);
+
+    /* Boundary points: the four edges in turn, position and time space-filling. */
+    ps = &p->bc;
+    ps->n = p->cfg.n_bc;
+    if (ps->n > 0) {
+        impinn__draw(p, ps->a, ps->n, 1);
+        impinn__draw(p, ps->tau, ps->n, 1);
+        for (i = 0; i < ps->n; ++i) {
+            int side = i & 3;
+            ps->tau[i] = lo + (hi - lo) * ps->tau[i];
+            double s = ps->a[i];
+            ps->u[i] = side == 0 ? 0.0 : side == 1 ? 1.0 : s;
+            ps->v[i] = side == 2 ? 0.0 : side == 3 ? 1.0 : s;
+        }
+        impinn__pointset_geometry(p, ps);
+        for (i = 0; i < ps->n; ++i) { /* conormal row: g^1j on u = 0, 1; g^2j on v = 0, 1 */
+            int uside = (i & 3) < 2;
+            ps->a[i] = uside ? ps->gi11[i] : ps->gi12[i];
+            ps->b[i] = uside ? ps->gi12[i] : ps->gi22[i];
+        }
+    }
+
+    /* Initial points: (u, v) space-filling at tau = 0 with the scene's initial condition. */
+    ps = &p->ic;
+    ps->n = p->cfg.n_ic;
+    if (ps->n > 0) {
+        impinn__draw(p, ps->u, ps->n, 1);
+        impinn__draw(p, ps->v, ps->n, 1);
+        ps->curved = 0; /* one channel: the metric is never used */
+        for (i = 0; i < ps->n; ++i) ps->tau[i] = lo;
+        if (p->cfg.ic_fn) { /* the user's callback: called from this thread only */
+            for (i = 0; i < ps->n; ++i)
+                p->cfg.ic_fn(p->cfg.ic_user, ps->u[i], ps->v[i], &ps->a[i], &ps->b[i]);
+        } else { /* pure function of the point: points in parallel */
+            const impinn_scene *sc = &p->scene;
+            IMPINN__OMP_FOR(ps->n >= 256)
+            for (i = 0; i < ps->n; ++i)
+                impinn_initial_condition(sc, ps->u[i], ps->v[i], &ps->a[i], &ps->b[i]);
+        }
+    }
+    p->timing.sampling += impinn_seconds() - t0 - (p->timing.geometry - geo0);
+}
+
+
+/* --- forward ------------------------------------------------------------------------------ */
+
+/* Points [i0, i0 + n) of a set, as one chunk: row c n + k of a chunk matrix holds channel c
+   of point i0 + k. */
+typedef struct impinn__chunk {
+    const impinn__pointset *ps;
+    int i0, n, nch;
+} impinn__chunk;
+
+/* The inverse metric of chunk point k (g12 as stored, not doubled). */
+static void impinn__chunk_metric(const impinn__chunk *ch, int k, impinn_real *g11,
+                                 impinn_real *g12, impinn_real *g22)
+{
+    const impinn__pointset *ps = ch->ps;
+    *g11 = (impinn_real)(ps->curved ? ps->gi11[ch->i0 + k] : 1.0);
+    *g12 = (impinn_real)(ps->curved ? ps->gi12[ch->i0 + k] : 0.0);
+    *g22 = (impinn_real)(ps->curved ? ps->gi22[ch->i0 + k] : 1.0);
+}
+
+/* Fourier features of one point, frequencies [j0, j0 + len). Feature j has phase
+   a = b . x with b = 2 pi B_j, linear in x = (u, v, tau), so
+     d_c cos a = -sin a b_c,  d_c sin a = cos a b_c,
+     L cos a = -cos a Q(b),   L sin a = -sin a Q(b),  Q(b) = g^11 b_u^2 + 2 g^12 b_u b_v + g^22 b_v^2.
+   x points at the point's value row (cos part; sin part at + m); channel rows follow at
+   multiples of cs. Every store loop reads only local arrays (nothing can alias). */
+IMPINN__INLINE void impinn__feature_block(int len, const double *Bf, int m, int j0, double u,
+                                          double v, double tau, double g11, double g12,
+                                          double g22, int nch, impinn_real *x, size_t cs)
+{
+    const double *bu = Bf + j0, *bv = bu + m, *bt = bv + m, *quu = bt + m, *quv = quu + m;
+    const double *qvv = quv + m;
+    double ph[IMPINN__VB], sn[IMPINN__VB], cn[IMPINN__VB], f[IMPINN__VB];
+    impinn_real *row;
+    int j, c;
+    for (j = 0; j < len; ++j) ph[j] = bu[j] * u + bv[j] * v + bt[j] * tau;
+    impinn__sincos_block(len, ph, sn, cn);
+    row = x + j0;
+    for (j = 0; j < len; ++j) row[j] = (impinn_real)cn[j];
+    row += m;
+    for (j = 0; j < len; ++j) row[j] = (impinn_real)sn[j];
+    for (c = 1; c < nch; ++c) {
+        /* f = b_u, b_v, b_tau for c = 1, 2, 3: (-sin a f, cos a f); c = 4: Q, (-cos a Q, -sin a Q) */
+        const double *src = c == 1 ? bu : c == 2 ? bv : bt;
+        if (c < 4)
+            for (j = 0; j < len; ++j) f[j] = src[j];
+        else
+            for (j = 0; j < len; ++j) f[j] = g11 * quu[j] + g12 * quv[j] + g22 * qvv[j];
+        row = x + (size_t)c * cs + j0;
+        if (c < 4) {
+            for (j = 0; j < len; ++j) row[j] = (impinn_real)(-sn[j] * f[j]);
+            row += m;
+            for (j = 0; j < len; ++j) row[j] = (impinn_real)(cn[j] * f[j]);
+        } else {
+            for (j = 0; j < len; ++j) row[j] = (impinn_real)(-cn[j] * f[j]);
+            row += m;
+            for (j = 0; j < len; ++j) row[j] = (impinn_real)(-sn[j] * f[j]);
+        }
+    }
+}
+
+static void impinn__features(const impinn_pinn *p, impinn__work *wk, const impinn__chunk *ch)
+{
+    const int m = p->cfg.fourier_m, n = ch->n, nch = ch->nch;
+    const size_t cols = 2 * (size_t)m, cs = (size_t)n * cols;
+    const impinn__pointset *ps = ch->ps;
+    double t0 = impinn_seconds();
+    int k;
+    IMPINN__OMP_FOR(cs * (size_t)nch >= IMPINN__OMP_MIN)
+    for (k = 0; k < n; ++k) {
+        const int i = ch->i0 + k;
+        const double g11 = ps->curved ? ps->gi11[i] : 1.0, g12 = ps->curved ? ps->gi12[i] : 0.0;
+        const double g22 = ps->curved ? ps->gi22[i] : 1.0;
+        impinn_real *x = wk->X + (size_t)k * cols;
+        int j0;
+        for (j0 = 0; j0 + IMPINN__VB <= m; j0 += IMPINN__VB)
+            impinn__feature_block(IMPINN__VB, p->Bf, m, j0, ps->u[i], ps->v[i], ps->tau[i], g11,
+                                  g12, g22, nch, x, cs);
+        if (j0 < m)
+            impinn__feature_block(m - j0, p->Bf, m, j0, ps->u[i], ps->v[i], ps->tau[i], g11, g12,
+                                  g22, nch, x, cs);
+    }
+    wk->t.features += impinn_seconds() - t0;
+}
+
+/* The derivatives of an activation at a: d[0] = phi, d[1..3] = phi', phi'', phi'''.
+   tanh: t = 1 - y^2, phi' = t, phi'' = -2 y t, phi''' = -2 t (t - 2 y^2).
+   softplus, stable for any a: phi = max(a, 0) + log1p(exp(-|a|)), s = sigmoid(a),
+   phi' = s, phi'' = s (1 - s), phi''' = s (1 - s)(1 - 2 s). */
+static void impinn__activation(int softplus, double a, double d[4])
+{
+    if (softplus) {
+        double e = exp(-fabs(a)), s = a >= 0 ? 1.0 / (1.0 + e) : e / (1.0 + e);
+        d[0] = (a > 0 ? a : 0.0) + log1p(e);
+        d[1] = s;
+        d[2] = s * (1.0 - s);
+        d[3] = d[2] * (1.0 - 2.0 * s);
+    } else {
+        double y = tanh(a), t = 1.0 - y * y;
+        d[0] = y;
+        d[1] = t;
+        d[2] = -2.0 * y * t;
+        d[3] = -2.0 * t * (t - 2.0 * y * y);
+    }
+}
+
+/* tanh for float rows that the compiler can vectorize (libm's tanhf is a scalar call):
+   tanh|x| = 1 - 2 / (e^{2|x|} + 1), e^y = 2^n e^r with n = round(y / ln 2), |r| <= ln2 / 2,
+   e^r by its degree-6 Taylor polynomial (relative error < 2e-7), 2^n from the exponent bits.
+   Absolute error <= 1.2e-7 on all of R (tested). 2|x| is clamped to 40 (tanh(20) = 1 in float;
+   keeps 2^n finite) on the bits: for y >= 0 (NaN included) the bit order is the number order,
+   and an integer min has none of the branches or NaN rules that stop vectorization. The
+   double build keeps libm's tanh. */
+IMPINN__INLINE float impinn__tanh_fast(float x)
+{
+    float y = fabsf(x) * 2.0f, e, r, poly;
+    int32_t n;
+    uint32_t bits;
+    memcpy(&bits, &y, sizeof bits);
+    bits = bits < 0x42200000u ? bits : 0x42200000u; /* 40.0f */
+    memcpy(&y, &bits, sizeof y);
+    n = (int32_t)(y * 1.44269504f + 0.5f);
+    r = y - (float)n * 0.693145751953125f - (float)n * 1.428606765330187e-6f;
+    poly = 1.0f + r * (1.0f + r * (0.5f + r * (1.6666667e-1f + r * (4.1666668e-2f +
+                                                                   r * (8.3333338e-3f +
+                                                                        r * 1.3888889e-3f)))));
+    bits = (uint32_t)(n + 127) << 23;
+    memcpy(&e, &bits, sizeof e);
+    e *= poly;
+    y = 1.0f - 2.0f / (e + 1.0f);
+    return x != x ? x : copysignf(y, x); /* NaN must propagate (a select: still vectorizes) */
+}
+#ifdef IMPINN_DOUBLE
+#define IMPINN__TANH(x) tanh(x)
+#else
+#define IMPINN__TANH(x) impinn__tanh_fast(x)
+#endif
+
+/* tanh jets of one point, columns [0, len) (rows already offset):
+     y = tanh(a + bias),  t = 1 - y^2,  y_c = t a_c (c = u, v, tau),
+     L y = t L a + phi'' Q(a) = t (L a - 2 y Q(a)),  Q(a) = g^11 a_u^2 + 2 g^12 a_u a_v + g^22 a_v^2
+   (g2 = 2 g^12). nch = 1, 3 or 5 at each call site. */
+IMPINN__INLINE void impinn__tanh_fwd_block(
+    int len, int nch, const impinn_real *IMPINN__NOALIAS bias,
+    const impinn_real *IMPINN__NOALIAS z0, const impinn_real *IMPINN__NOALIAS zu,
+    const impinn_real *IMPINN__NOALIAS zv, const impinn_real *IMPINN__NOALIAS zt,
+    const impinn_real *IMPINN__NOALIAS zl, impinn_real *IMPINN__NOALIAS h0,
+    impinn_real *IMPINN__NOALIAS hu, impinn_real *IMPINN__NOALIAS hv,
+    impinn_real *IMPINN__NOALIAS ht, impinn_real *IMPINN__NOALIAS hl, impinn_real g11,
+    impinn_real g2, impinn_real g22)
+{
+    int j;
+    if (nch == 5) {
+        for (j = 0; j < len; ++j) {
+            impinn_real y = IMPINN__TANH(z0[j] + bias[j]), t = 1 - y * y, au = zu[j], av = zv[j];
+            impinn_real q = g11 * au * au + g2 * au * av + g22 * av * av;
+            h0[j] = y;
+            hu[j] = t * au;
+            hv[j] = t * av;
+            ht[j] = t * zt[j];
+            hl[j] = t * (zl[j] - 2 * y * q);
+        }
+    } else if (nch == 3) {
+        for (j = 0; j < len; ++j) {
+            impinn_real y = IMPINN__TANH(z0[j] + bias[j]), t = 1 - y * y;
+            h0[j] = y;
+            hu[j] = t * zu[j];
+            hv[j] = t * zv[j];
+        }
+    } else {
+        for (j = 0; j < len; ++j) h0[j] = IMPINN__TANH(z0[j] + bias[j]);
+    }
+}
+
+/* Channel c of chunk point k in a (channels * n) x width chunk matrix. */
+#define IMPINN__ROW(M, c, k) ((M) + ((size_t)(c) * n + (size_t)(k)) * (size_t)width)
+
+static void impinn__tanh_forward(impinn__work *wk, const impinn__chunk *ch, int width,
+                                 const impinn_real *bias, const impinn_real *Z, impinn_real *H)
+{
+    const int n = ch->n, nch = ch->nch;
+    double t0 = impinn_seconds();
+    int k;
+    IMPINN__OMP_FOR((size_t)n * nch * width >= IMPINN__OMP_MIN)
+    for (k = 0; k < n; ++k) {
+        const int c3 = nch >= 3, c5 = nch == 5;
+        const impinn_real *z0 = IMPINN__ROW(Z, 0, k), *zu = c3 ? IMPINN__ROW(Z, 1, k) : z0;
+        const impinn_real *zv = c3 ? IMPINN__ROW(Z, 2, k) : z0, *zt = c5 ? IMPINN__ROW(Z, 3, k) : z0;
+        const impinn_real *zl = c5 ? IMPINN__ROW(Z, 4, k) : z0;
+        impinn_real *h0 = IMPINN__ROW(H, 0, k), *hu = c3 ? IMPINN__ROW(H, 1, k) : NULL;
+        impinn_real *hv = c3 ? IMPINN__ROW(H, 2, k) : NULL, *ht = c5 ? IMPINN__ROW(H, 3, k) : NULL;
+        impinn_real *hl = c5 ? IMPINN__ROW(H, 4, k) : NULL;
+        impinn_real g11, g12, g22;
+        int j = 0;
+        impinn__chunk_metric(ch, k, &g11, &g12, &g22);
+        g12 *= 2;
+#define IMPINN__FWD(len, nc)                                                                   \
+    impinn__tanh_fwd_block(len, nc, bias + j, z0 + j, zu + j, zv + j, zt + j, zl + j, h0 + j,   \
+                           c3 ? hu + j : NULL, c3 ? hv + j : NULL, c5 ? ht + j : NULL,          \
+                           c5 ? hl + j : NULL, g11, g12, g22)
+        if (nch == 5) {
+            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__FWD(IMPINN__VB, 5);
+            if (j < width) IMPINN__FWD(width - j, 5);
+        } else if (nch == 3) {
+            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__FWD(IMPINN__VB, 3);
+            if (j < width) IMPINN__FWD(width - j, 3);
+        } else {
+            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__FWD(IMPINN__VB, 1);
+            if (j < width) IMPINN__FWD(width - j, 1);
+        }
+#undef IMPINN__FWD
+    }
+    wk->t.jets += impinn_seconds() - t0;
+}
+
+/* Reverse of impinn__tanh_fwd_block: given the adjoints b of (y, y_c, L y), the adjoints o of
+   (a, a_c, L a), every derivative from the stored y (no tanh is recomputed), d1..d3 as in
+   impinn__activation:
+     o_c = b_c d1 + b_L d2 dQ/da_c  (dQ/da_u = 2 (g^11 a_u + g^12 a_v), likewise v),
+     o_tau = b_tau d1,  o_L = b_L d1,
+     o = b d1 + d2 (b_u a_u + b_v a_v + b_tau a_tau) + b_L (d2 L a + d3 Q). */
+IMPINN__INLINE void impinn__tanh_bwd_block(
+    int len, int nch, const impinn_real *IMPINN__NOALIAS y0,
+    const impinn_real *IMPINN__NOALIAS zu, const impinn_real *IMPINN__NOALIAS zv,
+    const impinn_real *IMPINN__NOALIAS zt, const impinn_real *IMPINN__NOALIAS zl,
+    const impinn_real *IMPINN__NOALIAS b0, const impinn_real *IMPINN__NOALIAS bu,
+    const impinn_real *IMPINN__NOALIAS bv, const impinn_real *IMPINN__NOALIAS bt,
+    const impinn_real *IMPINN__NOALIAS bl, impinn_real *IMPINN__NOALIAS o0,
+    impinn_real *IMPINN__NOALIAS ou, impinn_real *IMPINN__NOALIAS ov,
+    impinn_real *IMPINN__NOALIAS ot, impinn_real *IMPINN__NOALIAS ol, impinn_real g11,
+    impinn_real g12, impinn_real g22)
+{
+    int j;
+    if (nch == 5) {
+        for (j = 0; j < len; ++j) {
+            impinn_real y = y0[j], t = 1 - y * y, d1 = t, d2 = -2 * y * t;
+            impinn_real d3 = -2 * t * (t - 2 * y * y), au = zu[j], av = zv[j], hu = bu[j];
+            impinn_real hv = bv[j], hl = bl[j], ht = bt[j];
+            impinn_real zb = b0[j] * d1 + d2 * (hu * au + hv * av);
+            impinn_real q = g11 * au * au + 2 * g12 * au * av + g22 * av * av;
+            ou[j] = hu * d1 + hl * d2 * 2 * (g11 * au + g12 * av);
+            ov[j] = hv * d1 + hl * d2 * 2 * (g12 * au + g22 * av);
+            zb += d2 * ht * zt[j] + hl * (d2 * zl[j] + d3 * q);
+            ot[j] = ht * d1;
+            ol[j] = hl * d1;
+            o0[j] = zb;
+        }
+    } else if (nch == 3) {
+        for (j = 0; j < len; ++j) {
+            impinn_real y = y0[j], t = 1 - y * y, d2 = -2 * y * t, hu = bu[j], hv = bv[j];
+            o0[j] = b0[j] * t + d2 * (hu * zu[j] + hv * zv[j]);
+            ou[j] = hu * t;
+            ov[j] = hv * t;
+        }
+    } else {
+        for (j = 0; j < len; ++j) o0[j] = b0[j] * (1 - y0[j] * y0[j]);
+    }
+}
+
+static void impinn__tanh_backward(impinn__work *wk, const impinn__chunk *ch, int width,
+                                  const impinn_real *Z, const impinn_real *H,
+                                  const impinn_real *Hb, impinn_real *Zb)
+{
+    const int n = ch->n, nch = ch->nch;
+    double t0 = impinn_seconds();
+    int k;
+    IMPINN__OMP_FOR((size_t)n * nch * width >= IMPINN__OMP_MIN)
+    for (k = 0; k < n; ++k) {
+        const int c3 = nch >= 3, c5 = nch == 5;
+        const impinn_real *y0 = IMPINN__ROW(H, 0, k), *b0 = IMPINN__ROW(Hb, 0, k);
+        const impinn_real *zu = c3 ? IMPINN__ROW(Z, 1, k) : y0, *zv = c3 ? IMPINN__ROW(Z, 2, k) : y0;
+        const impinn_real *zt = c5 ? IMPINN__ROW(Z, 3, k) : y0, *zl = c5 ? IMPINN__ROW(Z, 4, k) : y0;
+        const impinn_real *bu = c3 ? IMPINN__ROW(Hb, 1, k) : b0, *bv = c3 ? IMPINN__ROW(Hb, 2, k) : b0;
+        const impinn_real *bt = c5 ? IMPINN__ROW(Hb, 3, k) : b0, *bl = c5 ? IMPINN__ROW(Hb, 4, k) : b0;
+        impinn_real *o0 = IMPINN__ROW(Zb, 0, k), *ou = c3 ? IMPINN__ROW(Zb, 1, k) : NULL;
+        impinn_real *ov = c3 ? IMPINN__ROW(Zb, 2, k) : NULL, *ot = c5 ? IMPINN__ROW(Zb, 3, k) : NULL;
+        impinn_real *ol = c5 ? IMPINN__ROW(Zb, 4, k) : NULL;
+        impinn_real g11, g12, g22;
+        int j = 0;
+        impinn__chunk_metric(ch, k, &g11, &g12, &g22);
+#define IMPINN__BWD(len, nc)                                                                   \
+    impinn__tanh_bwd_block(len, nc, y0 + j, zu + j, zv + j, zt + j, zl + j, b0 + j, bu + j,     \
+                           bv + j, bt + j, bl + j, o0 + j, c3 ? ou + j : NULL,                  \
+                           c3 ? ov + j : NULL, c5 ? ot + j : NULL, c5 ? ol + j : NULL, g11,     \
+                           g12, g22)
+        if (nch == 5) {
+            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__BWD(IMPINN__VB, 5);
+            if (j < width) IMPINN__BWD(width - j, 5);
+        } else if (nch == 3) {
+            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__BWD(IMPINN__VB, 3);
+            if (j < width) IMPINN__BWD(width - j, 3);
+        } else {
+            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__BWD(IMPINN__VB, 1);
+            if (j < width) IMPINN__BWD(width - j, 1);
+        }
+#undef IMPINN__BWD
+    }
+    wk->t.jets += impinn_seconds() - t0;
+}
+
+IMPINN__INLINE void impinn__add_block(int len, const impinn_real *IMPINN__NOALIAS src,
+                                      impinn_real *IMPINN__NOALIAS dst)
+{
+    int j;
+    for (j = 0; j < len; ++j) dst[j] += src[j];
+}
+
+/* db += sum over the chunk's points of the value rows of Zb (in point order). */
+static void impinn__bias_grad(impinn__work *wk, int n, int width, const impinn_real *Zb,
+                              impinn_real *db)
+{
+    double t0 = impinn_seconds();
+    int k, j;
+    for (k = 0; k < n; ++k) {
+        const impinn_real *row = Zb + (size_t)k * width;
+        for (j = 0; j + IMPINN__VB <= width; j += IMPINN__VB)
+            impinn__add_block(IMPINN__VB, row + j, db + j);
+        if (j < width) impinn__add_block(width - j, row + j, db + j);
+    }
+    wk->t.jets += impinn_seconds() - t0;
+}
+
+/* Softplus head (2 columns) in double through impinn__activation:
+     y = phi(a), y_c = phi' a_c, L y = phi' L a + phi'' Q(a). */
+static void impinn__softplus_forward(const impinn__chunk *ch, const impinn_real *Z,
+                                     impinn_real *H)
+{
+    const int n = ch->n, nch = ch->nch, width = 2;
+    int k, s;
+    for (k = 0; k < n; ++k) {
+        impinn_real g11, g12, g22;
+        impinn__chunk_metric(ch, k, &g11, &g12, &g22);
+        for (s = 0; s < 2; ++s) {
+            double d[4];
+            impinn__activation(1, IMPINN__ROW(Z, 0, k)[s], d);
+            IMPINN__ROW(H, 0, k)[s] = (impinn_real)d[0];
+            if (nch >= 3) {
+                double au = IMPINN__ROW(Z, 1, k)[s], av = IMPINN__ROW(Z, 2, k)[s];
+                IMPINN__ROW(H, 1, k)[s] = (impinn_real)(d[1] * au);
+                IMPINN__ROW(H, 2, k)[s] = (impinn_real)(d[1] * av);
+                if (nch == 5) {
+                    double q = g11 * au * au + 2.0 * g12 * au * av + g22 * av * av;
+                    IMPINN__ROW(H, 3, k)[s] = (impinn_real)(d[1] * IMPINN__ROW(Z, 3, k)[s]);
+                    IMPINN__ROW(H, 4, k)[s] =
+                        (impinn_real)(d[1] * IMPINN__ROW(Z, 4, k)[s] + d[2] * q);
+                }
+            }
+        }
+    }
+}
+
+/* Reverse of impinn__softplus_forward (the formulas of impinn__tanh_bwd_block with the softplus
+   derivatives). */
+static void impinn__softplus_backward(const impinn__chunk *ch, const impinn_real *Z,
+                                      const impinn_real *Hb, impinn_real *Zb)
+{
+    const int n = ch->n, nch = ch->nch, width = 2;
+    int k, s;
+    for (k = 0; k < n; ++k) {
+        impinn_real g11r, g12r, g22r;
+        double g11, g12, g22;
+        impinn__chunk_metric(ch, k, &g11r, &g12r, &g22r);
+        g11 = g11r;
+        g12 = g12r;
+        g22 = g22r;
+        for (s = 0; s < 2; ++s) {
+            double d[4], zb;
+            impinn__activation(1, IMPINN__ROW(Z, 0, k)[s], d);
+            zb = IMPINN__ROW(Hb, 0, k)[s] * d[1];
+            if (nch >= 3) {
+                double au = IMPINN__ROW(Z, 1, k)[s], av = IMPINN__ROW(Z, 2, k)[s];
+                double hu = IMPINN__ROW(Hb, 1, k)[s], hv = IMPINN__ROW(Hb, 2, k)[s];
+                zb += d[2] * (hu * au + hv * av);
+                if (nch == 5) {
+                    double hl = IMPINN__ROW(Hb, 4, k)[s], ht = IMPINN__ROW(Hb, 3, k)[s];
+                    double q = g11 * au * au + 2 * g12 * au * av + g22 * av * av;
+                    IMPINN__ROW(Zb, 1, k)[s] =
+                        (impinn_real)(hu * d[1] + hl * d[2] * 2 * (g11 * au + g12 * av));
+                    IMPINN__ROW(Zb, 2, k)[s] =
+                        (impinn_real)(hv * d[1] + hl * d[2] * 2 * (g12 * au + g22 * av));
+                    zb += d[2] * ht * IMPINN__ROW(Z, 3, k)[s] +
+                          hl * (d[2] * IMPINN__ROW(Z, 4, k)[s] + d[3] * q);
+                    IMPINN__ROW(Zb, 3, k)[s] = (impinn_real)(ht * d[1]);
+                    IMPINN__ROW(Zb, 4, k)[s] = (impinn_real)(hl * d[1]);
+                } else {
+                    IMPINN__ROW(Zb, 1, k)[s] = (impinn_real)(hu * d[1]);
+                    IMPINN__ROW(Zb, 2, k)[s] = (impinn_real)(hv * d[1]);
+                }
+            }
+            IMPINN__ROW(Zb, 0, k)[s] = (impinn_real)zb;
+        }
+    }
+}
+#undef IMPINN__ROW
+
+/* IMPINN_GEMM with alpha = 1, timed. */
+static void impinn__gemm(impinn__work *wk, int ta, int tb, int M, int N, int K,
+                         const impinn_real *A, int lda, const impinn_real *B, int ldb,
+                         impinn_real beta, impinn_real *C, int ldc)
+{
+    double t0 = impinn_seconds();
+    IMPINN_GEMM(ta, tb, M, N, K, (impinn_real)1, A, lda, B, ldb, beta, C, ldc);
+    wk->t.gemm += impinn_seconds() - t0;
+}
+
+/* Output channel c of point i, species s (0 = U, 1 = V), in a set's Y or Ybar. */
+#define IMPINN__OUT(ps, arr, c, i, s) ((ps)->arr[((size_t)(c) * (ps)->n + (i)) * 2 + (s)])
+
+/* Network forward over all channels of a chunk: one GEMM per layer over nch * n rows; the
+   outputs go to the set's Y. Activations stay in wk for impinn__backward. */
+static void impinn__forward(const impinn_pinn *p, impinn__work *wk, const impinn__chunk *ch)
+{
+    const impinn_pinn_config *c = &p->cfg;
+    const int rows = ch->nch * ch->n, w = c->width;
+    const impinn_real *in_act = wk->X, *W, *b;
+    const impinn__pointset *ps = ch->ps;
+    int l, in = 2 * c->fourier_m, k, ci;
+    double t0;
+    impinn__features(p, wk, ch);
+    for (l = 0; l < c->depth; ++l) {
+        W = p->params + p->offset[l];
+        b = W + (size_t)w * in;
+        impinn__gemm(wk, 0, 1, rows, w, in, in_act, in, W, in, (impinn_real)0, wk->Z[l], w);
+        impinn__tanh_forward(wk, ch, w, b, wk->Z[l], wk->H[l]);
+        in_act = wk->H[l];
+        in = w;
+    }
+    W = p->params + p->offset[c->depth];
+    b = W + (size_t)2 * in;
+    impinn__gemm(wk, 0, 1, rows, 2, in, in_act, in, W, in, (impinn_real)0, wk->Zo, 2);
+    t0 = impinn_seconds();
+    for (k = 0; k < ch->n; ++k) { /* the bias moves only the value channel */
+        wk->Zo[2 * k] += b[0];
+        wk->Zo[2 * k + 1] += b[1];
+    }
+    impinn__softplus_forward(ch, wk->Zo, wk->Yo);
+    for (ci = 0; ci < ch->nch; ++ci)
+        memcpy(&IMPINN__OUT(ps, Y, ci, ch->i0, 0), wk->Yo + (size_t)ci * ch->n * 2,
+               (size_t)ch->n * 2 * sizeof(impinn_real));
+    wk->t.jets += impinn_seconds() - t0;
+}
+
+/* Reverse pass of the chunk from the set's Ybar, accumulating into grad (dW over all
+   channels in one GEMM per layer). Needs the activations of impinn__forward on this chunk. */
+static void impinn__backward(const impinn_pinn *p, impinn__work *wk, const impinn__chunk *ch,
+                             impinn_real *grad)
+{
+    const impinn_pinn_config *c = &p->cfg;
+    const int rows = ch->nch * ch->n, w = c->width, d = c->depth;
+    const impinn__pointset *ps = ch->ps;
+    impinn_real *dW, *db;
+    int l, k, ci;
+    double t0 = impinn_seconds();
+    for (ci = 0; ci < ch->nch; ++ci) /* Yo (free now) holds the chunk's output adjoints */
+        memcpy(wk->Yo + (size_t)ci * ch->n * 2, &IMPINN__OUT(ps, Ybar, ci, ch->i0, 0),
+               (size_t)ch->n * 2 * sizeof(impinn_real));
+    impinn__softplus_backward(ch, wk->Zo, wk->Yo, wk->Zbar);
+    dW = grad + p->offset[d];
+    db = dW + (size_t)2 * w;
+    for (k = 0; k < ch->n; ++k) {
+        db[0] += wk->Zbar[2 * k];
+        db[1] += wk->Zbar[2 * k + 1];
+    }
+    wk->t.jets += impinn_seconds() - t0;
+    impinn__gemm(wk, 1, 0, 2, w, rows, wk->Zbar, 2, wk->H[d - 1], w, (impinn_real)1, dW, w);
+    impinn__gemm(wk, 0, 0, rows, w, 2, wk->Zbar, 2, p->params + p->offset[d], w, (impinn_real)0,
+                 wk->Hbar, w);
+    for (l = d - 1; l >= 0; --l) {
+        const int in = l == 0 ? 2 * c->fourier_m : w;
+        const impinn_real *prev = l == 0 ? wk->X : wk->H[l - 1];
+        impinn__tanh_backward(wk, ch, w, wk->Z[l], wk->H[l], wk->Hbar, wk->Zbar);
+        dW = grad + p->offset[l];
+        db = dW + (size_t)w * in;
+        impinn__gemm(wk, 1, 0, w, in, rows, wk->Zbar, w, prev, in, (impinn_real)1, dW, in);
+        impinn__bias_grad(wk, ch->n, w, wk->Zbar, db);
+        if (l == 0) break; /* the Fourier features have no parameters */
+        impinn__gemm(wk, 0, 0, rows, in, w, wk->Zbar, w, p->params + p->offset[l], in,
+                     (impinn_real)0, wk->Hbar, in);
+    }
+}
+
+/* --- losses ------------------------------------------------------------------------------- */
+
+static double impinn__mass_weight_at(const impinn_pinn *p, int64_t it)
+{
+    const impinn_scene *s = &p->scene;
+    if (!impinn__mass_on(p)) return 0.0;
+    if (s->mass_warmup <= 0 || it >= s->mass_warmup) return s->mass_weight;
+    return s->mass_weight * (double)it / (double)s->mass_warmup;
+}
+
+/* End of time slice `slice` of the PDE set (slices [0, S) partition the points in order). */
+static int impinn__slice_end(const impinn_pinn *p, int slice)
+{
+    const int S = impinn__sliced(p) ? p->cfg.mass_slices : 1;
+    return (int)(((int64_t)slice + 1) * p->pde.n / S);
+}
+
+/* Running causal sums over the slices of one evaluation (in slice order). */
+typedef struct impinn__causal_sums {
+    double weighted, before, min_w;
+} impinn__causal_sums;
+
+/* PDE, mass and causal terms of PDE points [i0, i1), which hold the whole slices [s0, s1)
+   when the set is sliced; with want_grad, the output adjoints in Ybar.
+     r_U = U_t - Du Delta_M U + U V^2 - F (1 - U),  r_V = V_t - Dv Delta_M V - U V^2 + (F + k) V
+   Per slice s (points [lo, hi)):
+     mass   m_s = (1/n_s) sum_i sqrt(g_i) r_U,i,   L_mass = (1/S) sum_s m_s^2
+     causal w_s = exp(-eps sum_{k<s} L_k),  L_k = mean of r_U^2 + r_V^2 over slice k,
+            weighted pde = (1/S) sum_s w_s L_s  (w_s held constant: no gradient through it)
+   m_s is kept in ps->a[s] and w_s in ps->w[s]. With causality the chunks come in slice order,
+   so w_s is known when its chunk is reached. Returns the chunk's sum of r_U^2 + r_V^2. */
+static double impinn__loss_pde(impinn_pinn *p, int i0, int i1, int s0, int s1, int want_grad,
+                               double lambda_mass, impinn__causal_sums *acc)
+{
+    impinn__pointset *ps = &p->pde;
+    const impinn_scene *s = &p->scene;
+    const int n = ps->n, S = impinn__sliced(p) ? p->cfg.mass_slices : 1;
+    const int mass_on = impinn__mass_on(p), sliced = impinn__sliced(p);
+    const double invT = 1.0 / s->T, wp = p->cfg.w_pde, eps = p->cfg.causal_eps;
+    double sum = 0.0;
+    int i, slice, lo, hi;
+    for (i = i0; i < i1; ++i) {
+        double U = IMPINN__OUT(ps, Y, 0, i, 0), V = IMPINN__OUT(ps, Y, 0, i, 1);
+        double lapU = IMPINN__OUT(ps, Y, 4, i, 0) - (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, 0) +
+                                                     ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, 0));
+        double lapV = IMPINN__OUT(ps, Y, 4, i, 1) - (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, 1) +
+                                                     ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, 1));
+        double uvv = U * V * V, F = ps->F[i];
+        double rU = IMPINN__OUT(ps, Y, 3, i, 0) * invT - s->Du * lapU + uvv - F * (1.0 - U);
+        double rV = IMPINN__OUT(ps, Y, 3, i, 1) * invT - s->Dv * lapV - uvv + (F + s->k) * V;
+        sum += rU * rU + rV * rV;
+        ps->res[i] = rU;
+        ps->b[i] = rV;
+    }
+    if (!sliced) {
+        s0 = 0;
+        s1 = 0; /* one slice of the whole set: no slice-wise term, nothing to do per slice */
+    }
+    for (slice = s0, lo = i0; slice < s1; ++slice, lo = hi) {
+        double ma = 0.0, sq = 0.0;
+        hi = impinn__slice_end(p, slice);
+        for (i = lo; i < hi; ++i) {
+            ma += ps->sqrt_g[i] * ps->res[i];
+            sq += ps->res[i] * ps->res[i] + ps->b[i] * ps->b[i];
+        }
+        sq = hi > lo ? sq / (hi - lo) : 0.0;
+        ps->a[slice] = hi > lo ? ma / (hi - lo) : 0.0;
+        ps->w[slice] = eps > 0.0 ? exp(-eps * acc->before) : 1.0;
+        if (ps->w[slice] < acc->min_w) acc->min_w = ps->w[slice];
+        acc->weighted += ps->w[slice] * sq;
+        acc->before += sq;
+    }
+    if (!want_grad) return sum;
+    for (slice = s0, lo = i0; lo < i1; ++slice, lo = hi) {
+        hi = sliced ? impinn__slice_end(p, slice) : i1;
+        for (i = lo; i < hi; ++i) {
+            double U = IMPINN__OUT(ps, Y, 0, i, 0), V = IMPINN__OUT(ps, Y, 0, i, 1), F = ps->F[i];
+            double scale = eps > 0.0 ? wp * ps->w[slice] * 2.0 / ((double)(hi - lo) * S)
+                                     : wp * 2.0 / n;
+            double gU = scale * ps->res[i], gV = scale * ps->b[i];
+            if (mass_on && lambda_mass > 0.0)
+                gU += lambda_mass * 2.0 * ps->a[slice] * ps->sqrt_g[i] / ((double)(hi - lo) * S);
+            /* d r_U: U_tau/T, -Du L U, +Du (cu U_u + cv U_v), U (V^2 + F), V 2UV; likewise r_V */
+            IMPINN__OUT(ps, Ybar, 0, i, 0) = (impinn_real)(gU * (V * V + F) - gV * V * V);
+            IMPINN__OUT(ps, Ybar, 0, i, 1) =
+                (impinn_real)(gU * 2.0 * U * V + gV * (F + s->k - 2.0 * U * V));
+            IMPINN__OUT(ps, Ybar, 1, i, 0) = (impinn_real)(s->Du * ps->cu[i] * gU);
+            IMPINN__OUT(ps, Ybar, 1, i, 1) = (impinn_real)(s->Dv * ps->cu[i] * gV);
+            IMPINN__OUT(ps, Ybar, 2, i, 0) = (impinn_real)(s->Du * ps->cv[i] * gU);
+            IMPINN__OUT(ps, Ybar, 2, i, 1) = (impinn_real)(s->Dv * ps->cv[i] * gV);
+            IMPINN__OUT(ps, Ybar, 3, i, 0) = (impinn_real)(gU * invT);
+            IMPINN__OUT(ps, Ybar, 3, i, 1) = (impinn_real)(gV * invT);
+            IMPINN__OUT(ps, Ybar, 4, i, 0) = (impinn_real)(-s->Du * gU);
+            IMPINN__OUT(ps, Ybar, 4, i, 1) = (impinn_real)(-s->Dv * gV);
+        }
+    }
+    return sum;
+}
+
+/* Neumann loss of points [i0, i1): conormal fluxes f = a psi_u + b psi_v with (a, b) the
+   metric row; returns the chunk's sum of f_U^2 + f_V^2. */
+static double impinn__loss_bc(impinn_pinn *p, int i0, int i1, int want_grad)
+{
+    impinn__pointset *ps = &p->bc;
+    const int n = ps->n;
+    const double w = p->cfg.w_bc;
+    double sum = 0.0;
+    int i, sp;
+    for (i = i0; i < i1; ++i) {
+        for (sp = 0; sp < 2; ++sp) {
+            double f = ps->a[i] * IMPINN__OUT(ps, Y, 1, i, sp) + ps->b[i] * IMPINN__OUT(ps, Y, 2, i, sp);
+            sum += f * f;
+            if (want_grad) {
+                IMPINN__OUT(ps, Ybar, 0, i, sp) = 0;
+                IMPINN__OUT(ps, Ybar, 1, i, sp) = (impinn_real)(w * 2.0 * f * ps->a[i] / n);
+                IMPINN__OUT(ps, Ybar, 2, i, sp) = (impinn_real)(w * 2.0 * f * ps->b[i] / n);
+            }
+        }
+    }
+    return sum;
+}
+
+/* Initial loss of points [i0, i1): returns the chunk's sum of e_U^2 + e_V^2. */
+static double impinn__loss_ic(impinn_pinn *p, int i0, int i1, int want_grad)
+{
+    impinn__pointset *ps = &p->ic;
+    const int n = ps->n;
+    const double w = p->cfg.w_ic;
+    double sum = 0.0;
+    int i;
+    for (i = i0; i < i1; ++i) {
+        double eU = IMPINN__OUT(ps, Y, 0, i, 0) - ps->a[i], eV = IMPINN__OUT(ps, Y, 0, i, 1) - ps->b[i];
+        sum += eU * eU + eV * eV;
+        if (want_grad) {
+            IMPINN__OUT(ps, Ybar, 0, i, 0) = (impinn_real)(w * 2.0 * eU / n);
+            IMPINN__OUT(ps, Ybar, 0, i, 1) = (impinn_real)(w * 2.0 * eV / n);
+        }
+    }
+    return sum;
+}
+
+static impinn__pointset *impinn__set(impinn_pinn *p, int kind)
+{
+    return kind == IMPINN__SET_PDE ? &p->pde : kind == IMPINN__SET_BC ? &p->bc : &p->ic;
+}
+
+/* Appends the chunks of one set to t (sliced PDE: whole slices, as many as fit in a chunk,
+   at least one); returns their count. */
+static int impinn__plan(impinn_pinn *p, int kind, impinn__task *t)
+{
+    const impinn__pointset *ps = impinn__set(p, kind);
+    const int sliced = kind == IMPINN__SET_PDE && impinn__sliced(p);
+    const int S = sliced ? p->cfg.mass_slices : 1;
+    int n = 0, i0, i1, s0 = 0, s1 = 0;
+    for (i0 = 0; i0 < ps->n; i0 = i1, s0 = s1, ++n) {
+        if (sliced) {
+            s1 = s0 + 1;
+            while (s1 < S && impinn__slice_end(p, s1) - i0 <= p->chunk) ++s1;
+            i1 = impinn__slice_end(p, s1 - 1);
+        } else {
+            i1 = ps->n - i0 < p->chunk ? ps->n : i0 + p->chunk;
+        }
+        t[n].kind = kind;
+        t[n].i0 = i0;
+        t[n].i1 = i1;
+        t[n].s0 = s0;
+        t[n].s1 = s1;
+    }
+    return n;
+}
+
+/* One chunk: forward, its loss terms, and (want_grad) backward into grad while its
+   activations are still in cache. Returns the chunk's loss sum. */
+static double impinn__run_task(impinn_pinn *p, impinn__work *wk, const impinn__task *t,
+                               int want_grad, double lambda, impinn__causal_sums *acc,
+                               impinn_real *grad)
+{
+    impinn__chunk ch;
+    double sum, t0;
+    ch.ps = impinn__set(p, t->kind);
+    ch.i0 = t->i0;
+    ch.n = t->i1 - t->i0;
+    ch.nch = ch.ps->nch;
+    impinn__forward(p, wk, &ch);
+    t0 = impinn_seconds();
+    if (t->kind == IMPINN__SET_PDE)
+        sum = impinn__loss_pde(p, t->i0, t->i1, t->s0, t->s1, want_grad, lambda, acc);
+    else if (t->kind == IMPINN__SET_BC)
+        sum = impinn__loss_bc(p, t->i0, t->i1, want_grad);
+    else
+        sum = impinn__loss_ic(p, t->i0, t->i1, want_grad);
+    wk->t.loss += impinn_seconds() - t0;
+    if (want_grad) impinn__backward(p, wk, &ch, grad);
+    return sum;
+}
+
+static double impinn__task_rows(impinn_pinn *p, const impinn__task *t)
+{
+    return (double)(t->i1 - t->i0) * impinn__set(p, t->kind)->nch;
+}
+
+IMPINN__INLINE void impinn__sum_block(int len, const impinn_real *IMPINN__NOALIAS src,
+                                      impinn_real *IMPINN__NOALIAS dst)
+{
+    int j;
+    for (j = 0; j < len; ++j) dst[j] += src[j];
+}
+
+/* The workspaces' times into the model's (summed over threads). */
+static void impinn__merge_timings(impinn_pinn *p)
+{
+    int k;
+    for (k = 0; k < p->nwork; ++k) {
+        impinn_pinn_timings *a = &p->timing, *b = &p->work[k].t;
+        a->features += b->features;
+        a->gemm += b->gemm;
+        a->jets += b->jets;
+        a->loss += b->loss;
+        memset(b, 0, sizeof *b);
+    }
+}
+
+IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losses *out)
+{
+    enum { G = IMPINN_PINN_GROUPS };
+    const impinn_pinn_config *c = &p->cfg;
+    const size_t P = p->n_params;
+    const int S = impinn__sliced(p) ? c->mass_slices : 1;
+    impinn_losses L;
+    impinn__causal_sums acc;
+    double lambda = impinn__mass_weight_at(p, p->iteration), norm = 0.0, rows = 0, cum = 0, t0;
+    double sums[3] = {0, 0, 0};
+    int nt = 0, npde = 0, first = 0, gb[G + 1], k, g, nth = 1;
+    size_t i;
+    memset(&L, 0, sizeof L);
+    memset(&acc, 0, sizeof acc);
+    acc.min_w = 1.0;
+    if (want_grad) memset(p->grad, 0, P * sizeof(impinn_real));
+    L.mass_weight = lambda;
+    if (c->w_pde > 0.0 || lambda > 0.0) nt = npde = impinn__plan(p, IMPINN__SET_PDE, p->tasks);
+    if (c->w_bc > 0.0 && p->bc.n > 0) nt += impinn__plan(p, IMPINN__SET_BC, p->tasks + nt);
+    if (c->w_ic > 0.0 && p->ic.n > 0) nt += impinn__plan(p, IMPINN__SET_IC, p->tasks + nt);
+    IMPINN_ASSERT(nt <= p->max_tasks);
+    /* Causal weights need the slices before: those chunks run in order, alone (threads only
+       inside each chunk), straight into p->grad. */
+    if (c->causal_eps > 0.0) {
+        for (k = 0; k < npde; ++k)
+            p->task_sum[k] = impinn__run_task(p, &p->work[0], &p->tasks[k], want_grad, lambda,
+                                              &acc, p->grad);
+        first = npde;
+    }
+    /* The others in G groups of consecutive chunks of about equal rows (channels x points):
+       group g holds the chunks whose middle row lies in [g, g + 1) * rows / G. */
+    for (k = first; k < nt; ++k) rows += impinn__task_rows(p, &p->tasks[k]);
+    for (g = 0, k = first; g < G; ++g) {
+        gb[g] = k;
+        while (k < nt && cum + 0.5 * impinn__task_rows(p, &p->tasks[k]) < rows * (g + 1) / G)
+            cum += impinn__task_rows(p, &p->tasks[k++]);
+    }
+    gb[G] = nt;
+#ifdef _OPENMP
+    nth = omp_get_max_threads() < p->nwork ? omp_get_max_threads() : p->nwork;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(nth) if (nth > 1)
+#endif
+    for (g = 0; g < G; ++g) {
+        impinn__causal_sums none;
+#ifdef _OPENMP
+        impinn__work *wk = &p->work[omp_get_thread_num()];
+#else
+        impinn__work *wk = &p->work[0];
+#endif
+        impinn_real *gg = p->ggrad + (size_t)g * P;
+        int q;
+        memset(&none, 0, sizeof none);
+        none.min_w = 1.0;
+        if (want_grad && gb[g] < gb[g + 1]) memset(gg, 0, P * sizeof(impinn_real));
+        for (q = gb[g]; q < gb[g + 1]; ++q)
+            p->task_sum[q] = impinn__run_task(p, wk, &p->tasks[q], want_grad, lambda, &none, gg);
+    }
+    (void)nth;
+    t0 = impinn_seconds();
+    if (want_grad) /* group gradients in group order */
+        for (g = 0; g < G; ++g) {
+            const impinn_real *gg = p->ggrad + (size_t)g * P;
+            if (gb[g] == gb[g + 1]) continue;
+            for (i = 0; i + IMPINN__VB <= P; i += IMPINN__VB)
+                impinn__sum_block(IMPINN__VB, gg + i, p->grad + i);
+            if (i < P) impinn__sum_block((int)(P - i), gg + i, p->grad + i);
+        }
+    for (k = 0; k < nt; ++k) sums[p->tasks[k].kind] += p->task_sum[k]; /* in chunk order */
+    if (npde > 0) {
+        L.pde = sums[IMPINN__SET_PDE] / p->pde.n;
+        if (impinn__mass_on(p)) {
+            double msum = 0.0;
+            for (k = 0; k < S; ++k) msum += p->pde.a[k] * p->pde.a[k];
+            L.mass = msum / S;
+        }
+        L.pde_weighted = c->causal_eps > 0.0 ? acc.weighted / S : L.pde;
+    }
+    L.causal_min = acc.min_w;
+    if (p->bc.n > 0) L.bc = sums[IMPINN__SET_BC] / p->bc.n;
+    if (p->ic.n > 0) L.ic = sums[IMPINN__SET_IC] / p->ic.n;
+    L.total = c->w_pde * L.pde_weighted + c->w_bc * L.bc + c->w_ic * L.ic + lambda * L.mass;
+    if (want_grad) {
+        for (i = 0; i < P; ++i) norm += (double)p->grad[i] * p->grad[i];
+        L.grad_norm = sqrt(norm);
+    }
+    p->timing.optimizer += impinn_seconds() - t0;
+    impinn__merge_timings(p);
+    if (out) *out = L;
+}
+
+/* --- optimizer and trainer ---------------------------------------------------------------- */
+
+static double impinn__lr_at(const impinn_pinn *p, int64_t it)
+{
+    const impinn_pinn_config *c = &p->cfg;
+    double warm = c->warmup_iters > 0 && it < c->warmup_iters
+                      ? (double)(it + 1) / (double)c->warmup_iters
+                      : 1.0;
+    return c->lr * warm * pow(c->decay_rate, (double)it / (double)c->decay_steps) * p->lr_scale;
+}
+
+/* Adam with bias correction: m = b1 m + (1 - b1) g, v = b2 v + (1 - b2) g^2,
+   theta -= lr (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps), t = iteration + 1. */
+static void impinn__adam(impinn_pinn *p, double lr, double gscale)
+{
+    const impinn_pinn_config *c = &p->cfg;
+    const double t = (double)(p->iteration + 1);
+    const double bc1 = 1.0 - pow(c->beta1, t), bc2 = 1.0 - pow(c->beta2, t);
+    const double b1 = c->beta1, b2 = c->beta2, eps = c->adam_eps;
+    size_t i;
+    for (i = 0; i < p->n_params; ++i) {
+        double g = p->grad[i] * gscale, r = p->adam_v[i];
+        double m = b1 * p->adam_m[i] + (1.0 - b1) * g;
+        double v = b2 * r * r + (1.0 - b2) * g * g;
+        p->adam_m[i] = (impinn_real)m;
+        p->adam_v[i] = (impinn_real)sqrt(v); /* sqrt(v): v overflows float once |g| > 5.8e20 */
+        p->params[i] -= (impinn_real)(lr * (m / bc1) / (sqrt(v / bc2) + eps));
+    }
+}
+
+static void impinn__snapshot(impinn_pinn *p, int restore)
+{
+    size_t bytes = p->n_params * sizeof(impinn_real);
+    if (restore) {
+        memcpy(p->params, p->snap_params, bytes);
+        memcpy(p->adam_m, p->snap_m, bytes);
+        memcpy(p->adam_v, p->snap_v, bytes);
+        p->iteration = p->snap_iteration;
+    } else {
+        memcpy(p->snap_params, p->params, bytes);
+        memcpy(p->snap_m, p->adam_m, bytes);
+        memcpy(p->snap_v, p->adam_v, bytes);
+        p->snap_iteration = p->iteration;
+    }
+}
+
+IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, impinn_error *err)
+{
+    impinn_losses L;
+    double scale = 1.0, t0 = impinn_seconds(), t1;
+    int64_t it = p->iteration;
+    impinn_pinn_sample(p);
+    impinn_pinn_evaluate(p, 1, &L);
+    t1 = impinn_seconds();
+    if (p->cfg.inject_nan_at >= 0 && it == p->cfg.inject_nan_at && !p->nan_injected) {
+        p->nan_injected = 1;
+        p->grad[0] = (impinn_real)NAN;
+        L.grad_norm = NAN;
+    }
+    L.lr = impinn__lr_at(p, it);
+    if (out) *out = L;
+    if (!impinn__finite(L.total) || !impinn__finite(L.grad_norm)) {
+        /* Never let NaN/Inf reach the weights: back to the state before the last update. */
+        int64_t back = p->snap_iteration;
+        impinn__snapshot(p, 1);
+        p->lr_scale *= 0.5;
+        p->timing.optimizer += impinn_seconds() - t1;
+        p->timing.total += impinn_seconds() - t0;
+        p->timing.steps++;
+        if (++p->consecutive_rollbacks > p->cfg.max_rollbacks)
+            return impinn__fail(err, IMPINN_ERR_DIVERGED,
+                                "training diverged: %d consecutive non-finite iterations "
+                                "(last at iteration %lld)",
+                                p->consecutive_rollbacks, (long long)it);
+        return impinn__fail(err, IMPINN_ERR_NUMERIC,
+                            "iteration %lld: non-finite loss or gradient; rolled back to "
+                            "iteration %lld, learning rate scaled to %g",
+                            (long long)it, (long long)back, p->lr_scale);
+    }
+    p->consecutive_rollbacks = 0;
+    impinn__snapshot(p, 0);
+    if (p->cfg.clip_norm > 0.0 && L.grad_norm > p->cfg.clip_norm)
+        scale = p->cfg.clip_norm / L.grad_norm;
+    impinn__adam(p, L.lr, scale);
+    p->iteration++;
+    p->timing.optimizer += impinn_seconds() - t1;
+    p->timing.total += impinn_seconds() - t0;
+    p->timing.steps++;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+static void impinn__progress_line(const impinn_progress *pr, double rate)
+{
+    const impinn_losses *L = &pr->losses;
+    double eta = rate > 0 ? (double)(pr->target - pr->iteration) / rate : 0.0;
+    fprintf(stderr,
+            "impinn: it %lld/%lld  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e (x%.3g)  "
+            "lr %.2e  %.2f it/s  ETA %d:%02d\n",
+            (long long)pr->iteration, (long long)pr->target, L->total, L->pde, L->bc, L->ic,
+            L->mass, L->mass_weight, L->lr, rate, (int)(eta / 60), (int)eta % 60);
+}
+
+IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
+                                           impinn_progress_fn callback, void *user,
+                                           impinn_error *err)
+{
+    double t0 = impinn_seconds();
+    int64_t start = p->iteration;
+    if (iterations < 0)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_train: iterations < 0");
+    while (p->iteration < iterations) {
+        impinn_progress pr;
+        impinn_result r = impinn_pinn_step(p, &pr.losses, err);
+        if (r == IMPINN_ERR_DIVERGED) return r;
+        pr.iteration = p->iteration;
+        pr.target = iterations;
+        pr.seconds = impinn_seconds() - t0;
+        pr.rolled_back = r != IMPINN_OK;
+        if (p->cfg.log_every > 0) {
+            if (pr.rolled_back) fprintf(stderr, "impinn: %s\n", err ? err->message : "rolled back");
+            if (p->iteration % p->cfg.log_every == 0 || p->iteration == iterations) {
+                double done = (double)(p->iteration - start);
+                impinn__progress_line(&pr, pr.seconds > 0 ? done / pr.seconds : 0.0);
+            }
+        }
+        if (callback && callback(&pr, user))
+            return impinn__fail(err, IMPINN_ERR_INTERRUPTED,
+                                "training stopped by the callback at iteration %lld",
+                                (long long)p->iteration);
+    }
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+
+IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const double *uvt,
+                                             int derivatives, impinn_sample *out,
+                                             impinn_error *err)
+{
+    impinn__pointset *ps;
+    const impinn_scene *s;
+    impinn__chunk ch;
+    size_t start, i;
+    if (!p || (n && (!uvt || !out)))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_predict: NULL argument");
+    ps = &p->inf;
+    s = &p->scene;
+    for (i = 0; i < n; ++i) {
+        const double *x = uvt + 3 * i;
+        if (!impinn__finite(x[0]) || !impinn__finite(x[1]) || !impinn__finite(x[2]))
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                                "impinn_pinn_predict: point %zu is not finite", i);
+    }
+    ps->nch = derivatives ? 5 : 1;
+    ch.ps = ps;
+    ch.i0 = 0;
+    ch.nch = ps->nch;
+    for (start = 0; start < n; start += (size_t)ps->cap) {
+        int k, cnt = (int)(n - start < (size_t)ps->cap ? n - start : (size_t)ps->cap);
+        ps->n = cnt;
+        for (k = 0; k < cnt; ++k) {
+            const double *x = uvt + 3 * (start + k);
+            ps->u[k] = x[0];
+            ps->v[k] = x[1];
+            ps->tau[k] = x[2] / s->T;
+        }
+        if (derivatives) impinn__pointset_geometry(p, ps);
+        else ps->curved = 0;
+        ch.n = cnt;
+        impinn__forward(p, &p->work[0], &ch);
+        impinn__merge_timings(p);
+        for (k = 0; k < cnt; ++k) {
+            impinn_sample *o = out + start + k;
+            o->U = IMPINN__OUT(ps, Y, 0, k, 0);
+            o->V = IMPINN__OUT(ps, Y, 0, k, 1);
+            o->U_t = o->V_t = o->lap_U = o->lap_V = 0.0;
+            if (derivatives) {
+                o->U_t = IMPINN__OUT(ps, Y, 3, k, 0) / s->T;
+                o->V_t = IMPINN__OUT(ps, Y, 3, k, 1) / s->T;
+                o->lap_U = IMPINN__OUT(ps, Y, 4, k, 0) - (ps->cu[k] * IMPINN__OUT(ps, Y, 1, k, 0) +
+                                                          ps->cv[k] * IMPINN__OUT(ps, Y, 2, k, 0));
+                o->lap_V = IMPINN__OUT(ps, Y, 4, k, 1) - (ps->cu[k] * IMPINN__OUT(ps, Y, 1, k, 1) +
+                                                          ps->cv[k] * IMPINN__OUT(ps, Y, 2, k, 1));
+            }
+        }
+    }
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+/* --- checkpoints -------------------------------------------------------------------------- */
+
+/* Little-endian byte stream writer/reader over a buffer; the reader flags overruns. */
+typedef struct impinn__bytes {
+    unsigned char *p;
+    size_t n, cap, pos;
+    int bad;
+} impinn__bytes;
+
+static void impinn__put(impinn__bytes *b, uint64_t x, int nbytes)
+{
+    int i;
+    if (b->n + (size_t)nbytes > b->cap) {
+        b->bad = 1;
+        return;
+    }
+    for (i = 0; i < nbytes; ++i) b->p[b->n++] = (unsigned char)(x >> (8 * i));
+}
+
+static void impinn__put_f64(impinn__bytes *b, double x)
+{
+    uint64_t u;
+    memcpy(&u, &x, 8);
+    impinn__put(b, u, 8);
+}
+
+static uint64_t impinn__get(impinn__bytes *b, int nbytes)
+{
+    uint64_t x = 0;
+    int i;
+    if (b->pos + (size_t)nbytes > b->n) {
+        b->bad = 1;
+        return 0;
+    }
+    for (i = 0; i < nbytes; ++i) x |= (uint64_t)b->p[b->pos++] << (8 * i);
+    return x;
+}
+
+static double impinn__get_f64(impinn__bytes *b)
+{
+    uint64_t u = impinn__get(b, 8);
+    double x;
+    memcpy(&x, &u, 8);
+    return x;
+}
+
+#define IMPINN__CKPT_MAGIC "IMPINNCK"
+#define IMPINN__CKPT_VERSION 1u
+
+/* The configuration fields, in file order: 12 int32, 13 float64, the seed. The initial
+   condition callback is code, not data: a loaded model has the scene's (set it again with
+   impinn_pinn_set_window). */
+static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int write)
+{
+    int *ints[] = {&c->fourier_m,    &c->depth,       &c->width,      &c->n_pde,
+                   &c->n_bc,         &c->n_ic,        &c->mass_slices, NULL,
+                   &c->warmup_iters, &c->decay_steps, &c->log_every,  &c->max_rollbacks};
+    double *reals[] = {&c->fourier_sigma, &c->w_pde,    &c->w_bc,       &c->w_ic,
+                       &c->lr,            &c->beta1,    &c->beta2,      &c->adam_eps,
+                       &c->decay_rate,    &c->clip_norm, &c->t_start,   &c->t_end,
+                       &c->causal_eps};
+    size_t i;
+    for (i = 0; i < 12; ++i) {
+        if (write) impinn__put(b, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
+        else {
+            int v = (int)(int32_t)(uint32_t)impinn__get(b, 4);
+            if (ints[i]) *ints[i] = v;
+            else c->sampler = v == 1 ? IMPINN_SAMPLER_STRATIFIED : IMPINN_SAMPLER_UNIFORM;
+        }
+    }
+    for (i = 0; i < 13; ++i) {
+        if (write) impinn__put_f64(b, *reals[i]);
+        else *reals[i] = impinn__get_f64(b);
+    }
+    if (write) impinn__put(b, c->seed, 8);
+    else c->seed = impinn__get(b, 8);
+}
+
+IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path,
+                                          impinn_error *err)
+{
+    impinn__bytes b;
+    impinn__outfile f;
+    impinn_pinn_config cfg;
+    impinn_result r;
+    size_t text_len, i, m3;
+    if (!p || !path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_save: NULL argument");
+    text_len = impinn_scene_to_text(&p->scene, NULL, 0);
+    m3 = (size_t)p->cfg.fourier_m * 3;
+    memset(&b, 0, sizeof b);
+    b.cap = 8 + 4 + 12 * 4 + 13 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
+            24 * p->n_params + 4;
+    b.p = IMPINN__CAST(unsigned char *, impinn__alloc(b.cap));
+    if (!b.p) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
+    memcpy(b.p, IMPINN__CKPT_MAGIC, 8);
+    b.n = 8;
+    impinn__put(&b, IMPINN__CKPT_VERSION, 4);
+    cfg = p->cfg;
+    impinn__ckpt_config(&b, &cfg, 1);
+    impinn__put(&b, (uint64_t)p->iteration, 8);
+    impinn__put_f64(&b, p->lr_scale);
+    for (i = 0; i < 4; ++i) impinn__put(&b, p->rng.s[i], 8);
+    impinn__put(&b, (uint64_t)p->n_params, 8);
+    impinn__put(&b, (uint32_t)text_len, 4);
+    impinn_scene_to_text(&p->scene, (char *)b.p + b.n, b.cap - b.n);
+    b.n += text_len;
+    for (i = 0; i < m3; ++i) impinn__put_f64(&b, p->B[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->params[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_m[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_v[i]);
+    impinn__put(&b, impinn_crc32(b.p, b.n), 4);
+    IMPINN_ASSERT(!b.bad);
+    if ((r = impinn__outfile_open(&f, path, err)) != IMPINN_OK) {
+        IMPINN_FREE(b.p);
+        return r;
+    }
+    if (fwrite(b.p, 1, b.n, f.f) != b.n) {
+        impinn__outfile_abort(&f);
+        IMPINN_FREE(b.p);
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: write failed", path);
+    }
+    IMPINN_FREE(b.p);
+    return impinn__outfile_commit(&f, err);
+}
+
+/* Read a whole file (at most `limit` bytes) into memory. */
+static impinn_result impinn__read_file(const char *path, size_t limit, unsigned char **out,
+                                       size_t *size, impinn_error *err)
+{
+    FILE *f;
+    long len;
+    unsigned char *buf;
+    *out = NULL;
+    if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "file path is NULL");
+    f = fopen(path, "rb");
+    if (!f) return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot open", path);
+    if (fseek(f, 0, SEEK_END) != 0 || (len = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
+        fclose(f);
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot determine the size", path);
+    }
+    if ((unsigned long)len > limit) {
+        fclose(f);
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: %ld bytes is larger than the %zu allowed",
+                            path, len, limit);
+    }
+    buf = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)len + 1));
+    if (!buf) {
+        fclose(f);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
+    }
+    if (fread(buf, 1, (size_t)len, f) != (size_t)len) {
+        fclose(f);
+        IMPINN_FREE(buf);
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: read failed", path);
+    }
+    fclose(f);
+    buf[len] = 0;
+    *out = buf;
+    *size = (size_t)len;
+    return IMPINN_OK;
+}
+
+IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, impinn_error *err)
+{
+    impinn__bytes b;
+    impinn_pinn_config cfg;
+    impinn_scene *scene = NULL;
+    impinn_pinn *p = NULL;
+    impinn_result r;
+    uint32_t version, crc_file, text_len;
+    uint64_t nparams, rng[4];
+    int64_t iteration;
+    double lr_scale;
+    size_t i, m3;
+    char *text = NULL;
+    impinn_error cerr;
+    int finite = 1;
+    if (out) *out = NULL;
+    if (!out) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_load: out is NULL");
+    memset(&b, 0, sizeof b);
+    if ((r = impinn__read_file(path, (size_t)1 << 31, &b.p, &b.n, err)) != IMPINN_OK) return r;
+    if (b.n < 8 + 4 + 4 || memcmp(b.p, IMPINN__CKPT_MAGIC, 8) != 0) {
+        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: not an impinn checkpoint (bad magic)", path);
+        goto done;
+    }
+    crc_file = (uint32_t)b.p[b.n - 4] | (uint32_t)b.p[b.n - 3] << 8 |
+               (uint32_t)b.p[b.n - 2] << 16 | (uint32_t)b.p[b.n - 1] << 24;
+    if (impinn_crc32(b.p, b.n - 4) != crc_file) {
+        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: CRC mismatch (corrupt or truncated file)",
+                         path);
+        goto done;
+    }
+    b.n -= 4;
+    b.pos = 8;
+    version = (uint32_t)impinn__get(&b, 4);
+    if (version != IMPINN__CKPT_VERSION) {
+        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: checkpoint version %u, this build reads %u",
+                         path, version, IMPINN__CKPT_VERSION);
+        goto done;
+    }
+    impinn_pinn_config_default(&cfg);
+    impinn__ckpt_config(&b, &cfg, 0);
+    iteration = (int64_t)impinn__get(&b, 8);
+    lr_scale = impinn__get_f64(&b);
+    for (i = 0; i < 4; ++i) rng[i] = impinn__get(&b, 8);
+    nparams = impinn__get(&b, 8);
+    text_len = (uint32_t)impinn__get(&b, 4);
+    if (b.bad || text_len > b.n - b.pos) {
+        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: truncated header", path);
+        goto done;
+    }
+    if (impinn__check_config(&cfg, &cerr) != IMPINN_OK) { /* own record: no overlap */
+        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: bad configuration: %s", path,
+                         cerr.message);
+        goto done;
+    }
+    /* lr_scale only ever halves from 1; 2^53 iterations keep iteration + 1 exact and finite */
+    if (nparams != impinn_pinn_param_count(&cfg) || iteration < 0 ||
+        iteration > ((int64_t)1 << 53) || !(lr_scale >= 0.0 && lr_scale <= 1.0)) {
+        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: inconsistent sizes or state", path);
+        goto done;
+    }
+    text = IMPINN__CAST(char *, impinn__alloc((size_t)text_len + 1));
+    scene = IMPINN__CAST(impinn_scene *, impinn__alloc(sizeof *scene));
+    if (!text || !scene) {
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
+        goto done;
+    }
+    memcpy(text, b.p + b.pos, text_len);
+    text[text_len] = 0;
+    b.pos += text_len;
+    impinn_scene_defaults(scene);
+    if ((r = impinn_scene_parse(scene, text, path, err)) != IMPINN_OK) goto done;
+    m3 = (size_t)cfg.fourier_m * 3;
+    if (b.n - b.pos != 8 * (m3 + 3 * (size_t)nparams)) {
+        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: payload size does not match the header",
+                         path);
+        goto done;
+    }
+    if ((r = impinn_pinn_create(&p, scene, &cfg, err)) != IMPINN_OK) goto done;
+    for (i = 0; i < m3; ++i) p->B[i] = impinn__get_f64(&b);
+    impinn__fourier_derive(p);
+    for (i = 0; i < p->n_params; ++i) p->params[i] = (impinn_real)impinn__get_f64(&b);
+    for (i = 0; i < p->n_params; ++i) p->adam_m[i] = (impinn_real)impinn__get_f64(&b);
+    for (i = 0; i < p->n_params; ++i) p->adam_v[i] = (impinn_real)impinn__get_f64(&b);
+    for (i = 0; i < m3; ++i) finite &= impinn__finite(p->B[i]);
+    for (i = 0; i < p->n_params; ++i)
+        finite &= impinn__finite(p->params[i]) && impinn__finite(p->adam_m[i]) &&
+                  impinn__finite(p->adam_v[i]) && p->adam_v[i] >= 0;
+    if (!finite) {
+        r = impinn__fail(err, IMPINN_ERR_FORMAT,
+                         "%s: a Fourier entry, weight or Adam moment is not finite (or a second "
+                         "moment is negative)", path);
+        goto done;
+    }
+    p->iteration = iteration;
+    p->lr_scale = lr_scale;
+    for (i = 0; i < 4; ++i) p->rng.s[i] = rng[i];
+    impinn__snapshot(p, 0);
+    *out = p;
+    p = NULL;
+    impinn__ok(err);
+    r = IMPINN_OK;
+done:
+    impinn_pinn_destroy(p);
+    IMPINN_FREE(scene);
+    IMPINN_FREE(text);
+    IMPINN_FREE(b.p);
+    return r;
+}
+
+IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, impinn_error *err)
+{
+    impinn_pinn *q = NULL;
+    impinn_result r;
+    size_t bytes;
+    if (!p) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_restore: model is NULL");
+    if ((r = impinn_pinn_load(&q, path, err)) != IMPINN_OK) return r;
+    if (q->cfg.fourier_m != p->cfg.fourier_m || q->cfg.depth != p->cfg.depth ||
+        q->cfg.width != p->cfg.width) {
+        r = impinn__fail(err, IMPINN_ERR_MISMATCH,
+                         "%s: architecture m %d, %d x %d does not match the model's m %d, %d x %d",
+                         path, q->cfg.fourier_m, q->cfg.depth, q->cfg.width, p->cfg.fourier_m,
+                         p->cfg.depth, p->cfg.width);
+        impinn_pinn_destroy(q);
+        return r;
+    }
+    bytes = p->n_params * sizeof(impinn_real);
+    memcpy(p->B, q->B, (size_t)p->cfg.fourier_m * 3 * sizeof(double));
+    impinn__fourier_derive(p);
+    memcpy(p->params, q->params, bytes);
+    memcpy(p->adam_m, q->adam_m, bytes);
+    memcpy(p->adam_v, q->adam_v, bytes);
+    p->iteration = q->iteration;
+    p->lr_scale = q->lr_scale;
+    p->rng = q->rng;
+    p->consecutive_rollbacks = 0;
+    impinn__snapshot(p, 0);
+    impinn_pinn_destroy(q);
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* ------------------------------------------------------------------------------------------
+   6. SFEM reference
+   ------------------------------------------------------------------------------------------ */
+
+IMPINN_DEF void impinn_sfem_options_defaults(impinn_sfem_options *opt)
+{
+    memset(opt, 0, sizeof *opt);
+    opt->n = 200;
+    opt->dt = 1.0;
+    opt->delaunay = 1;
+    opt->consistent_mass = 0;
+    opt->scheme = IMPINN_SFEM_IMEX;
+    opt->mollify = 1e-6;
+    opt->cg_tol = 1e-10;
+    opt->cg_max_iter = 1000;
+    opt->mass_fix = 1;
+    opt->extrapolate = 4;
+}
+
+/* Kahan's Heron: accurate for needles and caps. Returns 0 when the lengths violate a triangle
+   inequality (or are not finite), so callers test area > 0. */
+static double impinn__tri_area(double a, double b, double c)
+{
+    double t, p;
+    if (a < b) { t = a; a = b; b = t; }
+    if (b < c) { t = b; b = c; c = t; }
+    if (a < b) { t = a; a = b; b = t; }
+    p = (a + (b + c)) * (c - (a - b)) * (c + (a - b)) * (a + (b - c));
+    return p > 0.0 ? 0.25 * sqrt(p) : 0.0; /* a NaN p also gives 0 */
+}
+
+/* cot of the angle opposite a in the triangle (a, b, c) of area A > 0. */
+static double impinn__cot(double a, double b, double c, double A)
+{
+    return (b * b + c * c - a * a) / (4.0 * A);
+}
+
+/* An edge weight counts as negative below -1e-12 (1 + |cot a| + |cot b|): cot 90 deg is
+   round-off, not a sign. The same test decides flips, so flipping terminates. */
+static int impinn__weight_negative(double cot_a, double cot_b)
+{
+    return cot_a + cot_b < -1e-12 * (1.0 + fabs(cot_a) + fabs(cot_b));
+}
+
+/* Triangulation with intrinsic lengths: corner c of triangle t is slot 3t + c, its opposite
+   edge runs from corner c+1 to corner c+2, len[slot] is that edge's length and twin[slot]
+   the slot of the same edge in the neighbouring triangle (-1 on the boundary). */
+typedef struct impinn__itri {
+    int nv, ntri;
+    int *vert, *twin;
+    double *len;
+} impinn__itri;
+
+static int impinn__next3(int slot) { return slot % 3 == 2 ? slot - 2 : slot + 1; }
+
+static double impinn__slot_area(const impinn__itri *m, int t)
+{
+    return impinn__tri_area(m->len[3 * t], m->len[3 * t + 1], m->len[3 * t + 2]);
+}
+
+/* cot of the angle at the corner of `slot` (opposite its edge). */
+static double impinn__slot_cot(const impinn__itri *m, int slot)
+{
+    int t = slot / 3, s1 = impinn__next3(slot), s2 = impinn__next3(s1);
+    double A = impinn__slot_area(m, t);
+    return impinn__cot(m->len[slot], m->len[s1], m->len[s2], A);
+}
+
+/* Pair every slot with its twin: bucket the edges by their smaller vertex (counting sort),
+   then match inside each bucket. O(edges). Returns 0 on allocation failure. */
+static int impinn__itri_link(impinn__itri *m)
+{
+    int ns = 3 * m->ntri, s, v;
+    int *start = IMPINN__CAST(int *, impinn__calloc((size_t)m->nv + 1, sizeof(int)));
+    int *fill = IMPINN__CAST(int *, impinn__calloc((size_t)m->nv + 1, sizeof(int)));
+    int *bucket = IMPINN__CAST(int *, impinn__calloc((size_t)ns, sizeof(int)));
+    if (!start || !fill || !bucket) {
+        IMPINN_FREE(start);
+        IMPINN_FREE(fill);
+        IMPINN_FREE(bucket);
+        return 0;
+    }
+    for (s = 0; s < ns; ++s) {
+        int a = m->vert[impinn__next3(s)], b = m->vert[impinn__next3(impinn__next3(s))];
+        start[(a < b ? a : b) + 1]++;
+        m->twin[s] = -1;
+    }
+    for (v = 0; v < m->nv; ++v) start[v + 1] += start[v];
+    for (s = 0; s < ns; ++s) {
+        int a = m->vert[impinn__next3(s)], b = m->vert[impinn__next3(impinn__next3(s))];
+        int lo = a < b ? a : b;
+        bucket[start[lo] + fill[lo]++] = s;
+    }
+    for (v = 0; v < m->nv; ++v) {
+        int p, q;
+        for (p = start[v]; p < start[v + 1]; ++p) {
+            int sp = bucket[p], ap = m->vert[impinn__next3(sp)];
+            int bp = m->vert[impinn__next3(impinn__next3(sp))];
+            if (m->twin[sp] >= 0) continue;
+            for (q = p + 1; q < start[v + 1]; ++q) {
+                int sq = bucket[q], aq = m->vert[impinn__next3(sq)];
+                int bq = m->vert[impinn__next3(impinn__next3(sq))];
+                if (m->twin[sq] < 0 && aq == bp && bq == ap) {
+                    m->twin[sp] = sq;
+                    m->twin[sq] = sp;
+                    break;
+                }
+            }
+        }
+    }
+    IMPINN_FREE(start);
+    IMPINN_FREE(fill);
+    IMPINN_FREE(bucket);
+    return 1;
+}
+
+/* Mollification: eps = max(0, max over corners of delta - (l_i + l_j - l_k)) added to every
+   length makes every triangle inequality hold with margin delta (adding eps to all three
+   lengths raises each l_i + l_j - l_k by eps). Returns eps. */
+IMPINN__PRIVATE double impinn__mollify(double *len, int ntri, double delta)
+{
+    double eps = 0.0;
+    int t, c;
+    for (t = 0; t < ntri; ++t) {
+        const double *l = len + 3 * t;
+        for (c = 0; c < 3; ++c) {
+            double slack = l[(c + 1) % 3] + l[(c + 2) % 3] - l[c];
+            if (delta - slack > eps) eps = delta - slack;
+        }
+    }
+    if (eps > 0.0)
+        for (t = 0; t < 3 * ntri; ++t) len[t] += eps;
+    return eps;
+}
+
+/* Flip the interior edge of `slot` (triangle t = (k, i, j), its corner k opposite the edge
+   i-j; twin triangle (l, j, i)). The two triangles are laid out in the plane, i at the origin
+   and j on the positive x axis, k above, l below; the new edge is k-l. Afterwards
+   t = (k, i, l) and t2 = (l, j, k), both counter-clockwise. The two triangles may share more
+   than the edge i-j (k = l around a vertex of degree 2, as intrinsic triangulations allow):
+   a twin that is one of the four outer slots of the pair is renamed to its new slot, so the
+   gluing survives. Returns 0 and changes nothing when the edge cannot flip: both sides in
+   one triangle, or a new triangle that would have no area in floating point (a sliver). */
+static int impinn__itri_flip(impinn__itri *m, int slot)
+{
+    int t = slot / 3, so = m->twin[slot], t2 = so / 3;
+    int s1 = impinn__next3(slot), s2 = impinn__next3(s1);
+    int o1 = impinn__next3(so), o2 = impinn__next3(o1);
+    int k = m->vert[slot], i = m->vert[s1], j = m->vert[s2], l = m->vert[so];
+    double lij = m->len[slot], ljk = m->len[s1], lki = m->len[s2];
+    double lil = m->len[o1], llj = m->len[o2];
+    double At = impinn__slot_area(m, t), At2 = impinn__slot_area(m, t2);
+    double xk = (lij * lij + lki * lki - ljk * ljk) / (2.0 * lij), yk = 2.0 * At / lij;
+    double xl = (lij * lij + lil * lil - llj * llj) / (2.0 * lij), yl = -2.0 * At2 / lij;
+    double lkl = sqrt((xk - xl) * (xk - xl) + (yk - yl) * (yk - yl));
+    int a = 3 * t, b = 3 * t2, q, r;
+    int olds[4], news[4], tw[4]; /* the outer edges i-l, k-i, j-k, l-j: old and new slots */
+    if (t == t2 || !(impinn__tri_area(lil, lkl, lki) > 0.0) ||
+        !(impinn__tri_area(ljk, lkl, llj) > 0.0))
+        return 0;
+    olds[0] = o1; olds[1] = s2; olds[2] = s1; olds[3] = o2;
+    news[0] = a; news[1] = a + 2; news[2] = b; news[3] = b + 2;
+    for (q = 0; q < 4; ++q) {
+        tw[q] = m->twin[olds[q]];
+        for (r = 0; r < 4; ++r)
+            if (tw[q] == olds[r]) {
+                tw[q] = news[r];
+                break;
+            }
+    }
+    /* t = (k, i, l): opposite k is i-l, opposite i is l-k (new), opposite l is k-i */
+    m->vert[a] = k; m->vert[a + 1] = i; m->vert[a + 2] = l;
+    m->len[a] = lil; m->len[a + 1] = lkl; m->len[a + 2] = lki;
+    /* t2 = (l, j, k): opposite l is j-k, opposite j is k-l (new), opposite k is l-j */
+    m->vert[b] = l; m->vert[b + 1] = j; m->vert[b + 2] = k;
+    m->len[b] = ljk; m->len[b + 1] = lkl; m->len[b + 2] = llj;
+    m->twin[a + 1] = b + 1;
+    m->twin[b + 1] = a + 1;
+    for (q = 0; q < 4; ++q) {
+        m->twin[news[q]] = tw[q];
+        if (tw[q] >= 0) m->twin[tw[q]] = news[q];
+    }
+    return 1;
+}
+
+/* Weight-sign census: negative edges (interior and boundary) and the smallest weight. */
+static void impinn__itri_census(const impinn__itri *m, int *neg, int *neg_boundary,
+                                double *min_w)
+{
+    int s, ns = 3 * m->ntri;
+    *neg = *neg_boundary = 0;
+    *min_w = HUGE_VAL;
+    for (s = 0; s < ns; ++s) {
+        int o = m->twin[s];
+        double ca, cb, w;
+        if (o >= 0 && o < s) continue; /* each interior edge once */
+        ca = impinn__slot_cot(m, s);
+        cb = o >= 0 ? impinn__slot_cot(m, o) : 0.0;
+        w = 0.5 * (ca + cb);
+        if (w < *min_w) *min_w = w;
+        if (impinn__weight_negative(ca, cb)) {
+            (*neg)++;
+            if (o < 0) (*neg_boundary)++;
+        }
+    }
+}
+
+/* The smallest weight, boundary edges counted as 0 (clamped) when negative. */
+static double impinn__itri_min_interior(const impinn__itri *m)
+{
+    int s, ns = 3 * m->ntri;
+    double min_w = HUGE_VAL;
+    for (s = 0; s < ns; ++s) {
+        int o = m->twin[s];
+        double w;
+        if (o >= 0 && o < s) continue;
+        w = 0.5 * (impinn__slot_cot(m, s) + (o >= 0 ? impinn__slot_cot(m, o) : 0.0));
+        if (o < 0 && w < 0.0) w = 0.0;
+        if (w < min_w) min_w = w;
+    }
+    return min_w;
+}
+
+/* Fisher-Springborn-Bobenko-Schroder: a stack of slots to check; a non-Delaunay interior
+   edge (cot alpha + cot beta < 0) is flipped and the four edges around it are re-checked.
+   `mark` says a slot is on the stack (slots change meaning after a flip, but every slot on
+   the stack is re-examined with its current edge, so nothing is missed). Returns the number
+   of flips, or -1 (no memory) / -2 (no termination within the cap). */
+static long impinn__itri_delaunay(impinn__itri *m)
+{
+    int ns = 3 * m->ntri, top = 0, s;
+    long flips = 0, cap = 64L * ns + 1000;
+    int *stack = IMPINN__CAST(int *, impinn__calloc((size_t)ns, sizeof(int)));
+    unsigned char *mark = IMPINN__CAST(unsigned char *, impinn__calloc((size_t)ns, 1));
+    if (!stack || !mark) {
+        IMPINN_FREE(stack);
+        IMPINN_FREE(mark);
+        return -1;
+    }
+    for (s = ns - 1; s >= 0; --s) {
+        stack[top++] = s;
+        mark[s] = 1;
+    }
+    while (top > 0) {
+        int o, a, b, q[4], e;
+        s = stack[--top];
+        mark[s] = 0;
+        o = m->twin[s];
+        if (o < 0) continue;
+        if (!impinn__weight_negative(impinn__slot_cot(m, s), impinn__slot_cot(m, o))) continue;
+        if (!impinn__itri_flip(m, s)) continue; /* stays negative: counted in the quality */
+        if (++flips > cap) {
+            flips = -2;
+            break;
+        }
+        a = 3 * (s / 3);
+        b = 3 * (o / 3);
+        q[0] = a; q[1] = a + 2; q[2] = b; q[3] = b + 2;
+        for (e = 0; e < 4; ++e) {
+            int qe = q[e], tw = m->twin[qe];
+            if (tw >= 0 && mark[tw]) continue; /* its twin slot is already queued */
+            if (!mark[qe]) {
+                mark[qe] = 1;
+                stack[top++] = qe; /* fits: each slot is on the stack at most once */
+            }
+        }
+    }
+    IMPINN_FREE(stack);
+    IMPINN_FREE(mark);
+    return flips;
+}
+
+/* Sort a short row by column (insertion sort), carrying two value arrays along. */
+static void impinn__sort_row(int *col, double *a, double *b, int len)
+{
+    int p, q;
+    for (p = 1; p < len; ++p) {
+        int c = col[p];
+        double va = a[p], vb = b[p];
+        for (q = p - 1; q >= 0 && col[q] > c; --q) {
+            col[q + 1] = col[q];
+            a[q + 1] = a[q];
+            b[q + 1] = b[q];
+        }
+        col[q + 1] = c;
+        a[q + 1] = va;
+        b[q + 1] = vb;
+    }
+}
+
+/* Assemble K (CSR off-diagonal + diagonal), the lumped mass and, when asked, the consistent
+   mass from the intrinsic triangulation. K_diag is -(row sum of K_off) summed in row order,
+   so K 1 == 0 in floating point exactly when the product sums in the same order. */
+static impinn_result impinn__sfem_assemble(impinn_sfem *s, const impinn__itri *m,
+                                           impinn_error *err)
+{
+    int nv = m->nv, t, c, v, p, nnz = 0;
+    size_t cap = (size_t)6 * (size_t)m->ntri;
+    int *cnt = IMPINN__CAST(int *, impinn__calloc((size_t)nv + 1, sizeof(int)));
+    int *tcol = IMPINN__CAST(int *, impinn__calloc(cap, sizeof(int)));
+    double *tk = IMPINN__CAST(double *, impinn__calloc(cap, sizeof(double)));
+    double *tm = IMPINN__CAST(double *, impinn__calloc(cap, sizeof(double)));
+    int *fill = IMPINN__CAST(int *, impinn__calloc((size_t)nv + 1, sizeof(int)));
+    impinn_result r = IMPINN_OK;
+    if (!cnt || !tcol || !tk || !tm || !fill) {
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory assembling K");
+        goto done;
+    }
+    /* directed entries of every non-loop edge, bucketed by row */
+    for (t = 0; t < m->ntri; ++t)
+        for (c = 0; c < 3; ++c) {
+            int a = m->vert[3 * t + (c + 1) % 3], b = m->vert[3 * t + (c + 2) % 3];
+            if (a == b) continue;
+            cnt[a + 1]++;
+            cnt[b + 1]++;
+        }
+    for (v = 0; v < nv; ++v) cnt[v + 1] += cnt[v];
+    for (t = 0; t < m->ntri; ++t) {
+        double A = impinn__slot_area(m, t);
+        for (c = 0; c < 3; ++c) {
+            int sl = 3 * t + c, a = m->vert[3 * t + (c + 1) % 3], b = m->vert[3 * t + (c + 2) % 3];
+            double w = 0.5 * impinn__slot_cot(m, sl);
+            if (m->twin[sl] < 0 && w < 0.0 && s->opt.delaunay == 1) { /* see quality.clamped */
+                w = 0.0;
+                s->quality.clamped++;
+            }
+            s->mass[m->vert[sl]] += A / 3.0;
+            if (s->M_diag) s->M_diag[m->vert[sl]] += A / 6.0;
+            if (a == b) {
+                if (s->M_diag) s->M_diag[a] += A / 6.0; /* both loop entries are diagonal */
+                continue;                               /* K: +w - w on the diagonal = 0 */
+            }
+            p = cnt[a] + fill[a]++;
+            tcol[p] = b; tk[p] = -w; tm[p] = A / 12.0;
+            p = cnt[b] + fill[b]++;
+            tcol[p] = a; tk[p] = -w; tm[p] = A / 12.0;
+        }
+    }
+    /* sort, merge duplicates, compact */
+    s->row_ptr = IMPINN__CAST(int *, impinn__calloc((size_t)nv + 1, sizeof(int)));
+    if (!s->row_ptr) {
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (row_ptr)");
+        goto done;
+    }
+    for (v = 0; v < nv; ++v) {
+        int b0 = cnt[v], len = cnt[v + 1] - cnt[v], q;
+        impinn__sort_row(tcol + b0, tk + b0, tm + b0, len);
+        s->row_ptr[v] = nnz;
+        for (q = 0; q < len; ++q) {
+            if (nnz > s->row_ptr[v] && tcol[b0 + q] == tcol[nnz - 1]) { /* compaction moves left */
+                tk[nnz - 1] += tk[b0 + q];
+                tm[nnz - 1] += tm[b0 + q];
+            } else {
+                tcol[nnz] = tcol[b0 + q];
+                tk[nnz] = tk[b0 + q];
+                tm[nnz] = tm[b0 + q];
+                nnz++;
+            }
+        }
+    }
+    s->row_ptr[nv] = nnz;
+    s->nnz = nnz;
+    s->col = IMPINN__CAST(int *, impinn__calloc((size_t)nnz, sizeof(int)));
+    s->K_off = IMPINN__CAST(double *, impinn__calloc((size_t)nnz, sizeof(double)));
+    if (s->M_diag) s->M_off = IMPINN__CAST(double *, impinn__calloc((size_t)nnz, sizeof(double)));
+    if (!s->col || !s->K_off || (s->M_diag && !s->M_off)) {
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (CSR)");
+        goto done;
+    }
+    memcpy(s->col, tcol, (size_t)nnz * sizeof(int));
+    memcpy(s->K_off, tk, (size_t)nnz * sizeof(double));
+    if (s->M_off) memcpy(s->M_off, tm, (size_t)nnz * sizeof(double));
+    for (v = 0; v < nv; ++v) {
+        double sum = 0.0;
+        for (p = s->row_ptr[v]; p < s->row_ptr[v + 1]; ++p) sum += s->K_off[p];
+        s->K_diag[v] = -sum;
+    }
+done:
+    IMPINN_FREE(cnt);
+    IMPINN_FREE(tcol);
+    IMPINN_FREE(tk);
+    IMPINN_FREE(tm);
+    IMPINN_FREE(fill);
+    return r;
+}
+
+#define IMPINN__SFEM_HIST 5 /* longest extrapolation history */
+/* Workspace: pair vectors (component 0 = U, 1 = V), each component a block of nv values with
+   halo_ zeros on both sides, so the stencil reads x[i +- (n+1)] without bounds tests. */
+enum {
+    IMPINN__SW_X,                                     /* solution / initial guess */
+    IMPINN__SW_H0,                                    /* extrapolation history (a ring) */
+    IMPINN__SW_B = IMPINN__SW_H0 + IMPINN__SFEM_HIST, /* right-hand side */
+    IMPINN__SW_R, IMPINN__SW_P, IMPINN__SW_Q,         /* CG residual, direction, A p */
+    IMPINN__SW_D, IMPINN__SW_ID,                      /* diagonal of A and its inverse */
+    IMPINN__SW_E,                                     /* balance weights m + dt m c */
+    IMPINN__SW_COUNT
+};
+static double *impinn__sw(const impinn_sfem *s, int k, int c)
+{
+    size_t vs = (size_t)s->nv + 2 * (size_t)s->halo_;
+    return s->w_ + (size_t)k * 2 * vs + (size_t)c * vs + (size_t)s->halo_;
+}
+/* Offset array o of a stencil (stride nv + halo_, halo_ zeros in front). */
+static double *impinn__st(const impinn_sfem *s, double *base, int o)
+{
+    return base + (size_t)o * ((size_t)s->nv + (size_t)s->halo_) + (size_t)s->halo_;
+}
+
+#if defined(__cplusplus) && (defined(__GNUC__) || defined(__clang__))
+#define IMPINN__RESTRICT __restrict__
+#elif defined(__cplusplus)
+#define IMPINN__RESTRICT
+#else
+#define IMPINN__RESTRICT restrict
+#endif
+
+IMPINN_DEF void impinn_sfem_free(impinn_sfem *s)
+{
+    if (!s) return;
+    IMPINN_FREE(s->z);
+    IMPINN_FREE(s->F);
+    IMPINN_FREE(s->U);
+    IMPINN_FREE(s->V);
+    IMPINN_FREE(s->mass);
+    IMPINN_FREE(s->K_diag);
+    IMPINN_FREE(s->row_ptr);
+    IMPINN_FREE(s->col);
+    IMPINN_FREE(s->K_off);
+    IMPINN_FREE(s->M_diag);
+    IMPINN_FREE(s->M_off);
+    IMPINN_FREE(s->tri);
+    IMPINN_FREE(s->w_);
+    IMPINN_FREE(s->ks_);
+    IMPINN_FREE(s->ms_);
+    IMPINN_FREE(s->as_);
+    IMPINN_FREE(s->rem_row_);
+    IMPINN_FREE(s->rem_col_);
+    IMPINN_FREE(s->rem_k_);
+    IMPINN_FREE(s->rem_m_);
+    memset(s, 0, sizeof *s);
+}
+
+/* Split the CSR off-diagonal into the symmetric stencil K_(i,i+o), o in {1, n-1, n, n+1}
+   (every lifted-grid edge and most flipped ones), stored once for i < i+o, and a remainder
+   (long intrinsic edges, both directions, sorted by row). lag_ = the largest |i - j|. */
+static impinn_result impinn__sfem_split(impinn_sfem *s, impinn_error *err)
+{
+    const int n = s->n, nv = s->nv;
+    size_t cs;
+    int i, e, o, nrem = 0, lag = 0, q;
+    s->off_[0] = 1;
+    s->off_[1] = n - 1;
+    s->off_[2] = n;
+    s->off_[3] = n + 1;
+    s->halo_ = n + 1;
+    cs = (size_t)nv + (size_t)s->halo_;
+    s->ks_ = IMPINN__CAST(double *, impinn__calloc(4 * cs, sizeof(double)));
+    if (s->M_off) s->ms_ = IMPINN__CAST(double *, impinn__calloc(4 * cs, sizeof(double)));
+    if (s->M_off) s->as_ = IMPINN__CAST(double *, impinn__calloc(8 * cs, sizeof(double)));
+    if (!s->ks_ || (s->M_off && (!s->ms_ || !s->as_)))
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (stencil)");
+    for (q = 0; q < 4; ++q) s->as_key_[q] = -1.0; /* nothing built yet */
+    for (i = 0; i < nv; ++i)
+        for (e = s->row_ptr[i]; e < s->row_ptr[i + 1]; ++e) {
+            int d = s->col[e] - i, hit = 0;
+            if (d > lag) lag = d;
+            if (-d > lag) lag = -d;
+            for (o = 0; o < 4; ++o) hit |= d == s->off_[o] || -d == s->off_[o];
+            if (!hit) nrem++;
+        }
+    s->lag_ = lag;
+    s->nrem_ = nrem;
+    s->rem_row_ = IMPINN__CAST(int *, impinn__calloc((size_t)nrem, sizeof(int)));
+    s->rem_col_ = IMPINN__CAST(int *, impinn__calloc((size_t)nrem, sizeof(int)));
+    s->rem_k_ = IMPINN__CAST(double *, impinn__calloc((size_t)nrem, sizeof(double)));
+    s->rem_m_ = IMPINN__CAST(double *, impinn__calloc((size_t)nrem, sizeof(double)));
+    if (!s->rem_row_ || !s->rem_col_ || !s->rem_k_ || !s->rem_m_)
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (stencil)");
+    nrem = 0;
+    for (i = 0; i < nv; ++i)
+        for (e = s->row_ptr[i]; e < s->row_ptr[i + 1]; ++e) {
+            int d = s->col[e] - i, hit = -1;
+            for (o = 3; o >= 0; --o) /* n = 2 has 1 == n - 1: the first match wins */
+                if (d == s->off_[o] || -d == s->off_[o]) hit = o;
+            if (hit >= 0) {
+                if (d > 0) { /* the mirror entry (j, i) carries the same value */
+                    impinn__st(s, s->ks_, hit)[i] = s->K_off[e];
+                    if (s->ms_) impinn__st(s, s->ms_, hit)[i] = s->M_off[e];
+                }
+                continue;
+            }
+            s->rem_row_[nrem] = i;
+            s->rem_col_[nrem] = s->col[e];
+            s->rem_k_[nrem] = s->K_off[e];
+            s->rem_m_[nrem] = s->M_off ? s->M_off[e] : 0.0;
+            nrem++;
+        }
+    return IMPINN_OK;
+}
+
+static impinn_result impinn__sfem_check_options(const impinn_sfem_options *o, impinn_error *err)
+{
+    if (o->n < 2 || o->n > 4096)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_sfem_init: n = %d vertices per side (need 2..4096)", o->n);
+    if (!impinn__finite(o->dt) || o->dt <= 0.0)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_sfem_init: time step dt = %g (need a finite dt > 0)", o->dt);
+    if (o->delaunay < 0 || o->delaunay > 2)
+        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: delaunay = %d (need 0..2)",
+                            o->delaunay);
+    if (o->scheme != IMPINN_SFEM_IMEX && o->scheme != IMPINN_SFEM_LINEARIZED)
+        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: unknown scheme %d",
+                            (int)o->scheme);
+    if (!impinn__finite(o->mollify) || o->mollify > 0.1)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_sfem_init: mollify = %g (need finite, <= 0.1; <= 0 is off)",
+                            o->mollify);
+    if (!impinn__finite(o->cg_tol) || o->cg_tol <= 0.0 || o->cg_tol >= 1.0)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_sfem_init: cg_tol = %g (need 0 < tol < 1)", o->cg_tol);
+    if (o->extrapolate < 0 || o->extrapolate > IMPINN__SFEM_HIST)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_sfem_init: extrapolate = %d (need 0..%d)", o->extrapolate,
+                            IMPINN__SFEM_HIST);
+    if (o->cg_max_iter < 1)
+        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: cg_max_iter = %d (need >= 1)",
+                            o->cg_max_iter);
+    return IMPINN_OK;
+}
+
+/* Mesh, quality, matrices. */
+static impinn_result impinn__sfem_build(impinn_sfem *s, const impinn_scene *scene,
+                                        impinn_error *err)
+{
+    int n = s->n, nv = s->nv, i, j, t, c;
+    double h = 1.0 / (n - 1), mean_len = 0.0, min_ang = HUGE_VAL, max_ang = 0.0, area = 0.0;
+    impinn__itri m;
+    impinn_result r = IMPINN_OK;
+    long flips = 0;
+    m.nv = nv;
+    m.ntri = 2 * (n - 1) * (n - 1);
+    m.vert = IMPINN__CAST(int *, impinn__calloc((size_t)3 * m.ntri, sizeof(int)));
+    m.twin = IMPINN__CAST(int *, impinn__calloc((size_t)3 * m.ntri, sizeof(int)));
+    m.len = IMPINN__CAST(double *, impinn__calloc((size_t)3 * m.ntri, sizeof(double)));
+    if (!m.vert || !m.twin || !m.len) {
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (mesh, n = %d)",
+                         n);
+        goto done;
+    }
+    for (j = 0; j < n; ++j)
+        for (i = 0; i < n; ++i) {
+            double hh[6], u = i * h, v = j * h;
+            impinn_height(scene, u, v, hh);
+            if (!impinn__finite(hh[0])) {
+                r = impinn__fail(err, IMPINN_ERR_NUMERIC,
+                                 "impinn_sfem_init: height z(%g, %g) = %g is not finite", u, v,
+                                 hh[0]);
+                goto done;
+            }
+            s->z[j * n + i] = hh[0];
+            s->F[j * n + i] = impinn_feed_rate(scene, u, v);
+        }
+    /* two triangles a cell, split along (i,j)-(i+1,j+1); lengths are 3D chords */
+    for (j = 0, t = 0; j < n - 1; ++j)
+        for (i = 0; i < n - 1; ++i) {
+            int a = j * n + i, b = a + 1, cc = a + n + 1, d = a + n, k2, q;
+            int tv[2][3];
+            tv[0][0] = a; tv[0][1] = b; tv[0][2] = cc;
+            tv[1][0] = a; tv[1][1] = cc; tv[1][2] = d;
+            for (k2 = 0; k2 < 2; ++k2, ++t)
+                for (q = 0; q < 3; ++q) {
+                    int p0 = tv[k2][(q + 1) % 3], p1 = tv[k2][(q + 2) % 3];
+                    double du = h * (p0 % n - p1 % n), dv = h * (p0 / n - p1 / n);
+                    double dz = s->z[p0] - s->z[p1];
+                    m.vert[3 * t + q] = tv[k2][q];
+                    m.len[3 * t + q] = sqrt(du * du + dv * dv + dz * dz);
+                    mean_len += m.len[3 * t + q];
+                }
+        }
+    mean_len /= 3.0 * m.ntri;
+    if (!impinn__itri_link(&m)) {
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (adjacency)");
+        goto done;
+    }
+    if (s->opt.mollify > 0.0)
+        s->quality.mollify_eps = impinn__mollify(m.len, m.ntri, s->opt.mollify * mean_len);
+    for (t = 0; t < m.ntri; ++t) {
+        const double *l = m.len + 3 * t;
+        double A = impinn__slot_area(&m, t);
+        if (!(A > 0.0) || !impinn__finite(A)) {
+            int a = m.vert[3 * t];
+            r = impinn__fail(err, IMPINN_ERR_NUMERIC,
+                             "impinn_sfem_init: triangle %d at (u,v) = (%g, %g) is degenerate "
+                             "(edge lengths %.17g, %.17g, %.17g); enable mollification "
+                             "(opt.mollify > 0) or use a smoother surface", t, (a % n) * h,
+                             (a / n) * h, l[0], l[1], l[2]);
+            goto done;
+        }
+    }
+    {
+        int neg, negb;
+        double mw;
+        impinn__itri_census(&m, &neg, &negb, &mw);
+        s->quality.negative_lifted = neg;
+    }
+    if (s->opt.delaunay) {
+        flips = impinn__itri_delaunay(&m);
+        if (flips == -1) {
+            r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (flips)");
+            goto done;
+        }
+        if (flips == -2) {
+            r = impinn__fail(err, IMPINN_ERR_NUMERIC,
+                             "impinn_sfem_init: intrinsic Delaunay flips did not terminate");
+            goto done;
+        }
+    }
+    s->quality.flips = (int)flips;
+    impinn__itri_census(&m, &s->quality.negative_weights, &s->quality.negative_boundary,
+                        &s->quality.min_weight);
+    if (s->opt.delaunay == 1) { /* the boundary weights that will be clamped to 0 */
+        s->quality.negative_weights -= s->quality.negative_boundary;
+        if (s->quality.negative_boundary > 0 && s->quality.min_weight < 0.0)
+            s->quality.min_weight = impinn__itri_min_interior(&m);
+    }
+    for (t = 0; t < m.ntri; ++t) {
+        double A = impinn__slot_area(&m, t);
+        area += A;
+        for (c = 0; c < 3; ++c) {
+            const double *l = m.len + 3 * t;
+            double a = l[c], b = l[(c + 1) % 3], cc = l[(c + 2) % 3];
+            double ang = atan2(4.0 * A, b * b + cc * cc - a * a) * (180.0 / IMPINN__PI);
+            if (ang < min_ang) min_ang = ang;
+            if (ang > max_ang) max_ang = ang;
+        }
+    }
+    s->quality.vertices = nv;
+    s->quality.triangles = m.ntri;
+    s->quality.min_angle_deg = min_ang;
+    s->quality.max_angle_deg = max_ang;
+    s->quality.area = area;
+    if ((r = impinn__sfem_assemble(s, &m, err)) != IMPINN_OK) goto done;
+    if ((r = impinn__sfem_split(s, err)) != IMPINN_OK) goto done;
+    s->quality.edges = s->nnz / 2;
+    s->ntri = m.ntri;
+    s->tri = m.vert;
+    m.vert = NULL;
+    for (i = 0; i < nv; ++i)
+        if (!impinn__finite(s->K_diag[i]) || !(s->mass[i] > 0.0)) {
+            r = impinn__fail(err, IMPINN_ERR_NUMERIC,
+                             "impinn_sfem_init: vertex %d: stiffness or mass not finite", i);
+            goto done;
+        }
+done:
+    IMPINN_FREE(m.vert);
+    IMPINN_FREE(m.twin);
+    IMPINN_FREE(m.len);
+    return r;
+}
+
+IMPINN_DEF impinn_result impinn_sfem_init(impinn_sfem *out, const impinn_scene *scene,
+                                          const impinn_sfem_options *opt, impinn_error *err)
+{
+    impinn_sfem_options o;
+    impinn_sfem tmp, *s = &tmp;
+    impinn_result r;
+    size_t nv;
+    int i;
+    if (!out || !scene)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_init: NULL argument");
+    if (opt) o = *opt;
+    else impinn_sfem_options_defaults(&o);
+    if ((r = impinn__sfem_check_options(&o, err)) != IMPINN_OK) return r;
+    if (!impinn__finite(scene->Du) || !impinn__finite(scene->Dv) || scene->Du < 0.0 ||
+        scene->Dv < 0.0 || !impinn__finite(scene->k) || scene->k < 0.0 ||
+        !impinn__finite(scene->F0) || scene->F0 < 0.0)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_sfem_init: scene Du = %g, Dv = %g, F0 = %g, k = %g (need "
+                            "finite and >= 0)", scene->Du, scene->Dv, scene->F0, scene->k);
+    if (!impinn__finite(scene->T) || scene->T <= 0.0)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_sfem_init: scene T = %g (need a finite T > 0)", scene->T);
+    memset(s, 0, sizeof *s);
+    s->opt = o;
+    s->n = o.n;
+    s->nv = o.n * o.n;
+    nv = (size_t)s->nv;
+    s->Du = scene->Du;
+    s->Dv = scene->Dv;
+    s->k = scene->k;
+    s->halo_ = o.n + 1;
+    for (i = 0; i < IMPINN__SFEM_HIST; ++i) s->hist_[i] = i;
+    s->z = IMPINN__CAST(double *, impinn__calloc(nv, sizeof(double)));
+    s->F = IMPINN__CAST(double *, impinn__calloc(nv, sizeof(double)));
+    s->U = IMPINN__CAST(double *, impinn__calloc(nv, sizeof(double)));
+    s->V = IMPINN__CAST(double *, impinn__calloc(nv, sizeof(double)));
+    s->mass = IMPINN__CAST(double *, impinn__calloc(nv, sizeof(double)));
+    s->K_diag = IMPINN__CAST(double *, impinn__calloc(nv, sizeof(double)));
+    if (o.consistent_mass) s->M_diag = IMPINN__CAST(double *, impinn__calloc(nv, sizeof(double)));
+    s->w_ = IMPINN__CAST(double *, impinn__calloc((nv + 2 * (size_t)s->halo_) * 2 *
+                                                      IMPINN__SW_COUNT, sizeof(double)));
+    if (!s->z || !s->F || !s->U || !s->V || !s->mass || !s->K_diag || !s->w_ ||
+        (o.consistent_mass && !s->M_diag)) {
+        impinn_sfem_free(s);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (n = %d)",
+                            o.n);
+    }
+    if ((r = impinn__sfem_build(s, scene, err)) != IMPINN_OK) {
+        impinn_sfem_free(s);
+        return r;
+    }
+    for (i = 0; i < s->nv; ++i) {
+        double h = 1.0 / (s->n - 1);
+        impinn_initial_condition(scene, (i % s->n) * h, (i / s->n) * h, &s->U[i], &s->V[i]);
+    }
+    s->mass0 = 0.0;
+    for (i = 0; i < s->nv; ++i) s->mass0 += s->mass[i] * s->U[i];
+    *out = tmp;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* The pair operator A_c = diag(D_c) + scale_c (stencil_c + remainder_c), c = 0, 1. Lumped
+   mass: stencil_c = K for both and scale_c = dt D_c. Consistent: stencil_c = a_c M + b_c K
+   (built once per (a, b)) and scale_c = 1. Remainder values: ra_c M + rb_c K. */
+typedef struct impinn__op {
+    const double *D[2];
+    double *st[2]; /* base of the 4 offset arrays */
+    double scale[2], ra[2], rb[2];
+} impinn__op;
+
+static void impinn__sfem_op(impinn_sfem *s, const double a[2], const double b[2], impinn__op *op)
+{
+    int c, o, i;
+    for (c = 0; c < 2; ++c) {
+        op->D[c] = impinn__sw(s, IMPINN__SW_D, c);
+        op->ra[c] = s->M_off ? a[c] : 0.0;
+        op->rb[c] = b[c];
+        if (!s->M_off) {
+            op->st[c] = s->ks_;
+            op->scale[c] = b[c];
+            continue;
+        }
+        op->st[c] = s->as_ + (size_t)c * 4 * ((size_t)s->nv + (size_t)s->halo_);
+        op->scale[c] = 1.0;
+        if (s->as_key_[2 * c] != a[c] || s->as_key_[2 * c + 1] != b[c]) {
+            for (o = 0; o < 4; ++o) {
+                double *dst = impinn__st(s, op->st[c], o);
+                const double *km = impinn__st(s, s->ks_, o), *mm = impinn__st(s, s->ms_, o);
+                for (i = 0; i < s->nv; ++i) dst[i] = a[c] * mm[i] + b[c] * km[i];
+            }
+            s->as_key_[2 * c] = a[c];
+            s->as_key_[2 * c + 1] = b[c];
+        }
+    }
+}
+
+/* y = A_c x on rows [lo, hi) of one component; returns sum x_i y_i over those rows. The four
+   offset arrays give K_(i,i+o) and, read at i - o, K_(i,i-o) (symmetry). */
+static double impinn__sfem_rows(const impinn_sfem *s, const impinn__op *op, int c, int lo, int hi,
+                                const double *IMPINN__RESTRICT x, double *IMPINN__RESTRICT y)
+{
+    const double *IMPINN__RESTRICT d = op->D[c];
+    const double *IMPINN__RESTRICT k0 = impinn__st(s, op->st[c], 0);
+    const double *IMPINN__RESTRICT k1 = impinn__st(s, op->st[c], 1);
+    const double *IMPINN__RESTRICT k2 = impinn__st(s, op->st[c], 2);
+    const double *IMPINN__RESTRICT k3 = impinn__st(s, op->st[c], 3);
+    const int o0 = s->off_[0], o1 = s->off_[1], o2 = s->off_[2], o3 = s->off_[3];
+    const double sc = op->scale[c];
+    double dot = 0.0, part[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    int i, l;
+    /* blocks of 8 with 8 partial sums: a fixed trip count that -O2 vectorizes */
+    for (i = lo; i + 8 <= hi; i += 8)
+        for (l = 0; l < 8; ++l) {
+            const int j = i + l;
+            double acc = k0[j] * x[j + o0] + k0[j - o0] * x[j - o0] + k1[j] * x[j + o1] +
+                         k1[j - o1] * x[j - o1] + k2[j] * x[j + o2] + k2[j - o2] * x[j - o2] +
+                         k3[j] * x[j + o3] + k3[j - o3] * x[j - o3];
+            double yj = d[j] * x[j] + sc * acc;
+            y[j] = yj;
+            part[l] += x[j] * yj;
+        }
+    for (; i < hi; ++i) {
+        double acc = k0[i] * x[i + o0] + k0[i - o0] * x[i - o0] + k1[i] * x[i + o1] +
+                     k1[i - o1] * x[i - o1] + k2[i] * x[i + o2] + k2[i - o2] * x[i - o2] +
+                     k3[i] * x[i + o3] + k3[i - o3] * x[i - o3];
+        double yi = d[i] * x[i] + sc * acc;
+        y[i] = yi;
+        dot += x[i] * yi;
+    }
+    for (l = 0; l < 8; ++l) dot += part[l];
+    return dot;
+}
+
+/* x += al p, r -= al q; returns r.r and r.D^-1 r (blocked like impinn__sfem_rows). */
+static void impinn__sfem_axpy2(int nv, double al, const double *IMPINN__RESTRICT p,
+                               const double *IMPINN__RESTRICT q,
+                               const double *IMPINN__RESTRICT iD, double *IMPINN__RESTRICT x,
+                               double *IMPINN__RESTRICT r, double out[2])
+{
+    double a8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, b8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    double rr = 0.0, rz = 0.0;
+    int i, l;
+    for (i = 0; i + 8 <= nv; i += 8)
+        for (l = 0; l < 8; ++l) {
+            const int j = i + l;
+            double rj = r[j] - al * q[j];
+            x[j] += al * p[j];
+            r[j] = rj;
+            a8[l] += rj * rj;
+            b8[l] += rj * rj * iD[j];
+        }
+    for (; i < nv; ++i) {
+        double ri = r[i] - al * q[i];
+        x[i] += al * p[i];
+        r[i] = ri;
+        rr += ri * ri;
+        rz += ri * ri * iD[i];
+    }
+    for (l = 0; l < 8; ++l) {
+        rr += a8[l];
+        rz += b8[l];
+    }
+    out[0] = rr;
+    out[1] = rz;
+}
+
+/* q_c = A_c p_c for the active components, returning p.q per component. With `update`, the
+   CG direction p = D^-1 r + beta p is formed in the same sweep: blocks of rows are updated
+   lag_ rows ahead of the product, so every p_j a row reads is already new (one pass over
+   memory instead of two). The remainder entries are applied per block, after the stencil. */
+static void impinn__sfem_matvec(const impinn_sfem *s, const impinn__op *op, const int act[2],
+                                int update, const double be[2], double pq[2])
+{
+    enum { BS = 512 };
+    const int nv = s->nv, L = update ? s->lag_ : 0;
+    int c, i0;
+    for (c = 0; c < 2; ++c) {
+        double *P = impinn__sw(s, IMPINN__SW_P, c), *Q = impinn__sw(s, IMPINN__SW_Q, c);
+        const double *R = impinn__sw(s, IMPINN__SW_R, c), *iD = impinn__sw(s, IMPINN__SW_ID, c);
+        const double ra = op->ra[c], rb = op->rb[c], b = be[c];
+        double dot = 0.0;
+        int cur = 0;
+        pq[c] = 0.0;
+        if (!act[c]) continue;
+        for (i0 = 0; i0 < nv + L; i0 += BS) {
+            int lo = i0 - L, hi = i0 - L + BS, i;
+            if (update) {
+                int uh = i0 + BS < nv ? i0 + BS : nv;
+                int l;
+                for (i = i0; i + 8 <= uh; i += 8) /* fixed trip count: vectorized at -O2 */
+                    for (l = 0; l < 8; ++l) P[i + l] = iD[i + l] * R[i + l] + b * P[i + l];
+                for (; i < uh; ++i) P[i] = iD[i] * R[i] + b * P[i];
+            }
+            if (lo < 0) lo = 0;
+            if (hi > nv) hi = nv;
+            if (lo >= hi) continue;
+            dot += impinn__sfem_rows(s, op, c, lo, hi, P, Q);
+            for (; cur < s->nrem_ && s->rem_row_[cur] < hi; ++cur) {
+                int r = s->rem_row_[cur];
+                double v = (ra * s->rem_m_[cur] + rb * s->rem_k_[cur]) * P[s->rem_col_[cur]];
+                Q[r] += v;
+                dot += P[r] * v;
+            }
+        }
+        pq[c] = dot;
+    }
+}
+
+/* Jacobi-PCG on the pair of SPD systems A_c x_c = b_c (in the X, B, D, ID slots of the
+   workspace), X holding the initial guess. Component c is skipped when want[c] is 0 and
+   stops on its own at ||r_c|| <= tol ||b_c||. Returns 0, or 1 on a breakdown (p.Ap <= 0:
+   not SPD, or NaN). */
+static int impinn__sfem_cg2(impinn_sfem *s, const impinn__op *op, const int want[2],
+                            int iters[2], double resid[2])
+{
+    const int nv = s->nv, maxit = s->opt.cg_max_iter;
+    const double tol2 = s->opt.cg_tol * s->opt.cg_tol;
+    double bb[2] = {0, 0}, rr[2] = {0, 0}, rz[2] = {0, 0}, pq[2], be[2] = {0, 0};
+    int act[2], it, c, i, bad = 0;
+    /* r = b - A x0 (Q = A X via the P slot's kernel: X is copied nowhere, the op reads P) */
+    for (c = 0; c < 2; ++c) {
+        act[c] = want[c];
+        iters[c] = 0;
+        if (act[c]) memcpy(impinn__sw(s, IMPINN__SW_P, c), impinn__sw(s, IMPINN__SW_X, c),
+                           (size_t)nv * sizeof(double));
+    }
+    impinn__sfem_matvec(s, op, act, 0, be, pq);
+    for (c = 0; c < 2; ++c) {
+        const double *B = impinn__sw(s, IMPINN__SW_B, c), *Q = impinn__sw(s, IMPINN__SW_Q, c);
+        const double *iD = impinn__sw(s, IMPINN__SW_ID, c);
+        double *R = impinn__sw(s, IMPINN__SW_R, c), *P = impinn__sw(s, IMPINN__SW_P, c);
+        double *X = impinn__sw(s, IMPINN__SW_X, c);
+        if (!act[c]) continue;
+        for (i = 0; i < nv; ++i) {
+            double r = B[i] - Q[i];
+            R[i] = r;
+            P[i] = r * iD[i];
+            bb[c] += B[i] * B[i];
+            rr[c] += r * r;
+            rz[c] += r * r * iD[i];
+        }
+        if (bb[c] == 0.0) { /* b = 0: x = 0 is the solution */
+            for (i = 0; i < nv; ++i) X[i] = R[i] = P[i] = 0.0;
+            rr[c] = rz[c] = 0.0;
+        }
+        act[c] = rr[c] > tol2 * bb[c];
+    }
+    for (it = 0; it < maxit && (act[0] || act[1]); ++it) {
+        impinn__sfem_matvec(s, op, act, it > 0, be, pq);
+        for (c = 0; c < 2; ++c) {
+            const double *Q = impinn__sw(s, IMPINN__SW_Q, c), *P = impinn__sw(s, IMPINN__SW_P, c);
+            const double *iD = impinn__sw(s, IMPINN__SW_ID, c);
+            double *R = impinn__sw(s, IMPINN__SW_R, c), *X = impinn__sw(s, IMPINN__SW_X, c);
+            double al, rrn, rzn, sums[2];
+            if (!act[c]) continue;
+            if (!(pq[c] > 0.0)) {
+                bad = 1;
+                act[c] = 0;
+                continue;
+            }
+            al = rz[c] / pq[c];
+            impinn__sfem_axpy2(nv, al, P, Q, iD, X, R, sums);
+            rrn = sums[0];
+            rzn = sums[1];
+            iters[c]++;
+            be[c] = rz[c] > 0.0 ? rzn / rz[c] : 0.0;
+            rr[c] = rrn;
+            rz[c] = rzn;
+            if (rr[c] <= tol2 * bb[c]) act[c] = 0;
+        }
+    }
+    for (c = 0; c < 2; ++c) resid[c] = bb[c] > 0.0 ? sqrt(rr[c] / bb[c]) : 0.0;
+    return bad;
+}
+
+/* One step of length dt (see the section comment for the two schemes). */
+static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, impinn_error *err)
+{
+    const int nv = s->nv, lin = s->opt.scheme == IMPINN_SFEM_LINEARIZED;
+    const double k = s->k, t_start = impinn_seconds();
+    double *X0 = impinn__sw(s, IMPINN__SW_X, 0), *X1 = impinn__sw(s, IMPINN__SW_X, 1);
+    double *B0 = impinn__sw(s, IMPINN__SW_B, 0), *B1 = impinn__sw(s, IMPINN__SW_B, 1);
+    double *D0 = impinn__sw(s, IMPINN__SW_D, 0), *D1 = impinn__sw(s, IMPINN__SW_D, 1);
+    double *I0 = impinn__sw(s, IMPINN__SW_ID, 0), *I1 = impinn__sw(s, IMPINN__SW_ID, 1);
+    double *E0 = impinn__sw(s, IMPINN__SW_E, 0), *E1 = impinn__sw(s, IMPINN__SW_E, 1);
+    const double *Md = s->M_diag ? s->M_diag : s->mass;
+    const int want[2] = {1, 1};
+    double a[2] = {1.0, 1.0}, bk[2], target[2] = {0, 0}, ex[2] = {0, 0}, sE[2] = {0, 0};
+    double shift[2] = {0, 0}, wk[IMPINN__SFEM_HIST + 1], sR = 0.0, sA = 0.0;
+    double *H[IMPINN__SFEM_HIST][2];
+    int depth;
+    impinn__op op;
+    int i, bad, c;
+    bk[0] = dt * s->Du;
+    bk[1] = dt * s->Dv;
+    /* Lagrange extrapolation of X at t + dt from the history X^n, X^(n-1), ... at times
+       tau_0 = 0, tau_1 = -h_1, tau_2 = -h_1 - h_2, ...: w_k = prod_(m != k) (dt - tau_m) /
+       (tau_k - tau_m). The history slots are a ring (hist_[0] is X^(n-1)). */
+    depth = s->prev_valid_ < s->opt.extrapolate ? s->prev_valid_ : s->opt.extrapolate;
+    {
+        double tau[IMPINN__SFEM_HIST + 1];
+        int kk, mm;
+        tau[0] = 0.0;
+        for (kk = 1; kk <= depth; ++kk) tau[kk] = tau[kk - 1] - s->hdt_[kk - 1];
+        for (kk = 0; kk <= depth; ++kk) {
+            wk[kk] = 1.0;
+            for (mm = 0; mm <= depth; ++mm)
+                if (mm != kk) wk[kk] *= (dt - tau[mm]) / (tau[kk] - tau[mm]);
+        }
+        for (kk = 0; kk < IMPINN__SFEM_HIST; ++kk) {
+            H[kk][0] = impinn__sw(s, IMPINN__SW_H0 + s->hist_[kk], 0);
+            H[kk][1] = impinn__sw(s, IMPINN__SW_H0 + s->hist_[kk], 1);
+        }
+    }
+    /* pass 1: explicit parts, right-hand sides, diagonals, initial guess. rd is the implicit
+       reaction on the diagonal (lumped), E = m + rd the weights of the balance
+       sum_i E_i x_i = sum_i m_i X^n_i + sum_i (explicit part)_i that the step must satisfy. */
+    for (i = 0; i < nv; ++i) {
+        const double u = s->U[i], v = s->V[i], f = s->F[i], mi = s->mass[i];
+        const double uvv = u * v * v;
+        double x0, x1, rd0 = 0.0, rd1 = 0.0;
+        if (!lin) {
+            const double Ru = -uvv + f * (1.0 - u), Rv = uvv - (f + k) * v;
+            x0 = mi * dt * Ru;
+            x1 = mi * dt * Rv;
+            sR += mi * Ru;
+            sA += mi * fabs(Ru);
+        } else {
+            x0 = mi * dt * f;
+            x1 = mi * dt * uvv;
+            rd0 = mi * dt * (v * v + f);
+            rd1 = mi * dt * (f + k);
+        }
+        target[0] += mi * u + x0;
+        target[1] += mi * v + x1;
+        B0[i] = s->M_off ? x0 : x0 + mi * u;
+        B1[i] = s->M_off ? x1 : x1 + mi * v;
+        E0[i] = mi + rd0;
+        E1[i] = mi + rd1;
+        D0[i] = Md[i] + rd0 + bk[0] * s->K_diag[i];
+        D1[i] = Md[i] + rd1 + bk[1] * s->K_diag[i];
+        I0[i] = 1.0 / D0[i];
+        I1[i] = 1.0 / D1[i];
+        {
+            double g0 = wk[0] * u, g1 = wk[0] * v;
+            for (c = 0; c < depth; ++c) {
+                g0 += wk[c + 1] * H[c][0][i];
+                g1 += wk[c + 1] * H[c][1][i];
+            }
+            X0[i] = g0;
+            X1[i] = g1;
+        }
+        sE[0] += E0[i];
+        sE[1] += E1[i];
+    }
+    if (s->M_off) { /* B += M_c X^n (consistent mass) */
+        const int *rp = s->row_ptr, *col = s->col;
+        for (i = 0; i < nv; ++i) {
+            double m0 = s->M_diag[i] * s->U[i], m1 = s->M_diag[i] * s->V[i];
+            int e;
+            for (e = rp[i]; e < rp[i + 1]; ++e) {
+                m0 += s->M_off[e] * s->U[col[e]];
+                m1 += s->M_off[e] * s->V[col[e]];
+            }
+            B0[i] += m0;
+            B1[i] += m1;
+        }
+    }
+    impinn__sfem_op(s, a, bk, &op);
+    bad = impinn__sfem_cg2(s, &op, want, s->last_iters, s->last_resid);
+    /* exact balance: shift x_c by the constant that makes sum E x = target (K 1 = 0, so the
+       shift changes A x only by E-weighted constants) */
+    for (i = 0; i < nv; ++i) { /* E > 0: a NaN or Inf anywhere in X shows in ex */
+        ex[0] += E0[i] * X0[i];
+        ex[1] += E1[i] * X1[i];
+    }
+    if (s->opt.mass_fix)
+        for (c = 0; c < 2; ++c) shift[c] = (target[c] - ex[c]) / sE[c];
+    if (bad || !impinn__finite(ex[0]) || !impinn__finite(ex[1]) || !impinn__finite(shift[0]) ||
+        !impinn__finite(shift[1]))
+        return impinn__fail(err, IMPINN_ERR_NUMERIC,
+                            "impinn_sfem_step: t = %g: %s; state kept at the start of the step",
+                            s->t, bad ? "CG breakdown (matrix not positive definite)"
+                                      : "the fields became NaN or Inf");
+    /* the oldest history slot receives X^n and becomes hist_[0] */
+    {
+        int oldest = s->hist_[IMPINN__SFEM_HIST - 1], q;
+        for (q = IMPINN__SFEM_HIST - 1; q > 0; --q) {
+            s->hist_[q] = s->hist_[q - 1];
+            s->hdt_[q] = s->hdt_[q - 1];
+        }
+        s->hist_[0] = oldest;
+        s->hdt_[0] = dt;
+        H[0][0] = impinn__sw(s, IMPINN__SW_H0 + oldest, 0);
+        H[0][1] = impinn__sw(s, IMPINN__SW_H0 + oldest, 1);
+    }
+    for (i = 0; i < nv; ++i) {
+        double un = X0[i] + shift[0], vn = X1[i] + shift[1];
+        if (lin) {
+            const double v = s->V[i], f = s->F[i], Ru = f - (v * v + f) * un;
+            sR += s->mass[i] * Ru;
+            sA += s->mass[i] * fabs(Ru);
+        }
+        H[0][0][i] = s->U[i];
+        H[0][1][i] = s->V[i];
+        s->U[i] = un;
+        s->V[i] = vn;
+    }
+    s->reaction += dt * sR;
+    s->reaction_abs += dt * sA;
+    if (s->prev_valid_ < IMPINN__SFEM_HIST) s->prev_valid_++;
+    s->t += dt;
+    s->steps++;
+    s->total_iters += s->last_iters[0] + s->last_iters[1];
+    s->last_step_seconds = impinn_seconds() - t_start;
+    s->total_step_seconds += s->last_step_seconds;
+    return IMPINN_OK;
+}
+
+IMPINN_DEF impinn_result impinn_sfem_step(impinn_sfem *s, int steps, impinn_error *err)
+{
+    int q;
+    impinn_result r;
+    if (!s || !s->w_) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_step: no solver");
+    if (steps < 0)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_step: steps = %d < 0", steps);
+    for (q = 0; q < steps; ++q)
+        if ((r = impinn__sfem_one_step(s, s->opt.dt, err)) != IMPINN_OK) return r;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF impinn_result impinn_sfem_advance_to(impinn_sfem *s, double t_end, impinn_error *err)
+{
+    impinn_result r;
+    if (!s || !s->w_)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_advance_to: no solver");
+    if (!impinn__finite(t_end) || t_end < s->t)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_sfem_advance_to: t_end = %g (need finite, >= t = %g)", t_end,
+                            s->t);
+    /* the last step is shortened to land on t_end; a remainder below 1e-9 dt is dropped so
+       round-off in t never costs a tiny extra step */
+    while (t_end - s->t > 1e-9 * s->opt.dt) {
+        double dt = t_end - s->t < s->opt.dt * (1.0 + 1e-9) ? t_end - s->t : s->opt.dt;
+        if ((r = impinn__sfem_one_step(s, dt, err)) != IMPINN_OK) return r;
+    }
+    s->t = t_end;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF impinn_result impinn_sfem_set_state(impinn_sfem *s, double t, const double *U,
+                                               const double *V, impinn_error *err)
+{
+    int i;
+    double m0 = 0.0;
+    if (!s || !s->w_ || !U || !V)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_set_state: NULL argument");
+    if (!impinn__finite(t))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_set_state: t is not finite");
+    for (i = 0; i < s->nv; ++i)
+        if (!impinn__finite(U[i]) || !impinn__finite(V[i]))
+            return impinn__fail(err, IMPINN_ERR_NUMERIC,
+                                "impinn_sfem_set_state: vertex %d: U or V is not finite", i);
+    for (i = 0; i < s->nv; ++i) {
+        s->U[i] = U[i];
+        s->V[i] = V[i];
+        m0 += s->mass[i] * U[i];
+    }
+    s->t = t;
+    s->mass0 = m0;
+    s->reaction = s->reaction_abs = 0.0;
+    s->prev_valid_ = 0;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF impinn_sfem_balance impinn_sfem_mass_balance(const impinn_sfem *s)
+{
+    impinn_sfem_balance b;
+    int i;
+    memset(&b, 0, sizeof b);
+    b.t = s->t;
+    for (i = 0; i < s->nv; ++i) {
+        b.mass += s->mass[i] * s->U[i];
+        b.mass_V += s->mass[i] * s->V[i];
+    }
+    b.drift = b.mass - s->mass0;
+    b.reaction = s->reaction;
+    b.residual = b.drift - b.reaction;
+    b.residual_rel = s->reaction_abs > 0.0 ? b.residual / s->reaction_abs : 0.0;
+    return b;
+}
+
+/* Barycentric interpolation in the parametric triangle of the lifted grid: cell (i,j) with
+   local (x,y) in [0,1]^2; x >= y is the triangle (a, b, c), else (a, c, d). */
+IMPINN_DEF double impinn_sfem_interpolate(const impinn_sfem *s, const double *f, double u,
+                                          double v)
+{
+    const int n = s->n;
+    double x, y, fa, fc;
+    int i, j, a;
+    if (!(u > 0.0)) u = 0.0; /* also maps NaN to 0 */
+    if (!(v > 0.0)) v = 0.0;
+    if (u > 1.0) u = 1.0;
+    if (v > 1.0) v = 1.0;
+    x = u * (n - 1);
+    y = v * (n - 1);
+    i = (int)x;
+    j = (int)y;
+    if (i > n - 2) i = n - 2;
+    if (j > n - 2) j = n - 2;
+    x -= i;
+    y -= j;
+    a = j * n + i;
+    fa = f[a];
+    fc = f[a + n + 1];
+    if (x >= y) return (1.0 - x) * fa + (x - y) * f[a + 1] + y * fc;
+    return (1.0 - y) * fa + (y - x) * f[a + n] + x * fc;
+}
+
+IMPINN_DEF void impinn_sfem_eval(const impinn_sfem *s, double u, double v, double *U, double *V)
+{
+    if (U) *U = impinn_sfem_interpolate(s, s->U, u, v);
+    if (V) *V = impinn_sfem_interpolate(s, s->V, u, v);
+}
+
+IMPINN_DEF void impinn_sfem_apply(const impinn_sfem *s, double a, double b, const double *x,
+                                  double *y)
+{
+    int i, e;
+    for (i = 0; i < s->nv; ++i) {
+        double sk = 0.0, sm = 0.0;
+        for (e = s->row_ptr[i]; e < s->row_ptr[i + 1]; ++e) {
+            sk += s->K_off[e] * x[s->col[e]];
+            if (s->M_off) sm += s->M_off[e] * x[s->col[e]];
+        }
+        y[i] = a * ((s->M_diag ? s->M_diag[i] : s->mass[i]) * x[i] + sm) +
+               b * (s->K_diag[i] * x[i] + sk);
+    }
+}
+
+IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, const double *rhs,
+                                           double *x, impinn_cg_info *info, impinn_error *err)
+{
+    double *X, *B, *D, *iD, ac[2], bc[2], res[2];
+    const double *Md;
+    const int want[2] = {1, 0}; /* component 1 idle */
+    impinn__op op;
+    int i, its[2], bad;
+    if (!s || !s->w_ || !rhs || !x)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_solve: NULL argument");
+    if (!impinn__finite(a) || !impinn__finite(b) || a <= 0.0 || b < 0.0)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_sfem_solve: need a > 0 and b >= 0 (a = %g, b = %g)", a, b);
+    X = impinn__sw(s, IMPINN__SW_X, 0);
+    B = impinn__sw(s, IMPINN__SW_B, 0);
+    D = impinn__sw(s, IMPINN__SW_D, 0);
+    iD = impinn__sw(s, IMPINN__SW_ID, 0);
+    Md = s->M_diag ? s->M_diag : s->mass;
+    for (i = 0; i < s->nv; ++i) {
+        X[i] = x[i];
+        B[i] = rhs[i];
+        D[i] = a * Md[i] + b * s->K_diag[i];
+        iD[i] = 1.0 / D[i];
+    }
+    ac[0] = ac[1] = a;
+    bc[0] = bc[1] = b;
+    impinn__sfem_op(s, ac, bc, &op);
+    bad = impinn__sfem_cg2(s, &op, want, its, res);
+    for (i = 0; i < s->nv; ++i) x[i] = X[i];
+    if (info) {
+        info->iterations = its[0];
+        info->residual = res[0];
+    }
+    /* the step rebuilds X, B, D, ID; the extrapolation history XP is untouched */
+    if (bad) return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_sfem_solve: CG breakdown");
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* ------------------------------------------------------------------------------------------
+   7. Metrics
+   ------------------------------------------------------------------------------------------ */
+
+IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const impinn_scene *scene,
+                                                 int n, impinn_error *err)
+{
+    size_t np;
+    int i, j;
+    double area = 0.0;
+    if (!g || !scene)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_metric_grid_init: NULL argument");
+    if (n < 2 || n > 8192)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_metric_grid_init: n = %d cells per side (need 2..8192)", n);
+    memset(g, 0, sizeof *g);
+    np = (size_t)n * (size_t)n;
+    g->u = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
+    g->v = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
+    g->w = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
+    g->F = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
+    if (!g->u || !g->v || !g->w || !g->F) {
+        impinn_metric_grid_free(g);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_metric_grid_init: out of memory");
+    }
+    g->n = n;
+    for (j = 0; j < n; ++j)
+        for (i = 0; i < n; ++i) {
+            size_t p = (size_t)j * n + i;
+            impinn_geom geo;
+            g->u[p] = (i + 0.5) / n;
+            g->v[p] = (j + 0.5) / n;
+            impinn_geometry(scene, g->u[p], g->v[p], &geo);
+            g->w[p] = geo.sqrt_g / ((double)n * n); /* midpoint rule for dM = W du dv */
+            g->F[p] = impinn_feed_rate(scene, g->u[p], g->v[p]);
+            area += g->w[p];
+        }
+    if (!impinn__finite(area)) {
+        impinn_metric_grid_free(g);
+        return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_metric_grid_init: metric not finite");
+    }
+    g->area = area;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF void impinn_metric_grid_free(impinn_metric_grid *g)
+{
+    if (!g) return;
+    IMPINN_FREE(g->u);
+    IMPINN_FREE(g->v);
+    IMPINN_FREE(g->w);
+    IMPINN_FREE(g->F);
+    memset(g, 0, sizeof *g);
+}
+
+IMPINN_DEF double impinn_rel_l2(const double *a, const double *b, const impinn_metric_grid *g)
+{
+    double num = 0.0, den = 0.0;
+    size_t p, np = (size_t)g->n * (size_t)g->n;
+    for (p = 0; p < np; ++p) {
+        double d = a[p] - b[p];
+        num += g->w[p] * d * d;
+        den += g->w[p] * b[p] * b[p];
+    }
+    if (num == 0.0) return 0.0;
+    return den > 0.0 ? sqrt(num / den) : (num == num ? HUGE_VAL : num);
+}
+
+IMPINN_DEF double impinn_metric_integral(const double *f, const impinn_metric_grid *g)
+{
+    double sum = 0.0;
+    size_t p, np = (size_t)g->n * (size_t)g->n;
+    for (p = 0; p < np; ++p) sum += g->w[p] * f[p];
+    return sum;
+}
+
+IMPINN_DEF void impinn_sfem_sample(const impinn_sfem *s, const impinn_metric_grid *g, double *U,
+                                   double *V)
+{
+    size_t p, np = (size_t)g->n * (size_t)g->n;
+    for (p = 0; p < np; ++p) {
+        if (U) U[p] = impinn_sfem_interpolate(s, s->U, g->u[p], g->v[p]);
+        if (V) V[p] = impinn_sfem_interpolate(s, s->V, g->u[p], g->v[p]);
+    }
+}
+
+IMPINN_DEF void impinn_mass_balance_init(impinn_mass_balance *mb)
+{
+    if (mb) memset(mb, 0, sizeof *mb);
+}
+
+IMPINN_DEF impinn_result impinn_mass_balance_add(impinn_mass_balance *mb,
+                                                 const impinn_metric_grid *g, double t,
+                                                 const double *U, const double *V,
+                                                 impinn_error *err)
+{
+    double mass = 0.0, R = 0.0, A = 0.0;
+    size_t p, np;
+    if (!mb || !g || !U || !V || !g->w)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_mass_balance_add: NULL argument");
+    if (!impinn__finite(t) || (mb->count > 0 && !(t > mb->t)))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_mass_balance_add: t = %g (need finite and > last t = %g)", t,
+                            mb->t);
+    np = (size_t)g->n * (size_t)g->n;
+    for (p = 0; p < np; ++p) {
+        double u = U[p], v = V[p], Ru = -u * v * v + g->F[p] * (1.0 - u);
+        mass += g->w[p] * u;
+        R += g->w[p] * Ru;
+        A += g->w[p] * fabs(Ru);
+    }
+    if (!impinn__finite(mass) || !impinn__finite(R))
+        return impinn__fail(err, IMPINN_ERR_NUMERIC,
+                            "impinn_mass_balance_add: t = %g: U or V holds NaN/Inf", t);
+    if (mb->count == 0) {
+        mb->t0 = t;
+        mb->mass0 = mass;
+    } else {
+        double h = t - mb->t; /* trapezoid in time */
+        mb->reaction += 0.5 * h * (R + mb->R_last);
+        mb->reaction_abs += 0.5 * h * (A + mb->A_last);
+    }
+    mb->count++;
+    mb->t = t;
+    mb->mass = mass;
+    mb->drift = mass - mb->mass0;
+    mb->residual = mb->drift - mb->reaction;
+    mb->residual_rel = mb->reaction_abs > 0.0 ? mb->residual / mb->reaction_abs : 0.0;
+    mb->R_last = R;
+    mb->A_last = A;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* ------------------------------------------------------------------------------------------
+   Metrics, continued: pattern statistics
+   ------------------------------------------------------------------------------------------ */
+
+IMPINN_DEF impinn_result impinn_radial_spectrum(const double *f, int n, double *A, int *count,
+                                                impinn_error *err)
+{
+    /* Real input: only kx = 0..n/2 is computed; F(-kx, -ky) = conj F(kx, ky), so a mode with
+       0 < kx < n/2 also stands for its mirror (-kx, -ky), which lies on the same ring. */
+    const int h = n / 2, nkx = n / 2 + 1;
+    size_t np, p;
+    double *cs, *sn, *gr, *gi, *sum, mean = 0.0;
+    int i, j, kx, q, *cnt;
+    if (!f || !A)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_radial_spectrum: NULL argument");
+    if (n < 2 || n > 2048)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_radial_spectrum: n = %d (need 2..2048)", n);
+    np = (size_t)n * (size_t)n;
+    for (p = 0; p < np; ++p) mean += f[p];
+    if (!impinn__finite(mean))
+        return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_radial_spectrum: field holds NaN/Inf");
+    mean /= (double)np;
+    cs = IMPINN__CAST(double *, impinn__calloc((size_t)n * 2, sizeof(double)));
+    gr = IMPINN__CAST(double *, impinn__calloc((size_t)n * nkx * 2, sizeof(double)));
+    sum = IMPINN__CAST(double *, impinn__calloc((size_t)h + 1, sizeof(double)));
+    cnt = IMPINN__CAST(int *, impinn__calloc((size_t)h + 1, sizeof(int)));
+    if (!cs || !gr || !sum || !cnt) {
+        IMPINN_FREE(cs), IMPINN_FREE(gr), IMPINN_FREE(sum), IMPINN_FREE(cnt);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_radial_spectrum: out of memory");
+    }
+    sn = cs + n;
+    gi = gr + (size_t)n * nkx;
+    for (i = 0; i < n; ++i) {
+        cs[i] = cos(2.0 * IMPINN__PI * i / n);
+        sn[i] = sin(2.0 * IMPINN__PI * i / n);
+    }
+    /* Rows: G_j(kx) = sum_i f_ij e^{-2 pi i kx i / n}, stored [j][kx]. */
+    for (j = 0; j < n; ++j) {
+        const double *row = f + (size_t)j * n;
+        for (kx = 0; kx < nkx; ++kx) {
+            double re = 0.0, im = 0.0;
+            int m = 0; /* kx * i mod n */
+            for (i = 0; i < n; ++i) {
+                double x = row[i] - mean;
+                re += x * cs[m];
+                im -= x * sn[m];
+                m += kx;
+                if (m >= n) m -= n;
+            }
+            gr[(size_t)j * nkx + kx] = re;
+            gi[(size_t)j * nkx + kx] = im;
+        }
+    }
+    /* Columns: F(kx, ky) = sum_j G_j(kx) e^{-2 pi i ky j / n}; P = |F|^2 / n^4 into its ring. */
+    for (q = 0; q <= h; ++q) sum[q] = 0.0, cnt[q] = 0;
+    for (q = 0; q < n; ++q) {
+        const int ky = q <= h ? q : q - n;
+        for (kx = 0; kx < nkx; ++kx) {
+            double re = 0.0, im = 0.0;
+            int m = 0, ring, mult = (kx == 0 || 2 * kx == n) ? 1 : 2;
+            ring = (int)floor(sqrt((double)kx * kx + (double)ky * ky) + 0.5);
+            if (ring < 1 || ring > h) continue;
+            for (j = 0; j < n; ++j) { /* (a + i b)(cos - i sin) */
+                double a = gr[(size_t)j * nkx + kx], b = gi[(size_t)j * nkx + kx];
+                re += a * cs[m] + b * sn[m];
+                im += b * cs[m] - a * sn[m];
+                m += q;
+                if (m >= n) m -= n;
+            }
+            sum[ring] += mult * (re * re + im * im) / ((double)np * (double)np);
+            cnt[ring] += mult;
+        }
+    }
+    A[0] = 0.0;
+    if (count) count[0] = 0;
+    for (q = 1; q <= h; ++q) {
+        A[q] = cnt[q] > 0 ? sum[q] / cnt[q] : 0.0;
+        if (count) count[q] = cnt[q];
+    }
+    IMPINN_FREE(cs), IMPINN_FREE(gr), IMPINN_FREE(sum), IMPINN_FREE(cnt);
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF double impinn_spectrum_peak(const double *A, int kmax)
+{
+    int k, best = 0;
+    double d = 0.0;
+    if (!A || kmax < 1) return 0.0;
+    for (k = 1; k <= kmax; ++k)
+        if (A[k] > 0.0 && (best == 0 || A[k] > A[best])) best = k;
+    if (best == 0) return 0.0;
+    if (best > 1 && best < kmax) { /* vertex of the parabola through the three rings */
+        double am = A[best - 1], a0 = A[best], ap = A[best + 1], c = am - 2.0 * a0 + ap;
+        if (c < 0.0) d = 0.5 * (am - ap) / c;
+        if (d > 0.5) d = 0.5;
+        if (d < -0.5) d = -0.5;
+    }
+    return best + d;
+}
+
+IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn_metric_grid *g,
+                                                   double threshold, impinn_pattern_stats *out,
+                                                   impinn_error *err)
+{
+    impinn_pattern_stats st;
+    double sw = 0.0, swv = 0.0, swd = 0.0, above = 0.0, *A, total = 0.0, peak = 0.0, big;
+    size_t p, np;
+    int h, k, kc, *cnt;
+    impinn_result r;
+    if (!V || !g || !g->w || !out)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pattern_statistics: NULL argument");
+    if (g->n > 2048)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_pattern_statistics: grid n = %d (the spectrum needs <= 2048)",
+                            g->n);
+    np = (size_t)g->n * (size_t)g->n;
+    memset(&st, 0, sizeof st);
+    st.min = st.max = V[0];
+    for (p = 0; p < np; ++p) {
+        sw += g->w[p];
+        swv += g->w[p] * V[p];
+        if (V[p] > threshold) above += g->w[p];
+        if (V[p] < st.min) st.min = V[p];
+        if (V[p] > st.max) st.max = V[p];
+    }
+    if (!impinn__finite(swv))
+        return impinn__fail(err, IMPINN_ERR_NUMERIC,
+                            "impinn_pattern_statistics: field holds NaN/Inf");
+    st.mean = swv / sw;
+    for (p = 0; p < np; ++p) swd += g->w[p] * (V[p] - st.mean) * (V[p] - st.mean);
+    st.std = sqrt(swd / sw);
+    st.threshold = threshold;
+    st.area_fraction = above / sw;
+    h = g->n / 2;
+    A = IMPINN__CAST(double *, impinn__calloc((size_t)h + 1, sizeof(double)));
+    cnt = IMPINN__CAST(int *, impinn__calloc((size_t)h + 1, sizeof(int)));
+    if (!A || !cnt) {
+        IMPINN_FREE(A), IMPINN_FREE(cnt);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_pattern_statistics: out of memory");
+    }
+    r = impinn_radial_spectrum(V, g->n, A, cnt, err);
+    if (r != IMPINN_OK) {
+        IMPINN_FREE(A), IMPINN_FREE(cnt);
+        return r;
+    }
+    for (k = 1; k <= h; ++k) total += A[k] * cnt[k]; /* ring totals: mean times modes */
+    big = fabs(st.max) > fabs(st.min) ? fabs(st.max) : fabs(st.min);
+    /* A field constant up to round-off has no pattern (its spectrum is rounding noise). */
+    st.wavenumber = total > (1e-12 * big) * (1e-12 * big) ? impinn_spectrum_peak(A, h) : 0.0;
+    st.wavelength = st.wavenumber > 0.0 ? 1.0 / st.wavenumber : 0.0;
+    kc = (int)floor(st.wavenumber + 0.5);
+    for (k = kc - 1; kc > 0 && k <= kc + 1; ++k)
+        if (k >= 1 && k <= h) peak += A[k] * cnt[k];
+    st.peak_fraction = kc > 0 ? peak / total : 0.0;
+    IMPINN_FREE(A), IMPINN_FREE(cnt);
+    *out = st;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* ------------------------------------------------------------------------------------------
+   8. Output
+   ------------------------------------------------------------------------------------------ */
+
+/* CRC-32 four bits at a time: entry k is the CRC register after shifting the 4-bit value k
+   through the reflected polynomial 0xEDB88320. 16 constants, nothing to build at run time. */
+static const uint32_t impinn__crc_nibble[16] = {
+    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
+    0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
+    0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
+
+IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n)
+{
+    const unsigned char *p = IMPINN__CAST(const unsigned char *, data);
+    size_t i;
+    crc = ~crc; /* the register holds the complement between calls (zlib convention) */
+    for (i = 0; i < n; ++i) {
+        crc ^= p[i];
+        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
+        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
+    }
+    return ~crc;
+}
+
+IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n)
+{
+    return impinn_crc32_update(0, data, n);
+}
+
+/* Adler-32 (RFC 1950 section 8): a = 1 + sum of bytes, b = sum of the successive a, both mod
+   65521; value b * 65536 + a. Start from adler = 1. The sums are reduced every 5552 bytes, the
+   longest run that cannot overflow 32 bits. */
+IMPINN__PRIVATE uint32_t impinn__adler32(uint32_t adler, const void *data, size_t n)
+{
+    const unsigned char *p = IMPINN__CAST(const unsigned char *, data);
+    uint32_t a = adler & 0xFFFFu, b = adler >> 16;
+    while (n > 0) {
+        size_t k = n < 5552 ? n : 5552, i;
+        for (i = 0; i < k; ++i) {
+            a += p[i];
+            b += a;
+        }
+        a %= 65521u;
+        b %= 65521u;
+        p += k;
+        n -= k;
+    }
+    return (b << 16) | a;
+}
+
+/* Output file with a running CRC and an error flag, so writers can emit without checking each
+   call. budget simulates a write failure after that many bytes (tests); (size_t)-1: none. */
+typedef struct impinn__sink {
+    impinn__outfile o;
+    size_t budget;
+    uint32_t crc; /* CRC-32 of the bytes passed to impinn__sink_put since it was set to 0 */
+    int failed;
+} impinn__sink;
+
+#define IMPINN__NO_BUDGET ((size_t)-1)
+
+static impinn_result impinn__sink_open(impinn__sink *s, const char *path, size_t budget,
+                                       impinn_error *err)
+{
+    s->budget = budget;
+    s->crc = 0;
+    s->failed = 0;
+    return impinn__outfile_open(&s->o, path, err);
+}
+
+/* Takes n bytes off the budget; returns how many of them may still be written. */
+static size_t impinn__sink_spend(impinn__sink *s, size_t n)
+{
+    if (s->budget == IMPINN__NO_BUDGET) return n;
+    if (n > s->budget) {
+        n = s->budget;
+        s->failed = 1;
+    }
+    s->budget -= n;
+    return n;
+}
+
+static void impinn__sink_put(impinn__sink *s, const void *data, size_t n)
+{
+    size_t k;
+    if (s->failed || n == 0) return;
+    k = impinn__sink_spend(s, n);
+    if (fwrite(data, 1, k, s->o.f) != k) s->failed = 1;
+    s->crc = impinn_crc32_update(s->crc, data, k);
+}
+
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((format(printf, 2, 3)))
+#endif
+static void impinn__sink_printf(impinn__sink *s, const char *fmt, ...)
+{
+    va_list ap;
+    int n;
+    if (s->failed) return;
+    va_start(ap, fmt);
+    n = vfprintf(s->o.f, fmt, ap);
+    va_end(ap);
+    if (n < 0) s->failed = 1;
+    else impinn__sink_spend(s, (size_t)n); /* a simulated failure after the fact is enough */
+}
+
+/* Commit when everything was written, else remove the temporary and report. */
+static impinn_result impinn__sink_close(impinn__sink *s, impinn_error *err)
+{
+    if (s->failed || ferror(s->o.f)) {
+        impinn__outfile_abort(&s->o);
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: write failed (disk full?)", s->o.path);
+    }
+    if (impinn__outfile_commit(&s->o, err) != IMPINN_OK) return IMPINN_ERR_IO;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* ---- PNG (ISO/IEC 15948) with a zlib stream (RFC 1950) of stored deflate blocks (RFC 1951) */
+
+static void impinn__be32(unsigned char *p, uint32_t v)
+{
+    p[0] = (unsigned char)(v >> 24);
+    p[1] = (unsigned char)(v >> 16);
+    p[2] = (unsigned char)(v >> 8);
+    p[3] = (unsigned char)v;
+}
+
+/* A chunk is: data length (big-endian), 4-byte type, data, CRC-32 of type and data. */
+static void impinn__png_chunk_begin(impinn__sink *s, const char *type, uint32_t len)
+{
+    unsigned char b[4];
+    impinn__be32(b, len);
+    impinn__sink_put(s, b, 4);
+    s->crc = 0;
+    impinn__sink_put(s, type, 4);
+}
+
+static void impinn__png_chunk_end(impinn__sink *s)
+{
+    unsigned char b[4];
+    impinn__be32(b, s->crc);
+    impinn__sink_put(s, b, 4);
+}
+
+/* Stored deflate blocks: each is a header byte (BFINAL in bit 0, BTYPE = 00, rest padding), LEN
+   and NLEN = ~LEN (16-bit little-endian), then LEN <= 65535 raw bytes. */
+typedef struct impinn__zstored {
+    impinn__sink *s;
+    uint32_t adler;    /* Adler-32 of the raw bytes so far */
+    size_t left;       /* raw bytes still to come, in all blocks */
+    size_t block_left; /* raw bytes still to come in the current block */
+} impinn__zstored;
+
+static void impinn__zstored_put(impinn__zstored *z, const unsigned char *p, size_t n)
+{
+    while (n > 0) {
+        size_t k;
+        if (z->block_left == 0) {
+            size_t len = z->left < 65535 ? z->left : 65535;
+            unsigned char h[5];
+            h[0] = (unsigned char)(z->left <= 65535 ? 1 : 0);
+            h[1] = (unsigned char)(len & 255u);
+            h[2] = (unsigned char)(len >> 8);
+            h[3] = (unsigned char)(~len & 255u);
+            h[4] = (unsigned char)((~len >> 8) & 255u);
+            impinn__sink_put(z->s, h, 5);
+            z->block_left = len;
+        }
+        k = n < z->block_left ? n : z->block_left;
+        impinn__sink_put(z->s, p, k);
+        z->adler = impinn__adler32(z->adler, p, k);
+        z->block_left -= k;
+        z->left -= k;
+        p += k;
+        n -= k;
+    }
+}
+
+/* impinn_png_write_rgb with a simulated failure after `budget` bytes (tests). */
+static impinn_result impinn__png_write(const char *path, int w, int h, const unsigned char *rgb,
+                                       size_t budget, impinn_error *err)
+{
+    static const unsigned char signature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+    unsigned char ihdr[13], b[4];
+    uint64_t raw, zlen;
+    size_t row;
+    impinn__sink s;
+    impinn__zstored z;
+    impinn_result r;
+    int y;
+    if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_png_write_rgb: path is NULL");
+    if (!rgb) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: pixel data is NULL", path);
+    if (w < 1 || h < 1)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: image size %d x %d (need >= 1)", path,
+                            w, h);
+    /* Each row is a filter-type byte (0: none) and 3 w bytes. The zlib stream is a 2-byte
+       header, 5 bytes per stored block, the raw bytes and the 4-byte Adler-32, and must fit
+       one IDAT chunk (length < 2^31). */
+    raw = (uint64_t)h * (1u + 3u * (uint64_t)w);
+    zlen = 2 + 5 * ((raw + 65534) / 65535) + raw + 4;
+    if (zlen > 0x7FFFFFFFu)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "%s: image %d x %d is too large for one PNG chunk", path, w, h);
+    row = 3 * (size_t)w;
+    if ((r = impinn__sink_open(&s, path, budget, err)) != IMPINN_OK) return r;
+    impinn__sink_put(&s, signature, 8);
+
+    /* IHDR: width, height, bit depth 8, colour type 2 (RGB), compression 0, filter 0,
+       interlace 0. */
+    impinn__be32(ihdr, (uint32_t)w);
+    impinn__be32(ihdr + 4, (uint32_t)h);
+    ihdr[8] = 8;
+    ihdr[9] = 2;
+    ihdr[10] = ihdr[11] = ihdr[12] = 0;
+    impinn__png_chunk_begin(&s, "IHDR", 13);
+    impinn__sink_put(&s, ihdr, 13);
+    impinn__png_chunk_end(&s);
+
+    /* IDAT: zlib header 0x78 0x01 (deflate, 32 KiB window, no dictionary; 0x7801 % 31 == 0). */
+    impinn__png_chunk_begin(&s, "IDAT", (uint32_t)zlen);
+    b[0] = 0x78;
+    b[1] = 0x01;
+    impinn__sink_put(&s, b, 2);
+    z.s = &s;
+    z.adler = 1;
+    z.left = (size_t)raw;
+    z.block_left = 0;
+    for (y = 0; y < h && !s.failed; ++y) {
+        static const unsigned char filter_none = 0;
+        impinn__zstored_put(&z, &filter_none, 1);
+        impinn__zstored_put(&z, rgb + (size_t)y * row, row);
+    }
+    impinn__be32(b, z.adler);
+    impinn__sink_put(&s, b, 4);
+    impinn__png_chunk_end(&s);
+
+    impinn__png_chunk_begin(&s, "IEND", 0);
+    impinn__png_chunk_end(&s);
+    return impinn__sink_close(&s, err);
+}
+
+IMPINN_DEF impinn_result impinn_png_write_rgb(const char *path, int width, int height,
+                                              const unsigned char *rgb, impinn_error *err)
+{
+    return impinn__png_write(path, width, height, rgb, IMPINN__NO_BUDGET, err);
+}
+
+/* ---- Colour map */
+
+/* matplotlib's viridis (van der Walt and Smith, CC0), entries 0, 5, 10, ..., 255 of its 256,
+   rounded to 8 bits. Linear interpolation stays within 0.92/255 of the full table. */
+static const unsigned char impinn__viridis[52][3] = {
+    {68, 1, 84},    {70, 8, 92},    {71, 16, 99},   {72, 23, 105},  {72, 29, 111},
+    {72, 36, 117},  {71, 42, 122},  {70, 48, 126},  {69, 55, 129},  {67, 61, 132},
+    {65, 66, 135},  {63, 72, 137},  {61, 78, 138},  {58, 83, 139},  {56, 89, 140},
+    {53, 94, 141},  {51, 99, 141},  {49, 104, 142}, {46, 109, 142}, {44, 113, 142},
+    {42, 118, 142}, {41, 123, 142}, {39, 128, 142}, {37, 132, 142}, {35, 137, 142},
+    {33, 142, 141}, {32, 146, 140}, {31, 151, 139}, {30, 156, 137}, {31, 161, 136},
+    {33, 165, 133}, {36, 170, 131}, {40, 174, 128}, {46, 179, 124}, {53, 183, 121},
+    {61, 188, 116}, {70, 192, 111}, {80, 196, 106}, {90, 200, 100}, {101, 203, 94},
+    {112, 207, 87}, {124, 210, 80}, {137, 213, 72}, {149, 216, 64}, {162, 218, 55},
+    {176, 221, 47}, {189, 223, 38}, {202, 225, 31}, {216, 226, 25}, {229, 228, 25},
+    {241, 229, 29}, {253, 231, 37}};
+
+IMPINN_DEF void impinn_colormap(double t, unsigned char rgb[3])
+{
+    double x, f;
+    int i, c;
+    if (!impinn__finite(t)) {
+        if (!(t > 0) && !(t < 0)) { /* NaN */
+            rgb[0] = 255;
+            rgb[1] = 0;
+            rgb[2] = 255;
+            return;
+        }
+        t = t > 0 ? 1.0 : 0.0;
+    }
+    if (t < 0.0) t = 0.0;
+    if (t > 1.0) t = 1.0;
+    x = t * 51.0; /* 51 intervals between the 52 control points */
+    i = (int)x;
+    if (i > 50) i = 50;
+    f = x - i;
+    for (c = 0; c < 3; ++c) {
+        double a = impinn__viridis[i][c], b = impinn__viridis[i + 1][c];
+        rgb[c] = (unsigned char)(a + (b - a) * f + 0.5);
+    }
+}
+
+IMPINN_DEF size_t impinn_field_range(const double *f, size_t n, double *lo, double *hi)
+{
+    double a = 0.0, b = 0.0;
+    size_t i, count = 0;
+    for (i = 0; i < n; ++i) {
+        double x = f[i];
+        if (!impinn__finite(x)) continue;
+        if (count++ == 0) {
+            a = b = x;
+        } else {
+            if (x < a) a = x;
+            if (x > b) b = x;
+        }
+    }
+    if (lo) *lo = a;
+    if (hi) *hi = b;
+    return count;
+}
+
+/* ---- A 5x7 bitmap font for labels: glyph k of impinn__font_chars is 7 rows of 5 bits, top row
+   in bits 34..30, leftmost pixel the highest bit of its row. */
+static const char impinn__font_chars[] =
+    " 0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ+-.,:=()[]/_%'!?<>*^|";
+static const uint64_t impinn__font_bits[58] = {
+    0x000000000ULL, 0x3A33AE62EULL, 0x11842108EULL, 0x3A211111FULL, 0x7C441062EULL,
+    0x08CA97C42ULL, 0x7E1E0862EULL, 0x1910F462EULL, 0x7C2222108ULL, 0x3A317462EULL,
+    0x3A317844CULL, 0x3A31FC631ULL, 0x7A31F463EULL, 0x3A308422EULL, 0x72518C65CULL,
+    0x7E10F421FULL, 0x7E10F4210ULL, 0x3A30BC62FULL, 0x4631FC631ULL, 0x38842108EULL,
+    0x1C4210A4CULL, 0x4654C5251ULL, 0x42108421FULL, 0x4775AC631ULL, 0x4639ACE31ULL,
+    0x3A318C62EULL, 0x7A31F4210ULL, 0x3A318D64DULL, 0x7A31F5251ULL, 0x3E107043EULL,
+    0x7C8421084ULL, 0x46318C62EULL, 0x46318C544ULL, 0x4631AD6AAULL, 0x462A22A31ULL,
+    0x462A21084ULL, 0x7C222221FULL, 0x0084F9080ULL, 0x0000F8000ULL, 0x00000018CULL,
+    0x000003088ULL, 0x018C03180ULL, 0x001F07C00ULL, 0x088842082ULL, 0x208210888ULL,
+    0x39084210EULL, 0x38421084EULL, 0x002222200ULL, 0x00000001FULL, 0x632222263ULL,
+    0x108800000ULL, 0x108421004ULL, 0x3A2111004ULL, 0x088882082ULL, 0x208208888ULL,
+    0x009575480ULL, 0x115100000ULL, 0x108421084ULL};
+
+static uint64_t impinn__glyph(char ch)
+{
+    const char *p;
+    if (ch >= 'a' && ch <= 'z') ch = (char)(ch - 'a' + 'A');
+    p = ch ? strchr(impinn__font_chars, ch) : NULL;
+    if (!p) p = strchr(impinn__font_chars, '?');
+    return impinn__font_bits[p - impinn__font_chars];
+}
+
+/* Glyphs advance 6 pixels (5 and a gap) times the scale. */
+static int impinn__text_width(const char *s, int scale)
+{
+    int n = (int)strlen(s);
+    return n > 0 ? (6 * n - 1) * scale : 0;
+}
+
+/* Draw s with its top-left corner at (x, y) into a W x H RGB image, clipped to it. */
+static void impinn__draw_text(unsigned char *img, int W, int H, int x, int y, int scale,
+                              const char *s, const unsigned char color[3])
+{
+    for (; *s; ++s, x += 6 * scale) {
+        uint64_t g = impinn__glyph(*s);
+        int r, c, dy, dx;
+        for (r = 0; r < 7; ++r)
+            for (c = 0; c < 5; ++c) {
+                if (!((g >> (34 - 5 * r - c)) & 1u)) continue;
+                for (dy = 0; dy < scale; ++dy)
+                    for (dx = 0; dx < scale; ++dx) {
+                        int px = x + c * scale + dx, py = y + r * scale + dy;
+                        unsigned char *p;
+                        if (px < 0 || py < 0 || px >= W || py >= H) continue;
+                        p = img + 3 * ((size_t)py * W + px);
+                        p[0] = color[0];
+                        p[1] = color[1];
+                        p[2] = color[2];
+                    }
+            }
+    }
+}
+
+/* ---- Heat maps */
+
+/* Where the parts of a heat map lie (pixels, origin top-left). */
+typedef struct impinn__heat_layout {
+    int sx, sy;         /* pixel repetition along u and v */
+    int map_x, map_y;   /* top-left pixel of the field */
+    int map_w, map_h;   /* nx sx, ny sy */
+    int bar_x, bar_w;   /* colour bar: columns bar_x .. bar_x + bar_w - 1, the map's rows */
+    int label_x;        /* left edge of the bar labels */
+    int title_y;        /* top of the title line */
+    int font;           /* font scale */
+    int width, height;  /* the whole picture */
+} impinn__heat_layout;
+
+#define IMPINN__HEAT_MIN_SIDE 256
+#define IMPINN__HEAT_MAX_SIDE 16384
+
+/* Returns 0 when the picture would be larger than IMPINN__HEAT_MAX_SIDE on a side. */
+IMPINN__PRIVATE int impinn__heat_layout_make(int nx, int ny, int has_title,
+                                             impinn__heat_layout *L)
+{
+    const int margin = 10, label_chars = 10; /* "-1.234e-05" is the longest %.4g label */
+    L->font = 2;
+    L->sx = nx < IMPINN__HEAT_MIN_SIDE ? (IMPINN__HEAT_MIN_SIDE + nx - 1) / nx : 1;
+    L->sy = ny < IMPINN__HEAT_MIN_SIDE ? (IMPINN__HEAT_MIN_SIDE + ny - 1) / ny : 1;
+    if (nx > IMPINN__HEAT_MAX_SIDE || ny > IMPINN__HEAT_MAX_SIDE) return 0;
+    L->map_w = nx * L->sx;
+    L->map_h = ny * L->sy;
+    L->title_y = margin;
+    L->map_x = margin;
+    /* Room above the map for the title and for half of the top bar label. */
+    L->map_y = margin + (has_title ? 7 * L->font + margin : 0) + 4 * L->font;
+    L->bar_x = L->map_x + L->map_w + 16;
+    L->bar_w = 20;
+    L->label_x = L->bar_x + L->bar_w + 6;
+    L->width = L->label_x + label_chars * 6 * L->font + margin;
+    L->height = L->map_y + L->map_h + 4 * L->font + margin;
+    return 1;
+}
+
+/* Position of value x in [lo, hi] as a colormap parameter; halving first keeps hi - lo finite
+   for any finite lo, hi. A degenerate range gives the middle colour; NaN stays NaN. */
+static double impinn__heat_t(double x, double lo, double hi)
+{
+    double span = 0.5 * hi - 0.5 * lo;
+    if (!(span > 0.0)) return impinn__finite(x) ? 0.5 : x;
+    return (0.5 * x - 0.5 * lo) / span;
+}
+
+static void impinn__fill_rect(unsigned char *img, int W, int x0, int y0, int w, int h,
+                              const unsigned char c[3])
+{
+    int x, y;
+    for (y = y0; y < y0 + h; ++y)
+        for (x = x0; x < x0 + w; ++x) {
+            unsigned char *p = img + 3 * ((size_t)y * W + x);
+            p[0] = c[0];
+            p[1] = c[1];
+            p[2] = c[2];
+        }
+}
+
+/* A one-pixel frame just outside the rectangle (x0, y0, w, h). */
+static void impinn__frame_rect(unsigned char *img, int W, int x0, int y0, int w, int h,
+                               const unsigned char c[3])
+{
+    impinn__fill_rect(img, W, x0 - 1, y0 - 1, w + 2, 1, c);
+    impinn__fill_rect(img, W, x0 - 1, y0 + h, w + 2, 1, c);
+    impinn__fill_rect(img, W, x0 - 1, y0, 1, h, c);
+    impinn__fill_rect(img, W, x0 + w, y0, 1, h, c);
+}
+
+IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *field, int nx,
+                                              int ny, double lo, double hi, const char *title,
+                                              impinn_error *err)
+{
+    static const unsigned char ink[3] = {32, 32, 32};
+    impinn__heat_layout L;
+    unsigned char *img, *cells;
+    impinn_result r;
+    int i, j, k, W, H;
+    if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_heatmap_write: path is NULL");
+    if (!field) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: field is NULL", path);
+    if (nx < 1 || ny < 1)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: grid %d x %d (need >= 1)", path, nx,
+                            ny);
+    if (!impinn__finite(lo) || !impinn__finite(hi) || lo > hi)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "%s: colour range [%g, %g] (need finite lo <= hi)", path, lo, hi);
+    if (!impinn__heat_layout_make(nx, ny, title != NULL, &L))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: grid %d x %d is larger than %d", path,
+                            nx, ny, IMPINN__HEAT_MAX_SIDE);
+    if (lo == hi) impinn_field_range(field, (size_t)nx * (size_t)ny, &lo, &hi);
+    W = L.width;
+    H = L.height;
+    img = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)W * (size_t)H * 3));
+    cells = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)nx * 3));
+    if (!img || !cells) {
+        IMPINN_FREE(img);
+        IMPINN_FREE(cells);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: no memory for a %d x %d picture", path,
+                            W, H);
+    }
+    memset(img, 255, (size_t)W * (size_t)H * 3);
+
+    /* The field: picture row y shows v-row j = ny - 1 - y / sy (v upwards). */
+    for (j = 0; j < ny; ++j) {
+        int y0 = L.map_y + (ny - 1 - j) * L.sy;
+        for (i = 0; i < nx; ++i)
+            impinn_colormap(impinn__heat_t(field[(size_t)j * nx + i], lo, hi), cells + 3 * i);
+        for (k = 0; k < L.sy; ++k) {
+            unsigned char *p = img + 3 * ((size_t)(y0 + k) * W + L.map_x);
+            for (i = 0; i < L.map_w; ++i) memcpy(p + 3 * i, cells + 3 * (i / L.sx), 3);
+        }
+    }
+    /* The bar: t = 1 on the top row, 0 on the bottom row. */
+    for (k = 0; k < L.map_h; ++k) {
+        unsigned char c[3];
+        impinn_colormap(L.map_h > 1 ? 1.0 - (double)k / (L.map_h - 1) : 0.5, c);
+        impinn__fill_rect(img, W, L.bar_x, L.map_y + k, L.bar_w, 1, c);
+    }
+    impinn__frame_rect(img, W, L.map_x, L.map_y, L.map_w, L.map_h, ink);
+    impinn__frame_rect(img, W, L.bar_x, L.map_y, L.bar_w, L.map_h, ink);
+    /* Labels hi, middle, lo centred on the bar's top, middle and bottom rows (no tick marks:
+       beside a number they read as a minus sign). */
+    for (k = 0; k < 3; ++k) {
+        char label[32];
+        double v = k == 0 ? hi : k == 1 ? 0.5 * lo + 0.5 * hi : lo;
+        int row = L.map_y + (k == 0 ? 0 : k == 1 ? (L.map_h - 1) / 2 : L.map_h - 1);
+        snprintf(label, sizeof label, "%.4g", v);
+        impinn__draw_text(img, W, H, L.label_x, row - (7 * L.font) / 2, L.font, label, ink);
+    }
+    if (title) {
+        /* Shrink the font when the title is too wide; what still does not fit is clipped. */
+        int font = impinn__text_width(title, L.font) <= W - 2 * L.map_x ? L.font : 1;
+        impinn__draw_text(img, W, H, L.map_x, L.title_y, font, title, ink);
+    }
+    r = impinn_png_write_rgb(path, W, H, img, err);
+    IMPINN_FREE(img);
+    IMPINN_FREE(cells);
+    return r;
+}
+
+/* ---- SVG plots */
+
+IMPINN_DEF void impinn_plot_init(impinn_plot *plot, const char *title, const char *xlabel,
+                                 const char *ylabel)
+{
+    memset(plot, 0, sizeof *plot);
+    plot->title = title;
+    plot->xlabel = xlabel;
+    plot->ylabel = ylabel;
+}
+
+IMPINN_DEF int impinn_plot_add(impinn_plot *plot, const char *name, int n, const double *x,
+                               const double *y)
+{
+    impinn_plot_series *s;
+    if (!plot || n < 0 || plot->n_series < 0 || plot->n_series >= IMPINN_PLOT_MAX_SERIES)
+        return -1;
+    s = &plot->series[plot->n_series];
+    memset(s, 0, sizeof *s);
+    s->name = name;
+    s->n = n;
+    s->x = x;
+    s->y = y;
+    return plot->n_series++;
+}
+
+/* tab10 (matplotlib's default cycle), then black and six lighter tab20 shades. */
+static const char *const impinn__palette[IMPINN_PLOT_MAX_SERIES] = {
+    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+    "#bcbd22", "#17becf", "#000000", "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5"};
+
+/* One plot axis: the data range in plotting coordinates (log10 of the value on a log axis) and
+   the pixel interval it maps to. */
+typedef struct impinn__axis {
+    int log;
+    double a, b;     /* plotting-coordinate range, a < b */
+    double p0, p1;   /* pixels of a and b */
+} impinn__axis;
+
+static double impinn__axis_px(const impinn__axis *ax, double c)
+{
+    return ax->p0 + (c - ax->a) / (ax->b - ax->a) * (ax->p1 - ax->p0);
+}
+
+/* Plotting coordinate of a value, or 0 with *ok = 0 when the point must be skipped. */
+static double impinn__axis_coord(int log_axis, double v, int *ok)
+{
+    if (!impinn__finite(v) || (log_axis && !(v > 0.0))) {
+        *ok = 0;
+        return 0.0;
+    }
+    return log_axis ? log10(v) : v;
+}
+
+static void impinn__xml_text(impinn__sink *s, const char *t)
+{
+    for (; t && *t; ++t) {
+        unsigned char ch = (unsigned char)*t;
+        if (ch == '&') impinn__sink_printf(s, "&amp;");
+        else if (ch == '<') impinn__sink_printf(s, "&lt;");
+        else if (ch == '>') impinn__sink_printf(s, "&gt;");
+        else if (ch == '"') impinn__sink_printf(s, "&quot;");
+        else if (ch == '\'') impinn__sink_printf(s, "&apos;");
+        else if (ch < 0x20) impinn__sink_printf(s, "?"); /* XML 1.0 forbids control characters */
+        else impinn__sink_put(s, &ch, 1);
+    }
+}
+
+/* A linear tick label: fixed point with as many decimals as the tick step needs, or
+   exponential with as many digits as tell the ticks apart when values are huge or tiny. */
+static void impinn__tick_label(char *buf, size_t cap, double v, double step, double vmax)
+{
+    int dec = (int)ceil(-log10(step) - 1e-9);
+    if (fabs(v) < 0.5 * step) v = 0.0; /* no "-0" or 1e-17 at zero */
+    if (vmax >= 1e6 || vmax < 1e-4) {
+        int digits = (int)floor(log10(vmax) + 1e-9) - (int)floor(log10(step) + 1e-9);
+        if (digits < 0) digits = 0;
+        if (digits > 15) digits = 15;
+        if (v == 0.0) snprintf(buf, cap, "0");
+        else snprintf(buf, cap, "%.*e", digits, v);
+    } else {
+        snprintf(buf, cap, "%.*f", dec > 0 ? (dec < 15 ? dec : 15) : 0, v);
+    }
+}
+
+/* 1, 2 or 5 times a power of ten, near span / target. */
+static double impinn__nice_step(double span, double target)
+{
+    double raw = span / target, mag = pow(10.0, floor(log10(raw))), norm = raw / mag;
+    return (norm < 1.5 ? 1.0 : norm < 3.5 ? 2.0 : norm < 7.5 ? 5.0 : 10.0) * mag;
+}
+
+#define IMPINN__MAX_TICKS 64
+
+typedef struct impinn__ticks {
+    int n;
+    double at[IMPINN__MAX_TICKS];    /* plotting coordinates */
+    int decade[IMPINN__MAX_TICKS];   /* 1: label as 10^e */
+    int exponent[IMPINN__MAX_TICKS];
+    char label[IMPINN__MAX_TICKS][32];
+    int n_minor;
+    double minor[IMPINN__MAX_TICKS];
+} impinn__ticks;
+
+static void impinn__linear_ticks(impinn__ticks *t, double a, double b, int log_axis)
+{
+    /* On a log axis with less than a decade these are ticks in the value 10^c, placed at c. */
+    double lo = log_axis ? pow(10.0, a) : a, hi = log_axis ? pow(10.0, b) : b;
+    double step = impinn__nice_step(hi - lo, 5.0), vmax = fmax(fabs(lo), fabs(hi));
+    double k0 = ceil(lo / step - 1e-9), k1 = floor(hi / step + 1e-9), k;
+    t->n = 0;
+    for (k = k0; k <= k1 && t->n < IMPINN__MAX_TICKS; k += 1.0) {
+        double v = k * step;
+        if (log_axis && !(v > 0.0)) continue;
+        t->at[t->n] = log_axis ? log10(v) : v;
+        t->decade[t->n] = 0;
+        impinn__tick_label(t->label[t->n], sizeof t->label[0], v, step, vmax);
+        t->n++;
+    }
+}
+
+static void impinn__make_ticks(impinn__ticks *t, const impinn__axis *ax)
+{
+    double e0 = ceil(ax->a - 1e-9), e1 = floor(ax->b + 1e-9), e;
+    t->n = t->n_minor = 0;
+    if (!ax->log || e1 - e0 < 1.0) {
+        impinn__linear_ticks(t, ax->a, ax->b, ax->log);
+        return;
+    }
+    {
+        /* At most ~8 labelled decades; unlabelled 2..9 x 10^k between them when each is. */
+        double every = ceil((e1 - e0 + 1.0) / 8.0);
+        for (e = e0; e <= e1 && t->n < IMPINN__MAX_TICKS; e += every) {
+            t->at[t->n] = e;
+            t->decade[t->n] = 1;
+            t->exponent[t->n] = (int)e;
+            t->label[t->n][0] = '\0';
+            t->n++;
+        }
+        if (every == 1.0 && ax->b - ax->a <= 7.0) {
+            for (e = floor(ax->a); e <= ax->b; e += 1.0) {
+                int m;
+                for (m = 2; m <= 9 && t->n_minor < IMPINN__MAX_TICKS; ++m) {
+                    double c = e + log10((double)m);
+                    if (c > ax->a && c < ax->b) t->minor[t->n_minor++] = c;
+                }
+            }
+        }
+    }
+}
+
+/* Plotting-coordinate range of one axis: the given one, or the data's with 4% padding. */
+static void impinn__axis_range(const impinn_plot *p, int is_y, impinn__axis *ax)
+{
+    double given_lo = is_y ? p->y_min : p->x_min, given_hi = is_y ? p->y_max : p->x_max;
+    double lo = 0.0, hi = 0.0;
+    int have = 0, s, i;
+    ax->log = is_y ? p->log_y : p->log_x;
+    if (given_lo != given_hi) {
+        ax->a = ax->log ? log10(given_lo) : given_lo;
+        ax->b = ax->log ? log10(given_hi) : given_hi;
+        return;
+    }
+    for (s = 0; s < p->n_series; ++s) {
+        const impinn_plot_series *ser = &p->series[s];
+        for (i = 0; i < ser->n; ++i) {
+            int ok = 1;
+            double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+            double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok), c = is_y ? cy : cx;
+            (void)cx;
+            if (!ok) continue;
+            if (!have || c < lo) lo = c;
+            if (!have || c > hi) hi = c;
+            have = 1;
+        }
+    }
+    /* Data beyond +-4e307 is clipped, so that padding and b - a stay finite. */
+    lo = lo > -4e307 ? (lo < 4e307 ? lo : 4e307) : -4e307;
+    hi = hi > -4e307 ? (hi < 4e307 ? hi : 4e307) : -4e307;
+    if (!have) {
+        lo = 0.0;
+        hi = 1.0;
+    } else if (hi - lo <= 1e-12 * fmax(fabs(lo), fabs(hi)) || hi == lo) {
+        double pad = ax->log ? 0.5 : (lo != 0.0 ? 0.1 * fabs(lo) : 1.0);
+        lo -= pad;
+        hi += pad;
+    } else {
+        double pad = 0.04 * (hi - lo);
+        lo -= pad;
+        hi += pad;
+    }
+    ax->a = lo;
+    ax->b = hi;
+}
+
+static impinn_result impinn__plot_check(const char *path, const impinn_plot *p,
+                                        impinn_error *err)
+{
+    int s, k;
+    if (p->n_series < 0 || p->n_series > IMPINN_PLOT_MAX_SERIES)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: %d series (0..%d allowed)", path,
+                            p->n_series, IMPINN_PLOT_MAX_SERIES);
+    for (s = 0; s < p->n_series; ++s) {
+        const impinn_plot_series *ser = &p->series[s];
+        if (ser->n < 0 || (ser->n > 0 && !ser->y))
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: series %d has n = %d and y = %s",
+                                path, s, ser->n, ser->y ? "data" : "NULL");
+    }
+    if ((p->width != 0 && (p->width < 160 || p->width > 16384)) ||
+        (p->height != 0 && (p->height < 160 || p->height > 16384)))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: size %d x %d (160..16384 or 0)", path,
+                            p->width, p->height);
+    if (p->legend < -1 || p->legend > 3)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: legend = %d (-1..3)", path,
+                            p->legend);
+    for (k = 0; k < 2; ++k) {
+        double lo = k ? p->y_min : p->x_min, hi = k ? p->y_max : p->x_max;
+        int lg = k ? p->log_y : p->log_x;
+        if (lo == hi) continue;
+        if (!impinn__finite(lo) || !impinn__finite(hi) || lo > hi || (lg && !(lo > 0.0)))
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: %c range [%g, %g] is invalid%s",
+                                path, k ? 'y' : 'x', lo, hi, lg ? " for a log axis" : "");
+    }
+    return IMPINN_OK;
+}
+
+/* A tick label as SVG text content: "10" with a superscript exponent for decades. */
+static void impinn__svg_tick_text(impinn__sink *s, const impinn__ticks *t, int k)
+{
+    if (t->decade[k])
+        impinn__sink_printf(s, "10<tspan dy=\"-5\" font-size=\"9\">%d</tspan>", t->exponent[k]);
+    else
+        impinn__xml_text(s, t->label[k]);
+}
+
+/* Approximate width of a label in pixels at 12 px sans-serif (digits are ~0.55 em). */
+static double impinn__tick_text_px(const impinn__ticks *t, int k)
+{
+    if (t->decade[k]) {
+        char e[16];
+        snprintf(e, sizeof e, "%d", t->exponent[k]);
+        return 14.0 + 5.0 * (double)strlen(e);
+    }
+    return 7.0 * (double)strlen(t->label[k]);
+}
+
+IMPINN_DEF impinn_result impinn_plot_write_svg(const char *path, const impinn_plot *p,
+                                               impinn_error *err)
+{
+    impinn__sink s;
+    impinn__axis ax, ay;
+    impinn__ticks tx, ty;
+    impinn_result r;
+    double W, H, left, right = 16.0, top, bottom, widest = 0.0;
+    int k, i, n_legend = 0, name_chars = 0;
+    if (!path)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_plot_write_svg: path is NULL");
+    if (!p) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: plot is NULL", path);
+    if ((r = impinn__plot_check(path, p, err)) != IMPINN_OK) return r;
+
+    W = p->width ? p->width : 640;
+    H = p->height ? p->height : 400;
+    impinn__axis_range(p, 0, &ax);
+    impinn__axis_range(p, 1, &ay);
+    impinn__make_ticks(&tx, &ax);
+    impinn__make_ticks(&ty, &ay);
+    for (k = 0; k < ty.n; ++k) widest = fmax(widest, impinn__tick_text_px(&ty, k));
+    left = 16.0 + widest + (p->ylabel ? 22.0 : 0.0);
+    top = p->title ? 36.0 : 14.0;
+    bottom = p->xlabel ? 50.0 : 30.0;
+    ax.p0 = left;
+    ax.p1 = W - right;
+    ay.p0 = H - bottom; /* y grows downwards in SVG */
+    ay.p1 = top;
+
+    if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) return r;
+    impinn__sink_printf(&s,
+                        "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"%g\" "
+                        "height=\"%g\" viewBox=\"0 0 %g %g\"\n     font-family=\"Helvetica, "
+                        "Arial, sans-serif\" font-size=\"12\">\n",
+                        W, H, W, H);
+    impinn__sink_printf(&s, "<rect width=\"%g\" height=\"%g\" fill=\"white\"/>\n", W, H);
+    impinn__sink_printf(&s,
+                        "<defs><clipPath id=\"impinn-plot-area\"><rect x=\"%.2f\" y=\"%.2f\" "
+                        "width=\"%.2f\" height=\"%.2f\"/></clipPath></defs>\n",
+                        left, top, ax.p1 - left, ay.p0 - top);
+
+    /* Grid lines and ticks. */
+    impinn__sink_printf(&s, "<g stroke=\"#e6e6e6\" stroke-width=\"1\">\n");
+    for (k = 0; k < tx.n; ++k) {
+        double x = impinn__axis_px(&ax, tx.at[k]);
+        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n", x,
+                            top, x, ay.p0);
+    }
+    for (k = 0; k < ty.n; ++k) {
+        double y = impinn__axis_px(&ay, ty.at[k]);
+        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n",
+                            left, y, ax.p1, y);
+    }
+    impinn__sink_printf(&s, "</g>\n<g stroke=\"black\" stroke-width=\"1\">\n");
+    for (k = 0; k < tx.n + tx.n_minor; ++k) {
+        int major = k < tx.n;
+        double x = impinn__axis_px(&ax, major ? tx.at[k] : tx.minor[k - tx.n]);
+        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n", x,
+                            ay.p0, x, ay.p0 + (major ? 5.0 : 3.0));
+    }
+    for (k = 0; k < ty.n + ty.n_minor; ++k) {
+        int major = k < ty.n;
+        double y = impinn__axis_px(&ay, major ? ty.at[k] : ty.minor[k - ty.n]);
+        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n",
+                            left - (major ? 5.0 : 3.0), y, left, y);
+    }
+    impinn__sink_printf(&s, "</g>\n");
+
+    /* Tick labels, title and axis labels. */
+    impinn__sink_printf(&s, "<g fill=\"black\">\n");
+    for (k = 0; k < tx.n; ++k) {
+        impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
+                            impinn__axis_px(&ax, tx.at[k]), ay.p0 + 19.0);
+        impinn__svg_tick_text(&s, &tx, k);
+        impinn__sink_printf(&s, "</text>\n");
+    }
+    for (k = 0; k < ty.n; ++k) {
+        impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"end\">", left - 8.0,
+                            impinn__axis_px(&ay, ty.at[k]) + 4.0);
+        impinn__svg_tick_text(&s, &ty, k);
+        impinn__sink_printf(&s, "</text>\n");
+    }
+    if (p->title) {
+        impinn__sink_printf(&s,
+                            "<text x=\"%.2f\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">",
+                            0.5 * (left + ax.p1));
+        impinn__xml_text(&s, p->title);
+        impinn__sink_printf(&s, "</text>\n");
+    }
+    if (p->xlabel) {
+        impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
+                            0.5 * (left + ax.p1), H - 10.0);
+        impinn__xml_text(&s, p->xlabel);
+        impinn__sink_printf(&s, "</text>\n");
+    }
+    if (p->ylabel) {
+        double cy = 0.5 * (top + ay.p0);
+        impinn__sink_printf(&s,
+                            "<text x=\"16\" y=\"%.2f\" text-anchor=\"middle\" "
+                            "transform=\"rotate(-90 16 %.2f)\">",
+                            cy, cy);
+        impinn__xml_text(&s, p->ylabel);
+        impinn__sink_printf(&s, "</text>\n");
+    }
+    impinn__sink_printf(&s, "</g>\n");
+
+    /* The series, clipped to the plot area. A path restarts (M) after every skipped point; a
+       run of one point is a zero-length segment that round caps draw as a dot. */
+    impinn__sink_printf(&s, "<g clip-path=\"url(#impinn-plot-area)\" fill=\"none\" "
+                            "stroke-width=\"1.5\" stroke-linejoin=\"round\" "
+                            "stroke-linecap=\"round\">\n");
+    for (k = 0; k < p->n_series; ++k) {
+        const impinn_plot_series *ser = &p->series[k];
+        const char *color = ser->color ? ser->color : impinn__palette[k];
+        int drawable = 0, run = 0, on_line = 0;
+        for (i = 0; i < ser->n; ++i) {
+            int ok = 1;
+            impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+            impinn__axis_coord(p->log_y, ser->y[i], &ok);
+            drawable += ok;
+        }
+        if (ser->name && ser->name[0]) {
+            int len = (int)strlen(ser->name);
+            n_legend++;
+            if (len > name_chars) name_chars = len;
+        }
+        if (!drawable) continue;
+        if (!ser->no_line) {
+            impinn__sink_printf(&s, "<path stroke=\"");
+            impinn__xml_text(&s, color);
+            impinn__sink_printf(&s, "\" d=\"");
+            for (i = 0; i < ser->n; ++i) {
+                int ok = 1;
+                double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+                double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
+                if (!ok) {
+                    if (run == 1) impinn__sink_printf(&s, "h0");
+                    run = 0;
+                    continue;
+                }
+                impinn__sink_printf(&s, "%s%c%.2f %.2f", on_line >= 8 ? "\n" : "",
+                                    run ? 'L' : 'M', impinn__axis_px(&ax, cx),
+                                    impinn__axis_px(&ay, cy));
+                on_line = on_line >= 8 ? 1 : on_line + 1;
+                run++;
+            }
+            if (run == 1) impinn__sink_printf(&s, "h0");
+            impinn__sink_printf(&s, "\"/>\n");
+        }
+        if (ser->markers) {
+            impinn__sink_printf(&s, "<g stroke=\"none\" fill=\"");
+            impinn__xml_text(&s, color);
+            impinn__sink_printf(&s, "\">\n");
+            for (i = 0; i < ser->n; ++i) {
+                int ok = 1;
+                double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+                double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
+                if (ok)
+                    impinn__sink_printf(&s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"2.5\"/>\n",
+                                        impinn__axis_px(&ax, cx), impinn__axis_px(&ay, cy));
+            }
+            impinn__sink_printf(&s, "</g>\n");
+        }
+    }
+    impinn__sink_printf(&s, "</g>\n");
+    impinn__sink_printf(&s, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
+                            "fill=\"none\" stroke=\"black\"/>\n",
+                        left, top, ax.p1 - left, ay.p0 - top);
+
+    /* Legend: a sample of each named series' line and marker, then its name. */
+    if (n_legend > 0 && p->legend >= 0) {
+        double bw = 44.0 + 7.0 * name_chars, bh = 8.0 + 18.0 * n_legend;
+        double bx = (p->legend == 1 || p->legend == 2) ? left + 8.0 : ax.p1 - 8.0 - bw;
+        double by = p->legend <= 1 ? top + 8.0 : ay.p0 - 8.0 - bh, y = by + 13.0;
+        impinn__sink_printf(&s,
+                            "<g><rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
+                            "fill=\"white\" fill-opacity=\"0.85\" stroke=\"#999999\"/>\n",
+                            bx, by, bw, bh);
+        for (k = 0; k < p->n_series; ++k) {
+            const impinn_plot_series *ser = &p->series[k];
+            const char *color = ser->color ? ser->color : impinn__palette[k];
+            if (!ser->name || !ser->name[0]) continue;
+            if (!ser->no_line) {
+                impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" "
+                                        "stroke-width=\"2\" stroke=\"",
+                                    bx + 8.0, y - 4.0, bx + 30.0, y - 4.0);
+                impinn__xml_text(&s, color);
+                impinn__sink_printf(&s, "\"/>\n");
+            }
+            if (ser->markers) {
+                impinn__sink_printf(&s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"2.5\" fill=\"",
+                                    bx + 19.0, y - 4.0);
+                impinn__xml_text(&s, color);
+                impinn__sink_printf(&s, "\"/>\n");
+            }
+            impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\">", bx + 36.0, y);
+            impinn__xml_text(&s, ser->name);
+            impinn__sink_printf(&s, "</text>\n");
+            y += 18.0;
+        }
+        impinn__sink_printf(&s, "</g>\n");
+    }
+    impinn__sink_printf(&s, "</svg>\n");
+    return impinn__sink_close(&s, err);
+}
+
+/* ---- VTK legacy polydata */
+
+/* Shortest of %.15g and %.17g that reads back to x exactly. */
+static void impinn__fmt_exact(char *buf, size_t cap, double x)
+{
+    snprintf(buf, cap, "%.15g", x);
+    if (strtod(buf, NULL) != x) snprintf(buf, cap, "%.17g", x);
+}
+
+IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, const double *xyz,
+                                          int n_triangles, const int *tri, int n_fields,
+                                          const char *const *field_names,
+                                          const double *const *fields, impinn_error *err)
+{
+    impinn__sink s;
+    impinn_result r;
+    char a[32], b[32], c[32];
+    int v, t, f;
+    if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_vtk_write: path is NULL");
+    if (n_vertices < 1 || !xyz)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: %d vertices, xyz %s (need >= 1)",
+                            path, n_vertices, xyz ? "given" : "NULL");
+    if (n_triangles < 0 || n_triangles > 0x7FFFFFFF / 4 || (n_triangles > 0 && !tri))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: %d triangles, tri %s", path,
+                            n_triangles, tri ? "given" : "NULL");
+    if (n_fields < 0 || (n_fields > 0 && (!field_names || !fields)))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: %d fields without names or data",
+                            path, n_fields);
+    for (v = 0; v < 3 * n_vertices; ++v)
+        if (!impinn__finite(xyz[v]))
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                                "%s: vertex %d has a non-finite coordinate", path, v / 3);
+    for (t = 0; t < 3 * n_triangles; ++t)
+        if (tri[t] < 0 || tri[t] >= n_vertices)
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                                "%s: triangle %d has vertex index %d outside [0, %d)", path,
+                                t / 3, tri[t], n_vertices);
+    for (f = 0; f < n_fields; ++f) {
+        if (!field_names[f] || !field_names[f][0] || !fields[f])
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: field %d has no name or no data",
+                                path, f);
+        for (v = 0; v < n_vertices; ++v)
+            if (!impinn__finite(fields[f][v]))
+                return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                                    "%s: field '%s' is not finite at vertex %d", path,
+                                    field_names[f], v);
+    }
+
+    if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) return r;
+    impinn__sink_printf(&s, "# vtk DataFile Version 3.0\nimpinn %s surface mesh\nASCII\n"
+                            "DATASET POLYDATA\nPOINTS %d double\n",
+                        IMPINN_VERSION_STRING, n_vertices);
+    for (v = 0; v < n_vertices && !s.failed; ++v) {
+        impinn__fmt_exact(a, sizeof a, xyz[3 * v]);
+        impinn__fmt_exact(b, sizeof b, xyz[3 * v + 1]);
+        impinn__fmt_exact(c, sizeof c, xyz[3 * v + 2]);
+        impinn__sink_printf(&s, "%s %s %s\n", a, b, c);
+    }
+    if (n_triangles > 0) {
+        /* POLYGONS n size: size counts every integer, i.e. 4 per triangle ("3 i j k"). */
+        impinn__sink_printf(&s, "POLYGONS %d %d\n", n_triangles, 4 * n_triangles);
+        for (t = 0; t < n_triangles && !s.failed; ++t)
+            impinn__sink_printf(&s, "3 %d %d %d\n", tri[3 * t], tri[3 * t + 1], tri[3 * t + 2]);
+    }
+    if (n_fields > 0) impinn__sink_printf(&s, "POINT_DATA %d\n", n_vertices);
+    for (f = 0; f < n_fields; ++f) {
+        const char *nm;
+        impinn__sink_printf(&s, "SCALARS ");
+        for (nm = field_names[f]; *nm; ++nm) {
+            char ch = (*nm == ' ' || *nm == '\t' || *nm == '\n' || *nm == '\r') ? '_' : *nm;
+            impinn__sink_put(&s, &ch, 1);
+        }
+        impinn__sink_printf(&s, " double 1\nLOOKUP_TABLE default\n");
+        for (v = 0; v < n_vertices && !s.failed; ++v) {
+            impinn__fmt_exact(a, sizeof a, fields[f][v]);
+            impinn__sink_printf(&s, "%s\n", a);
+        }
+    }
+    return impinn__sink_close(&s, err);
+}
 
 #ifdef __cplusplus
 }

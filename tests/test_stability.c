@@ -748,7 +748,7 @@ static void stab_failed_save_keeps_the_previous_checkpoint(void)
     impinn_pinn_destroy(p);
 }
 
-/* Checkpoint layout (wip/pinn_impl.h): magic 8, version 4, 12 int32 config, float64 config
+/* Checkpoint layout (impinn.h section 5, README "Checkpoint format"): magic 8, version 4, 12 int32 config, float64 config
    values, seed 8, iteration 8, lr_scale 8, rng 32, n_params 8, text_len 4, scene text, B,
    params, m, v, CRC. The offsets after the config are found from the scene text, which
    impinn_scene_to_text starts with "# impinn scene". */
