@@ -43,7 +43,7 @@ static void usage(FILE *f)
 {
     fprintf(f, "usage: train [scene] [--iters N] [--batch N] [--seed S] [--out DIR] [--resume CKPT]\n"
                "  scene        scene file (default: the embedded cloth)\n"
-               "  --iters N    total iterations (default 1200, ~3 minutes on 2 cores)\n"
+               "  --iters N    total iterations (default 3000, ~3 minutes on 2 cores)\n"
                "  --batch N    PDE points per iteration; boundary and initial get N/4 (default 2048)\n"
                "  --seed S     seed of B, weights and batches (default 1)\n"
                "  --out DIR    output folder (default out/train)\n"
@@ -133,7 +133,7 @@ static int write_history(const history *h, const char *dir, impinn_error *err)
 int main(int argc, char **argv)
 {
     const char *scene_path = NULL, *out = "out/train", *resume = NULL;
-    long iters = 1200, batch = 2048, seed = 1;
+    long iters = 3000, batch = 2048, seed = 1;
     int i, have_iters = 0;
     impinn_scene *scene = (impinn_scene *)malloc(sizeof *scene);
     impinn_pinn_config cfg;
@@ -199,7 +199,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "train: %s\n", err.message);
         return 1;
     }
-    if (resume && !have_iters) iters = 1200;
+    if (resume && !have_iters) iters = 3000;
     if (impinn_make_dirs(out, &err) != IMPINN_OK) {
         fprintf(stderr, "train: %s\n", err.message);
         return 1;
