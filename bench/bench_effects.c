@@ -5,6 +5,7 @@
    usage: bench_effects [--quick] [--help]. Medians; the machine may be shared. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "bench_common.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -12,22 +13,6 @@
 #include <sys/resource.h>
 
 #define NSCENES 6
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-static double median(double *t, int n)
-{
-    qsort(t, (size_t)n, sizeof *t, cmp_double);
-    return n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
-}
-static double peak_rss_mb(void)
-{
-    struct rusage ru;
-    return getrusage(RUSAGE_SELF, &ru) == 0 ? ru.ru_maxrss / 1024.0 : -1.0;
-}
 
 /* Scene k: the flat key defaults plus the first k effects of the default cloth. */
 static void make_scene(impinn_scene *s, const impinn_scene *cloth, int k)

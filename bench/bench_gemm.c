@@ -4,6 +4,7 @@
    interleaved so that load from other processes hits both alike. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "bench_common.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,18 +30,6 @@ static const shape shapes[] = {
     {"head igrad   dy w", 0, 0, ROWS, 128, 2},
     {"head wgrad   dy^T X", 1, 0, 2, 128, ROWS},
 };
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static double median(double *t, int n)
-{
-    qsort(t, (size_t)n, sizeof t[0], cmp_double);
-    return n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
-}
 
 static double time_one(gemm_fn fn, const shape *s, const impinn_real *A, const impinn_real *B,
                        impinn_real *C)

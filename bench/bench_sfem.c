@@ -8,17 +8,12 @@
      Times are wall clock on a shared machine: read the median. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "bench_common.h"
 
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 /* One row of the table. Returns 0 on failure (message printed). */
 static int row(const impinn_scene *scene, int n, int delaunay, int extrapolate, int steps,

@@ -5,6 +5,7 @@
    [--help]. Medians after warm-up; the machine may be shared, so read the ratios. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "bench_common.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -16,28 +17,7 @@
 #include <omp.h>
 #endif
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-static double median(double *t, int n)
-{
-    qsort(t, (size_t)n, sizeof *t, cmp_double);
-    return n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
-}
 static double cpu_seconds(void) { return (double)clock() / CLOCKS_PER_SEC; }
-static double load_average(void)
-{
-    double l = -1;
-    FILE *f = fopen("/proc/loadavg", "r");
-    if (f) {
-        if (fscanf(f, "%lf", &l) != 1) l = -1;
-        fclose(f);
-    }
-    return l;
-}
-
 /* Threads: OpenMP builds run chunk groups in parallel (OpenBLAS, if any, single-threaded in
    each); an OpenBLAS build without OpenMP threads inside each GEMM. */
 static int threads_max(void)
@@ -152,7 +132,6 @@ int main(int argc, char **argv)
     impinn_error err;
     impinn_real *buf[NBUF * MAX_THREADS];
     impinn_pinn_timings tm[3];
-    struct rusage ru;
     double flops = 0, t[64], u[64], med[3], cpu[3], gb[3], ge[3], load0, rss = -1;
     int rows[MAX_CHUNKS], nchunks, iters = 20, warm = 3, i, nt, tmax, k;
     char fx[160], date[64];
@@ -237,7 +216,7 @@ int main(int argc, char **argv)
         if (nt == 1) { /* the model alone so far; then the floor's buffers */
             size_t big = (size_t)IMPINN_PINN_CHUNK * 5 * 2 * (size_t)cfg.fourier_m, q;
             impinn_rng rng;
-            rss = getrusage(RUSAGE_SELF, &ru) == 0 ? ru.ru_maxrss / 1024.0 : -1;
+            rss = peak_rss_mb();
             impinn_rng_seed(&rng, 3);
             for (k = 0; k < NBUF * tmax; ++k) {
                 buf[k] = (impinn_real *)malloc(big * sizeof(impinn_real));
