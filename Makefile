@@ -1,12 +1,14 @@
 # impinn: `make` builds every example and benchmark into build/, `make test` runs the suite.
 #   make BLAS=openblas ...   route IMPINN_GEMM to OpenBLAS (Debian: libopenblas-dev)
 #   make run                 the main job: train on the default cloth (~3 minutes)
+#   make mpi                 the MPI programs into build_mpi/ (mpicc; Debian: libopenmpi-dev)
 CC ?= cc
 CXX ?= g++
 OPT ?= -O2 -march=native
 WARN = -Wall -Wextra -pedantic -Werror
 CFLAGS_BASE = -std=c99 -D_POSIX_C_SOURCE=200809L $(WARN)
 LDLIBS = -lm
+TEST_LDLIBS = $(LDLIBS) -pthread  # tests/test_parallel.c runs ranks as threads
 ifeq ($(BLAS),openblas)
   BLAS_FLAGS = -DIMPINN_USE_CBLAS $(shell pkg-config --cflags openblas 2>/dev/null)
   LDLIBS += $(shell pkg-config --libs openblas 2>/dev/null || echo -lopenblas)
@@ -18,7 +20,7 @@ CFLAGS = $(CFLAGS_BASE) $(OPT) $(BLAS_FLAGS)
 
 # One build folder per configuration, so switching BLAS= or OMP= always rebuilds.
 B = build$(if $(BLAS),_$(BLAS))$(if $(filter 1,$(OMP)),_omp)
-EXAMPLES = $(patsubst examples/%.c,$(B)/%,$(wildcard examples/*.c))
+EXAMPLES = $(patsubst examples/%.c,$(B)/%,$(filter-out examples/train_mpi.c,$(wildcard examples/*.c)))
 BENCHES = $(patsubst bench/%.c,$(B)/%,$(wildcard bench/*.c))
 HEADER = impinn.h
 TEST_SRC = tests/run.c tests/harness.h $(wildcard tests/test_*.c) $(HEADER)
@@ -26,7 +28,7 @@ TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
             $(B)/tests/run_static $(B)/tests/run_asan $(B)/tests/run_avx2 \
             $(B)/tests/run_portable
 
-.PHONY: all test run clean fuzz
+.PHONY: all test run clean fuzz mpi
 all: $(EXAMPLES) $(BENCHES)
 
 $(B)/%: examples/%.c $(HEADER) | $(B)
@@ -35,19 +37,19 @@ $(B)/%: bench/%.c $(HEADER) | $(B)
 	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
 
 $(B)/tests/run_float: $(TEST_SRC) | $(B)/tests
-	$(CC) $(CFLAGS) -o $@ tests/run.c $(LDLIBS)
+	$(CC) $(CFLAGS) -o $@ tests/run.c $(TEST_LDLIBS)
 $(B)/tests/run_double: $(TEST_SRC) | $(B)/tests
-	$(CC) $(CFLAGS) -DIMPINN_DOUBLE -o $@ tests/run.c $(LDLIBS)
+	$(CC) $(CFLAGS) -DIMPINN_DOUBLE -o $@ tests/run.c $(TEST_LDLIBS)
 $(B)/tests/run_cxx: $(TEST_SRC) | $(B)/tests
-	$(CXX) -x c++ -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Werror $(OPT) $(BLAS_FLAGS) -o $@ tests/run.c $(LDLIBS)
+	$(CXX) -x c++ -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Werror $(OPT) $(BLAS_FLAGS) -o $@ tests/run.c $(TEST_LDLIBS)
 $(B)/tests/run_static: $(TEST_SRC) | $(B)/tests
-	$(CC) $(CFLAGS) -DIMPINN_STATIC -DIMPINN_DOUBLE -o $@ tests/run.c $(LDLIBS)
+	$(CC) $(CFLAGS) -DIMPINN_STATIC -DIMPINN_DOUBLE -o $@ tests/run.c $(TEST_LDLIBS)
 $(B)/tests/run_avx2: $(TEST_SRC) | $(B)/tests
-	$(CC) $(CFLAGS) -mno-avx512f -o $@ tests/run.c $(LDLIBS)
+	$(CC) $(CFLAGS) -mno-avx512f -o $@ tests/run.c $(TEST_LDLIBS)
 $(B)/tests/run_portable: $(TEST_SRC) | $(B)/tests
-	$(CC) $(CFLAGS_BASE) -O2 $(BLAS_FLAGS) -o $@ tests/run.c $(LDLIBS)
+	$(CC) $(CFLAGS_BASE) -O2 $(BLAS_FLAGS) -o $@ tests/run.c $(TEST_LDLIBS)
 $(B)/tests/run_asan: $(TEST_SRC) | $(B)/tests
-	$(CC) $(CFLAGS_BASE) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(BLAS_FLAGS) -o $@ tests/run.c $(LDLIBS)
+	$(CC) $(CFLAGS_BASE) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(BLAS_FLAGS) -o $@ tests/run.c $(TEST_LDLIBS)
 
 test: $(TEST_BINS) all
 	@mkdir -p build/tests  # scratch files of the suites, whatever the configuration
@@ -55,6 +57,15 @@ test: $(TEST_BINS) all
 
 run: $(B)/train
 	./$(B)/train
+
+# MPI: data-parallel training, the ensemble with ranks, and the equivalence test.
+MPICC ?= mpicc
+MPI_B = $(B)_mpi
+MPI_BINS = $(MPI_B)/train_mpi
+mpi: $(MPI_BINS)
+$(MPI_B)/train_mpi: examples/train_mpi.c $(HEADER)
+	@mkdir -p $(MPI_B)
+	$(MPICC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
 
 $(B) $(B)/tests:
 	mkdir -p $@

@@ -469,6 +469,14 @@ typedef struct impinn_pinn_config {
     double causal_eps;
     impinn_ic_fn ic_fn;
     void *ic_user;
+    /* Blocked sampling and data parallelism (section "Data-parallel training" below). The
+       batch is drawn as sample_blocks equal blocks, block j from its own RNG stream; the
+       counts n_pde, n_bc, n_ic (and mass_slices when the PDE points are sliced) must divide by
+       it. data_ranks is the number of processes that each train a replica on their own
+       blocks and sum gradients through an allreduce hook (impinn_pinn_set_parallel).
+       Defaults 1 and 1: one process, one block. */
+    int sample_blocks;
+    int data_ranks;
 } impinn_pinn_config;
 
 /* Loss terms of one iteration (unweighted), their weighted total, and gradient facts. */
@@ -544,6 +552,7 @@ typedef struct impinn_pinn_timings {
     double jets;      /* activation jets forward and backward, biases, head */
     double loss;      /* residuals, loss terms and output adjoints */
     double optimizer; /* gradient norm, divergence snapshot, Adam */
+    double communication; /* the allreduce hook (data-parallel training), waiting included */
     double total;     /* impinn_pinn_step calls, end to end */
     int64_t steps;    /* impinn_pinn_step calls timed */
 } impinn_pinn_timings;
@@ -569,6 +578,44 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *pinn, impinn_losses *out,
 IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *pinn, int64_t iterations,
                                            impinn_progress_fn callback, void *user,
                                            impinn_error *err);
+
+/* Data-parallel training (MPI or any transport: the header never includes mpi.h).
+   P processes ("ranks") each hold a replica made with the same scene, configuration and seed,
+   config.data_ranks = P; rank r draws the global blocks r * sample_blocks + j
+   (j < sample_blocks) of every batch. Block b of a batch comes from
+   impinn_rng_stream(key, b), key being one draw of the model's own RNG per batch (the same
+   on every rank), so P ranks with batch b draw exactly the points of one process with batch
+   P b and sample_blocks = P. Each rank computes the losses (means over its points) and
+   gradient of its blocks; then the hook sums, in place over the ranks, the n_params + 7
+   doubles [gradient, total, pde, pde_weighted, bc, ic, mass, 1] and every rank divides by P:
+   the mean of P equal-sized local means is the mean over all P b points, and the mass and
+   causal terms, whose time slices lie inside blocks, average the same way. Every rank then
+   holds the same gradient, takes the same divergence decision and applies the same Adam
+   update: the replicas stay identical without broadcasting weights. Causal weights run over
+   the slices of each block (so both layouts weight alike). Only causal_min stays per rank.
+   With a hook, impinn_pinn_evaluate and impinn_pinn_step are collective: every rank calls
+   them in the same order. Cost per iteration: the local work of b points plus one allreduce
+   of 8 (n_params + 7) bytes (0.66 MB at the paper size). Checkpoints: write from one rank
+   (all hold the same state), restore on every rank with the same P.
+
+   The hook: sum n doubles in place over all ranks, every rank receiving the sum (MPI:
+   MPI_Allreduce(MPI_IN_PLACE, data, n, MPI_DOUBLE, MPI_SUM, comm)); return 0 on success.
+   Called from the thread that calls impinn_pinn_step. */
+typedef int (*impinn_allreduce_fn)(void *user, double *data, size_t n);
+
+/* Make the model rank `rank` of config.data_ranks with the hook fn (user is passed to it).
+   fn may be NULL only when data_ranks == 1 (it then removes a hook). Errors:
+   IMPINN_ERR_RANGE unless 0 <= rank < data_ranks, IMPINN_ERR_ARGUMENT (NULL model, a
+   missing hook); on error the model is unchanged. Not saved in checkpoints (it belongs to
+   the run): set it again after impinn_pinn_load. impinn_pinn_step on a model with
+   data_ranks > 1 and no hook fails with IMPINN_ERR_ARGUMENT; a hook that returns non-zero,
+   or sums over a different number of ranks than data_ranks, makes impinn_pinn_step fail
+   with IMPINN_ERR_IO or IMPINN_ERR_MISMATCH and leaves the model as it was. */
+IMPINN_DEF impinn_result impinn_pinn_set_parallel(impinn_pinn *pinn, int rank,
+                                                  impinn_allreduce_fn fn, void *user,
+                                                  impinn_error *err);
+/* This model's rank (0 unless set). */
+IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
 
 /* Inference at n points uvt[3i..3i+2] = (u, v, t), t in physical time units. Fills U, V and,
    when derivatives != 0, U_t, V_t (per time unit) and lap_U, lap_V (Delta_M, per parametric
@@ -2951,6 +2998,12 @@ struct impinn_pinn {
     double *task_sum;
     int max_tasks;
     int *perm;                /* sampler scratch */
+    int rank;                 /* data parallelism: this replica's rank, hook, reduce buffer */
+    impinn_allreduce_fn allreduce;
+    void *allreduce_user;
+    double *reduce_buf;       /* n_params + 7 */
+    impinn_result comm_status; /* of the last evaluation's allreduce, with its message */
+    char comm_message[160];
     impinn_pinn_timings timing;
 };
 
@@ -2986,6 +3039,8 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
     c->causal_eps = 0.0;
     c->ic_fn = NULL;
     c->ic_user = NULL;
+    c->sample_blocks = 1;
+    c->data_ranks = 1;
 }
 
 IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
@@ -3026,7 +3081,19 @@ static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_er
     IMPINN__RULE(t_start, 0, 1e9);
     IMPINN__RULE(t_end, 0, 1e9);
     IMPINN__RULE(causal_eps, 0, 1e12);
+    IMPINN__RULE(sample_blocks, 1, c->n_pde);
+    IMPINN__RULE(data_ranks, 1, 1048576);
 #undef IMPINN__RULE
+    {   /* every sample block holds the same number of points */
+        const int count[3] = {c->n_pde, c->n_bc, c->n_ic};
+        const char *name[3] = {"n_pde", "n_bc", "n_ic"};
+        int k;
+        for (k = 0; k < 3; ++k)
+            if (count[k] % c->sample_blocks)
+                return impinn__fail(err, IMPINN_ERR_RANGE,
+                                    "pinn.%s: %d is not a multiple of sample_blocks = %d",
+                                    name[k], count[k], c->sample_blocks);
+    }
     return IMPINN_OK;
 }
 
@@ -3099,6 +3166,17 @@ static int impinn__work_alloc(impinn__work *w, size_t rows, const impinn_pinn_co
     return ok;
 }
 
+static int impinn__mass_on(const impinn_pinn *p)
+{
+    return (p->scene.effects & IMPINN_EFFECT_MASS) != 0;
+}
+
+/* PDE points come in S time slices when a slice-wise term (mass, causality) needs them. */
+static int impinn__sliced(const impinn_pinn *p)
+{
+    return impinn__mass_on(p) || p->cfg.causal_eps > 0.0;
+}
+
 IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
 {
     if (!p) return;
@@ -3125,6 +3203,7 @@ IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
     IMPINN_FREE(p->snap_m);
     IMPINN_FREE(p->snap_v);
     IMPINN_FREE(p->perm);
+    IMPINN_FREE(p->reduce_buf);
     IMPINN_FREE(p);
 }
 
@@ -3166,6 +3245,12 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
         return r;
     }
     p->cfg = *config;
+    if (impinn__sliced(p) && c->mass_slices % c->sample_blocks) { /* whole slices per block */
+        IMPINN_FREE(p);
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "pinn.mass_slices: %d is not a multiple of sample_blocks = %d",
+                            c->mass_slices, c->sample_blocks);
+    }
     P = impinn_pinn_param_count(c);
     p->n_params = P;
     p->offset = IMPINN__CAST(size_t *, impinn__calloc((size_t)c->depth + 1, sizeof(size_t)));
@@ -3204,9 +3289,10 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     p->tasks = IMPINN__CAST(impinn__task *,
                             impinn__calloc((size_t)p->max_tasks, sizeof(impinn__task)));
     p->task_sum = IMPINN__CAST(double *, impinn__calloc((size_t)p->max_tasks, sizeof(double)));
+    p->reduce_buf = IMPINN__CAST(double *, impinn__calloc(P + 7, sizeof(double)));
     ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_v &&
          p->snap_params && p->snap_m && p->snap_v && p->perm && p->work && p->ggrad &&
-         p->tasks && p->task_sum;
+         p->tasks && p->task_sum && p->reduce_buf;
     ok = ok && impinn__pointset_alloc(&p->pde, c->n_pde, 5);
     ok = ok && impinn__pointset_alloc(&p->bc, c->n_bc > 0 ? c->n_bc : 1, 3);
     ok = ok && impinn__pointset_alloc(&p->ic, c->n_ic > 0 ? c->n_ic : 1, 1);
@@ -3258,6 +3344,28 @@ IMPINN_DEF const impinn_real *impinn_pinn_grad(const impinn_pinn *p, size_t *n)
     return p->grad;
 }
 IMPINN_DEF int64_t impinn_pinn_iteration(const impinn_pinn *p) { return p->iteration; }
+
+IMPINN_DEF impinn_result impinn_pinn_set_parallel(impinn_pinn *p, int rank,
+                                                  impinn_allreduce_fn fn, void *user,
+                                                  impinn_error *err)
+{
+    if (!p) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_set_parallel: NULL model");
+    if (rank < 0 || rank >= p->cfg.data_ranks)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_pinn_set_parallel: rank %d is outside [0, data_ranks = %d)",
+                            rank, p->cfg.data_ranks);
+    if (!fn && p->cfg.data_ranks > 1)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_pinn_set_parallel: data_ranks = %d needs an allreduce hook",
+                            p->cfg.data_ranks);
+    p->rank = rank;
+    p->allreduce = fn;
+    p->allreduce_user = user;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *p) { return p ? p->rank : 0; }
 
 IMPINN_DEF void impinn_pinn_get_timings(const impinn_pinn *p, impinn_pinn_timings *out)
 {
@@ -3494,27 +3602,15 @@ static void impinn__permutation(impinn_rng *rng, int *perm, int n)
 }
 
 /* n draws in [0, 1): i.i.d. uniform, or one per stratum [k/n, (k+1)/n) in random order. */
-static void impinn__draw(impinn_pinn *p, double *x, int n, int stride)
+static void impinn__draw(impinn_pinn *p, impinn_rng *rng, double *x, int n)
 {
     int i;
     if (p->cfg.sampler == IMPINN_SAMPLER_STRATIFIED) {
-        impinn__permutation(&p->rng, p->perm, n);
-        for (i = 0; i < n; ++i)
-            x[(size_t)i * stride] = (p->perm[i] + impinn_rng_uniform(&p->rng)) / n;
+        impinn__permutation(rng, p->perm, n);
+        for (i = 0; i < n; ++i) x[i] = (p->perm[i] + impinn_rng_uniform(rng)) / n;
     } else {
-        for (i = 0; i < n; ++i) x[(size_t)i * stride] = impinn_rng_uniform(&p->rng);
+        for (i = 0; i < n; ++i) x[i] = impinn_rng_uniform(rng);
     }
-}
-
-static int impinn__mass_on(const impinn_pinn *p)
-{
-    return (p->scene.effects & IMPINN_EFFECT_MASS) != 0;
-}
-
-/* PDE points come in S time slices when a slice-wise term (mass, causality) needs them. */
-static int impinn__sliced(const impinn_pinn *p)
-{
-    return impinn__mass_on(p) || p->cfg.causal_eps > 0.0;
 }
 
 /* The training window as tau = t / T. */
@@ -3543,65 +3639,97 @@ IMPINN_DEF impinn_result impinn_pinn_set_window(impinn_pinn *p, double t_start, 
     return IMPINN_OK;
 }
 
-IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
+/* Block `blk` (points [i0, i0 + n) of each set) of a batch, from its own stream rng. */
+static void impinn__sample_block(impinn_pinn *p, impinn_rng *rng, int blk)
 {
-    impinn__pointset *ps = &p->pde;
-    int i, S = p->cfg.mass_slices;
-    double lo, hi, t0 = impinn_seconds(), geo0 = p->timing.geometry;
+    const int nb = p->cfg.sample_blocks, S = p->cfg.mass_slices / nb;
+    double lo, hi, *x;
+    int i, n, i0;
     impinn__window(p, &lo, &hi);
     /* PDE points: space-filling (u, v); sliced: S slices share one time each, increasing. */
-    ps->n = p->cfg.n_pde;
-    impinn__draw(p, ps->u, ps->n, 1);
-    impinn__draw(p, ps->v, ps->n, 1);
+    n = p->cfg.n_pde / nb;
+    i0 = blk * n;
+    x = p->pde.u + i0;
+    impinn__draw(p, rng, x, n);
+    impinn__draw(p, rng, p->pde.v + i0, n);
+    x = p->pde.tau + i0;
     if (impinn__sliced(p)) {
-        double *slice_t = ps->res; /* scratch until the residuals are computed */
+        double *slice_t = p->pde.res + i0; /* scratch until the residuals are computed */
         for (i = 0; i < S; ++i) {
-            double x = impinn_rng_uniform(&p->rng);
-            if (p->cfg.sampler == IMPINN_SAMPLER_STRATIFIED) x = (i + x) / S;
-            slice_t[i] = lo + (hi - lo) * x;
+            double r = impinn_rng_uniform(rng);
+            if (p->cfg.sampler == IMPINN_SAMPLER_STRATIFIED) r = (i + r) / S;
+            slice_t[i] = lo + (hi - lo) * r;
         }
         if (p->cfg.sampler != IMPINN_SAMPLER_STRATIFIED) { /* sort (insertion; S is small) */
             for (i = 1; i < S; ++i) {
-                double x = slice_t[i];
+                double r = slice_t[i];
                 int j = i - 1;
-                for (; j >= 0 && slice_t[j] > x; --j) slice_t[j + 1] = slice_t[j];
-                slice_t[j + 1] = x;
+                for (; j >= 0 && slice_t[j] > r; --j) slice_t[j + 1] = slice_t[j];
+                slice_t[j + 1] = r;
             }
         }
-        for (i = 0; i < ps->n; ++i) ps->tau[i] = slice_t[(int)((int64_t)i * S / ps->n)];
+        for (i = 0; i < n; ++i) x[i] = slice_t[(int)((int64_t)i * S / n)];
     } else {
-        impinn__draw(p, ps->tau, ps->n, 1);
-        for (i = 0; i < ps->n; ++i) ps->tau[i] = lo + (hi - lo) * ps->tau[i];
+        impinn__draw(p, rng, x, n);
+        for (i = 0; i < n; ++i) x[i] = lo + (hi - lo) * x[i];
     }
-    impinn__pointset_geometry(p, ps);
 
     /* Boundary points: the four edges in turn, position and time space-filling. */
+    n = p->cfg.n_bc / nb;
+    i0 = blk * n;
+    if (n > 0) {
+        impinn__pointset *ps = &p->bc;
+        impinn__draw(p, rng, ps->a + i0, n);
+        impinn__draw(p, rng, ps->tau + i0, n);
+        for (i = 0; i < n; ++i) {
+            int side = i & 3;
+            double sv = ps->a[i0 + i];
+            ps->tau[i0 + i] = lo + (hi - lo) * ps->tau[i0 + i];
+            ps->u[i0 + i] = side == 0 ? 0.0 : side == 1 ? 1.0 : sv;
+            ps->v[i0 + i] = side == 2 ? 0.0 : side == 3 ? 1.0 : sv;
+        }
+    }
+
+    /* Initial points: (u, v) space-filling at the window's start. */
+    n = p->cfg.n_ic / nb;
+    i0 = blk * n;
+    if (n > 0) {
+        impinn__draw(p, rng, p->ic.u + i0, n);
+        impinn__draw(p, rng, p->ic.v + i0, n);
+    }
+}
+
+IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
+{
+    impinn__pointset *ps;
+    const int nb = p->cfg.sample_blocks;
+    double lo, hi, t0 = impinn_seconds(), geo0 = p->timing.geometry;
+    uint64_t key = impinn_rng_next(&p->rng); /* one draw per batch, the same on every rank */
+    int i, j;
+    impinn__window(p, &lo, &hi);
+    for (j = 0; j < nb; ++j) {
+        impinn_rng rng;
+        impinn_rng_stream(&rng, key, (uint64_t)p->rank * (uint64_t)nb + (uint64_t)j);
+        impinn__sample_block(p, &rng, j);
+    }
+    p->pde.n = p->cfg.n_pde;
+    impinn__pointset_geometry(p, &p->pde);
+
     ps = &p->bc;
     ps->n = p->cfg.n_bc;
     if (ps->n > 0) {
-        impinn__draw(p, ps->a, ps->n, 1);
-        impinn__draw(p, ps->tau, ps->n, 1);
-        for (i = 0; i < ps->n; ++i) {
-            int side = i & 3;
-            ps->tau[i] = lo + (hi - lo) * ps->tau[i];
-            double s = ps->a[i];
-            ps->u[i] = side == 0 ? 0.0 : side == 1 ? 1.0 : s;
-            ps->v[i] = side == 2 ? 0.0 : side == 3 ? 1.0 : s;
-        }
+        const int n = ps->n / nb;
         impinn__pointset_geometry(p, ps);
         for (i = 0; i < ps->n; ++i) { /* conormal row: g^1j on u = 0, 1; g^2j on v = 0, 1 */
-            int uside = (i & 3) < 2;
+            int uside = ((i % n) & 3) < 2; /* the side of the point inside its block */
             ps->a[i] = uside ? ps->gi11[i] : ps->gi12[i];
             ps->b[i] = uside ? ps->gi12[i] : ps->gi22[i];
         }
     }
 
-    /* Initial points: (u, v) space-filling at tau = 0 with the scene's initial condition. */
     ps = &p->ic;
     ps->n = p->cfg.n_ic;
     if (ps->n > 0) {
-        impinn__draw(p, ps->u, ps->n, 1);
-        impinn__draw(p, ps->v, ps->n, 1);
         ps->curved = 0; /* one channel: the metric is never used */
         for (i = 0; i < ps->n; ++i) ps->tau[i] = lo;
         if (p->cfg.ic_fn) { /* the user's callback: called from this thread only */
@@ -4126,6 +4254,7 @@ typedef struct impinn__causal_sums {
    Per slice s (points [lo, hi)):
      mass   m_s = (1/n_s) sum_i sqrt(g_i) r_U,i,   L_mass = (1/S) sum_s m_s^2
      causal w_s = exp(-eps sum_{k<s} L_k),  L_k = mean of r_U^2 + r_V^2 over slice k,
+            k running over the earlier slices of the same sample block,
             weighted pde = (1/S) sum_s w_s L_s  (w_s held constant: no gradient through it)
    m_s is kept in ps->a[s] and w_s in ps->w[s]. With causality the chunks come in slice order,
    so w_s is known when its chunk is reached. Returns the chunk's sum of r_U^2 + r_V^2. */
@@ -4164,6 +4293,7 @@ static double impinn__loss_pde(impinn_pinn *p, int i0, int i1, int s0, int s1, i
             sq += ps->res[i] * ps->res[i] + ps->b[i] * ps->b[i];
         }
         sq = hi > lo ? sq / (hi - lo) : 0.0;
+        if (slice % (S / p->cfg.sample_blocks) == 0) acc->before = 0.0; /* per block */
         ps->a[slice] = hi > lo ? ma / (hi - lo) : 0.0;
         ps->w[slice] = eps > 0.0 ? exp(-eps * acc->before) : 1.0;
         if (ps->w[slice] < acc->min_w) acc->min_w = ps->w[slice];
@@ -4320,6 +4450,45 @@ static void impinn__merge_timings(impinn_pinn *p)
     }
 }
 
+/* The mean over the ranks of the gradient and the loss terms: one call of the hook on
+   [gradient, total, pde, pde_weighted, bc, ic, mass, 1], then a division by the summed 1s
+   (which must be data_ranks). A failed hook leaves NaN losses and comm_status set, which
+   impinn_pinn_step reports before anything is updated. */
+static void impinn__allreduce(impinn_pinn *p, int want_grad, impinn_losses *L)
+{
+    const size_t P = want_grad ? p->n_params : 0;
+    double *buf = p->reduce_buf, *terms = p->reduce_buf + P, t0 = impinn_seconds(), inv;
+    double *fields[6];
+    size_t i;
+    int rc;
+    fields[0] = &L->total;
+    fields[1] = &L->pde;
+    fields[2] = &L->pde_weighted;
+    fields[3] = &L->bc;
+    fields[4] = &L->ic;
+    fields[5] = &L->mass;
+    for (i = 0; i < P; ++i) buf[i] = p->grad[i];
+    for (i = 0; i < 6; ++i) terms[i] = *fields[i];
+    terms[6] = 1.0;
+    rc = p->allreduce(p->allreduce_user, buf, P + 7);
+    p->timing.communication += impinn_seconds() - t0;
+    if (rc != 0 || terms[6] != (double)p->cfg.data_ranks) {
+        p->comm_status = rc != 0 ? IMPINN_ERR_IO : IMPINN_ERR_MISMATCH;
+        if (rc != 0)
+            snprintf(p->comm_message, sizeof p->comm_message,
+                     "the allreduce hook returned %d", rc);
+        else
+            snprintf(p->comm_message, sizeof p->comm_message,
+                     "the allreduce hook summed over %g ranks, but data_ranks = %d", terms[6],
+                     p->cfg.data_ranks);
+        for (i = 0; i < 6; ++i) *fields[i] = NAN;
+        return;
+    }
+    inv = 1.0 / terms[6];
+    for (i = 0; i < P; ++i) p->grad[i] = (impinn_real)(buf[i] * inv);
+    for (i = 0; i < 6; ++i) *fields[i] = terms[i] * inv;
+}
+
 IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losses *out)
 {
     enum { G = IMPINN_PINN_GROUPS };
@@ -4401,6 +4570,10 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
     if (p->bc.n > 0) L.bc = sums[IMPINN__SET_BC] / p->bc.n;
     if (p->ic.n > 0) L.ic = sums[IMPINN__SET_IC] / p->ic.n;
     L.total = c->w_pde * L.pde_weighted + c->w_bc * L.bc + c->w_ic * L.ic + lambda * L.mass;
+    p->timing.optimizer += impinn_seconds() - t0;
+    p->comm_status = IMPINN_OK;
+    if (p->allreduce) impinn__allreduce(p, want_grad, &L);
+    t0 = impinn_seconds();
     if (want_grad) {
         for (i = 0; i < P; ++i) norm += (double)p->grad[i] * p->grad[i];
         L.grad_norm = sqrt(norm);
@@ -4461,8 +4634,17 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
     impinn_losses L;
     double scale = 1.0, t0 = impinn_seconds(), t1;
     int64_t it = p->iteration;
+    if (p->cfg.data_ranks > 1 && !p->allreduce)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_pinn_step: data_ranks = %d but no allreduce hook is set "
+                            "(impinn_pinn_set_parallel)", p->cfg.data_ranks);
     impinn_pinn_sample(p);
     impinn_pinn_evaluate(p, 1, &L);
+    if (p->comm_status != IMPINN_OK) { /* nothing updated; every rank sees its own failure */
+        if (out) *out = L;
+        return impinn__fail(err, p->comm_status, "iteration %lld: %s", (long long)it,
+                            p->comm_message);
+    }
     t1 = impinn_seconds();
     if (p->cfg.inject_nan_at >= 0 && it == p->cfg.inject_nan_at && !p->nan_injected) {
         p->nan_injected = 1;
@@ -4524,7 +4706,7 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
     while (p->iteration < iterations) {
         impinn_progress pr;
         impinn_result r = impinn_pinn_step(p, &pr.losses, err);
-        if (r == IMPINN_ERR_DIVERGED) return r;
+        if (r != IMPINN_OK && r != IMPINN_ERR_NUMERIC) return r; /* NUMERIC: rolled back */
         pr.iteration = p->iteration;
         pr.target = iterations;
         pr.seconds = impinn_seconds() - t0;
@@ -4647,22 +4829,25 @@ static double impinn__get_f64(impinn__bytes *b)
 }
 
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
-#define IMPINN__CKPT_VERSION 1u
+#define IMPINN__CKPT_VERSION 2u
 
-/* The configuration fields, in file order: 12 int32, 13 float64, the seed. The initial
+/* The configuration fields, in file order: 14 int32 (12 in version 1, which had no
+   sample_blocks and data_ranks: they read as 1), 13 float64, the seed. The initial
    condition callback is code, not data: a loaded model has the scene's (set it again with
    impinn_pinn_set_window). */
-static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int write)
+static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int write,
+                                uint32_t version)
 {
-    int *ints[] = {&c->fourier_m,    &c->depth,       &c->width,      &c->n_pde,
+    int *ints[] = {&c->fourier_m,    &c->depth,       &c->width,       &c->n_pde,
                    &c->n_bc,         &c->n_ic,        &c->mass_slices, NULL,
-                   &c->warmup_iters, &c->decay_steps, &c->log_every,  &c->max_rollbacks};
+                   &c->warmup_iters, &c->decay_steps, &c->log_every,   &c->max_rollbacks,
+                   &c->sample_blocks, &c->data_ranks};
     double *reals[] = {&c->fourier_sigma, &c->w_pde,    &c->w_bc,       &c->w_ic,
                        &c->lr,            &c->beta1,    &c->beta2,      &c->adam_eps,
                        &c->decay_rate,    &c->clip_norm, &c->t_start,   &c->t_end,
                        &c->causal_eps};
-    size_t i;
-    for (i = 0; i < 12; ++i) {
+    size_t i, nints = version >= 2 ? 14 : 12;
+    for (i = 0; i < nints; ++i) {
         if (write) impinn__put(b, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
         else {
             int v = (int)(int32_t)(uint32_t)impinn__get(b, 4);
@@ -4690,7 +4875,7 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     text_len = impinn_scene_to_text(&p->scene, NULL, 0);
     m3 = (size_t)p->cfg.fourier_m * 3;
     memset(&b, 0, sizeof b);
-    b.cap = 8 + 4 + 12 * 4 + 13 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
+    b.cap = 8 + 4 + 14 * 4 + 13 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
             24 * p->n_params + 4;
     b.p = IMPINN__CAST(unsigned char *, impinn__alloc(b.cap));
     if (!b.p) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
@@ -4698,7 +4883,7 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     b.n = 8;
     impinn__put(&b, IMPINN__CKPT_VERSION, 4);
     cfg = p->cfg;
-    impinn__ckpt_config(&b, &cfg, 1);
+    impinn__ckpt_config(&b, &cfg, 1, IMPINN__CKPT_VERSION);
     impinn__put(&b, (uint64_t)p->iteration, 8);
     impinn__put_f64(&b, p->lr_scale);
     for (i = 0; i < 4; ++i) impinn__put(&b, p->rng.s[i], 8);
@@ -4795,13 +4980,14 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     b.n -= 4;
     b.pos = 8;
     version = (uint32_t)impinn__get(&b, 4);
-    if (version != IMPINN__CKPT_VERSION) {
-        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: checkpoint version %u, this build reads %u",
-                         path, version, IMPINN__CKPT_VERSION);
+    if (version < 1 || version > IMPINN__CKPT_VERSION) {
+        r = impinn__fail(err, IMPINN_ERR_FORMAT,
+                         "%s: checkpoint version %u, this build reads 1 to %u", path, version,
+                         IMPINN__CKPT_VERSION);
         goto done;
     }
     impinn_pinn_config_default(&cfg);
-    impinn__ckpt_config(&b, &cfg, 0);
+    impinn__ckpt_config(&b, &cfg, 0, version);
     iteration = (int64_t)impinn__get(&b, 8);
     lr_scale = impinn__get_f64(&b);
     for (i = 0; i < 4; ++i) rng[i] = impinn__get(&b, 8);

@@ -15,6 +15,7 @@
 #include "test_sfem.c"
 #include "test_stability.c"
 #include "test_stats.c"
+#include "test_parallel.c"
 
 int main(int argc, char **argv)
 {
@@ -33,6 +34,7 @@ int main(int argc, char **argv)
     suite_sfem();
     suite_stability();
     suite_stats();
+    suite_parallel();
     printf("%d passed, %d failed\n", harness_passed, harness_failed);
     return harness_failed ? 1 : 0;
 }

@@ -827,8 +827,20 @@ static void stab_checkpoint_fields_behind_the_crc_are_validated(void)
     STAB_FRESH();
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_OK); /* the harness itself is sound */
     STAB_FRESH();
-    stab_put(b + STAB_CK_VERSION, 2, 4);
-    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 2"));
+    stab_put(b + STAB_CK_VERSION, 3, 4);
+    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 3"));
+    STAB_FRESH();
+    stab_put(b + STAB_CK_VERSION, 0, 4);
+    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 0"));
+    STAB_FRESH();
+    stab_put(b + STAB_CK_INTS + 12 * 4, 0, 4); /* sample_blocks = 0 */
+    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "sample_blocks"));
+    STAB_FRESH();
+    stab_put(b + STAB_CK_INTS + 12 * 4, 3, 4); /* n_bc = 16 is not a multiple of 3 */
+    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "n_bc"));
+    STAB_FRESH();
+    stab_put(b + STAB_CK_INTS + 13 * 4, (uint64_t)-1, 4); /* data_ranks = -1 */
+    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "data_ranks"));
     STAB_FRESH();
     stab_put(b + STAB_CK_INTS, 0, 4); /* fourier_m = 0 */
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT);

@@ -1,0 +1,212 @@
+/* train_mpi: data-parallel IM-PINN training over MPI ranks (make mpi; needs mpicc).
+     mpirun -np P build_mpi/train_mpi [scene] [--iters N] [--batch N] [--seed S] [--out DIR]
+                                      [--resume CKPT] [--save-every N]
+   Every rank holds a replica; each draws its own sample block of every batch (batch N PDE
+   points per rank, so the global batch is P N) and the gradients are summed with
+   MPI_Allreduce through impinn's allreduce hook. P ranks train exactly what one process
+   trains with batch P N in P sample blocks (tests/mpi/test_mpi.c checks it). Rank 0 alone
+   writes the checkpoint (atomically) every --save-every iterations and at the end, and the
+   loss history; --resume needs the same P. SIGINT/SIGTERM on any rank stop all of them at
+   the same iteration, after a checkpoint (exit 130). */
+#define IMPINN_IMPLEMENTATION
+#include "impinn.h"
+
+#include <mpi.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static volatile sig_atomic_t stop_requested;
+static void on_signal(int sig)
+{
+    (void)sig;
+    stop_requested = 1;
+}
+
+/* impinn's hook: the sum over the ranks, in place. */
+static int mpi_sum(void *user, double *data, size_t n)
+{
+    return MPI_Allreduce(MPI_IN_PLACE, data, (int)n, MPI_DOUBLE, MPI_SUM, *(MPI_Comm *)user);
+}
+
+typedef struct run {
+    MPI_Comm comm;
+    int rank, save_every;
+    impinn_pinn *model;
+    const char *ckpt;
+    FILE *csv; /* rank 0 */
+} run;
+
+/* After every iteration: rank 0 logs and saves; all ranks agree on stopping. */
+static int after_iteration(const impinn_progress *pr, void *user)
+{
+    run *r = (run *)user;
+    int stop = stop_requested != 0, any = 0;
+    impinn_error err;
+    if (r->rank == 0) {
+        fprintf(r->csv, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", (long long)pr->iteration,
+                pr->losses.total, pr->losses.pde, pr->losses.bc, pr->losses.ic, pr->losses.mass,
+                pr->seconds);
+        if (r->save_every > 0 && pr->iteration % r->save_every == 0 &&
+            impinn_pinn_save(r->model, r->ckpt, &err) != IMPINN_OK)
+            fprintf(stderr, "train_mpi: %s\n", err.message);
+    }
+    MPI_Allreduce(&stop, &any, 1, MPI_INT, MPI_MAX, r->comm);
+    return any;
+}
+
+static int parse_long(const char *flag, const char *s, long lo, long hi, long *out)
+{
+    char *end;
+    long v = s ? strtol(s, &end, 10) : 0;
+    if (!s || end == s || *end || v < lo || v > hi) {
+        fprintf(stderr, "train_mpi: %s expects an integer in [%ld, %ld]\n", flag, lo, hi);
+        return 0;
+    }
+    *out = v;
+    return 1;
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: mpirun -np P train_mpi [scene] [--iters N] [--batch N] [--seed S] "
+               "[--out DIR] [--resume CKPT] [--save-every N]\n"
+               "  scene          scene file (default: the embedded cloth)\n"
+               "  --iters N      total iterations (default 1000)\n"
+               "  --batch N      PDE points per rank and iteration; boundary and initial get "
+               "N/4 (default 2048)\n"
+               "  --seed S       seed of B, weights and batches (default 1)\n"
+               "  --out DIR      output folder of rank 0 (default out/train_mpi)\n"
+               "  --resume CK    continue from a checkpoint written with the same P\n"
+               "  --save-every N checkpoint every N iterations (default 100; 0: only at the end)\n");
+}
+
+/* Parse, build or load the model; returns 0 when the run can start, else an exit code
+   (-1: --help was printed). */
+static int setup(int argc, char **argv, int P, run *r, const char **out, long *iters)
+{
+    const char *scene_path = NULL, *resume = NULL;
+    long batch = 2048, seed = 1, every = 100;
+    impinn_scene scene;
+    impinn_pinn_config cfg;
+    impinn_error err;
+    impinn_result res;
+    int i;
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        int ok = 1;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            if (r->rank == 0) usage(stdout);
+            return -1;
+        } else if (!strcmp(a, "--iters")) ok = parse_long(a, v, 1, 100000000L, iters), ++i;
+        else if (!strcmp(a, "--batch")) ok = parse_long(a, v, 4, 4194304L, &batch), ++i;
+        else if (!strcmp(a, "--seed")) ok = parse_long(a, v, 0, 2147483647L, &seed), ++i;
+        else if (!strcmp(a, "--save-every")) ok = parse_long(a, v, 0, 100000000L, &every), ++i;
+        else if (!strcmp(a, "--out") && v) *out = v, ++i;
+        else if (!strcmp(a, "--resume") && v) resume = v, ++i;
+        else if (a[0] != '-' && !scene_path) scene_path = a;
+        else {
+            fprintf(stderr, "train_mpi: bad argument '%s' (see --help)\n", a);
+            ok = 0;
+        }
+        if (!ok) return 2;
+    }
+    r->save_every = (int)every;
+    if (resume) {
+        res = impinn_pinn_load(&r->model, resume, &err);
+        if (res == IMPINN_OK && impinn_pinn_get_config(r->model)->data_ranks != P) {
+            fprintf(stderr, "train_mpi: %s was trained on %d ranks; resume with mpirun -np %d\n",
+                    resume, impinn_pinn_get_config(r->model)->data_ranks,
+                    impinn_pinn_get_config(r->model)->data_ranks);
+            return 2;
+        }
+    } else {
+        res = scene_path ? impinn_scene_load(&scene, scene_path, &err)
+                         : impinn_scene_default(&scene, &err);
+        impinn_pinn_config_default(&cfg);
+        cfg.n_pde = (int)batch;
+        cfg.n_bc = cfg.n_ic = (int)(batch / 4);
+        if (cfg.mass_slices > cfg.n_pde) cfg.mass_slices = cfg.n_pde;
+        cfg.seed = (uint64_t)seed;
+        cfg.data_ranks = P;
+        cfg.log_every = r->rank == 0 ? 50 : 0;
+        if (res == IMPINN_OK) res = impinn_pinn_create(&r->model, &scene, &cfg, &err);
+    }
+    if (res == IMPINN_OK)
+        res = impinn_pinn_set_parallel(r->model, r->rank, mpi_sum, (void *)&r->comm, &err);
+    if (res != IMPINN_OK) {
+        fprintf(stderr, "train_mpi: rank %d: %s\n", r->rank, err.message);
+        return 1;
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    const char *out = "out/train_mpi";
+    long iters = 1000;
+    int P, code;
+    run r;
+    impinn_error err;
+    impinn_result res = IMPINN_OK;
+    impinn_pinn_timings tm;
+    char ckpt[1200], csv[1200], tmp[1200];
+    double t0, sec;
+    MPI_Init(&argc, &argv);
+    memset(&r, 0, sizeof r);
+    r.comm = MPI_COMM_WORLD;
+    MPI_Comm_size(r.comm, &P);
+    MPI_Comm_rank(r.comm, &r.rank);
+    code = setup(argc, argv, P, &r, &out, &iters);
+    MPI_Allreduce(MPI_IN_PLACE, &code, 1, MPI_INT, MPI_MAX, r.comm); /* any rank's failure */
+    if (code != 0) {
+        impinn_pinn_destroy(r.model);
+        MPI_Finalize();
+        return code < 0 ? 0 : code;
+    }
+    snprintf(ckpt, sizeof ckpt, "%s/model.ckpt", out);
+    snprintf(csv, sizeof csv, "%s/loss.csv", out);
+    snprintf(tmp, sizeof tmp, "%s/loss.csv.tmp", out);
+    r.ckpt = ckpt;
+    if (r.rank == 0) {
+        if (impinn_make_dirs(out, &err) != IMPINN_OK || !(r.csv = fopen(tmp, "w"))) {
+            fprintf(stderr, "train_mpi: %s: cannot write\n", out);
+            MPI_Abort(r.comm, 1);
+        }
+        fprintf(r.csv, "iteration,total,pde,bc,ic,mass,seconds\n");
+        printf("train_mpi: %d ranks x batch %d (global %d) | %zu parameters | from iteration "
+               "%lld to %ld\n", P, impinn_pinn_get_config(r.model)->n_pde,
+               P * impinn_pinn_get_config(r.model)->n_pde,
+               impinn_pinn_param_count(impinn_pinn_get_config(r.model)),
+               (long long)impinn_pinn_iteration(r.model), iters);
+    }
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    MPI_Barrier(r.comm);
+    t0 = impinn_seconds();
+    if (impinn_pinn_iteration(r.model) < iters)
+        res = impinn_pinn_train(r.model, iters, after_iteration, &r, &err);
+    sec = impinn_seconds() - t0;
+    if (res != IMPINN_OK && res != IMPINN_ERR_INTERRUPTED)
+        fprintf(stderr, "train_mpi: rank %d: %s\n", r.rank, err.message);
+    impinn_pinn_get_timings(r.model, &tm);
+    if (r.rank == 0) {
+        if (impinn_pinn_save(r.model, ckpt, &err) != IMPINN_OK) {
+            fprintf(stderr, "train_mpi: %s\n", err.message);
+            res = IMPINN_ERR_IO;
+        }
+        if (fclose(r.csv) != 0 || rename(tmp, csv) != 0) {
+            fprintf(stderr, "train_mpi: %s: write failed\n", csv);
+            remove(tmp);
+            res = IMPINN_ERR_IO;
+        }
+        if (tm.steps > 0)
+            printf("train_mpi: %lld iterations in %.2f s: %.4f s/iteration, allreduce %.4f s "
+                   "(%.1f%%); checkpoint %s\n", (long long)tm.steps, sec, tm.total / tm.steps,
+                   tm.communication / tm.steps, 100.0 * tm.communication / tm.total, ckpt);
+    }
+    impinn_pinn_destroy(r.model);
+    MPI_Finalize();
+    return res == IMPINN_OK ? 0 : res == IMPINN_ERR_INTERRUPTED ? 130 : 1;
+}

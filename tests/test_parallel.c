@@ -1,0 +1,350 @@
+/* Data-parallel training without MPI: P threads, each with its own replica, sum their
+   gradients through an in-process allreduce hook; the run must follow one process that
+   draws the same points as P sample blocks. The same check across processes, under mpirun,
+   is tests/mpi/test_mpi.c. */
+#include <pthread.h>
+
+#define PAR_MAX_RANKS 4
+#define PAR_ITERS 8
+
+typedef struct par_shared {
+    pthread_mutex_t mutex;
+    pthread_cond_t cond;
+    int ranks, arrived;
+    unsigned long generation;
+    const double *slot[PAR_MAX_RANKS];
+} par_shared;
+
+typedef struct par_rank {
+    par_shared *shared;
+    int rank;
+    impinn_pinn *model;
+    double *scratch; /* n_params + 7 */
+    double loss[PAR_ITERS];
+    impinn_result result;
+} par_rank;
+
+static void par_barrier(par_shared *sh)
+{
+    unsigned long gen;
+    pthread_mutex_lock(&sh->mutex);
+    gen = sh->generation;
+    if (++sh->arrived == sh->ranks) {
+        sh->arrived = 0;
+        sh->generation++;
+        pthread_cond_broadcast(&sh->cond);
+    } else {
+        while (gen == sh->generation) pthread_cond_wait(&sh->cond, &sh->mutex);
+    }
+    pthread_mutex_unlock(&sh->mutex);
+}
+
+/* Every rank publishes its buffer, sums all of them in rank order (so every rank gets the
+   same bits), waits until all have read, then overwrites its own. */
+static int par_allreduce(void *user, double *data, size_t n)
+{
+    par_rank *me = (par_rank *)user;
+    par_shared *sh = me->shared;
+    size_t i;
+    int r;
+    sh->slot[me->rank] = data;
+    par_barrier(sh);
+    for (i = 0; i < n; ++i) {
+        double s = 0.0;
+        for (r = 0; r < sh->ranks; ++r) s += sh->slot[r][i];
+        me->scratch[i] = s;
+    }
+    par_barrier(sh);
+    memcpy(data, me->scratch, n * sizeof(double));
+    return 0;
+}
+
+static int par_record(const impinn_progress *pr, void *user)
+{
+    double *loss = (double *)user;
+    if (pr->iteration >= 1 && pr->iteration <= PAR_ITERS) loss[pr->iteration - 1] = pr->losses.total;
+    return 0;
+}
+
+static void *par_thread(void *arg)
+{
+    par_rank *me = (par_rank *)arg;
+    me->result = impinn_pinn_train(me->model, PAR_ITERS, par_record, me->loss, NULL);
+    return NULL;
+}
+
+/* Largest |a - b| over the parameters, relative to the largest |b|. */
+static double par_param_gap(impinn_pinn *a, impinn_pinn *b)
+{
+    size_t n, i;
+    const impinn_real *x = impinn_pinn_params(a, &n), *y = impinn_pinn_params(b, NULL);
+    double gap = 0.0, scale = 0.0;
+    for (i = 0; i < n; ++i) {
+        double d = fabs((double)x[i] - (double)y[i]);
+        if (d > gap) gap = d;
+        if (fabs((double)y[i]) > scale) scale = fabs((double)y[i]);
+    }
+    return gap / scale;
+}
+
+static impinn_pinn_config par_config(void)
+{
+    impinn_pinn_config c;
+    impinn_pinn_config_default(&c);
+    c.fourier_m = 12;
+    c.fourier_sigma = 2.0;
+    c.depth = 2;
+    c.width = 24;
+    c.n_pde = 96; /* per rank */
+    c.n_bc = 32;
+    c.n_ic = 32;
+    c.mass_slices = 6;
+    c.lr = 3e-3;
+    c.seed = 21;
+    return c;
+}
+
+/* P ranks (threads) with batch b each against one model with batch P b in P blocks: the
+   first loss agrees to round-off (the same points), the trajectory to float rounding, and
+   the replicas stay bit-identical. */
+static void par_check(const char *what, const impinn_scene *scene, impinn_pinn_config c, int P)
+{
+    par_shared sh;
+    par_rank rk[PAR_MAX_RANKS];
+    pthread_t th[PAR_MAX_RANKS];
+    impinn_pinn_config one = c;
+    impinn_pinn *single = NULL;
+    double loss[PAR_ITERS], gap;
+    int r, it, ok = 1;
+    /* measured: first loss 6e-16 in either precision; after 8 steps parameters 1.3e-7
+       (float) and 2.3e-16 (double) */
+    const double tol_first = sizeof(impinn_real) == 8 ? 1e-13 : 1e-6;
+    const double tol_run = sizeof(impinn_real) == 8 ? 1e-12 : 1e-5;
+    memset(&sh, 0, sizeof sh);
+    memset(rk, 0, sizeof rk);
+    pthread_mutex_init(&sh.mutex, NULL);
+    pthread_cond_init(&sh.cond, NULL);
+    sh.ranks = P;
+    c.data_ranks = P;
+    for (r = 0; r < P; ++r) {
+        size_t n;
+        rk[r].shared = &sh;
+        rk[r].rank = r;
+        ok &= impinn_pinn_create(&rk[r].model, scene, &c, NULL) == IMPINN_OK;
+        if (!rk[r].model) break;
+        impinn_pinn_params(rk[r].model, &n);
+        rk[r].scratch = (double *)malloc((n + 7) * sizeof(double));
+        ok &= rk[r].scratch != NULL;
+        ok &= impinn_pinn_set_parallel(rk[r].model, r, par_allreduce, &rk[r], NULL) == IMPINN_OK;
+    }
+    one.n_pde *= P;
+    one.n_bc *= P;
+    one.n_ic *= P;
+    one.mass_slices *= P;
+    one.sample_blocks = P;
+    ok &= impinn_pinn_create(&single, scene, &one, NULL) == IMPINN_OK;
+    CHECK(ok);
+    if (ok) {
+        for (r = 0; r < P; ++r) pthread_create(&th[r], NULL, par_thread, &rk[r]);
+        CHECK(impinn_pinn_train(single, PAR_ITERS, par_record, loss, NULL) == IMPINN_OK);
+        for (r = 0; r < P; ++r) pthread_join(th[r], NULL);
+        for (r = 0; r < P; ++r) {
+            CHECK(rk[r].result == IMPINN_OK);
+            CHECK(impinn_pinn_iteration(rk[r].model) == PAR_ITERS);
+            CHECK(par_param_gap(rk[r].model, rk[0].model) == 0.0);
+            for (it = 0; it < PAR_ITERS; ++it) CHECK(rk[r].loss[it] == rk[0].loss[it]);
+        }
+        CHECK_REL(rk[0].loss[0], loss[0], tol_first, 0.0);
+        for (it = 1; it < PAR_ITERS; ++it) CHECK_REL(rk[0].loss[it], loss[it], tol_run, 0.0);
+        gap = par_param_gap(rk[0].model, single);
+        if (!(gap <= tol_run)) printf("    %s: parameter gap %.3g\n", what, gap);
+        CHECK(gap <= tol_run);
+        CHECK(gap > 0.0 || sizeof(impinn_real) == 8 || P == 1); /* a different sum order */
+    }
+    for (r = 0; r < P; ++r) {
+        impinn_pinn_destroy(rk[r].model);
+        free(rk[r].scratch);
+    }
+    impinn_pinn_destroy(single);
+    pthread_mutex_destroy(&sh.mutex);
+    pthread_cond_destroy(&sh.cond);
+}
+
+static void par_cloth(impinn_scene *s)
+{
+    impinn_scene_default(s, NULL);
+    s->mass_warmup = 0; /* the mass term from the first iteration */
+    impinn_scene_prepare(s, NULL);
+}
+
+static void par_two_ranks_equal_one_process_with_both_blocks_on_the_cloth(void)
+{
+    impinn_scene s;
+    par_cloth(&s);
+    par_check("cloth, mass loss, stratified", &s, par_config(), 2);
+}
+
+static void par_three_ranks_equal_one_process_with_three_blocks(void)
+{
+    impinn_scene s;
+    par_cloth(&s);
+    par_check("cloth, 3 ranks", &s, par_config(), 3);
+}
+
+static void par_causal_weights_run_per_block_in_both_layouts(void)
+{
+    impinn_scene s;
+    impinn_pinn_config c = par_config();
+    par_cloth(&s);
+    c.causal_eps = 1.0;
+    par_check("causal", &s, c, 2);
+}
+
+static void par_uniform_sampler_without_slices_matches_too(void)
+{
+    impinn_scene s;
+    impinn_pinn_config c = par_config();
+    par_cloth(&s);
+    s.effects &= ~IMPINN_EFFECT_MASS;
+    s.mass_weight = 0.0;
+    impinn_scene_prepare(&s, NULL);
+    c.sampler = IMPINN_SAMPLER_UNIFORM;
+    par_check("uniform, no slices", &s, c, 2);
+}
+
+static int par_identity(void *user, double *data, size_t n)
+{
+    (void)user;
+    (void)data;
+    (void)n;
+    return 0;
+}
+
+static int par_broken(void *user, double *data, size_t n)
+{
+    (void)user;
+    (void)data;
+    (void)n;
+    return 7;
+}
+
+/* Bad ranks, a missing hook, a failing hook and a hook over the wrong number of ranks are
+   errors that name the problem, and a failed step changes nothing. */
+static void par_bad_hooks_and_ranks_fail_without_changing_the_model(void)
+{
+    impinn_scene s;
+    impinn_pinn_config c = par_config();
+    impinn_pinn *p = NULL;
+    impinn_error e;
+    impinn_real *before;
+    size_t n;
+    par_cloth(&s);
+    c.data_ranks = 2;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    impinn_pinn_params(p, &n);
+    before = (impinn_real *)malloc(n * sizeof(impinn_real));
+    if (!before) return;
+    memcpy(before, impinn_pinn_params(p, NULL), n * sizeof(impinn_real));
+    CHECK(impinn_pinn_set_parallel(p, 2, par_identity, NULL, &e) == IMPINN_ERR_RANGE);
+    CHECK(strstr(e.message, "rank 2") != NULL);
+    CHECK(impinn_pinn_set_parallel(p, -1, par_identity, NULL, &e) == IMPINN_ERR_RANGE);
+    CHECK(impinn_pinn_set_parallel(p, 1, NULL, NULL, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_pinn_rank(p) == 0);
+    CHECK(impinn_pinn_step(p, NULL, &e) == IMPINN_ERR_ARGUMENT && strstr(e.message, "hook"));
+    CHECK(impinn_pinn_set_parallel(p, 1, par_identity, NULL, &e) == IMPINN_OK);
+    CHECK(impinn_pinn_rank(p) == 1);
+    CHECK(impinn_pinn_step(p, NULL, &e) == IMPINN_ERR_MISMATCH);
+    CHECK(strstr(e.message, "1 ranks") && strstr(e.message, "data_ranks = 2"));
+    CHECK(impinn_pinn_set_parallel(p, 1, par_broken, NULL, &e) == IMPINN_OK);
+    CHECK(impinn_pinn_train(p, 3, NULL, NULL, &e) == IMPINN_ERR_IO);
+    CHECK(strstr(e.message, "returned 7") != NULL);
+    CHECK(impinn_pinn_iteration(p) == 0);
+    CHECK(memcmp(before, impinn_pinn_params(p, NULL), n * sizeof(impinn_real)) == 0);
+    free(before);
+    impinn_pinn_destroy(p);
+}
+
+/* Block counts must divide the batch; slices must divide too when the PDE points are sliced. */
+static void par_blocks_that_do_not_divide_the_batch_are_rejected(void)
+{
+    impinn_scene s;
+    impinn_pinn_config c = par_config();
+    impinn_pinn *p = NULL;
+    impinn_error e;
+    par_cloth(&s);
+    c.sample_blocks = 5;
+    CHECK(impinn_pinn_create(&p, &s, &c, &e) == IMPINN_ERR_RANGE && p == NULL);
+    CHECK(strstr(e.message, "n_pde") && strstr(e.message, "sample_blocks = 5"));
+    c.sample_blocks = 4; /* 96, 32, 32 divide; 6 slices do not */
+    CHECK(impinn_pinn_create(&p, &s, &c, &e) == IMPINN_ERR_RANGE && p == NULL);
+    CHECK(strstr(e.message, "mass_slices") != NULL);
+    c.mass_slices = 8;
+    CHECK(impinn_pinn_create(&p, &s, &c, &e) == IMPINN_OK);
+    impinn_pinn_destroy(p);
+}
+
+/* Version 2 checkpoints keep sample_blocks and data_ranks; a version 1 file (without them)
+   still loads, as one block on one rank. */
+static void par_checkpoint_keeps_the_layout_and_reads_version_1(void)
+{
+    const char *path = "build/tests/par.ckpt", *v1 = "build/tests/par_v1.ckpt";
+    impinn_scene s;
+    impinn_pinn_config c = par_config();
+    impinn_pinn *p = NULL, *q = NULL;
+    unsigned char *b = NULL;
+    size_t n = 0;
+    uint32_t crc;
+    FILE *f;
+    par_cloth(&s);
+    c.sample_blocks = 2;
+    c.data_ranks = 3;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    CHECK(impinn_pinn_save(p, path, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_load(&q, path, NULL) == IMPINN_OK);
+    if (q) {
+        CHECK(impinn_pinn_get_config(q)->sample_blocks == 2);
+        CHECK(impinn_pinn_get_config(q)->data_ranks == 3);
+        CHECK(impinn_pinn_rank(q) == 0); /* the rank belongs to the run */
+        impinn_pinn_destroy(q);
+        q = NULL;
+    }
+    /* version 1: drop the two int32 after the first twelve (offset 12 + 48), renumber, re-CRC */
+    CHECK(impinn__read_file(path, 1u << 30, &b, &n, NULL) == IMPINN_OK);
+    if (b && n > 200) {
+        memmove(b + 60, b + 68, n - 68);
+        n -= 8;
+        b[8] = 1;
+        crc = impinn_crc32(b, n - 4);
+        b[n - 4] = (unsigned char)crc;
+        b[n - 3] = (unsigned char)(crc >> 8);
+        b[n - 2] = (unsigned char)(crc >> 16);
+        b[n - 1] = (unsigned char)(crc >> 24);
+        f = fopen(v1, "wb");
+        CHECK(f && fwrite(b, 1, n, f) == n);
+        if (f) fclose(f);
+        CHECK(impinn_pinn_load(&q, v1, NULL) == IMPINN_OK);
+        if (q) {
+            CHECK(impinn_pinn_get_config(q)->sample_blocks == 1);
+            CHECK(impinn_pinn_get_config(q)->data_ranks == 1);
+            CHECK(par_param_gap(q, p) == 0.0);
+        }
+    }
+    impinn_pinn_destroy(q);
+    impinn_pinn_destroy(p);
+    free(b);
+    remove(path);
+    remove(v1);
+}
+
+static void suite_parallel(void)
+{
+    RUN(par_two_ranks_equal_one_process_with_both_blocks_on_the_cloth);
+    RUN(par_three_ranks_equal_one_process_with_three_blocks);
+    RUN(par_causal_weights_run_per_block_in_both_layouts);
+    RUN(par_uniform_sampler_without_slices_matches_too);
+    RUN(par_bad_hooks_and_ranks_fail_without_changing_the_model);
+    RUN(par_blocks_that_do_not_divide_the_batch_are_rejected);
+    RUN(par_checkpoint_keeps_the_layout_and_reads_version_1);
+}
