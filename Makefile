@@ -23,7 +23,7 @@ B = build$(if $(BLAS),_$(BLAS))$(if $(filter 1,$(OMP)),_omp)
 EXAMPLES = $(patsubst examples/%.c,$(B)/%,$(filter-out examples/train_mpi.c,$(wildcard examples/*.c)))
 BENCHES = $(patsubst bench/%.c,$(B)/%,$(wildcard bench/*.c))
 HEADER = impinn.h
-TEST_SRC = tests/run.c tests/harness.h $(wildcard tests/test_*.c) $(HEADER)
+TEST_SRC = tests/run.c tests/harness.h tests/parallel_common.h $(wildcard tests/test_*.c) $(HEADER)
 TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
             $(B)/tests/run_static $(B)/tests/run_asan $(B)/tests/run_avx2 \
             $(B)/tests/run_portable
@@ -53,7 +53,9 @@ $(B)/tests/run_asan: $(TEST_SRC) | $(B)/tests
 
 test: $(TEST_BINS) all
 	@mkdir -p build/tests  # scratch files of the suites, whatever the configuration
-	@IMPINN_BIN=$(B) sh tests/run_all.sh tests/header_check.sh $(TEST_BINS) tests/cli.sh
+	@if command -v $(MPICC) >/dev/null 2>&1; then $(MAKE) --no-print-directory mpi; fi
+	@IMPINN_BIN=$(B) IMPINN_MPI_BIN=$(MPI_B) sh tests/run_all.sh tests/header_check.sh \
+	    $(TEST_BINS) tests/cli.sh tests/mpi.sh
 
 run: $(B)/train
 	./$(B)/train
@@ -61,11 +63,20 @@ run: $(B)/train
 # MPI: data-parallel training, the ensemble with ranks, and the equivalence test.
 MPICC ?= mpicc
 MPI_B = $(B)_mpi
-MPI_BINS = $(MPI_B)/train_mpi
+MPI_BINS = $(MPI_B)/train_mpi $(MPI_B)/ensemble $(MPI_B)/test_mpi $(MPI_B)/test_mpi_double
 mpi: $(MPI_BINS)
 $(MPI_B)/train_mpi: examples/train_mpi.c $(HEADER)
 	@mkdir -p $(MPI_B)
 	$(MPICC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
+$(MPI_B)/ensemble: examples/ensemble.c $(HEADER)
+	@mkdir -p $(MPI_B)
+	$(MPICC) $(CFLAGS) -DWITH_MPI -I. -o $@ $< $(LDLIBS)
+$(MPI_B)/test_mpi: tests/mpi/test_mpi.c tests/harness.h tests/parallel_common.h $(HEADER)
+	@mkdir -p $(MPI_B)
+	$(MPICC) $(CFLAGS) -o $@ $< $(LDLIBS)
+$(MPI_B)/test_mpi_double: tests/mpi/test_mpi.c tests/harness.h tests/parallel_common.h $(HEADER)
+	@mkdir -p $(MPI_B)
+	$(MPICC) $(CFLAGS) -DIMPINN_DOUBLE -o $@ $< $(LDLIBS)
 
 $(B) $(B)/tests:
 	mkdir -p $@

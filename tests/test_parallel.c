@@ -4,6 +4,8 @@
    is tests/mpi/test_mpi.c. */
 #include <pthread.h>
 
+#include "parallel_common.h"
+
 #define PAR_MAX_RANKS 4
 #define PAR_ITERS 8
 
@@ -73,37 +75,6 @@ static void *par_thread(void *arg)
     return NULL;
 }
 
-/* Largest |a - b| over the parameters, relative to the largest |b|. */
-static double par_param_gap(impinn_pinn *a, impinn_pinn *b)
-{
-    size_t n, i;
-    const impinn_real *x = impinn_pinn_params(a, &n), *y = impinn_pinn_params(b, NULL);
-    double gap = 0.0, scale = 0.0;
-    for (i = 0; i < n; ++i) {
-        double d = fabs((double)x[i] - (double)y[i]);
-        if (d > gap) gap = d;
-        if (fabs((double)y[i]) > scale) scale = fabs((double)y[i]);
-    }
-    return gap / scale;
-}
-
-static impinn_pinn_config par_config(void)
-{
-    impinn_pinn_config c;
-    impinn_pinn_config_default(&c);
-    c.fourier_m = 12;
-    c.fourier_sigma = 2.0;
-    c.depth = 2;
-    c.width = 24;
-    c.n_pde = 96; /* per rank */
-    c.n_bc = 32;
-    c.n_ic = 32;
-    c.mass_slices = 6;
-    c.lr = 3e-3;
-    c.seed = 21;
-    return c;
-}
-
 /* P ranks (threads) with batch b each against one model with batch P b in P blocks: the
    first loss agrees to round-off (the same points), the trajectory to float rounding, and
    the replicas stay bit-identical. */
@@ -112,7 +83,7 @@ static void par_check(const char *what, const impinn_scene *scene, impinn_pinn_c
     par_shared sh;
     par_rank rk[PAR_MAX_RANKS];
     pthread_t th[PAR_MAX_RANKS];
-    impinn_pinn_config one = c;
+    impinn_pinn_config one = par_one_process(c, P);
     impinn_pinn *single = NULL;
     double loss[PAR_ITERS], gap;
     int r, it, ok = 1;
@@ -137,11 +108,6 @@ static void par_check(const char *what, const impinn_scene *scene, impinn_pinn_c
         ok &= rk[r].scratch != NULL;
         ok &= impinn_pinn_set_parallel(rk[r].model, r, par_allreduce, &rk[r], NULL) == IMPINN_OK;
     }
-    one.n_pde *= P;
-    one.n_bc *= P;
-    one.n_ic *= P;
-    one.mass_slices *= P;
-    one.sample_blocks = P;
     ok &= impinn_pinn_create(&single, scene, &one, NULL) == IMPINN_OK;
     CHECK(ok);
     if (ok) {
@@ -168,13 +134,6 @@ static void par_check(const char *what, const impinn_scene *scene, impinn_pinn_c
     impinn_pinn_destroy(single);
     pthread_mutex_destroy(&sh.mutex);
     pthread_cond_destroy(&sh.cond);
-}
-
-static void par_cloth(impinn_scene *s)
-{
-    impinn_scene_default(s, NULL);
-    s->mass_warmup = 0; /* the mass term from the first iteration */
-    impinn_scene_prepare(s, NULL);
 }
 
 static void par_two_ranks_equal_one_process_with_both_blocks_on_the_cloth(void)

@@ -1,0 +1,111 @@
+#!/bin/sh
+# MPI tests (issue 8), run by `make test` after `make mpi`: the equivalence test under
+# mpirun -np 2 (float and double), train_mpi (checkpoints from rank 0, resume == uninterrupted,
+# resume with another P refused, SIGTERM), and the ensemble (M = 8 with one broken
+# realization; 2 ranks give the serial program's numbers). Binaries: $IMPINN_MPI_BIN
+# (default build_mpi) and $IMPINN_BIN (default build) for the serial ensemble. Without mpicc
+# or mpirun it says so and counts nothing. Ends with "N passed, M failed".
+cd "$(dirname "$0")/.." || exit 1
+MB=${IMPINN_MPI_BIN:-build_mpi}
+B=${IMPINN_BIN:-build}
+passed=0
+failed=0
+ok() { echo "ok   $1"; passed=$((passed + 1)); }
+fail() { echo "FAIL $1: $2"; failed=$((failed + 1)); }
+
+if ! command -v mpirun >/dev/null 2>&1 || ! command -v mpicc >/dev/null 2>&1; then
+    echo "skip MPI tests: mpicc or mpirun not found (Debian: apt-get install libopenmpi-dev" \
+         "openmpi-bin; then make mpi)"
+    echo "0 passed, 0 failed"
+    exit 0
+fi
+for f in test_mpi test_mpi_double train_mpi ensemble; do
+    [ -x "$MB/$f" ] || { echo "FAIL $MB/$f is not built (make mpi)"; echo "0 passed, 1 failed"; exit 1; }
+done
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/impinn_mpi.XXXXXX") || exit 1
+trap 'rm -rf "$tmp"' EXIT
+# OpenMPI refuses root unless told; --oversubscribe lets 2 ranks share fewer cores.
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+run2() { timeout 300 mpirun -np 2 --oversubscribe "$@"; }
+
+# The C equivalence tests: their own "N passed, M failed" lines count.
+for t in test_mpi test_mpi_double; do
+    run2 "$MB/$t" >"$tmp/out" 2>&1
+    rc=$?
+    sed 's/^/    /' "$tmp/out" | grep -v '^    ok '
+    line=$(tail -n 1 "$tmp/out")
+    p=$(echo "$line" | sed -n 's/^\([0-9]*\) passed, \([0-9]*\) failed$/\1/p')
+    f=$(echo "$line" | sed -n 's/^\([0-9]*\) passed, \([0-9]*\) failed$/\2/p')
+    if [ -z "$p" ] || [ "$rc" -ne 0 ]; then fail "$t" "exit $rc"; p=0; f=0; fi
+    passed=$((passed + p))
+    failed=$((failed + f))
+done
+
+# train_mpi: 6 iterations straight vs 3 + resume to 6: the same checkpoint bytes.
+T="$MB/train_mpi --batch 64 --save-every 3"
+if run2 $T --iters 6 --out "$tmp/full" >"$tmp/log" 2>&1 &&
+    run2 $T --iters 3 --out "$tmp/half" >>"$tmp/log" 2>&1 &&
+    run2 $T --iters 6 --resume "$tmp/half/model.ckpt" --out "$tmp/half" >>"$tmp/log" 2>&1 &&
+    cmp -s "$tmp/full/model.ckpt" "$tmp/half/model.ckpt" &&
+    [ "$(wc -l <"$tmp/full/loss.csv")" -eq 7 ]; then
+    ok train_mpi_resume_equals_uninterrupted_run
+else
+    fail train_mpi_resume_equals_uninterrupted_run "$(tail -n 5 "$tmp/log")"
+fi
+timeout 300 mpirun -np 1 "$MB/train_mpi" --iters 8 --resume "$tmp/half/model.ckpt" \
+    --out "$tmp/one" >/dev/null 2>"$tmp/err"
+rc=$?
+if [ "$rc" -eq 2 ] && grep -q "trained on 2 ranks; resume with mpirun -np 2" "$tmp/err"; then
+    ok train_mpi_resume_with_another_rank_count_is_refused
+else
+    fail train_mpi_resume_with_another_rank_count_is_refused "exit $rc: $(head -c 300 "$tmp/err")"
+fi
+run2 "$MB/train_mpi" --batch 0 >/dev/null 2>"$tmp/err"
+rc=$?
+if [ "$rc" -ne 0 ] && grep -q "\-\-batch expects an integer" "$tmp/err"; then
+    ok train_mpi_bad_argument_stops_every_rank
+else
+    fail train_mpi_bad_argument_stops_every_rank "exit $rc: $(head -c 300 "$tmp/err")"
+fi
+if run2 "$MB/train_mpi" --help | grep -q "^usage: mpirun"; then ok train_mpi_help
+else fail train_mpi_help "no usage line"; fi
+# SIGTERM to mpirun reaches every rank: they stop together and rank 0 saves a loadable
+# checkpoint that resumes.
+mpirun -np 2 --oversubscribe "$MB/train_mpi" --batch 64 --iters 100000000 --save-every 0 \
+    --out "$tmp/sig" >"$tmp/sig.log" 2>&1 &
+pid=$!
+i=0
+while [ $i -lt 600 ] && ! grep -q "impinn: it 50/" "$tmp/sig.log"; do sleep 0.1; i=$((i + 1)); done
+kill -TERM $pid
+wait $pid
+if [ -s "$tmp/sig/model.ckpt" ] &&
+    run2 $T --iters 1 --resume "$tmp/sig/model.ckpt" --out "$tmp/sig2" >/dev/null 2>&1; then
+    ok train_mpi_sigterm_saves_a_checkpoint_that_resumes
+else
+    fail train_mpi_sigterm_saves_a_checkpoint_that_resumes "$(tail -n 3 "$tmp/sig.log")"
+fi
+
+# Ensemble: 8 realizations on 2 ranks, realization 3 broken on purpose.
+E="--members 8 --n 32 --T 100 --fail 3"
+if run2 "$MB/ensemble" $E --out "$tmp/ens" >"$tmp/log" 2>&1; then
+    csv=$tmp/ens/ensemble.csv
+    if [ "$(wc -l <"$csv")" -eq 9 ] && [ "$(grep -c ',1,[0-9]' "$csv")" -eq 7 ] &&
+        grep -q '^3,4,0,.*grf_sigma' "$csv" && grep -q "7 of 8 realizations ok, 2 ranks" "$tmp/log" &&
+        [ "$(grep -c '<circle' "$tmp/ens/ensemble.svg")" -ge 21 ]; then # 3 series x 7
+        ok ensemble_8_realizations_on_2_ranks_skip_the_broken_one
+    else
+        fail ensemble_8_realizations_on_2_ranks_skip_the_broken_one "$(head -c 400 "$csv")"
+    fi
+    if [ -x "$B/ensemble" ] && "$B/ensemble" $E --out "$tmp/ens1" >/dev/null 2>&1 &&
+        cut -d, -f1-16 "$csv" >"$tmp/a" && cut -d, -f1-16 "$tmp/ens1/ensemble.csv" >"$tmp/b" &&
+        cmp -s "$tmp/a" "$tmp/b"; then
+        ok ensemble_ranks_give_the_serial_numbers
+    else
+        fail ensemble_ranks_give_the_serial_numbers "serial $B/ensemble differs or is missing"
+    fi
+else
+    fail ensemble_8_realizations_on_2_ranks_skip_the_broken_one "$(tail -n 3 "$tmp/log")"
+fi
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
