@@ -1,4 +1,4 @@
-/* impinn.h - v0.1.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.2.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -36,6 +36,13 @@
      Every public function is documented where it is declared: what it does, units, who owns
      what, thread safety, and the errors it returns.
 
+     Data-parallel training over P processes (MPI or any transport; the header stays
+     MPI-free): the same scene, configuration and seed on every rank, cfg.data_ranks = P,
+     then impinn_pinn_set_parallel(pinn, rank, sum_fn, user, &err) with a function that sums
+     doubles in place over the ranks (MPI_Allreduce). P ranks with batch b train what one
+     process trains with batch P b and cfg.sample_blocks = P (section 5, "Data-parallel
+     training"; examples/train_mpi.c, examples/ensemble.c).
+
    COMPILE-TIME OPTIONS (define before the #include that has IMPINN_IMPLEMENTATION)
      IMPINN_STATIC          all functions static (private to one translation unit)
      IMPINN_DOUBLE          impinn_real is double instead of float (checking, tests)
@@ -61,7 +68,8 @@
      2. Linear algebra: the IMPINN_GEMM contract and the built-in kernel
      3. Scene: the struct, the text format, the default cloth, effects
      4. Geometry: height, metric, Laplace-Beltrami coefficients, curvature, statistics
-     5. IM-PINN: Fourier-feature MLP, second-order jets, losses, Adam, trainer, checkpoints
+     5. IM-PINN: Fourier-feature MLP, second-order jets, losses, Adam, trainer, data-parallel
+        hook, checkpoints
      6. SFEM reference: mesh, cotangent stiffness, lumped mass, semi-implicit Euler
      7. Metrics: manifold-weighted relative L2, mass balance, pattern statistics
      8. Output: PNG heat maps, colormap, SVG plots, VTK
@@ -70,9 +78,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 1
+#define IMPINN_VERSION_MINOR 2
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.1.0"
+#define IMPINN_VERSION_STRING "0.2.0"
 
 #include <stddef.h>
 #include <stdint.h>

@@ -38,7 +38,8 @@ typedef struct run {
     FILE *csv; /* rank 0 */
 } run;
 
-/* After every iteration: rank 0 logs and saves; all ranks agree on stopping. */
+/* After every iteration: rank 0 logs (the library's log_every would print on every rank)
+   and saves; all ranks agree on stopping. */
 static int after_iteration(const impinn_progress *pr, void *user)
 {
     run *r = (run *)user;
@@ -48,6 +49,12 @@ static int after_iteration(const impinn_progress *pr, void *user)
         fprintf(r->csv, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", (long long)pr->iteration,
                 pr->losses.total, pr->losses.pde, pr->losses.bc, pr->losses.ic, pr->losses.mass,
                 pr->seconds);
+        if (pr->iteration % 50 == 0 || pr->iteration == pr->target) {
+            printf("train_mpi: it %lld/%lld  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e  "
+                   "%.2f s\n", (long long)pr->iteration, (long long)pr->target, pr->losses.total,
+                   pr->losses.pde, pr->losses.bc, pr->losses.ic, pr->losses.mass, pr->seconds);
+            fflush(stdout);
+        }
         if (r->save_every > 0 && pr->iteration % r->save_every == 0 &&
             impinn_pinn_save(r->model, r->ckpt, &err) != IMPINN_OK)
             fprintf(stderr, "train_mpi: %s\n", err.message);
@@ -95,22 +102,24 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
     int i;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        int ok = 1;
+        int ok = 1, takes_value = a[0] == '-';
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             if (r->rank == 0) usage(stdout);
             return -1;
-        } else if (!strcmp(a, "--iters")) ok = parse_long(a, v, 1, 100000000L, iters), ++i;
-        else if (!strcmp(a, "--batch")) ok = parse_long(a, v, 4, 4194304L, &batch), ++i;
-        else if (!strcmp(a, "--seed")) ok = parse_long(a, v, 0, 2147483647L, &seed), ++i;
-        else if (!strcmp(a, "--save-every")) ok = parse_long(a, v, 0, 100000000L, &every), ++i;
-        else if (!strcmp(a, "--out") && v) *out = v, ++i;
-        else if (!strcmp(a, "--resume") && v) resume = v, ++i;
-        else if (a[0] != '-' && !scene_path) scene_path = a;
+        }
+        if (!strcmp(a, "--iters")) ok = parse_long(a, v, 1, 100000000L, iters);
+        else if (!strcmp(a, "--batch")) ok = parse_long(a, v, 4, 4194304L, &batch);
+        else if (!strcmp(a, "--seed")) ok = parse_long(a, v, 0, 2147483647L, &seed);
+        else if (!strcmp(a, "--save-every")) ok = parse_long(a, v, 0, 100000000L, &every);
+        else if (!strcmp(a, "--out") && v) *out = v;
+        else if (!strcmp(a, "--resume") && v) resume = v;
+        else if (!takes_value && !scene_path) scene_path = a;
         else {
             fprintf(stderr, "train_mpi: bad argument '%s' (see --help)\n", a);
             ok = 0;
         }
         if (!ok) return 2;
+        i += takes_value;
     }
     r->save_every = (int)every;
     if (resume) {
@@ -130,7 +139,6 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
         if (cfg.mass_slices > cfg.n_pde) cfg.mass_slices = cfg.n_pde;
         cfg.seed = (uint64_t)seed;
         cfg.data_ranks = P;
-        cfg.log_every = r->rank == 0 ? 50 : 0;
         if (res == IMPINN_OK) res = impinn_pinn_create(&r->model, &scene, &cfg, &err);
     }
     if (res == IMPINN_OK)

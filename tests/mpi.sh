@@ -75,7 +75,7 @@ mpirun -np 2 --oversubscribe "$MB/train_mpi" --batch 64 --iters 100000000 --save
     --out "$tmp/sig" >"$tmp/sig.log" 2>&1 &
 pid=$!
 i=0
-while [ $i -lt 600 ] && ! grep -q "impinn: it 50/" "$tmp/sig.log"; do sleep 0.1; i=$((i + 1)); done
+while [ $i -lt 600 ] && ! grep -q "train_mpi: it 50/" "$tmp/sig.log"; do sleep 0.1; i=$((i + 1)); done
 kill -TERM $pid
 wait $pid
 if [ -s "$tmp/sig/model.ckpt" ] &&
