@@ -20,8 +20,8 @@ CFLAGS = $(CFLAGS_BASE) $(OPT) $(BLAS_FLAGS)
 
 # One build folder per configuration, so switching BLAS= or OMP= always rebuilds.
 B = build$(if $(BLAS),_$(BLAS))$(if $(filter 1,$(OMP)),_omp)
-EXAMPLES = $(patsubst examples/%.c,$(B)/%,$(filter-out examples/train_mpi.c,$(wildcard examples/*.c)))
-BENCHES = $(patsubst bench/%.c,$(B)/%,$(wildcard bench/*.c))
+EXAMPLES = $(patsubst examples/%.c,$(B)/%,$(filter-out %_mpi.c,$(wildcard examples/*.c)))
+BENCHES = $(patsubst bench/%.c,$(B)/%,$(filter-out %_mpi.c,$(wildcard bench/*.c)))
 HEADER = impinn.h
 TEST_SRC = tests/run.c tests/harness.h tests/parallel_common.h $(wildcard tests/test_*.c) $(HEADER)
 TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
@@ -63,11 +63,15 @@ run: $(B)/train
 # MPI: data-parallel training, the ensemble with ranks, and the equivalence test.
 MPICC ?= mpicc
 MPI_B = $(B)_mpi
-MPI_BINS = $(MPI_B)/train_mpi $(MPI_B)/ensemble $(MPI_B)/test_mpi $(MPI_B)/test_mpi_double
+MPI_BINS = $(MPI_B)/train_mpi $(MPI_B)/ensemble $(MPI_B)/bench_allreduce_mpi \
+           $(MPI_B)/test_mpi $(MPI_B)/test_mpi_double
 mpi: $(MPI_BINS)
 $(MPI_B)/train_mpi: examples/train_mpi.c $(HEADER)
 	@mkdir -p $(MPI_B)
 	$(MPICC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
+$(MPI_B)/bench_allreduce_mpi: bench/bench_allreduce_mpi.c
+	@mkdir -p $(MPI_B)
+	$(MPICC) $(CFLAGS) -o $@ $<
 $(MPI_B)/ensemble: examples/ensemble.c $(HEADER)
 	@mkdir -p $(MPI_B)
 	$(MPICC) $(CFLAGS) -DWITH_MPI -I. -o $@ $< $(LDLIBS)

@@ -7,12 +7,13 @@ cd "$(dirname "$0")/.." || exit 1
 MB=${IMPINN_MPI_BIN:-build_mpi}
 iters=40 members=8
 [ "$1" = "--quick" ] && iters=10 members=2
-[ -x "$MB/train_mpi" ] && [ -x "$MB/ensemble" ] || { echo "bench_mpi: run make mpi first" >&2; exit 1; }
+[ -x "$MB/train_mpi" ] && [ -x "$MB/ensemble" ] && [ -x "$MB/bench_allreduce_mpi" ] || { echo "bench_mpi: run make mpi first" >&2; exit 1; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/impinn_bench_mpi.XXXXXX") || exit 1
 trap 'rm -rf "$tmp"' EXIT
-echo "bench_mpi: $(date -u +%Y-%m-%dT%H:%MZ), $(nproc) cores, load $(cut -d' ' -f1 /proc/loadavg)," \
-     "$(mpirun --version 2>&1 | head -n 1)"
+echo "bench_mpi: $(date -u +%Y-%m-%dT%H:%MZ), $(getconf _NPROCESSORS_ONLN) cores" \
+     "($(sed -n 's/^model name[^:]*: //p' /proc/cpuinfo | head -n 1)), load" \
+     "$(cut -d' ' -f1 /proc/loadavg), $(mpirun --version 2>&1 | head -n 1)"
 
 # train P BATCH: the s/iteration and allreduce lines of train_mpi
 train() {
@@ -20,17 +21,24 @@ train() {
         --save-every 0 --out "$tmp/t" 2>/dev/null | sed -n 's/^train_mpi: .* s: //p'
 }
 s1=$(train 1 8192)
+s0=$(train 1 4096)
 s2=$(train 2 4096)
 s3=$(train 2 8192)
 echo "training, paper network (82,690 parameters), n_bc = n_ic = batch / 4, $iters iterations:"
+echo "  1 rank  x 4096 (global  4096): $s0"
 echo "  1 rank  x 8192 (global  8192): $s1"
 echo "  2 ranks x 4096 (global  8192): $s2"
 echo "  2 ranks x 8192 (global 16384): $s3"
 a=$(echo "$s1" | sed 's/ s\/iteration.*//') b=$(echo "$s2" | sed 's/ s\/iteration.*//')
 c=$(echo "$s3" | sed 's/ s\/iteration.*//')
-awk -v a="$a" -v b="$b" -v c="$c" 'BEGIN {
+h=$(echo "$s0" | sed 's/ s\/iteration.*//')
+awk -v a="$a" -v b="$b" -v c="$c" -v h="$h" 'BEGIN {
+    printf "  one rank, t(b) = t0 + c b fitted through b = 4096, 8192: t0 = %.4f s, c = %.3g s per PDE point\n", 2 * h - a, (a - h) / 4096
     printf "  strong scaling (same global batch): %.2fx faster, efficiency %.0f%%\n", a / b, 50 * a / b
     printf "  weak scaling (batch per rank fixed): %.2f of the 1-rank time per iteration, %.2fx the points per second\n", c / a, 2 * a / c }'
+
+echo "  the bare allreduce (bench_allreduce_mpi): $(mpirun -np 2 --oversubscribe "$MB/bench_allreduce_mpi" | sed 's/.*: //')"
+echo "  (allreduce above = the hook's wall time, waiting for the slower rank included)"
 
 ensemble() {
     mpirun -np "$1" --oversubscribe "$MB/ensemble" --members "$members" --out "$tmp/e" 2>&1 |
