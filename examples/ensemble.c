@@ -62,7 +62,9 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
                               impinn_sfem_mass_balance(&fem).residual_rel};
         memcpy(f + 3, row, sizeof row);
         f[2] = 1;
-    } else {
+    } else { /* statistics NaN ("nan" in the CSV), the reason in the message */
+        int k;
+        for (k = 3; k < 16; ++k) f[k] = NAN;
         memcpy(message, err.message, MSG);
     }
     f[16] = impinn_seconds() - t0;
@@ -83,18 +85,27 @@ static int write_outputs(const char *dir, const double *f, const char *msg, int 
     impinn_plot plot;
     FILE *csv;
     int i, k, n = 0, j;
-    if (!x) return 0;
+    const char *c;
     snprintf(path, sizeof path, "%s/ensemble.csv", dir);
-    snprintf(tmp, sizeof tmp, "%s/ensemble.csv.tmp", dir);
-    if (!(csv = fopen(tmp, "w"))) return 0;
+    snprintf(tmp, sizeof tmp, "%s/ensemble.csv.tmp", dir); /* renamed when complete */
+    if (!x || !(csv = fopen(tmp, "w"))) {
+        free(x);
+        return 0;
+    }
     fprintf(csv, "%s,message\n", COLUMNS);
     for (i = 0; i < M; ++i) {
         const double *row = f + (size_t)i * NF;
         for (k = 0; k < NF; ++k) fprintf(csv, k < 3 ? "%.0f," : "%.9g,", row[k]);
-        fprintf(csv, "\"%s\"\n", msg + (size_t)i * MSG);
+        fputc('"', csv);
+        for (c = msg + (size_t)i * MSG; *c; ++c) fprintf(csv, *c == '"' ? "\"\"" : "%c", *c);
+        fputs("\"\n", csv);
         if (row[2] == 1) x[n++] = row[3];
     }
-    if (fclose(csv) != 0 || rename(tmp, path) != 0) return 0;
+    if (fclose(csv) != 0 || rename(tmp, path) != 0) {
+        remove(tmp);
+        free(x);
+        return 0;
+    }
     impinn_plot_init(&plot, "ENSEMBLE: PATTERN VS CURVATURE", "std of Gaussian curvature K",
                      "value / ensemble mean");
     for (k = 0; k < 3; ++k) {
@@ -188,7 +199,7 @@ int main(int argc, char **argv)
         if (!f || !msg) status = 1;
     }
 #ifdef WITH_MPI /* any rank's problem stops all */
-    MPI_Allreduce(MPI_IN_PLACE, &status, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, &status, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
 #endif
     if (status == 0) {
         t0 = impinn_seconds();

@@ -281,6 +281,29 @@ if have geometry; then
     fi
 fi
 
+# --- ensemble ------------------------------------------------------------------------------------
+if have ensemble; then
+    o=$tmp/ensemble_out
+    help ensemble_help ensemble
+    expect ensemble_members_zero 2 "bad argument '--members 0'" ensemble --out "$o" --members 0
+    expect ensemble_n_not_a_number 2 "bad argument '--n abc'" ensemble --out "$o" --n abc
+    expect ensemble_dt_missing 2 "bad argument '--dt '" ensemble --out "$o" --dt
+    expect ensemble_unknown_option 2 "bad argument '--bogus 1'" ensemble --out "$o" --bogus 1
+    expect ensemble_scene_missing 1 "$tmp/nope.txt: cannot open" ensemble --out "$o" "$tmp/nope.txt"
+    expect ensemble_scene_unknown_key 1 "$tmp/bad_key.txt:3: key 'Dx'" ensemble --out "$o" \
+        "$tmp/bad_key.txt"
+    gone ensemble_errors_create_no_output_folder "$o"
+    # every realization failing is exit 3, with the CSV saying why
+    "$B/ensemble" --members 1 --fail 0 --n 8 --T 1 --out "$o" >/dev/null 2>&1
+    rc=$?
+    if [ "$rc" -eq 3 ] && grep -q '^0,1,0,nan,.*grf_sigma' "$o/ensemble.csv"; then
+        ok ensemble_all_failed_is_exit_3_with_reasons
+    else
+        fail ensemble_all_failed_is_exit_3_with_reasons "exit $rc"
+    fi
+    rm -rf "$o"
+fi
+
 # --- sfem ----------------------------------------------------------------------------------------
 if have sfem; then
     o=$tmp/sfem_out

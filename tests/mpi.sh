@@ -85,12 +85,20 @@ else
     fail train_mpi_sigterm_saves_a_checkpoint_that_resumes "$(tail -n 3 "$tmp/sig.log")"
 fi
 
+run2 "$MB/ensemble" --members 0 >/dev/null 2>"$tmp/err"
+rc=$?
+if [ "$rc" -eq 2 ] && grep -q "bad argument '--members 0'" "$tmp/err"; then
+    ok ensemble_bad_argument_stops_every_rank
+else
+    fail ensemble_bad_argument_stops_every_rank "exit $rc: $(head -c 300 "$tmp/err")"
+fi
+
 # Ensemble: 8 realizations on 2 ranks, realization 3 broken on purpose.
 E="--members 8 --n 32 --T 100 --fail 3"
 if run2 "$MB/ensemble" $E --out "$tmp/ens" >"$tmp/log" 2>&1; then
     csv=$tmp/ens/ensemble.csv
     if [ "$(wc -l <"$csv")" -eq 9 ] && [ "$(grep -c ',1,[0-9]' "$csv")" -eq 7 ] &&
-        grep -q '^3,4,0,.*grf_sigma' "$csv" && grep -q "7 of 8 realizations ok, 2 ranks" "$tmp/log" &&
+        grep -q '^3,4,0,nan,.*grf_sigma' "$csv" && grep -q "7 of 8 realizations ok, 2 ranks" "$tmp/log" &&
         [ "$(grep -c '<circle' "$tmp/ens/ensemble.svg")" -ge 21 ]; then # 3 series x 7
         ok ensemble_8_realizations_on_2_ranks_skip_the_broken_one
     else
