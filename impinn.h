@@ -569,10 +569,14 @@ IMPINN_DEF void impinn_pinn_get_timings(const impinn_pinn *pinn, impinn_pinn_tim
 /* Zero them (e.g. after warm-up iterations). */
 IMPINN_DEF void impinn_pinn_reset_timings(impinn_pinn *pinn);
 
-/* Draw a fresh batch (PDE, boundary and initial points) from the model's RNG. */
+/* Draw a fresh batch (PDE, boundary and initial points): one draw of the model's RNG keys
+   the batch, and sample block j of it comes from impinn_rng_stream(key, rank *
+   sample_blocks + j) (see "Data-parallel training"). */
 IMPINN_DEF void impinn_pinn_sample(impinn_pinn *pinn);
 /* Losses on the current batch at the current parameters and, when want_grad, their gradient
-   (impinn_pinn_grad). Uses lambda_mass of the current iteration. Deterministic. */
+   (impinn_pinn_grad). Uses lambda_mass of the current iteration. Deterministic. With a
+   data-parallel hook (impinn_pinn_set_parallel) the results are the means over all ranks and
+   the call is collective. */
 IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *pinn, int want_grad, impinn_losses *out);
 /* One training iteration: sample, evaluate, guard, clip, Adam. When the loss or gradient is not
    finite, the update is not applied: the state rolls back to the last good snapshot, the

@@ -122,6 +122,10 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
         i += takes_value;
     }
     r->save_every = (int)every;
+    if (resume && scene_path) {
+        fprintf(stderr, "train_mpi: --resume takes the checkpoint's scene; drop '%s'\n", scene_path);
+        return 2;
+    }
     if (resume) {
         res = impinn_pinn_load(&r->model, resume, &err);
         if (res == IMPINN_OK && impinn_pinn_get_config(r->model)->data_ranks != P) {
