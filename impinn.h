@@ -3432,7 +3432,7 @@ IMPINN__INLINE void impinn__sincos_block(int len, const double *IMPINN__NOALIAS 
                                          double *IMPINN__NOALIAS s, double *IMPINN__NOALIAS c)
 {
     int j, bad = 0;
-    for (j = 0; j < len; ++j) impinn__sincos1(x[j], &s[j], &c[j]);
+    for (j = 0; j < len; ++j) impinn__sincos1(x[j], &s[j], &c[j]); /* must vectorize */
     for (j = 0; j < len; ++j) bad |= !(fabs(x[j]) <= 1e6);
     if (bad)
         for (j = 0; j < len; ++j)
@@ -3874,7 +3874,7 @@ IMPINN__INLINE float impinn__tanh_fast(float x)
 {
     float y = fabsf(x) * 2.0f, e, r, poly;
     int32_t n;
-    uint32_t bits;
+    uint32_t bits, xb, nan_mask;
     memcpy(&bits, &y, sizeof bits);
     bits = bits < 0x42200000u ? bits : 0x42200000u; /* 40.0f */
     memcpy(&y, &bits, sizeof y);
@@ -3887,7 +3887,14 @@ IMPINN__INLINE float impinn__tanh_fast(float x)
     memcpy(&e, &bits, sizeof e);
     e *= poly;
     y = 1.0f - 2.0f / (e + 1.0f);
-    return x != x ? x : copysignf(y, x); /* NaN must propagate (a select: still vectorizes) */
+    /* NaN must propagate (the clamp above made it 40): an integer mask select, which the
+       vectorizer if-converts (a float `x != x ? x : ...` stops it: "control flow in loop") */
+    memcpy(&xb, &x, sizeof xb);
+    memcpy(&bits, &y, sizeof bits);
+    nan_mask = 0u - (uint32_t)((xb & 0x7fffffffu) > 0x7f800000u);
+    bits = ((bits | (xb & 0x80000000u)) & ~nan_mask) | (xb & nan_mask); /* copysign, or x */
+    memcpy(&y, &bits, sizeof y);
+    return y;
 }
 #ifdef IMPINN_DOUBLE
 #define IMPINN__TANH(x) tanh(x)
@@ -3910,7 +3917,7 @@ IMPINN__INLINE void impinn__tanh_fwd_block(
 {
     int j;
     if (nch == 5) {
-        for (j = 0; j < len; ++j) {
+        for (j = 0; j < len; ++j) { /* must vectorize */
             impinn_real y = IMPINN__TANH(z0[j] + bias[j]), t = 1 - y * y, au = zu[j], av = zv[j];
             impinn_real q = g11 * au * au + g2 * au * av + g22 * av * av;
             h0[j] = y;
@@ -3920,14 +3927,14 @@ IMPINN__INLINE void impinn__tanh_fwd_block(
             hl[j] = t * (zl[j] - 2 * y * q);
         }
     } else if (nch == 3) {
-        for (j = 0; j < len; ++j) {
+        for (j = 0; j < len; ++j) { /* must vectorize */
             impinn_real y = IMPINN__TANH(z0[j] + bias[j]), t = 1 - y * y;
             h0[j] = y;
             hu[j] = t * zu[j];
             hv[j] = t * zv[j];
         }
     } else {
-        for (j = 0; j < len; ++j) h0[j] = IMPINN__TANH(z0[j] + bias[j]);
+        for (j = 0; j < len; ++j) h0[j] = IMPINN__TANH(z0[j] + bias[j]); /* must vectorize */
     }
 }
 
@@ -3991,7 +3998,7 @@ IMPINN__INLINE void impinn__tanh_bwd_block(
 {
     int j;
     if (nch == 5) {
-        for (j = 0; j < len; ++j) {
+        for (j = 0; j < len; ++j) { /* must vectorize */
             impinn_real y = y0[j], t = 1 - y * y, d1 = t, d2 = -2 * y * t;
             impinn_real d3 = -2 * t * (t - 2 * y * y), au = zu[j], av = zv[j], hu = bu[j];
             impinn_real hv = bv[j], hl = bl[j], ht = bt[j];
@@ -4005,14 +4012,14 @@ IMPINN__INLINE void impinn__tanh_bwd_block(
             o0[j] = zb;
         }
     } else if (nch == 3) {
-        for (j = 0; j < len; ++j) {
+        for (j = 0; j < len; ++j) { /* must vectorize */
             impinn_real y = y0[j], t = 1 - y * y, d2 = -2 * y * t, hu = bu[j], hv = bv[j];
             o0[j] = b0[j] * t + d2 * (hu * zu[j] + hv * zv[j]);
             ou[j] = hu * t;
             ov[j] = hv * t;
         }
     } else {
-        for (j = 0; j < len; ++j) o0[j] = b0[j] * (1 - y0[j] * y0[j]);
+        for (j = 0; j < len; ++j) o0[j] = b0[j] * (1 - y0[j] * y0[j]); /* must vectorize */
     }
 }
 

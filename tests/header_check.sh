@@ -30,5 +30,22 @@ for v in "" "-DIMPINN_DOUBLE" "-DIMPINN_STATIC" "-DIMPINN_STATIC -DIMPINN_DOUBLE
 done
 check c99_posix $cc -std=c99 -pedantic -D_POSIX_C_SOURCE=200809L $W -c "$tmp/t.c" -o "$tmp/t.o"
 check c99_user_gemm $cc -std=c99 -pedantic $W -c "$tmp/u.c" -o "$tmp/u.o"
+# The hot elementwise loops (marked "must vectorize" in impinn.h) must stay vectorized: a float
+# select once stopped the tanh loops, and the jets ran 4x slower with no test failing. GCC's
+# -fopt-info names every loop it vectorized; checked at -O2 for SSE2 and for AVX2 + FMA.
+vectorized() {
+    opt=$1
+    got=$($cc -std=c99 -O2 $opt -I. -fopt-info-vec-optimized -c "$tmp/t.c" -o "$tmp/t.o" 2>&1 |
+        sed -n 's/^[^:]*impinn\.h:\([0-9]*\):.*/\1/p' | sort -u)
+    for line in $(grep -n "must vectorize" impinn.h | cut -d: -f1); do
+        echo "$got" | grep -qx "$line" || { echo "impinn.h:$line is not vectorized ($opt)"; return 1; }
+    done
+}
+if $cc --version 2>/dev/null | grep -qi "gcc\|free software" && [ "$(uname -m)" = x86_64 ]; then
+    check vectorized_hot_loops_sse2 vectorized "-mtune=generic"
+    check vectorized_hot_loops_avx2 vectorized "-march=x86-64-v3"
+else
+    echo "skip header_vectorized_hot_loops (needs gcc on x86-64)"
+fi
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
