@@ -467,6 +467,8 @@ typedef struct impinn_pinn_config {
     uint64_t seed;     /* B, initial weights and every batch derive from it */
     int log_every;     /* a progress line on stderr every N iterations; 0 = silent */
     int max_rollbacks; /* consecutive divergence rollbacks before IMPINN_ERR_DIVERGED; 5 */
+    int max_total_rollbacks; /* rollbacks in all before IMPINN_ERR_DIVERGED (each halves the
+                                learning rate for good, so 20 leave 2^-20 of it); 20 */
     int inject_nan_at; /* test hook: poison the gradient at this iteration; -1 = never */
     /* Time window and causality (time-marching): PDE points lie in [t_start, t_end] (physical
        time; t_end <= 0 means T) and initial points at t_start, with targets from ic_fn (NULL:
@@ -581,7 +583,8 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *pinn, int want_grad, impinn_lo
 /* One training iteration: sample, evaluate, guard, clip, Adam. When the loss or gradient is not
    finite, the update is not applied: the state rolls back to the last good snapshot, the
    learning rate is halved, and IMPINN_ERR_NUMERIC is returned (the caller may go on); after
-   config.max_rollbacks consecutive rollbacks it returns IMPINN_ERR_DIVERGED. */
+   config.max_rollbacks consecutive rollbacks, or config.max_total_rollbacks in all, it
+   returns IMPINN_ERR_DIVERGED. */
 IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *pinn, impinn_losses *out,
                                           impinn_error *err);
 /* Train until impinn_pinn_iteration() == iterations (an absolute count, so a resumed run
@@ -3045,6 +3048,7 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
     c->seed = 1;
     c->log_every = 0;
     c->max_rollbacks = 5;
+    c->max_total_rollbacks = 20;
     c->inject_nan_at = -1;
     c->t_start = 0.0;
     c->t_end = 0.0;
@@ -3090,6 +3094,7 @@ static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_er
     IMPINN__RULE(clip_norm, 0, 1e12);
     IMPINN__RULE(log_every, 0, 1e9);
     IMPINN__RULE(max_rollbacks, 0, 1000);
+    IMPINN__RULE(max_total_rollbacks, 0, 1000);
     IMPINN__RULE(t_start, 0, 1e9);
     IMPINN__RULE(t_end, 0, 1e9);
     IMPINN__RULE(causal_eps, 0, 1e12);
@@ -4685,6 +4690,13 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
                                 "training diverged: %d consecutive non-finite iterations "
                                 "(last at iteration %lld)",
                                 p->consecutive_rollbacks, (long long)it);
+        /* lr_scale is 2^-(rollbacks so far): a power of two, so the comparison is exact */
+        if (p->lr_scale < ldexp(1.0, -p->cfg.max_total_rollbacks))
+            return impinn__fail(err, IMPINN_ERR_DIVERGED,
+                                "training diverged: more than max_total_rollbacks = %d "
+                                "rollbacks in all (last at iteration %lld); the learning rate "
+                                "is down to %g of its schedule",
+                                p->cfg.max_total_rollbacks, (long long)it, p->lr_scale);
         return impinn__fail(err, IMPINN_ERR_NUMERIC,
                             "iteration %lld: non-finite loss or gradient; rolled back to "
                             "iteration %lld, learning rate scaled to %g",
@@ -4850,8 +4862,9 @@ static double impinn__get_f64(impinn__bytes *b)
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
 #define IMPINN__CKPT_VERSION 2u
 
-/* The configuration fields, in file order: 14 int32 (12 in version 1, which had no
-   sample_blocks and data_ranks: they read as 1), 13 float64, the seed. The initial
+/* The configuration fields, in file order: 15 int32 (12 in version 1, which had no
+   sample_blocks, data_ranks and max_total_rollbacks: they read as 1, 1 and 20), 13 float64,
+   the seed. The initial
    condition callback is code, not data: a loaded model has the scene's (set it again with
    impinn_pinn_set_window). */
 static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int write,
@@ -4860,12 +4873,12 @@ static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int wri
     int *ints[] = {&c->fourier_m,    &c->depth,       &c->width,       &c->n_pde,
                    &c->n_bc,         &c->n_ic,        &c->mass_slices, NULL,
                    &c->warmup_iters, &c->decay_steps, &c->log_every,   &c->max_rollbacks,
-                   &c->sample_blocks, &c->data_ranks};
+                   &c->sample_blocks, &c->data_ranks, &c->max_total_rollbacks};
     double *reals[] = {&c->fourier_sigma, &c->w_pde,    &c->w_bc,       &c->w_ic,
                        &c->lr,            &c->beta1,    &c->beta2,      &c->adam_eps,
                        &c->decay_rate,    &c->clip_norm, &c->t_start,   &c->t_end,
                        &c->causal_eps};
-    size_t i, nints = version >= 2 ? 14 : 12;
+    size_t i, nints = version >= 2 ? 15 : 12;
     for (i = 0; i < nints; ++i) {
         if (write) impinn__put(b, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
         else {
@@ -4894,7 +4907,7 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     text_len = impinn_scene_to_text(&p->scene, NULL, 0);
     m3 = (size_t)p->cfg.fourier_m * 3;
     memset(&b, 0, sizeof b);
-    b.cap = 8 + 4 + 14 * 4 + 13 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
+    b.cap = 8 + 4 + 15 * 4 + 13 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
             24 * p->n_params + 4;
     b.p = IMPINN__CAST(unsigned char *, impinn__alloc(b.cap));
     if (!b.p) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);

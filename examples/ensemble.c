@@ -27,30 +27,26 @@ enum { NF = 17, MSG = sizeof(((impinn_error *)0)->message), GRID = 128 };
 static void run_member(const impinn_scene *base, int i, uint64_t seed, int corrupt,
                        const impinn_sfem_options *opt, double *f, char *message)
 {
-    impinn_scene *s = (impinn_scene *)malloc(sizeof *s);
+    static double V[GRID * GRID]; /* one realization at a time per process */
+    impinn_scene s = *base;
     impinn_geometry_stats gs;
     impinn_pattern_stats ps;
     impinn_sfem fem;
     impinn_metric_grid g;
     impinn_error err;
-    double t0 = impinn_seconds(), *V = (double *)malloc(GRID * GRID * sizeof(double));
+    double t0 = impinn_seconds();
     int ok;
     memset(&fem, 0, sizeof fem);
     memset(&g, 0, sizeof g);
     f[0] = i;
     f[1] = (double)seed;
-    ok = s && V;
-    if (!ok) snprintf(err.message, sizeof err.message, "out of memory");
-    if (ok) {
-        *s = *base;
-        s->grf_seed = seed;
-        if (corrupt) s->grf_sigma = 1e300; /* a broken cloth: the scene check rejects it */
-        ok = impinn_scene_prepare(s, &err) == IMPINN_OK &&
-             impinn_geometry_statistics(s, 256, &gs, &err) == IMPINN_OK &&
-             impinn_sfem_init(&fem, s, opt, &err) == IMPINN_OK &&
-             impinn_sfem_advance_to(&fem, s->T, &err) == IMPINN_OK &&
-             impinn_metric_grid_init(&g, s, GRID, &err) == IMPINN_OK;
-    }
+    s.grf_seed = seed;
+    if (corrupt) s.grf_sigma = 1e300; /* a broken cloth: the scene check rejects it */
+    ok = impinn_scene_prepare(&s, &err) == IMPINN_OK &&
+         impinn_geometry_statistics(&s, 256, &gs, &err) == IMPINN_OK &&
+         impinn_sfem_init(&fem, &s, opt, &err) == IMPINN_OK &&
+         impinn_sfem_advance_to(&fem, s.T, &err) == IMPINN_OK &&
+         impinn_metric_grid_init(&g, &s, GRID, &err) == IMPINN_OK;
     if (ok) {
         impinn_sfem_sample(&fem, &g, NULL, V);
         ok = impinn_pattern_statistics(V, &g, 0.1, &ps, &err) == IMPINN_OK;
@@ -70,8 +66,6 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
     f[16] = impinn_seconds() - t0;
     impinn_sfem_free(&fem);
     impinn_metric_grid_free(&g);
-    free(V);
-    free(s);
 }
 
 /* Rank 0 writes the CSV and the SVG (values / ensemble mean against the std of K). */

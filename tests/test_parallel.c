@@ -243,8 +243,8 @@ static void par_blocks_that_do_not_divide_the_batch_are_rejected(void)
     impinn_pinn_destroy(p);
 }
 
-/* Version 2 checkpoints keep sample_blocks and data_ranks; a version 1 file (without them)
-   still loads, as one block on one rank. */
+/* Version 2 checkpoints keep sample_blocks, data_ranks and max_total_rollbacks; a version 1
+   file (without them) still loads, as one block on one rank with the default budget. */
 static void par_checkpoint_keeps_the_layout_and_reads_version_1(void)
 {
     const char *path = "build/tests/par.ckpt", *v1 = "build/tests/par_v1.ckpt";
@@ -258,6 +258,7 @@ static void par_checkpoint_keeps_the_layout_and_reads_version_1(void)
     par_cloth(&s);
     c.sample_blocks = 2;
     c.data_ranks = 3;
+    c.max_total_rollbacks = 7;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
     CHECK(impinn_pinn_save(p, path, NULL) == IMPINN_OK);
@@ -265,15 +266,17 @@ static void par_checkpoint_keeps_the_layout_and_reads_version_1(void)
     if (q) {
         CHECK(impinn_pinn_get_config(q)->sample_blocks == 2);
         CHECK(impinn_pinn_get_config(q)->data_ranks == 3);
+        CHECK(impinn_pinn_get_config(q)->max_total_rollbacks == 7);
         CHECK(impinn_pinn_rank(q) == 0); /* the rank belongs to the run */
         impinn_pinn_destroy(q);
         q = NULL;
     }
-    /* version 1: drop the two int32 after the first twelve (offset 12 + 48), renumber, re-CRC */
+    /* version 1: drop the three int32 after the first twelve (offset 12 + 48), renumber,
+       re-CRC */
     CHECK(impinn__read_file(path, 1u << 30, &b, &n, NULL) == IMPINN_OK);
     if (b && n > 200) {
-        memmove(b + 60, b + 68, n - 68);
-        n -= 8;
+        memmove(b + 60, b + 72, n - 72);
+        n -= 12;
         b[8] = 1;
         crc = impinn_crc32(b, n - 4);
         b[n - 4] = (unsigned char)crc;
@@ -287,6 +290,7 @@ static void par_checkpoint_keeps_the_layout_and_reads_version_1(void)
         if (q) {
             CHECK(impinn_pinn_get_config(q)->sample_blocks == 1);
             CHECK(impinn_pinn_get_config(q)->data_ranks == 1);
+            CHECK(impinn_pinn_get_config(q)->max_total_rollbacks == 20);
             CHECK(par_param_gap(q, p) == 0.0);
         }
     }

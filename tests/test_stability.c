@@ -546,6 +546,46 @@ static void stab_injected_nan_rolls_back_halves_lr_and_says_so(void)
     impinn_pinn_destroy(p);
 }
 
+/* Poisons the step after every good one: rollbacks that are never consecutive. */
+static int stab_alternate_fn(const impinn_progress *pr, void *user)
+{
+    stab_watch *w = (stab_watch *)user;
+    w->calls++;
+    if (pr->rolled_back) {
+        w->rollbacks++;
+    } else {
+        w->pinn->nan_injected = 0;
+        w->pinn->cfg.inject_nan_at = (int)impinn_pinn_iteration(w->pinn);
+    }
+    return 0;
+}
+
+/* Rollbacks spread over a run, never two in a row, still stop it once there have been more
+   than max_total_rollbacks (before v0.2.0 the learning rate just kept halving). */
+static void stab_scattered_rollbacks_stop_at_the_total_budget(void)
+{
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = stab_config();
+    impinn_error e;
+    stab_watch w;
+    stab_scene_extreme(&s);
+    c.max_rollbacks = 5;
+    c.max_total_rollbacks = 4;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    memset(&w, 0, sizeof w);
+    w.pinn = p;
+    CHECK(impinn_pinn_train(p, 100, stab_alternate_fn, &w, &e) == IMPINN_ERR_DIVERGED);
+    CHECK(strstr(e.message, "more than max_total_rollbacks = 4") != NULL);
+    CHECK(strstr(e.message, "0.03125 of its schedule") != NULL);
+    CHECK(w.rollbacks == 4); /* the 5th returns before the callback */
+    CHECK(p->consecutive_rollbacks == 1 && p->lr_scale == 1.0 / 32);
+    CHECK(impinn_pinn_iteration(p) < 100);
+    CHECK(stab_finite_reals(impinn_pinn_params(p, NULL), p->n_params));
+    impinn_pinn_destroy(p);
+}
+
 /* Every gradient NaN from iteration 5 on: max_rollbacks rollbacks, then IMPINN_ERR_DIVERGED
    with a clear message; the model keeps the last good state, which saves and loads. */
 static void stab_repeated_divergence_stops_with_a_loadable_checkpoint(void)
@@ -1301,6 +1341,7 @@ static void suite_stability(void)
     RUN(stab_metric_inverse_is_exact_at_steep_points);
     RUN(stab_injected_nan_rolls_back_halves_lr_and_says_so);
     RUN(stab_repeated_divergence_stops_with_a_loadable_checkpoint);
+    RUN(stab_scattered_rollbacks_stop_at_the_total_budget);
     RUN(stab_overflowing_weights_diverge_without_touching_the_model);
     RUN(stab_huge_learning_rate_never_puts_nan_in_the_weights);
     RUN(stab_failed_save_keeps_the_previous_checkpoint);
