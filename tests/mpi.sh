@@ -26,6 +26,9 @@ tmp=$(mktemp -d "${TMPDIR:-/tmp}/impinn_mpi.XXXXXX") || exit 1
 trap 'rm -rf "$tmp"' EXIT
 # OpenMPI refuses root unless told; --oversubscribe lets 2 ranks share fewer cores.
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+# Containers often forbid the cross-process memory copy Open MPI's shared-memory transport
+# tries first for large messages; plain copies through shared memory always work.
+export OMPI_MCA_btl_vader_single_copy_mechanism=none
 run2() { timeout 300 mpirun -np 2 --oversubscribe "$@"; }
 
 # The C equivalence tests: their own "N passed, M failed" lines count.
@@ -77,7 +80,10 @@ pid=$!
 i=0
 while [ $i -lt 600 ] && ! grep -q "train_mpi: it 50/" "$tmp/sig.log"; do sleep 0.1; i=$((i + 1)); done
 kill -TERM $pid
+(sleep 60 && kill -KILL $pid) >/dev/null 2>&1 & # never hang CI if the stop goes wrong
+watchdog=$!
 wait $pid
+kill $watchdog 2>/dev/null
 if [ -s "$tmp/sig/model.ckpt" ] &&
     run2 $T --iters 1 --resume "$tmp/sig/model.ckpt" --out "$tmp/sig2" >/dev/null 2>&1; then
     ok train_mpi_sigterm_saves_a_checkpoint_that_resumes
