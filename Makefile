@@ -51,11 +51,14 @@ $(B)/tests/run_portable: $(TEST_SRC) | $(B)/tests
 $(B)/tests/run_asan: $(TEST_SRC) | $(B)/tests
 	$(CC) $(CFLAGS_BASE) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(BLAS_FLAGS) -o $@ tests/run.c $(TEST_LDLIBS)
 
-test: $(TEST_BINS) all
+$(B)/tests/locale_check: tests/locale_check.c tests/harness.h $(HEADER) | $(B)/tests
+	$(CC) $(CFLAGS) -o $@ tests/locale_check.c $(LDLIBS)
+
+test: $(TEST_BINS) $(B)/tests/locale_check all
 	@mkdir -p build/tests  # scratch files of the suites, whatever the configuration
 	@if command -v $(MPICC) >/dev/null 2>&1; then $(MAKE) --no-print-directory mpi; fi
 	@IMPINN_BIN=$(B) IMPINN_MPI_BIN=$(MPI_B) sh tests/run_all.sh tests/header_check.sh \
-	    $(TEST_BINS) tests/cli.sh tests/mpi.sh
+	    $(TEST_BINS) tests/cli.sh tests/locale.sh tests/mpi.sh
 
 run: $(B)/train
 	./$(B)/train

@@ -307,7 +307,9 @@ IMPINN_DEF const char *impinn_scene_default_text(void);
    unchanged and err names source, line and key: "cloth.txt:12: key 'Du': ...". Unknown keys,
    duplicate keys (except wrinkle), malformed numbers, NaN/Inf, out-of-range values, NUL bytes
    and lines longer than 1023 characters are errors; NULL scene or text is IMPINN_ERR_ARGUMENT.
-   scene->counters is kept, so *scene must be initialised (impinn_scene_defaults or = {0}). */
+   Numbers use '.' as the decimal point whatever the locale (so do impinn_scene_to_text and
+   every writer). scene->counters is kept, so *scene must be initialised
+   (impinn_scene_defaults or = {0}). */
 IMPINN_DEF impinn_result impinn_scene_parse(impinn_scene *scene, const char *text,
                                             const char *source, impinn_error *err);
 /* Read and parse a scene file of at most 1 MiB. Missing, unreadable or oversized files are
@@ -977,7 +979,7 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
    Every writer replaces its file atomically: <path> keeps its old content or gets the complete
    new one, never a partial file (a "<path>.tmp" is written, then renamed). Each returns
    impinn_result and, on error, names the path in err. Thread safe when threads write different
-   paths. Numbers are printed with printf: keep LC_NUMERIC at "C" (a decimal point, not a comma).
+   paths. Numbers are written with a '.' decimal point whatever the locale (LC_NUMERIC).
    ========================================================================================== */
 
 /* CRC-32 of n bytes: the one of PNG, zlib, gzip and ZIP (reflected polynomial 0xEDB88320,
@@ -1260,6 +1262,44 @@ IMPINN_DEF double impinn_seconds(void)
 #else
     return (double)clock() / (double)CLOCKS_PER_SEC;
 #endif
+}
+
+/* Numbers in files are C numbers, with '.' as the decimal point, whatever the program's
+   locale: printf and strtod follow LC_NUMERIC, which an application may have set
+   (setlocale(LC_ALL, "") in a German desktop program prints 0.5 as "0,5"). The locale's point
+   is read from printf itself (no localeconv: nothing shared is touched); a locale whose point
+   is more than one byte is not translated. */
+static char impinn__locale_point(void)
+{
+    char t[8];
+    snprintf(t, sizeof t, "%.1f", 0.5);
+    return t[1];
+}
+
+/* The locale's decimal point back to '.' in the n characters printf wrote to s. */
+static void impinn__c_point(char *s, size_t n)
+{
+    const char dp = impinn__locale_point();
+    size_t i;
+    if (dp == '.') return;
+    for (i = 0; i < n && s[i]; ++i)
+        if (s[i] == dp) s[i] = '.';
+}
+
+/* strtod for C numbers: '.' is the decimal point in any locale, and the locale's own point
+   (',') ends a number as it does in C. Numbers longer than 127 characters stop there. */
+static double impinn__strtod_c(const char *s, char **end)
+{
+    const char dp = impinn__locale_point();
+    char buf[128], *e;
+    size_t n;
+    double v;
+    if (dp == '.') return strtod(s, end);
+    for (n = 0; n < sizeof buf - 1 && s[n] && s[n] != dp; ++n) buf[n] = s[n] == '.' ? dp : s[n];
+    buf[n] = '\0';
+    v = strtod(buf, &e);
+    if (end) *end = (char *)s + (e - buf);
+    return v;
 }
 
 /* Atomic output files: write to "<path>.tmp", then flush, fsync (POSIX builds), close and
@@ -2330,7 +2370,7 @@ static impinn_result impinn__scene_number(const impinn__scene_where *at, const c
                                           double *x)
 {
     char *end;
-    double v = strtod(tok, &end);
+    double v = impinn__strtod_c(tok, &end);
     if (end == tok || *end != '\0')
         return impinn__scene_fail(at, IMPINN_ERR_PARSE, "'%s' is not a number", tok);
     if (!impinn__finite(v))
@@ -2698,6 +2738,7 @@ static void impinn__textbuf_printf(impinn__textbuf *tb, const char *fmt, ...)
     else
         n = vsnprintf(NULL, 0, fmt, ap);
     va_end(ap);
+    if (n > 0 && tb->len < tb->cap) impinn__c_point(tb->buf + tb->len, (size_t)n);
     if (n > 0) tb->len += (size_t)n;
 }
 
@@ -6759,14 +6800,20 @@ __attribute__((format(printf, 2, 3)))
 #endif
 static void impinn__sink_printf(impinn__sink *s, const char *fmt, ...)
 {
+    char line[512]; /* formats here are lines of markup and numbers; user text goes by _put */
     va_list ap;
     int n;
     if (s->failed) return;
     va_start(ap, fmt);
-    n = vfprintf(s->o.f, fmt, ap);
+    n = vsnprintf(line, sizeof line, fmt, ap);
     va_end(ap);
-    if (n < 0) s->failed = 1;
-    else impinn__sink_spend(s, (size_t)n); /* a simulated failure after the fact is enough */
+    IMPINN_ASSERT(n >= 0 && (size_t)n < sizeof line);
+    if (n < 0 || (size_t)n >= sizeof line) {
+        s->failed = 1;
+        return;
+    }
+    impinn__c_point(line, (size_t)n);
+    impinn__sink_put(s, line, (size_t)n);
 }
 
 /* Commit when everything was written, else remove the temporary and report. */
@@ -7160,6 +7207,7 @@ IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *fi
         double v = k == 0 ? hi : k == 1 ? 0.5 * lo + 0.5 * hi : lo;
         int row = L.map_y + (k == 0 ? 0 : k == 1 ? (L.map_h - 1) / 2 : L.map_h - 1);
         snprintf(label, sizeof label, "%.4g", v);
+        impinn__c_point(label, sizeof label);
         impinn__draw_text(img, W, H, L.label_x, row - (7 * L.font) / 2, L.font, label, ink);
     }
     if (title) {
@@ -7256,6 +7304,7 @@ static void impinn__tick_label(char *buf, size_t cap, double v, double step, dou
     } else {
         snprintf(buf, cap, "%.*f", dec > 0 ? (dec < 15 ? dec : 15) : 0, v);
     }
+    impinn__c_point(buf, cap);
 }
 
 /* 1, 2 or 5 times a power of ten, near span / target. */
@@ -7631,7 +7680,11 @@ IMPINN_DEF impinn_result impinn_plot_write_svg(const char *path, const impinn_pl
 static void impinn__fmt_exact(char *buf, size_t cap, double x)
 {
     snprintf(buf, cap, "%.15g", x);
-    if (strtod(buf, NULL) != x) snprintf(buf, cap, "%.17g", x);
+    impinn__c_point(buf, cap);
+    if (impinn__strtod_c(buf, NULL) != x) {
+        snprintf(buf, cap, "%.17g", x);
+        impinn__c_point(buf, cap);
+    }
 }
 
 IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, const double *xyz,
