@@ -68,6 +68,32 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
     impinn_metric_grid_free(&g);
 }
 
+/* Over the ok rows: mean and standard deviation of column c, and its Pearson correlation
+   with the std of K (column 3): "mean +- std (r = ...)". */
+static void summarize(const double *f, int M, int c, const char *name)
+{
+    double n = 0, mx = 0, my = 0, sxx = 0, syy = 0, sxy = 0;
+    int i;
+    for (i = 0; i < M; ++i)
+        if (f[i * NF + 2] == 1) {
+            n++;
+            mx += f[i * NF + 3];
+            my += f[i * NF + c];
+        }
+    if (n < 2) return;
+    mx /= n;
+    my /= n;
+    for (i = 0; i < M; ++i)
+        if (f[i * NF + 2] == 1) {
+            double dx = f[i * NF + 3] - mx, dy = f[i * NF + c] - my;
+            sxx += dx * dx;
+            syy += dy * dy;
+            sxy += dx * dy;
+        }
+    printf("ensemble: %-22s %.4g +- %.2g (std over realizations), r with std K = %.2f\n", name,
+           my, sqrt(syy / (n - 1)), sxx > 0 && syy > 0 ? sxy / sqrt(sxx * syy) : 0.0);
+}
+
 /* Rank 0 writes the CSV and the SVG (values / ensemble mean against the std of K). */
 static int write_outputs(const char *dir, const double *f, const char *msg, int M,
                          impinn_error *err)
@@ -222,6 +248,9 @@ int main(int argc, char **argv)
     if (status == 0 && rank == 0) {
         printf("ensemble: %d of %ld realizations ok, %d ranks, %.2f s wall, %.3f s per "
                "realization\n", ok, M, P, wall, wall / M);
+        summarize(f, (int)M, 12, "area fraction V > 0.1");
+        summarize(f, (int)M, 13, "wavelength");
+        summarize(f, (int)M, 11, "std V");
         if (!write_outputs(out, f, msg, (int)M, &err)) {
             fprintf(stderr, "ensemble: cannot write %s/ensemble.csv or .svg\n", out);
             status = 1;
