@@ -1016,8 +1016,8 @@ IMPINN_DEF size_t impinn_field_range(const double *f, size_t n, double *lo, doub
    colour). Each axis with fewer than 256 cells is enlarged by pixel repetition (an integer
    factor per axis) to at least 256 pixels. A colour bar on the right is labelled with hi, the
    middle and lo (printf "%.4g") and title (NULL: none) is printed above the map, in a built-in
-   5x7 pixel font: digits, A-Z, space and + - . , : = ( ) [ ] / _ % ' ! ? < > * ^ |; lower case
-   prints as upper case, other characters as '?'. Errors: IMPINN_ERR_ARGUMENT (NULL, nx or ny < 1,
+   5x7 pixel font: digits, A-Z, a-z, space and + - . , : = ( ) [ ] / _ % ' ! ? < > * ^ |;
+   other characters print as '?'. Errors: IMPINN_ERR_ARGUMENT (NULL, nx or ny < 1,
    nx or ny > 16384, non-finite lo or hi, lo > hi), IMPINN_ERR_NOMEM, IMPINN_ERR_IO. */
 IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *field, int nx,
                                               int ny, double lo, double hi, const char *title,
@@ -7022,8 +7022,8 @@ IMPINN_DEF size_t impinn_field_range(const double *f, size_t n, double *lo, doub
 /* ---- A 5x7 bitmap font for labels: glyph k of impinn__font_chars is 7 rows of 5 bits, top row
    in bits 34..30, leftmost pixel the highest bit of its row. */
 static const char impinn__font_chars[] =
-    " 0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ+-.,:=()[]/_%'!?<>*^|";
-static const uint64_t impinn__font_bits[58] = {
+    " 0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ+-.,:=()[]/_%'!?<>*^|abcdefghijklmnopqrstuvwxyz";
+static const uint64_t impinn__font_bits[84] = {
     0x000000000ULL, 0x3A33AE62EULL, 0x11842108EULL, 0x3A211111FULL, 0x7C441062EULL,
     0x08CA97C42ULL, 0x7E1E0862EULL, 0x1910F462EULL, 0x7C2222108ULL, 0x3A317462EULL,
     0x3A317844CULL, 0x3A31FC631ULL, 0x7A31F463EULL, 0x3A308422EULL, 0x72518C65CULL,
@@ -7035,13 +7035,18 @@ static const uint64_t impinn__font_bits[58] = {
     0x000003088ULL, 0x018C03180ULL, 0x001F07C00ULL, 0x088842082ULL, 0x208210888ULL,
     0x39084210EULL, 0x38421084EULL, 0x002222200ULL, 0x00000001FULL, 0x632222263ULL,
     0x108800000ULL, 0x108421004ULL, 0x3A2111004ULL, 0x088882082ULL, 0x208208888ULL,
-    0x009575480ULL, 0x115100000ULL, 0x108421084ULL};
+    0x009575480ULL, 0x115100000ULL, 0x108421084ULL,
+    /* a-z: x-height 5 rows; g, j, p, q, y sit one row higher to fit their descenders */
+    0x000E0BE2FULL, 0x4216CC63EULL, 0x000E8422EULL, 0x042D9C62FULL, 0x000E8FE0EULL,
+    0x1928E2108ULL, 0x01F18BC2EULL, 0x4216CC631ULL, 0x100C2108EULL, 0x080610A4CULL,
+    0x4212A6292ULL, 0x30842108EULL, 0x001AAD631ULL, 0x0016CC631ULL, 0x000E8C62EULL,
+    0x03D18FA10ULL, 0x01F18BC21ULL, 0x0016CC210ULL, 0x000E8383EULL, 0x211C42126ULL,
+    0x00118C66DULL, 0x00118C544ULL, 0x00118D6AAULL, 0x001151151ULL, 0x02318BC2EULL,
+    0x001F1111FULL};
 
 static uint64_t impinn__glyph(char ch)
 {
-    const char *p;
-    if (ch >= 'a' && ch <= 'z') ch = (char)(ch - 'a' + 'A');
-    p = ch ? strchr(impinn__font_chars, ch) : NULL;
+    const char *p = ch ? strchr(impinn__font_chars, ch) : NULL;
     if (!p) p = strchr(impinn__font_chars, '?');
     return impinn__font_bits[p - impinn__font_chars];
 }

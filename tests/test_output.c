@@ -707,6 +707,27 @@ static void failed_write_leaves_an_existing_file_untouched(void)
     free(png.rgb);
 }
 
+/* Every glyph of the label font is drawn (not '?') and distinct, lower case has its own
+   shapes, anything else is '?'; spot check: 'o' is a ring in the lower five rows. */
+static void font_has_distinct_glyphs_for_upper_and_lower_case(void)
+{
+    const char *chars = impinn__font_chars;
+    size_t i, j, n = strlen(chars);
+    const uint64_t question = impinn__glyph('?');
+    CHECK(n == sizeof impinn__font_bits / sizeof impinn__font_bits[0]);
+    for (i = 0; i < n; ++i) {
+        CHECK(impinn__glyph(chars[i]) == impinn__font_bits[i]);
+        CHECK(chars[i] == ' ' || impinn__font_bits[i] != 0);
+        CHECK(chars[i] == '?' || impinn__font_bits[i] != question);
+        for (j = 0; j < i; ++j) CHECK(impinn__font_bits[i] != impinn__font_bits[j]);
+    }
+    for (i = 0; i < 26; ++i) CHECK(impinn__glyph((char)('a' + i)) != impinn__glyph((char)('A' + i)));
+    CHECK(impinn__glyph('~') == question && impinn__glyph('\x80') == question);
+    /* rows of 'o': . . | .###. | #...# | #...# | #...# | .###. */
+    CHECK(impinn__glyph('o') == ((uint64_t)0x0E << 20 | (uint64_t)0x11 << 15 |
+                                 (uint64_t)0x11 << 10 | (uint64_t)0x11 << 5 | 0x0E));
+}
+
 static void suite_output(void)
 {
     RUN(crc32_and_adler32_match_published_check_values);
@@ -716,6 +737,7 @@ static void suite_output(void)
     RUN(field_range_ignores_nan_and_inf);
     RUN(heatmap_of_a_ramp_puts_the_end_colours_at_the_right_corners);
     RUN(heatmap_rejects_bad_arguments);
+    RUN(font_has_distinct_glyphs_for_upper_and_lower_case);
     RUN(svg_plot_draws_one_path_per_series_and_skips_bad_points);
     RUN(svg_log_log_plot_labels_decades_on_both_axes);
     RUN(svg_plot_of_extreme_or_constant_data_stays_finite);
