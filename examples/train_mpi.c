@@ -5,8 +5,9 @@
    points per rank, so the global batch is P N) and the gradients are summed with
    MPI_Allreduce through impinn's allreduce hook. P ranks train exactly what one process
    trains with batch P N in P sample blocks (tests/mpi/test_mpi.c checks it). Rank 0 alone
-   writes the checkpoint (atomically) every --save-every iterations and at the end, and the
-   loss history; --resume needs the same P. SIGINT/SIGTERM on any rank stop all of them at
+   writes the checkpoint (atomically) every --save-every iterations, after checking that all
+   replicas hold the same weights, and at the end, and the loss history; --resume needs the
+   same P. SIGINT/SIGTERM on any rank stop all of them at
    the same iteration, after a checkpoint (exit 130). */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
@@ -32,19 +33,37 @@ static int mpi_sum(void *user, double *data, size_t n)
 
 typedef struct run {
     MPI_Comm comm;
-    int rank, save_every;
+    int rank, save_every, drifted;
     impinn_pinn *model;
     const char *ckpt;
     FILE *csv; /* rank 0 */
 } run;
 
+/* Replicas stay identical when the allreduce hands every rank the same bits, which MPI
+   implementations do for sums but the standard does not promise: compare the weights' CRC-32
+   over the ranks (max of crc and of ~crc in one call). */
+static int replicas_differ(run *r)
+{
+    size_t n;
+    const impinn_real *w = impinn_pinn_params(r->model, &n);
+    uint64_t c[2];
+    c[0] = impinn_crc32(w, n * sizeof *w);
+    c[1] = ~c[0];
+    MPI_Allreduce(MPI_IN_PLACE, c, 2, MPI_UINT64_T, MPI_MAX, r->comm);
+    return c[0] != ~c[1];
+}
+
 /* After every iteration: rank 0 logs (the library's log_every would print on every rank)
-   and saves; all ranks agree on stopping. */
+   and saves after checking the replicas; all ranks agree on stopping. */
 static int after_iteration(const impinn_progress *pr, void *user)
 {
     run *r = (run *)user;
     int stop = stop_requested != 0, any = 0;
     impinn_error err;
+    if (r->save_every > 0 && pr->iteration % r->save_every == 0 && replicas_differ(r)) {
+        r->drifted = 1;
+        return 1;
+    }
     if (r->rank == 0) {
         fprintf(r->csv, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", (long long)pr->iteration,
                 pr->losses.total, pr->losses.pde, pr->losses.bc, pr->losses.ic, pr->losses.mass,
@@ -200,6 +219,19 @@ int main(int argc, char **argv)
     if (impinn_pinn_iteration(r.model) < iters)
         res = impinn_pinn_train(r.model, iters, after_iteration, &r, &err);
     sec = impinn_seconds() - t0;
+    if (r.drifted) {
+        if (r.rank == 0)
+            fprintf(stderr, "train_mpi: the replicas' weights differ at iteration %lld (the "
+                    "MPI sum is not bitwise the same on every rank); not saving\n",
+                    (long long)impinn_pinn_iteration(r.model));
+        if (r.rank == 0) {
+            fclose(r.csv);
+            remove(tmp);
+        }
+        impinn_pinn_destroy(r.model);
+        MPI_Finalize();
+        return 1;
+    }
     if (res != IMPINN_OK && res != IMPINN_ERR_INTERRUPTED)
         fprintf(stderr, "train_mpi: rank %d: %s\n", r.rank, err.message);
     impinn_pinn_get_timings(r.model, &tm);
