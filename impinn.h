@@ -1276,10 +1276,10 @@ static char impinn__locale_point(void)
     return t[1];
 }
 
-/* The locale's decimal point back to '.' in the n characters printf wrote to s. */
-static void impinn__c_point(char *s, size_t n)
+/* The locale's decimal point dp (impinn__locale_point, read once per file) back to '.' in
+   the n characters printf wrote to s. */
+static void impinn__c_point(char *s, size_t n, char dp)
 {
-    const char dp = impinn__locale_point();
     size_t i;
     if (dp == '.') return;
     for (i = 0; i < n && s[i]; ++i)
@@ -1288,9 +1288,8 @@ static void impinn__c_point(char *s, size_t n)
 
 /* strtod for C numbers: '.' is the decimal point in any locale, and the locale's own point
    (',') ends a number as it does in C. Numbers longer than 127 characters stop there. */
-static double impinn__strtod_c(const char *s, char **end)
+static double impinn__strtod_c(const char *s, char **end, char dp)
 {
-    const char dp = impinn__locale_point();
     char buf[128], *e;
     size_t n;
     double v;
@@ -2370,7 +2369,7 @@ static impinn_result impinn__scene_number(const impinn__scene_where *at, const c
                                           double *x)
 {
     char *end;
-    double v = impinn__strtod_c(tok, &end);
+    double v = impinn__strtod_c(tok, &end, impinn__locale_point());
     if (end == tok || *end != '\0')
         return impinn__scene_fail(at, IMPINN_ERR_PARSE, "'%s' is not a number", tok);
     if (!impinn__finite(v))
@@ -2723,6 +2722,7 @@ IMPINN_DEF impinn_result impinn_scene_load(impinn_scene *scene, const char *path
 typedef struct impinn__textbuf {
     char *buf;
     size_t cap, len;
+    char point; /* the locale's decimal point (impinn__locale_point) */
 } impinn__textbuf;
 
 #if defined(__GNUC__) || defined(__clang__)
@@ -2738,7 +2738,7 @@ static void impinn__textbuf_printf(impinn__textbuf *tb, const char *fmt, ...)
     else
         n = vsnprintf(NULL, 0, fmt, ap);
     va_end(ap);
-    if (n > 0 && tb->len < tb->cap) impinn__c_point(tb->buf + tb->len, (size_t)n);
+    if (n > 0 && tb->len < tb->cap) impinn__c_point(tb->buf + tb->len, (size_t)n, tb->point);
     if (n > 0) tb->len += (size_t)n;
 }
 
@@ -2750,6 +2750,7 @@ IMPINN_DEF size_t impinn_scene_to_text(const impinn_scene *scene, char *buf, siz
     tb.buf = buf;
     tb.cap = buf ? cap : 0;
     tb.len = 0;
+    tb.point = impinn__locale_point();
     if (tb.cap) buf[0] = '\0';
     if (!scene) return 0;
     impinn__textbuf_printf(&tb, "# impinn scene (every key; 17 significant digits)\n");
@@ -3697,13 +3698,13 @@ IMPINN_DEF impinn_result impinn_pinn_set_window(impinn_pinn *p, double t_start, 
     return IMPINN_OK;
 }
 
-/* Block `blk` (points [i0, i0 + n) of each set) of a batch, from its own stream rng. */
-static void impinn__sample_block(impinn_pinn *p, impinn_rng *rng, int blk)
+/* Block `blk` (points [i0, i0 + n) of each set) of a batch, from its own stream rng, in the
+   window tau in [lo, hi]. */
+static void impinn__sample_block(impinn_pinn *p, impinn_rng *rng, int blk, double lo, double hi)
 {
     const int nb = p->cfg.sample_blocks, S = p->cfg.mass_slices / nb;
-    double lo, hi, *x;
+    double *x;
     int i, n, i0;
-    impinn__window(p, &lo, &hi);
     /* PDE points: space-filling (u, v); sliced: S slices share one time each, increasing. */
     n = p->cfg.n_pde / nb;
     i0 = blk * n;
@@ -3768,7 +3769,7 @@ IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
     for (j = 0; j < nb; ++j) {
         impinn_rng rng;
         impinn_rng_stream(&rng, key, (uint64_t)p->rank * (uint64_t)nb + (uint64_t)j);
-        impinn__sample_block(p, &rng, j);
+        impinn__sample_block(p, &rng, j, lo, hi);
     }
     p->pde.n = p->cfg.n_pde;
     impinn__pointset_geometry(p, &p->pde);
@@ -3984,6 +3985,22 @@ IMPINN__INLINE void impinn__tanh_fwd_block(
     }
 }
 
+/* CALL(len, nc) over the columns [j, width) of a row, in blocks of IMPINN__VB and a last
+   short one, with nc the literal channel count 5, 3 or 1: each call inlines a block function
+   whose length and channel count are constants, the shape the vectorizer accepts. Uses the
+   caller's j, width and nch. */
+#define IMPINN__BLOCKS_OF(CALL, nc)                                                            \
+    do {                                                                                       \
+        for (; j + IMPINN__VB <= width; j += IMPINN__VB) CALL(IMPINN__VB, nc);                 \
+        if (j < width) CALL(width - j, nc);                                                    \
+    } while (0)
+#define IMPINN__BY_BLOCKS(CALL)                                                                \
+    do {                                                                                       \
+        if (nch == 5) IMPINN__BLOCKS_OF(CALL, 5);                                              \
+        else if (nch == 3) IMPINN__BLOCKS_OF(CALL, 3);                                         \
+        else IMPINN__BLOCKS_OF(CALL, 1);                                                       \
+    } while (0)
+
 /* Channel c of chunk point k in a (channels * n) x width chunk matrix. */
 #define IMPINN__ROW(M, c, k) ((M) + ((size_t)(c) * n + (size_t)(k)) * (size_t)width)
 
@@ -4010,16 +4027,7 @@ static void impinn__tanh_forward(impinn__work *wk, const impinn__chunk *ch, int 
     impinn__tanh_fwd_block(len, nc, bias + j, z0 + j, zu + j, zv + j, zt + j, zl + j, h0 + j,   \
                            c3 ? hu + j : NULL, c3 ? hv + j : NULL, c5 ? ht + j : NULL,          \
                            c5 ? hl + j : NULL, g11, g12, g22)
-        if (nch == 5) {
-            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__FWD(IMPINN__VB, 5);
-            if (j < width) IMPINN__FWD(width - j, 5);
-        } else if (nch == 3) {
-            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__FWD(IMPINN__VB, 3);
-            if (j < width) IMPINN__FWD(width - j, 3);
-        } else {
-            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__FWD(IMPINN__VB, 1);
-            if (j < width) IMPINN__FWD(width - j, 1);
-        }
+        IMPINN__BY_BLOCKS(IMPINN__FWD);
 #undef IMPINN__FWD
     }
     wk->t.jets += impinn_seconds() - t0;
@@ -4095,16 +4103,7 @@ static void impinn__tanh_backward(impinn__work *wk, const impinn__chunk *ch, int
                            bv + j, bt + j, bl + j, o0 + j, c3 ? ou + j : NULL,                  \
                            c3 ? ov + j : NULL, c5 ? ot + j : NULL, c5 ? ol + j : NULL, g11,     \
                            g12, g22)
-        if (nch == 5) {
-            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__BWD(IMPINN__VB, 5);
-            if (j < width) IMPINN__BWD(width - j, 5);
-        } else if (nch == 3) {
-            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__BWD(IMPINN__VB, 3);
-            if (j < width) IMPINN__BWD(width - j, 3);
-        } else {
-            for (; j + IMPINN__VB <= width; j += IMPINN__VB) IMPINN__BWD(IMPINN__VB, 1);
-            if (j < width) IMPINN__BWD(width - j, 1);
-        }
+        IMPINN__BY_BLOCKS(IMPINN__BWD);
 #undef IMPINN__BWD
     }
     wk->t.jets += impinn_seconds() - t0;
@@ -6761,6 +6760,7 @@ typedef struct impinn__sink {
     size_t budget;
     uint32_t crc; /* CRC-32 of the bytes passed to impinn__sink_put since it was set to 0 */
     int failed;
+    char point; /* the locale's decimal point (impinn__locale_point) */
 } impinn__sink;
 
 #define IMPINN__NO_BUDGET ((size_t)-1)
@@ -6771,6 +6771,7 @@ static impinn_result impinn__sink_open(impinn__sink *s, const char *path, size_t
     s->budget = budget;
     s->crc = 0;
     s->failed = 0;
+    s->point = impinn__locale_point();
     return impinn__outfile_open(&s->o, path, err);
 }
 
@@ -6812,7 +6813,7 @@ static void impinn__sink_printf(impinn__sink *s, const char *fmt, ...)
         s->failed = 1;
         return;
     }
-    impinn__c_point(line, (size_t)n);
+    impinn__c_point(line, (size_t)n, s->point);
     impinn__sink_put(s, line, (size_t)n);
 }
 
@@ -7212,7 +7213,7 @@ IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *fi
         double v = k == 0 ? hi : k == 1 ? 0.5 * lo + 0.5 * hi : lo;
         int row = L.map_y + (k == 0 ? 0 : k == 1 ? (L.map_h - 1) / 2 : L.map_h - 1);
         snprintf(label, sizeof label, "%.4g", v);
-        impinn__c_point(label, sizeof label);
+        impinn__c_point(label, sizeof label, impinn__locale_point());
         impinn__draw_text(img, W, H, L.label_x, row - (7 * L.font) / 2, L.font, label, ink);
     }
     if (title) {
@@ -7309,7 +7310,7 @@ static void impinn__tick_label(char *buf, size_t cap, double v, double step, dou
     } else {
         snprintf(buf, cap, "%.*f", dec > 0 ? (dec < 15 ? dec : 15) : 0, v);
     }
-    impinn__c_point(buf, cap);
+    impinn__c_point(buf, cap, impinn__locale_point());
 }
 
 /* 1, 2 or 5 times a power of ten, near span / target. */
@@ -7682,13 +7683,13 @@ IMPINN_DEF impinn_result impinn_plot_write_svg(const char *path, const impinn_pl
 /* ---- VTK legacy polydata */
 
 /* Shortest of %.15g and %.17g that reads back to x exactly. */
-static void impinn__fmt_exact(char *buf, size_t cap, double x)
+static void impinn__fmt_exact(char *buf, size_t cap, double x, char point)
 {
     snprintf(buf, cap, "%.15g", x);
-    impinn__c_point(buf, cap);
-    if (impinn__strtod_c(buf, NULL) != x) {
+    impinn__c_point(buf, cap, point);
+    if (impinn__strtod_c(buf, NULL, point) != x) {
         snprintf(buf, cap, "%.17g", x);
-        impinn__c_point(buf, cap);
+        impinn__c_point(buf, cap, point);
     }
 }
 
@@ -7736,9 +7737,9 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
                             "DATASET POLYDATA\nPOINTS %d double\n",
                         IMPINN_VERSION_STRING, n_vertices);
     for (v = 0; v < n_vertices && !s.failed; ++v) {
-        impinn__fmt_exact(a, sizeof a, xyz[3 * v]);
-        impinn__fmt_exact(b, sizeof b, xyz[3 * v + 1]);
-        impinn__fmt_exact(c, sizeof c, xyz[3 * v + 2]);
+        impinn__fmt_exact(a, sizeof a, xyz[3 * v], s.point);
+        impinn__fmt_exact(b, sizeof b, xyz[3 * v + 1], s.point);
+        impinn__fmt_exact(c, sizeof c, xyz[3 * v + 2], s.point);
         impinn__sink_printf(&s, "%s %s %s\n", a, b, c);
     }
     if (n_triangles > 0) {
@@ -7757,7 +7758,7 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
         }
         impinn__sink_printf(&s, " double 1\nLOOKUP_TABLE default\n");
         for (v = 0; v < n_vertices && !s.failed; ++v) {
-            impinn__fmt_exact(a, sizeof a, fields[f][v]);
+            impinn__fmt_exact(a, sizeof a, fields[f][v], s.point);
             impinn__sink_printf(&s, "%s\n", a);
         }
     }

@@ -30,6 +30,16 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 # tries first for large messages; plain copies through shared memory always work.
 export OMPI_MCA_btl_vader_single_copy_mechanism=none
 run2() { timeout 300 mpirun -np 2 --oversubscribe "$@"; }
+# refused NAME PATTERN COMMAND...: COMMAND must exit 2 (every rank stops) with PATTERN (a
+# fixed string) on stderr.
+refused() {
+    r_name=$1 r_pat=$2
+    shift 2
+    "$@" >/dev/null 2>"$tmp/err"
+    r_rc=$?
+    if [ "$r_rc" -eq 2 ] && grep -qF -e "$r_pat" "$tmp/err"; then ok "$r_name"
+    else fail "$r_name" "exit $r_rc: $(head -c 300 "$tmp/err")"; fi
+}
 
 # The C equivalence tests: their own "N passed, M failed" lines count.
 for t in test_mpi test_mpi_double; do
@@ -55,21 +65,11 @@ if run2 $T --iters 6 --out "$tmp/full" >"$tmp/log" 2>&1 &&
 else
     fail train_mpi_resume_equals_uninterrupted_run "$(tail -n 5 "$tmp/log")"
 fi
-timeout 300 mpirun -np 1 "$MB/train_mpi" --iters 8 --resume "$tmp/half/model.ckpt" \
-    --out "$tmp/one" >/dev/null 2>"$tmp/err"
-rc=$?
-if [ "$rc" -eq 2 ] && grep -q "trained on 2 ranks; resume with mpirun -np 2" "$tmp/err"; then
-    ok train_mpi_resume_with_another_rank_count_is_refused
-else
-    fail train_mpi_resume_with_another_rank_count_is_refused "exit $rc: $(head -c 300 "$tmp/err")"
-fi
-run2 "$MB/train_mpi" --batch 0 >/dev/null 2>"$tmp/err"
-rc=$?
-if [ "$rc" -ne 0 ] && grep -q "\-\-batch expects an integer" "$tmp/err"; then
-    ok train_mpi_bad_argument_stops_every_rank
-else
-    fail train_mpi_bad_argument_stops_every_rank "exit $rc: $(head -c 300 "$tmp/err")"
-fi
+refused train_mpi_resume_with_another_rank_count_is_refused \
+    "trained on 2 ranks; resume with mpirun -np 2" timeout 300 mpirun -np 1 "$MB/train_mpi" \
+    --iters 8 --resume "$tmp/half/model.ckpt" --out "$tmp/one"
+refused train_mpi_bad_argument_stops_every_rank "--batch expects an integer" \
+    run2 "$MB/train_mpi" --batch 0
 if run2 "$MB/train_mpi" --help | grep -q "^usage: mpirun"; then ok train_mpi_help
 else fail train_mpi_help "no usage line"; fi
 # SIGTERM to mpirun reaches every rank: they stop together and rank 0 saves a loadable
@@ -91,13 +91,8 @@ else
     fail train_mpi_sigterm_saves_a_checkpoint_that_resumes "$(tail -n 3 "$tmp/sig.log")"
 fi
 
-run2 "$MB/ensemble" --members 0 >/dev/null 2>"$tmp/err"
-rc=$?
-if [ "$rc" -eq 2 ] && grep -q "bad argument '--members 0'" "$tmp/err"; then
-    ok ensemble_bad_argument_stops_every_rank
-else
-    fail ensemble_bad_argument_stops_every_rank "exit $rc: $(head -c 300 "$tmp/err")"
-fi
+refused ensemble_bad_argument_stops_every_rank "bad argument '--members 0'" \
+    run2 "$MB/ensemble" --members 0
 
 # Ensemble: 8 realizations on 2 ranks, realization 3 broken on purpose.
 E="--members 8 --n 32 --T 100 --fail 3"

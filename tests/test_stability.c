@@ -1090,6 +1090,23 @@ static void stab_sfem_past_the_dt_limit_fails_cleanly(void)
     CHECK(failed >= 1); /* measured: dt 16 survives 40 steps here, dt 1e3 fails at t = 5000 */
 }
 
+/* fold = {A, f, n}: one wrinkle of amplitude A and f cycles along u (0.77 f along v), or the
+   max cloth when A is 0. */
+static void stab_scene_fold(impinn_scene *s, const double fold[3])
+{
+    if (fold[0] == 0) {
+        stab_scene_max_cloth(s);
+        return;
+    }
+    impinn_scene_defaults(s);
+    s->n_wrinkles = 1;
+    s->wrinkle[0].amplitude = fold[0];
+    s->wrinkle[0].freq_u = fold[1];
+    s->wrinkle[0].freq_v = 0.77 * fold[1];
+    s->wrinkle[0].phase = 0.3;
+    impinn_scene_prepare(s, NULL);
+}
+
 /* A steep fold: the wrinkle scene at |A| 10 or ~1000 cycles makes lifted triangles with angles
    of 0.005 to 180 degrees and thousands of negative cotangent weights. init either repairs it
    (mollified lengths, flips: finite K, positive masses) and then steps with finite fields, or
@@ -1107,17 +1124,7 @@ static void stab_sfem_slivers_are_repaired_or_rejected(void)
     for (k = 0; k < sizeof fold / sizeof fold[0]; ++k)
         for (m = 0; m < 2; ++m) { /* mollification on (default), off */
             impinn_result r;
-            if (fold[k][0] == 0) {
-                stab_scene_max_cloth(&s);
-            } else {
-                impinn_scene_defaults(&s);
-                s.n_wrinkles = 1;
-                s.wrinkle[0].amplitude = fold[k][0];
-                s.wrinkle[0].freq_u = fold[k][1];
-                s.wrinkle[0].freq_v = 0.77 * fold[k][1];
-                s.wrinkle[0].phase = 0.3;
-                impinn_scene_prepare(&s, NULL);
-            }
+            stab_scene_fold(&s, fold[k]);
             impinn_sfem_options_defaults(&o);
             o.n = (int)fold[k][2];
             o.mollify = m ? 0.0 : 1e-6;
@@ -1302,17 +1309,7 @@ static void stab_fixed_sfem_folds_build_delaunay(void)
     impinn_error e;
     size_t k;
     for (k = 0; k < sizeof fold / sizeof fold[0]; ++k) {
-        if (fold[k][0] == 0) {
-            stab_scene_max_cloth(&s);
-        } else {
-            impinn_scene_defaults(&s);
-            s.n_wrinkles = 1;
-            s.wrinkle[0].amplitude = fold[k][0];
-            s.wrinkle[0].freq_u = fold[k][1];
-            s.wrinkle[0].freq_v = 0.77 * fold[k][1];
-            s.wrinkle[0].phase = 0.3;
-            impinn_scene_prepare(&s, NULL);
-        }
+        stab_scene_fold(&s, fold[k]);
         impinn_sfem_options_defaults(&o);
         o.n = (int)fold[k][2];
         CHECK(impinn_sfem_init(&f, &s, &o, &e) == IMPINN_OK);
