@@ -489,6 +489,21 @@ typedef struct impinn_pinn_config {
        Defaults 1 and 1: one process, one block. */
     int sample_blocks;
     int data_ranks;
+    /* Time-marching (section "Time-marching" below; march = 0 is the paper's formulation and
+       every field below is then unused). Windows [e_k, e_k+1] of lengths
+       D_k = min(march_max, march_first * march_growth^k), the last one cut at T. */
+    int march;              /* 1: one network per window, local time s in [0, 1] as input */
+    double march_first;     /* D_0, time units; 2 */
+    double march_growth;    /* D_k+1 / D_k, >= 1; 1.5 */
+    double march_max;       /* longest window, time units; 10 */
+    int march_iters;        /* impinn_pinn_train advances to the next window after this many
+                               iterations in a window; 0: only impinn_pinn_next_window does */
+    int hard_ic;            /* 1: U = U_k + s D_k sigma_U N (the IC holds exactly); 0: IC loss */
+    int march_pool;         /* fixed spatial collocation points per model (PDE batches are
+                               drawn from them; boundary pool: a quarter as many); 16384 */
+    double fourier_sigma_t; /* sigma of the time column of B; 0: fourier_sigma */
+    int gradnorm_every;     /* grad-norm weights every N iterations; 0: off (weights 1) */
+    double gradnorm_momentum; /* w <- m w + (1 - m) w_new; 0.9 */
 } impinn_pinn_config;
 
 /* Loss terms of one iteration (unweighted), their weighted total, and gradient facts. */
@@ -500,6 +515,7 @@ typedef struct impinn_losses {
     double causal_min;  /* smallest causal slice weight (1 when causality is off) */
     double grad_norm;   /* 2-norm of the total gradient (before clipping) */
     double lr;          /* learning rate used */
+    double pde_u, pde_v; /* the two halves of pde: mean r_U^2 and mean r_V^2 (marching) */
 } impinn_losses;
 
 /* Passed to the training callback after every iteration. */
@@ -519,7 +535,12 @@ typedef int (*impinn_progress_fn)(const impinn_progress *progress, void *user);
    OpenMP threads are internal). */
 typedef struct impinn_pinn impinn_pinn;
 
-/* Paper configuration: m 128, sigma 10, 4 x 128, 8192 / 2048 / 2048 points, Adam 1e-3. */
+/* The paper's configuration: m 128, sigma 10, 4 x 128, 8192 / 2048 / 2048 points, Adam 1e-3,
+   one network over [0, T] with input t / T and a soft initial condition (march = 0). */
+IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *config);
+/* The recipe that learns the pattern (README "What accuracy costs"): time-marching windows
+   with local time, residuals scaled to O(1), a hard initial condition, grad-norm weights and
+   a smaller network (m 128, sigma 8, sigma_t 1, 3 x 64, 2048 PDE / 512 BC points, Adam 3e-3). */
 IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
 /* Parameter count of an architecture: 2m*w + w + (depth-1)(w*w + w) + 2w + 2. */
 IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *config);
@@ -634,9 +655,54 @@ IMPINN_DEF impinn_result impinn_pinn_set_parallel(impinn_pinn *pinn, int rank,
 /* This model's rank (0 unless set). */
 IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
 
+/* Time-marching (config.march = 1). Window k = [e_k, e_k+1], D_k = e_k+1 - e_k, holds its own
+   network N_k(u, v, s) of local time s = (t - e_k) / D_k in [0, 1] (Fourier time column of
+   scale fourier_sigma_t), with a linear head. With hard_ic = 1
+       U(x, t) = U_k(x) + s D_k sigma_U,k N_k^U(x, s)       (V likewise)
+   where U_k is the state at e_k: the scene's initial condition for k = 0 (its value, gradient
+   and Delta_M in closed form), else window k-1 at s = 1, network jets included, so U_k and
+   Delta_M U_k are exact and U is continuous across every window edge. sigma_U,k is the RMS of
+   the physical rate Du Delta_M U_k + R_U(U_k, V_k) over the collocation pool at e_k, so N is
+   O(1). Residuals are in window units, divided by that scale:
+       r_U = (U_s - D_k (Du Delta_M U + R_U)) / (D_k sigma_U,k),   U_s = dU/ds
+   and the Neumann residual is the conormal flux divided by D_k sigma. With hard_ic = 0,
+   U = N_k^U and an IC loss pulls N_k(x, 0) to U_k (the paper's soft condition, per window).
+   Causal weights (causal_eps) act on these O(1) residuals: eps ~ 1 starts the late slices
+   near exp(-S L) ~ 0; progress reports the smallest weight. Grad-norm weights (every
+   gradnorm_every iterations): with g_i the gradient of term i (pde U, pde V, bc, ic) alone,
+   w_i = (sum_j |g_j|) / (n |g_i|) over the n active terms, clamped to [0.1, 10] (a nearly met
+   constraint has a tiny gradient, and an unclamped weight then grows without bound and
+   takes the gradient), smoothed by gradnorm_momentum.
+   The PDE points of a batch are drawn from a fixed pool of march_pool spatial points (so U_k
+   and its jets are computed once per window, not per iteration) with fresh local times.
+   The learning-rate schedule runs on the iterations of the current window (warm start: the
+   weights and Adam moments carry over to the next window). */
+typedef struct impinn_window_info {
+    int index;               /* current window k (0-based) */
+    int count;               /* windows that cover [0, T] */
+    double t_start, t_end;   /* e_k, e_k+1 (time units) */
+    int64_t iterations;      /* iterations done in window k */
+    double scale_U, scale_V; /* sigma_U,k and sigma_V,k (per time unit) */
+    double weights[4];       /* grad-norm weights of pde U, pde V, bc, ic */
+    double horizon;          /* predict answers every t in [0, horizon] */
+} impinn_window_info;
+
+/* The marching state now. Errors: ARGUMENT (NULL, or a model with march = 0). */
+IMPINN_DEF impinn_result impinn_pinn_window(const impinn_pinn *pinn, impinn_window_info *out,
+                                            impinn_error *err);
+/* End window k: its network is frozen, U_k+1 = window k at s = 1 is computed at the pool
+   points with its jets, the residual scales of window k+1 are measured there, and training
+   continues (warm start) in window k+1. Errors: ARGUMENT (march = 0), RANGE (k is the last
+   window), NUMERIC (a non-finite state; the model is unchanged), NOMEM. */
+IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *pinn, impinn_error *err);
+/* Window edge e_k for a configuration and end time T (e_0 = 0; e_k = T for k >= count). */
+IMPINN_DEF double impinn_march_edge(const impinn_pinn_config *config, double T, int k);
+
 /* Inference at n points uvt[3i..3i+2] = (u, v, t), t in physical time units. Fills U, V and,
    when derivatives != 0, U_t, V_t (per time unit) and lap_U, lap_V (Delta_M, per parametric
-   length^2). Chunked through preallocated workspace: no allocation. */
+   length^2). Chunked through preallocated workspace: no allocation. A marching model answers
+   from the window that holds t (the later one at an edge), and only t <= horizon
+   (impinn_pinn_window): later times are an IMPINN_ERR_RANGE. */
 typedef struct impinn_sample {
     double U, V, U_t, V_t, lap_U, lap_V;
 } impinn_sample;
@@ -3040,7 +3106,7 @@ struct impinn_pinn {
                            bu^2, 2 bu bv, bv^2 (the metric form of feature j) */
     impinn_real *params, *grad, *adam_m, *adam_v;
     impinn_real *snap_params, *snap_m, *snap_v; /* last good state (divergence guard) */
-    int64_t snap_iteration;
+    int64_t snap_iteration, snap_win_iter;
     int64_t iteration;
     double lr_scale; /* halved on every rollback */
     int consecutive_rollbacks;
@@ -3062,9 +3128,22 @@ struct impinn_pinn {
     impinn_result comm_status; /* of the last evaluation's allreduce, with its message */
     char comm_message[160];
     impinn_pinn_timings timing;
+    /* time-marching (cfg.march): window k = win, its iterations, the frozen windows */
+    int win, nwin;            /* current window, windows covering [0, T] */
+    int64_t win_iter;
+    double *wmeta;            /* [nwin * 4]: e_k, D_k, sigma_U, sigma_V */
+    impinn_real *wstore;      /* [nwin * n_params]: each window's weights (filled when done) */
+    impinn__pointset pool, bpool; /* fixed PDE and boundary pools with their geometry */
+    double *base, *bbase;     /* U_k jets at the pools: [8][pool] U, U_u, U_v, lap U, then V;
+                                 [6][bpool] U, U_u, U_v, V, V_u, V_v */
+    int *pidx, *bidx;         /* pool index of each PDE and boundary batch point */
+    double *pscr;             /* predict: [chunk * 9] U_k jets (8) and local time per point */
+    int *pwin;                /* predict: [chunk] window of each point */
+    double gn_w[4];           /* grad-norm weights: pde U, pde V, bc, ic */
+    int term_mask;            /* terms whose adjoints are set (bits as gn_w); -1: all */
 };
 
-IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
+IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *c)
 {
     memset(c, 0, sizeof *c);
     c->fourier_m = 128;
@@ -3099,6 +3178,34 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
     c->ic_user = NULL;
     c->sample_blocks = 1;
     c->data_ranks = 1;
+    c->march = 0;
+    c->march_first = 2.0;
+    c->march_growth = 1.5;
+    c->march_max = 10.0;
+    c->march_iters = 1000;
+    c->hard_ic = 1;
+    c->march_pool = 16384;
+    c->fourier_sigma_t = 0.0;
+    c->gradnorm_every = 0;
+    c->gradnorm_momentum = 0.9;
+}
+
+IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
+{
+    impinn_pinn_config_paper(c);
+    c->fourier_m = 128;
+    c->fourier_sigma = 8.0;
+    c->lr = 3e-3;
+    c->fourier_sigma_t = 1.0;
+    c->depth = 3;
+    c->width = 64;
+    c->n_pde = 2048;
+    c->n_bc = 512;
+    c->n_ic = 0;
+    c->mass_slices = 16;
+    c->march = 1;
+    c->hard_ic = 1;
+    c->gradnorm_every = 100;
 }
 
 IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
@@ -3142,7 +3249,21 @@ static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_er
     IMPINN__RULE(causal_eps, 0, 1e12);
     IMPINN__RULE(sample_blocks, 1, c->n_pde);
     IMPINN__RULE(data_ranks, 1, 1048576);
+    IMPINN__RULE(march, 0, 1);
+    IMPINN__RULE(march_first, 1e-9, 1e9);
+    IMPINN__RULE(march_growth, 1, 100);
+    IMPINN__RULE(march_max, 1e-9, 1e9);
+    IMPINN__RULE(march_iters, 0, 1e9);
+    IMPINN__RULE(hard_ic, 0, 1);
+    IMPINN__RULE(march_pool, 16, 1048576);
+    IMPINN__RULE(fourier_sigma_t, 0, 1e4);
+    IMPINN__RULE(gradnorm_every, 0, 1e9);
+    IMPINN__RULE(gradnorm_momentum, 0, 0.999999);
 #undef IMPINN__RULE
+    if (c->march && c->march_max < c->march_first)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "pinn.march_max: %g is shorter than march_first = %g",
+                            c->march_max, c->march_first);
     {   /* every sample block holds the same number of points */
         const int count[3] = {c->n_pde, c->n_bc, c->n_ic};
         const char *name[3] = {"n_pde", "n_bc", "n_ic"};
@@ -3263,6 +3384,16 @@ IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
     IMPINN_FREE(p->snap_v);
     IMPINN_FREE(p->perm);
     IMPINN_FREE(p->reduce_buf);
+    impinn__pointset_free(&p->pool);
+    impinn__pointset_free(&p->bpool);
+    IMPINN_FREE(p->base);
+    IMPINN_FREE(p->bbase);
+    IMPINN_FREE(p->pidx);
+    IMPINN_FREE(p->bidx);
+    IMPINN_FREE(p->wmeta);
+    IMPINN_FREE(p->wstore);
+    IMPINN_FREE(p->pscr);
+    IMPINN_FREE(p->pwin);
     IMPINN_FREE(p);
 }
 
@@ -3282,6 +3413,8 @@ static void impinn__fourier_derive(impinn_pinn *p)
         qvv[j] = bv[j] * bv[j];
     }
 }
+
+static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err);
 
 IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scene *scene,
                                             const impinn_pinn_config *config, impinn_error *err)
@@ -3366,8 +3499,11 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     }
     /* Layer offsets; B and Xavier-uniform weights from the seed, biases zero. */
     impinn_rng_seed(&p->rng, c->seed);
-    for (i = 0; i < (size_t)c->fourier_m * 3; ++i)
-        p->B[i] = c->fourier_sigma * impinn_rng_normal(&p->rng);
+    for (i = 0; i < (size_t)c->fourier_m * 3; ++i) { /* marching: the time column's own scale */
+        double sig = c->march && i % 3 == 2 && c->fourier_sigma_t > 0.0 ? c->fourier_sigma_t
+                                                                         : c->fourier_sigma;
+        p->B[i] = sig * impinn_rng_normal(&p->rng);
+    }
     impinn__fourier_derive(p);
     off = 0;
     for (l = 0; l <= c->depth; ++l) {
@@ -3381,6 +3517,15 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     }
     IMPINN_ASSERT(off == P);
     p->lr_scale = 1.0;
+    p->term_mask = -1;
+    for (k = 0; k < 4; ++k) p->gn_w[k] = 1.0;
+    if (c->march) { /* a zero head: every window starts by holding its initial state */
+        for (i = p->offset[c->depth]; i < P; ++i) p->params[i] = 0;
+        if ((r = impinn__march_init(p, err)) != IMPINN_OK) {
+            impinn_pinn_destroy(p);
+            return r;
+        }
+    }
     memcpy(p->snap_params, p->params, P * sizeof(impinn_real));
     *out = p;
     impinn__ok(err);
@@ -3758,6 +3903,40 @@ static void impinn__sample_block(impinn_pinn *p, impinn_rng *rng, int blk, doubl
     }
 }
 
+static void impinn__gather(impinn__pointset *dst, const impinn__pointset *src, const int *idx,
+                           int i0, int n);
+static void impinn__march_factors(const impinn_pinn *p, int k, double *h, double *AU, double *AV);
+
+/* Marching: the space-filling draws in [0, 1) pick pool points (stratified over the pool
+   order), whose geometry and initial state were computed once. */
+static void impinn__march_sample(impinn_pinn *p)
+{
+    const int np = p->pool.n, nb = p->bpool.n;
+    int i;
+    for (i = 0; i < p->pde.n; ++i) {
+        int q = (int)(p->pde.u[i] * np);
+        p->pidx[i] = q < np ? q : np - 1;
+    }
+    impinn__gather(&p->pde, &p->pool, p->pidx, 0, p->pde.n);
+    p->bc.n = p->cfg.n_bc;
+    for (i = 0; i < p->bc.n; ++i) {
+        int q = (int)(p->bc.a[i] * nb);
+        p->bidx[i] = q < nb ? q : nb - 1;
+    }
+    if (p->bc.n > 0) impinn__gather(&p->bc, &p->bpool, p->bidx, 0, p->bc.n);
+    p->ic.n = p->cfg.hard_ic ? 0 : p->cfg.n_ic;
+    for (i = 0; i < p->ic.n; ++i) { /* soft condition: targets U_k, V_k at pool points */
+        int q = (int)(p->ic.u[i] * np);
+        q = q < np ? q : np - 1;
+        p->ic.u[i] = p->pool.u[q];
+        p->ic.v[i] = p->pool.v[q];
+        p->ic.tau[i] = 0.0;
+        p->ic.a[i] = p->base[q];
+        p->ic.b[i] = p->base[4 * (size_t)np + q];
+    }
+    p->ic.curved = 0;
+}
+
 IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
 {
     impinn__pointset *ps;
@@ -3766,12 +3945,21 @@ IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
     uint64_t key = impinn_rng_next(&p->rng); /* one draw per batch, the same on every rank */
     int i, j;
     impinn__window(p, &lo, &hi);
+    if (p->cfg.march) { /* local time s in [0, 1] */
+        lo = 0.0;
+        hi = 1.0;
+    }
     for (j = 0; j < nb; ++j) {
         impinn_rng rng;
         impinn_rng_stream(&rng, key, (uint64_t)p->rank * (uint64_t)nb + (uint64_t)j);
         impinn__sample_block(p, &rng, j, lo, hi);
     }
     p->pde.n = p->cfg.n_pde;
+    if (p->cfg.march) {
+        impinn__march_sample(p);
+        p->timing.sampling += impinn_seconds() - t0;
+        return;
+    }
     impinn__pointset_geometry(p, &p->pde);
 
     ps = &p->bc;
@@ -4131,9 +4319,21 @@ static void impinn__bias_grad(impinn__work *wk, int n, int width, const impinn_r
     wk->t.jets += impinn_seconds() - t0;
 }
 
+/* The head's activation: softplus, or the identity (marching: N may take either sign). */
+static void impinn__head(int linear, double a, double d[4])
+{
+    if (!linear) {
+        impinn__activation(1, a, d);
+        return;
+    }
+    d[0] = a;
+    d[1] = 1.0;
+    d[2] = d[3] = 0.0;
+}
+
 /* Softplus head (2 columns) in double through impinn__activation:
      y = phi(a), y_c = phi' a_c, L y = phi' L a + phi'' Q(a). */
-static void impinn__softplus_forward(const impinn__chunk *ch, const impinn_real *Z,
+static void impinn__softplus_forward(const impinn__chunk *ch, int linear, const impinn_real *Z,
                                      impinn_real *H)
 {
     const int n = ch->n, nch = ch->nch, width = 2;
@@ -4143,7 +4343,7 @@ static void impinn__softplus_forward(const impinn__chunk *ch, const impinn_real 
         impinn__chunk_metric(ch, k, &g11, &g12, &g22);
         for (s = 0; s < 2; ++s) {
             double d[4];
-            impinn__activation(1, IMPINN__ROW(Z, 0, k)[s], d);
+            impinn__head(linear, IMPINN__ROW(Z, 0, k)[s], d);
             IMPINN__ROW(H, 0, k)[s] = (impinn_real)d[0];
             if (nch >= 3) {
                 double au = IMPINN__ROW(Z, 1, k)[s], av = IMPINN__ROW(Z, 2, k)[s];
@@ -4162,7 +4362,7 @@ static void impinn__softplus_forward(const impinn__chunk *ch, const impinn_real 
 
 /* Reverse of impinn__softplus_forward (the formulas of impinn__tanh_bwd_block with the softplus
    derivatives). */
-static void impinn__softplus_backward(const impinn__chunk *ch, const impinn_real *Z,
+static void impinn__softplus_backward(const impinn__chunk *ch, int linear, const impinn_real *Z,
                                       const impinn_real *Hb, impinn_real *Zb)
 {
     const int n = ch->n, nch = ch->nch, width = 2;
@@ -4176,7 +4376,7 @@ static void impinn__softplus_backward(const impinn__chunk *ch, const impinn_real
         g22 = g22r;
         for (s = 0; s < 2; ++s) {
             double d[4], zb;
-            impinn__activation(1, IMPINN__ROW(Z, 0, k)[s], d);
+            impinn__head(linear, IMPINN__ROW(Z, 0, k)[s], d);
             zb = IMPINN__ROW(Hb, 0, k)[s] * d[1];
             if (nch >= 3) {
                 double au = IMPINN__ROW(Z, 1, k)[s], av = IMPINN__ROW(Z, 2, k)[s];
@@ -4244,7 +4444,7 @@ static void impinn__forward(const impinn_pinn *p, impinn__work *wk, const impinn
         wk->Zo[2 * k] += b[0];
         wk->Zo[2 * k + 1] += b[1];
     }
-    impinn__softplus_forward(ch, wk->Zo, wk->Yo);
+    impinn__softplus_forward(ch, c->march, wk->Zo, wk->Yo);
     for (ci = 0; ci < ch->nch; ++ci)
         memcpy(&IMPINN__OUT(ps, Y, ci, ch->i0, 0), wk->Yo + (size_t)ci * ch->n * 2,
                (size_t)ch->n * 2 * sizeof(impinn_real));
@@ -4265,7 +4465,7 @@ static void impinn__backward(const impinn_pinn *p, impinn__work *wk, const impin
     for (ci = 0; ci < ch->nch; ++ci) /* Yo (free now) holds the chunk's output adjoints */
         memcpy(wk->Yo + (size_t)ci * ch->n * 2, &IMPINN__OUT(ps, Ybar, ci, ch->i0, 0),
                (size_t)ch->n * 2 * sizeof(impinn_real));
-    impinn__softplus_backward(ch, wk->Zo, wk->Yo, wk->Zbar);
+    impinn__softplus_backward(ch, c->march, wk->Zo, wk->Yo, wk->Zbar);
     dW = grad + p->offset[d];
     db = dW + (size_t)2 * w;
     for (k = 0; k < ch->n; ++k) {
@@ -4307,6 +4507,77 @@ static int impinn__slice_end(const impinn_pinn *p, int slice)
     return (int)(((int64_t)slice + 1) * p->pde.n / S);
 }
 
+/* Marching residuals of PDE points [i0, i1) (section 5, "Time-marching"): with the pool's
+   U_k jets b and the window's factors, U = h b + psi A N, U_s = A (psi' N + psi N_s),
+   Delta_M U = h Delta_M b + psi A (L N - cu N_u - cv N_v),
+   r_U = (U_s - D (Du Delta_M U + R_U)) / (D sigma_U); likewise V. Fills res (r_U) and b (r_V);
+   returns the sum of r_U^2 + r_V^2. */
+static double impinn__march_residuals(impinn_pinn *p, int i0, int i1)
+{
+    impinn__pointset *ps = &p->pde;
+    const impinn_scene *s = &p->scene;
+    const double *meta = p->wmeta + 4 * (size_t)p->win, D = meta[1];
+    const size_t np = (size_t)p->pool.n;
+    const int hard = p->cfg.hard_ic;
+    double h, A[2], sum = 0.0;
+    int i, sp;
+    impinn__march_factors(p, p->win, &h, &A[0], &A[1]);
+    for (i = i0; i < i1; ++i) {
+        const double *b = p->base + p->pidx[i], sv = ps->tau[i];
+        const double psi = hard ? sv : 1.0, dpsi = hard ? 1.0 : 0.0, F = ps->F[i];
+        double X[2], Xs[2], lap[2], uvv, rU, rV;
+        for (sp = 0; sp < 2; ++sp) {
+            double N = IMPINN__OUT(ps, Y, 0, i, sp), Nu = IMPINN__OUT(ps, Y, 1, i, sp);
+            double Nv = IMPINN__OUT(ps, Y, 2, i, sp);
+            double lapN = IMPINN__OUT(ps, Y, 4, i, sp) - (ps->cu[i] * Nu + ps->cv[i] * Nv);
+            X[sp] = h * b[4 * sp * np] + psi * A[sp] * N;
+            Xs[sp] = A[sp] * (dpsi * N + psi * IMPINN__OUT(ps, Y, 3, i, sp));
+            lap[sp] = h * b[(4 * sp + 3) * np] + psi * A[sp] * lapN;
+        }
+        uvv = X[0] * X[1] * X[1];
+        rU = (Xs[0] - D * (s->Du * lap[0] - uvv + F * (1.0 - X[0]))) / (D * meta[2]);
+        rV = (Xs[1] - D * (s->Dv * lap[1] + uvv - (F + s->k) * X[1])) / (D * meta[3]);
+        sum += rU * rU + rV * rV;
+        ps->res[i] = rU;
+        ps->b[i] = rV;
+    }
+    return sum;
+}
+
+/* Output adjoints of PDE point i from gU = dL/dr_U, gV = dL/dr_V (impinn__march_residuals
+   backwards: first to U, U_s, Delta_M U, then through the ansatz to N's channels). */
+static void impinn__march_adjoints(impinn_pinn *p, int i, double gU, double gV)
+{
+    impinn__pointset *ps = &p->pde;
+    const impinn_scene *s = &p->scene;
+    const double *meta = p->wmeta + 4 * (size_t)p->win, D = meta[1];
+    const size_t np = (size_t)p->pool.n;
+    const double *b = p->base + p->pidx[i];
+    const int hard = p->cfg.hard_ic;
+    const double psi = hard ? ps->tau[i] : 1.0, dpsi = hard ? 1.0 : 0.0, F = ps->F[i];
+    double h, A[2], X[2], eU, eV, dX[2], dXs[2], dlap[2];
+    int sp;
+    impinn__march_factors(p, p->win, &h, &A[0], &A[1]);
+    for (sp = 0; sp < 2; ++sp)
+        X[sp] = h * b[4 * sp * np] + psi * A[sp] * IMPINN__OUT(ps, Y, 0, i, sp);
+    eU = gU / (D * meta[2]);
+    eV = gV / (D * meta[3]);
+    dXs[0] = eU;
+    dXs[1] = eV;
+    dlap[0] = -eU * D * s->Du;
+    dlap[1] = -eV * D * s->Dv;
+    dX[0] = D * (eU * (X[1] * X[1] + F) - eV * X[1] * X[1]);
+    dX[1] = D * (eU * 2.0 * X[0] * X[1] + eV * (F + s->k - 2.0 * X[0] * X[1]));
+    for (sp = 0; sp < 2; ++sp) {
+        const double a = psi * A[sp];
+        IMPINN__OUT(ps, Ybar, 0, i, sp) = (impinn_real)(a * dX[sp] + dpsi * A[sp] * dXs[sp]);
+        IMPINN__OUT(ps, Ybar, 1, i, sp) = (impinn_real)(-a * ps->cu[i] * dlap[sp]);
+        IMPINN__OUT(ps, Ybar, 2, i, sp) = (impinn_real)(-a * ps->cv[i] * dlap[sp]);
+        IMPINN__OUT(ps, Ybar, 3, i, sp) = (impinn_real)(a * dXs[sp]);
+        IMPINN__OUT(ps, Ybar, 4, i, sp) = (impinn_real)(a * dlap[sp]);
+    }
+}
+
 /* Running causal sums over the slices of one evaluation (in slice order). */
 typedef struct impinn__causal_sums {
     double weighted, before, min_w;
@@ -4330,9 +4601,13 @@ static double impinn__loss_pde(impinn_pinn *p, int i0, int i1, int s0, int s1, i
     const int n = ps->n, S = impinn__sliced(p) ? p->cfg.mass_slices : 1;
     const int mass_on = impinn__mass_on(p), sliced = impinn__sliced(p);
     const double invT = 1.0 / s->T, wp = p->cfg.w_pde, eps = p->cfg.causal_eps;
+    const int march = p->cfg.march;
+    const double wU = p->gn_w[0] * (p->term_mask & 1 ? 1.0 : 0.0);
+    const double wV = p->gn_w[1] * (p->term_mask & 2 ? 1.0 : 0.0);
     double sum = 0.0;
     int i, slice, lo, hi;
-    for (i = i0; i < i1; ++i) {
+    if (march) sum = impinn__march_residuals(p, i0, i1);
+    for (i = i0; i < i1 && !march; ++i) {
         double U = IMPINN__OUT(ps, Y, 0, i, 0), V = IMPINN__OUT(ps, Y, 0, i, 1);
         double lapU = IMPINN__OUT(ps, Y, 4, i, 0) - (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, 0) +
                                                      ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, 0));
@@ -4371,9 +4646,13 @@ static double impinn__loss_pde(impinn_pinn *p, int i0, int i1, int s0, int s1, i
             double U = IMPINN__OUT(ps, Y, 0, i, 0), V = IMPINN__OUT(ps, Y, 0, i, 1), F = ps->F[i];
             double scale = eps > 0.0 ? wp * ps->w[slice] * 2.0 / ((double)(hi - lo) * S)
                                      : wp * 2.0 / n;
-            double gU = scale * ps->res[i], gV = scale * ps->b[i];
-            if (mass_on && lambda_mass > 0.0)
+            double gU = scale * wU * ps->res[i], gV = scale * wV * ps->b[i];
+            if (mass_on && lambda_mass > 0.0 && (p->term_mask & 1))
                 gU += lambda_mass * 2.0 * ps->a[slice] * ps->sqrt_g[i] / ((double)(hi - lo) * S);
+            if (march) {
+                impinn__march_adjoints(p, i, gU, gV);
+                continue;
+            }
             /* d r_U: U_tau/T, -Du L U, +Du (cu U_u + cv U_v), U (V^2 + F), V 2UV; likewise r_V */
             IMPINN__OUT(ps, Ybar, 0, i, 0) = (impinn_real)(gU * (V * V + F) - gV * V * V);
             IMPINN__OUT(ps, Ybar, 0, i, 1) =
@@ -4397,11 +4676,13 @@ static double impinn__loss_bc(impinn_pinn *p, int i0, int i1, int want_grad)
 {
     impinn__pointset *ps = &p->bc;
     const int n = ps->n;
-    const double w = p->cfg.w_bc;
+    const double w = p->cfg.w_bc * p->gn_w[2] * (p->term_mask & 4 ? 1.0 : 0.0);
     double sum = 0.0;
     int i, sp;
     for (i = i0; i < i1; ++i) {
         for (sp = 0; sp < 2; ++sp) {
+            /* marching with the hard condition: the flux of N, the increment (U - U_k) / (s A),
+               so U keeps the boundary flux of U_k (which N cannot change at s = 0) */
             double f = ps->a[i] * IMPINN__OUT(ps, Y, 1, i, sp) + ps->b[i] * IMPINN__OUT(ps, Y, 2, i, sp);
             sum += f * f;
             if (want_grad) {
@@ -4419,7 +4700,7 @@ static double impinn__loss_ic(impinn_pinn *p, int i0, int i1, int want_grad)
 {
     impinn__pointset *ps = &p->ic;
     const int n = ps->n;
-    const double w = p->cfg.w_ic;
+    const double w = p->cfg.w_ic * p->gn_w[3] * (p->term_mask & 8 ? 1.0 : 0.0);
     double sum = 0.0;
     int i;
     for (i = i0; i < i1; ++i) {
@@ -4634,6 +4915,30 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
     if (p->bc.n > 0) L.bc = sums[IMPINN__SET_BC] / p->bc.n;
     if (p->ic.n > 0) L.ic = sums[IMPINN__SET_IC] / p->ic.n;
     L.total = c->w_pde * L.pde_weighted + c->w_bc * L.bc + c->w_ic * L.ic + lambda * L.mass;
+    if (c->march && npde > 0) { /* the U and V halves, each with its grad-norm weight */
+        double half[2] = {0, 0}, wh[2] = {0, 0};
+        int lo = 0, hi, sl;
+        for (sl = 0; sl < S; ++sl, lo = hi) {
+            double q[2] = {0, 0};
+            hi = impinn__slice_end(p, sl);
+            for (k = lo; k < hi; ++k) {
+                q[0] += p->pde.res[k] * p->pde.res[k];
+                q[1] += p->pde.b[k] * p->pde.b[k];
+            }
+            for (g = 0; g < 2; ++g) {
+                half[g] += q[g];
+                if (c->causal_eps > 0.0 && hi > lo) wh[g] += p->pde.w[sl] * q[g] / (hi - lo) / S;
+            }
+        }
+        for (g = 0; g < 2; ++g) {
+            half[g] /= p->pde.n;
+            if (c->causal_eps <= 0.0) wh[g] = half[g];
+        }
+        L.pde_u = half[0];
+        L.pde_v = half[1];
+        L.total = c->w_pde * (p->gn_w[0] * wh[0] + p->gn_w[1] * wh[1]) +
+                  c->w_bc * p->gn_w[2] * L.bc + c->w_ic * p->gn_w[3] * L.ic + lambda * L.mass;
+    }
     p->timing.optimizer += impinn_seconds() - t0;
     p->comm_status = IMPINN_OK;
     if (p->allreduce) impinn__allreduce(p, want_grad, &L);
@@ -4685,12 +4990,51 @@ static void impinn__snapshot(impinn_pinn *p, int restore)
         memcpy(p->adam_m, p->snap_m, bytes);
         memcpy(p->adam_v, p->snap_v, bytes);
         p->iteration = p->snap_iteration;
+        p->win_iter = p->snap_win_iter;
     } else {
         memcpy(p->snap_params, p->params, bytes);
         memcpy(p->snap_m, p->adam_m, bytes);
         memcpy(p->snap_v, p->adam_v, bytes);
         p->snap_iteration = p->iteration;
+        p->snap_win_iter = p->win_iter;
     }
+}
+
+/* Grad-norm weights on the current batch: the gradient of each active term alone (unit
+   weights), w_i = (sum_j |g_j|) / (n |g_i|) clamped to [0.1, 10], blended into gn_w with the
+   momentum. A term
+   whose gradient is zero or not finite keeps its weight. */
+static void impinn__gradnorm(impinn_pinn *p)
+{
+    const impinn_pinn_config *c = &p->cfg;
+    double norm[4] = {0, 0, 0, 0}, keep[4], sum = 0.0, m = c->gradnorm_momentum;
+    int active[4], t, n = 0;
+    active[0] = active[1] = c->w_pde > 0.0;
+    active[2] = c->w_bc > 0.0 && c->n_bc > 0;
+    active[3] = !c->hard_ic && c->w_ic > 0.0 && c->n_ic > 0;
+    memcpy(keep, p->gn_w, sizeof keep);
+    for (t = 0; t < 4; ++t) p->gn_w[t] = 1.0;
+    for (t = 0; t < 4; ++t) {
+        impinn_losses L;
+        if (!active[t]) continue;
+        p->term_mask = 1 << t;
+        impinn_pinn_evaluate(p, 1, &L);
+        norm[t] = L.grad_norm;
+        if (impinn__finite(norm[t]) && norm[t] > 0.0) {
+            sum += norm[t];
+            ++n;
+        } else {
+            active[t] = 0;
+        }
+    }
+    p->term_mask = -1;
+    memcpy(p->gn_w, keep, sizeof keep);
+    for (t = 0; t < 4 && n > 0; ++t)
+        if (active[t]) {
+            double w = sum / (n * norm[t]);
+            w = w < 0.1 ? 0.1 : w > 10.0 ? 10.0 : w;
+            p->gn_w[t] = m * p->gn_w[t] + (1.0 - m) * w;
+        }
 }
 
 IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, impinn_error *err)
@@ -4702,7 +5046,14 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                             "impinn_pinn_step: data_ranks = %d but no allreduce hook is set "
                             "(impinn_pinn_set_parallel)", p->cfg.data_ranks);
+    if (p->cfg.march && p->cfg.march_iters > 0 && p->win_iter >= p->cfg.march_iters &&
+        p->win + 1 < p->nwin) {
+        impinn_result r = impinn_pinn_next_window(p, err);
+        if (r != IMPINN_OK) return r;
+    }
     impinn_pinn_sample(p);
+    if (p->cfg.march && p->cfg.gradnorm_every > 0 && p->win_iter % p->cfg.gradnorm_every == 0)
+        impinn__gradnorm(p);
     impinn_pinn_evaluate(p, 1, &L);
     if (p->comm_status != IMPINN_OK) { /* nothing updated; every rank sees its own failure */
         if (out) *out = L;
@@ -4715,7 +5066,7 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
         p->grad[0] = (impinn_real)NAN;
         L.grad_norm = NAN;
     }
-    L.lr = impinn__lr_at(p, it);
+    L.lr = impinn__lr_at(p, p->cfg.march ? p->win_iter : it);
     if (out) *out = L;
     if (!impinn__finite(L.total) || !impinn__finite(L.grad_norm)) {
         /* Never let NaN/Inf reach the weights: back to the state before the last update. */
@@ -4748,6 +5099,7 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
         scale = p->cfg.clip_norm / L.grad_norm;
     impinn__adam(p, L.lr, scale);
     p->iteration++;
+    p->win_iter++;
     p->timing.optimizer += impinn_seconds() - t1;
     p->timing.total += impinn_seconds() - t0;
     p->timing.steps++;
@@ -4755,10 +5107,24 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
     return IMPINN_OK;
 }
 
-static void impinn__progress_line(const impinn_progress *pr, double rate)
+static void impinn__progress_line(const impinn_pinn *p, const impinn_progress *pr, double rate)
 {
     const impinn_losses *L = &pr->losses;
     double eta = rate > 0 ? (double)(pr->target - pr->iteration) / rate : 0.0;
+    if (p->cfg.march) { /* a target past 2^40 means "until stopped": no ETA */
+        const double *meta = p->wmeta + 4 * (size_t)p->win;
+        char etas[32] = "";
+        if (pr->target < ((int64_t)1 << 40))
+            snprintf(etas, sizeof etas, "  ETA %d:%02d", (int)(eta / 60), (int)eta % 60);
+        fprintf(stderr,
+                "impinn: it %lld/%lld  window %d/%d [%g, %g] it %lld  loss %.3e  pde U %.3e  "
+                "V %.3e  bc %.3e  ic %.3e  w %.3g %.3g %.3g  causal min %.3f  lr %.2e  "
+                "%.1f it/s%s\n",
+                (long long)pr->iteration, (long long)pr->target, p->win + 1, p->nwin, meta[0],
+                meta[0] + meta[1], (long long)p->win_iter, L->total, L->pde_u, L->pde_v, L->bc,
+                L->ic, p->gn_w[0], p->gn_w[1], p->gn_w[2], L->causal_min, L->lr, rate, etas);
+        return;
+    }
     fprintf(stderr,
             "impinn: it %lld/%lld  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e (x%.3g)  "
             "lr %.2e  %.2f it/s  ETA %d:%02d\n",
@@ -4786,7 +5152,7 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
             if (pr.rolled_back) fprintf(stderr, "impinn: %s\n", err ? err->message : "rolled back");
             if (p->iteration % p->cfg.log_every == 0 || p->iteration == iterations) {
                 double done = (double)(p->iteration - start);
-                impinn__progress_line(&pr, pr.seconds > 0 ? done / pr.seconds : 0.0);
+                impinn__progress_line(p, &pr, pr.seconds > 0 ? done / pr.seconds : 0.0);
             }
         }
         if (callback && callback(&pr, user))
@@ -4798,6 +5164,467 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
     return IMPINN_OK;
 }
 
+
+/* --- time-marching ------------------------------------------------------------------------ */
+
+IMPINN_DEF double impinn_march_edge(const impinn_pinn_config *c, double T, int k)
+{
+    double e = 0.0, len = c->march_first;
+    int j;
+    for (j = 0; j < k && e < T * (1.0 - 1e-12); ++j) {
+        e += len < c->march_max ? len : c->march_max;
+        len *= c->march_growth;
+        if (len > c->march_max) len = c->march_max;
+    }
+    return e < T * (1.0 - 1e-12) ? e : T; /* an edge within round-off of T is T */
+}
+
+#define IMPINN__MAX_WINDOWS 65536
+
+/* Windows that cover [0, T] (the edges of impinn_march_edge in one pass); more than
+   IMPINN__MAX_WINDOWS gives IMPINN__MAX_WINDOWS + 1. */
+static int impinn__march_count(const impinn_pinn_config *c, double T)
+{
+    double e = 0.0, len = c->march_first;
+    int k = 0;
+    while (e < T * (1.0 - 1e-12) && k <= IMPINN__MAX_WINDOWS) {
+        e += len < c->march_max ? len : c->march_max;
+        len *= c->march_growth;
+        if (len > c->march_max) len = c->march_max;
+        ++k;
+    }
+    return k;
+}
+
+/* Second-order jets in (u, v): value, d_u, d_v, d_uu, d_uv, d_vv. */
+typedef struct impinn__jet {
+    double f, u, v, uu, uv, vv;
+} impinn__jet;
+
+static impinn__jet impinn__jet_mul(impinn__jet a, impinn__jet b)
+{
+    impinn__jet r;
+    r.f = a.f * b.f;
+    r.u = a.u * b.f + a.f * b.u;
+    r.v = a.v * b.f + a.f * b.v;
+    r.uu = a.uu * b.f + 2.0 * a.u * b.u + a.f * b.uu;
+    r.uv = a.uv * b.f + a.u * b.v + a.v * b.u + a.f * b.uv;
+    r.vv = a.vv * b.f + 2.0 * a.v * b.v + a.f * b.vv;
+    return r;
+}
+
+/* g(a) for a scalar function with g(a.f) = d0, g' = d1, g'' = d2. */
+static impinn__jet impinn__jet_map(impinn__jet a, double d0, double d1, double d2)
+{
+    impinn__jet r;
+    r.f = d0;
+    r.u = d1 * a.u;
+    r.v = d1 * a.v;
+    r.uu = d2 * a.u * a.u + d1 * a.uu;
+    r.uv = d2 * a.u * a.v + d1 * a.uv;
+    r.vv = d2 * a.v * a.v + d1 * a.vv;
+    return r;
+}
+
+static impinn__jet impinn__jet_axpb(impinn__jet a, double x, double b) /* x a + b */
+{
+    a.f = x * a.f + b;
+    a.u *= x;
+    a.v *= x;
+    a.uu *= x;
+    a.uv *= x;
+    a.vv *= x;
+    return a;
+}
+
+static impinn__jet impinn__jet_add(impinn__jet a, impinn__jet b)
+{
+    a.f += b.f;
+    a.u += b.u;
+    a.v += b.v;
+    a.uu += b.uu;
+    a.uv += b.uv;
+    a.vv += b.vv;
+    return a;
+}
+
+/* The scene's initial condition (impinn_initial_condition) with its jets in closed form. */
+static void impinn__ic_jets(const impinn_scene *s, double u, double v, impinn__jet out[2])
+{
+    impinn__jet nU, nV, zero;
+    double amp = s->ic_amplitude;
+    int j;
+    memset(&zero, 0, sizeof zero);
+    nU = nV = zero;
+    if (amp != 0.0) {
+        for (j = 0; j < IMPINN_NOISE_MODES; ++j) {
+            double a = IMPINN__PI * s->noise_pu[j], b = IMPINN__PI * s->noise_pv[j];
+            double ca = cos(a * u), sa = sin(a * u), cb = cos(b * v), sb = sin(b * v);
+            impinn__jet m;
+            m.f = ca * cb;
+            m.u = -a * sa * cb;
+            m.v = -b * ca * sb;
+            m.uu = -a * a * ca * cb;
+            m.uv = a * b * sa * sb;
+            m.vv = -b * b * ca * cb;
+            nU = impinn__jet_add(nU, impinn__jet_axpb(m, s->noise_cU[j], 0.0));
+            nV = impinn__jet_add(nV, impinn__jet_axpb(m, s->noise_cV[j], 0.0));
+        }
+    }
+    nV = impinn__jet_axpb(impinn__jet_mul(nV, nV), amp, 0.0);
+    if (s->ic == IMPINN_IC_NOISE) {
+        out[0] = impinn__jet_axpb(nU, -amp, 1.0);
+        out[1] = nV;
+    } else {
+        double r2 = s->ic_radius * s->ic_radius;
+        impinn__jet keep = zero, w;
+        keep.f = 1.0;
+        for (j = 0; j < s->ic_count; ++j) {
+            double du = u - s->seed_u[j], dv = v - s->seed_v[j], th;
+            impinn__jet q;
+            q.f = (du * du + dv * dv - r2) / (0.5 * r2);
+            q.u = 2.0 * du / (0.5 * r2);
+            q.v = 2.0 * dv / (0.5 * r2);
+            q.uu = q.vv = 2.0 / (0.5 * r2);
+            q.uv = 0.0;
+            th = tanh(q.f); /* 1 - w_j = (1 + tanh q) / 2 */
+            keep = impinn__jet_mul(keep, impinn__jet_map(q, 0.5 * (1.0 + th), 0.5 * (1.0 - th * th),
+                                                         -th * (1.0 - th * th)));
+        }
+        w = impinn__jet_axpb(keep, -1.0, 1.0);
+        out[0] = impinn__jet_add(impinn__jet_axpb(w, -0.5, 1.0), impinn__jet_axpb(nU, amp, 0.0));
+        out[1] = impinn__jet_add(impinn__jet_axpb(w, 0.25, 0.0), nV);
+    }
+}
+
+/* Delta_M of a jet at point i of a set with geometry: g^ij f_ij - (cu f_u + cv f_v). */
+static double impinn__jet_lap(const impinn__jet *f, const impinn__pointset *ps, int i)
+{
+    return ps->gi11[i] * f->uu + 2.0 * ps->gi12[i] * f->uv + ps->gi22[i] * f->vv -
+           (ps->cu[i] * f->u + ps->cv[i] * f->v);
+}
+
+/* Copy the geometry of points idx[0..n) (or src points [i0, i0 + n) when idx is NULL) of src
+   into dst points [0, n). */
+static void impinn__gather(impinn__pointset *dst, const impinn__pointset *src, const int *idx,
+                           int i0, int n)
+{
+    double *const d[] = {dst->u, dst->v, dst->gi11, dst->gi12, dst->gi22, dst->cu, dst->cv,
+                         dst->sqrt_g, dst->F, dst->a, dst->b};
+    const double *const sr[] = {src->u, src->v, src->gi11, src->gi12, src->gi22, src->cu,
+                                src->cv, src->sqrt_g, src->F, src->a, src->b};
+    size_t f;
+    int i;
+    for (f = 0; f < sizeof d / sizeof d[0]; ++f)
+        for (i = 0; i < n; ++i) d[f][i] = sr[f][idx ? idx[i] : i0 + i];
+    dst->curved = src->curved;
+}
+
+/* sigma of window k from its initial state: RMS over the pool of Du Delta_M U_k + R_U (and V),
+   floored at 1e-4 per time unit (a state at rest still gives finite residuals). */
+static void impinn__march_scales(impinn_pinn *p, int k)
+{
+    const impinn_scene *s = &p->scene;
+    const int n = p->pool.n;
+    const double *b = p->base;
+    double su = 0.0, sv = 0.0, *meta = p->wmeta + 4 * (size_t)k;
+    int i;
+    for (i = 0; i < n; ++i) {
+        double U = b[i], V = b[4 * (size_t)n + i], F = p->pool.F[i], uvv = U * V * V;
+        double fu = s->Du * b[3 * (size_t)n + i] - uvv + F * (1.0 - U);
+        double fv = s->Dv * b[7 * (size_t)n + i] + uvv - (F + s->k) * V;
+        su += fu * fu;
+        sv += fv * fv;
+    }
+    su = sqrt(su / n);
+    sv = sqrt(sv / n);
+    meta[0] = impinn_march_edge(&p->cfg, s->T, k);
+    meta[1] = impinn_march_edge(&p->cfg, s->T, k + 1) - meta[0];
+    meta[2] = su > 1e-4 ? su : 1e-4;
+    meta[3] = sv > 1e-4 ? sv : 1e-4;
+}
+
+
+/* The factors of window k's ansatz U = h U_k + psi(s) A N: h, A_U, A_V (psi = s when hard). */
+static void impinn__march_factors(const impinn_pinn *p, int k, double *h, double *AU, double *AV)
+{
+    const double *meta = p->wmeta + 4 * (size_t)k;
+    *h = p->cfg.hard_ic ? 1.0 : 0.0;
+    *AU = p->cfg.hard_ic ? meta[1] * meta[2] : 1.0;
+    *AV = p->cfg.hard_ic ? meta[1] * meta[3] : 1.0;
+}
+
+/* U_k+1 = window k at s = 1 with the weights wts, at both pools: base (in place) from the
+   jets of N_k. Chunks of p->chunk points through p->inf, in pool order (deterministic). */
+static void impinn__march_advance_base(impinn_pinn *p, int k, impinn_real *wts)
+{
+    impinn__pointset *inf = &p->inf;
+    impinn_real *keep = p->params;
+    double h, A[2];
+    int set;
+    impinn__march_factors(p, k, &h, &A[0], &A[1]);
+    p->params = wts;
+    for (set = 0; set < 2; ++set) {
+        impinn__pointset *pool = set ? &p->bpool : &p->pool;
+        double *b = set ? p->bbase : p->base;
+        const int n = pool->n, nch = set ? 3 : 5, stride = set ? 3 : 4;
+        int i0, i, sp;
+        for (i0 = 0; i0 < n; i0 += p->chunk) {
+            impinn__chunk ch;
+            int cnt = n - i0 < p->chunk ? n - i0 : p->chunk;
+            impinn__gather(inf, pool, NULL, i0, cnt);
+            for (i = 0; i < cnt; ++i) inf->tau[i] = 1.0;
+            inf->n = cnt;
+            inf->nch = nch;
+            ch.ps = inf;
+            ch.i0 = 0;
+            ch.n = cnt;
+            ch.nch = nch;
+            impinn__forward(p, &p->work[0], &ch);
+            for (sp = 0; sp < 2; ++sp) {
+                double *bs = b + (size_t)sp * stride * n;
+                for (i = 0; i < cnt; ++i) {
+                    const int q = i0 + i;
+                    double Nu = IMPINN__OUT(inf, Y, 1, i, sp), Nv = IMPINN__OUT(inf, Y, 2, i, sp);
+                    bs[q] = h * bs[q] + A[sp] * IMPINN__OUT(inf, Y, 0, i, sp);
+                    bs[n + q] = h * bs[n + q] + A[sp] * Nu;
+                    bs[2 * (size_t)n + q] = h * bs[2 * (size_t)n + q] + A[sp] * Nv;
+                    if (!set)
+                        bs[3 * (size_t)n + q] =
+                            h * bs[3 * (size_t)n + q] +
+                            A[sp] * (IMPINN__OUT(inf, Y, 4, i, sp) -
+                                     (inf->cu[i] * Nu + inf->cv[i] * Nv));
+                }
+            }
+        }
+    }
+    p->params = keep;
+    inf->nch = 5;
+    impinn__merge_timings(p);
+}
+
+/* U_0 (the scene's initial condition) with its jets at both pools. */
+static void impinn__march_ic_base(impinn_pinn *p)
+{
+    int set, i, sp;
+    for (set = 0; set < 2; ++set) {
+        const impinn__pointset *pool = set ? &p->bpool : &p->pool;
+        double *b = set ? p->bbase : p->base;
+        const int n = pool->n, stride = set ? 3 : 4;
+        for (i = 0; i < n; ++i) {
+            impinn__jet f[2];
+            impinn__ic_jets(&p->scene, pool->u[i], pool->v[i], f);
+            for (sp = 0; sp < 2; ++sp) {
+                double *bs = b + (size_t)sp * stride * n;
+                bs[i] = f[sp].f;
+                bs[n + i] = f[sp].u;
+                bs[2 * (size_t)n + i] = f[sp].v;
+                if (!set) bs[3 * (size_t)n + i] = impinn__jet_lap(&f[sp], pool, i);
+            }
+        }
+    }
+}
+
+/* Pools, window table and U_0: called by impinn_pinn_create for march = 1. The pools come
+   from their own stream of the seed (Latin hypercube in (u, v); boundary points in turn on
+   the four sides), so the model's RNG stream is the same as without marching. */
+static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
+{
+    const impinn_pinn_config *c = &p->cfg;
+    const int np = c->march_pool, nb = c->march_pool / 4 > 4 ? c->march_pool / 4 : 4;
+    impinn_rng rng;
+    int i, ok;
+    p->nwin = impinn__march_count(c, p->scene.T);
+    if (p->nwin > IMPINN__MAX_WINDOWS)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "pinn.march_first: windows of %g (growth %g, at most %g) need more "
+                            "than %d windows to reach T = %g", c->march_first, c->march_growth,
+                            c->march_max, IMPINN__MAX_WINDOWS, p->scene.T);
+    ok = impinn__pointset_alloc(&p->pool, np, 5) && impinn__pointset_alloc(&p->bpool, nb, 3);
+    p->base = IMPINN__CAST(double *, impinn__calloc((size_t)np * 8, sizeof(double)));
+    p->bbase = IMPINN__CAST(double *, impinn__calloc((size_t)nb * 6, sizeof(double)));
+    p->pidx = IMPINN__CAST(int *, impinn__calloc((size_t)c->n_pde + (size_t)c->n_ic + 1, sizeof(int)));
+    p->bidx = IMPINN__CAST(int *, impinn__calloc((size_t)c->n_bc + 1, sizeof(int)));
+    p->wmeta = IMPINN__CAST(double *, impinn__calloc((size_t)p->nwin * 4, sizeof(double)));
+    p->wstore = IMPINN__CAST(impinn_real *,
+                             impinn__calloc((size_t)p->nwin * p->n_params, sizeof(impinn_real)));
+    p->pscr = IMPINN__CAST(double *, impinn__calloc((size_t)p->chunk * 9, sizeof(double)));
+    p->pwin = IMPINN__CAST(int *, impinn__calloc((size_t)p->chunk, sizeof(int)));
+    if (!ok || !p->base || !p->bbase || !p->pidx || !p->bidx || !p->wmeta || !p->wstore ||
+        !p->pscr || !p->pwin)
+        return impinn__fail(err, IMPINN_ERR_NOMEM,
+                            "impinn_pinn_create: out of memory for %d marching windows", p->nwin);
+    impinn_rng_stream(&rng, c->seed, 0x706f6f6cu);
+    p->pool.n = np;
+    for (i = 0; i < np; ++i) p->pool.u[i] = (i + impinn_rng_uniform(&rng)) / np;
+    for (i = np - 1; i > 0; --i) { /* pair the u strata with a random order of v strata */
+        int j = (int)(impinn_rng_uniform(&rng) * (i + 1));
+        double t = p->pool.u[i];
+        p->pool.u[i] = p->pool.u[j];
+        p->pool.u[j] = t;
+    }
+    for (i = 0; i < np; ++i) p->pool.v[i] = (i + impinn_rng_uniform(&rng)) / np;
+    impinn__pointset_geometry(p, &p->pool);
+    p->bpool.n = nb;
+    for (i = 0; i < nb; ++i) {
+        int side = i & 3;
+        double sv = ((i >> 2) + impinn_rng_uniform(&rng)) / ((nb + 3) / 4);
+        p->bpool.u[i] = side == 0 ? 0.0 : side == 1 ? 1.0 : sv;
+        p->bpool.v[i] = side == 2 ? 0.0 : side == 3 ? 1.0 : sv;
+    }
+    impinn__pointset_geometry(p, &p->bpool);
+    for (i = 0; i < nb; ++i) { /* conormal row: g^1j on u = 0, 1; g^2j on v = 0, 1 */
+        int uside = (i & 3) < 2;
+        p->bpool.a[i] = uside ? p->bpool.gi11[i] : p->bpool.gi12[i];
+        p->bpool.b[i] = uside ? p->bpool.gi12[i] : p->bpool.gi22[i];
+    }
+    impinn__march_ic_base(p);
+    impinn__march_scales(p, 0);
+    p->win = 0;
+    p->win_iter = 0;
+    return IMPINN_OK;
+}
+
+IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *p, impinn_error *err)
+{
+    size_t bytes, i;
+    if (!p || !p->cfg.march)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_pinn_next_window: %s", p ? "the model is not marching (march = 0)"
+                                                             : "NULL model");
+    if (p->win + 1 >= p->nwin)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_pinn_next_window: window %d of %d already ends at T = %g",
+                            p->win, p->nwin, p->scene.T);
+    for (i = 0; i < p->n_params; ++i)
+        if (!impinn__finite(p->params[i]))
+            return impinn__fail(err, IMPINN_ERR_NUMERIC,
+                                "impinn_pinn_next_window: weight %zu is not finite", i);
+    bytes = p->n_params * sizeof(impinn_real);
+    memcpy(p->wstore + (size_t)p->win * p->n_params, p->params, bytes);
+    impinn__march_advance_base(p, p->win, p->params);
+    p->win++;
+    p->win_iter = 0;
+    impinn__march_scales(p, p->win);
+    impinn__snapshot(p, 0);
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* t up to which the model answers: the end of the current window once it has trained. */
+static double impinn__march_horizon(const impinn_pinn *p)
+{
+    const double *meta = p->wmeta + 4 * (size_t)p->win;
+    return p->win_iter > 0 ? meta[0] + meta[1] : meta[0];
+}
+
+IMPINN_DEF impinn_result impinn_pinn_window(const impinn_pinn *p, impinn_window_info *out,
+                                            impinn_error *err)
+{
+    const double *meta;
+    int k;
+    if (!p || !out || !p->cfg.march)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_window: %s",
+                            p && out ? "the model is not marching (march = 0)" : "NULL argument");
+    meta = p->wmeta + 4 * (size_t)p->win;
+    out->index = p->win;
+    out->count = p->nwin;
+    out->t_start = meta[0];
+    out->t_end = meta[0] + meta[1];
+    out->iterations = p->win_iter;
+    out->scale_U = meta[2];
+    out->scale_V = meta[3];
+    for (k = 0; k < 4; ++k) out->weights[k] = p->gn_w[k];
+    out->horizon = impinn__march_horizon(p);
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* Marching inference for n <= chunk points (t checked against the horizon): U_0 from the
+   closed-form jets, then windows 0, 1, ... in turn: a point whose window is later takes
+   U_j+1 = window j at s = 1, a point in window j takes its value at its own s. */
+static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int derivatives,
+                                  impinn_sample *out)
+{
+    impinn__pointset *ps = &p->inf;
+    impinn_real *keep = p->params;
+    double *bs = p->pscr, *sl = p->pscr + 8 * (size_t)n;
+    int i, j, sp, kmax = 0;
+    impinn__chunk ch;
+    ps->n = n;
+    for (i = 0; i < n; ++i) {
+        const double t = uvt[3 * i + 2];
+        int k = 0;
+        ps->u[i] = uvt[3 * i];
+        ps->v[i] = uvt[3 * i + 1];
+        while (k + 1 <= p->win && t >= p->wmeta[4 * (size_t)(k + 1)]) ++k;
+        p->pwin[i] = k;
+        sl[i] = (t - p->wmeta[4 * (size_t)k]) / p->wmeta[4 * (size_t)k + 1];
+        if (k > kmax) kmax = k;
+    }
+    if (derivatives) impinn__pointset_geometry(p, ps);
+    else ps->curved = 0;
+    for (i = 0; i < n; ++i) {
+        impinn__jet f[2];
+        impinn__ic_jets(&p->scene, ps->u[i], ps->v[i], f);
+        for (sp = 0; sp < 2; ++sp) {
+            double *b = bs + 8 * (size_t)i + 4 * sp;
+            b[0] = f[sp].f;
+            b[1] = f[sp].u;
+            b[2] = f[sp].v;
+            b[3] = derivatives ? impinn__jet_lap(&f[sp], ps, i) : 0.0;
+        }
+    }
+    ps->nch = derivatives ? 5 : 1;
+    ch.ps = ps;
+    ch.i0 = 0;
+    ch.n = n;
+    ch.nch = ps->nch;
+    for (j = 0; j <= kmax; ++j) {
+        const double D = p->wmeta[4 * (size_t)j + 1];
+        double h, A[2];
+        impinn__march_factors(p, j, &h, &A[0], &A[1]);
+        for (i = 0; i < n; ++i) ps->tau[i] = p->pwin[i] == j ? sl[i] : 1.0;
+        p->params = j == p->win ? keep : p->wstore + (size_t)j * p->n_params;
+        impinn__forward(p, &p->work[0], &ch);
+        for (i = 0; i < n; ++i) {
+            const int k = p->pwin[i];
+            const double s = ps->tau[i], psi = p->cfg.hard_ic && k == j ? s : 1.0;
+            const double dpsi = p->cfg.hard_ic ? 1.0 : 0.0;
+            double X[2], Xs[2] = {0, 0}, lap[2] = {0, 0};
+            if (k < j) continue;
+            for (sp = 0; sp < 2; ++sp) {
+                double *b = bs + 8 * (size_t)i + 4 * sp, N = IMPINN__OUT(ps, Y, 0, i, sp);
+                X[sp] = h * b[0] + psi * A[sp] * N;
+                if (derivatives) {
+                    double Nu = IMPINN__OUT(ps, Y, 1, i, sp), Nv = IMPINN__OUT(ps, Y, 2, i, sp);
+                    double lapN = IMPINN__OUT(ps, Y, 4, i, sp) - (ps->cu[i] * Nu + ps->cv[i] * Nv);
+                    Xs[sp] = A[sp] * (dpsi * N + psi * IMPINN__OUT(ps, Y, 3, i, sp)) / D;
+                    lap[sp] = h * b[3] + psi * A[sp] * lapN;
+                    if (k > j) {
+                        b[1] = h * b[1] + A[sp] * Nu;
+                        b[2] = h * b[2] + A[sp] * Nv;
+                    }
+                }
+                if (k > j) {
+                    b[0] = X[sp];
+                    b[3] = lap[sp];
+                }
+            }
+            if (k == j) {
+                out[i].U = X[0];
+                out[i].V = X[1];
+                out[i].U_t = Xs[0];
+                out[i].V_t = Xs[1];
+                out[i].lap_U = lap[0];
+                out[i].lap_V = lap[1];
+            }
+        }
+    }
+    p->params = keep;
+    ps->nch = 5;
+    impinn__merge_timings(p);
+}
 
 IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const double *uvt,
                                              int derivatives, impinn_sample *out,
@@ -4816,6 +5643,20 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const dou
         if (!impinn__finite(x[0]) || !impinn__finite(x[1]) || !impinn__finite(x[2]))
             return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                                 "impinn_pinn_predict: point %zu is not finite", i);
+    }
+    if (p->cfg.march) {
+        const double horizon = impinn__march_horizon(p);
+        for (i = 0; i < n; ++i)
+            if (uvt[3 * i + 2] < 0.0 || uvt[3 * i + 2] > horizon)
+                return impinn__fail(err, IMPINN_ERR_RANGE,
+                                    "impinn_pinn_predict: point %zu has t = %g outside the "
+                                    "trained span [0, %g]", i, uvt[3 * i + 2], horizon);
+        for (start = 0; start < n; start += (size_t)ps->cap) {
+            int cnt = (int)(n - start < (size_t)ps->cap ? n - start : (size_t)ps->cap);
+            impinn__march_predict(p, cnt, uvt + 3 * start, derivatives, out + start);
+        }
+        impinn__ok(err);
+        return IMPINN_OK;
     }
     ps->nch = derivatives ? 5 : 1;
     ch.ps = ps;
@@ -4900,11 +5741,12 @@ static double impinn__get_f64(impinn__bytes *b)
 }
 
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
-#define IMPINN__CKPT_VERSION 2u
+#define IMPINN__CKPT_VERSION 3u
 
-/* The configuration fields, in file order: 15 int32 (12 in version 1, which had no
-   sample_blocks, data_ranks and max_total_rollbacks: they read as 1, 1 and 20), 13 float64,
-   the seed. The initial
+/* The configuration fields, in file order: 20 int32 (12 in version 1, which had no
+   sample_blocks, data_ranks and max_total_rollbacks: they read as 1, 1 and 20; 15 in
+   version 2, which had no marching fields: a v1 or v2 file is the paper's formulation,
+   march = 0), 18 float64 (13 before version 3), the seed. The initial
    condition callback is code, not data: a loaded model has the scene's (set it again with
    impinn_pinn_set_window). */
 static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int write,
@@ -4913,12 +5755,15 @@ static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int wri
     int *ints[] = {&c->fourier_m,    &c->depth,       &c->width,       &c->n_pde,
                    &c->n_bc,         &c->n_ic,        &c->mass_slices, NULL,
                    &c->warmup_iters, &c->decay_steps, &c->log_every,   &c->max_rollbacks,
-                   &c->sample_blocks, &c->data_ranks, &c->max_total_rollbacks};
+                   &c->sample_blocks, &c->data_ranks, &c->max_total_rollbacks,
+                   &c->march,        &c->march_iters, &c->hard_ic,     &c->march_pool,
+                   &c->gradnorm_every};
     double *reals[] = {&c->fourier_sigma, &c->w_pde,    &c->w_bc,       &c->w_ic,
                        &c->lr,            &c->beta1,    &c->beta2,      &c->adam_eps,
                        &c->decay_rate,    &c->clip_norm, &c->t_start,   &c->t_end,
-                       &c->causal_eps};
-    size_t i, nints = version >= 2 ? 15 : 12;
+                       &c->causal_eps,    &c->march_first, &c->march_growth, &c->march_max,
+                       &c->fourier_sigma_t, &c->gradnorm_momentum};
+    size_t i, nints = version >= 3 ? 20 : version >= 2 ? 15 : 12, nreals = version >= 3 ? 18 : 13;
     for (i = 0; i < nints; ++i) {
         if (write) impinn__put(b, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
         else {
@@ -4927,7 +5772,7 @@ static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int wri
             else c->sampler = v == 1 ? IMPINN_SAMPLER_STRATIFIED : IMPINN_SAMPLER_UNIFORM;
         }
     }
-    for (i = 0; i < 13; ++i) {
+    for (i = 0; i < nreals; ++i) {
         if (write) impinn__put_f64(b, *reals[i]);
         else *reals[i] = impinn__get_f64(b);
     }
@@ -4947,8 +5792,9 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     text_len = impinn_scene_to_text(&p->scene, NULL, 0);
     m3 = (size_t)p->cfg.fourier_m * 3;
     memset(&b, 0, sizeof b);
-    b.cap = 8 + 4 + 15 * 4 + 13 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
+    b.cap = 8 + 4 + 20 * 4 + 18 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
             24 * p->n_params + 4;
+    if (p->cfg.march) b.cap += 4 + 8 + 32 + 8 * (size_t)p->win * p->n_params;
     b.p = IMPINN__CAST(unsigned char *, impinn__alloc(b.cap));
     if (!b.p) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
     memcpy(b.p, IMPINN__CKPT_MAGIC, 8);
@@ -4967,6 +5813,12 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->params[i]);
     for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_m[i]);
     for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_v[i]);
+    if (p->cfg.march) { /* marching state: the current window, its weights, the frozen ones */
+        impinn__put(&b, (uint32_t)p->win, 4);
+        impinn__put(&b, (uint64_t)p->win_iter, 8);
+        for (i = 0; i < 4; ++i) impinn__put_f64(&b, p->gn_w[i]);
+        for (i = 0; i < (size_t)p->win * p->n_params; ++i) impinn__put_f64(&b, p->wstore[i]);
+    }
     impinn__put(&b, impinn_crc32(b.p, b.n), 4);
     IMPINN_ASSERT(!b.bad);
     if ((r = impinn__outfile_open(&f, path, err)) != IMPINN_OK) {
@@ -5019,6 +5871,47 @@ static impinn_result impinn__read_file(const char *path, size_t limit, unsigned 
     return IMPINN_OK;
 }
 
+/* The marching part of a checkpoint into a fresh model: window, its iteration count, the
+   grad-norm weights and the frozen windows' weights, from which U_k at the pools and the
+   window scales are rebuilt by the same operations, in the same order, as during training
+   (so a resumed run is bit-identical). */
+static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, const char *path,
+                                        impinn_error *err)
+{
+    const size_t P = p->n_params;
+    uint32_t win;
+    int64_t win_iter;
+    size_t i;
+    int j, ok = 1;
+    if (b->n - b->pos < 4 + 8 + 32)
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: truncated marching state", path);
+    win = (uint32_t)impinn__get(b, 4);
+    win_iter = (int64_t)impinn__get(b, 8);
+    for (i = 0; i < 4; ++i) {
+        p->gn_w[i] = impinn__get_f64(b);
+        ok &= impinn__finite(p->gn_w[i]) && p->gn_w[i] > 0.0;
+    }
+    if (!ok || win >= (uint32_t)p->nwin || win_iter < 0 || win_iter > ((int64_t)1 << 53) ||
+        b->n - b->pos != 8 * (size_t)win * P)
+        return impinn__fail(err, IMPINN_ERR_FORMAT,
+                            "%s: marching state (window %u of %d) does not match the payload",
+                            path, win, p->nwin);
+    for (i = 0; i < (size_t)win * P; ++i) {
+        p->wstore[i] = (impinn_real)impinn__get_f64(b);
+        ok &= impinn__finite(p->wstore[i]);
+    }
+    if (!ok)
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: a frozen window weight is not finite",
+                            path);
+    for (j = 0; j < (int)win; ++j) {
+        impinn__march_advance_base(p, j, p->wstore + (size_t)j * P);
+        impinn__march_scales(p, j + 1);
+    }
+    p->win = (int)win;
+    p->win_iter = win_iter;
+    return IMPINN_OK;
+}
+
 IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, impinn_error *err)
 {
     impinn__bytes b;
@@ -5058,7 +5951,7 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
                          IMPINN__CKPT_VERSION);
         goto done;
     }
-    impinn_pinn_config_default(&cfg);
+    impinn_pinn_config_paper(&cfg); /* fields a version lacks keep the paper's values */
     impinn__ckpt_config(&b, &cfg, 0, version);
     iteration = (int64_t)impinn__get(&b, 8);
     lr_scale = impinn__get_f64(&b);
@@ -5092,7 +5985,8 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     impinn_scene_defaults(scene);
     if ((r = impinn_scene_parse(scene, text, path, err)) != IMPINN_OK) goto done;
     m3 = (size_t)cfg.fourier_m * 3;
-    if (b.n - b.pos != 8 * (m3 + 3 * (size_t)nparams)) {
+    if (b.n - b.pos < 8 * (m3 + 3 * (size_t)nparams) ||
+        (!cfg.march && b.n - b.pos != 8 * (m3 + 3 * (size_t)nparams))) {
         r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: payload size does not match the header",
                          path);
         goto done;
@@ -5113,6 +6007,7 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
                          "moment is negative)", path);
         goto done;
     }
+    if (cfg.march && (r = impinn__ckpt_march(p, &b, path, err)) != IMPINN_OK) goto done;
     p->iteration = iteration;
     p->lr_scale = lr_scale;
     for (i = 0; i < 4; ++i) p->rng.s[i] = rng[i];
@@ -5144,6 +6039,41 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
                          p->cfg.depth, p->cfg.width);
         impinn_pinn_destroy(q);
         return r;
+    }
+    if (p->cfg.march || q->cfg.march) { /* U_k lives on the pools: same scene, seed, windows */
+        char *ta = NULL, *tb = NULL;
+        size_t la = impinn_scene_to_text(&p->scene, NULL, 0), lb = impinn_scene_to_text(&q->scene, NULL, 0);
+        int same = la == lb && p->cfg.march == q->cfg.march && p->cfg.seed == q->cfg.seed &&
+                   p->nwin == q->nwin && p->cfg.march_pool == q->cfg.march_pool &&
+                   p->cfg.hard_ic == q->cfg.hard_ic && p->cfg.n_pde == q->cfg.n_pde &&
+                   p->cfg.n_bc == q->cfg.n_bc && p->cfg.n_ic == q->cfg.n_ic;
+        if (same) {
+            ta = IMPINN__CAST(char *, impinn__alloc(la + 1));
+            tb = IMPINN__CAST(char *, impinn__alloc(lb + 1));
+            if (!ta || !tb) same = -1;
+            else {
+                impinn_scene_to_text(&p->scene, ta, la + 1);
+                impinn_scene_to_text(&q->scene, tb, lb + 1);
+                same = memcmp(ta, tb, la) == 0;
+            }
+        }
+        IMPINN_FREE(ta);
+        IMPINN_FREE(tb);
+        if (same != 1) {
+            r = same < 0 ? impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path)
+                         : impinn__fail(err, IMPINN_ERR_MISMATCH,
+                                        "%s: a marching checkpoint restores only into a model "
+                                        "of the same scene, seed, batch and windows", path);
+            impinn_pinn_destroy(q);
+            return r;
+        }
+        memcpy(p->base, q->base, (size_t)p->pool.n * 8 * sizeof(double));
+        memcpy(p->bbase, q->bbase, (size_t)p->bpool.n * 6 * sizeof(double));
+        memcpy(p->wmeta, q->wmeta, (size_t)p->nwin * 4 * sizeof(double));
+        memcpy(p->wstore, q->wstore, (size_t)p->nwin * p->n_params * sizeof(impinn_real));
+        memcpy(p->gn_w, q->gn_w, sizeof p->gn_w);
+        p->win = q->win;
+        p->win_iter = q->win_iter;
     }
     bytes = p->n_params * sizeof(impinn_real);
     memcpy(p->B, q->B, (size_t)p->cfg.fourier_m * 3 * sizeof(double));

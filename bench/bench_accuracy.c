@@ -188,7 +188,7 @@ static int run_pinn(bench *b, int batch, double sigma, double causal, const int 
     size_t n;
     char name[40], var[24];
     int k, ok = 1;
-    impinn_pinn_config_default(&cfg);
+    impinn_pinn_config_paper(&cfg);
     cfg.n_pde = batch, cfg.n_bc = cfg.n_ic = batch / 4, cfg.causal_eps = causal;
     cfg.fourier_sigma = sigma;
     snprintf(var, sizeof var, "%s", causal > 0 ? " causal" : "");

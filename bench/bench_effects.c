@@ -127,7 +127,7 @@ int main(int argc, char **argv)
         impinn_scene s = sc[k];
         memset(&cnt, 0, sizeof cnt);
         s.counters = &cnt;
-        impinn_pinn_config_default(&c);
+        impinn_pinn_config_paper(&c);
         if (impinn_pinn_create(&p, &s, &c, &err) != IMPINN_OK) {
             fprintf(stderr, "bench_effects: PINN on '%s': %s\n", names[k], err.message);
             return 1;

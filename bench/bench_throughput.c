@@ -162,7 +162,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_throughput: %s\n", err.message);
         return 1;
     }
-    impinn_pinn_config_default(&cfg);
+    impinn_pinn_config_paper(&cfg);
     load0 = load_average();
     strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", gmtime(&now));
     tmax = threads_max();

@@ -1,7 +1,8 @@
 /* probe: query a trained IM-PINN checkpoint at points.
      build/probe CKPT [points.csv]
    points.csv holds "u,v,t" lines (t in physical time units; '#' lines and a "u,v,t" header are
-   skipped). Without a file, a 5 x 5 grid at t = 0, T/2 and T is probed. Prints CSV:
+   skipped). Without a file, a 5 x 5 grid at t = 0, T/2 and T is probed (a marching model: T is
+   the end of its trained windows, and later times are refused). Prints CSV:
      u,v,t,U,V,U_t,V_t,lap_U,lap_V,z,z_u,z_v,sqrt_g,K,H
    Every line is validated before anything is printed. */
 #define IMPINN_IMPLEMENTATION
@@ -110,6 +111,10 @@ int main(int argc, char **argv)
         return 1;
     }
     T = impinn_pinn_scene(pinn)->T;
+    {   /* a marching model answers up to the end of its trained windows */
+        impinn_window_info w;
+        if (impinn_pinn_window(pinn, &w, NULL) == IMPINN_OK) T = w.horizon;
+    }
     if (argc == 3) {
         n = read_points(argv[2], T, &pts);
         if (n < 0) {

@@ -1,8 +1,12 @@
 /* train: the main job. Trains an IM-PINN on a scene (default: the embedded cloth) and writes
    U and V heat maps at five times, the loss history (CSV and SVG) and a checkpoint.
-     build/train [scene] [--iters N] [--batch N] [--seed S] [--out DIR] [--resume CKPT]
-   Ctrl-C (SIGINT) or SIGTERM stops cleanly: the checkpoint is written atomically first, and
-   `--resume DIR/model.ckpt` continues exactly where the run stopped. */
+     build/train [scene] [--until T1] [--minutes M] [--iters N] [--paper] [--batch N]
+                 [--seed S] [--out DIR] [--resume CKPT]
+   The default model marches through time windows up to T1 (section 5, "Time-marching"); a
+   wall budget of M minutes is spread evenly over the windows. --paper trains the paper's
+   single network over [0, T] instead. Ctrl-C (SIGINT) or SIGTERM stops cleanly: the
+   checkpoint is written atomically first, and `--resume DIR/model.ckpt` continues exactly
+   where the run stopped. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 
@@ -21,11 +25,23 @@ static void on_signal(int sig)
 typedef struct history {
     int64_t n, cap;
     double *it, *total, *pde, *bc, *ic, *mass, *seconds;
+    double deadline; /* impinn_seconds() at which the current window stops; 0: none */
+    int timed_out;
 } history;
 
 static int record(const impinn_progress *pr, void *user)
 {
     history *h = (history *)user;
+    if (h->deadline > 0 && impinn_seconds() >= h->deadline) h->timed_out = 1;
+    if (h->n == h->cap && h->cap > 0) { /* keep every other entry: the history stays bounded */
+        int64_t k;
+        for (k = 0; k < h->n / 2; ++k) {
+            double *col[7] = {h->it, h->total, h->pde, h->bc, h->ic, h->mass, h->seconds};
+            int c;
+            for (c = 0; c < 7; ++c) col[c][k] = col[c][2 * k + 1];
+        }
+        h->n /= 2;
+    }
     if (h->n < h->cap) {
         int64_t k = h->n++;
         h->it[k] = (double)pr->iteration;
@@ -36,14 +52,19 @@ static int record(const impinn_progress *pr, void *user)
         h->mass[k] = pr->losses.mass;
         h->seconds[k] = pr->seconds;
     }
-    return stop_requested != 0;
+    return stop_requested != 0 || h->timed_out;
 }
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: train [scene] [--iters N] [--batch N] [--seed S] [--out DIR] [--resume CKPT]\n"
+    fprintf(f, "usage: train [scene] [--until T1] [--minutes M] [--iters N] [--paper] [--batch N]\n"
+               "             [--seed S] [--out DIR] [--resume CKPT]\n"
                "  scene        scene file (default: the embedded cloth)\n"
-               "  --iters N    total iterations (default 3000, ~3 minutes on 2 cores)\n"
+               "  --until T1   train the time windows up to T1 (default 100; at most T)\n"
+               "  --minutes M  wall budget, spread evenly over the windows (default 4 unless\n"
+               "               --iters is given)\n"
+               "  --iters N    iterations per window (with --paper: in all; default 3000)\n"
+               "  --paper      the paper's formulation: one network over [0, T], soft IC\n"
                "  --batch N    PDE points per iteration; boundary and initial get N/4 (default 2048)\n"
                "  --seed S     seed of B, weights and batches (default 1)\n"
                "  --out DIR    output folder (default out/train)\n"
@@ -67,12 +88,11 @@ static int parse_long(const char *flag, const char *s, long lo, long hi, long *o
     return 1;
 }
 
-static int write_fields(impinn_pinn *p, const char *dir, impinn_error *err)
+static int write_fields(impinn_pinn *p, double T, const char *dir, impinn_error *err)
 {
     enum { N = 128 };
     static double pts[N * N * 3], U[N * N], V[N * N];
     static impinn_sample out[N * N];
-    const double T = impinn_pinn_scene(p)->T;
     int f, i;
     char path[1200], title[64];
     for (f = 0; f <= 4; ++f) {
@@ -130,11 +150,47 @@ static int write_history(const history *h, const char *dir, impinn_error *err)
     return impinn_plot_write_svg(path, &plot, err) == IMPINN_OK;
 }
 
+/* The marching loop: each window trains for an even share of the wall budget left (and at
+   most --iters iterations), then the next one starts, until the windows cover t_until. */
+static impinn_result march(impinn_pinn *p, double t_until, double minutes, long iters,
+                           history *h, impinn_error *err)
+{
+    const double end = impinn_seconds() + minutes * 60.0, T = impinn_pinn_scene(p)->T;
+    impinn_window_info w;
+    int last = 0;
+    while (impinn_march_edge(impinn_pinn_get_config(p), T, last + 1) < t_until * (1 - 1e-12))
+        ++last;
+    for (;;) {
+        impinn_result r;
+        impinn_pinn_window(p, &w, NULL);
+        if (w.index > last) return IMPINN_OK; /* resumed past t_until */
+        h->timed_out = 0;
+        h->deadline = minutes > 0 ? impinn_seconds() + (end - impinn_seconds()) / (last - w.index + 1)
+                                  : 0.0;
+        r = impinn_pinn_train(p, impinn_pinn_iteration(p) +
+                                     (iters <= 0 ? (int64_t)1 << 40
+                                      : iters > w.iterations ? iters - w.iterations : 0),
+                              record, h, err);
+        if (r == IMPINN_ERR_INTERRUPTED && h->timed_out && !stop_requested) r = IMPINN_OK;
+        if (r != IMPINN_OK || w.index >= last) return r;
+        if ((r = impinn_pinn_next_window(p, err)) != IMPINN_OK) return r;
+        if (minutes > 0) {
+            double left = end - impinn_seconds();
+            printf("train: window %d/%d done (t = %g), ETA %d:%02d\n", w.index + 1, last + 1,
+                   w.t_end, (int)(left / 60), (int)left % 60);
+        } else {
+            printf("train: window %d/%d done (t = %g)\n", w.index + 1, last + 1, w.t_end);
+        }
+        fflush(stdout);
+    }
+}
+
 int main(int argc, char **argv)
 {
     const char *scene_path = NULL, *out = "out/train", *resume = NULL;
     long iters = 3000, batch = 2048, seed = 1;
-    int i, have_iters = 0;
+    double until = 100.0, minutes = 4.0;
+    int i, have_iters = 0, have_minutes = 0, paper = 0;
     impinn_scene *scene = (impinn_scene *)malloc(sizeof *scene);
     impinn_pinn_config cfg;
     impinn_pinn *p = NULL;
@@ -143,6 +199,7 @@ int main(int argc, char **argv)
     history h;
     char effects[128], path[1200];
     double t0;
+    int64_t it0;
     if (!scene) return 1;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -153,6 +210,21 @@ int main(int argc, char **argv)
             if (!parse_long(a, v, 1, 100000000L, &iters)) return 2;
             have_iters = 1;
             ++i;
+        } else if (!strcmp(a, "--until") || !strcmp(a, "--minutes")) {
+            char *end;
+            double x = v ? strtod(v, &end) : 0.0;
+            if (!v || end == v || *end || !(x > 0.0 && x < 1e9)) {
+                fprintf(stderr, "train: %s '%s': expected a positive number\n", a, v ? v : "");
+                return 2;
+            }
+            if (!strcmp(a, "--until")) until = x;
+            else {
+                minutes = x;
+                have_minutes = 1;
+            }
+            ++i;
+        } else if (!strcmp(a, "--paper")) {
+            paper = 1;
         } else if (!strcmp(a, "--batch")) {
             if (!parse_long(a, v, 4, 4194304L, &batch)) return 2;
             ++i;
@@ -186,9 +258,12 @@ int main(int argc, char **argv)
     } else {
         r = scene_path ? impinn_scene_load(scene, scene_path, &err) : impinn_scene_default(scene, &err);
         if (r == IMPINN_OK) {
-            impinn_pinn_config_default(&cfg);
+            if (paper) impinn_pinn_config_paper(&cfg);
+            else impinn_pinn_config_default(&cfg);
             cfg.n_pde = (int)batch;
-            cfg.n_bc = cfg.n_ic = (int)(batch / 4);
+            cfg.n_bc = (int)(batch / 4);
+            if (paper || !cfg.hard_ic) cfg.n_ic = (int)(batch / 4);
+            cfg.march_iters = 0; /* this program moves the windows on */
             if (cfg.mass_slices > cfg.n_pde) cfg.mass_slices = cfg.n_pde;
             cfg.seed = (uint64_t)seed;
             cfg.log_every = 50;
@@ -199,20 +274,26 @@ int main(int argc, char **argv)
         fprintf(stderr, "train: %s\n", err.message);
         return 1;
     }
-    if (resume && !have_iters) iters = 3000;
+    cfg = *impinn_pinn_get_config(p);
+    if (cfg.march && have_iters && !have_minutes) minutes = 0; /* --iters alone: no clock */
+    if (!cfg.march && !have_minutes) minutes = 0;
+    if (until > impinn_pinn_scene(p)->T) until = impinn_pinn_scene(p)->T;
     if (impinn_make_dirs(out, &err) != IMPINN_OK) {
         fprintf(stderr, "train: %s\n", err.message);
         return 1;
     }
-    cfg = *impinn_pinn_get_config(p);
-    printf("train: effects %s | m %d, %d x %d, %zu parameters | batch %d/%d/%d | %ld iterations "
-           "from %lld | gemm %s | real %s\n",
+    printf("train: effects %s | m %d, %d x %d, %zu parameters | batch %d/%d/%d | %s | gemm %s | "
+           "real %s\n",
            impinn_scene_effects_string(impinn_pinn_scene(p), effects, sizeof effects),
            cfg.fourier_m, cfg.depth, cfg.width, impinn_pinn_param_count(&cfg), cfg.n_pde,
-           cfg.n_bc, cfg.n_ic, iters, (long long)impinn_pinn_iteration(p), impinn_gemm_backend(),
-           sizeof(impinn_real) == 4 ? "float" : "double");
+           cfg.n_bc, cfg.n_ic, cfg.march ? "marching" : "paper formulation",
+           impinn_gemm_backend(), sizeof(impinn_real) == 4 ? "float" : "double");
+    if (cfg.march)
+        printf("train: windows up to t = %g, %s\n", until,
+               minutes > 0 ? "a wall budget spread over them" : "--iters iterations each");
     h.n = 0;
-    h.cap = iters > impinn_pinn_iteration(p) ? iters - impinn_pinn_iteration(p) : 1;
+    h.cap = 100000;
+    h.deadline = 0.0;
     h.it = (double *)calloc((size_t)h.cap * 7, sizeof(double));
     if (!h.it) return 1;
     h.total = h.it + h.cap;
@@ -224,7 +305,14 @@ int main(int argc, char **argv)
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     t0 = impinn_seconds();
-    r = impinn_pinn_train(p, iters, record, &h, &err);
+    it0 = impinn_pinn_iteration(p);
+    if (cfg.march) {
+        r = march(p, until, minutes, have_iters ? iters : 0, &h, &err);
+    } else {
+        if (minutes > 0) h.deadline = t0 + minutes * 60.0;
+        r = impinn_pinn_train(p, iters, record, &h, &err);
+        if (r == IMPINN_ERR_INTERRUPTED && h.timed_out && !stop_requested) r = IMPINN_OK;
+    }
     snprintf(path, sizeof path, "%s/model.ckpt", out);
     if (r != IMPINN_OK && r != IMPINN_ERR_INTERRUPTED && r != IMPINN_ERR_DIVERGED) {
         fprintf(stderr, "train: %s\n", err.message);
@@ -238,9 +326,16 @@ int main(int argc, char **argv)
     }
     printf("train: %lld iterations in %.1f s (%.2f it/s); checkpoint %s\n",
            (long long)impinn_pinn_iteration(p), impinn_seconds() - t0,
-           h.n / (impinn_seconds() - t0 + 1e-9), path);
+           (impinn_pinn_iteration(p) - it0) / (impinn_seconds() - t0 + 1e-9), path);
     if (r == IMPINN_ERR_INTERRUPTED) return 130;
-    if (!write_history(&h, out, &err) || !write_fields(p, out, &err)) {
+    if (cfg.march) {
+        impinn_window_info w;
+        impinn_pinn_window(p, &w, NULL);
+        until = w.horizon;
+    } else {
+        until = impinn_pinn_scene(p)->T;
+    }
+    if (!write_history(&h, out, &err) || !write_fields(p, until, out, &err)) {
         fprintf(stderr, "train: %s\n", err.message);
         return 1;
     }

@@ -81,7 +81,7 @@ static void locale_checkpoint_saved_here_loads_in_c(void)
     impinn_pinn *p = NULL, *q = NULL;
     impinn_error e;
     impinn_scene_default(&s, NULL);
-    impinn_pinn_config_default(&c);
+    impinn_pinn_config_paper(&c);
     c.fourier_m = 4;
     c.depth = 1;
     c.width = 6;

@@ -21,7 +21,7 @@ static double par_param_gap(impinn_pinn *a, impinn_pinn *b)
 static impinn_pinn_config par_config(void)
 {
     impinn_pinn_config c;
-    impinn_pinn_config_default(&c);
+    impinn_pinn_config_paper(&c);
     c.fourier_m = 12;
     c.fourier_sigma = 2.0;
     c.depth = 2;

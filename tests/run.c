@@ -16,6 +16,7 @@
 #include "test_stability.c"
 #include "test_stats.c"
 #include "test_parallel.c"
+#include "test_march.c"
 
 int main(int argc, char **argv)
 {
@@ -35,6 +36,7 @@ int main(int argc, char **argv)
     suite_stability();
     suite_stats();
     suite_parallel();
+    suite_march();
     printf("%d passed, %d failed\n", harness_passed, harness_failed);
     return harness_failed ? 1 : 0;
 }

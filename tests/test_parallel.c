@@ -271,12 +271,14 @@ static void par_checkpoint_keeps_the_layout_and_reads_version_1(void)
         impinn_pinn_destroy(q);
         q = NULL;
     }
-    /* version 1: drop the three int32 after the first twelve (offset 12 + 48), renumber,
-       re-CRC */
+    /* version 1 from version 3: drop the marching float64 (the last five of eighteen, at
+       12 + 80 + 104) and the int32 after the first twelve (offset 12 + 48), renumber, re-CRC */
     CHECK(impinn__read_file(path, 1u << 30, &b, &n, NULL) == IMPINN_OK);
-    if (b && n > 200) {
-        memmove(b + 60, b + 72, n - 72);
-        n -= 12;
+    if (b && n > 300) {
+        memmove(b + 196, b + 236, n - 236);
+        n -= 40;
+        memmove(b + 60, b + 92, n - 92);
+        n -= 32;
         b[8] = 1;
         crc = impinn_crc32(b, n - 4);
         b[n - 4] = (unsigned char)crc;

@@ -4,7 +4,7 @@
 static impinn_pinn_config pinn_small_config(void)
 {
     impinn_pinn_config c;
-    impinn_pinn_config_default(&c);
+    impinn_pinn_config_paper(&c);
     c.fourier_m = 6;
     c.fourier_sigma = 1.5;
     c.depth = 2;
@@ -46,7 +46,7 @@ static void pinn_curved_scene(impinn_scene *s)
 static void pinn_param_count_matches_paper_82690(void)
 {
     impinn_pinn_config c;
-    impinn_pinn_config_default(&c);
+    impinn_pinn_config_paper(&c);
     CHECK(impinn_pinn_param_count(&c) == 82690);
 }
 

@@ -11,7 +11,7 @@
 static impinn_pinn_config stab_config(void)
 {
     impinn_pinn_config c;
-    impinn_pinn_config_default(&c);
+    impinn_pinn_config_paper(&c);
     c.fourier_m = 8;
     c.fourier_sigma = 10.0;
     c.depth = 2;
@@ -867,8 +867,8 @@ static void stab_checkpoint_fields_behind_the_crc_are_validated(void)
     STAB_FRESH();
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_OK); /* the harness itself is sound */
     STAB_FRESH();
-    stab_put(b + STAB_CK_VERSION, 3, 4);
-    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 3"));
+    stab_put(b + STAB_CK_VERSION, 4, 4);
+    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 4"));
     STAB_FRESH();
     stab_put(b + STAB_CK_VERSION, 0, 4);
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 0"));

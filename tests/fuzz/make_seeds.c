@@ -17,7 +17,7 @@ static int seed(const char *dir, const char *name, const char *scene_text, int d
     impinn_pinn *p = NULL;
     impinn_error e;
     char path[1024];
-    impinn_pinn_config_default(&c);
+    impinn_pinn_config_paper(&c);
     c.fourier_m = 3;
     c.depth = depth;
     c.width = 4;

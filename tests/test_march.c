@@ -1,0 +1,298 @@
+/* Time-marching (section 5, "Time-marching"): gradients of the window losses, the hard
+   initial condition, grad-norm weights, window edges, checkpoints and resume. */
+
+/* A small marching model on the default cloth (every effect on, mass loss included). */
+static impinn_pinn *march_model(int hard_ic, double causal_eps)
+{
+    impinn_scene s;
+    impinn_pinn_config c;
+    impinn_pinn *p = NULL;
+    impinn_scene_default(&s, NULL);
+    impinn_pinn_config_default(&c);
+    c.fourier_m = 8;
+    c.width = 8;
+    c.depth = 2;
+    c.n_pde = 64;
+    c.n_bc = 16;
+    c.n_ic = 16;
+    c.mass_slices = 4;
+    c.march_pool = 256;
+    c.hard_ic = hard_ic;
+    c.causal_eps = causal_eps;
+    c.march_iters = 3;
+    c.gradnorm_every = 2;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    return p;
+}
+
+/* Some training in window 0, then window 1 with a non-zero head: U_1 comes from a network. */
+static void march_into_window_1(impinn_pinn *p)
+{
+    size_t n, i;
+    impinn_real *w = impinn_pinn_params(p, &n);
+    for (i = 0; i < n; ++i) w[i] += (impinn_real)(0.05 * sin(1.0 + (double)i));
+    CHECK(impinn_pinn_train(p, 4, NULL, NULL, NULL) == IMPINN_OK); /* 3 + 1: window 1 */
+}
+
+#ifdef IMPINN_DOUBLE
+/* Max |central difference - gradient| over every 5th parameter, relative to max |gradient|. */
+static double march_gradient_gap(impinn_pinn *p)
+{
+    size_t n, i;
+    impinn_real *w = impinn_pinn_params(p, &n);
+    const impinn_real *g;
+    impinn_losses L;
+    double gap = 0.0, gmax = 0.0;
+    impinn_pinn_sample(p);
+    impinn_pinn_evaluate(p, 1, &L);
+    g = impinn_pinn_grad(p, NULL);
+    for (i = 0; i < n; i += 5) {
+        const impinn_real keep = w[i];
+        const double h = 1e-6, gi = g[i];
+        double lp, lm;
+        w[i] = keep + (impinn_real)h;
+        impinn_pinn_evaluate(p, 0, &L);
+        lp = L.total;
+        w[i] = keep - (impinn_real)h;
+        impinn_pinn_evaluate(p, 0, &L);
+        lm = L.total;
+        w[i] = keep;
+        impinn_pinn_evaluate(p, 1, &L); /* the gradient array again */
+        g = impinn_pinn_grad(p, NULL);
+        if (fabs((lp - lm) / (2 * h) - gi) > gap) gap = fabs((lp - lm) / (2 * h) - gi);
+        if (fabs(gi) > gmax) gmax = fabs(gi);
+    }
+    return gmax > 0 ? gap / gmax : 1.0;
+}
+#endif
+
+static void march_window_loss_gradients_match_finite_differences(void)
+{
+#ifdef IMPINN_DOUBLE
+    int hard;
+    for (hard = 0; hard <= 1; ++hard) { /* hard: PDE, Neumann, mass; soft: also the IC loss */
+        impinn_pinn *p = march_model(hard, 0.0);
+        if (!p) return;
+        march_into_window_1(p);
+        CHECK(p->win == 1);
+        CHECK_NEAR(march_gradient_gap(p), 0.0, 1e-6);
+        impinn_pinn_destroy(p);
+    }
+#endif
+}
+
+/* The U_0 jets in closed form against central differences of impinn_initial_condition. */
+static void march_initial_condition_jets_match_finite_differences(void)
+{
+    impinn_scene s;
+    const double pts[3][2] = {{0.31, 0.47}, {0.52, 0.18}, {0.07, 0.93}}, h = 1e-4;
+    int k, sp;
+    impinn_scene_default(&s, NULL);
+    for (k = 0; k < 3; ++k) {
+        const double u = pts[k][0], v = pts[k][1];
+        double f[3][3][2];
+        impinn__jet j[2];
+        int a, b;
+        for (a = 0; a < 3; ++a)
+            for (b = 0; b < 3; ++b)
+                impinn_initial_condition(&s, u + (a - 1) * h, v + (b - 1) * h, &f[a][b][0],
+                                         &f[a][b][1]);
+        impinn__ic_jets(&s, u, v, j);
+        for (sp = 0; sp < 2; ++sp) {
+            CHECK_NEAR(j[sp].f, f[1][1][sp], 1e-14);
+            CHECK_NEAR(j[sp].u, (f[2][1][sp] - f[0][1][sp]) / (2 * h), 1e-5);
+            CHECK_NEAR(j[sp].v, (f[1][2][sp] - f[1][0][sp]) / (2 * h), 1e-5);
+            CHECK_REL(j[sp].uu, (f[2][1][sp] - 2 * f[1][1][sp] + f[0][1][sp]) / (h * h), 1e-3, 1.0);
+            CHECK_REL(j[sp].vv, (f[1][2][sp] - 2 * f[1][1][sp] + f[1][0][sp]) / (h * h), 1e-3, 1.0);
+            CHECK_REL(j[sp].uv, (f[2][2][sp] - f[2][0][sp] - f[0][2][sp] + f[0][0][sp]) / (4 * h * h),
+                      1e-3, 1.0);
+        }
+    }
+}
+
+/* At t = 0 the hard condition gives the scene's IC exactly (values) and its Delta_M from the
+   closed-form jets, whatever the weights. */
+static void march_hard_ic_reproduces_the_initial_state_at_s_0(void)
+{
+    impinn_pinn *p = march_model(1, 0.0);
+    double uvt[9] = {0.31, 0.47, 0.0, 0.52, 0.18, 0.0, 0.07, 0.93, 0.0};
+    impinn_sample out[3];
+    int k;
+    if (!p) return;
+    march_into_window_1(p); /* trained weights in window 0 */
+    CHECK(impinn_pinn_predict(p, 3, uvt, 1, out, NULL) == IMPINN_OK);
+    for (k = 0; k < 3; ++k) {
+        double U0, V0;
+        impinn__jet j[2];
+        impinn_geom g;
+        impinn_initial_condition(impinn_pinn_scene(p), uvt[3 * k], uvt[3 * k + 1], &U0, &V0);
+        impinn__ic_jets(impinn_pinn_scene(p), uvt[3 * k], uvt[3 * k + 1], j);
+        impinn_geometry(impinn_pinn_scene(p), uvt[3 * k], uvt[3 * k + 1], &g);
+        CHECK_NEAR(out[k].U, U0, 1e-15);
+        CHECK_NEAR(out[k].V, V0, 1e-15);
+        /* Delta_M = g^ij f_ij - c (z_u f_u + z_v f_v) (section 4) */
+        CHECK_REL(out[k].lap_U,
+                  g.gi11 * j[0].uu + 2 * g.gi12 * j[0].uv + g.gi22 * j[0].vv -
+                      g.lb_c * (g.zu * j[0].u + g.zv * j[0].v),
+                  1e-9, 1.0);
+    }
+    impinn_pinn_destroy(p);
+}
+
+/* U is continuous across a window edge: window k at s = 1 is window k+1's U_k+1, also in its
+   jets, and the time derivative is finite on both sides. */
+static void march_predict_is_continuous_across_a_window_edge(void)
+{
+    impinn_pinn *p = march_model(1, 0.0);
+    impinn_window_info w;
+    double e1, uvt[6];
+    impinn_sample out[2];
+    if (!p) return;
+    march_into_window_1(p);
+    CHECK(impinn_pinn_window(p, &w, NULL) == IMPINN_OK);
+    e1 = w.t_start;
+    CHECK(e1 == impinn_march_edge(impinn_pinn_get_config(p), impinn_pinn_scene(p)->T, 1));
+    uvt[0] = uvt[3] = 0.4;
+    uvt[1] = uvt[4] = 0.6;
+    uvt[2] = e1 * (1 - 1e-12); /* window 0, s -> 1 */
+    uvt[5] = e1;               /* window 1, s = 0 */
+    CHECK(impinn_pinn_predict(p, 2, uvt, 1, out, NULL) == IMPINN_OK);
+    CHECK_NEAR(out[0].U, out[1].U, 1e-9);
+    CHECK_NEAR(out[0].V, out[1].V, 1e-9);
+    CHECK_REL(out[0].lap_U, out[1].lap_U, 1e-6, 1e-3);
+    CHECK(out[0].U != 1.0 || out[0].V != 0.0);
+    /* beyond the horizon: refused, naming it */
+    {
+        impinn_error e;
+        uvt[2] = w.horizon + 1.0;
+        CHECK(impinn_pinn_predict(p, 1, uvt, 0, out, &e) == IMPINN_ERR_RANGE);
+        CHECK(strstr(e.message, "trained span") != NULL);
+    }
+    impinn_pinn_destroy(p);
+}
+
+/* The weights after one update from unit weights: w_i = m + (1 - m) clamp(sum |g| / (n |g_i|)),
+   with each term's gradient computed alone here. */
+static void march_gradnorm_weights_match_hand_computation(void)
+{
+    impinn_pinn *p = march_model(0, 0.0);
+    double norm[4], sum = 0.0, m;
+    int t;
+    if (!p) return;
+    march_into_window_1(p);
+    m = p->cfg.gradnorm_momentum;
+    impinn_pinn_sample(p);
+    for (t = 0; t < 4; ++t) p->gn_w[t] = 1.0;
+    for (t = 0; t < 4; ++t) {
+        size_t n, i;
+        const impinn_real *g;
+        double q = 0.0;
+        impinn_losses L;
+        p->term_mask = 1 << t;
+        impinn_pinn_evaluate(p, 1, &L);
+        g = impinn_pinn_grad(p, &n);
+        for (i = 0; i < n; ++i) q += (double)g[i] * g[i];
+        norm[t] = sqrt(q);
+        sum += norm[t];
+    }
+    p->term_mask = -1;
+    impinn__gradnorm(p);
+    for (t = 0; t < 4; ++t) {
+        double w = sum / (4 * norm[t]);
+        w = w < 0.1 ? 0.1 : w > 10 ? 10 : w;
+        CHECK_REL(p->gn_w[t], m + (1 - m) * w, 1e-6, 1e-6);
+    }
+    impinn_pinn_destroy(p);
+}
+
+/* A marching checkpoint holds every window: load it mid-window, and training goes on
+   exactly as the uninterrupted run (weights and predictions bit-identical). */
+static void march_checkpoint_round_trip_and_mid_march_resume_are_bit_exact(void)
+{
+    const char *path = "build/tests/march.ckpt";
+    impinn_pinn *a = march_model(1, 0.0), *b = NULL;
+    double uvt[6] = {0.3, 0.3, 1.0, 0.7, 0.2, 0.0};
+    impinn_sample oa[2], ob[2];
+    size_t n;
+    impinn_window_info wa, wb;
+    if (!a) return;
+    march_into_window_1(a);
+    CHECK(impinn_pinn_train(a, 5, NULL, NULL, NULL) == IMPINN_OK); /* window 1, iteration 2 */
+    CHECK(impinn_pinn_save(a, path, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_load(&b, path, NULL) == IMPINN_OK);
+    if (!b) {
+        impinn_pinn_destroy(a);
+        return;
+    }
+    CHECK(impinn_pinn_train(a, 12, NULL, NULL, NULL) == IMPINN_OK); /* on into window 3 */
+    CHECK(impinn_pinn_train(b, 12, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_window(a, &wa, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_window(b, &wb, NULL) == IMPINN_OK);
+    CHECK(wa.index == 3 && wb.index == 3 && wa.iterations == wb.iterations);
+    impinn_pinn_params(a, &n);
+    CHECK(memcmp(impinn_pinn_params(a, NULL), impinn_pinn_params(b, NULL),
+                 n * sizeof(impinn_real)) == 0);
+    CHECK(memcmp(wa.weights, wb.weights, sizeof wa.weights) == 0);
+    uvt[2] = wa.horizon;
+    CHECK(impinn_pinn_predict(a, 2, uvt, 1, oa, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_predict(b, 2, uvt, 1, ob, NULL) == IMPINN_OK);
+    CHECK(memcmp(oa, ob, sizeof oa) == 0);
+    /* restore into a fresh model of the same configuration gives the same state */
+    {
+        impinn_pinn *c = march_model(1, 0.0);
+        CHECK(impinn_pinn_save(a, path, NULL) == IMPINN_OK);
+        CHECK(c && impinn_pinn_restore(c, path, NULL) == IMPINN_OK);
+        if (c) {
+            CHECK(impinn_pinn_predict(c, 2, uvt, 1, ob, NULL) == IMPINN_OK);
+            CHECK(memcmp(oa, ob, sizeof oa) == 0);
+        }
+        impinn_pinn_destroy(c);
+    }
+    impinn_pinn_destroy(a);
+    impinn_pinn_destroy(b);
+    remove(path);
+}
+
+/* The advance API: next_window refuses past the last window and on a paper model. */
+static void march_window_api_refuses_bad_requests_with_named_errors(void)
+{
+    impinn_pinn *p = march_model(1, 0.0), *q = NULL;
+    impinn_scene s;
+    impinn_pinn_config c;
+    impinn_error e;
+    impinn_window_info w;
+    if (!p) return;
+    CHECK(impinn_pinn_window(p, &w, NULL) == IMPINN_OK);
+    CHECK(w.index == 0 && w.t_start == 0.0 && w.t_end == 2.0 && w.horizon == 0.0);
+    CHECK(w.count == impinn__march_count(impinn_pinn_get_config(p), impinn_pinn_scene(p)->T));
+    CHECK(impinn_march_edge(impinn_pinn_get_config(p), 2000.0, w.count) == 2000.0);
+    while (p->win + 1 < p->nwin) CHECK(impinn_pinn_next_window(p, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_next_window(p, &e) == IMPINN_ERR_RANGE);
+    CHECK(strstr(e.message, "already ends at T") != NULL);
+    impinn_scene_default(&s, NULL);
+    impinn_pinn_config_paper(&c);
+    c.n_pde = 64;
+    c.n_bc = c.n_ic = 16;
+    c.fourier_m = 4;
+    c.width = 4;
+    c.depth = 1;
+    CHECK(impinn_pinn_create(&q, &s, &c, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_next_window(q, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_pinn_window(q, &w, &e) == IMPINN_ERR_ARGUMENT);
+    c.march = 1;
+    c.march_max = 1.0; /* shorter than march_first = 2 */
+    CHECK(impinn_pinn_create(&q, &s, &c, &e) == IMPINN_ERR_RANGE);
+    CHECK(strstr(e.message, "march_max") != NULL);
+    impinn_pinn_destroy(p);
+}
+
+static void suite_march(void)
+{
+    RUN(march_window_loss_gradients_match_finite_differences);
+    RUN(march_initial_condition_jets_match_finite_differences);
+    RUN(march_hard_ic_reproduces_the_initial_state_at_s_0);
+    RUN(march_predict_is_continuous_across_a_window_edge);
+    RUN(march_gradnorm_weights_match_hand_computation);
+    RUN(march_checkpoint_round_trip_and_mid_march_resume_are_bit_exact);
+    RUN(march_window_api_refuses_bad_requests_with_named_errors);
+}
