@@ -1,4 +1,4 @@
-/* impinn.h - v0.2.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.3.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -19,10 +19,10 @@
 
          impinn_scene scene; impinn_error err; impinn_pinn_config cfg; impinn_pinn *pinn;
          impinn_scene_default(&scene, &err);             // embedded cloth (section 3)
-         impinn_pinn_config_default(&cfg);               // the paper's network (section 5)
+         impinn_pinn_config_default(&cfg);               // time-marching recipe (section 5)
          cfg.log_every = 100;                            // progress on stderr
          if (impinn_pinn_create(&pinn, &scene, &cfg, &err)) { puts(err.message); return 1; }
-         impinn_pinn_train(pinn, 2000, NULL, NULL, &err);
+         impinn_pinn_train(pinn, 13000, NULL, NULL, &err); // 13 windows of 1000: t <= 106
          impinn_pinn_save(pinn, "cloth.ckpt", &err);     // atomic write
 
          impinn_sfem sfem; impinn_sfem_options opt;      // section 6
@@ -69,7 +69,7 @@
      3. Scene: the struct, the text format, the default cloth, effects
      4. Geometry: height, metric, Laplace-Beltrami coefficients, curvature, statistics
      5. IM-PINN: Fourier-feature MLP, second-order jets, losses, Adam, trainer, data-parallel
-        hook, checkpoints
+        hook, time-marching windows, checkpoints
      6. SFEM reference: mesh, cotangent stiffness, lumped mass, semi-implicit Euler
      7. Metrics: manifold-weighted relative L2, mass balance, pattern statistics
      8. Output: PNG heat maps, colormap, SVG plots, VTK
@@ -78,9 +78,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 2
+#define IMPINN_VERSION_MINOR 3
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.2.0"
+#define IMPINN_VERSION_STRING "0.3.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -111,7 +111,7 @@ typedef double impinn_real;
 typedef float impinn_real;
 #endif
 
-/* "0.1.0". Thread safe. */
+/* The version string, IMPINN_VERSION_STRING ("0.3.0"). Thread safe. */
 IMPINN_DEF const char *impinn_version(void);
 
 typedef enum impinn_result {
@@ -540,7 +540,8 @@ typedef struct impinn_pinn impinn_pinn;
 IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *config);
 /* The recipe that learns the pattern (README "What accuracy costs"): time-marching windows
    with local time, residuals scaled to O(1), a hard initial condition, grad-norm weights and
-   a smaller network (m 128, sigma 8, sigma_t 1, 3 x 64, 2048 PDE / 512 BC points, Adam 3e-3). */
+   a smaller network (m 128, sigma 8, sigma_t 1, 3 x 64, 2048 PDE / 512 BC points, Adam 3e-3
+   with a 200-iteration warm-up and halving every 500 iterations, both per window). */
 IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
 /* Parameter count of an architecture: 2m*w + w + (depth-1)(w*w + w) + 2w + 2. */
 IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *config);
@@ -3196,6 +3197,9 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
     c->fourier_m = 128;
     c->fourier_sigma = 8.0;
     c->lr = 3e-3;
+    c->warmup_iters = 200; /* per window: a warm start hit by the full rate forgets itself */
+    c->decay_rate = 0.5;   /* per window: lr 3e-3 * min(1, (it + 1) / 200) * 0.5^(it / 500) */
+    c->decay_steps = 500;
     c->fourier_sigma_t = 1.0;
     c->depth = 3;
     c->width = 64;

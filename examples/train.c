@@ -1,7 +1,7 @@
 /* train: the main job. Trains an IM-PINN on a scene (default: the embedded cloth) and writes
    U and V heat maps at five times, the loss history (CSV and SVG) and a checkpoint.
      build/train [scene] [--until T1] [--minutes M] [--iters N] [--paper] [--batch N]
-                 [--seed S] [--out DIR] [--resume CKPT]
+                 [--set NAME=VALUE] [--seed S] [--out DIR] [--resume CKPT]
    The default model marches through time windows up to T1 (section 5, "Time-marching"); a
    wall budget of M minutes is spread evenly over the windows. --paper trains the paper's
    single network over [0, T] instead. Ctrl-C (SIGINT) or SIGTERM stops cleanly: the
@@ -58,17 +58,49 @@ static int record(const impinn_progress *pr, void *user)
 static void usage(FILE *f)
 {
     fprintf(f, "usage: train [scene] [--until T1] [--minutes M] [--iters N] [--paper] [--batch N]\n"
-               "             [--seed S] [--out DIR] [--resume CKPT]\n"
+               "             [--set NAME=VALUE] [--seed S] [--out DIR] [--resume CKPT]\n"
                "  scene        scene file (default: the embedded cloth)\n"
                "  --until T1   train the time windows up to T1 (default 100; at most T)\n"
                "  --minutes M  wall budget, spread evenly over the windows (default 4 unless\n"
                "               --iters is given)\n"
                "  --iters N    iterations per window (with --paper: in all; default 3000)\n"
                "  --paper      the paper's formulation: one network over [0, T], soft IC\n"
+               "  --set K=V    set a numeric configuration field (e.g. hard_ic=0, width=128)\n"
                "  --batch N    PDE points per iteration; boundary and initial get N/4 (default 2048)\n"
                "  --seed S     seed of B, weights and batches (default 1)\n"
                "  --out DIR    output folder (default out/train)\n"
                "  --resume CK  continue from a checkpoint (its scene and settings)\n");
+}
+
+/* --set NAME=VALUE: any numeric configuration field (the ablation switches). */
+static int set_field(impinn_pinn_config *c, const char *kv)
+{
+#define F(name) {#name, 0, &c->name, NULL}
+#define I(name) {#name, 1, NULL, &c->name}
+    const struct { const char *name; int is_int; double *d; int *i; } f[] = {
+        F(fourier_sigma), F(fourier_sigma_t), F(lr), F(decay_rate), F(w_pde), F(w_bc),
+        F(w_ic), F(causal_eps), F(march_first), F(march_growth), F(march_max),
+        F(gradnorm_momentum), I(fourier_m), I(depth), I(width), I(n_pde), I(n_bc), I(n_ic),
+        I(mass_slices), I(decay_steps), I(warmup_iters), I(hard_ic), I(march_pool),
+        I(gradnorm_every)};
+#undef F
+#undef I
+    const char *eq = strchr(kv, '=');
+    size_t k;
+    char *end;
+    double x;
+    for (k = 0; eq && k < sizeof f / sizeof f[0]; ++k) {
+        if (strlen(f[k].name) != (size_t)(eq - kv) || strncmp(f[k].name, kv, (size_t)(eq - kv)))
+            continue;
+        x = strtod(eq + 1, &end);
+        if (end == eq + 1 || *end) break;
+        if (f[k].is_int) *f[k].i = (int)x;
+        else *f[k].d = x;
+        return 1;
+    }
+    fprintf(stderr, "train: --set '%s': expected NAME=NUMBER with a configuration field "
+                    "(README \"The IM-PINN\")\n", kv);
+    return 0;
 }
 
 static int parse_long(const char *flag, const char *s, long lo, long hi, long *out)
@@ -190,7 +222,8 @@ int main(int argc, char **argv)
     const char *scene_path = NULL, *out = "out/train", *resume = NULL;
     long iters = 3000, batch = 2048, seed = 1;
     double until = 100.0, minutes = 4.0;
-    int i, have_iters = 0, have_minutes = 0, paper = 0;
+    int i, have_iters = 0, have_minutes = 0, paper = 0, nsets = 0;
+    const char *sets[16];
     impinn_scene *scene = (impinn_scene *)malloc(sizeof *scene);
     impinn_pinn_config cfg;
     impinn_pinn *p = NULL;
@@ -225,6 +258,13 @@ int main(int argc, char **argv)
             ++i;
         } else if (!strcmp(a, "--paper")) {
             paper = 1;
+        } else if (!strcmp(a, "--set")) {
+            if (!v || nsets == 16) {
+                fprintf(stderr, "train: --set needs NAME=VALUE (at most 16)\n");
+                return 2;
+            }
+            sets[nsets++] = v;
+            ++i;
         } else if (!strcmp(a, "--batch")) {
             if (!parse_long(a, v, 4, 4194304L, &batch)) return 2;
             ++i;
@@ -264,6 +304,8 @@ int main(int argc, char **argv)
             cfg.n_bc = (int)(batch / 4);
             if (paper || !cfg.hard_ic) cfg.n_ic = (int)(batch / 4);
             cfg.march_iters = 0; /* this program moves the windows on */
+            for (i = 0; i < nsets; ++i)
+                if (!set_field(&cfg, sets[i])) return 2;
             if (cfg.mass_slices > cfg.n_pde) cfg.mass_slices = cfg.n_pde;
             cfg.seed = (uint64_t)seed;
             cfg.log_every = 50;

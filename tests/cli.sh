@@ -75,6 +75,7 @@ cp "$tmp/small.txt" "$tmp/text.ckpt"
 if have train; then
     o=$tmp/train_out
     help train_help train
+    if have score; then help score_help score; fi
     expect train_iters_missing 2 "--iters needs a value" train --out "$o" --iters
     expect train_iters_not_a_number 2 "--iters 'abc': expected an integer" train --out "$o" \
         --iters abc
@@ -117,7 +118,7 @@ fi
 ckpt=
 if have train && have probe; then
     d=$tmp/interrupted
-    (cd "$work" && exec "$B/train" --batch 64 --iters 10000000 --seed 3 --out "$d") \
+    (cd "$work" && exec "$B/train" --paper --batch 64 --iters 10000000 --seed 3 --out "$d") \
         >"$tmp/int.out" 2>"$tmp/int.err" &
     pid=$!
     sleep 3
@@ -150,7 +151,7 @@ if [ -n "$ckpt" ]; then
     (cd "$work" && "$B/train" --resume "$ckpt" --iters "$total" --out "$tmp/resumed") \
         >"$tmp/res.out" 2>"$tmp/res.err"
     rc1=$?
-    (cd "$work" && "$B/train" --batch 64 --iters "$total" --seed 3 --out "$tmp/straight") \
+    (cd "$work" && "$B/train" --paper --batch 64 --iters "$total" --seed 3 --out "$tmp/straight") \
         >"$tmp/str.out" 2>"$tmp/str.err"
     rc2=$?
     "$B/probe" "$tmp/resumed/model.ckpt" >"$tmp/probe_res.csv" 2>/dev/null
@@ -165,7 +166,7 @@ if [ -n "$ckpt" ]; then
         ok train_resume_equals_uninterrupted_run
     fi
     # SIGTERM behaves like SIGINT
-    (cd "$work" && exec "$B/train" --batch 64 --iters 10000000 --out "$tmp/term") \
+    (cd "$work" && exec "$B/train" --paper --batch 64 --iters 10000000 --out "$tmp/term") \
         >"$tmp/term.out" 2>&1 &
     pid=$!
     sleep 2
@@ -201,6 +202,44 @@ if [ -n "$ckpt" ]; then
     gone train_resume_errors_create_no_output_folder "$tmp/o2"
 elif have probe; then
     skip "probe checkpoint cases (no checkpoint from build/train)"
+fi
+
+# --- train: time-marching windows, resume mid-march, the wall budget -------------------------
+if have train && have probe; then
+    # windows [0, 2] and [2, 5] at 20 iterations each, straight or resumed after the first
+    (cd "$work" && "$B/train" --batch 64 --until 5 --iters 20 --out "$tmp/m_straight") \
+        >"$tmp/m1.out" 2>&1
+    rc1=$?
+    (cd "$work" && "$B/train" --batch 64 --until 2 --iters 20 --out "$tmp/m_half") \
+        >"$tmp/m2.out" 2>&1
+    rc2=$?
+    (cd "$work" && "$B/train" --resume "$tmp/m_half/model.ckpt" --until 5 --iters 20 \
+        --out "$tmp/m_resumed") >"$tmp/m3.out" 2>&1
+    rc3=$?
+    "$B/probe" "$tmp/m_straight/model.ckpt" >"$tmp/m_str.csv" 2>"$tmp/m_str.err"
+    "$B/probe" "$tmp/m_resumed/model.ckpt" >"$tmp/m_res.csv" 2>/dev/null
+    if [ "$rc1$rc2$rc3" != 000 ]; then
+        fail train_march_resume_equals_uninterrupted_run "exit $rc1 $rc2 $rc3: $(tail -c 300 "$tmp/m3.out")"
+    elif [ "$(wc -l <"$tmp/m_str.csv")" -ne 76 ] || ! cmp -s "$tmp/m_str.csv" "$tmp/m_res.csv"; then
+        fail train_march_resume_equals_uninterrupted_run "probe outputs differ: $(head -c 200 "$tmp/m_str.err")"
+    else
+        ok train_march_resume_equals_uninterrupted_run
+    fi
+    # probe refuses times past the trained windows (t = 5 lies in window [2, 5])
+    printf 'u,v,t\n0.5,0.5,4.9\n0.5,0.5,5.1\n' >"$tmp/m_pts.csv"
+    expect probe_refuses_t_past_the_trained_windows 1 "outside [0,1]^2 x [0,5]" \
+        probe "$tmp/m_straight/model.ckpt" "$tmp/m_pts.csv"
+    # --minutes: a 3-second budget over two windows stops by itself (the watchdog is only
+    # there so a hang fails instead of blocking) with a checkpoint that answers t <= 5
+    if (cd "$work" && timeout 120 "$B/train" --batch 64 --until 5 --minutes 0.05 \
+        --out "$tmp/m_budget") >"$tmp/m4.out" 2>&1 &&
+        grep -q "window 1/2 done" "$tmp/m4.out" &&
+        "$B/probe" "$tmp/m_budget/model.ckpt" >"$tmp/m_bud.csv" 2>/dev/null &&
+        [ "$(wc -l <"$tmp/m_bud.csv")" -eq 76 ] && grep -q ',5,' "$tmp/m_bud.csv"; then
+        ok train_minutes_budget_stops_with_a_checkpoint_for_every_t
+    else
+        fail train_minutes_budget_stops_with_a_checkpoint_for_every_t "$(tail -c 300 "$tmp/m4.out")"
+    fi
 fi
 
 # --- probe -----------------------------------------------------------------------------------
