@@ -543,6 +543,13 @@ IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *config);
    a smaller network (m 128, sigma 8, sigma_t 1, 3 x 64, 2048 PDE / 512 BC points, Adam 3e-3
    with a 200-iteration warm-up and halving every 500 iterations, both per window). */
 IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
+/* Set the numeric field `name` of a configuration ("width", "hard_ic", "causal_eps", ...:
+   every int and double field by its C name; integer fields take value rounded toward zero).
+   Ranges are checked by impinn_pinn_create. For command lines and ablations (build/train
+   --set, bench_accuracy --recipe). Errors: ARGUMENT (NULL, unknown name, a non-finite value or
+   an integer field's value outside int); on error *config is unchanged. */
+IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *config, const char *name,
+                                                double value, impinn_error *err);
 /* Parameter count of an architecture: 2m*w + w + (depth-1)(w*w + w) + 2w + 2. */
 IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *config);
 
@@ -556,8 +563,10 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
 IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *pinn);
 
 /* Move the model to the time window [t_start, t_end] (physical time) with initial
-   condition ic_fn (NULL: the scene's), keeping weights and Adam state (a warm start).
-   Errors: IMPINN_ERR_RANGE unless 0 <= t_start < t_end <= T. */
+   condition ic_fn (NULL: the scene's), keeping weights and Adam state (a warm start): the
+   paper formulation's manual marching (march = 0). Errors: IMPINN_ERR_RANGE unless
+   0 <= t_start < t_end <= T; IMPINN_ERR_ARGUMENT for a marching model (march = 1), whose
+   windows move with impinn_pinn_next_window. */
 IMPINN_DEF impinn_result impinn_pinn_set_window(impinn_pinn *pinn, double t_start, double t_end,
                                                 impinn_ic_fn ic_fn, void *ic_user,
                                                 impinn_error *err);
@@ -3212,6 +3221,40 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
     c->gradnorm_every = 100;
 }
 
+IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const char *name,
+                                                double value, impinn_error *err)
+{
+#define IMPINN__D(f) {#f, &c->f, NULL}
+#define IMPINN__I(f) {#f, NULL, &c->f}
+    const struct { const char *name; double *d; int *i; } fields[] = {
+        IMPINN__I(fourier_m), IMPINN__D(fourier_sigma), IMPINN__I(depth), IMPINN__I(width),
+        IMPINN__I(n_pde), IMPINN__I(n_bc), IMPINN__I(n_ic), IMPINN__I(mass_slices),
+        IMPINN__D(w_pde), IMPINN__D(w_bc), IMPINN__D(w_ic), IMPINN__D(lr), IMPINN__D(beta1),
+        IMPINN__D(beta2), IMPINN__D(adam_eps), IMPINN__I(warmup_iters), IMPINN__D(decay_rate),
+        IMPINN__I(decay_steps), IMPINN__D(clip_norm), IMPINN__I(log_every),
+        IMPINN__I(max_rollbacks), IMPINN__I(max_total_rollbacks), IMPINN__D(t_start),
+        IMPINN__D(t_end), IMPINN__D(causal_eps), IMPINN__I(sample_blocks), IMPINN__I(data_ranks),
+        IMPINN__I(march), IMPINN__D(march_first), IMPINN__D(march_growth), IMPINN__D(march_max),
+        IMPINN__I(march_iters), IMPINN__I(hard_ic), IMPINN__I(march_pool),
+        IMPINN__D(fourier_sigma_t), IMPINN__I(gradnorm_every), IMPINN__D(gradnorm_momentum)};
+#undef IMPINN__D
+#undef IMPINN__I
+    size_t k;
+    if (!c || !name)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_config_set: NULL argument");
+    for (k = 0; k < sizeof fields / sizeof fields[0]; ++k) {
+        if (strcmp(fields[k].name, name) != 0) continue;
+        if (!impinn__finite(value) || (fields[k].i && (value <= -2147483649.0 || value >= 2147483648.0)))
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                                "pinn.%s: %g is not a valid value", name, value);
+        if (fields[k].i) *fields[k].i = (int)value;
+        else *fields[k].d = value;
+        impinn__ok(err);
+        return IMPINN_OK;
+    }
+    return impinn__fail(err, IMPINN_ERR_ARGUMENT, "pinn.%s: no such numeric field", name);
+}
+
 IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
 {
     size_t m2 = 2 * (size_t)c->fourier_m, w = (size_t)c->width;
@@ -3259,7 +3302,7 @@ static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_er
     IMPINN__RULE(march_max, 1e-9, 1e9);
     IMPINN__RULE(march_iters, 0, 1e9);
     IMPINN__RULE(hard_ic, 0, 1);
-    IMPINN__RULE(march_pool, 16, 1048576);
+    IMPINN__RULE(march_pool, 16, 262144);
     IMPINN__RULE(fourier_sigma_t, 0, 1e4);
     IMPINN__RULE(gradnorm_every, 0, 1e9);
     IMPINN__RULE(gradnorm_momentum, 0, 0.999999);
@@ -3834,6 +3877,10 @@ IMPINN_DEF impinn_result impinn_pinn_set_window(impinn_pinn *p, double t_start, 
                                                 impinn_error *err)
 {
     if (!p) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_set_window: NULL model");
+    if (p->cfg.march)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_pinn_set_window: a marching model (march = 1) moves with "
+                            "impinn_pinn_next_window");
     if (!impinn__finite(t_start) || !impinn__finite(t_end) || t_start < 0.0 ||
         t_end <= t_start || t_end > p->scene.T)
         return impinn__fail(err, IMPINN_ERR_RANGE,

@@ -104,8 +104,17 @@ static int ic_fields(bench *b, void *state, const impinn_metric_grid *gr, double
 }
 
 /* Run a solver over [0, T] with snapshots every b->snap (and at TS) into a new row. */
+static int evaluate_to(bench *b, const char *solver, const char *config, fields_fn fn,
+                       void *state, int truth, double tmax);
 static int evaluate(bench *b, const char *solver, const char *config, fields_fn fn, void *state,
                     int truth)
+{
+    return evaluate_to(b, solver, config, fn, state, truth, TS[NT - 1]);
+}
+
+/* The same up to tmax (a marching model's horizon): later columns are NaN ("-" in the table). */
+static int evaluate_to(bench *b, const char *solver, const char *config, fields_fn fn,
+                       void *state, int truth, double tmax)
 {
     row *r = &b->rows[b->nrows++];
     impinn_mass_balance mb;
@@ -133,12 +142,17 @@ static int evaluate(bench *b, const char *solver, const char *config, fields_fn 
         if (k == NT) break;
         t = fmin(++q * b->snap, TS[k]);
         if (t == TS[k]) q = (int)floor(t / b->snap + 1e-9);
+        if (t > tmax + 1e-9) {
+            for (; k < NT; ++k)
+                r->eU[k] = r->eV[k] = r->res[k] = r->drift[k] = r->sec[k] = NAN;
+            break;
+        }
     }
-    printf("%-6s %-26s %9.1f s |", solver, config, r->sec[NT - 1]);
+    for (q = NT - 1; q > 0 && isnan(r->sec[q]); --q) {} /* the last time reached */
+    printf("%-6s %-26s %9.1f s |", solver, config, r->sec[q]);
     for (k = 0; k < NT; ++k) printf(" %.1e/%.1e", r->eU[k], r->eV[k]);
-    printf(" | res %+.1e drift %+.3f | V %.3f %.3f %.2f lam %.3f\n", r->res[NT - 1],
-           r->drift[NT - 1], r->st[NT - 1].mean, r->st[NT - 1].std, r->st[NT - 1].area_fraction,
-           r->st[NT - 1].wavelength);
+    printf(" | res %+.1e drift %+.3f | V %.3f %.3f %.2f lam %.3f\n", r->res[q], r->drift[q],
+           r->st[q].mean, r->st[q].std, r->st[q].area_fraction, r->st[q].wavelength);
     fflush(stdout);
     return 1;
 }
@@ -228,6 +242,80 @@ static int run_pinn(bench *b, int batch, double sigma, double causal, const int 
     return ok;
 }
 
+/* The time-marching recipe (impinn_pinn_config_default, as build/train): a wall budget of
+   `minutes` spread evenly over the windows up to `until` (each window gets an even share of
+   what is left), optional configuration changes "name=value,name=value" (the ablation).
+   Seconds at t: training time until the window holding t was done. */
+typedef struct recipe_run {
+    impinn_pinn *p;
+    double sec[NT];
+} recipe_run;
+
+static int recipe_fields(bench *b, void *state, const impinn_metric_grid *gr, double t,
+                         double *U, double *V, double *sec)
+{
+    recipe_run *r = (recipe_run *)state;
+    int k = 0;
+    while (k < NT - 1 && t > TS[k] + 1e-9) ++k;
+    *sec = r->sec[k];
+    return pinn_predict_grid(b, r->p, gr, t, U, V);
+}
+
+static int run_recipe(bench *b, const char *spec)
+{
+    impinn_pinn_config cfg;
+    impinn_window_info w;
+    impinn_error err;
+    recipe_run r;
+    double minutes, until, t0, end;
+    char name[40], sets[200] = "", *tok, *save = NULL;
+    int k, ok = 1;
+    if (sscanf(spec, "%lf:%lf:%199s", &minutes, &until, sets) < 2 || !(minutes > 0) ||
+        !(until > 0 && until <= b->sc.T))
+        return fail("--recipe wants MINUTES:UNTIL[:name=value,...]");
+    impinn_pinn_config_default(&cfg);
+    cfg.march_iters = 0;
+    snprintf(name, sizeof name, "recipe %gmin t<=%g%s%s", minutes, until, *sets ? " " : "",
+             sets);
+    for (tok = strtok_r(sets, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        char *eq = strchr(tok, '=');
+        if (!eq) return fail("--recipe: a change is name=value");
+        *eq = 0;
+        if (impinn_pinn_config_set(&cfg, tok, atof(eq + 1), &err) != IMPINN_OK)
+            return fail(err.message);
+    }
+    if (!cfg.hard_ic && cfg.n_ic == 0) cfg.n_ic = cfg.n_pde / 4; /* a soft IC needs points */
+    memset(&r, 0, sizeof r);
+    if (impinn_pinn_create(&r.p, &b->sc, &cfg, &err) != IMPINN_OK) return fail(err.message);
+    t0 = impinn_seconds();
+    end = t0 + minutes * 60.0;
+    for (k = 0; k < NT; ++k) r.sec[k] = NAN;
+    for (;;) {
+        int last = 0, j;
+        double deadline;
+        impinn_pinn_window(r.p, &w, NULL);
+        while (impinn_march_edge(&cfg, b->sc.T, last + 1) < until * (1 - 1e-12)) ++last;
+        deadline = impinn_seconds() + (end - impinn_seconds()) / (last - w.index + 1);
+        do {
+            impinn_result rc = impinn_pinn_step(r.p, NULL, &err);
+            if (rc != IMPINN_OK && rc != IMPINN_ERR_NUMERIC) {
+                ok = fail(err.message);
+                break;
+            }
+        } while (impinn_seconds() < deadline);
+        for (j = 0; j < NT; ++j)
+            if (isnan(r.sec[j]) && TS[j] <= w.t_end + 1e-9) r.sec[j] = impinn_seconds() - t0;
+        if (!ok || w.index >= last) break;
+        if (impinn_pinn_next_window(r.p, &err) != IMPINN_OK) ok = fail(err.message);
+        if (!ok) break;
+    }
+    impinn_pinn_window(r.p, &w, NULL);
+    ok = ok && evaluate_to(b, "PINN", name, recipe_fields, &r, 0, w.horizon);
+    if (ok) b->rows[b->nrows - 1].final = 1;
+    impinn_pinn_destroy(r.p);
+    return ok;
+}
+
 static void machine(char *buf, size_t cap)
 {
     char line[256], model[128] = "unknown CPU";
@@ -312,15 +400,16 @@ static int plots(const bench *b, const char *dir)
     return 1;
 }
 
-static int write_results(const bench *b, const char *dir, const char *mach, double total)
+static int write_results(const bench *b, const char *dir, const char *stem, const char *mach,
+                         double total)
 {
     char path[1100], date[64];
     time_t now = time(NULL);
     FILE *f;
     int i, k;
     strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", gmtime(&now));
-    snprintf(path, sizeof path, "%s/accuracy.csv", dir);
-    if (!(f = fopen(path, "w"))) return fail("cannot write accuracy.csv");
+    snprintf(path, sizeof path, "%s/%s.csv", dir, stem);
+    if (!(f = fopen(path, "w"))) return fail("cannot write the csv");
     fprintf(f, "solver,config,t,seconds,rel_l2_U,rel_l2_V,balance_residual_rel,drift_rel,mean_V,"
                "std_V,area_V_gt_0.1,wavelength\n");
     for (i = 0; i < b->nrows; ++i)
@@ -330,9 +419,9 @@ static int write_results(const bench *b, const char *dir, const char *mach, doub
                     r->config, TS[k], r->sec[k], r->eU[k], r->eV[k], r->res[k], r->drift[k],
                     r->st[k].mean, r->st[k].std, r->st[k].area_fraction, r->st[k].wavelength);
         }
-    if (fclose(f)) return fail("cannot write accuracy.csv");
-    snprintf(path, sizeof path, "%s/accuracy.md", dir);
-    if (!(f = fopen(path, "w"))) return fail("cannot write accuracy.md");
+    if (fclose(f)) return fail("cannot write the csv");
+    snprintf(path, sizeof path, "%s/%s.md", dir, stem);
+    if (!(f = fopen(path, "w"))) return fail("cannot write the md");
     fprintf(f, "Measured %s on %s; %.0f s in all. Grids: errors and statistics %d^2, mass %d^2 "
                "every %g time units.\n\n| solver | configuration | s to t=2000 |", date, mach,
             total, b->g.n, b->gm.n, b->snap);
@@ -341,8 +430,13 @@ static int write_results(const bench *b, const char *dir, const char *mach, doub
     for (k = 0; k < NT; ++k) fprintf(f, " --- |");
     for (i = 0; i < b->nrows; ++i) {
         const row *r = &b->rows[i];
-        fprintf(f, "\n| %s | %s | %.1f |", r->solver, r->config, r->sec[NT - 1]);
-        for (k = 0; k < NT; ++k) fprintf(f, " %.2g / %.2g |", r->eU[k], r->eV[k]);
+        int q = NT - 1;
+        while (q > 0 && isnan(r->sec[q])) --q; /* a marching row: seconds to its last t */
+        fprintf(f, "\n| %s | %s | %.1f%s |", r->solver, r->config, r->sec[q],
+                q < NT - 1 ? " (to its last t)" : "");
+        for (k = 0; k < NT; ++k)
+            if (isnan(r->eU[k])) fprintf(f, " - |");
+            else fprintf(f, " %.2g / %.2g |", r->eU[k], r->eV[k]);
     }
     fprintf(f, "\n\n| solver | configuration | balance residual, t=500 / 2000 | drift of int U dM, "
                "t=2000 | mean V | std V | area V>0.1 | wavelength |\n| --- | --- | --- | ---: | "
@@ -371,8 +465,8 @@ static int write_results(const bench *b, const char *dir, const char *mach, doub
     fprintf(f, ".\n\nTruth: SFEM n=%d dt=%g. Its convergence: the row n=%d dt=%g is n against 2n, "
                "the row n=%d dt=%g is dt against dt/2.\n", b->truth_n, b->truth_dt,
             b->truth_n / 2, b->truth_dt, b->truth_n, 2 * b->truth_dt);
-    if (fclose(f)) return fail("cannot write accuracy.md");
-    return plots(b, dir);
+    if (fclose(f)) return fail("cannot write the md");
+    return strcmp(stem, "accuracy") ? 1 : plots(b, dir);
 }
 
 int main(int argc, char **argv)
@@ -383,20 +477,25 @@ int main(int argc, char **argv)
     static const int b1[] = {100, 300, 1000, 3000, 10000}, b2[] = {300, 1000, 3000},
                      bc[] = {300, 1000, 3000}, m1[] = {200}, m2[] = {600}, m3[] = {2000},
                      q1[] = {50, 200}, q2[] = {40}; /* budgets; marching: iterations a window */
-    const char *out = NULL;
-    int quick = 0, i, ok = 1, gn, gm, ns;
+    const char *out = NULL, *recipes[16];
+    int quick = 0, i, ok = 1, gn, gm, ns, nrecipes = 0;
     bench *b = (bench *)calloc(1, sizeof(bench));
     impinn_error err;
     char mach[300];
     double t0 = impinn_seconds(), causal = 10.0;
     for (i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
-            printf("usage: bench_accuracy [--quick] [--out DIR]\n"
+            printf("usage: bench_accuracy [--quick] [--recipe M:T1[:name=v,...]]... [--out DIR]\n"
                    "  --quick    small truth, batches and budgets (< 2 minutes)\n"
+                   "  --recipe   only the truth, the baseline and the time-marching recipe\n"
+                   "             trained M minutes to t = T1 (with configuration changes);\n"
+                   "             writes recipe.{csv,md} (repeat the flag for more rows)\n"
                    "  --out DIR  results folder (default bench/results; --quick: "
                    "out/bench_accuracy)\n");
             return 0;
         } else if (!strcmp(argv[i], "--quick")) quick = 1;
+        else if (!strcmp(argv[i], "--recipe") && i + 1 < argc && nrecipes < 16)
+            recipes[nrecipes++] = argv[++i];
         else if (!strcmp(argv[i], "--out") && i + 1 < argc && argv[i + 1][0]) out = argv[++i];
         else return fprintf(stderr, "bench_accuracy: bad argument '%s' (see --help)\n", argv[i]), 2;
     }
@@ -419,13 +518,15 @@ int main(int argc, char **argv)
            "| at t = 2000: balance residual, drift, V mean std area>0.1 wavelength\n",
            quick ? " --quick" : "", mach);
     ok = quick ? run_sfem(b, 200, 0.5, 1) : run_sfem(b, 400, 0.125, 1);
-    ns = quick ? 4 : 11;
+    ns = nrecipes ? 0 : quick ? 4 : 11;
     for (i = 0; ok && i < ns; ++i) {
         const int *c = quick ? sn_quick[i] : sn_full[i];
         ok = run_sfem(b, c[0], c[1] / 8.0, 0);
     }
     ok = ok && evaluate(b, "BASE", "initial condition held", ic_fields, NULL, 0);
-    if (quick) { /* sigma 10 is the paper's; sigma 2 a smoother feature map */
+    if (nrecipes) {
+        for (i = 0; ok && i < nrecipes; ++i) ok = run_recipe(b, recipes[i]);
+    } else if (quick) { /* sigma 10 is the paper's; sigma 2 a smoother feature map */
         ok = ok && run_pinn(b, 256, 10, 0, q1, 2, 0) &&
              run_pinn(b, 256, 10, causal, q1 + 1, 1, 0) && run_pinn(b, 256, 10, 0, q2, 1, 1) &&
              run_pinn(b, 256, 2, 0, q1 + 1, 1, 0);
@@ -436,7 +537,8 @@ int main(int argc, char **argv)
              run_pinn(b, 1024, 10, 0, m3, 1, 1) && run_pinn(b, 1024, 2, 0, b1 + 1, 4, 0) &&
              run_pinn(b, 1024, 2, 0, m2, 1, 1);
     }
-    ok = ok && write_results(b, out, mach, impinn_seconds() - t0);
+    ok = ok && write_results(b, out, nrecipes ? "recipe" : "accuracy", mach,
+                             impinn_seconds() - t0);
     if (ok) printf("wrote %s/accuracy.{csv,md}, accuracy_{U,V}.svg, error_vs_t_{U,V}.svg "
                    "(%.0f s)\n", out, impinn_seconds() - t0);
     return ok ? 0 : 1;

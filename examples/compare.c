@@ -135,6 +135,10 @@ int main(int argc, char **argv)
         return fprintf(stderr, "compare: %s\n", err.message), 1;
     sc = impinn_pinn_scene(p), c = impinn_pinn_get_config(p);
     T = sc->T;
+    {   /* a marching model: compare at the end of its trained windows */
+        impinn_window_info w;
+        if (impinn_pinn_window(p, &w, NULL) == IMPINN_OK) T = w.horizon;
+    }
     if (mkdir(out, 0777) != 0 && (stat(out, &st) != 0 || !S_ISDIR(st.st_mode)))
         return fprintf(stderr, "compare: cannot create '%s'\n", out), 1;
     Um = (double *)malloc(sizeof(double) * GM * GM * 4);

@@ -84,8 +84,11 @@ int main(int argc, char **argv)
         impinn_sample *smp = (impinn_sample *)malloc(sizeof(impinn_sample) * M * M);
         if (!pts || !smp || impinn_pinn_load(&p, ckpt, &err) != IMPINN_OK)
             return fprintf(stderr, "render: %s\n", pts && smp ? err.message : "no memory"), 1;
+        impinn_window_info w;
+        double tmax;
         sc = *impinn_pinn_scene(p);
-        if (t < 0 || t > sc.T) t = sc.T;
+        tmax = impinn_pinn_window(p, &w, NULL) == IMPINN_OK ? w.horizon : sc.T; /* marching */
+        if (t < 0 || t > tmax) t = tmax;
         for (i = 0; i < M * M; ++i)
             pts[3 * i] = (i % M) / (M - 1.0), pts[3 * i + 1] = (i / M) / (M - 1.0),
                     pts[3 * i + 2] = t;

@@ -75,32 +75,21 @@ static void usage(FILE *f)
 /* --set NAME=VALUE: any numeric configuration field (the ablation switches). */
 static int set_field(impinn_pinn_config *c, const char *kv)
 {
-#define F(name) {#name, 0, &c->name, NULL}
-#define I(name) {#name, 1, NULL, &c->name}
-    const struct { const char *name; int is_int; double *d; int *i; } f[] = {
-        F(fourier_sigma), F(fourier_sigma_t), F(lr), F(decay_rate), F(w_pde), F(w_bc),
-        F(w_ic), F(causal_eps), F(march_first), F(march_growth), F(march_max),
-        F(gradnorm_momentum), I(fourier_m), I(depth), I(width), I(n_pde), I(n_bc), I(n_ic),
-        I(mass_slices), I(decay_steps), I(warmup_iters), I(hard_ic), I(march_pool),
-        I(gradnorm_every)};
-#undef F
-#undef I
+    char name[64], *end;
     const char *eq = strchr(kv, '=');
-    size_t k;
-    char *end;
-    double x;
-    for (k = 0; eq && k < sizeof f / sizeof f[0]; ++k) {
-        if (strlen(f[k].name) != (size_t)(eq - kv) || strncmp(f[k].name, kv, (size_t)(eq - kv)))
-            continue;
-        x = strtod(eq + 1, &end);
-        if (end == eq + 1 || *end) break;
-        if (f[k].is_int) *f[k].i = (int)x;
-        else *f[k].d = x;
-        return 1;
+    double x = eq ? strtod(eq + 1, &end) : 0.0;
+    impinn_error err;
+    if (!eq || (size_t)(eq - kv) >= sizeof name || end == eq + 1 || *end) {
+        fprintf(stderr, "train: --set '%s': expected NAME=NUMBER\n", kv);
+        return 0;
     }
-    fprintf(stderr, "train: --set '%s': expected NAME=NUMBER with a configuration field "
-                    "(README \"The IM-PINN\")\n", kv);
-    return 0;
+    memcpy(name, kv, (size_t)(eq - kv));
+    name[eq - kv] = 0;
+    if (impinn_pinn_config_set(c, name, x, &err) != IMPINN_OK) {
+        fprintf(stderr, "train: --set: %s\n", err.message);
+        return 0;
+    }
+    return 1;
 }
 
 static int parse_long(const char *flag, const char *s, long lo, long hi, long *out)

@@ -279,11 +279,37 @@ static void march_window_api_refuses_bad_requests_with_named_errors(void)
     CHECK(impinn_pinn_create(&q, &s, &c, NULL) == IMPINN_OK);
     CHECK(impinn_pinn_next_window(q, &e) == IMPINN_ERR_ARGUMENT);
     CHECK(impinn_pinn_window(q, &w, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_pinn_set_window(p, 0.0, 1.0, NULL, NULL, &e) == IMPINN_ERR_ARGUMENT);
+    impinn_pinn_destroy(q);
+    q = NULL;
     c.march = 1;
     c.march_max = 1.0; /* shorter than march_first = 2 */
     CHECK(impinn_pinn_create(&q, &s, &c, &e) == IMPINN_ERR_RANGE);
     CHECK(strstr(e.message, "march_max") != NULL);
     impinn_pinn_destroy(p);
+}
+
+/* Files of the earlier formats load as the paper's formulation (v0.2.0 and v0.1.0 wrote them),
+   and each is answered over all of [0, T]. */
+static void march_version_1_and_2_checkpoints_load_as_the_paper_formulation(void)
+{
+    const char *files[] = {"tests/fuzz/corpus_checkpoint/v2_flat_trained.ckpt",
+                           "tests/fuzz/corpus_checkpoint/v2_cloth_two_blocks_two_ranks.ckpt",
+                           "tests/fuzz/corpus_checkpoint/v1_flat_trained.ckpt"};
+    size_t k;
+    for (k = 0; k < sizeof files / sizeof files[0]; ++k) {
+        impinn_pinn *p = NULL;
+        impinn_error e;
+        double uvt[3] = {0.5, 0.5, 0.0};
+        impinn_sample o;
+        CHECK(impinn_pinn_load(&p, files[k], &e) == IMPINN_OK);
+        if (!p) continue;
+        CHECK(impinn_pinn_get_config(p)->march == 0);
+        uvt[2] = impinn_pinn_scene(p)->T;
+        CHECK(impinn_pinn_predict(p, 1, uvt, 1, &o, NULL) == IMPINN_OK);
+        CHECK(impinn_pinn_window(p, NULL, NULL) == IMPINN_ERR_ARGUMENT);
+        impinn_pinn_destroy(p);
+    }
 }
 
 static void suite_march(void)
@@ -295,4 +321,5 @@ static void suite_march(void)
     RUN(march_gradnorm_weights_match_hand_computation);
     RUN(march_checkpoint_round_trip_and_mid_march_resume_are_bit_exact);
     RUN(march_window_api_refuses_bad_requests_with_named_errors);
+    RUN(march_version_1_and_2_checkpoints_load_as_the_paper_formulation);
 }
