@@ -1,6 +1,6 @@
 # impinn: `make` builds every example and benchmark into build/, `make test` runs the suite.
 #   make BLAS=openblas ...   route IMPINN_GEMM to OpenBLAS (Debian: libopenblas-dev)
-#   make run                 the main job: train on the default cloth (~3 minutes)
+#   make run                 the main job: march to t = 100 on the default cloth (4 minutes)
 #   make mpi                 the MPI programs into build_mpi/ (mpicc; Debian: libopenmpi-dev)
 CC ?= cc
 CXX ?= g++

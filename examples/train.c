@@ -359,10 +359,10 @@ int main(int argc, char **argv)
            (long long)impinn_pinn_iteration(p), impinn_seconds() - t0,
            (impinn_pinn_iteration(p) - it0) / (impinn_seconds() - t0 + 1e-9), path);
     if (r == IMPINN_ERR_INTERRUPTED) return 130;
-    if (cfg.march) {
+    if (cfg.march) { /* pictures up to T1, or to where an interrupted run got */
         impinn_window_info w;
         impinn_pinn_window(p, &w, NULL);
-        until = w.horizon;
+        if (w.horizon < until) until = w.horizon;
     } else {
         until = impinn_pinn_scene(p)->T;
     }

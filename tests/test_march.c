@@ -312,6 +312,35 @@ static void march_version_1_and_2_checkpoints_load_as_the_paper_formulation(void
     }
 }
 
+/* The paper's formulation is unchanged by marching: the losses after five steps of a small
+   paper-configuration model, as v0.2.0 computed them (double build, same seed). */
+static void march_paper_configuration_still_gives_the_v0_2_numbers(void)
+{
+#ifdef IMPINN_DOUBLE
+    impinn_scene s;
+    impinn_pinn_config c;
+    impinn_pinn *p = NULL;
+    impinn_losses L;
+    int i;
+    impinn_scene_default(&s, NULL);
+    impinn_pinn_config_paper(&c);
+    c.fourier_m = 16;
+    c.width = 16;
+    c.depth = 2;
+    c.n_pde = 256;
+    c.n_bc = c.n_ic = 64;
+    c.mass_slices = 8;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    for (i = 0; i < 5; ++i) CHECK(impinn_pinn_step(p, &L, NULL) == IMPINN_OK);
+    CHECK_REL(L.total, 444.45809319689261, 1e-9, 0.0);
+    CHECK_REL(L.pde, 0.66174432675084283, 1e-9, 0.0);
+    CHECK_REL(L.bc, 443.01413677422994, 1e-9, 0.0);
+    CHECK_REL(L.ic, 0.78184391755335847, 1e-9, 0.0);
+    impinn_pinn_destroy(p);
+#endif
+}
+
 static void suite_march(void)
 {
     RUN(march_window_loss_gradients_match_finite_differences);
@@ -322,4 +351,5 @@ static void suite_march(void)
     RUN(march_checkpoint_round_trip_and_mid_march_resume_are_bit_exact);
     RUN(march_window_api_refuses_bad_requests_with_named_errors);
     RUN(march_version_1_and_2_checkpoints_load_as_the_paper_formulation);
+    RUN(march_paper_configuration_still_gives_the_v0_2_numbers);
 }

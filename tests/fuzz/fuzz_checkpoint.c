@@ -75,8 +75,8 @@ static void fuzz_write(const char *path, const uint8_t *data, size_t size)
     if (!f || fwrite(data, 1, size, f) != size || fclose(f) != 0) abort();
 }
 
-/* A loaded model: predictions run and are finite where the weights are; save, load and save
-   again gives the same bytes. */
+/* A loaded model: predictions run over [0, T] (a marching model: its trained span) and are
+   finite where the weights are; save, load and save again gives the same bytes. */
 static void fuzz_check_model(impinn_pinn *p, const char *path)
 {
     static const double uvt[9] = {0, 0, 0, 0.5, 0.5, 0.5, 1, 1, 1};
@@ -86,9 +86,11 @@ static void fuzz_check_model(impinn_pinn *p, const char *path)
     char again[80];
     unsigned char *a, *b;
     size_t na, nb;
-    double pts[9];
+    double pts[9], T = impinn_pinn_scene(p)->T;
+    impinn_window_info w;
     int i;
-    for (i = 0; i < 9; ++i) pts[i] = uvt[i] * (i % 3 == 2 ? impinn_pinn_scene(p)->T : 1.0);
+    if (impinn_pinn_window(p, &w, NULL) == IMPINN_OK) T = w.horizon; /* marching: trained span */
+    for (i = 0; i < 9; ++i) pts[i] = uvt[i] * (i % 3 == 2 ? T : 1.0);
     if (impinn_pinn_predict(p, 3, pts, 1, out, &e) != IMPINN_OK)
         fuzz_fail("predict failed on a loaded model", e.message);
     if (impinn_pinn_save(p, path, &e) != IMPINN_OK) fuzz_fail("save failed", e.message);
