@@ -388,6 +388,12 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
 /* ==========================================================================================
    5. IM-PINN: the network, its second-order jets, the losses, Adam, the trainer, checkpoints.
 
+   Two formulations share this machinery. The paper's (impinn_pinn_config_paper, march = 0):
+   one network over [0, T] with tau = t / T, described first. The default one
+   (impinn_pinn_config_default, march = 1): one network per time window of local time
+   s in [0, 1], a hard initial condition and scaled residuals; see "Time-marching" below
+   impinn_pinn_rank for what it changes.
+
    Network. x = (u, v, tau), tau = t / T. Gaussian Fourier features
        gamma(x) = [cos(2 pi B x), sin(2 pi B x)],  B in R^{m x 3}, B_ij ~ N(0, sigma^2), fixed;
    then `depth` tanh layers of `width` (Xavier-uniform weights, zero biases) and a linear head
@@ -540,7 +546,7 @@ typedef struct impinn_pinn impinn_pinn;
 IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *config);
 /* The recipe that learns the pattern (README "What accuracy costs"): time-marching windows
    with local time, residuals scaled to O(1), a hard initial condition, grad-norm weights and
-   a smaller network (m 128, sigma 8, sigma_t 1, 3 x 64, 2048 PDE / 512 BC points, Adam 3e-3
+   a smaller network (m 128, sigma 3, sigma_t 1, 3 x 64, 2048 PDE / 512 BC points, Adam 3e-3
    with a 200-iteration warm-up and halving every 500 iterations, both per window). */
 IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
 /* Set the numeric field `name` of a configuration ("width", "hard_ic", "causal_eps", ...:
@@ -3204,7 +3210,7 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
 {
     impinn_pinn_config_paper(c);
     c->fourier_m = 128;
-    c->fourier_sigma = 8.0;
+    c->fourier_sigma = 3.0; /* measured: 12 -> 8 -> 6 -> 5 -> 4 -> 3 each better (README) */
     c->lr = 3e-3;
     c->warmup_iters = 200; /* per window: a warm start hit by the full rate forgets itself */
     c->decay_rate = 0.5;   /* per window: lr 3e-3 * min(1, (it + 1) / 200) * 0.5^(it / 500) */

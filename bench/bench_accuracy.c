@@ -290,6 +290,19 @@ static int run_recipe(bench *b, const char *spec)
     t0 = impinn_seconds();
     end = t0 + minutes * 60.0;
     for (k = 0; k < NT; ++k) r.sec[k] = NAN;
+    if (!cfg.march) { /* the ablation without marching: one network over [0, T], same budget */
+        while (impinn_seconds() < end) {
+            impinn_result rc = impinn_pinn_step(r.p, NULL, &err);
+            if (rc != IMPINN_OK && rc != IMPINN_ERR_NUMERIC) {
+                ok = fail(err.message);
+                break;
+            }
+        }
+        for (k = 0; k < NT; ++k) r.sec[k] = impinn_seconds() - t0;
+        ok = ok && evaluate(b, "PINN", name, recipe_fields, &r, 0);
+        impinn_pinn_destroy(r.p);
+        return ok;
+    }
     for (;;) {
         int last = 0, j;
         double deadline;
@@ -539,7 +552,8 @@ int main(int argc, char **argv)
     }
     ok = ok && write_results(b, out, nrecipes ? "recipe" : "accuracy", mach,
                              impinn_seconds() - t0);
-    if (ok) printf("wrote %s/accuracy.{csv,md}, accuracy_{U,V}.svg, error_vs_t_{U,V}.svg "
-                   "(%.0f s)\n", out, impinn_seconds() - t0);
+    if (ok && nrecipes) printf("wrote %s/recipe.{csv,md} (%.0f s)\n", out, impinn_seconds() - t0);
+    else if (ok) printf("wrote %s/accuracy.{csv,md}, accuracy_{U,V}.svg, error_vs_t_{U,V}.svg "
+                        "(%.0f s)\n", out, impinn_seconds() - t0);
     return ok ? 0 : 1;
 }

@@ -75,7 +75,11 @@ cp "$tmp/small.txt" "$tmp/text.ckpt"
 if have train; then
     o=$tmp/train_out
     help train_help train
-    if have score; then help score_help score; fi
+    if have score; then
+        help score_help score
+        expect score_bad_time 2 "'abc' is not a time" score "$tmp/nope.ckpt" abc
+        expect score_missing_checkpoint 1 "$tmp/nope.ckpt: cannot open" score "$tmp/nope.ckpt"
+    fi
     expect train_iters_missing 2 "--iters needs a value" train --out "$o" --iters
     expect train_iters_not_a_number 2 "--iters 'abc': expected an integer" train --out "$o" \
         --iters abc
@@ -85,6 +89,13 @@ if have train; then
     expect train_batch_too_large 2 "--batch '99999999999'" train --out "$o" --batch 99999999999
     expect train_seed_negative 2 "--seed '-1'" train --out "$o" --seed -1
     expect train_unknown_option 2 "unknown option '--bogus'" train --out "$o" --bogus
+    expect train_set_unknown_field 2 "pinn.bogus: no such numeric field" train --out "$o" \
+        --set bogus=1
+    expect train_set_not_a_number 2 "--set 'width=x': expected NAME=NUMBER" train --out "$o" \
+        --set width=x
+    expect train_set_out_of_range 1 "pinn.width" train --out "$o" --set width=0
+    expect train_until_not_positive 2 "--until '-5': expected a positive number" train \
+        --out "$o" --until -5
     expect train_out_empty 2 "--out needs a value" train --out ""
     expect train_resume_missing_value 2 "--resume needs a value" train --out "$o" --resume
     expect train_two_scenes 2 "more than one scene given ('$tmp/small.txt')" train --out "$o" \

@@ -341,6 +341,25 @@ static void march_paper_configuration_still_gives_the_v0_2_numbers(void)
 #endif
 }
 
+/* impinn_pinn_config_set reaches int and double fields by name and refuses the rest. */
+static void march_config_set_names_fields_and_refuses_unknown_ones(void)
+{
+    impinn_pinn_config c, keep;
+    impinn_error e;
+    impinn_pinn_config_default(&c);
+    CHECK(impinn_pinn_config_set(&c, "width", 96.7, NULL) == IMPINN_OK && c.width == 96);
+    CHECK(impinn_pinn_config_set(&c, "causal_eps", 0.25, NULL) == IMPINN_OK &&
+          c.causal_eps == 0.25);
+    CHECK(impinn_pinn_config_set(&c, "hard_ic", 0, NULL) == IMPINN_OK && c.hard_ic == 0);
+    keep = c;
+    CHECK(impinn_pinn_config_set(&c, "widht", 3, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(e.message, "pinn.widht") != NULL);
+    CHECK(impinn_pinn_config_set(&c, "lr", NAN, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_pinn_config_set(&c, "depth", 1e10, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_pinn_config_set(&c, "seed", 1, &e) == IMPINN_ERR_ARGUMENT); /* not a number field */
+    CHECK(memcmp(&c, &keep, sizeof c) == 0);
+}
+
 static void suite_march(void)
 {
     RUN(march_window_loss_gradients_match_finite_differences);
@@ -352,4 +371,5 @@ static void suite_march(void)
     RUN(march_window_api_refuses_bad_requests_with_named_errors);
     RUN(march_version_1_and_2_checkpoints_load_as_the_paper_formulation);
     RUN(march_paper_configuration_still_gives_the_v0_2_numbers);
+    RUN(march_config_set_names_fields_and_refuses_unknown_ones);
 }
