@@ -545,8 +545,8 @@ typedef struct impinn_pinn impinn_pinn;
    one network over [0, T] with input t / T and a soft initial condition (march = 0). */
 IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *config);
 /* The recipe that learns the pattern (README "What accuracy costs"): time-marching windows
-   with local time, residuals scaled to O(1), a hard initial condition, grad-norm weights and
-   a smaller network (m 128, sigma 3, sigma_t 1, 3 x 64, 2048 PDE / 512 BC points, Adam 3e-3
+   with local time, residuals scaled to O(1), a hard initial condition (grad-norm weights
+   off: measured to cost accuracy here, see README) and a smaller network (m 128, sigma 3, sigma_t 1, 3 x 64, 2048 PDE / 512 BC points, Adam 3e-3
    with a 200-iteration warm-up and halving every 500 iterations, both per window). */
 IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
 /* Set the numeric field `name` of a configuration ("width", "hard_ic", "causal_eps", ...:
@@ -683,9 +683,13 @@ IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
        r_U = (U_s - D_k (Du Delta_M U + R_U)) / (D_k sigma_U,k),   U_s = dU/ds
    and the Neumann residual is the conormal flux divided by D_k sigma. With hard_ic = 0,
    U = N_k^U and an IC loss pulls N_k(x, 0) to U_k (the paper's soft condition, per window).
-   Causal weights (causal_eps) act on these O(1) residuals: eps ~ 1 starts the late slices
-   near exp(-S L) ~ 0; progress reports the smallest weight. Grad-norm weights (every
-   gradnorm_every iterations): with g_i the gradient of term i (pde U, pde V, bc, ic) alone,
+   Causal weights (causal_eps) act on these O(1) residuals, so eps is chosen once: a window
+   starts with slice losses ~1, the last of S slices at weight exp(-eps (S - 1)); eps = 0.3
+   with S = 16 starts it at 0.01 and opens it as the earlier slices fall (measured to help),
+   eps = 1 starts it at 3e-7 and it never opens (measured to stall). Progress reports the
+   smallest weight. Grad-norm weights (every
+   gradnorm_every iterations; off in the default recipe, where they were measured to cost
+   accuracy): with g_i the gradient of term i (pde U, pde V, bc, ic) alone,
    w_i = (sum_j |g_j|) / (n |g_i|) over the n active terms, clamped to [0.1, 10] (a nearly met
    constraint has a tiny gradient, and an unclamped weight then grows without bound and
    takes the gradient), smoothed by gradnorm_momentum.
@@ -3224,7 +3228,7 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
     c->mass_slices = 16;
     c->march = 1;
     c->hard_ic = 1;
-    c->gradnorm_every = 100;
+    c->gradnorm_every = 0; /* measured: grad-norm weights cost accuracy here (README) */
 }
 
 IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const char *name,

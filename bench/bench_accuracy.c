@@ -22,7 +22,7 @@
 static const double TS[NT] = {100, 250, 500, 1000, 2000};
 
 typedef struct row {
-    char solver[8], config[40];
+    char solver[8], config[72];
     int final; /* the largest budget of a PINN run (error_vs_t.svg) */
     double sec[NT], eU[NT], eV[NT], res[NT], drift[NT];
     impinn_pattern_stats st[NT];
@@ -268,7 +268,7 @@ static int run_recipe(bench *b, const char *spec)
     impinn_error err;
     recipe_run r;
     double minutes, until, t0, end;
-    char name[40], sets[200] = "", *tok, *save = NULL;
+    char name[72], sets[200] = "", *tok, *save = NULL;
     int k, ok = 1;
     if (sscanf(spec, "%lf:%lf:%199s", &minutes, &until, sets) < 2 || !(minutes > 0) ||
         !(until > 0 && until <= b->sc.T))
@@ -277,6 +277,8 @@ static int run_recipe(bench *b, const char *spec)
     cfg.march_iters = 0;
     snprintf(name, sizeof name, "recipe %gmin t<=%g%s%s", minutes, until, *sets ? " " : "",
              sets);
+    for (tok = name; *tok; ++tok)
+        if (*tok == ',') *tok = ' '; /* the name is a CSV field */
     for (tok = strtok_r(sets, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
         char *eq = strchr(tok, '=');
         if (!eq) return fail("--recipe: a change is name=value");
@@ -454,12 +456,15 @@ static int write_results(const bench *b, const char *dir, const char *stem, cons
     fprintf(f, "\n\n| solver | configuration | balance residual, t=500 / 2000 | drift of int U dM, "
                "t=2000 | mean V | std V | area V>0.1 | wavelength |\n| --- | --- | --- | ---: | "
                "---: | ---: | ---: | ---: |\n");
-    for (i = 0; i < b->nrows; ++i) {
+    for (i = 0; i < b->nrows; ++i) { /* a marching row: at its last time instead of 2000 */
         const row *r = &b->rows[i];
-        const impinn_pattern_stats *st = &r->st[NT - 1];
-        fprintf(f, "| %s | %s | %+.1e / %+.1e | %+.1f%% | %.3f | %.3f | %.2f | %.3f |\n", r->solver,
-                r->config, r->res[2], r->res[NT - 1], 100 * r->drift[NT - 1], st->mean, st->std,
-                st->area_fraction, st->wavelength);
+        int q = NT - 1;
+        const impinn_pattern_stats *st;
+        while (q > 0 && isnan(r->sec[q])) --q;
+        st = &r->st[q];
+        fprintf(f, "| %s | %s | %+.1e / %+.1e | %+.1f%% | %.3f | %.3f | %.2f | %.3f |%s\n",
+                r->solver, r->config, r->res[2], r->res[q], 100 * r->drift[q], st->mean, st->std,
+                st->area_fraction, st->wavelength, q < NT - 1 ? " (at its last t)" : "");
     }
     fprintf(f, "\nThe best constant field (the truth's own mean at each t) has relative L2 U / V:");
     for (k = 0; k < NT; ++k) { /* sqrt(sum w (f - mean)^2 / sum w f^2) */
