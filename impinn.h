@@ -546,8 +546,9 @@ typedef struct impinn_pinn impinn_pinn;
 IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *config);
 /* The recipe that learns the pattern (README "What accuracy costs"): time-marching windows
    with local time, residuals scaled to O(1), a hard initial condition (grad-norm weights
-   off: measured to cost accuracy here, see README) and a smaller network (m 128, sigma 3, sigma_t 1, 3 x 64, 2048 PDE / 512 BC points, Adam 3e-3
-   with a 200-iteration warm-up and halving every 500 iterations, both per window). */
+   off: measured to cost accuracy here, see README) and a smaller network: m 128, sigma 3,
+   sigma_t 1, 3 x 64, 2048 PDE / 512 boundary points, Adam 3e-3 with a 200-iteration warm-up
+   and halving every 500 iterations, both per window. */
 IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
 /* Set the numeric field `name` of a configuration ("width", "hard_ic", "causal_eps", ...:
    every int and double field by its C name; integer fields take value rounded toward zero).
@@ -681,7 +682,8 @@ IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
    the physical rate Du Delta_M U_k + R_U(U_k, V_k) over the collocation pool at e_k, so N is
    O(1). Residuals are in window units, divided by that scale:
        r_U = (U_s - D_k (Du Delta_M U + R_U)) / (D_k sigma_U,k),   U_s = dU/ds
-   and the Neumann residual is the conormal flux divided by D_k sigma. With hard_ic = 0,
+   and the Neumann residual is the conormal flux of N, so U keeps the boundary flux of U_k
+   (which N cannot change at s = 0) instead of N chasing it. With hard_ic = 0,
    U = N_k^U and an IC loss pulls N_k(x, 0) to U_k (the paper's soft condition, per window).
    Causal weights (causal_eps) act on these O(1) residuals, so eps is chosen once: a window
    starts with slice losses ~1, the last of S slices at weight exp(-eps (S - 1)); eps = 0.3
@@ -3254,7 +3256,8 @@ IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const cha
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_config_set: NULL argument");
     for (k = 0; k < sizeof fields / sizeof fields[0]; ++k) {
         if (strcmp(fields[k].name, name) != 0) continue;
-        if (!impinn__finite(value) || (fields[k].i && (value <= -2147483649.0 || value >= 2147483648.0)))
+        if (!impinn__finite(value) ||
+            (fields[k].i && (value <= -2147483649.0 || value >= 2147483648.0)))
             return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                                 "pinn.%s: %g is not a valid value", name, value);
         if (fields[k].i) *fields[k].i = (int)value;
@@ -5504,7 +5507,7 @@ static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
     ok = impinn__pointset_alloc(&p->pool, np, 5) && impinn__pointset_alloc(&p->bpool, nb, 3);
     p->base = IMPINN__CAST(double *, impinn__calloc((size_t)np * 8, sizeof(double)));
     p->bbase = IMPINN__CAST(double *, impinn__calloc((size_t)nb * 6, sizeof(double)));
-    p->pidx = IMPINN__CAST(int *, impinn__calloc((size_t)c->n_pde + (size_t)c->n_ic + 1, sizeof(int)));
+    p->pidx = IMPINN__CAST(int *, impinn__calloc((size_t)c->n_pde + 1, sizeof(int)));
     p->bidx = IMPINN__CAST(int *, impinn__calloc((size_t)c->n_bc + 1, sizeof(int)));
     p->wmeta = IMPINN__CAST(double *, impinn__calloc((size_t)p->nwin * 4, sizeof(double)));
     p->wstore = IMPINN__CAST(impinn_real *,
@@ -5551,8 +5554,8 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *p, impinn_error *e
     size_t bytes, i;
     if (!p || !p->cfg.march)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
-                            "impinn_pinn_next_window: %s", p ? "the model is not marching (march = 0)"
-                                                             : "NULL model");
+                            "impinn_pinn_next_window: %s",
+                            p ? "the model is not marching (march = 0)" : "NULL model");
     if (p->win + 1 >= p->nwin)
         return impinn__fail(err, IMPINN_ERR_RANGE,
                             "impinn_pinn_next_window: window %d of %d already ends at T = %g",
@@ -6103,7 +6106,8 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
     }
     if (p->cfg.march || q->cfg.march) { /* U_k lives on the pools: same scene, seed, windows */
         char *ta = NULL, *tb = NULL;
-        size_t la = impinn_scene_to_text(&p->scene, NULL, 0), lb = impinn_scene_to_text(&q->scene, NULL, 0);
+        size_t la = impinn_scene_to_text(&p->scene, NULL, 0);
+        size_t lb = impinn_scene_to_text(&q->scene, NULL, 0);
         int same = la == lb && p->cfg.march == q->cfg.march && p->cfg.seed == q->cfg.seed &&
                    p->nwin == q->nwin && p->cfg.march_pool == q->cfg.march_pool &&
                    p->cfg.hard_ic == q->cfg.hard_ic && p->cfg.n_pde == q->cfg.n_pde &&
