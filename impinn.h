@@ -5177,14 +5177,16 @@ static void impinn__progress_line(const impinn_pinn *p, const impinn_progress *p
     double eta = rate > 0 ? (double)(pr->target - pr->iteration) / rate : 0.0;
     if (p->cfg.march) { /* a target past 2^40 means "until stopped": no ETA */
         const double *meta = p->wmeta + 4 * (size_t)p->win;
-        char etas[32] = "";
-        if (pr->target < ((int64_t)1 << 40))
+        char etas[32] = "", target[32] = "";
+        if (pr->target < ((int64_t)1 << 40)) {
             snprintf(etas, sizeof etas, "  ETA %d:%02d", (int)(eta / 60), (int)eta % 60);
+            snprintf(target, sizeof target, "/%lld", (long long)pr->target);
+        }
         fprintf(stderr,
-                "impinn: it %lld/%lld  window %d/%d [%g, %g] it %lld  loss %.3e  pde U %.3e  "
+                "impinn: it %lld%s  window %d/%d [%g, %g] it %lld  loss %.3e  pde U %.3e  "
                 "V %.3e  bc %.3e  ic %.3e  w %.3g %.3g %.3g  causal min %.3f  lr %.2e  "
                 "%.1f it/s%s\n",
-                (long long)pr->iteration, (long long)pr->target, p->win + 1, p->nwin, meta[0],
+                (long long)pr->iteration, target, p->win + 1, p->nwin, meta[0],
                 meta[0] + meta[1], (long long)p->win_iter, L->total, L->pde_u, L->pde_v, L->bc,
                 L->ic, p->gn_w[0], p->gn_w[1], p->gn_w[2], L->causal_min, L->lr, rate, etas);
         return;
