@@ -3233,24 +3233,64 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
     c->gradnorm_every = 0; /* measured: grad-norm weights cost accuracy here (README) */
 }
 
+/* The numeric fields of impinn_pinn_config with their allowed ranges, in the order they are
+   checked: X(kind, field, lo, hi), kind I (int), D (double) or E (enum: range checked, not
+   settable by name). A bound may name another field through c. One list for
+   impinn__check_config and impinn_pinn_config_set; checkpoints keep their own fixed file order
+   (impinn__ckpt_config). */
+#define IMPINN__PINN_FIELDS(X) \
+    X(I, fourier_m, 1, 4096) \
+    X(D, fourier_sigma, 0, 1e4) \
+    X(I, depth, 1, 64) \
+    X(I, width, 1, 4096) \
+    X(I, n_pde, 1, 4194304) \
+    X(I, n_bc, 0, 4194304) \
+    X(I, n_ic, 0, 4194304) \
+    X(I, mass_slices, 1, c->n_pde) \
+    X(E, sampler, 0, 1) \
+    X(D, w_pde, 0, 1e12) \
+    X(D, w_bc, 0, 1e12) \
+    X(D, w_ic, 0, 1e12) \
+    X(D, lr, 1e-12, 10) \
+    X(D, beta1, 0, 0.999999) \
+    X(D, beta2, 0, 0.99999999) \
+    X(D, adam_eps, 1e-30, 1) \
+    X(I, warmup_iters, 0, 1e9) \
+    X(D, decay_rate, 1e-6, 1) \
+    X(I, decay_steps, 1, 1e9) \
+    X(D, clip_norm, 0, 1e12) \
+    X(I, log_every, 0, 1e9) \
+    X(I, max_rollbacks, 0, 1000) \
+    X(I, max_total_rollbacks, 0, 1000) \
+    X(D, t_start, 0, 1e9) \
+    X(D, t_end, 0, 1e9) \
+    X(D, causal_eps, 0, 1e12) \
+    X(I, sample_blocks, 1, c->n_pde) \
+    X(I, data_ranks, 1, 1048576) \
+    X(I, march, 0, 1) \
+    X(D, march_first, 1e-9, 1e9) \
+    X(D, march_growth, 1, 100) \
+    X(D, march_max, 1e-9, 1e9) \
+    X(I, march_iters, 0, 1e9) \
+    X(I, hard_ic, 0, 1) \
+    X(I, march_pool, 16, 262144) \
+    X(D, fourier_sigma_t, 0, 1e4) \
+    X(I, gradnorm_every, 0, 1e9) \
+    X(D, gradnorm_momentum, 0, 0.999999)
+
 IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const char *name,
                                                 double value, impinn_error *err)
 {
-#define IMPINN__D(f) {#f, &c->f, NULL}
-#define IMPINN__I(f) {#f, NULL, &c->f}
+#define IMPINN__SET_I(f) {#f, NULL, &c->f},
+#define IMPINN__SET_D(f) {#f, &c->f, NULL},
+#define IMPINN__SET_E(f)
+#define IMPINN__SET(kind, f, lo, hi) IMPINN__SET_##kind(f)
     const struct { const char *name; double *d; int *i; } fields[] = {
-        IMPINN__I(fourier_m), IMPINN__D(fourier_sigma), IMPINN__I(depth), IMPINN__I(width),
-        IMPINN__I(n_pde), IMPINN__I(n_bc), IMPINN__I(n_ic), IMPINN__I(mass_slices),
-        IMPINN__D(w_pde), IMPINN__D(w_bc), IMPINN__D(w_ic), IMPINN__D(lr), IMPINN__D(beta1),
-        IMPINN__D(beta2), IMPINN__D(adam_eps), IMPINN__I(warmup_iters), IMPINN__D(decay_rate),
-        IMPINN__I(decay_steps), IMPINN__D(clip_norm), IMPINN__I(log_every),
-        IMPINN__I(max_rollbacks), IMPINN__I(max_total_rollbacks), IMPINN__D(t_start),
-        IMPINN__D(t_end), IMPINN__D(causal_eps), IMPINN__I(sample_blocks), IMPINN__I(data_ranks),
-        IMPINN__I(march), IMPINN__D(march_first), IMPINN__D(march_growth), IMPINN__D(march_max),
-        IMPINN__I(march_iters), IMPINN__I(hard_ic), IMPINN__I(march_pool),
-        IMPINN__D(fourier_sigma_t), IMPINN__I(gradnorm_every), IMPINN__D(gradnorm_momentum)};
-#undef IMPINN__D
-#undef IMPINN__I
+        IMPINN__PINN_FIELDS(IMPINN__SET)};
+#undef IMPINN__SET
+#undef IMPINN__SET_I
+#undef IMPINN__SET_D
+#undef IMPINN__SET_E
     size_t k;
     if (!c || !name)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_config_set: NULL argument");
@@ -3277,48 +3317,11 @@ IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
 static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_error *err)
 {
     impinn_result r;
-#define IMPINN__RULE(field, lo, hi)                                                            \
+#define IMPINN__RULE(kind, field, lo, hi)                                                      \
     if ((r = impinn__check_range(err, "pinn." #field, (double)c->field, lo, hi,                \
                                  #lo " <= " #field " <= " #hi)) != IMPINN_OK)                 \
-        return r
-    IMPINN__RULE(fourier_m, 1, 4096);
-    IMPINN__RULE(fourier_sigma, 0, 1e4);
-    IMPINN__RULE(depth, 1, 64);
-    IMPINN__RULE(width, 1, 4096);
-    IMPINN__RULE(n_pde, 1, 4194304);
-    IMPINN__RULE(n_bc, 0, 4194304);
-    IMPINN__RULE(n_ic, 0, 4194304);
-    IMPINN__RULE(mass_slices, 1, c->n_pde);
-    IMPINN__RULE(sampler, 0, 1);
-    IMPINN__RULE(w_pde, 0, 1e12);
-    IMPINN__RULE(w_bc, 0, 1e12);
-    IMPINN__RULE(w_ic, 0, 1e12);
-    IMPINN__RULE(lr, 1e-12, 10);
-    IMPINN__RULE(beta1, 0, 0.999999);
-    IMPINN__RULE(beta2, 0, 0.99999999);
-    IMPINN__RULE(adam_eps, 1e-30, 1);
-    IMPINN__RULE(warmup_iters, 0, 1e9);
-    IMPINN__RULE(decay_rate, 1e-6, 1);
-    IMPINN__RULE(decay_steps, 1, 1e9);
-    IMPINN__RULE(clip_norm, 0, 1e12);
-    IMPINN__RULE(log_every, 0, 1e9);
-    IMPINN__RULE(max_rollbacks, 0, 1000);
-    IMPINN__RULE(max_total_rollbacks, 0, 1000);
-    IMPINN__RULE(t_start, 0, 1e9);
-    IMPINN__RULE(t_end, 0, 1e9);
-    IMPINN__RULE(causal_eps, 0, 1e12);
-    IMPINN__RULE(sample_blocks, 1, c->n_pde);
-    IMPINN__RULE(data_ranks, 1, 1048576);
-    IMPINN__RULE(march, 0, 1);
-    IMPINN__RULE(march_first, 1e-9, 1e9);
-    IMPINN__RULE(march_growth, 1, 100);
-    IMPINN__RULE(march_max, 1e-9, 1e9);
-    IMPINN__RULE(march_iters, 0, 1e9);
-    IMPINN__RULE(hard_ic, 0, 1);
-    IMPINN__RULE(march_pool, 16, 262144);
-    IMPINN__RULE(fourier_sigma_t, 0, 1e4);
-    IMPINN__RULE(gradnorm_every, 0, 1e9);
-    IMPINN__RULE(gradnorm_momentum, 0, 0.999999);
+        return r;
+    IMPINN__PINN_FIELDS(IMPINN__RULE)
 #undef IMPINN__RULE
     if (c->march && c->march_max < c->march_first)
         return impinn__fail(err, IMPINN_ERR_RANGE,
