@@ -717,6 +717,17 @@ IMPINN_DEF impinn_result impinn_pinn_window(const impinn_pinn *pinn, impinn_wind
    continues (warm start) in window k+1. Errors: ARGUMENT (march = 0), RANGE (k is the last
    window), NUMERIC (a non-finite state; the model is unchanged), NOMEM. */
 IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *pinn, impinn_error *err);
+/* Train the windows up to the one that holds t_until (0 < t_until <= T), each for an even
+   share of the wall seconds left (seconds > 0) and at most iters_per_window iterations of it
+   (> 0); at least one of the two budgets must be set. A resumed model continues from its
+   window and iteration count. Between windows impinn_pinn_next_window runs, and with
+   config.log_every > 0 a line "impinn: window k/K done (t = e), ETA" goes to stderr. callback
+   is impinn_pinn_train's (return non-zero to stop: IMPINN_ERR_INTERRUPTED). Errors: ARGUMENT
+   (march = 0, no budget, t_until outside (0, T]) and those of impinn_pinn_train and
+   impinn_pinn_next_window. */
+IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *pinn, double t_until, double seconds,
+                                           int64_t iters_per_window, impinn_progress_fn callback,
+                                           void *user, impinn_error *err);
 /* Window edge e_k for a configuration and end time T (e_0 = 0; e_k = T for k >= count). */
 IMPINN_DEF double impinn_march_edge(const impinn_pinn_config *config, double T, int k);
 
@@ -5576,6 +5587,65 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *p, impinn_error *e
     p->win_iter = 0;
     impinn__march_scales(p, p->win);
     impinn__snapshot(p, 0);
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* impinn_pinn_march's callback around the user's: it also stops a window at its deadline. */
+typedef struct impinn__march_stop {
+    impinn_progress_fn fn;
+    void *user;
+    double deadline; /* impinn_seconds() at which the window ends; 0: none */
+    int timed_out, user_stopped;
+} impinn__march_stop;
+
+static int impinn__march_check(const impinn_progress *pr, void *u)
+{
+    impinn__march_stop *m = (impinn__march_stop *)u;
+    if (m->fn && m->fn(pr, m->user)) m->user_stopped = 1;
+    if (m->deadline > 0 && impinn_seconds() >= m->deadline) m->timed_out = 1;
+    return m->user_stopped || m->timed_out;
+}
+
+IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, double seconds,
+                                           int64_t iters, impinn_progress_fn callback,
+                                           void *user, impinn_error *err)
+{
+    double end;
+    int last = 0;
+    if (!p || !p->cfg.march || !(seconds > 0 || iters > 0) || !(t_until > 0) ||
+        t_until > p->scene.T)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_pinn_march: needs a marching model, a time or iteration "
+                            "budget and 0 < t_until <= T (t_until = %g)", t_until);
+    end = impinn_seconds() + (seconds > 0 ? seconds : 0.0);
+    while (impinn_march_edge(&p->cfg, p->scene.T, last + 1) < t_until * (1 - 1e-12)) ++last;
+    while (p->win <= last) {
+        impinn__march_stop m;
+        impinn_result r;
+        const int64_t done = p->win_iter;
+        m.fn = callback;
+        m.user = user;
+        m.timed_out = m.user_stopped = 0;
+        m.deadline = seconds > 0 ? impinn_seconds() + (end - impinn_seconds()) / (last - p->win + 1)
+                                 : 0.0;
+        r = impinn_pinn_train(p, p->iteration + (iters <= 0 ? (int64_t)1 << 40
+                                                 : iters > done ? iters - done : 0),
+                              impinn__march_check, &m, err);
+        if (r == IMPINN_ERR_INTERRUPTED && m.timed_out && !m.user_stopped) r = IMPINN_OK;
+        if (r != IMPINN_OK || p->win == last) return r;
+        if ((r = impinn_pinn_next_window(p, err)) != IMPINN_OK) return r;
+        if (p->cfg.log_every > 0) {
+            double left = end - impinn_seconds();
+            if (seconds > 0)
+                fprintf(stderr, "impinn: window %d/%d done (t = %g), ETA %d:%02d\n", p->win,
+                        last + 1, p->wmeta[4 * (size_t)p->win], (int)(left / 60),
+                        (int)left % 60);
+            else
+                fprintf(stderr, "impinn: window %d/%d done (t = %g)\n", p->win, last + 1,
+                        p->wmeta[4 * (size_t)p->win]);
+        }
+    }
     impinn__ok(err);
     return IMPINN_OK;
 }

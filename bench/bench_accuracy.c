@@ -248,8 +248,22 @@ static int run_pinn(bench *b, int batch, double sigma, double causal, const int 
    Seconds at t: training time until the window holding t was done. */
 typedef struct recipe_run {
     impinn_pinn *p;
-    double sec[NT];
+    double t0, sec[NT];
 } recipe_run;
+
+/* After each iteration: the windows before the current one are done, so each TS they cover
+   gets the seconds so far. */
+static int recipe_progress(const impinn_progress *pr, void *user)
+{
+    recipe_run *r = (recipe_run *)user;
+    impinn_window_info w;
+    int k;
+    (void)pr;
+    impinn_pinn_window(r->p, &w, NULL);
+    for (k = 0; k < NT; ++k)
+        if (isnan(r->sec[k]) && TS[k] <= w.t_start + 1e-9) r->sec[k] = impinn_seconds() - r->t0;
+    return 0;
+}
 
 static int recipe_fields(bench *b, void *state, const impinn_metric_grid *gr, double t,
                          double *U, double *V, double *sec)
@@ -305,25 +319,12 @@ static int run_recipe(bench *b, const char *spec)
         impinn_pinn_destroy(r.p);
         return ok;
     }
-    for (;;) {
-        int last = 0, j;
-        double deadline;
-        impinn_pinn_window(r.p, &w, NULL);
-        while (impinn_march_edge(&cfg, b->sc.T, last + 1) < until * (1 - 1e-12)) ++last;
-        deadline = impinn_seconds() + (end - impinn_seconds()) / (last - w.index + 1);
-        do {
-            impinn_result rc = impinn_pinn_step(r.p, NULL, &err);
-            if (rc != IMPINN_OK && rc != IMPINN_ERR_NUMERIC) {
-                ok = fail(err.message);
-                break;
-            }
-        } while (impinn_seconds() < deadline);
-        for (j = 0; j < NT; ++j)
-            if (isnan(r.sec[j]) && TS[j] <= w.t_end + 1e-9) r.sec[j] = impinn_seconds() - t0;
-        if (!ok || w.index >= last) break;
-        if (impinn_pinn_next_window(r.p, &err) != IMPINN_OK) ok = fail(err.message);
-        if (!ok) break;
-    }
+    r.t0 = t0;
+    if (impinn_pinn_march(r.p, until, minutes * 60.0, 0, recipe_progress, &r, &err) != IMPINN_OK)
+        ok = fail(err.message);
+    impinn_pinn_window(r.p, &w, NULL);
+    for (k = 0; k < NT; ++k) /* the last window's times: done now */
+        if (isnan(r.sec[k]) && TS[k] <= w.horizon + 1e-9) r.sec[k] = impinn_seconds() - t0;
     impinn_pinn_window(r.p, &w, NULL);
     ok = ok && evaluate_to(b, "PINN", name, recipe_fields, &r, 0, w.horizon);
     if (ok) b->rows[b->nrows - 1].final = 1;

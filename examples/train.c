@@ -25,7 +25,7 @@ static void on_signal(int sig)
 typedef struct history {
     int64_t n, cap;
     double *it, *total, *pde, *bc, *ic, *mass, *seconds;
-    double deadline; /* impinn_seconds() at which the current window stops; 0: none */
+    double deadline; /* --paper --minutes: impinn_seconds() at which training stops; 0: none */
     int timed_out;
 } history;
 
@@ -171,41 +171,6 @@ static int write_history(const history *h, const char *dir, impinn_error *err)
     return impinn_plot_write_svg(path, &plot, err) == IMPINN_OK;
 }
 
-/* The marching loop: each window trains for an even share of the wall budget left (and at
-   most --iters iterations), then the next one starts, until the windows cover t_until. */
-static impinn_result march(impinn_pinn *p, double t_until, double minutes, long iters,
-                           history *h, impinn_error *err)
-{
-    const double end = impinn_seconds() + minutes * 60.0, T = impinn_pinn_scene(p)->T;
-    impinn_window_info w;
-    int last = 0;
-    while (impinn_march_edge(impinn_pinn_get_config(p), T, last + 1) < t_until * (1 - 1e-12))
-        ++last;
-    for (;;) {
-        impinn_result r;
-        impinn_pinn_window(p, &w, NULL);
-        if (w.index > last) return IMPINN_OK; /* resumed past t_until */
-        h->timed_out = 0;
-        h->deadline = minutes > 0 ? impinn_seconds() + (end - impinn_seconds()) / (last - w.index + 1)
-                                  : 0.0;
-        r = impinn_pinn_train(p, impinn_pinn_iteration(p) +
-                                     (iters <= 0 ? (int64_t)1 << 40
-                                      : iters > w.iterations ? iters - w.iterations : 0),
-                              record, h, err);
-        if (r == IMPINN_ERR_INTERRUPTED && h->timed_out && !stop_requested) r = IMPINN_OK;
-        if (r != IMPINN_OK || w.index >= last) return r;
-        if ((r = impinn_pinn_next_window(p, err)) != IMPINN_OK) return r;
-        if (minutes > 0) {
-            double left = end - impinn_seconds();
-            printf("train: window %d/%d done (t = %g), ETA %d:%02d\n", w.index + 1, last + 1,
-                   w.t_end, (int)(left / 60), (int)left % 60);
-        } else {
-            printf("train: window %d/%d done (t = %g)\n", w.index + 1, last + 1, w.t_end);
-        }
-        fflush(stdout);
-    }
-}
-
 int main(int argc, char **argv)
 {
     const char *scene_path = NULL, *out = "out/train", *resume = NULL;
@@ -338,7 +303,7 @@ int main(int argc, char **argv)
     t0 = impinn_seconds();
     it0 = impinn_pinn_iteration(p);
     if (cfg.march) {
-        r = march(p, until, minutes, have_iters ? iters : 0, &h, &err);
+        r = impinn_pinn_march(p, until, minutes * 60.0, have_iters ? iters : 0, record, &h, &err);
     } else {
         if (minutes > 0) h.deadline = t0 + minutes * 60.0;
         r = impinn_pinn_train(p, iters, record, &h, &err);

@@ -360,6 +360,26 @@ static void march_config_set_names_fields_and_refuses_unknown_ones(void)
     CHECK(memcmp(&c, &keep, sizeof c) == 0);
 }
 
+/* impinn_pinn_march with an iteration budget: windows [0, 2] and [2, 5] at 3 iterations each,
+   then the model answers up to t = 5; a second call has nothing left to do. */
+static void march_budgeted_loop_trains_each_window_to_its_budget(void)
+{
+    impinn_pinn *p = march_model(1, 0.0);
+    impinn_window_info w;
+    impinn_error e;
+    if (!p) return;
+    CHECK(impinn_pinn_march(p, 5.0, 0.0, 3, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_window(p, &w, NULL) == IMPINN_OK);
+    CHECK(w.index == 1 && w.iterations == 3 && w.horizon == 5.0);
+    CHECK(impinn_pinn_iteration(p) == 6);
+    CHECK(impinn_pinn_march(p, 5.0, 0.0, 3, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_iteration(p) == 6);
+    CHECK(impinn_pinn_march(p, 5.0, 0.0, 0, NULL, NULL, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_pinn_march(p, 1e9, 1.0, 0, NULL, NULL, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(e.message, "t_until") != NULL);
+    impinn_pinn_destroy(p);
+}
+
 static void suite_march(void)
 {
     RUN(march_window_loss_gradients_match_finite_differences);
@@ -372,4 +392,5 @@ static void suite_march(void)
     RUN(march_version_1_and_2_checkpoints_load_as_the_paper_formulation);
     RUN(march_paper_configuration_still_gives_the_v0_2_numbers);
     RUN(march_config_set_names_fields_and_refuses_unknown_ones);
+    RUN(march_budgeted_loop_trains_each_window_to_its_budget);
 }
