@@ -26,7 +26,7 @@ HEADER = impinn.h
 TEST_SRC = tests/run.c tests/harness.h tests/parallel_common.h $(wildcard tests/test_*.c) $(HEADER)
 TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
             $(B)/tests/run_static $(B)/tests/run_asan $(B)/tests/run_avx2 \
-            $(B)/tests/run_portable
+            $(B)/tests/run_portable $(B)/tests/run_omp
 
 .PHONY: all test run clean fuzz mpi
 all: $(EXAMPLES) $(BENCHES)
@@ -48,6 +48,8 @@ $(B)/tests/run_avx2: $(TEST_SRC) | $(B)/tests
 	$(CC) $(CFLAGS) -mno-avx512f -o $@ tests/run.c $(TEST_LDLIBS)
 $(B)/tests/run_portable: $(TEST_SRC) | $(B)/tests
 	$(CC) $(CFLAGS_BASE) -O2 $(BLAS_FLAGS) -o $@ tests/run.c $(TEST_LDLIBS)
+$(B)/tests/run_omp: $(TEST_SRC) | $(B)/tests
+	$(CC) $(CFLAGS) -fopenmp -DIMPINN_DOUBLE -o $@ tests/run.c $(TEST_LDLIBS)
 $(B)/tests/run_asan: $(TEST_SRC) | $(B)/tests
 	$(CC) $(CFLAGS_BASE) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(BLAS_FLAGS) -o $@ tests/run.c $(TEST_LDLIBS)
 

@@ -781,9 +781,9 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *pinn, const char *path
    Assembly. K_ij = -w_ij (i != j), K_ii = sum_j w_ij: symmetric, zero row sums, PSD.
      Lumped (barycentric) mass m_i = sum over triangles at i of A_t / 3. Consistent mass
      (option): M_ij = sum A_t / 12 (i != j), M_ii = sum A_t / 6; its row sums are m_i.
-   Time stepping (semi-implicit Euler, Neumann natural; R_U = -U V^2 + F (1 - U),
-     R_V = U V^2 - (F + k) V, F = impinn_feed_rate at the vertices). The reaction always uses
-     the lumped mass m (diagonal), the time derivative M (lumped m or consistent):
+   Time stepping (Neumann natural; R_U = -U V^2 + F (1 - U), R_V = U V^2 - (F + k) V, F =
+     impinn_feed_rate at the vertices, plus opt.source when set). The reaction always uses the
+     lumped mass m (diagonal), the time derivative M (lumped m or consistent). First order:
        IMEX        (M + dt Du K) U' = M U + dt m R_U(U, V)        (reaction explicit)
                    (M + dt Dv K) V' = M V + dt m R_V(U, V)
        LINEARIZED  (M + dt Du K + dt m (V^2 + F)) U' = M U + dt m F
@@ -791,25 +791,64 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *pinn, const char *path
                    the loss terms -(V^2 + F) U and -(F + k) V implicit on the diagonal, the
                    sources F and U V^2 explicit: with lumped mass and all weights >= 0 the
                    matrices are M-matrices and U', V' >= 0 for every dt > 0.
-     The two systems are solved together by Jacobi-preconditioned CG (SPD, mass-dominated:
-     condition about 1 + 8 dt D / h^2), started from the Lagrange extrapolation of the last
-     opt.extrapolate + 1 solutions to t + dt (error O(dt^(p+1)): at the paper's parameters
-     3 to 6 iterations a solve instead of 15 from X^n). The matrix is applied as a symmetric
-     4-offset stencil (offsets 1, n-1, n, n+1 of the vertex index, which hold every lifted
-     edge and most flipped ones) plus a short list of longer intrinsic edges.
-   Mass balance (discrete, exact). Since 1^T K = 0 and 1^T M = m^T:
-       m^T U^(n+1) - m^T U^n = dt m^T R_U^n        (R_U^n the reaction the step used)
-     so int U dM(t) - int U dM(0) - sum_n dt_n int R_U^n dM is zero up to the solver's
-     residual 1^T r. With mass_fix (default) each solution is shifted by the constant
-     c = 1^T r / 1^T A 1 (a direction K does not see; |c| ~ cg_tol), which makes it zero to
-     round-off. IMEX keeps U, V >= 0 (all weights >= 0, lumped mass) while
-     dt (V^2 + F) <= 1 and dt (F + k) <= 1; LINEARIZED for any dt.
+     Second order (Ascher-Ruuth-Wetton 1995), one family with step ratio w = dt / dt_prev:
+       (a0 M + th dt D K) X' = M (al0 X + al1 X_prev) - (1 - th) dt D K X
+                               + dt m (be0 R(X) + be1 R(X_prev))
+       SBDF2  a0 = (1 + 2w)/(1 + w), al0 = 1 + w, al1 = -w^2/(1 + w), th = 1, be0 = 1 + w,
+              be1 = -w: variable-step BDF2 with the reaction extrapolated linearly to t + dt
+       CNAB2  a0 = 1, al0 = 1, al1 = 0, th = 1/2, be0 = 1 + w/2, be1 = -w/2: Crank-Nicolson
+              with the reaction extrapolated to the midpoint t + dt/2 (Adams-Bashforth 2)
+     (IMEX is a0 = al0 = th = be0 = 1.) The first step after init or set_state has no X_prev
+     and is taken with the one-step member (SBDF1 = IMEX; CN with R(X)): its O(dt^2) local
+     error keeps the global order 2. Steps grow by at most 2x (variable-step BDF2 is
+     zero-stable below 1 + sqrt 2), and advance_to reaches its time in equal steps. Neither
+     second-order scheme keeps U, V >= 0 by construction (al1 < 0, be1 < 0, and CN's explicit
+     half of K); measured limits are in bench/README.md.
+   Adaptive steps (opt.tol > 0). Milne's device: the solution X' is compared with the
+     extrapolation of the history of the scheme's own order (linear for first order,
+     quadratic for second), est = max over U, V of |X' - pred|_dM / |X'|_dM; a step with
+     est > tol is rejected and retried shorter (factor max(0.2, 0.9 (tol/est)^(1/(p+1)))).
+     The next step is dt (0.9 (tol/est)^(0.7/(p+1)) (est_prev/tol)^(0.4/(p+1))) (a PI
+     controller, Gustafsson 1991), the factor clamped to [0.2, 2] and to 1 after a
+     rejection, dt to [dt_min, dt_max]. The first steps, before the history holds p + 1
+     states, are taken at opt.dt unchecked. est measures the local error of the step within
+     a factor of a few (tests/test_sfem.c; bench/README.md): tol is a knob, not a bound.
+   Solver. The two systems are solved together by Jacobi-preconditioned CG (SPD,
+     mass-dominated: condition about 1 + 8 dt D / h^2), started from the Lagrange
+     extrapolation of the last opt.extrapolate + 1 solutions to t + dt (error O(dt^(p+1)): at
+     the paper's parameters 3 to 6 iterations a solve instead of 15 from X^n). The matrix is
+     applied as a symmetric 4-offset stencil (offsets 1, n-1, n, n+1 of the vertex index,
+     which hold every lifted edge and most flipped ones) plus a short list of longer
+     intrinsic edges. Threads (OpenMP) split every loop of a step into fixed blocks of 512
+     rows; sums are added per block, then in block order, so results are bit-identical for
+     any thread count.
+   Mass balance (discrete, exact). Since 1^T K = 0 and 1^T M = m^T, with Q = m^T U:
+       a0 (Q^(n+1) - Q^n) + al1 (Q^n - Q^(n-1)) = dt m^T R~^n
+     (R~ the reaction the step used; IMEX: Q^(n+1) - Q^n = dt m^T R_U^n). So the mass changes
+     by the filtered reaction rho^n = (dt m^T R~^n - al1 rho^(n-1)) / a0, and
+     int U dM(t) - int U dM(0) - sum_n rho^n is zero up to the solver's residual 1^T r. With
+     mass_fix (default) each solution is shifted by the constant c = 1^T r / 1^T A 1 (a
+     direction K does not see; |c| ~ cg_tol), which makes it zero to round-off. IMEX keeps
+     U, V >= 0 (all weights >= 0, lumped mass) while dt (V^2 + F) <= 1 and dt (F + k) <= 1;
+     LINEARIZED for any dt.
    ========================================================================================== */
 
 typedef enum impinn_sfem_scheme {
-    IMPINN_SFEM_IMEX = 0,      /* diffusion implicit, reaction explicit */
-    IMPINN_SFEM_LINEARIZED = 1 /* also the linear loss terms implicit (positivity for any dt) */
+    IMPINN_SFEM_IMEX = 0,       /* first order: diffusion implicit, reaction explicit */
+    IMPINN_SFEM_LINEARIZED = 1, /* first order: also the linear loss terms implicit
+                                   (positivity for any dt) */
+    IMPINN_SFEM_SBDF2 = 2,      /* second order: BDF2 diffusion, extrapolated reaction */
+    IMPINN_SFEM_CNAB2 = 3       /* second order: Crank-Nicolson diffusion, Adams-Bashforth 2
+                                   reaction */
 } impinn_sfem_scheme;
+
+struct impinn_sfem;
+/* A source added to the reaction terms: fill SU[i], SV[i] (1/time) for every vertex i
+   (u = (i % n)/(n - 1), v = (i / n)/(n - 1)) at time t. Called from the step, once per
+   explicit time level it uses (t^n, and t^(n-1) for the two-step schemes); it must not
+   change the solver. Used for forcing and for manufactured solutions. */
+typedef void (*impinn_sfem_source_fn)(void *user, double t, const struct impinn_sfem *s,
+                                      double *SU, double *SV);
 
 /* Options for impinn_sfem_init. Start from impinn_sfem_options_defaults and edit. */
 typedef struct impinn_sfem_options {
@@ -827,6 +866,16 @@ typedef struct impinn_sfem_options {
     int mass_fix;              /* 1: shift each solution onto the exact balance (default 1) */
     int extrapolate;           /* CG starts from the Lagrange extrapolation of this order of
                                   the last steps, 0..5 (default 4); 0: from X^n */
+    double tol;                /* > 0: adaptive steps holding the estimated local error of each
+                                  step to tol (relative, L2(dM), the worse of U and V); dt is
+                                  then the first step (default 0: fixed dt) */
+    double dt_min, dt_max;     /* adaptive limits (defaults 1e-6 and 50); a step that would
+                                  need dt < dt_min is a NUMERIC error */
+    int threads;               /* OpenMP threads of the step (compiled with -fopenmp): 0 = the
+                                  OpenMP default, 1 = serial (default 0). Results are
+                                  bit-identical for every count (fixed-block reductions) */
+    impinn_sfem_source_fn source; /* optional (default NULL) */
+    void *source_user;         /* passed to source */
 } impinn_sfem_options;
 
 /* Mesh quality of the triangulation in use (after mollification and flips). */
@@ -871,7 +920,12 @@ typedef struct impinn_sfem {
     int last_iters[2];  /* CG iterations of the last step, U and V */
     double last_resid[2]; /* relative residuals ||b - A x|| / ||b|| of the last step */
     long total_iters;   /* CG iterations, U and V summed, since init */
-    double last_step_seconds, total_step_seconds;
+    double last_step_seconds, total_step_seconds; /* rejected attempts included */
+    /* time-step statistics (also with fixed dt): accepted steps are `steps` */
+    long rejected;      /* adaptive steps rejected by the error test and retried */
+    double dt_min_used, dt_max_used; /* smallest and largest accepted step */
+    double dt_next;     /* the step the controller proposes next (fixed: opt.dt) */
+    double last_error;  /* error estimate of the last step / tol (adaptive; 0 before one) */
     /* mass balance of the scheme (U): see the section comment */
     double mass0;       /* m^T U at t = 0 (or at impinn_sfem_set_state) */
     double reaction;    /* sum_n dt_n m^T R_U^n */
@@ -887,6 +941,12 @@ typedef struct impinn_sfem {
     int prev_valid_;     /* steps of extrapolation history held */
     int hist_[8];        /* ring of history slots: X^(n-1), X^(n-2), ... */
     double hdt_[8];      /* t^n - t^(n-1), t^(n-1) - t^(n-2), ... */
+    double rho_prev_;    /* the last step's filtered reaction (two-step balance) */
+    double dkey_[3], dsum_[2]; /* (a0, bk_0, bk_1) the D, ID, E slots hold, and sum E */
+    double err_prev_;    /* the controller's previous error ratio */
+    int threads_, nblk_; /* threads in use; row blocks of IMPINN__SFEM_BS */
+    double *blk_;        /* per-block partial sums [nblk_ * 8] */
+    int *rem_blk_;       /* first remainder entry of each row block [nblk_ + 1] */
 } impinn_sfem;
 
 /* Mass figures of the scheme at the current time (all integrals with dM = lumped mass). */
@@ -907,7 +967,8 @@ typedef struct impinn_cg_info {
 } impinn_cg_info;
 
 /* n = 200, dt = 1, delaunay = 1 (flips + boundary clamp), lumped, IMEX, mollify = 1e-6,
-   cg_tol = 1e-10, cg_max_iter = 1000, mass_fix = 1, extrapolate = 4. */
+   cg_tol = 1e-10, cg_max_iter = 1000, mass_fix = 1, extrapolate = 4, tol = 0 (fixed dt),
+   dt_min = 1e-6, dt_max = 50, threads = 0, no source. */
 IMPINN_DEF void impinn_sfem_options_defaults(impinn_sfem_options *opt);
 
 /* Build the mesh, its quality report, K and M, F at the vertices and the scene's initial
@@ -916,19 +977,23 @@ IMPINN_DEF void impinn_sfem_options_defaults(impinn_sfem_options *opt);
    dt <= 0 or not finite, NaN or out-of-range options, a scene with negative or non-finite
    Du, Dv, F0, k or T <= 0; NUMERIC when a height is not finite or a triangle is degenerate
    with mollification off; NOMEM. The scene is read, not kept. Cost: O(n^2) time plus n^2
-   height evaluations; memory about 50 n^2 doubles kept, 85 n^2 at the peak of the build
+   height evaluations; memory about 55 n^2 doubles kept, 85 n^2 at the peak of the build
    (n = 1000: 0.7 GB). Release with impinn_sfem_free. */
 IMPINN_DEF impinn_result impinn_sfem_init(impinn_sfem *s, const impinn_scene *scene,
                                           const impinn_sfem_options *opt, impinn_error *err);
 /* Release everything; *s is zeroed. NULL or a zeroed struct is fine. */
 IMPINN_DEF void impinn_sfem_free(impinn_sfem *s);
 
-/* Take `steps` time steps of opt.dt. No allocation. Errors: ARGUMENT (steps < 0),
-   NUMERIC when a field turns NaN/Inf (the state is then restored to before the failing
-   step). CG stopping at cg_max_iter is reported in last_resid, not as an error. */
+/* Take `steps` time steps: of opt.dt (two-step schemes: at most 2x the previous step), or,
+   adaptive, `steps` accepted steps of the controller's length. No allocation. Errors:
+   ARGUMENT (steps < 0); NUMERIC when a field turns NaN/Inf with fixed dt, or when an adaptive
+   step would need dt < dt_min (the state is then the one before the failing step). CG
+   stopping at cg_max_iter is reported in last_resid, not as an error. */
 IMPINN_DEF impinn_result impinn_sfem_step(impinn_sfem *s, int steps, impinn_error *err);
-/* Advance to time t_end exactly: steps of dt, the last one shortened to land on t_end.
-   t_end < s->t (or NaN) is an ARGUMENT error; t_end == s->t does nothing. */
+/* Advance to time t_end exactly: IMEX and LINEARIZED with fixed dt take steps of dt, the
+   last one shortened to land on t_end; SBDF2, CNAB2 and adaptive steps divide what is left
+   into equal steps no longer than the planned one (no short last step to spoil the step
+   ratio). t_end < s->t (or NaN) is an ARGUMENT error; t_end == s->t does nothing. */
 IMPINN_DEF impinn_result impinn_sfem_advance_to(impinn_sfem *s, double t_end, impinn_error *err);
 /* Replace the state: t, U, V (nv values each, copied) and restart the balance at t.
    Errors: NULL, non-finite values. On error nothing changes. */
@@ -6248,6 +6313,10 @@ IMPINN_DEF void impinn_sfem_options_defaults(impinn_sfem_options *opt)
     opt->cg_max_iter = 1000;
     opt->mass_fix = 1;
     opt->extrapolate = 4;
+    opt->tol = 0.0;
+    opt->dt_min = 1e-6;
+    opt->dt_max = 50.0;
+    opt->threads = 0;
 }
 
 /* Kahan's Heron: accurate for needles and caps. Returns 0 when the lengths violate a triangle
@@ -6618,6 +6687,8 @@ done:
 }
 
 #define IMPINN__SFEM_HIST 5 /* longest extrapolation history */
+#define IMPINN__SFEM_BS 512 /* rows of a block: the unit of threading and of reductions */
+#define IMPINN__SFEM_NSUM 8 /* partial sums a block kernel may return */
 /* Workspace: pair vectors (component 0 = U, 1 = V), each component a block of nv values with
    halo_ zeros on both sides, so the stencil reads x[i +- (n+1)] without bounds tests. */
 enum {
@@ -6626,7 +6697,8 @@ enum {
     IMPINN__SW_B = IMPINN__SW_H0 + IMPINN__SFEM_HIST, /* right-hand side */
     IMPINN__SW_R, IMPINN__SW_P, IMPINN__SW_Q,         /* CG residual, direction, A p */
     IMPINN__SW_D, IMPINN__SW_ID,                      /* diagonal of A and its inverse */
-    IMPINN__SW_E,                                     /* balance weights m + dt m c */
+    IMPINN__SW_E,                                     /* balance weights a0 m + rd */
+    IMPINN__SW_S0, IMPINN__SW_S1,                     /* source at t^n and t^(n-1) */
     IMPINN__SW_COUNT
 };
 static double *impinn__sw(const impinn_sfem *s, int k, int c)
@@ -6671,6 +6743,8 @@ IMPINN_DEF void impinn_sfem_free(impinn_sfem *s)
     IMPINN_FREE(s->rem_col_);
     IMPINN_FREE(s->rem_k_);
     IMPINN_FREE(s->rem_m_);
+    IMPINN_FREE(s->blk_);
+    IMPINN_FREE(s->rem_blk_);
     memset(s, 0, sizeof *s);
 }
 
@@ -6729,6 +6803,16 @@ static impinn_result impinn__sfem_split(impinn_sfem *s, impinn_error *err)
             s->rem_m_[nrem] = s->M_off ? s->M_off[e] : 0.0;
             nrem++;
         }
+    s->nblk_ = (nv + IMPINN__SFEM_BS - 1) / IMPINN__SFEM_BS;
+    s->blk_ = IMPINN__CAST(double *, impinn__calloc((size_t)s->nblk_ * IMPINN__SFEM_NSUM,
+                                                    sizeof(double)));
+    s->rem_blk_ = IMPINN__CAST(int *, impinn__calloc((size_t)s->nblk_ + 1, sizeof(int)));
+    if (!s->blk_ || !s->rem_blk_)
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (blocks)");
+    for (q = 0, e = 0; q <= s->nblk_; ++q) { /* rem_row_ ascends */
+        while (e < nrem && s->rem_row_[e] < q * IMPINN__SFEM_BS) ++e;
+        s->rem_blk_[q] = e;
+    }
     return IMPINN_OK;
 }
 
@@ -6743,7 +6827,8 @@ static impinn_result impinn__sfem_check_options(const impinn_sfem_options *o, im
     if (o->delaunay < 0 || o->delaunay > 2)
         return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: delaunay = %d (need 0..2)",
                             o->delaunay);
-    if (o->scheme != IMPINN_SFEM_IMEX && o->scheme != IMPINN_SFEM_LINEARIZED)
+    if (o->scheme != IMPINN_SFEM_IMEX && o->scheme != IMPINN_SFEM_LINEARIZED &&
+        o->scheme != IMPINN_SFEM_SBDF2 && o->scheme != IMPINN_SFEM_CNAB2)
         return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: unknown scheme %d",
                             (int)o->scheme);
     if (!impinn__finite(o->mollify) || o->mollify > 0.1)
@@ -6760,6 +6845,17 @@ static impinn_result impinn__sfem_check_options(const impinn_sfem_options *o, im
     if (o->cg_max_iter < 1)
         return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: cg_max_iter = %d (need >= 1)",
                             o->cg_max_iter);
+    if (!impinn__finite(o->tol) || o->tol < 0.0 || o->tol >= 1.0)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_sfem_init: tol = %g (need 0 <= tol < 1; 0 is fixed dt)", o->tol);
+    if (o->tol > 0.0 && (!impinn__finite(o->dt_min) || !impinn__finite(o->dt_max) ||
+                         !(o->dt_min > 0.0) || !(o->dt_max >= o->dt_min)))
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_sfem_init: dt_min = %g, dt_max = %g (need 0 < dt_min <= "
+                            "dt_max, finite)", o->dt_min, o->dt_max);
+    if (o->threads < 0 || o->threads > 1024)
+        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: threads = %d (need 0..1024)",
+                            o->threads);
     return IMPINN_OK;
 }
 
@@ -6950,6 +7046,12 @@ IMPINN_DEF impinn_result impinn_sfem_init(impinn_sfem *out, const impinn_scene *
     }
     s->mass0 = 0.0;
     for (i = 0; i < s->nv; ++i) s->mass0 += s->mass[i] * s->U[i];
+    s->dt_next = o.dt;
+    s->dkey_[0] = -1.0; /* nothing built */
+    s->threads_ = 1;
+#ifdef _OPENMP
+    s->threads_ = o.threads > 0 ? o.threads : omp_get_max_threads();
+#endif
     *out = tmp;
     impinn__ok(err);
     return IMPINN_OK;
@@ -7027,78 +7129,176 @@ static double impinn__sfem_rows(const impinn_sfem *s, const impinn__op *op, int 
     return dot;
 }
 
-/* x += al p, r -= al q; returns r.r and r.D^-1 r (blocked like impinn__sfem_rows). */
-static void impinn__sfem_axpy2(int nv, double al, const double *IMPINN__RESTRICT p,
-                               const double *IMPINN__RESTRICT q,
-                               const double *IMPINN__RESTRICT iD, double *IMPINN__RESTRICT x,
-                               double *IMPINN__RESTRICT r, double out[2])
+/* Block kernels: fn works on rows [lo, hi) of row block b and may leave up to
+   IMPINN__SFEM_NSUM partial sums in sums (zeroed before the call). impinn__sfem_blocks runs
+   every block (in parallel when threads_ > 1) and adds the sums in block order, so no result
+   depends on the thread count. */
+typedef void (*impinn__sfem_blk_fn)(impinn_sfem *s, void *ctx, int b, int lo, int hi,
+                                    double *sums);
+
+static void impinn__sfem_reduce(const impinn_sfem *s, int nsum, double *out)
 {
-    double a8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, b8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    double rr = 0.0, rz = 0.0;
-    int i, l;
-    for (i = 0; i + 8 <= nv; i += 8)
-        for (l = 0; l < 8; ++l) {
-            const int j = i + l;
-            double rj = r[j] - al * q[j];
-            x[j] += al * p[j];
-            r[j] = rj;
-            a8[l] += rj * rj;
-            b8[l] += rj * rj * iD[j];
-        }
-    for (; i < nv; ++i) {
-        double ri = r[i] - al * q[i];
-        x[i] += al * p[i];
-        r[i] = ri;
-        rr += ri * ri;
-        rz += ri * ri * iD[i];
+    int b, j;
+    for (j = 0; j < nsum; ++j) {
+        out[j] = 0.0;
+        for (b = 0; b < s->nblk_; ++b) out[j] += s->blk_[(size_t)b * IMPINN__SFEM_NSUM + j];
     }
-    for (l = 0; l < 8; ++l) {
-        rr += a8[l];
-        rz += b8[l];
-    }
-    out[0] = rr;
-    out[1] = rz;
 }
 
-/* q_c = A_c p_c for the active components, returning p.q per component. With `update`, the
-   CG direction p = D^-1 r + beta p is formed in the same sweep: blocks of rows are updated
-   lag_ rows ahead of the product, so every p_j a row reads is already new (one pass over
-   memory instead of two). The remainder entries are applied per block, after the stencil. */
-static void impinn__sfem_matvec(const impinn_sfem *s, const impinn__op *op, const int act[2],
-                                int update, const double be[2], double pq[2])
+static void impinn__sfem_blocks(impinn_sfem *s, impinn__sfem_blk_fn fn, void *ctx, int nsum,
+                                double *out)
 {
-    enum { BS = 512 };
-    const int nv = s->nv, L = update ? s->lag_ : 0;
-    int c, i0;
+    const int nb = s->nblk_, nv = s->nv;
+    int b;
+#ifdef _OPENMP
+    const int nt = s->threads_ < nb ? s->threads_ : nb;
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
+#endif
+    for (b = 0; b < nb; ++b) {
+        double *ps = s->blk_ + (size_t)b * IMPINN__SFEM_NSUM;
+        const int lo = b * IMPINN__SFEM_BS;
+        const int hi = lo + IMPINN__SFEM_BS < nv ? lo + IMPINN__SFEM_BS : nv;
+        int j;
+        for (j = 0; j < nsum; ++j) ps[j] = 0.0;
+        fn(s, ctx, b, lo, hi, ps);
+    }
+    impinn__sfem_reduce(s, nsum, out);
+}
+
+/* CG state shared by the kernels: the operator, the active components, beta and alpha. */
+typedef struct impinn__cg_ctx {
+    const impinn__op *op;
+    int act[2];
+    double be[2], al[2];
+} impinn__cg_ctx;
+
+/* p = D^-1 r + beta p on rows [lo, hi) of the active components. */
+static void impinn__sfem_k_update(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sums)
+{
+    const impinn__cg_ctx *cx = (const impinn__cg_ctx *)ctx;
+    int c, i, l;
+    (void)b;
+    (void)sums;
     for (c = 0; c < 2; ++c) {
-        double *P = impinn__sw(s, IMPINN__SW_P, c), *Q = impinn__sw(s, IMPINN__SW_Q, c);
-        const double *R = impinn__sw(s, IMPINN__SW_R, c), *iD = impinn__sw(s, IMPINN__SW_ID, c);
-        const double ra = op->ra[c], rb = op->rb[c], b = be[c];
-        double dot = 0.0;
-        int cur = 0;
-        pq[c] = 0.0;
-        if (!act[c]) continue;
-        for (i0 = 0; i0 < nv + L; i0 += BS) {
-            int lo = i0 - L, hi = i0 - L + BS, i;
-            if (update) {
-                int uh = i0 + BS < nv ? i0 + BS : nv;
-                int l;
-                for (i = i0; i + 8 <= uh; i += 8) /* fixed trip count: vectorized at -O2 */
-                    for (l = 0; l < 8; ++l) P[i + l] = iD[i + l] * R[i + l] + b * P[i + l];
-                for (; i < uh; ++i) P[i] = iD[i] * R[i] + b * P[i];
-            }
-            if (lo < 0) lo = 0;
-            if (hi > nv) hi = nv;
-            if (lo >= hi) continue;
-            dot += impinn__sfem_rows(s, op, c, lo, hi, P, Q);
-            for (; cur < s->nrem_ && s->rem_row_[cur] < hi; ++cur) {
-                int r = s->rem_row_[cur];
-                double v = (ra * s->rem_m_[cur] + rb * s->rem_k_[cur]) * P[s->rem_col_[cur]];
-                Q[r] += v;
-                dot += P[r] * v;
-            }
+        double *IMPINN__RESTRICT P = impinn__sw(s, IMPINN__SW_P, c);
+        const double *IMPINN__RESTRICT R = impinn__sw(s, IMPINN__SW_R, c);
+        const double *IMPINN__RESTRICT iD = impinn__sw(s, IMPINN__SW_ID, c);
+        const double be = cx->be[c];
+        if (!cx->act[c]) continue;
+        for (i = lo; i + 8 <= hi; i += 8) /* fixed trip count: vectorized at -O2 */
+            for (l = 0; l < 8; ++l) P[i + l] = iD[i + l] * R[i + l] + be * P[i + l];
+        for (; i < hi; ++i) P[i] = iD[i] * R[i] + be * P[i];
+    }
+}
+
+/* q = A p on the rows of block b (stencil, then the block's remainder entries); sums[c] = the
+   block's part of p.q. */
+static void impinn__sfem_k_rows(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sums)
+{
+    const impinn__cg_ctx *cx = (const impinn__cg_ctx *)ctx;
+    int c, e;
+    for (c = 0; c < 2; ++c) {
+        double *Q = impinn__sw(s, IMPINN__SW_Q, c);
+        const double *P = impinn__sw(s, IMPINN__SW_P, c);
+        const double ra = cx->op->ra[c], rb = cx->op->rb[c];
+        double dot;
+        if (!cx->act[c]) continue;
+        dot = impinn__sfem_rows(s, cx->op, c, lo, hi, P, Q);
+        for (e = s->rem_blk_[b]; e < s->rem_blk_[b + 1]; ++e) {
+            const int r = s->rem_row_[e];
+            const double v = (ra * s->rem_m_[e] + rb * s->rem_k_[e]) * P[s->rem_col_[e]];
+            Q[r] += v;
+            dot += P[r] * v;
         }
-        pq[c] = dot;
+        sums[c] = dot;
+    }
+}
+
+/* q_c = A_c p_c for the active components, returning p.q per component; with `update`, the
+   CG direction p = D^-1 r + beta p is formed first. One thread fuses the two: the update runs
+   lag_ rows ahead of the product in the same sweep (one pass over memory instead of two),
+   with the same block sums. */
+static void impinn__sfem_matvec(impinn_sfem *s, impinn__cg_ctx *cx, int update, double pq[2])
+{
+    int b, done = 0;
+    if (s->threads_ > 1 || !update) {
+        if (update) impinn__sfem_blocks(s, impinn__sfem_k_update, cx, 0, NULL);
+        impinn__sfem_blocks(s, impinn__sfem_k_rows, cx, 2, pq);
+        return;
+    }
+    for (b = 0; b < s->nblk_; ++b) {
+        double *ps = s->blk_ + (size_t)b * IMPINN__SFEM_NSUM;
+        const int lo = b * IMPINN__SFEM_BS;
+        const int hi = lo + IMPINN__SFEM_BS < s->nv ? lo + IMPINN__SFEM_BS : s->nv;
+        const int ahead = hi + s->lag_ < s->nv ? hi + s->lag_ : s->nv;
+        if (ahead > done) impinn__sfem_k_update(s, cx, b, done, ahead, NULL);
+        done = ahead > done ? ahead : done;
+        ps[0] = ps[1] = 0.0;
+        impinn__sfem_k_rows(s, cx, b, lo, hi, ps);
+    }
+    impinn__sfem_reduce(s, 2, pq);
+}
+
+/* x += al p, r -= al q on the active components; sums (2c, 2c+1) = r.r and r.D^-1 r. */
+static void impinn__sfem_k_axpy(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sums)
+{
+    const impinn__cg_ctx *cx = (const impinn__cg_ctx *)ctx;
+    int c, i, l;
+    (void)b;
+    for (c = 0; c < 2; ++c) {
+        const double *IMPINN__RESTRICT p = impinn__sw(s, IMPINN__SW_P, c);
+        const double *IMPINN__RESTRICT q = impinn__sw(s, IMPINN__SW_Q, c);
+        const double *IMPINN__RESTRICT iD = impinn__sw(s, IMPINN__SW_ID, c);
+        double *IMPINN__RESTRICT x = impinn__sw(s, IMPINN__SW_X, c);
+        double *IMPINN__RESTRICT r = impinn__sw(s, IMPINN__SW_R, c);
+        double a8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, b8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        const double al = cx->al[c];
+        double rr = 0.0, rz = 0.0;
+        if (!cx->act[c]) continue;
+        for (i = lo; i + 8 <= hi; i += 8) /* 8 partial sums: a fixed trip count */
+            for (l = 0; l < 8; ++l) {
+                const int j = i + l;
+                const double rj = r[j] - al * q[j];
+                x[j] += al * p[j];
+                r[j] = rj;
+                a8[l] += rj * rj;
+                b8[l] += rj * rj * iD[j];
+            }
+        for (; i < hi; ++i) {
+            const double ri = r[i] - al * q[i];
+            x[i] += al * p[i];
+            r[i] = ri;
+            rr += ri * ri;
+            rz += ri * ri * iD[i];
+        }
+        for (l = 0; l < 8; ++l) {
+            rr += a8[l];
+            rz += b8[l];
+        }
+        sums[2 * c] = rr;
+        sums[2 * c + 1] = rz;
+    }
+}
+
+/* r = b - q (q = A x0), p = D^-1 r; sums (3c .. 3c+2) = b.b, r.r, r.D^-1 r. */
+static void impinn__sfem_k_resid(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sums)
+{
+    const impinn__cg_ctx *cx = (const impinn__cg_ctx *)ctx;
+    int c, i;
+    (void)b;
+    for (c = 0; c < 2; ++c) {
+        const double *B = impinn__sw(s, IMPINN__SW_B, c), *Q = impinn__sw(s, IMPINN__SW_Q, c);
+        const double *iD = impinn__sw(s, IMPINN__SW_ID, c);
+        double *R = impinn__sw(s, IMPINN__SW_R, c), *P = impinn__sw(s, IMPINN__SW_P, c);
+        if (!cx->act[c]) continue;
+        for (i = lo; i < hi; ++i) {
+            const double r = B[i] - Q[i];
+            R[i] = r;
+            P[i] = r * iD[i];
+            sums[3 * c] += B[i] * B[i];
+            sums[3 * c + 1] += r * r;
+            sums[3 * c + 2] += r * r * iD[i];
+        }
     }
 }
 
@@ -7111,203 +7311,442 @@ static int impinn__sfem_cg2(impinn_sfem *s, const impinn__op *op, const int want
 {
     const int nv = s->nv, maxit = s->opt.cg_max_iter;
     const double tol2 = s->opt.cg_tol * s->opt.cg_tol;
-    double bb[2] = {0, 0}, rr[2] = {0, 0}, rz[2] = {0, 0}, pq[2], be[2] = {0, 0};
-    int act[2], it, c, i, bad = 0;
-    /* r = b - A x0 (Q = A X via the P slot's kernel: X is copied nowhere, the op reads P) */
+    double bb[2], rr[2], rz[2], pq[2], sums[6];
+    impinn__cg_ctx cx;
+    int it, c, i, bad = 0;
+    cx.op = op;
+    /* r = b - A x0 (the op reads the P slot: X is copied there) */
     for (c = 0; c < 2; ++c) {
-        act[c] = want[c];
+        cx.act[c] = want[c];
+        cx.be[c] = cx.al[c] = 0.0;
         iters[c] = 0;
-        if (act[c]) memcpy(impinn__sw(s, IMPINN__SW_P, c), impinn__sw(s, IMPINN__SW_X, c),
-                           (size_t)nv * sizeof(double));
+        if (cx.act[c])
+            memcpy(impinn__sw(s, IMPINN__SW_P, c), impinn__sw(s, IMPINN__SW_X, c),
+                   (size_t)nv * sizeof(double));
     }
-    impinn__sfem_matvec(s, op, act, 0, be, pq);
+    impinn__sfem_matvec(s, &cx, 0, pq);
+    impinn__sfem_blocks(s, impinn__sfem_k_resid, &cx, 6, sums);
     for (c = 0; c < 2; ++c) {
-        const double *B = impinn__sw(s, IMPINN__SW_B, c), *Q = impinn__sw(s, IMPINN__SW_Q, c);
-        const double *iD = impinn__sw(s, IMPINN__SW_ID, c);
-        double *R = impinn__sw(s, IMPINN__SW_R, c), *P = impinn__sw(s, IMPINN__SW_P, c);
-        double *X = impinn__sw(s, IMPINN__SW_X, c);
-        if (!act[c]) continue;
-        for (i = 0; i < nv; ++i) {
-            double r = B[i] - Q[i];
-            R[i] = r;
-            P[i] = r * iD[i];
-            bb[c] += B[i] * B[i];
-            rr[c] += r * r;
-            rz[c] += r * r * iD[i];
-        }
-        if (bb[c] == 0.0) { /* b = 0: x = 0 is the solution */
+        bb[c] = sums[3 * c];
+        rr[c] = sums[3 * c + 1];
+        rz[c] = sums[3 * c + 2];
+        if (cx.act[c] && bb[c] == 0.0) { /* b = 0: x = 0 is the solution */
+            double *X = impinn__sw(s, IMPINN__SW_X, c), *R = impinn__sw(s, IMPINN__SW_R, c);
+            double *P = impinn__sw(s, IMPINN__SW_P, c);
             for (i = 0; i < nv; ++i) X[i] = R[i] = P[i] = 0.0;
             rr[c] = rz[c] = 0.0;
         }
-        act[c] = rr[c] > tol2 * bb[c];
+        cx.act[c] = cx.act[c] && rr[c] > tol2 * bb[c];
     }
-    for (it = 0; it < maxit && (act[0] || act[1]); ++it) {
-        impinn__sfem_matvec(s, op, act, it > 0, be, pq);
+    for (it = 0; it < maxit && (cx.act[0] || cx.act[1]); ++it) {
+        impinn__sfem_matvec(s, &cx, it > 0, pq);
         for (c = 0; c < 2; ++c) {
-            const double *Q = impinn__sw(s, IMPINN__SW_Q, c), *P = impinn__sw(s, IMPINN__SW_P, c);
-            const double *iD = impinn__sw(s, IMPINN__SW_ID, c);
-            double *R = impinn__sw(s, IMPINN__SW_R, c), *X = impinn__sw(s, IMPINN__SW_X, c);
-            double al, rrn, rzn, sums[2];
-            if (!act[c]) continue;
+            if (!cx.act[c]) continue;
             if (!(pq[c] > 0.0)) {
                 bad = 1;
-                act[c] = 0;
+                cx.act[c] = 0;
                 continue;
             }
-            al = rz[c] / pq[c];
-            impinn__sfem_axpy2(nv, al, P, Q, iD, X, R, sums);
-            rrn = sums[0];
-            rzn = sums[1];
+            cx.al[c] = rz[c] / pq[c];
+        }
+        impinn__sfem_blocks(s, impinn__sfem_k_axpy, &cx, 4, sums);
+        for (c = 0; c < 2; ++c) {
+            if (!cx.act[c]) continue;
             iters[c]++;
-            be[c] = rz[c] > 0.0 ? rzn / rz[c] : 0.0;
-            rr[c] = rrn;
-            rz[c] = rzn;
-            if (rr[c] <= tol2 * bb[c]) act[c] = 0;
+            cx.be[c] = rz[c] > 0.0 ? sums[2 * c + 1] / rz[c] : 0.0;
+            rr[c] = sums[2 * c];
+            rz[c] = sums[2 * c + 1];
+            if (rr[c] <= tol2 * bb[c]) cx.act[c] = 0;
         }
     }
     for (c = 0; c < 2; ++c) resid[c] = bb[c] > 0.0 ? sqrt(rr[c] / bb[c]) : 0.0;
     return bad;
 }
 
-/* One step of length dt (see the section comment for the two schemes). */
-static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, impinn_error *err)
+/* Coefficients of one step of the scheme family (see the section comment):
+     (a0 M + th dt D K) X' = M (al0 X^n + al1 X^(n-1)) - (1 - th) dt D K X^n
+                             + dt m (be0 R^n + be1 R^(n-1))
+   two = 1 when X^(n-1) enters. Without a previous step the two-step schemes start with their
+   one-step member (SBDF1 = IMEX, and CN with the reaction at t^n). */
+typedef struct impinn__sfem_coef {
+    double a0, th, al0, al1, be0, be1;
+    int two;
+} impinn__sfem_coef;
+
+static int impinn__sfem_two_step(const impinn_sfem *s)
 {
-    const int nv = s->nv, lin = s->opt.scheme == IMPINN_SFEM_LINEARIZED;
-    const double k = s->k, t_start = impinn_seconds();
+    return s->opt.scheme == IMPINN_SFEM_SBDF2 || s->opt.scheme == IMPINN_SFEM_CNAB2;
+}
+
+static impinn__sfem_coef impinn__sfem_coefs(const impinn_sfem *s, double dt)
+{
+    impinn__sfem_coef c;
+    const double w = s->prev_valid_ > 0 ? dt / s->hdt_[0] : 0.0; /* step ratio */
+    c.a0 = c.th = c.al0 = c.be0 = 1.0;
+    c.al1 = c.be1 = 0.0;
+    c.two = 0;
+    if (s->opt.scheme == IMPINN_SFEM_CNAB2) c.th = 0.5;
+    if (!impinn__sfem_two_step(s) || s->prev_valid_ == 0) return c;
+    c.two = 1;
+    if (s->opt.scheme == IMPINN_SFEM_SBDF2) { /* variable-step BDF2, linear extrapolation */
+        c.a0 = (1.0 + 2.0 * w) / (1.0 + w);
+        c.al0 = 1.0 + w;
+        c.al1 = -w * w / (1.0 + w);
+        c.be0 = 1.0 + w;
+        c.be1 = -w;
+    } else { /* CN, the reaction extrapolated to the midpoint t^n + dt/2 */
+        c.be0 = 1.0 + 0.5 * w;
+        c.be1 = -0.5 * w;
+    }
+    return c;
+}
+
+/* Lagrange weights at t^n + dt of the history X^n, X^(n-1), ... (depth + 1 states at times
+   tau_0 = 0, tau_1 = -h_1, tau_2 = -h_1 - h_2, ...): w_k = prod_(m != k) (dt - tau_m) /
+   (tau_k - tau_m). The error of such an extrapolation is O(dt^(depth + 1)). */
+static void impinn__sfem_lagrange(const impinn_sfem *s, double dt, int depth, double *w)
+{
+    double tau[IMPINN__SFEM_HIST + 1];
+    int kk, mm;
+    tau[0] = 0.0;
+    for (kk = 1; kk <= depth; ++kk) tau[kk] = tau[kk - 1] - s->hdt_[kk - 1];
+    for (kk = 0; kk <= depth; ++kk) {
+        w[kk] = 1.0;
+        for (mm = 0; mm <= depth; ++mm)
+            if (mm != kk) w[kk] *= (dt - tau[mm]) / (tau[kk] - tau[mm]);
+    }
+}
+
+/* What the kernels of one step share. H[k] is X^(n-1-k) (hist_ order); H[0] is X^(n-1). */
+typedef struct impinn__step_ctx {
+    double dt, bk[2];                   /* bk = th dt D */
+    impinn__sfem_coef c;
+    double wk[IMPINN__SFEM_HIST + 1];   /* initial guess: extrapolation weights */
+    double wp[IMPINN__SFEM_HIST + 1];   /* error estimate: predictor weights */
+    int depth, pdepth;                  /* their orders (pdepth < 0: no estimate) */
+    const double *H[IMPINN__SFEM_HIST][2];
+    const double *S0[2], *S1[2];        /* source at t^n and t^(n-1), or NULL */
+    double shift[2];
+    int fresh;                          /* rebuild D, ID, E (else they hold this step's) */
+} impinn__step_ctx;
+
+/* Pass 1 of a step: right-hand sides, diagonals, balance weights and the initial guess.
+   rd is the implicit reaction on the diagonal (LINEARIZED), E = a0 m + rd the weights of the
+   balance sum_i E_i x_i = target that the solution must satisfy. Sums: target (2), sum m R
+   and sum m |R| of the explicit reaction, sum E (2). D, ID and E depend on the state only
+   through rd: other schemes rebuild them only when (a0, th dt D) changes (no divisions in a
+   run of equal steps). */
+static void impinn__sfem_k_setup(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sum)
+{
+    const impinn__step_ctx *cx = (const impinn__step_ctx *)ctx;
+    const impinn__sfem_coef *c = &cx->c;
+    const int lin = s->opt.scheme == IMPINN_SFEM_LINEARIZED, cn = c->th < 1.0;
+    const double k = s->k, dt = cx->dt, kx = (1.0 - c->th) * dt;
     double *X0 = impinn__sw(s, IMPINN__SW_X, 0), *X1 = impinn__sw(s, IMPINN__SW_X, 1);
     double *B0 = impinn__sw(s, IMPINN__SW_B, 0), *B1 = impinn__sw(s, IMPINN__SW_B, 1);
     double *D0 = impinn__sw(s, IMPINN__SW_D, 0), *D1 = impinn__sw(s, IMPINN__SW_D, 1);
     double *I0 = impinn__sw(s, IMPINN__SW_ID, 0), *I1 = impinn__sw(s, IMPINN__SW_ID, 1);
     double *E0 = impinn__sw(s, IMPINN__SW_E, 0), *E1 = impinn__sw(s, IMPINN__SW_E, 1);
     const double *Md = s->M_diag ? s->M_diag : s->mass;
-    const int want[2] = {1, 1};
-    double a[2] = {1.0, 1.0}, bk[2], target[2] = {0, 0}, ex[2] = {0, 0}, sE[2] = {0, 0};
-    double shift[2] = {0, 0}, wk[IMPINN__SFEM_HIST + 1], sR = 0.0, sA = 0.0;
-    double *H[IMPINN__SFEM_HIST][2];
-    int depth;
-    impinn__op op;
-    int i, bad, c;
-    bk[0] = dt * s->Du;
-    bk[1] = dt * s->Dv;
-    /* Lagrange extrapolation of X at t + dt from the history X^n, X^(n-1), ... at times
-       tau_0 = 0, tau_1 = -h_1, tau_2 = -h_1 - h_2, ...: w_k = prod_(m != k) (dt - tau_m) /
-       (tau_k - tau_m). The history slots are a ring (hist_[0] is X^(n-1)). */
-    depth = s->prev_valid_ < s->opt.extrapolate ? s->prev_valid_ : s->opt.extrapolate;
-    {
-        double tau[IMPINN__SFEM_HIST + 1];
-        int kk, mm;
-        tau[0] = 0.0;
-        for (kk = 1; kk <= depth; ++kk) tau[kk] = tau[kk - 1] - s->hdt_[kk - 1];
-        for (kk = 0; kk <= depth; ++kk) {
-            wk[kk] = 1.0;
-            for (mm = 0; mm <= depth; ++mm)
-                if (mm != kk) wk[kk] *= (dt - tau[mm]) / (tau[kk] - tau[mm]);
-        }
-        for (kk = 0; kk < IMPINN__SFEM_HIST; ++kk) {
-            H[kk][0] = impinn__sw(s, IMPINN__SW_H0 + s->hist_[kk], 0);
-            H[kk][1] = impinn__sw(s, IMPINN__SW_H0 + s->hist_[kk], 1);
-        }
-    }
-    /* pass 1: explicit parts, right-hand sides, diagonals, initial guess. rd is the implicit
-       reaction on the diagonal (lumped), E = m + rd the weights of the balance
-       sum_i E_i x_i = sum_i m_i X^n_i + sum_i (explicit part)_i that the step must satisfy. */
-    for (i = 0; i < nv; ++i) {
+    const double *U1 = cx->c.two ? cx->H[0][0] : s->U, *V1 = cx->c.two ? cx->H[0][1] : s->V;
+    int i, q, e;
+    (void)b;
+    for (i = lo; i < hi; ++i) {
         const double u = s->U[i], v = s->V[i], f = s->F[i], mi = s->mass[i];
         const double uvv = u * v * v;
-        double x0, x1, rd0 = 0.0, rd1 = 0.0;
+        const double su = cx->S0[0] ? cx->S0[0][i] : 0.0, sv = cx->S0[1] ? cx->S0[1][i] : 0.0;
+        double x0, x1, rd0 = 0.0, rd1 = 0.0, mu0 = u, mu1 = v, g0, g1;
         if (!lin) {
-            const double Ru = -uvv + f * (1.0 - u), Rv = uvv - (f + k) * v;
-            x0 = mi * dt * Ru;
-            x1 = mi * dt * Rv;
-            sR += mi * Ru;
-            sA += mi * fabs(Ru);
+            double ru = -uvv + f * (1.0 - u) + su, rv = uvv - (f + k) * v + sv;
+            if (c->two) {
+                const double u1 = U1[i], v1 = V1[i], q1 = u1 * v1 * v1;
+                const double su1 = cx->S1[0] ? cx->S1[0][i] : 0.0;
+                const double sv1 = cx->S1[1] ? cx->S1[1][i] : 0.0;
+                ru = c->be0 * ru + c->be1 * (-q1 + f * (1.0 - u1) + su1);
+                rv = c->be0 * rv + c->be1 * (q1 - (f + k) * v1 + sv1);
+                mu0 = c->al0 * u + c->al1 * u1;
+                mu1 = c->al0 * v + c->al1 * v1;
+            }
+            x0 = mi * dt * ru;
+            x1 = mi * dt * rv;
+            sum[2] += mi * ru;
+            sum[3] += mi * fabs(ru);
         } else {
-            x0 = mi * dt * f;
-            x1 = mi * dt * uvv;
+            x0 = mi * dt * (f + su);
+            x1 = mi * dt * (uvv + sv);
             rd0 = mi * dt * (v * v + f);
             rd1 = mi * dt * (f + k);
         }
-        target[0] += mi * u + x0;
-        target[1] += mi * v + x1;
-        B0[i] = s->M_off ? x0 : x0 + mi * u;
-        B1[i] = s->M_off ? x1 : x1 + mi * v;
-        E0[i] = mi + rd0;
-        E1[i] = mi + rd1;
-        D0[i] = Md[i] + rd0 + bk[0] * s->K_diag[i];
-        D1[i] = Md[i] + rd1 + bk[1] * s->K_diag[i];
-        I0[i] = 1.0 / D0[i];
-        I1[i] = 1.0 / D1[i];
-        {
-            double g0 = wk[0] * u, g1 = wk[0] * v;
-            for (c = 0; c < depth; ++c) {
-                g0 += wk[c + 1] * H[c][0][i];
-                g1 += wk[c + 1] * H[c][1][i];
+        sum[0] += mi * mu0 + x0;
+        sum[1] += mi * mu1 + x1;
+        if (s->M_off || cn) { /* M mu and (1 - th) dt D K X^n row by row (CSR) */
+            double m0 = 0.0, m1 = 0.0, k0 = s->K_diag[i] * u, k1 = s->K_diag[i] * v;
+            if (s->M_off) {
+                m0 = s->M_diag[i] * mu0;
+                m1 = s->M_diag[i] * mu1;
             }
-            X0[i] = g0;
-            X1[i] = g1;
-        }
-        sE[0] += E0[i];
-        sE[1] += E1[i];
-    }
-    if (s->M_off) { /* B += M_c X^n (consistent mass) */
-        const int *rp = s->row_ptr, *col = s->col;
-        for (i = 0; i < nv; ++i) {
-            double m0 = s->M_diag[i] * s->U[i], m1 = s->M_diag[i] * s->V[i];
-            int e;
-            for (e = rp[i]; e < rp[i + 1]; ++e) {
-                m0 += s->M_off[e] * s->U[col[e]];
-                m1 += s->M_off[e] * s->V[col[e]];
+            for (e = s->row_ptr[i]; e < s->row_ptr[i + 1]; ++e) {
+                const int j = s->col[e];
+                if (s->M_off) {
+                    m0 += s->M_off[e] * (c->two ? c->al0 * s->U[j] + c->al1 * U1[j] : s->U[j]);
+                    m1 += s->M_off[e] * (c->two ? c->al0 * s->V[j] + c->al1 * V1[j] : s->V[j]);
+                }
+                k0 += s->K_off[e] * s->U[j];
+                k1 += s->K_off[e] * s->V[j];
             }
-            B0[i] += m0;
-            B1[i] += m1;
+            B0[i] = x0 + (s->M_off ? m0 : mi * mu0) - (cn ? kx * s->Du * k0 : 0.0);
+            B1[i] = x1 + (s->M_off ? m1 : mi * mu1) - (cn ? kx * s->Dv * k1 : 0.0);
+        } else {
+            B0[i] = x0 + mi * mu0;
+            B1[i] = x1 + mi * mu1;
+        }
+        if (cx->fresh) {
+            E0[i] = c->a0 * mi + rd0;
+            E1[i] = c->a0 * mi + rd1;
+            D0[i] = c->a0 * Md[i] + rd0 + cx->bk[0] * s->K_diag[i];
+            D1[i] = c->a0 * Md[i] + rd1 + cx->bk[1] * s->K_diag[i];
+            I0[i] = 1.0 / D0[i];
+            I1[i] = 1.0 / D1[i];
+            sum[4] += E0[i];
+            sum[5] += E1[i];
+        }
+        g0 = cx->wk[0] * u;
+        g1 = cx->wk[0] * v;
+        for (q = 0; q < cx->depth; ++q) {
+            g0 += cx->wk[q + 1] * cx->H[q][0][i];
+            g1 += cx->wk[q + 1] * cx->H[q][1][i];
+        }
+        X0[i] = g0;
+        X1[i] = g1;
+    }
+}
+
+/* After the solve: sums (0, 1) = sum E x (a NaN or Inf anywhere in X shows there: E > 0);
+   with a predictor, (2 + 2c, 3 + 2c) = sum m (x - pred)^2 and sum m x^2. */
+static void impinn__sfem_k_check(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sum)
+{
+    const impinn__step_ctx *cx = (const impinn__step_ctx *)ctx;
+    int c, i, q;
+    (void)b;
+    for (c = 0; c < 2; ++c) {
+        const double *X = impinn__sw(s, IMPINN__SW_X, c), *E = impinn__sw(s, IMPINN__SW_E, c);
+        const double *Y = c ? s->V : s->U;
+        for (i = lo; i < hi; ++i) {
+            sum[c] += E[i] * X[i];
+            if (cx->pdepth >= 0) {
+                double pred = cx->wp[0] * Y[i], d;
+                for (q = 0; q < cx->pdepth; ++q) pred += cx->wp[q + 1] * cx->H[q][c][i];
+                d = X[i] - pred;
+                sum[2 + 2 * c] += s->mass[i] * d * d;
+                sum[3 + 2 * c] += s->mass[i] * X[i] * X[i];
+            }
         }
     }
-    impinn__sfem_op(s, a, bk, &op);
+}
+
+/* Commit: the new history slot H[0] receives X^n, the fields the shifted solution. Sums
+   (LINEARIZED, whose reaction uses the new U): sum m R_U, sum m |R_U|. */
+static void impinn__sfem_k_commit(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sum)
+{
+    const impinn__step_ctx *cx = (const impinn__step_ctx *)ctx;
+    const int lin = s->opt.scheme == IMPINN_SFEM_LINEARIZED;
+    const double *X0 = impinn__sw(s, IMPINN__SW_X, 0), *X1 = impinn__sw(s, IMPINN__SW_X, 1);
+    double *H0 = impinn__sw(s, IMPINN__SW_H0 + s->hist_[0], 0);
+    double *H1 = impinn__sw(s, IMPINN__SW_H0 + s->hist_[0], 1); /* = cx->H[0], writable */
+    int i;
+    (void)b;
+    for (i = lo; i < hi; ++i) {
+        const double un = X0[i] + cx->shift[0], vn = X1[i] + cx->shift[1];
+        if (lin) {
+            const double v = s->V[i], f = s->F[i];
+            const double ru = f + (cx->S0[0] ? cx->S0[0][i] : 0.0) - (v * v + f) * un;
+            sum[0] += s->mass[i] * ru;
+            sum[1] += s->mass[i] * fabs(ru);
+        }
+        H0[i] = s->U[i];
+        H1[i] = s->V[i];
+        s->U[i] = un;
+        s->V[i] = vn;
+    }
+}
+
+/* Local error constant of the predictor-corrector difference (Milne's device): the step's
+   error is about IMPINN__SFEM_MILNE |x - pred|, with pred the extrapolation of the same
+   order as the scheme. For BDF2 the constant runs from 2/11 (diffusion-dominated) to 4/5
+   (reaction-dominated), for Euler from 1/3 to 1; 1/2 is measured to track the true local
+   error within a factor 2 on the default cloth (tests/test_sfem.c). */
+#define IMPINN__SFEM_MILNE 1.0
+
+/* One attempt at a step of length dt. *accepted = 0 when the adaptive error test failed or
+   the attempt produced NaN/Inf in adaptive mode: the state is then unchanged and
+   s->last_error says by how much (HUGE_VAL for a failed solve). */
+static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accepted,
+                                           impinn_error *err)
+{
+    const int order = impinn__sfem_two_step(s) ? 2 : 1, adaptive = s->opt.tol > 0.0;
+    const int want[2] = {1, 1};
+    double a[2], sum[6], chk[6], ex[2], rho;
+    impinn__step_ctx cx;
+    impinn__op op;
+    int bad, c, q;
+    memset(&cx, 0, sizeof cx);
+    cx.dt = dt;
+    cx.c = impinn__sfem_coefs(s, dt);
+    cx.bk[0] = cx.c.th * dt * s->Du;
+    cx.bk[1] = cx.c.th * dt * s->Dv;
+    cx.depth = s->prev_valid_ < s->opt.extrapolate ? s->prev_valid_ : s->opt.extrapolate;
+    impinn__sfem_lagrange(s, dt, cx.depth, cx.wk);
+    cx.pdepth = adaptive && s->prev_valid_ >= order ? order : -1;
+    if (cx.pdepth >= 0) impinn__sfem_lagrange(s, dt, cx.pdepth, cx.wp);
+    for (q = 0; q < IMPINN__SFEM_HIST; ++q)
+        for (c = 0; c < 2; ++c) cx.H[q][c] = impinn__sw(s, IMPINN__SW_H0 + s->hist_[q], c);
+    if (s->opt.source) {
+        double *S0[2], *S1[2];
+        for (c = 0; c < 2; ++c) {
+            cx.S0[c] = S0[c] = impinn__sw(s, IMPINN__SW_S0, c);
+            S1[c] = impinn__sw(s, IMPINN__SW_S1, c);
+        }
+        s->opt.source(s->opt.source_user, s->t, s, S0[0], S0[1]);
+        if (cx.c.two) {
+            s->opt.source(s->opt.source_user, s->t - s->hdt_[0], s, S1[0], S1[1]);
+            cx.S1[0] = S1[0];
+            cx.S1[1] = S1[1];
+        }
+    }
+    cx.fresh = s->opt.scheme == IMPINN_SFEM_LINEARIZED || s->dkey_[0] != cx.c.a0 ||
+               s->dkey_[1] != cx.bk[0] || s->dkey_[2] != cx.bk[1];
+    impinn__sfem_blocks(s, impinn__sfem_k_setup, &cx, 6, sum);
+    if (cx.fresh) {
+        s->dkey_[0] = cx.c.a0;
+        s->dkey_[1] = cx.bk[0];
+        s->dkey_[2] = cx.bk[1];
+        s->dsum_[0] = sum[4];
+        s->dsum_[1] = sum[5];
+    }
+    sum[4] = s->dsum_[0];
+    sum[5] = s->dsum_[1];
+    a[0] = a[1] = cx.c.a0;
+    impinn__sfem_op(s, a, cx.bk, &op);
     bad = impinn__sfem_cg2(s, &op, want, s->last_iters, s->last_resid);
+    s->total_iters += s->last_iters[0] + s->last_iters[1];
+    impinn__sfem_blocks(s, impinn__sfem_k_check, &cx, 6, chk);
     /* exact balance: shift x_c by the constant that makes sum E x = target (K 1 = 0, so the
        shift changes A x only by E-weighted constants) */
-    for (i = 0; i < nv; ++i) { /* E > 0: a NaN or Inf anywhere in X shows in ex */
-        ex[0] += E0[i] * X0[i];
-        ex[1] += E1[i] * X1[i];
+    for (c = 0; c < 2; ++c) {
+        ex[c] = chk[c];
+        cx.shift[c] = s->opt.mass_fix ? (sum[c] - ex[c]) / sum[4 + c] : 0.0;
     }
-    if (s->opt.mass_fix)
-        for (c = 0; c < 2; ++c) shift[c] = (target[c] - ex[c]) / sE[c];
-    if (bad || !impinn__finite(ex[0]) || !impinn__finite(ex[1]) || !impinn__finite(shift[0]) ||
-        !impinn__finite(shift[1]))
+    if (bad || !impinn__finite(ex[0]) || !impinn__finite(ex[1]) ||
+        !impinn__finite(cx.shift[0]) || !impinn__finite(cx.shift[1])) {
+        if (adaptive) { /* a step too long to solve: the controller shortens it */
+            s->last_error = HUGE_VAL;
+            *accepted = 0;
+            return IMPINN_OK;
+        }
         return impinn__fail(err, IMPINN_ERR_NUMERIC,
                             "impinn_sfem_step: t = %g: %s; state kept at the start of the step",
                             s->t, bad ? "CG breakdown (matrix not positive definite)"
                                       : "the fields became NaN or Inf");
+    }
+    if (cx.pdepth >= 0) { /* relative L2(dM) local error, the worse component */
+        double e = 0.0;
+        for (c = 0; c < 2; ++c) {
+            const double rel = sqrt(chk[2 + 2 * c] / (chk[3 + 2 * c] > 1e-300 ? chk[3 + 2 * c]
+                                                                                : 1e-300));
+            if (rel > e) e = rel;
+        }
+        s->last_error = IMPINN__SFEM_MILNE * e / s->opt.tol;
+        if (!(s->last_error <= 1.0)) {
+            *accepted = 0;
+            return IMPINN_OK;
+        }
+    }
     /* the oldest history slot receives X^n and becomes hist_[0] */
     {
-        int oldest = s->hist_[IMPINN__SFEM_HIST - 1], q;
+        int oldest = s->hist_[IMPINN__SFEM_HIST - 1];
         for (q = IMPINN__SFEM_HIST - 1; q > 0; --q) {
             s->hist_[q] = s->hist_[q - 1];
             s->hdt_[q] = s->hdt_[q - 1];
         }
         s->hist_[0] = oldest;
         s->hdt_[0] = dt;
-        H[0][0] = impinn__sw(s, IMPINN__SW_H0 + oldest, 0);
-        H[0][1] = impinn__sw(s, IMPINN__SW_H0 + oldest, 1);
+        cx.H[0][0] = impinn__sw(s, IMPINN__SW_H0 + oldest, 0);
+        cx.H[0][1] = impinn__sw(s, IMPINN__SW_H0 + oldest, 1);
     }
-    for (i = 0; i < nv; ++i) {
-        double un = X0[i] + shift[0], vn = X1[i] + shift[1];
-        if (lin) {
-            const double v = s->V[i], f = s->F[i], Ru = f - (v * v + f) * un;
-            sR += s->mass[i] * Ru;
-            sA += s->mass[i] * fabs(Ru);
-        }
-        H[0][0][i] = s->U[i];
-        H[0][1][i] = s->V[i];
-        s->U[i] = un;
-        s->V[i] = vn;
+    impinn__sfem_blocks(s, impinn__sfem_k_commit, &cx, 2, chk);
+    if (s->opt.scheme == IMPINN_SFEM_LINEARIZED) {
+        sum[2] = chk[0];
+        sum[3] = chk[1];
     }
-    s->reaction += dt * sR;
-    s->reaction_abs += dt * sA;
+    /* the scheme's balance: a0 (Q' - Q^n) + al1 (Q^n - Q^(n-1)) = dt m^T R~, Q = m^T U, so
+       the mass changes by the filtered reaction rho = (dt m^T R~ - al1 rho_prev) / a0 */
+    rho = (dt * sum[2] - cx.c.al1 * s->rho_prev_) / cx.c.a0;
+    s->reaction += rho;
+    s->rho_prev_ = rho;
+    s->reaction_abs += dt * sum[3];
     if (s->prev_valid_ < IMPINN__SFEM_HIST) s->prev_valid_++;
     s->t += dt;
     s->steps++;
-    s->total_iters += s->last_iters[0] + s->last_iters[1];
+    *accepted = 1;
+    return IMPINN_OK;
+}
+
+/* The next step length for at most `rem` time left (HUGE_VAL: no target). Two-step schemes
+   grow by at most 2x a step (variable-step BDF2 is zero-stable below 1 + sqrt 2) and, like
+   adaptive steps, reach a target in equal steps rather than with one short last step. */
+static double impinn__sfem_pick(const impinn_sfem *s, double rem)
+{
+    double h = s->opt.tol > 0.0 ? s->dt_next : s->opt.dt, k;
+    if (impinn__sfem_two_step(s) && s->prev_valid_ > 0 && h > 2.0 * s->hdt_[0])
+        h = 2.0 * s->hdt_[0];
+    if (rem <= h * (1.0 + 1e-9)) return rem;
+    if (!impinn__sfem_two_step(s) && s->opt.tol <= 0.0) return h;
+    if (rem == HUGE_VAL) return h;
+    k = ceil(rem / h - 1e-9);
+    return rem / k;
+}
+
+/* One accepted step of at most `rem`: retries shorter steps while the error test fails, then
+   the PI controller (Gustafsson; exponents 0.7/(p+1) and 0.4/(p+1), factors in [0.2, 2],
+   no growth right after a rejection) proposes the next step. */
+static impinn_result impinn__sfem_advance(impinn_sfem *s, double rem, impinn_error *err)
+{
+    const double t_start = impinn_seconds(), kp = impinn__sfem_two_step(s) ? 3.0 : 2.0;
+    const double planned = s->opt.tol > 0.0 ? s->dt_next : s->opt.dt;
+    double h = impinn__sfem_pick(s, rem), fac;
+    int accepted = 0, rejected = 0;
+    impinn_result r;
+    s->last_error = 0.0;
+    for (;;) {
+        if ((r = impinn__sfem_one_step(s, h, &accepted, err)) != IMPINN_OK) return r;
+        if (accepted) break;
+        s->rejected++;
+        rejected = 1;
+        if (h <= s->opt.dt_min * (1.0 + 1e-12))
+            return impinn__fail(err, IMPINN_ERR_NUMERIC,
+                                "impinn_sfem_step: t = %g: the error estimate %.3g x tol = %g "
+                                "needs dt < dt_min = %g; state kept", s->t, s->last_error,
+                                s->opt.tol, s->opt.dt_min);
+        fac = s->last_error < HUGE_VAL ? 0.9 * pow(s->last_error, -1.0 / kp) : 0.2;
+        h *= fac < 0.2 ? 0.2 : fac;
+        if (h < s->opt.dt_min) h = s->opt.dt_min;
+    }
+    if (s->opt.tol > 0.0 && s->last_error > 0.0) {
+        const double e = s->last_error > 1e-4 ? s->last_error : 1e-4;
+        fac = 0.9 * pow(e, -0.7 / kp) * pow(s->err_prev_ > 0.0 ? s->err_prev_ : e, 0.4 / kp);
+        if (fac > 2.0) fac = 2.0;
+        if (fac < 0.2) fac = 0.2;
+        if (rejected && fac > 1.0) fac = 1.0;
+        /* a step cut short to land on a target says nothing against the planned length */
+        s->dt_next = h < planned * (1.0 - 1e-9) && fac * h < planned ? (fac < 1.0 ? fac : 1.0) *
+                                                                           planned
+                                                                     : fac * h;
+        if (s->dt_next > s->opt.dt_max) s->dt_next = s->opt.dt_max;
+        if (s->dt_next < s->opt.dt_min) s->dt_next = s->opt.dt_min;
+        s->err_prev_ = e;
+    }
+    if (s->steps == 1 || h < s->dt_min_used) s->dt_min_used = h;
+    if (h > s->dt_max_used) s->dt_max_used = h;
     s->last_step_seconds = impinn_seconds() - t_start;
     s->total_step_seconds += s->last_step_seconds;
     return IMPINN_OK;
@@ -7321,7 +7760,7 @@ IMPINN_DEF impinn_result impinn_sfem_step(impinn_sfem *s, int steps, impinn_erro
     if (steps < 0)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_step: steps = %d < 0", steps);
     for (q = 0; q < steps; ++q)
-        if ((r = impinn__sfem_one_step(s, s->opt.dt, err)) != IMPINN_OK) return r;
+        if ((r = impinn__sfem_advance(s, HUGE_VAL, err)) != IMPINN_OK) return r;
     impinn__ok(err);
     return IMPINN_OK;
 }
@@ -7335,12 +7774,9 @@ IMPINN_DEF impinn_result impinn_sfem_advance_to(impinn_sfem *s, double t_end, im
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                             "impinn_sfem_advance_to: t_end = %g (need finite, >= t = %g)", t_end,
                             s->t);
-    /* the last step is shortened to land on t_end; a remainder below 1e-9 dt is dropped so
-       round-off in t never costs a tiny extra step */
-    while (t_end - s->t > 1e-9 * s->opt.dt) {
-        double dt = t_end - s->t < s->opt.dt * (1.0 + 1e-9) ? t_end - s->t : s->opt.dt;
-        if ((r = impinn__sfem_one_step(s, dt, err)) != IMPINN_OK) return r;
-    }
+    /* a remainder below 1e-9 dt is dropped so round-off in t never costs a tiny extra step */
+    while (t_end - s->t > 1e-9 * s->opt.dt)
+        if ((r = impinn__sfem_advance(s, t_end - s->t, err)) != IMPINN_OK) return r;
     s->t = t_end;
     impinn__ok(err);
     return IMPINN_OK;
@@ -7367,7 +7803,8 @@ IMPINN_DEF impinn_result impinn_sfem_set_state(impinn_sfem *s, double t, const d
     s->t = t;
     s->mass0 = m0;
     s->reaction = s->reaction_abs = 0.0;
-    s->prev_valid_ = 0;
+    s->prev_valid_ = 0; /* two-step schemes restart with their one-step member */
+    s->rho_prev_ = s->err_prev_ = 0.0;
     impinn__ok(err);
     return IMPINN_OK;
 }
@@ -7463,6 +7900,7 @@ IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, c
     }
     ac[0] = ac[1] = a;
     bc[0] = bc[1] = b;
+    s->dkey_[0] = -1.0; /* the step rebuilds its D, ID and E */
     impinn__sfem_op(s, ac, bc, &op);
     bad = impinn__sfem_cg2(s, &op, want, its, res);
     for (i = 0; i < s->nv; ++i) x[i] = X[i];

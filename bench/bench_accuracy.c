@@ -36,6 +36,7 @@ typedef struct bench {
     row rows[MAXROWS];
     int nrows, truth_n;
     double truth_dt;
+    long steps[MAXROWS], rejected[MAXROWS]; /* SFEM rows */
 } bench;
 
 /* A solver fills U, V on grid gr at time t (calls come in increasing t) and its seconds to t. */
@@ -157,23 +158,117 @@ static int evaluate_to(bench *b, const char *solver, const char *config, fields_
     return 1;
 }
 
-static int run_sfem(bench *b, int n, double dt, int truth)
+static const char *scheme_names[4] = {"imex", "linearized", "sbdf2", "cnab2"};
+
+/* An SFEM row: scheme, fixed dt or (tol > 0) adaptive from dt, evaluated to tmax. */
+static int run_sfem_to(bench *b, int n, double dt, int scheme, double tol, int truth, double tmax)
 {
     sfem_run r;
     impinn_sfem_options o;
     impinn_error err;
-    char cfg[40];
+    char cfg[72];
     double t0 = impinn_seconds();
     int ok;
     impinn_sfem_options_defaults(&o);
-    o.n = n, o.dt = dt;
+    o.n = n, o.dt = dt, o.scheme = (impinn_sfem_scheme)scheme, o.tol = tol, o.threads = 1;
     if (impinn_sfem_init(&r.s, &b->sc, &o, &err) != IMPINN_OK) return fail(err.message);
     r.sec = impinn_seconds() - t0;
-    snprintf(cfg, sizeof cfg, "n=%d dt=%g%s", n, dt, truth ? " (truth)" : "");
+    if (tol > 0) snprintf(cfg, sizeof cfg, "%s n=%d tol=%g", scheme_names[scheme], n, tol);
+    else if (scheme) snprintf(cfg, sizeof cfg, "%s n=%d dt=%g%s", scheme_names[scheme], n, dt,
+                              truth ? " (truth)" : "");
+    else snprintf(cfg, sizeof cfg, "n=%d dt=%g%s", n, dt, truth ? " (truth)" : "");
     if (truth) b->truth_n = n, b->truth_dt = dt;
-    ok = evaluate(b, "SFEM", cfg, sfem_fields, &r, truth);
+    ok = evaluate_to(b, "SFEM", cfg, sfem_fields, &r, truth, tmax);
+    if (ok) b->steps[b->nrows - 1] = r.s.steps, b->rejected[b->nrows - 1] = r.s.rejected;
     impinn_sfem_free(&r.s);
     return ok;
+}
+
+static int run_sfem(bench *b, int n, double dt, int truth)
+{
+    return run_sfem_to(b, n, dt, IMPINN_SFEM_IMEX, 0.0, truth, TS[NT - 1]);
+}
+
+/* --sfem: every scheme at n = 200 over dt (and adaptive over tol) to t = 500 against a
+   second-order truth, checked by halving its dt and its mesh spacing. */
+static int sfem_table(bench *b, int quick)
+{
+    static const double imex[] = {0.125, 0.25, 0.5, 1}, lin[] = {0.25, 0.5, 1},
+                        sbdf[] = {0.5, 1, 1.5, 2, 2.5, 3}, cn[] = {1, 2, 3, 4, 5},
+                        tsb[] = {3e-4, 6e-4, 1.2e-3}, tcn[] = {2e-3, 4e-3, 8e-3};
+    const double tmax = TS[2];
+    const int n = quick ? 100 : 200;
+    int i, ok;
+    ok = quick ? run_sfem_to(b, 200, 0.25, IMPINN_SFEM_SBDF2, 0, 1, tmax)
+               : run_sfem_to(b, 400, 0.125, IMPINN_SFEM_SBDF2, 0, 1, tmax) &&
+                     run_sfem_to(b, 400, 0.0625, IMPINN_SFEM_SBDF2, 0, 0, tmax);
+    for (i = 0; ok && i < 4; ++i) ok = run_sfem_to(b, n, imex[i], IMPINN_SFEM_IMEX, 0, 0, tmax);
+    for (i = 0; ok && i < 3; ++i) ok = run_sfem_to(b, n, lin[i], IMPINN_SFEM_LINEARIZED, 0, 0, tmax);
+    for (i = 0; ok && i < 6; ++i) ok = run_sfem_to(b, n, sbdf[i], IMPINN_SFEM_SBDF2, 0, 0, tmax);
+    for (i = 0; ok && i < 5; ++i) ok = run_sfem_to(b, n, cn[i], IMPINN_SFEM_CNAB2, 0, 0, tmax);
+    for (i = 0; ok && i < 3; ++i) ok = run_sfem_to(b, n, 1, IMPINN_SFEM_SBDF2, tsb[i], 0, tmax);
+    for (i = 0; ok && i < 3; ++i) ok = run_sfem_to(b, n, 1, IMPINN_SFEM_CNAB2, tcn[i], 0, tmax);
+    return ok;
+}
+
+/* sfem.md: the rows with steps, and per scheme the lower envelope of U error at t = 500
+   against seconds, and the fewest steps that reach U <= 0.005 at t = 500. */
+static int write_sfem(const bench *b, const char *dir, const char *mach, double total)
+{
+    char path[1100], date[64];
+    time_t now = time(NULL);
+    FILE *f;
+    int i, k, sc;
+    strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", gmtime(&now));
+    snprintf(path, sizeof path, "%s/sfem.md", dir);
+    if (!(f = fopen(path, "w"))) return fail("cannot write sfem.md");
+    fprintf(f, "Measured %s on %s (one thread); %.0f s in all. Truth: SFEM %s. Relative L2 on "
+               "the %d^2 metric grid.\n\n| configuration | steps (rejected) | s to t=500 |",
+            date, mach, total, b->rows[0].config, b->g.n);
+    for (k = 0; k < 3; ++k) fprintf(f, " U / V at t=%g |", TS[k]);
+    fprintf(f, "\n| --- | ---: | ---: | --- | --- | --- |\n");
+    for (i = 0; i < b->nrows; ++i) {
+        const row *r = &b->rows[i];
+        fprintf(f, "| %s | %ld (%ld) | %.2f |", r->config, b->steps[i], b->rejected[i], r->sec[2]);
+        for (k = 0; k < 3; ++k) fprintf(f, " %.2g / %.2g |", r->eU[k], r->eV[k]);
+        fprintf(f, "\n");
+    }
+    fprintf(f, "\nThe second row is the truth's own time error (dt halved).\n\nLower envelope "
+               "per scheme (rows no cheaper row beats), U at t=500: seconds -> error\n\n");
+    for (sc = 0; sc < 4; ++sc) {
+        double best = HUGE_VAL;
+        fprintf(f, "- %s:", scheme_names[sc]);
+        for (;;) { /* the cheapest row not yet listed that improves on the best so far */
+            int pick = -1;
+            for (i = 2; i < b->nrows; ++i) {
+                const row *r = &b->rows[i];
+                const char *name = r->config;
+                int s2 = !strncmp(name, "linearized", 10) ? 1 : !strncmp(name, "sbdf2", 5) ? 2
+                       : !strncmp(name, "cnab2", 5) ? 3 : !strncmp(name, "n=", 2) ? 0 : -1;
+                if (s2 != sc || !(r->eU[2] < best)) continue;
+                if (pick < 0 || r->sec[2] < b->rows[pick].sec[2]) pick = i;
+            }
+            if (pick < 0) break;
+            best = b->rows[pick].eU[2];
+            fprintf(f, " %.2f s -> %.2g (%s);", b->rows[pick].sec[2], best, b->rows[pick].config);
+        }
+        fprintf(f, "\n");
+    }
+    {
+        int fixed = -1, adapt = -1;
+        for (i = 2; i < b->nrows; ++i) {
+            int *which = strstr(b->rows[i].config, "tol=") ? &adapt : &fixed;
+            if (b->rows[i].eU[2] <= 0.005 && (*which < 0 || b->steps[i] < b->steps[*which]))
+                *which = i;
+        }
+        fprintf(f, "\nFewest steps to U <= 0.005 at t=500: fixed dt %s (%ld steps), adaptive %s "
+                   "(%ld steps, %ld rejected).\n", fixed >= 0 ? b->rows[fixed].config : "none",
+                fixed >= 0 ? b->steps[fixed] : 0L, adapt >= 0 ? b->rows[adapt].config : "none",
+                adapt >= 0 ? b->steps[adapt] : 0L, adapt >= 0 ? b->rejected[adapt] : 0L);
+    }
+    if (fclose(f)) return fail("cannot write sfem.md");
+    printf("wrote %s\n", path);
+    return 1;
 }
 
 /* Bilinear interpolation of the previous window's end state on its cell-centre table. */
@@ -497,15 +592,18 @@ int main(int argc, char **argv)
                      bc[] = {300, 1000, 3000}, m1[] = {200}, m2[] = {600}, m3[] = {2000},
                      q1[] = {50, 200}, q2[] = {40}; /* budgets; marching: iterations a window */
     const char *out = NULL, *recipes[16];
-    int quick = 0, i, ok = 1, gn, gm, ns, nrecipes = 0;
+    int quick = 0, i, ok = 1, gn, gm, ns, nrecipes = 0, sfem = 0;
     bench *b = (bench *)calloc(1, sizeof(bench));
     impinn_error err;
     char mach[300];
     double t0 = impinn_seconds(), causal = 10.0;
     for (i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
-            printf("usage: bench_accuracy [--quick] [--recipe M:T1[:name=v,...]]... [--out DIR]\n"
+            printf("usage: bench_accuracy [--quick] [--sfem] [--recipe M:T1[:name=v,...]]... "
+                   "[--out DIR]\n"
                    "  --quick    small truth, batches and budgets (< 2 minutes)\n"
+                   "  --sfem     only the SFEM: every scheme over dt and adaptive tol at n = 200\n"
+                   "             to t = 500, against an SBDF2 truth; writes sfem.md (~3 min)\n"
                    "  --recipe   only the truth, the baseline and the time-marching recipe\n"
                    "             trained M minutes to t = T1 (with configuration changes);\n"
                    "             writes recipe.{csv,md} (repeat the flag for more rows)\n"
@@ -513,6 +611,7 @@ int main(int argc, char **argv)
                    "out/bench_accuracy)\n");
             return 0;
         } else if (!strcmp(argv[i], "--quick")) quick = 1;
+        else if (!strcmp(argv[i], "--sfem")) sfem = 1;
         else if (!strcmp(argv[i], "--recipe") && i + 1 < argc && nrecipes < 16)
             recipes[nrecipes++] = argv[++i];
         else if (!strcmp(argv[i], "--out") && i + 1 < argc && argv[i + 1][0]) out = argv[++i];
@@ -536,6 +635,11 @@ int main(int argc, char **argv)
     printf("bench_accuracy%s: default cloth, %s\nrelative L2 U/V at t = 100 250 500 1000 2000 "
            "| at t = 2000: balance residual, drift, V mean std area>0.1 wavelength\n",
            quick ? " --quick" : "", mach);
+    if (sfem) {
+        b->snap = 50; /* mass snapshots: few, so they hardly constrain adaptive steps */
+        ok = sfem_table(b, quick) && write_sfem(b, out, mach, impinn_seconds() - t0);
+        return ok ? 0 : 1;
+    }
     ok = quick ? run_sfem(b, 200, 0.5, 1) : run_sfem(b, 400, 0.125, 1);
     ns = nrecipes ? 0 : quick ? 4 : 11;
     for (i = 0; ok && i < ns; ++i) {

@@ -1,5 +1,7 @@
 /* bench_sfem: SFEM step time and CG iterations against the mesh size, with and without the
-   intrinsic Delaunay flips, on a scene (default: the embedded default scene).
+   intrinsic Delaunay flips, on a scene (default: the embedded default scene); then, at
+   n = 200, every time-stepping scheme and (built with OpenMP: make OMP=1) 1 and 2 threads, in
+   the same run so the ratios compare like with like.
 
    usage: build/bench_sfem [scene] [--quick] [--steps N]
      Each row: build the mesh, take 100 steps from t = 0 (past the first transient of the
@@ -17,7 +19,7 @@
 
 /* One row of the table. Returns 0 on failure (message printed). */
 static int row(const impinn_scene *scene, int n, int delaunay, int extrapolate, int steps,
-               double *times)
+               double *times, int scheme, int threads, double *median)
 {
     impinn_sfem s;
     impinn_sfem_options o;
@@ -29,6 +31,8 @@ static int row(const impinn_scene *scene, int n, int delaunay, int extrapolate, 
     o.n = n;
     o.delaunay = delaunay;
     o.extrapolate = extrapolate;
+    o.scheme = (impinn_sfem_scheme)scheme;
+    o.threads = threads;
     t0 = impinn_seconds();
     if (impinn_sfem_init(&s, scene, &o, &err) != IMPINN_OK) {
         fprintf(stderr, "bench_sfem: %s\n", err.message);
@@ -50,6 +54,14 @@ static int row(const impinn_scene *scene, int n, int delaunay, int extrapolate, 
         times[q] = s.last_step_seconds;
     }
     qsort(times, (size_t)steps, sizeof(double), cmp_double);
+    *median = times[steps / 2];
+    if (threads > 0) { /* the scheme table */
+        static const char *names[4] = {"imex", "linearized", "sbdf2", "cnab2"};
+        printf("%-11s %7d %9.3f %9.3f %8.2f", names[scheme], threads, 1e3 * times[steps / 2],
+               1e3 * times[steps / 10], (double)(s.total_iters - it0) / (2.0 * steps));
+        impinn_sfem_free(&s);
+        return 1;
+    }
     printf("%5d %8d %4s %6d %6d %5d %5d %9.1f %9.3f %9.3f %8.2f %9.1e\n", n, s.nv,
            delaunay ? "yes" : "no", s.quality.negative_lifted, s.quality.flips,
            s.quality.clamped, s.quality.negative_weights, 1e3 * init, 1e3 * times[steps / 2],
@@ -65,7 +77,8 @@ int main(int argc, char **argv)
     static const int full[] = {50, 100, 200, 300, 400}, quick[] = {50, 100, 200};
     const char *scene_path = NULL;
     const int *ns = full;
-    int count = 5, steps = 200, i, d, ok = 1;
+    int count = 5, steps = 200, i, d, ok = 1, th, maxth = 1;
+    double med, base = 0.0;
     impinn_scene scene;
     impinn_error err;
     double *times;
@@ -114,14 +127,26 @@ int main(int argc, char **argv)
     printf("%5s %8s %4s %6s %6s %5s %5s %9s %9s %9s %8s %9s\n", "n", "vertices", "flip", "neg0",
            "flips", "clamp", "neg", "init ms", "step ms", "p10 ms", "CG it", "residual");
     for (i = 0; i < count && ok; ++i)
-        for (d = 1; d >= 0 && ok; --d) ok = row(&scene, ns[i], d, 4, steps, times);
+        for (d = 1; d >= 0 && ok; --d) ok = row(&scene, ns[i], d, 4, steps, times, 0, 0, &med);
     if (ok) {
         printf("for scale, warm start from X^n only (extrapolation order 0):\n");
-        ok = row(&scene, 200, 1, 0, steps, times);
+        ok = row(&scene, 200, 1, 0, steps, times, 0, 0, &med);
     }
     printf("neg0: negative cotangent weights of the lifted grid; clamp: unflippable boundary "
            "weights set to 0; neg: in use;\nstep ms: median, p10: 10th percentile; CG it: "
            "iterations a solve (U and V each), mean over the timed steps\n");
+#ifdef _OPENMP
+    maxth = 2;
+#endif
+    printf("\nschemes at n = 200 (40,000 vertices), dt 1, %d timed steps after 100 (U error at "
+           "t = 500 against the converged truth: bench/README.md)\n%-11s %7s %9s %9s %8s %s\n",
+           steps, "scheme", "threads", "step ms", "p10 ms", "CG it", "  / imex 1 thread");
+    for (i = 0; i < 4 && ok; ++i)
+        for (th = 1; th <= maxth && ok; ++th) {
+            ok = row(&scene, 200, 1, 4, steps, times, i, th, &med);
+            if (i == 0 && th == 1) base = med;
+            if (ok) printf("   %.2fx\n", med / base);
+        }
     free(times);
     return ok ? 0 : 1;
 }

@@ -1,10 +1,11 @@
-/* sfem: the SFEM reference on a scene: semi-implicit Euler on the lifted (and intrinsically
-   flipped) grid. Prints mesh quality, per-step time, CG iterations and the mass figures; writes
-   heat maps of U and V at t = 0, T/4, T/2, 3T/4, T, a VTK of the surface with U and V at T and
-   a mass-balance CSV (every ~T/200) into DIR.
+/* sfem: the SFEM reference on a scene, on the lifted (and intrinsically flipped) grid, with a
+   first- or second-order IMEX scheme, fixed or adaptive steps. Prints mesh quality, step
+   statistics, CG iterations and the mass figures; writes heat maps of U and V at t = 0, T/4,
+   T/2, 3T/4, T, a VTK of the surface with U and V at T and a mass-balance CSV (every ~T/200)
+   into DIR.
 
-   usage: build/sfem [scene] [--n N] [--dt DT] [--T T] [--out DIR] [--scheme imex|linearized]
-                     [--delaunay 0|1|2] */
+   usage: build/sfem [scene] [--n N] [--dt DT] [--T T] [--out DIR] [--scheme S] [--tol TOL]
+                     [--threads N] [--delaunay 0|1|2] */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 
@@ -19,13 +20,17 @@
 static void usage(FILE *f)
 {
     fprintf(f, "usage: sfem [scene] [--n N] [--dt DT] [--T T] [--out DIR] [--scheme S] "
-               "[--delaunay D]\n"
+               "[--tol TOL] [--threads N] [--delaunay D]\n"
                "  scene        scene text file (default: the embedded default scene)\n"
                "  --n N        vertices per side, 2..4096 (default 200: 40,000 vertices)\n"
-               "  --dt DT      time step > 0 (default 1)\n"
+               "  --dt DT      time step > 0 (default 1; with --tol the first step)\n"
                "  --T T        final time > 0 (default: the scene's T)\n"
                "  --out DIR    output directory (default out/sfem; created if missing)\n"
-               "  --scheme S   imex (reaction explicit, default) or linearized\n"
+               "  --scheme S   imex (default) or linearized (first order), sbdf2 or cnab2 "
+               "(second)\n"
+               "  --tol TOL    adaptive steps: relative local error per step (default 0: "
+               "fixed dt)\n"
+               "  --threads N  OpenMP threads of the step (make OMP=1; default 0: all)\n"
                "  --delaunay D 1 flips + boundary clamp (default), 2 flips only, 0 lifted grid\n");
 }
 
@@ -105,7 +110,9 @@ static int write_vtk(const impinn_sfem *s, const char *dir)
 int main(int argc, char **argv)
 {
     const char *scene_path = NULL, *out = "out/sfem";
-    double n = 200, dt = 1.0, T = -1.0, dl = 1, *U, *V, *times, t_map, mean_it;
+    static const char *schemes[4] = {"imex", "linearized", "sbdf2", "cnab2"};
+    double n = 200, dt = 1.0, T = -1.0, dl = 1, tol = 0, th = 0, *U, *V, *times, t_map, mean_it;
+    double t_csv;
     impinn_scene scene;
     impinn_sfem_options opt;
     impinn_sfem s;
@@ -114,8 +121,8 @@ int main(int argc, char **argv)
     impinn_sfem_balance b;
     impinn_error err;
     char fx[160], path[1100];
-    long steps, q, every, maps = 0;
-    int i, ok = 1, lin = 0;
+    long maps = 0, nt = 0, cap = 1024;
+    int i, ok = 1, scheme = 0;
     FILE *csv;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -124,9 +131,14 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--dt")) ok = parse_num(a, v, 1e-12, 1e9, 0, &dt), ++i;
         else if (!strcmp(a, "--T")) ok = parse_num(a, v, 1e-12, 1e9, 0, &T), ++i;
         else if (!strcmp(a, "--delaunay")) ok = parse_num(a, v, 0, 2, 1, &dl), ++i;
+        else if (!strcmp(a, "--tol")) ok = parse_num(a, v, 0, 0.5, 0, &tol), ++i;
+        else if (!strcmp(a, "--threads")) ok = parse_num(a, v, 0, 1024, 1, &th), ++i;
         else if (!strcmp(a, "--out") && v && *v) out = v, ++i;
-        else if (!strcmp(a, "--scheme") && v && (!strcmp(v, "imex") || !strcmp(v, "linearized")))
-            lin = v[0] == 'l', ++i;
+        else if (!strcmp(a, "--scheme") && v) {
+            for (scheme = 3; scheme >= 0 && strcmp(v, schemes[scheme]); --scheme) {}
+            if (scheme < 0) return fprintf(stderr, "sfem: unknown scheme '%s'\n", v), 2;
+            ++i;
+        }
         else if (a[0] == '-')
             return fprintf(stderr, "sfem: bad option or value at '%s' (see --help)\n", a), 2;
         else if (!scene_path) scene_path = a;
@@ -134,7 +146,9 @@ int main(int argc, char **argv)
         if (!ok) return 2;
     }
     impinn_sfem_options_defaults(&opt);
-    opt.scheme = lin ? IMPINN_SFEM_LINEARIZED : IMPINN_SFEM_IMEX;
+    opt.scheme = (impinn_sfem_scheme)scheme;
+    opt.tol = tol;
+    opt.threads = (int)th;
     impinn_scene_defaults(&scene);
     if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
                     : impinn_scene_default(&scene, &err)) != IMPINN_OK)
@@ -143,12 +157,10 @@ int main(int argc, char **argv)
     opt.n = (int)n;
     opt.dt = dt;
     opt.delaunay = (int)dl;
-    steps = (long)ceil(scene.T / dt - 1e-9);
-    if (steps > 10000000L) return fprintf(stderr, "sfem: T/dt = %ld steps is too many\n", steps), 2;
-    printf("sfem: scene %s, effects %s, n %d (%d vertices), dt %g, T %g (%ld steps), %s, "
+    printf("sfem: scene %s, effects %s, n %d (%d vertices), dt %g, T %g, %s, tol %g, "
            "delaunay %d\n", scene_path ? scene_path : "<default>",
            impinn_scene_effects_string(&scene, fx, sizeof fx), opt.n, opt.n * opt.n, dt, scene.T,
-           steps, opt.scheme ? "linearized" : "imex", opt.delaunay);
+           schemes[scheme], tol, opt.delaunay);
     if (impinn_sfem_init(&s, &scene, &opt, &err) != IMPINN_OK ||
         impinn_metric_grid_init(&g, &scene, GRID, &err) != IMPINN_OK)
         return fprintf(stderr, "sfem: %s\n", err.message), 1;
@@ -162,21 +174,15 @@ int main(int argc, char **argv)
     snprintf(path, sizeof path, "%s/mass.csv.tmp", out); /* renamed to mass.csv when complete */
     U = (double *)malloc(sizeof(double) * GRID * GRID);
     V = (double *)malloc(sizeof(double) * GRID * GRID);
-    times = (double *)malloc(sizeof(double) * (size_t)(steps + 1));
+    times = (double *)malloc(sizeof(double) * (size_t)cap);
     csv = fopen(path, "w");
     if (!U || !V || !times || !csv) return fprintf(stderr, "sfem: cannot start (%s)\n", path), 1;
     fprintf(csv, "t,mass,drift,reaction,residual_rel,grid_mass,grid_drift,grid_residual_rel,"
                  "mean_V,min_U,min_V,cg_U,cg_V\n");
     impinn_mass_balance_init(&mb);
-    every = steps / 200 > 1 ? steps / 200 : 1;
-    t_map = 0.0;
-    for (q = 0; q <= steps && ok; ++q) {
-        if (q > 0) {
-            ok = impinn_sfem_advance_to(&s, q == steps ? scene.T : q * dt, &err) == IMPINN_OK;
-            times[q - 1] = s.last_step_seconds;
-            if (!ok) break;
-        }
-        if (q % every == 0 || q == steps) {
+    t_map = t_csv = 0.0;
+    for (;;) { /* a step at a time: k dt, or the controller's steps with the last landing on T */
+        if (s.t >= t_csv - 1e-9 * dt || s.t >= scene.T) {
             double umin = 1e300, vmin = 1e300;
             impinn_sfem_sample(&s, &g, U, V);
             ok = impinn_mass_balance_add(&mb, &g, s.t, U, V, &err) == IMPINN_OK;
@@ -186,6 +192,7 @@ int main(int argc, char **argv)
                     b.mass, b.drift, b.reaction, b.residual_rel, mb.mass, mb.drift,
                     mb.residual_rel, impinn_metric_integral(V, &g) / g.area, umin, vmin,
                     s.last_iters[0], s.last_iters[1]);
+            t_csv += scene.T / 200;
         }
         if (ok && s.t >= t_map - 1e-9 * dt) {
             b = impinn_sfem_mass_balance(&s);
@@ -195,6 +202,16 @@ int main(int argc, char **argv)
                    1e3 * s.last_step_seconds);
             ok = write_maps(&s, &g, out, U, V);
             t_map = scene.T * (double)++maps / 4.0;
+        }
+        if (!ok || s.t >= scene.T) break;
+        {
+            const double sec0 = s.total_step_seconds, target = fmin(scene.T, (s.steps + 1) * dt);
+            const long n0 = s.steps;
+            if (tol > 0 && s.t + 2.0 * s.dt_next < scene.T) ok = !impinn_sfem_step(&s, 1, &err);
+            else ok = !impinn_sfem_advance_to(&s, tol > 0 ? scene.T : target, &err);
+            if (nt == cap && !(times = (double *)realloc(times, sizeof(double) * (cap *= 2))))
+                return fprintf(stderr, "sfem: out of memory\n"), 1;
+            times[nt++] = (s.total_step_seconds - sec0) / (double)(s.steps > n0 ? s.steps - n0 : 1);
         }
     }
     if (fclose(csv) != 0 || !ok) {
@@ -207,11 +224,13 @@ int main(int argc, char **argv)
         if (rename(path, done) != 0) return remove(path), fprintf(stderr, "sfem: %s\n", done), 1;
     }
     if (!write_vtk(&s, out)) return 1;
-    qsort(times, (size_t)steps, sizeof(double), cmp_double);
+    qsort(times, (size_t)nt, sizeof(double), cmp_double);
     mean_it = (double)s.total_iters / (2.0 * (double)s.steps);
     b = impinn_sfem_mass_balance(&s);
-    printf("steps %ld: median %.3f ms, mean %.3f ms a step; CG %.2f iterations a solve (mean)\n",
-           s.steps, 1e3 * times[steps / 2], 1e3 * s.total_step_seconds / (double)s.steps, mean_it);
+    printf("steps %ld (%ld rejected), dt %.4g / %.4g / %.4g (min / mean / max): median %.3f ms, "
+           "mean %.3f ms a step; CG %.2f iterations a solve (mean)\n", s.steps, s.rejected,
+           s.dt_min_used, scene.T / (double)s.steps, s.dt_max_used, 1e3 * times[nt / 2],
+           1e3 * s.total_step_seconds / (double)s.steps, mean_it);
     printf("mass (scheme, lumped dM): int U %.8f -> %.8f, drift %+.6e (%+.3f%%), "
            "balance residual %.2e of int|R_U|\n", s.mass0, b.mass, b.drift,
            100.0 * b.drift / s.mass0, b.residual_rel);

@@ -720,6 +720,23 @@ static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
     o.mollify = NAN;
     CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     o = sfem_opts(8, 1.0, 1);
+    o.scheme = (impinn_sfem_scheme)7;
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(strstr(err.message, "scheme 7") != NULL);
+    o = sfem_opts(8, 1.0, 1);
+    o.tol = -1e-3;
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(strstr(err.message, "tol") != NULL);
+    o.tol = 1e-3;
+    o.dt_min = 2.0;
+    o.dt_max = 1.0;
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(strstr(err.message, "dt_min = 2") != NULL);
+    o = sfem_opts(8, 1.0, 1);
+    o.threads = -2;
+    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(strstr(err.message, "threads = -2") != NULL);
+    o = sfem_opts(8, 1.0, 1);
     sc.T = 0.0;
     CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     CHECK(strstr(err.message, "T = 0") != NULL);
@@ -751,6 +768,299 @@ static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
     impinn_sfem_free(&s); /* zeroed: fine twice */
 }
 
+/* ||a - b|| / ||b|| in L2(dM) with the lumped mass, U and V together. */
+static double sfem_rel_diff(const impinn_sfem *s, const double *Ua, const double *Va,
+                            const double *Ub, const double *Vb)
+{
+    double num = 0.0, den = 0.0;
+    int i;
+    for (i = 0; i < s->nv; ++i) {
+        double du = Ua[i] - Ub[i], dv = Va[i] - Vb[i];
+        num += s->mass[i] * (du * du + dv * dv);
+        den += s->mass[i] * (Ub[i] * Ub[i] + Vb[i] * Vb[i]);
+    }
+    return sqrt(num / den);
+}
+
+static const char *sfem_scheme_name(int scheme)
+{
+    static const char *names[4] = {"imex", "linearized", "sbdf2", "cnab2"};
+    return names[scheme];
+}
+
+/* Self-convergence in time on a fixed mesh: dt halved three times from 1 on the default cloth
+   (n = 30, to t = 50, CG to 1e-13), e(dt) = |X_dt - X_dt/2|; e(dt)/e(dt/2) = 2^order. */
+static void sfem_time_order_self_convergence_is_one_or_two(void)
+{
+    impinn_scene sc;
+    int scheme, k;
+    CHECK(impinn_scene_default(&sc, NULL) == IMPINN_OK);
+    for (scheme = 0; scheme < 4; ++scheme) {
+        const double want = scheme >= IMPINN_SFEM_SBDF2 ? 2.0 : 1.0;
+        const double slack = want == 2.0 ? 0.2 : 0.1;
+        impinn_sfem s[5];
+        double e[4];
+        for (k = 0; k < 5; ++k) {
+            impinn_sfem_options o = sfem_opts(30, 1.0 / (1 << k), 1);
+            o.scheme = (impinn_sfem_scheme)scheme;
+            o.cg_tol = 1e-13;
+            CHECK(impinn_sfem_init(&s[k], &sc, &o, NULL) == IMPINN_OK);
+            CHECK(impinn_sfem_advance_to(&s[k], 50.0, NULL) == IMPINN_OK);
+        }
+        for (k = 0; k < 4; ++k) e[k] = sfem_rel_diff(&s[0], s[k].U, s[k].V, s[k + 1].U, s[k + 1].V);
+        for (k = 0; k < 3; ++k) {
+            double order = log(e[k] / e[k + 1]) / log(2.0);
+            if (fabs(order - want) > slack)
+                printf("    %s: order %.3f between dt = %g and %g\n", sfem_scheme_name(scheme),
+                       order, 1.0 / (1 << k), 1.0 / (1 << (k + 1)));
+            CHECK_NEAR(order, want, slack);
+        }
+        for (k = 0; k < 5; ++k) impinn_sfem_free(&s[k]);
+    }
+}
+
+/* A manufactured solution of the semi-discrete system: nodal fields Xs(t) = (Us, Vs) and the
+   source S = m^-1 (M dXs/dt + D K Xs) - R(Xs) (M consistent when the solver's is), so Xs(t)
+   solves the SFEM's ODE exactly and the error of a run is the time error alone. */
+typedef struct sfem_mms {
+    int n;
+    double *dU, *dV, *y; /* scratch [nv] */
+} sfem_mms;
+
+static void sfem_mms_fields(int n, double t, int i, double *U, double *V, double *dU, double *dV)
+{
+    const double u = (i % n) / (n - 1.0), v = (i / n) / (n - 1.0), pi = IMPINN__PI;
+    const double a = cos(pi * u) * cos(pi * v), b = cos(2.0 * pi * u) + 0.5 * cos(pi * v);
+    *U = 0.6 + 0.25 * a * cos(0.2 * t);
+    *V = 0.2 + 0.08 * b * sin(0.3 * t + 0.4);
+    *dU = -0.05 * a * sin(0.2 * t);
+    *dV = 0.024 * b * cos(0.3 * t + 0.4);
+}
+
+static void sfem_mms_source(void *user, double t, const impinn_sfem *s, double *SU, double *SV)
+{
+    sfem_mms *m = (sfem_mms *)user;
+    int i, c;
+    for (c = 0; c < 2; ++c) {
+        double *S = c ? SV : SU, D = c ? s->Dv : s->Du;
+        for (i = 0; i < s->nv; ++i) {
+            double U, V, dU, dV;
+            sfem_mms_fields(m->n, t, i, &U, &V, &dU, &dV);
+            S[i] = c ? V : U; /* Xs, for K Xs below */
+            m->dU[i] = c ? dV : dU;
+        }
+        impinn_sfem_apply(s, 0.0, D, S, m->y); /* D K Xs */
+        for (i = 0; i < s->nv; ++i) m->y[i] /= s->mass[i];
+        if (s->M_off) {
+            impinn_sfem_apply(s, 1.0, 0.0, m->dU, m->dV); /* M dXs/dt */
+            for (i = 0; i < s->nv; ++i) m->dV[i] /= s->mass[i];
+        } else {
+            memcpy(m->dV, m->dU, sizeof(double) * (size_t)s->nv);
+        }
+        for (i = 0; i < s->nv; ++i) {
+            double U, V, dU, dV, uvv;
+            sfem_mms_fields(m->n, t, i, &U, &V, &dU, &dV);
+            uvv = U * V * V;
+            S[i] = m->dV[i] + m->y[i] -
+                   (c ? uvv - (s->F[i] + s->k) * V : -uvv + s->F[i] * (1.0 - U));
+        }
+    }
+}
+
+static double sfem_mms_error(int scheme, int consistent, double dt)
+{
+    const int n = 17;
+    impinn_scene sc;
+    impinn_sfem s;
+    impinn_sfem_options o = sfem_opts(n, dt, 1);
+    sfem_mms m;
+    double *U, *V, e;
+    int i;
+    CHECK(impinn_scene_default(&sc, NULL) == IMPINN_OK);
+    sc.Du = 2e-3; /* diffusion that matters on this coarse mesh */
+    sc.Dv = 1e-3;
+    o.scheme = (impinn_sfem_scheme)scheme;
+    o.consistent_mass = consistent;
+    o.cg_tol = 1e-13;
+    o.source = sfem_mms_source;
+    o.source_user = &m;
+    m.n = n;
+    m.dU = (double *)calloc(n * n, sizeof(double));
+    m.dV = (double *)calloc(n * n, sizeof(double));
+    m.y = (double *)calloc(n * n, sizeof(double));
+    U = (double *)calloc(n * n, sizeof(double));
+    V = (double *)calloc(n * n, sizeof(double));
+    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    for (i = 0; i < s.nv; ++i) {
+        double du, dv;
+        sfem_mms_fields(n, 0.0, i, &U[i], &V[i], &du, &dv);
+    }
+    CHECK(impinn_sfem_set_state(&s, 0.0, U, V, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_advance_to(&s, 8.0, NULL) == IMPINN_OK);
+    for (i = 0; i < s.nv; ++i) {
+        double du, dv;
+        sfem_mms_fields(n, 8.0, i, &U[i], &V[i], &du, &dv);
+    }
+    e = sfem_rel_diff(&s, s.U, s.V, U, V);
+    impinn_sfem_free(&s);
+    free(m.dU), free(m.dV), free(m.y), free(U), free(V);
+    return e;
+}
+
+static void sfem_manufactured_solution_gives_time_order_one_or_two(void)
+{
+    int scheme, consistent, k;
+    for (consistent = 0; consistent < 2; ++consistent)
+        for (scheme = 0; scheme < 4; ++scheme) {
+            const double want = scheme >= IMPINN_SFEM_SBDF2 ? 2.0 : 1.0;
+            const double slack = want == 2.0 ? 0.2 : 0.1;
+            double e[4];
+            for (k = 0; k < 4; ++k) e[k] = sfem_mms_error(scheme, consistent, 0.5 / (1 << k));
+            CHECK(e[3] < 1e-2);
+            for (k = 0; k < 3; ++k) {
+                double order = log(e[k] / e[k + 1]) / log(2.0);
+                if (fabs(order - want) > slack)
+                    printf("    %s%s: order %.3f (errors %.3e, %.3e)\n", sfem_scheme_name(scheme),
+                           consistent ? " consistent" : "", order, e[k], e[k + 1]);
+                CHECK_NEAR(order, want, slack);
+            }
+        }
+}
+
+/* The two-step balance from the states alone: with constant dt, SBDF2 satisfies
+   (3/2) dQ^n - (1/2) dQ^(n-1) = dt m^T (2 R^n - R^(n-1)) and CNAB2 dQ^n = dt m^T
+   ((3/2) R^n - (1/2) R^(n-1)), Q = m^T U, after a first step dQ^0 = dt m^T R^0; the solver's
+   own balance residual stays at round-off. */
+static void sfem_two_step_schemes_balance_mass_exactly(void)
+{
+    enum { STEPS = 30 };
+    impinn_scene sc;
+    int scheme, step, i, consistent;
+    sfem_steep_cloth(&sc);
+    sc.Du = 2e-3;
+    sc.Dv = 1e-3;
+    impinn_scene_prepare(&sc, NULL);
+    for (consistent = 0; consistent < 2; ++consistent)
+        for (scheme = IMPINN_SFEM_SBDF2; scheme <= IMPINN_SFEM_CNAB2; ++scheme) {
+            impinn_sfem s;
+            impinn_sfem_options o = sfem_opts(25, 2.0, 1);
+            double Q[STEPS + 1], R[STEPS + 1], dt = o.dt;
+            impinn_sfem_balance b;
+            o.scheme = (impinn_sfem_scheme)scheme;
+            o.consistent_mass = consistent;
+            CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+            for (step = 0; step <= STEPS; ++step) {
+                Q[step] = R[step] = 0.0;
+                for (i = 0; i < s.nv; ++i) {
+                    double u = s.U[i], v = s.V[i];
+                    Q[step] += s.mass[i] * u;
+                    R[step] += s.mass[i] * (-u * v * v + s.F[i] * (1.0 - u));
+                }
+                if (step < STEPS) CHECK(impinn_sfem_step(&s, 1, NULL) == IMPINN_OK);
+            }
+            CHECK_NEAR(Q[1] - Q[0], dt * R[0], 1e-13 * Q[0]);
+            for (step = 1; step < STEPS; ++step) {
+                double lhs = scheme == IMPINN_SFEM_SBDF2
+                                 ? 1.5 * (Q[step + 1] - Q[step]) - 0.5 * (Q[step] - Q[step - 1])
+                                 : Q[step + 1] - Q[step];
+                double rhs = scheme == IMPINN_SFEM_SBDF2 ? dt * (2.0 * R[step] - R[step - 1])
+                                                         : dt * (1.5 * R[step] - 0.5 * R[step - 1]);
+                CHECK_NEAR(lhs, rhs, 1e-13 * Q[0]);
+            }
+            CHECK(fabs(Q[STEPS] - Q[0]) > 1e-3 * Q[0]); /* mass does change */
+            b = impinn_sfem_mass_balance(&s);
+            CHECK(fabs(b.residual_rel) < 1e-12);
+            impinn_sfem_free(&s);
+        }
+}
+
+/* Fixed-block reductions: 1, 2 and 3 threads give the same bits (with OpenMP; without it the
+   option is ignored and this checks determinism). Long intrinsic edges and consistent mass
+   exercise the remainder entries and the CSR right-hand side. */
+static void sfem_threads_give_bit_identical_steps(void)
+{
+    impinn_scene sc;
+    int variant, th;
+    sfem_steep_cloth(&sc);
+    for (variant = 0; variant < 3; ++variant) {
+        impinn_sfem s[3];
+        for (th = 0; th < 3; ++th) {
+            impinn_sfem_options o = sfem_opts(61, 1.0, 1); /* 3721 vertices: 8 blocks */
+            o.scheme = variant == 0 ? IMPINN_SFEM_SBDF2 : variant == 1 ? IMPINN_SFEM_CNAB2
+                                                                       : IMPINN_SFEM_IMEX;
+            o.consistent_mass = variant == 1;
+            o.tol = variant == 0 ? 1e-3 : 0.0;
+            o.threads = th + 1;
+            CHECK(impinn_sfem_init(&s[th], &sc, &o, NULL) == IMPINN_OK);
+            CHECK(s[th].nrem_ > 0);
+            CHECK(impinn_sfem_advance_to(&s[th], 40.0, NULL) == IMPINN_OK);
+        }
+        for (th = 1; th < 3; ++th) {
+            CHECK(s[th].steps == s[0].steps && s[th].total_iters == s[0].total_iters);
+            CHECK(memcmp(s[th].U, s[0].U, sizeof(double) * s[0].nv) == 0);
+            CHECK(memcmp(s[th].V, s[0].V, sizeof(double) * s[0].nv) == 0);
+        }
+        for (th = 0; th < 3; ++th) impinn_sfem_free(&s[th]);
+    }
+}
+
+/* Adaptive steps: land on every requested time exactly; a 10x smaller tol buys a smaller error
+   against a fine fixed-step reference with more steps; a tol too small for dt_min fails with
+   NUMERIC and keeps the last accepted state. */
+static void sfem_adaptive_steps_follow_the_tolerance(void)
+{
+    impinn_scene sc;
+    impinn_sfem ref, s[2];
+    impinn_sfem_options o = sfem_opts(30, 1.0 / 16, 1);
+    impinn_error err;
+    double e[2], t_before, *U0;
+    int k, q;
+    CHECK(impinn_scene_default(&sc, NULL) == IMPINN_OK);
+    o.scheme = IMPINN_SFEM_SBDF2;
+    o.cg_tol = 1e-13;
+    CHECK(impinn_sfem_init(&ref, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_advance_to(&ref, 60.0, NULL) == IMPINN_OK);
+    for (k = 0; k < 2; ++k) {
+        o.dt = 0.25;
+        o.tol = k ? 1e-4 : 1e-3;
+        CHECK(impinn_sfem_init(&s[k], &sc, &o, NULL) == IMPINN_OK);
+        for (q = 1; q <= 7; ++q) { /* frames at awkward times */
+            double t = q == 7 ? 60.0 : 8.3 * q;
+            CHECK(impinn_sfem_advance_to(&s[k], t, NULL) == IMPINN_OK);
+            CHECK(s[k].t == t);
+        }
+        e[k] = sfem_rel_diff(&ref, s[k].U, s[k].V, ref.U, ref.V);
+        CHECK(s[k].dt_max_used > 2.0 * s[k].dt_min_used); /* the steps did adapt */
+    }
+    CHECK(s[1].steps > s[0].steps);
+    CHECK(e[1] < e[0] / 3.0);
+    CHECK(e[0] < 1e-2);
+    impinn_sfem_free(&s[0]);
+    impinn_sfem_free(&s[1]);
+    impinn_sfem_free(&ref);
+    /* rejections, then failure at dt_min */
+    o.dt = 4.0;
+    o.tol = 1e-5;
+    CHECK(impinn_sfem_init(&s[0], &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_advance_to(&s[0], 20.0, NULL) == IMPINN_OK);
+    CHECK(s[0].rejected > 0);
+    impinn_sfem_free(&s[0]);
+    o.tol = 1e-12;
+    o.dt = 1.0;
+    o.dt_min = 0.5;
+    CHECK(impinn_sfem_init(&s[0], &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_advance_to(&s[0], 2.0, NULL) == IMPINN_OK); /* unchecked start-up steps */
+    U0 = (double *)malloc(sizeof(double) * s[0].nv);
+    memcpy(U0, s[0].U, sizeof(double) * s[0].nv);
+    t_before = s[0].t;
+    CHECK(impinn_sfem_advance_to(&s[0], 10.0, &err) == IMPINN_ERR_NUMERIC);
+    CHECK(strstr(err.message, "dt_min") != NULL);
+    CHECK(s[0].t == t_before);
+    CHECK(memcmp(U0, s[0].U, sizeof(double) * s[0].nv) == 0);
+    free(U0);
+    impinn_sfem_free(&s[0]);
+}
+
 static void suite_sfem(void)
 {
     RUN(sfem_stiffness_is_symmetric_with_zero_row_sums_and_psd);
@@ -769,4 +1079,9 @@ static void suite_sfem(void)
     RUN(sfem_mass_balance_accumulator_converges_on_an_exact_solution);
     RUN(sfem_sfem_on_the_metric_grid_balances_to_discretization_accuracy);
     RUN(sfem_bad_arguments_get_clear_errors_and_change_nothing);
+    RUN(sfem_time_order_self_convergence_is_one_or_two);
+    RUN(sfem_manufactured_solution_gives_time_order_one_or_two);
+    RUN(sfem_two_step_schemes_balance_mass_exactly);
+    RUN(sfem_threads_give_bit_identical_steps);
+    RUN(sfem_adaptive_steps_follow_the_tolerance);
 }
