@@ -7280,24 +7280,42 @@ static void impinn__sfem_k_axpy(impinn_sfem *s, void *ctx, int b, int lo, int hi
     }
 }
 
-/* r = b - q (q = A x0), p = D^-1 r; sums (3c .. 3c+2) = b.b, r.r, r.D^-1 r. */
+/* r = b - q (q = A x0), p = D^-1 r; sums (3c .. 3c+2) = b.b, r.r, r.D^-1 r. Sums here and
+   below run in 8 lanes (a fixed order): one chain of dependent adds is latency-bound. */
 static void impinn__sfem_k_resid(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sums)
 {
     const impinn__cg_ctx *cx = (const impinn__cg_ctx *)ctx;
-    int c, i;
+    int c, i, l;
     (void)b;
     for (c = 0; c < 2; ++c) {
         const double *B = impinn__sw(s, IMPINN__SW_B, c), *Q = impinn__sw(s, IMPINN__SW_Q, c);
         const double *iD = impinn__sw(s, IMPINN__SW_ID, c);
         double *R = impinn__sw(s, IMPINN__SW_R, c), *P = impinn__sw(s, IMPINN__SW_P, c);
+        double a8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, b8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        double c8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
         if (!cx->act[c]) continue;
-        for (i = lo; i < hi; ++i) {
+        for (i = lo; i + 8 <= hi; i += 8)
+            for (l = 0; l < 8; ++l) {
+                const int j = i + l;
+                const double r = B[j] - Q[j];
+                R[j] = r;
+                P[j] = r * iD[j];
+                a8[l] += B[j] * B[j];
+                b8[l] += r * r;
+                c8[l] += r * r * iD[j];
+            }
+        for (; i < hi; ++i) {
             const double r = B[i] - Q[i];
             R[i] = r;
             P[i] = r * iD[i];
-            sums[3 * c] += B[i] * B[i];
-            sums[3 * c + 1] += r * r;
-            sums[3 * c + 2] += r * r * iD[i];
+            a8[0] += B[i] * B[i];
+            b8[0] += r * r;
+            c8[0] += r * r * iD[i];
+        }
+        for (l = 0; l < 8; ++l) {
+            sums[3 * c] += a8[l];
+            sums[3 * c + 1] += b8[l];
+            sums[3 * c + 2] += c8[l];
         }
     }
 }
@@ -7526,20 +7544,23 @@ static void impinn__sfem_k_setup(impinn_sfem *s, void *ctx, int b, int lo, int h
 static void impinn__sfem_k_check(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sum)
 {
     const impinn__step_ctx *cx = (const impinn__step_ctx *)ctx;
-    int c, i, q;
+    int c, i, q, l;
     (void)b;
     for (c = 0; c < 2; ++c) {
         const double *X = impinn__sw(s, IMPINN__SW_X, c), *E = impinn__sw(s, IMPINN__SW_E, c);
         const double *Y = c ? s->V : s->U;
+        double a8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        for (i = lo; i + 8 <= hi; i += 8)
+            for (l = 0; l < 8; ++l) a8[l] += E[i + l] * X[i + l];
+        for (; i < hi; ++i) a8[0] += E[i] * X[i];
+        for (l = 0; l < 8; ++l) sum[c] += a8[l];
+        if (cx->pdepth < 0) continue;
         for (i = lo; i < hi; ++i) {
-            sum[c] += E[i] * X[i];
-            if (cx->pdepth >= 0) {
-                double pred = cx->wp[0] * Y[i], d;
-                for (q = 0; q < cx->pdepth; ++q) pred += cx->wp[q + 1] * cx->H[q][c][i];
-                d = X[i] - pred;
-                sum[2 + 2 * c] += s->mass[i] * d * d;
-                sum[3 + 2 * c] += s->mass[i] * X[i] * X[i];
-            }
+            double pred = cx->wp[0] * Y[i], d;
+            for (q = 0; q < cx->pdepth; ++q) pred += cx->wp[q + 1] * cx->H[q][c][i];
+            d = X[i] - pred;
+            sum[2 + 2 * c] += s->mass[i] * d * d;
+            sum[3 + 2 * c] += s->mass[i] * X[i] * X[i];
         }
     }
 }
