@@ -136,7 +136,9 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--out") && v && *v) out = v, ++i;
         else if (!strcmp(a, "--scheme") && v) {
             for (scheme = 3; scheme >= 0 && strcmp(v, schemes[scheme]); --scheme) {}
-            if (scheme < 0) return fprintf(stderr, "sfem: unknown scheme '%s'\n", v), 2;
+            if (scheme < 0)
+                return fprintf(stderr, "sfem: --scheme '%s': need imex, linearized, sbdf2 or "
+                                       "cnab2\n", v), 2;
             ++i;
         }
         else if (a[0] == '-')
@@ -157,6 +159,8 @@ int main(int argc, char **argv)
     opt.n = (int)n;
     opt.dt = dt;
     opt.delaunay = (int)dl;
+    if (tol <= 0 && scene.T / dt > 1e7)
+        return fprintf(stderr, "sfem: T/dt = %.3g steps is too many\n", scene.T / dt), 2;
     printf("sfem: scene %s, effects %s, n %d (%d vertices), dt %g, T %g, %s, tol %g, "
            "delaunay %d\n", scene_path ? scene_path : "<default>",
            impinn_scene_effects_string(&scene, fx, sizeof fx), opt.n, opt.n * opt.n, dt, scene.T,

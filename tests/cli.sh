@@ -365,7 +365,9 @@ if have sfem; then
     expect sfem_dt_not_a_number 2 "--dt 'nan'" sfem --out "$o" --dt nan
     expect sfem_T_negative 2 "--T '-5'" sfem --out "$o" --T -5
     expect sfem_delaunay_out_of_range 2 "--delaunay '3'" sfem --out "$o" --delaunay 3
-    expect sfem_scheme_unknown 2 "bad option or value at '--scheme'" sfem --out "$o" --scheme rk4
+    expect sfem_scheme_unknown 2 "--scheme 'rk4': need imex" sfem --out "$o" --scheme rk4
+    expect sfem_tol_out_of_range 2 "--tol '2': need a number in [0, 0.5]" sfem --out "$o" --tol 2
+    expect sfem_threads_not_integral 2 "--threads '1.5'" sfem --out "$o" --threads 1.5
     expect sfem_out_empty 2 "bad option or value at '--out'" sfem --out ""
     expect sfem_unknown_option 2 "bad option or value at '--bogus'" sfem --out "$o" --bogus
     expect sfem_too_many_steps 2 "steps is too many" sfem --out "$o" --dt 1e-9
