@@ -354,6 +354,16 @@ if have ensemble; then
     rm -rf "$o"
 fi
 
+# --- embed: the host frame loop --------------------------------------------------------------
+if have embed; then
+    help embed_help embed
+    expect embed_frames_match_a_counted_step_run 0 "verify ok: max |difference| 0" embed \
+        --frames 6 --iters 10 --verify
+    expect embed_frame_dt_not_a_step_multiple 2 "bad option or value at '--frame-dt'" embed \
+        --frame-dt 0.3
+    expect embed_past_T 2 "is past T" embed --frames 100000 --iters 0
+fi
+
 # --- sfem ----------------------------------------------------------------------------------------
 if have sfem; then
     o=$tmp/sfem_out
