@@ -576,9 +576,10 @@ static int write_results(const bench *b, const char *dir, const char *stem, cons
         fprintf(f, "%s %.2g / %.2g at t=%g", k ? "," : "", sqrt(num[0] / den[0]),
                 sqrt(num[1] / den[1]), TS[k]);
     }
-    fprintf(f, ".\n\nTruth: SFEM n=%d dt=%g. Its convergence: the row n=%d dt=%g is n against 2n, "
-               "the row n=%d dt=%g is dt against dt/2.\n", b->truth_n, b->truth_dt,
-            b->truth_n / 2, b->truth_dt, b->truth_n, 2 * b->truth_dt);
+    fprintf(f, ".\n\nTruth: SFEM sbdf2 n=%d dt=%g (second order in time: halving its dt moves U "
+               "by 3e-6 at t=500, bench_accuracy --sfem). The IMEX rows n=%d dt=%g and n=%d "
+               "dt=%g show the shares of the mesh and of first-order time steps.\n",
+            b->truth_n, b->truth_dt, b->truth_n / 2, b->truth_dt, b->truth_n, 2 * b->truth_dt);
     if (fclose(f)) return fail("cannot write the md");
     return strcmp(stem, "accuracy") ? 1 : plots(b, dir);
 }
@@ -640,7 +641,9 @@ int main(int argc, char **argv)
         ok = sfem_table(b, quick) && write_sfem(b, out, mach, impinn_seconds() - t0);
         return ok ? 0 : 1;
     }
-    ok = quick ? run_sfem(b, 200, 0.5, 1) : run_sfem(b, 400, 0.125, 1);
+    /* truth: second order in time (its dt-halving difference is 3e-6 in U at t = 500) */
+    ok = run_sfem_to(b, quick ? 200 : 400, quick ? 0.5 : 0.125, IMPINN_SFEM_SBDF2, 0.0, 1,
+                     TS[NT - 1]);
     ns = nrecipes ? 0 : quick ? 4 : 11;
     for (i = 0; ok && i < ns; ++i) {
         const int *c = quick ? sn_quick[i] : sn_full[i];
