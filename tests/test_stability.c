@@ -1090,6 +1090,42 @@ static void stab_sfem_past_the_dt_limit_fails_cleanly(void)
     CHECK(failed >= 1); /* measured: dt 16 survives 40 steps here, dt 1e3 fails at t = 5000 */
 }
 
+/* The second-order schemes keep no sign by construction. Measured on the default cloth
+   (n = 40 and 100, to t = 2000): SBDF2 stays >= -1e-11 up to dt 8 and blows up at dt 12,
+   CNAB2 up to dt 6 (n = 40; V dips to -3e-6 at n = 100) and blows up at dt 12. Pinned here:
+   SBDF2 at dt 6 and CNAB2 at dt 4 non-negative to t = 2000 (n = 40), and SBDF2 at dt 16 ends
+   in a clean NUMERIC error with the last finite state kept. */
+static void stab_sfem_second_order_schemes_keep_sign_below_their_measured_dt_limit(void)
+{
+    static const double dts[3] = {6, 4, 16};
+    static const impinn_sfem_scheme schemes[3] = {IMPINN_SFEM_SBDF2, IMPINN_SFEM_CNAB2,
+                                                  IMPINN_SFEM_SBDF2};
+    impinn_scene s;
+    impinn_error e;
+    int k;
+    impinn_scene_default(&s, NULL);
+    for (k = 0; k < 3; ++k) {
+        impinn_sfem f;
+        impinn_sfem_options o;
+        impinn_result r = IMPINN_OK;
+        int ok = 1;
+        impinn_sfem_options_defaults(&o);
+        o.n = 40;
+        o.dt = dts[k];
+        o.scheme = schemes[k];
+        CHECK(impinn_sfem_init(&f, &s, &o, &e) == IMPINN_OK);
+        if (!f.w_) continue;
+        while (f.t < 2000.0 - 1e-9 && r == IMPINN_OK) {
+            r = impinn_sfem_step(&f, 1, &e);
+            ok &= stab_sfem_fields_ok(&f, k < 2 ? -1e-10 : -HUGE_VAL);
+        }
+        CHECK(ok);
+        if (k < 2) CHECK(r == IMPINN_OK);
+        else CHECK(r == IMPINN_ERR_NUMERIC && strstr(e.message, "NaN or Inf") != NULL);
+        impinn_sfem_free(&f);
+    }
+}
+
 /* fold = {A, f, n}: one wrinkle of amplitude A and f cycles along u (0.77 f along v), or the
    max cloth when A is 0. */
 static void stab_scene_fold(impinn_scene *s, const double fold[3])
@@ -1346,6 +1382,7 @@ static void suite_stability(void)
     RUN(stab_sfem_hard_scenes_stay_finite_and_nonnegative);
     RUN(stab_sfem_final_time_from_1_to_1e5);
     RUN(stab_sfem_past_the_dt_limit_fails_cleanly);
+    RUN(stab_sfem_second_order_schemes_keep_sign_below_their_measured_dt_limit);
     RUN(stab_sfem_slivers_are_repaired_or_rejected);
     RUN(stab_fixed_fast_tanh_propagates_nan);
     RUN(stab_fixed_metric_inverse_full_precision_at_any_slope);
