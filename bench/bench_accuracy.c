@@ -37,6 +37,7 @@ typedef struct bench {
     int nrows, truth_n;
     double truth_dt;
     long steps[MAXROWS], rejected[MAXROWS]; /* SFEM rows */
+    double dtmin[MAXROWS], dtmax[MAXROWS];
 } bench;
 
 /* A solver fills U, V on grid gr at time t (calls come in increasing t) and its seconds to t. */
@@ -179,7 +180,10 @@ static int run_sfem_to(bench *b, int n, double dt, int scheme, double tol, int t
     else snprintf(cfg, sizeof cfg, "n=%d dt=%g%s", n, dt, truth ? " (truth)" : "");
     if (truth) b->truth_n = n, b->truth_dt = dt;
     ok = evaluate_to(b, "SFEM", cfg, sfem_fields, &r, truth, tmax);
-    if (ok) b->steps[b->nrows - 1] = r.s.steps, b->rejected[b->nrows - 1] = r.s.rejected;
+    if (ok) {
+        b->steps[b->nrows - 1] = r.s.steps, b->rejected[b->nrows - 1] = r.s.rejected;
+        b->dtmin[b->nrows - 1] = r.s.dt_min_used, b->dtmax[b->nrows - 1] = r.s.dt_max_used;
+    }
     impinn_sfem_free(&r.s);
     return ok;
 }
@@ -223,13 +227,14 @@ static int write_sfem(const bench *b, const char *dir, const char *mach, double 
     snprintf(path, sizeof path, "%s/sfem.md", dir);
     if (!(f = fopen(path, "w"))) return fail("cannot write sfem.md");
     fprintf(f, "Measured %s on %s (one thread); %.0f s in all. Truth: SFEM %s. Relative L2 on "
-               "the %d^2 metric grid.\n\n| configuration | steps (rejected) | s to t=500 |",
+               "the %d^2 metric grid.\n\n| configuration | steps (rejected) | dt min / max | s to t=500 |",
             date, mach, total, b->rows[0].config, b->g.n);
     for (k = 0; k < 3; ++k) fprintf(f, " U / V at t=%g |", TS[k]);
-    fprintf(f, "\n| --- | ---: | ---: | --- | --- | --- |\n");
+    fprintf(f, "\n| --- | ---: | --- | ---: | --- | --- | --- |\n");
     for (i = 0; i < b->nrows; ++i) {
         const row *r = &b->rows[i];
-        fprintf(f, "| %s | %ld (%ld) | %.2f |", r->config, b->steps[i], b->rejected[i], r->sec[2]);
+        fprintf(f, "| %s | %ld (%ld) | %.3g / %.3g | %.2f |", r->config, b->steps[i],
+                b->rejected[i], b->dtmin[i], b->dtmax[i], r->sec[2]);
         for (k = 0; k < 3; ++k) fprintf(f, " %.2g / %.2g |", r->eU[k], r->eV[k]);
         fprintf(f, "\n");
     }
