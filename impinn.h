@@ -7165,14 +7165,17 @@ static void impinn__sfem_blocks(impinn_sfem *s, impinn__sfem_blk_fn fn, void *ct
     impinn__sfem_reduce(s, nsum, out);
 }
 
-/* CG state shared by the kernels: the operator, the active components, beta and alpha. */
+/* CG state shared by the kernels: the operator, the active components, beta and alpha, and
+   the alpha of an x update still owed (x += alpha p is applied lazily, in the sweep that
+   next reads p, so the residual update does not stream x). */
 typedef struct impinn__cg_ctx {
     const impinn__op *op;
     int act[2];
-    double be[2], al[2];
+    double be[2], al[2], xal[2];
 } impinn__cg_ctx;
 
-/* p = D^-1 r + beta p on rows [lo, hi) of the active components. */
+/* x += xal p (an owed update), then p = D^-1 r + beta p for the active components, on rows
+   [lo, hi). */
 static void impinn__sfem_k_update(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sums)
 {
     const impinn__cg_ctx *cx = (const impinn__cg_ctx *)ctx;
@@ -7181,13 +7184,29 @@ static void impinn__sfem_k_update(impinn_sfem *s, void *ctx, int b, int lo, int 
     (void)sums;
     for (c = 0; c < 2; ++c) {
         double *IMPINN__RESTRICT P = impinn__sw(s, IMPINN__SW_P, c);
+        double *IMPINN__RESTRICT X = impinn__sw(s, IMPINN__SW_X, c);
         const double *IMPINN__RESTRICT R = impinn__sw(s, IMPINN__SW_R, c);
         const double *IMPINN__RESTRICT iD = impinn__sw(s, IMPINN__SW_ID, c);
-        const double be = cx->be[c];
-        if (!cx->act[c]) continue;
-        for (i = lo; i + 8 <= hi; i += 8) /* fixed trip count: vectorized at -O2 */
-            for (l = 0; l < 8; ++l) P[i + l] = iD[i + l] * R[i + l] + be * P[i + l];
-        for (; i < hi; ++i) P[i] = iD[i] * R[i] + be * P[i];
+        const double be = cx->be[c], xa = cx->xal[c];
+        if (xa != 0.0) {
+            if (cx->act[c]) {
+                for (i = lo; i + 8 <= hi; i += 8) /* fixed trip count: vectorized at -O2 */
+                    for (l = 0; l < 8; ++l) {
+                        X[i + l] += xa * P[i + l];
+                        P[i + l] = iD[i + l] * R[i + l] + be * P[i + l];
+                    }
+                for (; i < hi; ++i) {
+                    X[i] += xa * P[i];
+                    P[i] = iD[i] * R[i] + be * P[i];
+                }
+            } else {
+                for (i = lo; i < hi; ++i) X[i] += xa * P[i];
+            }
+        } else if (cx->act[c]) {
+            for (i = lo; i + 8 <= hi; i += 8)
+                for (l = 0; l < 8; ++l) P[i + l] = iD[i + l] * R[i + l] + be * P[i + l];
+            for (; i < hi; ++i) P[i] = iD[i] * R[i] + be * P[i];
+        }
     }
 }
 
@@ -7214,15 +7233,16 @@ static void impinn__sfem_k_rows(impinn_sfem *s, void *ctx, int b, int lo, int hi
     }
 }
 
-/* q_c = A_c p_c for the active components, returning p.q per component; with `update`, the
-   CG direction p = D^-1 r + beta p is formed first. One thread fuses the two: the update runs
-   lag_ rows ahead of the product in the same sweep (one pass over memory instead of two),
-   with the same block sums. */
-static void impinn__sfem_matvec(impinn_sfem *s, impinn__cg_ctx *cx, int update, double pq[2])
+/* One CG sweep: the owed x update and p = D^-1 r + beta p, then q_c = A_c p_c for the active
+   components, returning p.q per component. One thread fuses the two: the update runs lag_
+   rows ahead of the product in the same sweep (one pass over memory instead of two), with the
+   same block sums. */
+static void impinn__sfem_matvec(impinn_sfem *s, impinn__cg_ctx *cx, double pq[2])
 {
     int b, done = 0;
-    if (s->threads_ > 1 || !update) {
-        if (update) impinn__sfem_blocks(s, impinn__sfem_k_update, cx, 0, NULL);
+    if (s->threads_ > 1) {
+        impinn__sfem_blocks(s, impinn__sfem_k_update, cx, 0, NULL);
+        cx->xal[0] = cx->xal[1] = 0.0;
         impinn__sfem_blocks(s, impinn__sfem_k_rows, cx, 2, pq);
         return;
     }
@@ -7236,20 +7256,20 @@ static void impinn__sfem_matvec(impinn_sfem *s, impinn__cg_ctx *cx, int update, 
         ps[0] = ps[1] = 0.0;
         impinn__sfem_k_rows(s, cx, b, lo, hi, ps);
     }
+    cx->xal[0] = cx->xal[1] = 0.0;
     impinn__sfem_reduce(s, 2, pq);
 }
 
-/* x += al p, r -= al q on the active components; sums (2c, 2c+1) = r.r and r.D^-1 r. */
+/* r -= al q on the active components; sums (2c, 2c+1) = r.r and r.D^-1 r. (x += al p is owed
+   to the next update sweep.) */
 static void impinn__sfem_k_axpy(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sums)
 {
     const impinn__cg_ctx *cx = (const impinn__cg_ctx *)ctx;
     int c, i, l;
     (void)b;
     for (c = 0; c < 2; ++c) {
-        const double *IMPINN__RESTRICT p = impinn__sw(s, IMPINN__SW_P, c);
         const double *IMPINN__RESTRICT q = impinn__sw(s, IMPINN__SW_Q, c);
         const double *IMPINN__RESTRICT iD = impinn__sw(s, IMPINN__SW_ID, c);
-        double *IMPINN__RESTRICT x = impinn__sw(s, IMPINN__SW_X, c);
         double *IMPINN__RESTRICT r = impinn__sw(s, IMPINN__SW_R, c);
         double a8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, b8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
         const double al = cx->al[c];
@@ -7259,14 +7279,12 @@ static void impinn__sfem_k_axpy(impinn_sfem *s, void *ctx, int b, int lo, int hi
             for (l = 0; l < 8; ++l) {
                 const int j = i + l;
                 const double rj = r[j] - al * q[j];
-                x[j] += al * p[j];
                 r[j] = rj;
                 a8[l] += rj * rj;
                 b8[l] += rj * rj * iD[j];
             }
         for (; i < hi; ++i) {
             const double ri = r[i] - al * q[i];
-            x[i] += al * p[i];
             r[i] = ri;
             rr += ri * ri;
             rz += ri * ri * iD[i];
@@ -7280,8 +7298,9 @@ static void impinn__sfem_k_axpy(impinn_sfem *s, void *ctx, int b, int lo, int hi
     }
 }
 
-/* r = b - q (q = A x0), p = D^-1 r; sums (3c .. 3c+2) = b.b, r.r, r.D^-1 r. Sums here and
-   below run in 8 lanes (a fixed order): one chain of dependent adds is latency-bound. */
+/* r = b - q (q = A x0); sums (3c .. 3c+2) = b.b, r.r, r.D^-1 r. (p = D^-1 r is the first
+   update sweep's, with beta = 0.) Sums here and below run in 8 lanes (a fixed order): one
+   chain of dependent adds is latency-bound. */
 static void impinn__sfem_k_resid(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sums)
 {
     const impinn__cg_ctx *cx = (const impinn__cg_ctx *)ctx;
@@ -7290,7 +7309,7 @@ static void impinn__sfem_k_resid(impinn_sfem *s, void *ctx, int b, int lo, int h
     for (c = 0; c < 2; ++c) {
         const double *B = impinn__sw(s, IMPINN__SW_B, c), *Q = impinn__sw(s, IMPINN__SW_Q, c);
         const double *iD = impinn__sw(s, IMPINN__SW_ID, c);
-        double *R = impinn__sw(s, IMPINN__SW_R, c), *P = impinn__sw(s, IMPINN__SW_P, c);
+        double *R = impinn__sw(s, IMPINN__SW_R, c);
         double a8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, b8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
         double c8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
         if (!cx->act[c]) continue;
@@ -7299,7 +7318,6 @@ static void impinn__sfem_k_resid(impinn_sfem *s, void *ctx, int b, int lo, int h
                 const int j = i + l;
                 const double r = B[j] - Q[j];
                 R[j] = r;
-                P[j] = r * iD[j];
                 a8[l] += B[j] * B[j];
                 b8[l] += r * r;
                 c8[l] += r * r * iD[j];
@@ -7307,7 +7325,6 @@ static void impinn__sfem_k_resid(impinn_sfem *s, void *ctx, int b, int lo, int h
         for (; i < hi; ++i) {
             const double r = B[i] - Q[i];
             R[i] = r;
-            P[i] = r * iD[i];
             a8[0] += B[i] * B[i];
             b8[0] += r * r;
             c8[0] += r * r * iD[i];
@@ -7318,6 +7335,16 @@ static void impinn__sfem_k_resid(impinn_sfem *s, void *ctx, int b, int lo, int h
             sums[3 * c + 2] += c8[l];
         }
     }
+}
+
+/* The first residual: q = A x0 on the block's rows (its remainder entries have their rows in
+   the block), then r = b - q while q is in cache. x0 sits in the p slot, which later blocks
+   still read: p is formed by the first update sweep. */
+static void impinn__sfem_k_first(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sums)
+{
+    double pq[2] = {0, 0};
+    impinn__sfem_k_rows(s, ctx, b, lo, hi, pq);
+    impinn__sfem_k_resid(s, ctx, b, lo, hi, sums);
 }
 
 /* Jacobi-PCG on the pair of SPD systems A_c x_c = b_c (in the X, B, D, ID slots of the
@@ -7336,14 +7363,13 @@ static int impinn__sfem_cg2(impinn_sfem *s, const impinn__op *op, const int want
     /* r = b - A x0 (the op reads the P slot: X is copied there) */
     for (c = 0; c < 2; ++c) {
         cx.act[c] = want[c];
-        cx.be[c] = cx.al[c] = 0.0;
+        cx.be[c] = cx.al[c] = cx.xal[c] = 0.0;
         iters[c] = 0;
         if (cx.act[c])
             memcpy(impinn__sw(s, IMPINN__SW_P, c), impinn__sw(s, IMPINN__SW_X, c),
                    (size_t)nv * sizeof(double));
     }
-    impinn__sfem_matvec(s, &cx, 0, pq);
-    impinn__sfem_blocks(s, impinn__sfem_k_resid, &cx, 6, sums);
+    impinn__sfem_blocks(s, impinn__sfem_k_first, &cx, 6, sums);
     for (c = 0; c < 2; ++c) {
         bb[c] = sums[3 * c];
         rr[c] = sums[3 * c + 1];
@@ -7357,7 +7383,7 @@ static int impinn__sfem_cg2(impinn_sfem *s, const impinn__op *op, const int want
         cx.act[c] = cx.act[c] && rr[c] > tol2 * bb[c];
     }
     for (it = 0; it < maxit && (cx.act[0] || cx.act[1]); ++it) {
-        impinn__sfem_matvec(s, &cx, it > 0, pq);
+        impinn__sfem_matvec(s, &cx, pq); /* it = 0: p = D^-1 r (beta 0) */
         for (c = 0; c < 2; ++c) {
             if (!cx.act[c]) continue;
             if (!(pq[c] > 0.0)) {
@@ -7370,12 +7396,17 @@ static int impinn__sfem_cg2(impinn_sfem *s, const impinn__op *op, const int want
         impinn__sfem_blocks(s, impinn__sfem_k_axpy, &cx, 4, sums);
         for (c = 0; c < 2; ++c) {
             if (!cx.act[c]) continue;
+            cx.xal[c] = cx.al[c];
             iters[c]++;
             cx.be[c] = rz[c] > 0.0 ? sums[2 * c + 1] / rz[c] : 0.0;
             rr[c] = sums[2 * c];
             rz[c] = sums[2 * c + 1];
             if (rr[c] <= tol2 * bb[c]) cx.act[c] = 0;
         }
+    }
+    if (cx.xal[0] != 0.0 || cx.xal[1] != 0.0) { /* the owed x += al p */
+        cx.act[0] = cx.act[1] = 0;
+        impinn__sfem_blocks(s, impinn__sfem_k_update, &cx, 0, NULL);
     }
     for (c = 0; c < 2; ++c) resid[c] = bb[c] > 0.0 ? sqrt(rr[c] / bb[c]) : 0.0;
     return bad;
