@@ -6859,35 +6859,23 @@ static impinn_result impinn__sfem_check_options(const impinn_sfem_options *o, im
     return IMPINN_OK;
 }
 
-/* Mesh, quality, matrices. */
-static impinn_result impinn__sfem_build(impinn_sfem *s, const impinn_scene *scene,
-                                        impinn_error *err)
+/* The lifted grid: heights and feed at the vertices, two triangles a cell with their 3D
+   chord lengths; *mean_len = the mean edge length. */
+static impinn_result impinn__sfem_lift(impinn_sfem *s, const impinn_scene *scene,
+                                       impinn__itri *m, double *mean_len, impinn_error *err)
 {
-    int n = s->n, nv = s->nv, i, j, t, c;
-    double h = 1.0 / (n - 1), mean_len = 0.0, min_ang = HUGE_VAL, max_ang = 0.0, area = 0.0;
-    impinn__itri m;
-    impinn_result r = IMPINN_OK;
-    long flips = 0;
-    m.nv = nv;
-    m.ntri = 2 * (n - 1) * (n - 1);
-    m.vert = IMPINN__CAST(int *, impinn__calloc((size_t)3 * m.ntri, sizeof(int)));
-    m.twin = IMPINN__CAST(int *, impinn__calloc((size_t)3 * m.ntri, sizeof(int)));
-    m.len = IMPINN__CAST(double *, impinn__calloc((size_t)3 * m.ntri, sizeof(double)));
-    if (!m.vert || !m.twin || !m.len) {
-        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (mesh, n = %d)",
-                         n);
-        goto done;
-    }
+    const int n = s->n;
+    const double h = 1.0 / (n - 1);
+    int i, j, t;
+    *mean_len = 0.0;
     for (j = 0; j < n; ++j)
         for (i = 0; i < n; ++i) {
             double hh[6], u = i * h, v = j * h;
             impinn_height(scene, u, v, hh);
-            if (!impinn__finite(hh[0])) {
-                r = impinn__fail(err, IMPINN_ERR_NUMERIC,
-                                 "impinn_sfem_init: height z(%g, %g) = %g is not finite", u, v,
-                                 hh[0]);
-                goto done;
-            }
+            if (!impinn__finite(hh[0]))
+                return impinn__fail(err, IMPINN_ERR_NUMERIC,
+                                    "impinn_sfem_init: height z(%g, %g) = %g is not finite", u, v,
+                                    hh[0]);
             s->z[j * n + i] = hh[0];
             s->F[j * n + i] = impinn_feed_rate(scene, u, v);
         }
@@ -6903,12 +6891,58 @@ static impinn_result impinn__sfem_build(impinn_sfem *s, const impinn_scene *scen
                     int p0 = tv[k2][(q + 1) % 3], p1 = tv[k2][(q + 2) % 3];
                     double du = h * (p0 % n - p1 % n), dv = h * (p0 / n - p1 / n);
                     double dz = s->z[p0] - s->z[p1];
-                    m.vert[3 * t + q] = tv[k2][q];
-                    m.len[3 * t + q] = sqrt(du * du + dv * dv + dz * dz);
-                    mean_len += m.len[3 * t + q];
+                    m->vert[3 * t + q] = tv[k2][q];
+                    m->len[3 * t + q] = sqrt(du * du + dv * dv + dz * dz);
+                    *mean_len += m->len[3 * t + q];
                 }
         }
-    mean_len /= 3.0 * m.ntri;
+    *mean_len /= 3.0 * m->ntri;
+    return IMPINN_OK;
+}
+
+/* Angle range and area of the triangulation in use, into the quality report. */
+static void impinn__sfem_angles(impinn_sfem *s, const impinn__itri *m)
+{
+    double min_ang = HUGE_VAL, max_ang = 0.0, area = 0.0;
+    int t, c;
+    for (t = 0; t < m->ntri; ++t) {
+        double A = impinn__slot_area(m, t);
+        area += A;
+        for (c = 0; c < 3; ++c) {
+            const double *l = m->len + 3 * t;
+            double a = l[c], b = l[(c + 1) % 3], cc = l[(c + 2) % 3];
+            double ang = atan2(4.0 * A, b * b + cc * cc - a * a) * (180.0 / IMPINN__PI);
+            if (ang < min_ang) min_ang = ang;
+            if (ang > max_ang) max_ang = ang;
+        }
+    }
+    s->quality.vertices = s->nv;
+    s->quality.triangles = m->ntri;
+    s->quality.min_angle_deg = min_ang;
+    s->quality.max_angle_deg = max_ang;
+    s->quality.area = area;
+}
+
+/* Mesh, quality, matrices. */
+static impinn_result impinn__sfem_build(impinn_sfem *s, const impinn_scene *scene,
+                                        impinn_error *err)
+{
+    int n = s->n, nv = s->nv, i, t;
+    double h = 1.0 / (n - 1), mean_len = 0.0;
+    impinn__itri m;
+    impinn_result r = IMPINN_OK;
+    long flips = 0;
+    m.nv = nv;
+    m.ntri = 2 * (n - 1) * (n - 1);
+    m.vert = IMPINN__CAST(int *, impinn__calloc((size_t)3 * m.ntri, sizeof(int)));
+    m.twin = IMPINN__CAST(int *, impinn__calloc((size_t)3 * m.ntri, sizeof(int)));
+    m.len = IMPINN__CAST(double *, impinn__calloc((size_t)3 * m.ntri, sizeof(double)));
+    if (!m.vert || !m.twin || !m.len) {
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (mesh, n = %d)",
+                         n);
+        goto done;
+    }
+    if ((r = impinn__sfem_lift(s, scene, &m, &mean_len, err)) != IMPINN_OK) goto done;
     if (!impinn__itri_link(&m)) {
         r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (adjacency)");
         goto done;
@@ -6954,22 +6988,7 @@ static impinn_result impinn__sfem_build(impinn_sfem *s, const impinn_scene *scen
         if (s->quality.negative_boundary > 0 && s->quality.min_weight < 0.0)
             s->quality.min_weight = impinn__itri_min_interior(&m);
     }
-    for (t = 0; t < m.ntri; ++t) {
-        double A = impinn__slot_area(&m, t);
-        area += A;
-        for (c = 0; c < 3; ++c) {
-            const double *l = m.len + 3 * t;
-            double a = l[c], b = l[(c + 1) % 3], cc = l[(c + 2) % 3];
-            double ang = atan2(4.0 * A, b * b + cc * cc - a * a) * (180.0 / IMPINN__PI);
-            if (ang < min_ang) min_ang = ang;
-            if (ang > max_ang) max_ang = ang;
-        }
-    }
-    s->quality.vertices = nv;
-    s->quality.triangles = m.ntri;
-    s->quality.min_angle_deg = min_ang;
-    s->quality.max_angle_deg = max_ang;
-    s->quality.area = area;
+    impinn__sfem_angles(s, &m);
     if ((r = impinn__sfem_assemble(s, &m, err)) != IMPINN_OK) goto done;
     if ((r = impinn__sfem_split(s, err)) != IMPINN_OK) goto done;
     s->quality.edges = s->nnz / 2;
