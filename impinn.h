@@ -20,7 +20,7 @@
          impinn_scene scene; impinn_error err; impinn_pinn_config cfg; impinn_pinn *pinn;
          impinn_scene_default(&scene, &err);             // embedded cloth (section 3)
          impinn_pinn_config_default(&cfg);               // time-marching recipe (section 5)
-         cfg.log_every = 100;                            // progress on stderr
+         cfg.log_every = 100;                            // progress: stderr, or cfg.log_fn
          if (impinn_pinn_create(&pinn, &scene, &cfg, &err)) { puts(err.message); return 1; }
          impinn_pinn_train(pinn, 13000, NULL, NULL, &err); // 13 windows of 1000: t <= 106
          impinn_pinn_save(pinn, "cloth.ckpt", &err);     // atomic write
@@ -137,6 +137,11 @@ typedef struct impinn_error {
     impinn_result code;
     char message[512];
 } impinn_error;
+
+/* Where the library's progress lines go: one call per line, `line` without its newline (valid
+   during the call only). Set it in impinn_pinn_config.log_fn; NULL writes to stderr. A
+   function that does nothing silences the library. */
+typedef void (*impinn_log_fn)(void *user, const char *line);
 
 /* Random numbers: xoshiro256** seeded by splitmix64. The same seed gives the same stream on
    every platform. The state is a plain struct you own (copy it to fork a stream). */
@@ -473,11 +478,13 @@ typedef struct impinn_pinn_config {
     double clip_norm; /* clip the gradient's 2-norm to this; 0 = off */
     /* trainer */
     uint64_t seed;     /* B, initial weights and every batch derive from it */
-    int log_every;     /* a progress line on stderr every N iterations; 0 = silent */
+    int log_every;     /* a progress line every N iterations (to log_fn); 0 = none */
+    impinn_log_fn log_fn; /* receives every line the library prints; NULL: stderr. Not saved
+                             in checkpoints (code, not data): a loaded model logs to stderr */
+    void *log_user;       /* passed to log_fn */
     int max_rollbacks; /* consecutive divergence rollbacks before IMPINN_ERR_DIVERGED; 5 */
     int max_total_rollbacks; /* rollbacks in all before IMPINN_ERR_DIVERGED (each halves the
                                 learning rate for good, so 20 leave 2^-20 of it); 20 */
-    int inject_nan_at; /* test hook: poison the gradient at this iteration; -1 = never */
     /* Time window and causality (time-marching): PDE points lie in [t_start, t_end] (physical
        time; t_end <= 0 means T) and initial points at t_start, with targets from ic_fn (NULL:
        the scene's initial condition; then t_start should be 0). causal_eps > 0 weights the
@@ -628,8 +635,8 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *pinn, int want_grad, impinn_lo
 IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *pinn, impinn_losses *out,
                                           impinn_error *err);
 /* Train until impinn_pinn_iteration() == iterations (an absolute count, so a resumed run
-   continues to the same end). Prints a progress line on stderr every config.log_every
-   iterations (iteration, each loss term, iterations/s, ETA). callback may be NULL. */
+   continues to the same end). Writes a progress line to config.log_fn (NULL: stderr) every
+   config.log_every iterations (iteration, each loss term, iterations/s, ETA). callback may be NULL. */
 IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *pinn, int64_t iterations,
                                            impinn_progress_fn callback, void *user,
                                            impinn_error *err);
@@ -721,7 +728,7 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *pinn, impinn_error
    share of the wall seconds left (seconds > 0) and at most iters_per_window iterations of it
    (> 0); at least one of the two budgets must be set. A resumed model continues from its
    window and iteration count. Between windows impinn_pinn_next_window runs, and with
-   config.log_every > 0 a line "impinn: window k/K done (t = e), ETA" goes to stderr. callback
+   config.log_every > 0 a line "impinn: window k/K done (t = e), ETA" goes to log_fn. callback
    is impinn_pinn_train's (return non-zero to stop: IMPINN_ERR_INTERRUPTED). Errors: ARGUMENT
    (march = 0, no budget, t_until outside (0, T]) and those of impinn_pinn_train and
    impinn_pinn_next_window. */
@@ -1287,6 +1294,21 @@ IMPINN__PRIVATE void impinn__ok(impinn_error *err)
         err->code = IMPINN_OK;
         err->message[0] = '\0';
     }
+}
+
+/* One line to a log function (NULL: stderr), formatted without its newline. */
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((format(printf, 3, 4)))
+#endif
+IMPINN__PRIVATE void impinn__log(impinn_log_fn fn, void *user, const char *fmt, ...)
+{
+    char line[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    if (fn) fn(user, line);
+    else fprintf(stderr, "%s\n", line);
 }
 
 IMPINN__PRIVATE void *impinn__alloc(size_t bytes)
@@ -3143,6 +3165,8 @@ struct impinn_pinn {
     int64_t iteration;
     double lr_scale; /* halved on every rollback */
     int consecutive_rollbacks;
+    int64_t test_nan_at; /* test hook (tests set it; no public way): poison the gradient
+                            once at this iteration; -1 = never */
     int nan_injected; /* the test hook fires once */
     impinn_rng rng;
     impinn__pointset pde, bc, ic, inf;
@@ -3203,7 +3227,8 @@ IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *c)
     c->log_every = 0;
     c->max_rollbacks = 5;
     c->max_total_rollbacks = 20;
-    c->inject_nan_at = -1;
+    c->log_fn = NULL;
+    c->log_user = NULL;
     c->t_start = 0.0;
     c->t_end = 0.0;
     c->causal_eps = 0.0;
@@ -3591,6 +3616,7 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     }
     IMPINN_ASSERT(off == P);
     p->lr_scale = 1.0;
+    p->test_nan_at = -1;
     p->term_mask = -1;
     for (k = 0; k < 4; ++k) p->gn_w[k] = 1.0;
     if (c->march) { /* a zero head: every window starts by holding its initial state */
@@ -5139,7 +5165,7 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
                             p->comm_message);
     }
     t1 = impinn_seconds();
-    if (p->cfg.inject_nan_at >= 0 && it == p->cfg.inject_nan_at && !p->nan_injected) {
+    if (p->test_nan_at >= 0 && it == p->test_nan_at && !p->nan_injected) {
         p->nan_injected = 1;
         p->grad[0] = (impinn_real)NAN;
         L.grad_norm = NAN;
@@ -5196,18 +5222,18 @@ static void impinn__progress_line(const impinn_pinn *p, const impinn_progress *p
             snprintf(etas, sizeof etas, "  ETA %d:%02d", (int)(eta / 60), (int)eta % 60);
             snprintf(target, sizeof target, "/%lld", (long long)pr->target);
         }
-        fprintf(stderr,
+        impinn__log(p->cfg.log_fn, p->cfg.log_user,
                 "impinn: it %lld%s  window %d/%d [%g, %g] it %lld  loss %.3e  pde U %.3e  "
                 "V %.3e  bc %.3e  ic %.3e  w %.3g %.3g %.3g  causal min %.3f  lr %.2e  "
-                "%.1f it/s%s\n",
+                "%.1f it/s%s",
                 (long long)pr->iteration, target, p->win + 1, p->nwin, meta[0],
                 meta[0] + meta[1], (long long)p->win_iter, L->total, L->pde_u, L->pde_v, L->bc,
                 L->ic, p->gn_w[0], p->gn_w[1], p->gn_w[2], L->causal_min, L->lr, rate, etas);
         return;
     }
-    fprintf(stderr,
+    impinn__log(p->cfg.log_fn, p->cfg.log_user,
             "impinn: it %lld/%lld  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e (x%.3g)  "
-            "lr %.2e  %.2f it/s  ETA %d:%02d\n",
+            "lr %.2e  %.2f it/s  ETA %d:%02d",
             (long long)pr->iteration, (long long)pr->target, L->total, L->pde, L->bc, L->ic,
             L->mass, L->mass_weight, L->lr, rate, (int)(eta / 60), (int)eta % 60);
 }
@@ -5229,7 +5255,9 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
         pr.seconds = impinn_seconds() - t0;
         pr.rolled_back = r != IMPINN_OK;
         if (p->cfg.log_every > 0) {
-            if (pr.rolled_back) fprintf(stderr, "impinn: %s\n", err ? err->message : "rolled back");
+            if (pr.rolled_back)
+                impinn__log(p->cfg.log_fn, p->cfg.log_user, "impinn: %s",
+                            err ? err->message : "rolled back");
             if (p->iteration % p->cfg.log_every == 0 || p->iteration == iterations) {
                 double done = (double)(p->iteration - start);
                 impinn__progress_line(p, &pr, pr.seconds > 0 ? done / pr.seconds : 0.0);
@@ -5638,11 +5666,13 @@ IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, doubl
         if (p->cfg.log_every > 0) {
             double left = end - impinn_seconds();
             if (seconds > 0)
-                fprintf(stderr, "impinn: window %d/%d done (t = %g), ETA %d:%02d\n", p->win,
+                impinn__log(p->cfg.log_fn, p->cfg.log_user,
+                            "impinn: window %d/%d done (t = %g), ETA %d:%02d", p->win,
                         last + 1, p->wmeta[4 * (size_t)p->win], (int)(left / 60),
                         (int)left % 60);
             else
-                fprintf(stderr, "impinn: window %d/%d done (t = %g)\n", p->win, last + 1,
+                impinn__log(p->cfg.log_fn, p->cfg.log_user,
+                            "impinn: window %d/%d done (t = %g)", p->win, last + 1,
                         p->wmeta[4 * (size_t)p->win]);
         }
     }

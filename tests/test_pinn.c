@@ -531,9 +531,9 @@ static void pinn_nan_gradient_rolls_back_and_halves_learning_rate(void)
     int finite = 1;
     impinn_error e;
     impinn_scene_defaults(&s);
-    c.inject_nan_at = 3;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
+    p->test_nan_at = 3; /* the private test hook */
     for (i = 0; i < 3; ++i) CHECK(impinn_pinn_step(p, NULL, NULL) == IMPINN_OK);
     memcpy(before, p->snap_params, p->n_params * sizeof(impinn_real));
     CHECK(impinn_pinn_step(p, NULL, &e) == IMPINN_ERR_NUMERIC);
@@ -720,6 +720,86 @@ static void pinn_resume_from_checkpoint_equals_uninterrupted_run(void)
     remove(path);
 }
 
+/* Every line the trainer prints goes to config.log_fn, in order, without its newline. */
+typedef struct pinn_log_capture {
+    int lines;
+    char line[8][512];
+} pinn_log_capture;
+
+static void pinn_log_capture_fn(void *user, const char *line)
+{
+    pinn_log_capture *cap = (pinn_log_capture *)user;
+    if (cap->lines < 8) snprintf(cap->line[cap->lines], sizeof cap->line[0], "%s", line);
+    cap->lines++;
+}
+
+static void pinn_log_silent_fn(void *user, const char *line)
+{
+    (void)user;
+    (void)line;
+}
+
+/* Bytes written to file descriptor 2 while training a fresh small model for 6 iterations
+   (log_every 2, one injected rollback) with log function fn; -1 where POSIX is missing. */
+static long pinn_stderr_bytes_of_training(impinn_log_fn fn, void *user)
+{
+#ifdef IMPINN__POSIX
+    const char *path = "build/tests/pinn_log_stderr.txt";
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    FILE *f;
+    long bytes = -1;
+    int saved;
+    impinn_scene_defaults(&s);
+    c.log_every = 2;
+    c.log_fn = fn;
+    c.log_user = user;
+    if (impinn_pinn_create(&p, &s, &c, NULL) != IMPINN_OK) return -1;
+    p->test_nan_at = 3;
+    fflush(stderr);
+    saved = dup(2);
+    f = fopen(path, "w+");
+    if (saved >= 0 && f && dup2(fileno(f), 2) >= 0) {
+        impinn_pinn_train(p, 6, NULL, NULL, NULL);
+        fflush(stderr);
+        dup2(saved, 2);
+        fseek(f, 0, SEEK_END);
+        bytes = ftell(f);
+    }
+    if (saved >= 0) close(saved);
+    if (f) fclose(f);
+    remove(path);
+    impinn_pinn_destroy(p);
+    return bytes;
+#else
+    (void)fn;
+    (void)user;
+    return -1;
+#endif
+}
+
+static void pinn_log_callback_receives_every_line_and_a_silent_one_silences(void)
+{
+    pinn_log_capture cap;
+    long quiet, loud;
+    memset(&cap, 0, sizeof cap);
+    quiet = pinn_stderr_bytes_of_training(pinn_log_capture_fn, &cap);
+    /* iteration 2; the poisoned step rolls back to 2: its line, and 2 again; then 4 and 6 */
+    CHECK(cap.lines == 5);
+    CHECK(strncmp(cap.line[0], "impinn: it 2/6  loss ", 21) == 0);
+    CHECK(strcmp(cap.line[1], "impinn: rolled back") == 0);
+    CHECK(strncmp(cap.line[2], "impinn: it 2/6  loss ", 21) == 0);
+    CHECK(strncmp(cap.line[3], "impinn: it 4/6  loss ", 21) == 0);
+    CHECK(strncmp(cap.line[4], "impinn: it 6/6  loss ", 21) == 0);
+    CHECK(strchr(cap.line[4], '\n') == NULL);
+    if (quiet < 0) return; /* no POSIX descriptors: the rest needs them */
+    CHECK(quiet == 0);
+    CHECK(pinn_stderr_bytes_of_training(pinn_log_silent_fn, NULL) == 0);
+    loud = pinn_stderr_bytes_of_training(NULL, NULL); /* the default: stderr */
+    CHECK(loud > 0);
+}
+
 static void suite_pinn(void)
 {
     RUN(pinn_fast_tanh_is_accurate_to_float_precision_everywhere);
@@ -742,6 +822,7 @@ static void suite_pinn(void)
     RUN(pinn_monte_carlo_area_error_shrinks_like_inverse_sqrt_n);
     RUN(pinn_flat_scene_step_evaluates_no_geometry);
     RUN(pinn_nan_gradient_rolls_back_and_halves_learning_rate);
+    RUN(pinn_log_callback_receives_every_line_and_a_silent_one_silences);
     RUN(pinn_short_training_lowers_every_loss_term);
     RUN(pinn_bad_config_is_rejected_with_named_field);
     RUN(pinn_checkpoint_round_trip_is_bit_exact_and_bad_files_are_rejected);

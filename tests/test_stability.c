@@ -496,7 +496,7 @@ static int stab_watch_fn(const impinn_progress *pr, void *user)
     }
     if (w->poison_from >= 0 && impinn_pinn_iteration(w->pinn) >= w->poison_from) {
         w->pinn->nan_injected = 0;
-        w->pinn->cfg.inject_nan_at = (int)impinn_pinn_iteration(w->pinn);
+        w->pinn->test_nan_at = impinn_pinn_iteration(w->pinn);
     }
     return 0;
 }
@@ -514,9 +514,9 @@ static void stab_injected_nan_rolls_back_halves_lr_and_says_so(void)
     impinn_real snap[4096];
     size_t n = 0;
     stab_scene_extreme(&s);
-    c.inject_nan_at = 4;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
+    p->test_nan_at = 4;
     CHECK(impinn_pinn_train(p, 4, NULL, NULL, NULL) == IMPINN_OK);
     impinn_pinn_params(p, &n);
     CHECK(n <= 4096);
@@ -535,6 +535,7 @@ static void stab_injected_nan_rolls_back_halves_lr_and_says_so(void)
     w.poison_from = -1;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
+    p->test_nan_at = 4;
     w.pinn = p;
     CHECK(impinn_pinn_train(p, 12, stab_watch_fn, &w, &e) == IMPINN_OK);
     CHECK(w.rollbacks == 1 && w.first_rollback_call == 5);
@@ -555,7 +556,7 @@ static int stab_alternate_fn(const impinn_progress *pr, void *user)
         w->rollbacks++;
     } else {
         w->pinn->nan_injected = 0;
-        w->pinn->cfg.inject_nan_at = (int)impinn_pinn_iteration(w->pinn);
+        w->pinn->test_nan_at = impinn_pinn_iteration(w->pinn);
     }
     return 0;
 }
@@ -611,7 +612,7 @@ static void stab_repeated_divergence_stops_with_a_loadable_checkpoint(void)
     impinn_pinn_params(p, &n);
     memcpy(good, p->snap_params, n * sizeof(impinn_real)); /* the last good state */
     p->nan_injected = 0; /* arm the hook for iteration 5; the callback re-arms it */
-    p->cfg.inject_nan_at = 5;
+    p->test_nan_at = 5;
     CHECK(impinn_pinn_train(p, 50, stab_watch_fn, &w, &e) == IMPINN_ERR_DIVERGED);
     CHECK(e.code == IMPINN_ERR_DIVERGED);
     CHECK(strstr(e.message, "training diverged: 4 consecutive non-finite iterations") != NULL);
