@@ -29,8 +29,8 @@
          impinn_sfem_options_defaults(&opt);             // n = 200, dt = 1, Delaunay flips
          impinn_sfem_init(&sfem, &scene, &opt, &err);
          impinn_sfem_advance_to(&sfem, 500.0, &err);
-         // impinn_metric_grid_init + impinn_sfem_sample + impinn_pinn_predict + impinn_rel_l2
-         // compare the two at t = 500 on one quadrature (section 7).
+         // impinn_metric_grid_init + impinn_sfem_sample + impinn_pinn_eval_grid +
+         // impinn_rel_l2 compare the two at t = 500 on one quadrature (section 7).
          impinn_sfem_free(&sfem); impinn_pinn_destroy(pinn);
 
      Every public function is documented where it is declared: what it does, units, who owns
@@ -1000,6 +1000,14 @@ IMPINN_DEF double impinn_metric_integral(const double *f, const impinn_metric_gr
 /* Sample the SFEM fields onto the grid (barycentric interpolation). U or V may be NULL. */
 IMPINN_DEF void impinn_sfem_sample(const impinn_sfem *s, const impinn_metric_grid *g, double *U,
                                    double *V);
+/* The PINN's counterpart: U and V of the model at time t on the n*n grid points (U or V may
+   be NULL), through impinn_pinn_predict in blocks of its chunk size, so the values are those
+   of one impinn_pinn_predict call over every point. Reads only g->n, g->u and g->v: a grid
+   filled by hand (any n*n points) works too. Allocates a block buffer per call. Errors: those
+   of impinn_pinn_predict (RANGE for t past a marching model's horizon), ARGUMENT, NOMEM. */
+IMPINN_DEF impinn_result impinn_pinn_eval_grid(impinn_pinn *pinn, const impinn_metric_grid *g,
+                                               double t, double *U, double *V,
+                                               impinn_error *err);
 
 /* Mass-balance accumulator: zero it with impinn_mass_balance_init, feed snapshots in
    increasing time. Plain struct, caller-owned. */
@@ -7591,6 +7599,41 @@ IMPINN_DEF void impinn_sfem_sample(const impinn_sfem *s, const impinn_metric_gri
         if (U) U[p] = impinn_sfem_interpolate(s, s->U, g->u[p], g->v[p]);
         if (V) V[p] = impinn_sfem_interpolate(s, s->V, g->u[p], g->v[p]);
     }
+}
+
+IMPINN_DEF impinn_result impinn_pinn_eval_grid(impinn_pinn *p, const impinn_metric_grid *g,
+                                               double t, double *U, double *V,
+                                               impinn_error *err)
+{
+    size_t np, start, i, block;
+    double *uvt;
+    impinn_sample *smp;
+    impinn_result r = IMPINN_OK;
+    if (!p || !g || g->n < 0 || (g->n > 0 && (!g->u || !g->v)))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_eval_grid: NULL argument");
+    np = (size_t)g->n * (size_t)g->n;
+    block = (size_t)p->inf.cap; /* whole predict chunks: the same values as one call */
+    if (block > np) block = np ? np : 1;
+    uvt = IMPINN__CAST(double *, impinn__calloc(block * 3, sizeof(double)));
+    smp = IMPINN__CAST(impinn_sample *, impinn__calloc(block, sizeof(impinn_sample)));
+    if (!uvt || !smp) r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_pinn_eval_grid: out of memory");
+    for (start = 0; r == IMPINN_OK && start < np; start += block) {
+        size_t cnt = np - start < block ? np - start : block;
+        for (i = 0; i < cnt; ++i) {
+            uvt[3 * i] = g->u[start + i];
+            uvt[3 * i + 1] = g->v[start + i];
+            uvt[3 * i + 2] = t;
+        }
+        if ((r = impinn_pinn_predict(p, cnt, uvt, 0, smp, err)) != IMPINN_OK) break;
+        for (i = 0; i < cnt; ++i) {
+            if (U) U[start + i] = smp[i].U;
+            if (V) V[start + i] = smp[i].V;
+        }
+    }
+    IMPINN_FREE(uvt);
+    IMPINN_FREE(smp);
+    if (r == IMPINN_OK) impinn__ok(err);
+    return r;
 }
 
 IMPINN_DEF void impinn_mass_balance_init(impinn_mass_balance *mb)

@@ -31,8 +31,7 @@ typedef struct row {
 typedef struct bench {
     impinn_scene sc;
     impinn_metric_grid g, gm; /* errors and statistics; mass balance */
-    double snap, *U, *V, *Um, *Vm, *tU[NT], *tV[NT], *pts;
-    impinn_sample *smp;
+    double snap, *U, *V, *Um, *Vm, *tU[NT], *tV[NT];
     row rows[MAXROWS];
     int nrows, truth_n;
     double truth_dt;
@@ -67,15 +66,11 @@ static int sfem_fields(bench *b, void *state, const impinn_metric_grid *gr, doub
     return 1;
 }
 
-static int pinn_predict_grid(bench *b, impinn_pinn *p, const impinn_metric_grid *gr, double t,
+static int pinn_predict_grid(impinn_pinn *p, const impinn_metric_grid *gr, double t,
                              double *U, double *V)
 {
-    size_t i, np = (size_t)gr->n * gr->n;
     impinn_error err;
-    for (i = 0; i < np; ++i)
-        b->pts[3 * i] = gr->u[i], b->pts[3 * i + 1] = gr->v[i], b->pts[3 * i + 2] = t;
-    if (impinn_pinn_predict(p, np, b->pts, 0, b->smp, &err) != IMPINN_OK) return fail(err.message);
-    for (i = 0; i < np; ++i) U[i] = b->smp[i].U, V[i] = b->smp[i].V;
+    if (impinn_pinn_eval_grid(p, gr, t, U, V, &err) != IMPINN_OK) return fail(err.message);
     return 1;
 }
 
@@ -85,11 +80,12 @@ static int pinn_fields(bench *b, void *state, const impinn_metric_grid *gr, doub
     pinn_run *r = (pinn_run *)state;
     int k = 0;
     size_t n;
+    (void)b;
     impinn_real *w = impinn_pinn_params(r->p, &n);
     while (r->nwin > 1 && k < r->nwin - 1 && t > TS[k] + 1e-9) ++k; /* window k holds t */
     if (r->nwin > 1) memcpy(w, r->snap[k], n * sizeof *w);
     *sec = r->sec[k];
-    return pinn_predict_grid(b, r->p, gr, t, U, V);
+    return pinn_predict_grid(r->p, gr, t, U, V);
 }
 
 /* The do-nothing baseline: the initial condition held for all t. */
@@ -215,7 +211,7 @@ static int run_pinn(bench *b, int batch, double sigma, double causal, const int 
     for (k = 0; ok && k < (march ? NT : nb); ++k) {
         double t0 = impinn_seconds();
         if (march && k > 0) /* the previous window's end state is this window's start */
-            ok = pinn_predict_grid(b, r.p, &b->g, TS[k - 1], b->U, b->V) &&
+            ok = pinn_predict_grid(r.p, &b->g, TS[k - 1], b->U, b->V) &&
                  impinn_pinn_set_window(r.p, TS[k - 1], TS[k], ic_lookup, &tb, &err) == IMPINN_OK;
         if (ok && impinn_pinn_train(r.p, march ? (k + 1) * budgets[0] : budgets[k], NULL, NULL,
                                     &err) != IMPINN_OK) ok = fail(err.message);
@@ -270,9 +266,10 @@ static int recipe_fields(bench *b, void *state, const impinn_metric_grid *gr, do
 {
     recipe_run *r = (recipe_run *)state;
     int k = 0;
+    (void)b;
     while (k < NT - 1 && t > TS[k] + 1e-9) ++k;
     *sec = r->sec[k];
-    return pinn_predict_grid(b, r->p, gr, t, U, V);
+    return pinn_predict_grid(r->p, gr, t, U, V);
 }
 
 static int run_recipe(bench *b, const char *spec)
@@ -526,9 +523,7 @@ int main(int argc, char **argv)
         impinn_metric_grid_init(&b->gm, &b->sc, gm, &err))
         return fprintf(stderr, "bench_accuracy: %s\n", b ? err.message : "out of memory"), 1;
     b->U = (double *)malloc(sizeof(double) * gn * gn * (4 + 2 * NT));
-    b->pts = (double *)malloc(sizeof(double) * 3 * gn * gn);
-    b->smp = (impinn_sample *)malloc(sizeof(impinn_sample) * gn * gn);
-    if (!b->U || !b->pts || !b->smp) return fprintf(stderr, "bench_accuracy: out of memory\n"), 1;
+    if (!b->U) return fprintf(stderr, "bench_accuracy: out of memory\n"), 1;
     b->V = b->U + gn * gn, b->Um = b->V + gn * gn, b->Vm = b->Um + gn * gn;
     for (i = 0; i < NT; ++i)
         b->tU[i] = b->Vm + gn * gn * (1 + 2 * i), b->tV[i] = b->tU[i] + gn * gn;

@@ -19,8 +19,7 @@
 #define GM 64 /* mass balance */
 
 static impinn_pinn *p;
-static double pts[3 * G * G], PU[G * G], PV[G * G], SU[G * G], SV[G * G], W[G * G];
-static impinn_sample smp[G * G];
+static double PU[G * G], PV[G * G], SU[G * G], SV[G * G], W[G * G], su[G * G], sv[G * G];
 static char tab[12][2][96];
 static const char *metric[12] = {
     "Initial rel. L2 of U (t < T/4)", "rel. L2 of U / V at t = T",
@@ -45,18 +44,15 @@ static void put(int r, int c, const char *fmt, ...)
     va_end(ap);
 }
 
+/* The PINN on the grid shifted by (du, dv): a grid's points filled by hand. */
 static int predict(const impinn_metric_grid *g, double t, double du, double dv, double *U,
                    double *V, impinn_error *err)
 {
-    int i, n = g->n * g->n;
-    for (i = 0; i < n; ++i)
-        pts[3 * i] = g->u[i] + du, pts[3 * i + 1] = g->v[i] + dv, pts[3 * i + 2] = t;
-    if (impinn_pinn_predict(p, (size_t)n, pts, 0, smp, err) != IMPINN_OK) return 0;
-    for (i = 0; i < n; ++i) {
-        U[i] = smp[i].U;
-        if (V) V[i] = smp[i].V;
-    }
-    return 1;
+    impinn_metric_grid shifted = *g;
+    int i;
+    for (i = 0; i < g->n * g->n; ++i) su[i] = g->u[i] + du, sv[i] = g->v[i] + dv;
+    shifted.u = su, shifted.v = sv;
+    return impinn_pinn_eval_grid(p, &shifted, t, U, V, err) == IMPINN_OK;
 }
 
 /* A heat map; lo == hi: the field's own range. */

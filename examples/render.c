@@ -80,22 +80,22 @@ int main(int argc, char **argv)
     if (!V) return 1;
     if (ckpt) { /* the PINN's V on the render mesh */
         impinn_pinn *p;
-        double *pts = (double *)malloc(sizeof(double) * 3 * M * M);
-        impinn_sample *smp = (impinn_sample *)malloc(sizeof(impinn_sample) * M * M);
-        if (!pts || !smp || impinn_pinn_load(&p, ckpt, &err) != IMPINN_OK)
-            return fprintf(stderr, "render: %s\n", pts && smp ? err.message : "no memory"), 1;
+        impinn_metric_grid mesh; /* the render mesh's vertices, filled by hand */
+        double *uv = (double *)malloc(sizeof(double) * 2 * M * M);
+        if (!uv || impinn_pinn_load(&p, ckpt, &err) != IMPINN_OK)
+            return fprintf(stderr, "render: %s\n", uv ? err.message : "no memory"), 1;
         impinn_window_info w;
         double tmax;
         sc = *impinn_pinn_scene(p);
         tmax = impinn_pinn_window(p, &w, NULL) == IMPINN_OK ? w.horizon : sc.T; /* marching */
         if (t < 0 || t > tmax) t = tmax;
+        memset(&mesh, 0, sizeof mesh);
+        mesh.n = M, mesh.u = uv, mesh.v = uv + M * M;
         for (i = 0; i < M * M; ++i)
-            pts[3 * i] = (i % M) / (M - 1.0), pts[3 * i + 1] = (i / M) / (M - 1.0),
-                    pts[3 * i + 2] = t;
-        if (impinn_pinn_predict(p, M * M, pts, 0, smp, &err) != IMPINN_OK)
+            mesh.u[i] = (i % M) / (M - 1.0), mesh.v[i] = (i / M) / (M - 1.0);
+        if (impinn_pinn_eval_grid(p, &mesh, t, NULL, V, &err) != IMPINN_OK)
             return fprintf(stderr, "render: %s\n", err.message), 1;
-        for (i = 0; i < M * M; ++i) V[i] = smp[i].V;
-        impinn_pinn_destroy(p), free(pts), free(smp);
+        impinn_pinn_destroy(p), free(uv);
     } else { /* the SFEM's V, interpolated onto the render mesh */
         impinn_sfem s;
         impinn_sfem_options o;

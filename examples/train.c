@@ -112,30 +112,23 @@ static int parse_long(const char *flag, const char *s, long lo, long hi, long *o
 static int write_fields(impinn_pinn *p, double T, const char *dir, impinn_error *err)
 {
     enum { N = 128 };
-    static double pts[N * N * 3], U[N * N], V[N * N];
-    static impinn_sample out[N * N];
-    int f, i;
+    static double U[N * N], V[N * N];
+    impinn_metric_grid g;
+    int f, ok = 1;
     char path[1200], title[64];
-    for (f = 0; f <= 4; ++f) {
+    if (impinn_metric_grid_init(&g, impinn_pinn_scene(p), N, err) != IMPINN_OK) return 0;
+    for (f = 0; f <= 4 && ok; ++f) {
         double t = T * f / 4.0;
-        for (i = 0; i < N * N; ++i) {
-            pts[3 * i] = (i % N + 0.5) / N;
-            pts[3 * i + 1] = (i / N + 0.5) / N;
-            pts[3 * i + 2] = t;
-        }
-        if (impinn_pinn_predict(p, N * N, pts, 0, out, err) != IMPINN_OK) return 0;
-        for (i = 0; i < N * N; ++i) {
-            U[i] = out[i].U;
-            V[i] = out[i].V;
-        }
+        ok = impinn_pinn_eval_grid(p, &g, t, U, V, err) == IMPINN_OK;
         snprintf(path, sizeof path, "%s/U_t%g.png", dir, t);
         snprintf(title, sizeof title, "U AT T = %g", t);
-        if (impinn_heatmap_write(path, U, N, N, 0, 0, title, err) != IMPINN_OK) return 0;
+        ok = ok && impinn_heatmap_write(path, U, N, N, 0, 0, title, err) == IMPINN_OK;
         snprintf(path, sizeof path, "%s/V_t%g.png", dir, t);
         snprintf(title, sizeof title, "V AT T = %g", t);
-        if (impinn_heatmap_write(path, V, N, N, 0, 0, title, err) != IMPINN_OK) return 0;
+        ok = ok && impinn_heatmap_write(path, V, N, N, 0, 0, title, err) == IMPINN_OK;
     }
-    return 1;
+    impinn_metric_grid_free(&g);
+    return ok;
 }
 
 static int write_history(const history *h, const char *dir, impinn_error *err)

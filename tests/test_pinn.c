@@ -800,6 +800,46 @@ static void pinn_log_callback_receives_every_line_and_a_silent_one_silences(void
     CHECK(loud > 0);
 }
 
+/* impinn_pinn_eval_grid puts the model on a metric grid: bitwise the values of one
+   impinn_pinn_predict call over the grid points (several chunks here), paper and marching
+   models; t past a marching model's horizon is its RANGE error. */
+static void pinn_eval_grid_equals_predict_point_by_point(void)
+{
+    enum { N = 13 };
+    impinn_scene s;
+    impinn_metric_grid g;
+    impinn_pinn_config c = pinn_small_config();
+    impinn_error e;
+    static double uvt[3 * N * N], U[N * N], V[N * N], V2[N * N];
+    static impinn_sample out[N * N];
+    int march, i, same;
+    pinn_curved_scene(&s);
+    CHECK(impinn_metric_grid_init(&g, &s, N, NULL) == IMPINN_OK);
+    for (march = 0; march <= 1; ++march) {
+        impinn_pinn *p = NULL;
+        double t = march ? 0.0 : 0.3 * s.T;
+        if (march) impinn_pinn_config_default(&c), c.n_pde = 64, c.n_bc = 16, c.march_pool = 64;
+        CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+        if (!p) continue;
+        CHECK(p->inf.cap < N * N); /* several blocks */
+        if (!march) CHECK(impinn_pinn_train(p, 3, NULL, NULL, NULL) == IMPINN_OK);
+        for (i = 0; i < N * N; ++i) uvt[3 * i] = g.u[i], uvt[3 * i + 1] = g.v[i], uvt[3 * i + 2] = t;
+        CHECK(impinn_pinn_predict(p, N * N, uvt, 0, out, NULL) == IMPINN_OK);
+        CHECK(impinn_pinn_eval_grid(p, &g, t, U, V, &e) == IMPINN_OK);
+        CHECK(impinn_pinn_eval_grid(p, &g, t, NULL, V2, NULL) == IMPINN_OK);
+        for (same = 1, i = 0; i < N * N; ++i)
+            same &= U[i] == out[i].U && V[i] == out[i].V && V2[i] == V[i];
+        CHECK(same);
+        if (march) {
+            CHECK(impinn_pinn_eval_grid(p, &g, 1.0, U, V, &e) == IMPINN_ERR_RANGE);
+            CHECK(strstr(e.message, "impinn_pinn_predict") != NULL);
+        }
+        impinn_pinn_destroy(p);
+    }
+    CHECK(impinn_pinn_eval_grid(NULL, &g, 0.0, U, V, &e) == IMPINN_ERR_ARGUMENT);
+    impinn_metric_grid_free(&g);
+}
+
 static void suite_pinn(void)
 {
     RUN(pinn_fast_tanh_is_accurate_to_float_precision_everywhere);
@@ -823,6 +863,7 @@ static void suite_pinn(void)
     RUN(pinn_flat_scene_step_evaluates_no_geometry);
     RUN(pinn_nan_gradient_rolls_back_and_halves_learning_rate);
     RUN(pinn_log_callback_receives_every_line_and_a_silent_one_silences);
+    RUN(pinn_eval_grid_equals_predict_point_by_point);
     RUN(pinn_short_training_lowers_every_loss_term);
     RUN(pinn_bad_config_is_rejected_with_named_field);
     RUN(pinn_checkpoint_round_trip_is_bit_exact_and_bad_files_are_rejected);
