@@ -64,7 +64,7 @@
      units (t in [0, T]); Du, Dv in (parametric length)^2 per time unit; F, k per time unit.
 
    CONTENTS (the file reads in the order data flows)
-     1. Basics: version, reals, results and errors, RNG, clock
+     1. Basics: version, reals, results and errors, log lines, RNG, CRC-32, folders, clock
      2. Linear algebra: the IMPINN_GEMM contract and the built-in kernel
      3. Scene: the struct, the text format, the default cloth, effects
      4. Geometry: height, metric, Laplace-Beltrami coefficients, curvature, statistics
@@ -159,6 +159,14 @@ IMPINN_DEF double impinn_rng_uniform(impinn_rng *rng);
 IMPINN_DEF double impinn_rng_normal(impinn_rng *rng);
 /* Independent stream `index` derived from `seed` (rank- or thread-partitioned sampling). */
 IMPINN_DEF void impinn_rng_stream(impinn_rng *rng, uint64_t seed, uint64_t index);
+
+/* CRC-32 of n bytes: the one of PNG, zlib, gzip and ZIP (reflected polynomial 0xEDB88320,
+   initial value and final xor 0xFFFFFFFF). impinn_crc32("123456789", 9) == 0xCBF43926.
+   data may be NULL when n == 0. Thread safe (constant tables only). */
+IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n);
+/* Continue a CRC-32 over more bytes, like zlib's crc32(crc, buf, len): start from crc = 0;
+   impinn_crc32_update(impinn_crc32(a, na), b, nb) is the CRC-32 of a followed by b. */
+IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n);
 
 /* Create a folder and its missing parents (mkdir -p), for output folders. POSIX builds only
    (compile with _POSIX_C_SOURCE >= 200112L, as `cc` does by default); elsewhere it returns
@@ -1096,14 +1104,6 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
    paths. Numbers are written with a '.' decimal point whatever the locale (LC_NUMERIC).
    ========================================================================================== */
 
-/* CRC-32 of n bytes: the one of PNG, zlib, gzip and ZIP (reflected polynomial 0xEDB88320,
-   initial value and final xor 0xFFFFFFFF). impinn_crc32("123456789", 9) == 0xCBF43926.
-   data may be NULL when n == 0. Thread safe (constant tables only). */
-IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n);
-/* Continue a CRC-32 over more bytes, like zlib's crc32(crc, buf, len): start from crc = 0;
-   impinn_crc32_update(impinn_crc32(a, na), b, nb) is the CRC-32 of a followed by b. */
-IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n);
-
 /* Write an 8-bit RGB PNG. rgb holds width * height * 3 bytes: row-major, top row first, R G B
    per pixel (sRGB). width, height >= 1 and the image must fit one IDAT chunk (3 w h + h < 2^31,
    about 700 megapixels). Uncompressed, so the file is ~3 w h bytes. Errors: IMPINN_ERR_ARGUMENT
@@ -1250,6 +1250,23 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
 #define IMPINN__PRIVATE static IMPINN__UNUSED
 
 #define IMPINN__PI 3.14159265358979323846
+
+/* Elementwise loops run over blocks of exactly IMPINN__VB elements (then one shorter block):
+   a loop with a constant trip count that is a multiple of the vector length is what gcc -O2
+   (its "very cheap" cost model) vectorizes; restrict tells it the rows do not overlap. */
+#define IMPINN__VB 16
+#if defined(__cplusplus)
+#define IMPINN__NOALIAS __restrict
+#else
+#define IMPINN__NOALIAS restrict
+#endif
+#if defined(__GNUC__) || defined(__clang__)
+#define IMPINN__INLINE static inline __attribute__((always_inline))
+#elif defined(_MSC_VER)
+#define IMPINN__INLINE static __forceinline
+#else
+#define IMPINN__INLINE static inline
+#endif
 
 #ifdef __cplusplus
 extern "C" {
@@ -1518,6 +1535,32 @@ IMPINN_DEF impinn_result impinn_make_dirs(const char *path, impinn_error *err)
 
 /* Finite check that survives -ffast-math folding of x != x. */
 IMPINN__PRIVATE int impinn__finite(double x) { return x - x == 0.0; }
+
+/* CRC-32 four bits at a time: entry k is the CRC register after shifting the 4-bit value k
+   through the reflected polynomial 0xEDB88320. 16 constants, nothing to build at run time. */
+static const uint32_t impinn__crc_nibble[16] = {
+    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
+    0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
+    0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
+
+IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n)
+{
+    const unsigned char *p = IMPINN__CAST(const unsigned char *, data);
+    size_t i;
+    crc = ~crc; /* the register holds the complement between calls (zlib convention) */
+    for (i = 0; i < n; ++i) {
+        crc ^= p[i];
+        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
+        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
+    }
+    return ~crc;
+}
+
+IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n)
+{
+    return impinn_crc32_update(0, data, n);
+}
+
 
 /* ------------------------------------------------------------------------------------------
    2. Linear algebra
@@ -2306,18 +2349,6 @@ IMPINN_DEF const char *impinn_scene_effects_string(const impinn_scene *s, char *
     return buf;
 }
 
-IMPINN_DEF double impinn_potential(const impinn_scene *s, double u, double v)
-{
-    if (s->counters) s->counters->potential++;
-    return cos(2.0 * IMPINN__PI * s->potential_p * u) * sin(2.0 * IMPINN__PI * s->potential_q * v);
-}
-
-IMPINN_DEF double impinn_feed_rate(const impinn_scene *s, double u, double v)
-{
-    if (!(s->effects & IMPINN_EFFECT_POTENTIAL)) return s->F0;
-    return s->F0 * (1.0 + s->potential_eps * impinn_potential(s, u, v));
-}
-
 IMPINN_DEF void impinn_initial_condition(const impinn_scene *s, double u, double v, double *U,
                                          double *V)
 {
@@ -2925,55 +2956,219 @@ IMPINN_DEF size_t impinn_scene_to_text(const impinn_scene *scene, char *buf, siz
    4. Geometry
    ------------------------------------------------------------------------------------------ */
 
-IMPINN_DEF void impinn_height(const impinn_scene *s, double u, double v, double h[6])
+/* --- vectorizable sin and cos ------------------------------------------------------------- */
+
+/* sin x and cos x in double for |x| <= 1e6, to about 1 ulp of 1 (error <= 2.3e-16, tested):
+   k = nearest integer to x / (pi/2) by the 1.5 * 2^52 rounding trick (its low bits are k mod 4),
+   r = x - k pi/2 in two parts (Cody-Waite; pio2_1 has 33 bits, so k pio2_1 is exact for
+   |k| < 2^20), then the fdlibm minimax polynomials on |r| <= pi/4,
+     sin r = r + r^3 (S1 + z S2 + ... + z^5 S6),  cos r = 1 - z/2 + z^2 (C1 + ... + z^5 C6),
+   z = r^2, and the quadrant k mod 4 swaps and negates them with bit masks (no branches, so
+   the compiler vectorizes it). Larger or non-finite |x| go to libm (impinn__sincos_block). */
+IMPINN__INLINE void impinn__sincos1(double x, double *s, double *c)
 {
-    const double tp = 2.0 * IMPINN__PI;
-    int k;
-    for (k = 0; k < 6; ++k) h[k] = 0.0;
-    if (!(s->effects & IMPINN_EFFECT_CURVED)) return;
-    if (s->counters) s->counters->geometry++;
+    const double M = 6755399441055744.0; /* 1.5 * 2^52 */
+    double t = x * 6.36619772367581382433e-01 + M, k = t - M, z, sp, cp;
+    double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
+    uint64_t tb, sb, cb, odd, sv, cv;
+    z = r * r;
+    sp = r + r * z * (-1.66666666666666324348e-01 +
+                      z * (8.33333333332248946124e-03 +
+                           z * (-1.98412698298579493134e-04 +
+                                z * (2.75573137070700676789e-06 +
+                                     z * (-2.50507602534068634195e-08 +
+                                          z * 1.58969099521155010221e-10)))));
+    cp = 1.0 - 0.5 * z +
+         z * z * (4.16666666666666019037e-02 +
+                  z * (-1.38888888888741095749e-03 +
+                       z * (2.48015872894767294178e-05 +
+                            z * (-2.75573143513906633035e-07 +
+                                 z * (2.08757232129817482790e-09 +
+                                      z * -1.13596475577881948265e-11)))));
+    memcpy(&tb, &t, 8);
+    memcpy(&sb, &sp, 8);
+    memcpy(&cb, &cp, 8);
+    odd = (uint64_t)0 - (tb & 1); /* k odd: sin x = +-cos r, cos x = -+sin r */
+    sv = ((cb & odd) | (sb & ~odd)) ^ ((tb & 2) << 62);       /* k = 2, 3: sin x < 0 */
+    cv = ((sb & odd) | (cb & ~odd)) ^ (((tb + 1) & 2) << 62); /* k = 1, 2: cos x < 0 */
+    memcpy(s, &sv, 8);
+    memcpy(c, &cv, 8);
+}
+
+/* s[j], c[j] = sin, cos of x[j] for j < len (len <= IMPINN__VB; a constant at hot call sites). */
+IMPINN__INLINE void impinn__sincos_block(int len, const double *IMPINN__NOALIAS x,
+                                         double *IMPINN__NOALIAS s, double *IMPINN__NOALIAS c)
+{
+    int j, bad = 0;
+    for (j = 0; j < len; ++j) impinn__sincos1(x[j], &s[j], &c[j]); /* must vectorize */
+    for (j = 0; j < len; ++j) bad |= !(fabs(x[j]) <= 1e6);
+    if (bad)
+        for (j = 0; j < len; ++j)
+            if (!(fabs(x[j]) <= 1e6)) {
+                s[j] = sin(x[j]);
+                c[j] = cos(x[j]);
+            }
+}
+
+/* The public-facing check of the kernel above (tests): sin and cos of x. */
+IMPINN__PRIVATE void impinn__sincos(double x, double *s, double *c)
+{
+    impinn__sincos_block(1, &x, s, c);
+}
+
+/* --- height and feed kernels -------------------------------------------------------------- */
+
+/* sin and cos of x[0..len): libm when libm = 1 (the public one-point functions, whose values
+   predate the fast kernel), else impinn__sincos_block (the PINN's batches; within 2.3e-16).
+   A constant at every call site, so the branch folds away. */
+IMPINN__INLINE void impinn__sincos_n(int len, const double *IMPINN__NOALIAS x,
+                                     double *IMPINN__NOALIAS s, double *IMPINN__NOALIAS c,
+                                     int libm)
+{
+    int j;
+    if (!libm) {
+        impinn__sincos_block(len, x, s, c);
+        return;
+    }
+    for (j = 0; j < len; ++j) {
+        s[j] = sin(x[j]);
+        c[j] = cos(x[j]);
+    }
+}
+
+/* The height jets h[k][j] = (z, z_u, z_v, z_uu, z_uv, z_vv) at len <= VB points of a curved
+   scene: wrinkles, then GRF modes, then sag, each summed in this order. The one place these
+   formulas live: impinn_height is its one-point case (libm = 1) and the PINN's batches
+   (impinn__geometry_block) the VB-point one. */
+IMPINN__INLINE void impinn__height_block(int len, const impinn_scene *s,
+                                         const double *IMPINN__NOALIAS u,
+                                         const double *IMPINN__NOALIAS v,
+                                         double h[6][IMPINN__VB], int libm)
+{
+    const double tp = 2.0 * IMPINN__PI, pi = IMPINN__PI;
+    double x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB];
+    double s2[IMPINN__VB], c2[IMPINN__VB];
+    int j, k;
+    for (k = 0; k < 6; ++k)
+        for (j = 0; j < len; ++j) h[k][j] = 0.0;
     if (s->effects & IMPINN_EFFECT_WRINKLES) {
         for (k = 0; k < s->n_wrinkles; ++k) {
             const impinn_wrinkle *w = &s->wrinkle[k];
-            double a = tp * w->freq_u, b = tp * w->freq_v;
-            double su = sin(a * u + w->phase), cu = cos(a * u + w->phase);
-            double sv = sin(b * v), cv = cos(b * v), A = w->amplitude;
-            h[0] += A * su * cv;
-            h[1] += A * a * cu * cv;
-            h[2] -= A * b * su * sv;
-            h[3] -= A * a * a * su * cv;
-            h[4] -= A * a * b * cu * sv;
-            h[5] -= A * b * b * su * cv;
+            const double a = tp * w->freq_u, b = tp * w->freq_v, A = w->amplitude;
+            for (j = 0; j < len; ++j) {
+                x1[j] = a * u[j] + w->phase;
+                x2[j] = b * v[j];
+            }
+            impinn__sincos_n(len, x1, s1, c1, libm); /* su, cu */
+            impinn__sincos_n(len, x2, s2, c2, libm); /* sv, cv */
+            for (j = 0; j < len; ++j) {
+                h[0][j] += A * s1[j] * c2[j];
+                h[1][j] += A * a * c1[j] * c2[j];
+                h[2][j] -= A * b * s1[j] * s2[j];
+                h[3][j] -= A * a * a * s1[j] * c2[j];
+                h[4][j] -= A * a * b * c1[j] * s2[j];
+                h[5][j] -= A * b * b * s1[j] * c2[j];
+            }
         }
-        if (s->counters) s->counters->wrinkles += (uint64_t)s->n_wrinkles;
     }
     if (s->effects & IMPINN_EFFECT_GRF) {
-        double c = s->grf_sigma * sqrt(2.0 / s->grf_modes);
+        const double cg = s->grf_sigma * sqrt(2.0 / s->grf_modes);
         for (k = 0; k < s->grf_modes; ++k) {
-            double ku = tp * s->grf_kx[k], kv = tp * s->grf_ky[k];
-            double ph = ku * u + kv * v + s->grf_theta[k];
-            double cs = c * cos(ph), sn = c * sin(ph);
-            h[0] += cs;
-            h[1] -= ku * sn;
-            h[2] -= kv * sn;
-            h[3] -= ku * ku * cs;
-            h[4] -= ku * kv * cs;
-            h[5] -= kv * kv * cs;
+            const double ku = tp * s->grf_kx[k], kv = tp * s->grf_ky[k], th = s->grf_theta[k];
+            for (j = 0; j < len; ++j) x1[j] = ku * u[j] + kv * v[j] + th;
+            impinn__sincos_n(len, x1, s1, c1, libm);
+            for (j = 0; j < len; ++j) {
+                const double cs = cg * c1[j], sn = cg * s1[j];
+                h[0][j] += cs;
+                h[1][j] -= ku * sn;
+                h[2][j] -= kv * sn;
+                h[3][j] -= ku * ku * cs;
+                h[4][j] -= ku * kv * cs;
+                h[5][j] -= kv * kv * cs;
+            }
         }
-        if (s->counters) s->counters->grf += (uint64_t)s->grf_modes;
     }
     if (s->effects & IMPINN_EFFECT_SAG) {
-        const double pi = IMPINN__PI;
-        double su = sin(pi * u), cu = cos(pi * u), sv = sin(pi * v), cv = cos(pi * v);
-        double d = -s->sag;
-        h[0] += d * su * sv;
-        h[1] += d * pi * cu * sv;
-        h[2] += d * pi * su * cv;
-        h[3] -= d * pi * pi * su * sv;
-        h[4] += d * pi * pi * cu * cv;
-        h[5] -= d * pi * pi * su * sv;
-        if (s->counters) s->counters->sag++;
+        const double d = -s->sag;
+        for (j = 0; j < len; ++j) {
+            x1[j] = pi * u[j];
+            x2[j] = pi * v[j];
+        }
+        impinn__sincos_n(len, x1, s1, c1, libm);
+        impinn__sincos_n(len, x2, s2, c2, libm);
+        for (j = 0; j < len; ++j) {
+            h[0][j] += d * s1[j] * s2[j];
+            h[1][j] += d * pi * c1[j] * s2[j];
+            h[2][j] += d * pi * s1[j] * c2[j];
+            h[3][j] -= d * pi * pi * s1[j] * s2[j];
+            h[4][j] += d * pi * pi * c1[j] * c2[j];
+            h[5][j] -= d * pi * pi * s1[j] * s2[j];
+        }
     }
+}
+
+/* phi = cos(2 pi p u) sin(2 pi q v) at len <= VB points (libm as above). */
+IMPINN__INLINE void impinn__potential_block(int len, const impinn_scene *s,
+                                            const double *IMPINN__NOALIAS u,
+                                            const double *IMPINN__NOALIAS v,
+                                            double *IMPINN__NOALIAS phi, int libm)
+{
+    double x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB], s2[IMPINN__VB];
+    double c2[IMPINN__VB];
+    const double a = 2.0 * IMPINN__PI * s->potential_p, b = 2.0 * IMPINN__PI * s->potential_q;
+    int j;
+    for (j = 0; j < len; ++j) {
+        x1[j] = a * u[j];
+        x2[j] = b * v[j];
+    }
+    impinn__sincos_n(len, x1, s1, c1, libm);
+    impinn__sincos_n(len, x2, s2, c2, libm);
+    for (j = 0; j < len; ++j) phi[j] = c1[j] * s2[j];
+}
+
+/* F = F0 (1 + eps phi) at len <= VB points of a scene with the potential effect. */
+IMPINN__INLINE void impinn__feed_block(int len, const impinn_scene *s,
+                                       const double *IMPINN__NOALIAS u,
+                                       const double *IMPINN__NOALIAS v,
+                                       double *IMPINN__NOALIAS F, int libm)
+{
+    int j;
+    impinn__potential_block(len, s, u, v, F, libm);
+    for (j = 0; j < len; ++j) F[j] = s->F0 * (1.0 + s->potential_eps * F[j]);
+}
+
+IMPINN_DEF void impinn_height(const impinn_scene *s, double u, double v, double h[6])
+{
+    double hb[6][IMPINN__VB];
+    int k;
+    for (k = 0; k < 6; ++k) h[k] = 0.0;
+    if (!(s->effects & IMPINN_EFFECT_CURVED)) return;
+    if (s->counters) {
+        impinn_counters *cn = s->counters;
+        cn->geometry++;
+        if (s->effects & IMPINN_EFFECT_WRINKLES) cn->wrinkles += (uint64_t)s->n_wrinkles;
+        if (s->effects & IMPINN_EFFECT_GRF) cn->grf += (uint64_t)s->grf_modes;
+        if (s->effects & IMPINN_EFFECT_SAG) cn->sag++;
+    }
+    impinn__height_block(1, s, &u, &v, hb, 1);
+    for (k = 0; k < 6; ++k) h[k] = hb[k][0];
+}
+
+IMPINN_DEF double impinn_potential(const impinn_scene *s, double u, double v)
+{
+    double phi;
+    if (s->counters) s->counters->potential++;
+    impinn__potential_block(1, s, &u, &v, &phi, 1);
+    return phi;
+}
+
+IMPINN_DEF double impinn_feed_rate(const impinn_scene *s, double u, double v)
+{
+    double F;
+    if (!(s->effects & IMPINN_EFFECT_POTENTIAL)) return s->F0;
+    if (s->counters) s->counters->potential++;
+    impinn__feed_block(1, s, &u, &v, &F, 1);
+    return F;
 }
 
 IMPINN_DEF void impinn_geometry(const impinn_scene *s, double u, double v, impinn_geom *g)
@@ -3095,23 +3290,6 @@ enum { IMPINN__CH_VAL = 0, IMPINN__CH_U = 1, IMPINN__CH_V = 2, IMPINN__CH_T = 3,
    groups at once (dynamic schedule: a thread slowed by other load takes fewer groups). */
 #ifndef IMPINN_PINN_GROUPS
 #define IMPINN_PINN_GROUPS 8
-#endif
-
-/* Elementwise loops run over blocks of exactly IMPINN__VB elements (then one shorter block):
-   a loop with a constant trip count that is a multiple of the vector length is what gcc -O2
-   (its "very cheap" cost model) vectorizes; restrict tells it the rows do not overlap. */
-#define IMPINN__VB 16
-#if defined(__cplusplus)
-#define IMPINN__NOALIAS __restrict
-#else
-#define IMPINN__NOALIAS restrict
-#endif
-#if defined(__GNUC__) || defined(__clang__)
-#define IMPINN__INLINE static inline __attribute__((always_inline))
-#elif defined(_MSC_VER)
-#define IMPINN__INLINE static __forceinline
-#else
-#define IMPINN__INLINE static inline
 #endif
 
 /* Optional threads (compile with -fopenmp): groups of chunks run in parallel (above); loops
@@ -3688,145 +3866,23 @@ IMPINN_DEF void impinn_pinn_reset_timings(impinn_pinn *p)
     if (p) memset(&p->timing, 0, sizeof p->timing);
 }
 
-/* --- vectorizable sin and cos ------------------------------------------------------------- */
-
-/* sin x and cos x in double for |x| <= 1e6, to about 1 ulp of 1 (error <= 2.3e-16, tested):
-   k = nearest integer to x / (pi/2) by the 1.5 * 2^52 rounding trick (its low bits are k mod 4),
-   r = x - k pi/2 in two parts (Cody-Waite; pio2_1 has 33 bits, so k pio2_1 is exact for
-   |k| < 2^20), then the fdlibm minimax polynomials on |r| <= pi/4,
-     sin r = r + r^3 (S1 + z S2 + ... + z^5 S6),  cos r = 1 - z/2 + z^2 (C1 + ... + z^5 C6),
-   z = r^2, and the quadrant k mod 4 swaps and negates them with bit masks (no branches, so
-   the compiler vectorizes it). Larger or non-finite |x| go to libm (impinn__sincos_block). */
-IMPINN__INLINE void impinn__sincos1(double x, double *s, double *c)
-{
-    const double M = 6755399441055744.0; /* 1.5 * 2^52 */
-    double t = x * 6.36619772367581382433e-01 + M, k = t - M, z, sp, cp;
-    double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
-    uint64_t tb, sb, cb, odd, sv, cv;
-    z = r * r;
-    sp = r + r * z * (-1.66666666666666324348e-01 +
-                      z * (8.33333333332248946124e-03 +
-                           z * (-1.98412698298579493134e-04 +
-                                z * (2.75573137070700676789e-06 +
-                                     z * (-2.50507602534068634195e-08 +
-                                          z * 1.58969099521155010221e-10)))));
-    cp = 1.0 - 0.5 * z +
-         z * z * (4.16666666666666019037e-02 +
-                  z * (-1.38888888888741095749e-03 +
-                       z * (2.48015872894767294178e-05 +
-                            z * (-2.75573143513906633035e-07 +
-                                 z * (2.08757232129817482790e-09 +
-                                      z * -1.13596475577881948265e-11)))));
-    memcpy(&tb, &t, 8);
-    memcpy(&sb, &sp, 8);
-    memcpy(&cb, &cp, 8);
-    odd = (uint64_t)0 - (tb & 1); /* k odd: sin x = +-cos r, cos x = -+sin r */
-    sv = ((cb & odd) | (sb & ~odd)) ^ ((tb & 2) << 62);       /* k = 2, 3: sin x < 0 */
-    cv = ((sb & odd) | (cb & ~odd)) ^ (((tb + 1) & 2) << 62); /* k = 1, 2: cos x < 0 */
-    memcpy(s, &sv, 8);
-    memcpy(c, &cv, 8);
-}
-
-/* s[j], c[j] = sin, cos of x[j] for j < len (len <= IMPINN__VB; a constant at hot call sites). */
-IMPINN__INLINE void impinn__sincos_block(int len, const double *IMPINN__NOALIAS x,
-                                         double *IMPINN__NOALIAS s, double *IMPINN__NOALIAS c)
-{
-    int j, bad = 0;
-    for (j = 0; j < len; ++j) impinn__sincos1(x[j], &s[j], &c[j]); /* must vectorize */
-    for (j = 0; j < len; ++j) bad |= !(fabs(x[j]) <= 1e6);
-    if (bad)
-        for (j = 0; j < len; ++j)
-            if (!(fabs(x[j]) <= 1e6)) {
-                s[j] = sin(x[j]);
-                c[j] = cos(x[j]);
-            }
-}
-
-/* The public-facing check of the kernel above (tests): sin and cos of x. */
-IMPINN__PRIVATE void impinn__sincos(double x, double *s, double *c)
-{
-    impinn__sincos_block(1, &x, s, c);
-}
-
 /* --- geometry and sampling ---------------------------------------------------------------- */
 
-/* impinn_geometry (section 4) for len <= VB points at once: the heights of impinn_height by
-   the same formulas in the same order of sums, with impinn__sincos_block for the modes (the
-   cost: every GRF mode at every point), then impinn_geometry_from_height point by point. */
+/* impinn_geometry (section 4) for len <= VB points at once: section 4's height kernel with
+   impinn__sincos_block for the modes (the cost: every GRF mode at every point), then
+   impinn_geometry_from_height point by point. */
 IMPINN__INLINE void impinn__geometry_block(int len, const impinn_scene *s,
                                            const double *IMPINN__NOALIAS u,
                                            const double *IMPINN__NOALIAS v,
                                            impinn__pointset *ps, int i0)
 {
-    const double tp = 2.0 * IMPINN__PI, pi = IMPINN__PI;
-    double h0[IMPINN__VB], h1[IMPINN__VB], h2[IMPINN__VB], h3[IMPINN__VB], h4[IMPINN__VB];
-    double h5[IMPINN__VB], x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB];
-    double s2[IMPINN__VB], c2[IMPINN__VB];
+    double hb[6][IMPINN__VB];
     int j, k;
-    for (j = 0; j < len; ++j) h0[j] = h1[j] = h2[j] = h3[j] = h4[j] = h5[j] = 0.0;
-    if (s->effects & IMPINN_EFFECT_WRINKLES) {
-        for (k = 0; k < s->n_wrinkles; ++k) {
-            const impinn_wrinkle *w = &s->wrinkle[k];
-            const double a = tp * w->freq_u, b = tp * w->freq_v, A = w->amplitude;
-            for (j = 0; j < len; ++j) {
-                x1[j] = a * u[j] + w->phase;
-                x2[j] = b * v[j];
-            }
-            impinn__sincos_block(len, x1, s1, c1); /* su, cu */
-            impinn__sincos_block(len, x2, s2, c2); /* sv, cv */
-            for (j = 0; j < len; ++j) {
-                h0[j] += A * s1[j] * c2[j];
-                h1[j] += A * a * c1[j] * c2[j];
-                h2[j] -= A * b * s1[j] * s2[j];
-                h3[j] -= A * a * a * s1[j] * c2[j];
-                h4[j] -= A * a * b * c1[j] * s2[j];
-                h5[j] -= A * b * b * s1[j] * c2[j];
-            }
-        }
-    }
-    if (s->effects & IMPINN_EFFECT_GRF) {
-        const double cg = s->grf_sigma * sqrt(2.0 / s->grf_modes);
-        for (k = 0; k < s->grf_modes; ++k) {
-            const double ku = tp * s->grf_kx[k], kv = tp * s->grf_ky[k], th = s->grf_theta[k];
-            for (j = 0; j < len; ++j) x1[j] = ku * u[j] + kv * v[j] + th;
-            impinn__sincos_block(len, x1, s1, c1);
-            for (j = 0; j < len; ++j) {
-                const double cs = cg * c1[j], sn = cg * s1[j];
-                h0[j] += cs;
-                h1[j] -= ku * sn;
-                h2[j] -= kv * sn;
-                h3[j] -= ku * ku * cs;
-                h4[j] -= ku * kv * cs;
-                h5[j] -= kv * kv * cs;
-            }
-        }
-    }
-    if (s->effects & IMPINN_EFFECT_SAG) {
-        const double d = -s->sag;
-        for (j = 0; j < len; ++j) {
-            x1[j] = pi * u[j];
-            x2[j] = pi * v[j];
-        }
-        impinn__sincos_block(len, x1, s1, c1);
-        impinn__sincos_block(len, x2, s2, c2);
-        for (j = 0; j < len; ++j) {
-            h0[j] += d * s1[j] * s2[j];
-            h1[j] += d * pi * c1[j] * s2[j];
-            h2[j] += d * pi * s1[j] * c2[j];
-            h3[j] -= d * pi * pi * s1[j] * s2[j];
-            h4[j] += d * pi * pi * c1[j] * c2[j];
-            h5[j] -= d * pi * pi * s1[j] * s2[j];
-        }
-    }
+    impinn__height_block(len, s, u, v, hb, 0);
     for (j = 0; j < len; ++j) { /* the metric from the heights: section 4's own formulas */
         double h[6];
         impinn_geom g;
-        h[0] = h0[j];
-        h[1] = h1[j];
-        h[2] = h2[j];
-        h[3] = h3[j];
-        h[4] = h4[j];
-        h[5] = h5[j];
+        for (k = 0; k < 6; ++k) h[k] = hb[k][j];
         impinn_geometry_from_height(h, &g);
         ps->gi11[i0 + j] = g.gi11;
         ps->gi12[i0 + j] = g.gi12;
@@ -3835,25 +3891,6 @@ IMPINN__INLINE void impinn__geometry_block(int len, const impinn_scene *s,
         ps->cv[i0 + j] = g.lb_c * g.zv;
         ps->sqrt_g[i0 + j] = g.sqrt_g;
     }
-}
-
-/* F = F0 (1 + eps cos(2 pi p u) sin(2 pi q v)) (impinn_feed_rate) for len <= VB points. */
-IMPINN__INLINE void impinn__feed_block(int len, const impinn_scene *s,
-                                       const double *IMPINN__NOALIAS u,
-                                       const double *IMPINN__NOALIAS v,
-                                       double *IMPINN__NOALIAS F)
-{
-    double x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB], s2[IMPINN__VB];
-    double c2[IMPINN__VB];
-    const double a = 2.0 * IMPINN__PI * s->potential_p, b = 2.0 * IMPINN__PI * s->potential_q;
-    int j;
-    for (j = 0; j < len; ++j) {
-        x1[j] = a * u[j];
-        x2[j] = b * v[j];
-    }
-    impinn__sincos_block(len, x1, s1, c1);
-    impinn__sincos_block(len, x2, s2, c2);
-    for (j = 0; j < len; ++j) F[j] = s->F0 * (1.0 + s->potential_eps * (c1[j] * s2[j]));
 }
 
 /* Per-point metric data and feed rate for points [0, n) of a set whose u, v are filled. The
@@ -3884,9 +3921,9 @@ static void impinn__pointset_geometry(impinn_pinn *p, impinn__pointset *ps)
         if (!pot) {
             for (j = i; j < i + len; ++j) ps->F[j] = s->F0;
         } else if (len == IMPINN__VB) {
-            impinn__feed_block(IMPINN__VB, s, ps->u + i, ps->v + i, ps->F + i);
+            impinn__feed_block(IMPINN__VB, s, ps->u + i, ps->v + i, ps->F + i, 0);
         } else {
-            impinn__feed_block(len, s, ps->u + i, ps->v + i, ps->F + i);
+            impinn__feed_block(len, s, ps->u + i, ps->v + i, ps->F + i, 0);
         }
     }
     if (s->counters) {
@@ -7850,30 +7887,6 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
    8. Output
    ------------------------------------------------------------------------------------------ */
 
-/* CRC-32 four bits at a time: entry k is the CRC register after shifting the 4-bit value k
-   through the reflected polynomial 0xEDB88320. 16 constants, nothing to build at run time. */
-static const uint32_t impinn__crc_nibble[16] = {
-    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
-    0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
-    0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
-
-IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n)
-{
-    const unsigned char *p = IMPINN__CAST(const unsigned char *, data);
-    size_t i;
-    crc = ~crc; /* the register holds the complement between calls (zlib convention) */
-    for (i = 0; i < n; ++i) {
-        crc ^= p[i];
-        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
-        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
-    }
-    return ~crc;
-}
-
-IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n)
-{
-    return impinn_crc32_update(0, data, n);
-}
 
 /* Adler-32 (RFC 1950 section 8): a = 1 + sum of bytes, b = sum of the successive a, both mod
    65521; value b * 65536 + a. Start from adler = 1. The sums are reduced every 5552 bytes, the
