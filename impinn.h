@@ -18,8 +18,8 @@
      A PINN on the default cloth, then the SFEM reference and one shared error metric:
 
          impinn_scene scene; impinn_error err; impinn_pinn_config cfg; impinn_pinn *pinn;
-         impinn_scene_default(&scene, &err);             // embedded cloth (section 3)
-         impinn_pinn_config_default(&cfg);               // time-marching recipe (section 5)
+         impinn_scene_init_cloth(&scene, &err);          // embedded cloth (section 3)
+         impinn_pinn_config_init(&cfg);                  // time-marching recipe (section 5)
          cfg.log_every = 100;                            // progress: stderr, or cfg.log_fn
          if (impinn_pinn_create(&pinn, &scene, &cfg, &err)) { puts(err.message); return 1; }
          impinn_pinn_train(pinn, 13000, NULL, NULL, &err); // 13 windows of 1000: t <= 106
@@ -29,7 +29,7 @@
          impinn_sfem_options_defaults(&opt);             // n = 200, dt = 1, Delaunay flips
          impinn_sfem_init(&sfem, &scene, &opt, &err);
          impinn_sfem_advance_to(&sfem, 500.0, &err);
-         // impinn_metric_grid_init + impinn_sfem_sample + impinn_pinn_eval_grid +
+         // impinn_metric_grid_create + impinn_sfem_sample + impinn_pinn_eval_grid +
          // impinn_rel_l2 compare the two at t = 500 on one quadrature (section 7).
          impinn_sfem_free(&sfem); impinn_pinn_destroy(pinn);
 
@@ -62,6 +62,15 @@
      when different threads pass different objects, unless its documentation says otherwise.
      Units: u, v are dimensionless parametric coordinates in [0,1]; t is in the scene's time
      units (t in [0, T]); Du, Dv in (parametric length)^2 per time unit; F, k per time unit.
+     Names. impinn_<noun>_init[_<variant>](x, ...) fills a caller-owned plain struct with its
+     defaults and owns nothing (impinn_scene_init_flat / _init_cloth, impinn_pinn_config_init /
+     _init_paper, impinn_plot_init, impinn_mass_balance_init): call it first, then edit fields;
+     a zeroed or uninitialised struct is not a valid one. impinn_<noun>_create(&x, ...) makes
+     an object that holds memory and impinn_<noun>_destroy(x) releases it (impinn_pinn,
+     impinn_metric_grid). "sample" means drawing random points (impinn_pinn_sample,
+     impinn_sampler, sample_blocks); a model's values at given points are a prediction
+     (impinn_pinn_predict, impinn_prediction) and on a metric grid an evaluation
+     (impinn_pinn_eval_grid).
 
    CONTENTS (the file reads in the order data flows)
      1. Basics: version, reals, results and errors, log lines, RNG, CRC-32, folders, clock
@@ -215,7 +224,8 @@ IMPINN_DEF const char *impinn_gemm_backend(void);
        key = value
        wrinkle = A wu wv phase         (repeatable, one mode per line, at most IMPINN_MAX_WRINKLES)
        potential_freq = p q
-   Keys and defaults (impinn_scene_defaults; the embedded default cloth is impinn_scene_default):
+   Keys and defaults (impinn_scene_init_flat; the embedded default cloth is
+   impinn_scene_init_cloth):
      geometry  wrinkle (none), grf_sigma 0, grf_length 0.1, grf_modes 256, grf_seed 1, sag 0
      physics   Du 2e-5, Dv 1e-5, F0 0.04, k 0.06, T 2000
      potential potential_eps 0, potential_freq 2 2
@@ -308,13 +318,13 @@ typedef struct impinn_scene {
 
 /* Fill *scene with the documented key defaults (a flat square with the paper's physics and the
    seeds initial condition) and prepare it. Never fails. */
-IMPINN_DEF void impinn_scene_defaults(impinn_scene *scene);
+IMPINN_DEF void impinn_scene_init_flat(impinn_scene *scene);
 /* The embedded default cloth: wrinkles + GRF + sag + potential, statistics near the paper's
    Table 2 (README "Scenes"). *scene may be uninitialised; its counters pointer is set to NULL.
    Returns IMPINN_OK (the embedded text is tested). */
-IMPINN_DEF impinn_result impinn_scene_default(impinn_scene *scene, impinn_error *err);
+IMPINN_DEF impinn_result impinn_scene_init_cloth(impinn_scene *scene, impinn_error *err);
 /* The embedded default scene as text (static storage). */
-IMPINN_DEF const char *impinn_scene_default_text(void);
+IMPINN_DEF const char *impinn_scene_cloth_text(void);
 /* Parse scene text on top of the key defaults (keys not in the text get their defaults).
    `source` names the text in messages (a file name; NULL means "<string>"). On error *scene is
    unchanged and err names source, line and key: "cloth.txt:12: key 'Du': ...". Unknown keys,
@@ -322,7 +332,7 @@ IMPINN_DEF const char *impinn_scene_default_text(void);
    and lines longer than 1023 characters are errors; NULL scene or text is IMPINN_ERR_ARGUMENT.
    Numbers use '.' as the decimal point whatever the locale (so do impinn_scene_to_text and
    every writer). scene->counters is kept, so *scene must be initialised
-   (impinn_scene_defaults or = {0}). */
+   (impinn_scene_init_flat). */
 IMPINN_DEF impinn_result impinn_scene_parse(impinn_scene *scene, const char *text,
                                             const char *source, impinn_error *err);
 /* Read and parse a scene file of at most 1 MiB. Missing, unreadable or oversized files are
@@ -401,9 +411,9 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
 /* ==========================================================================================
    5. IM-PINN: the network, its second-order jets, the losses, Adam, the trainer, checkpoints.
 
-   Two formulations share this machinery. The paper's (impinn_pinn_config_paper, march = 0):
+   Two formulations share this machinery. The paper's (impinn_pinn_config_init_paper, march = 0):
    one network over [0, T] with tau = t / T, described first. The default one
-   (impinn_pinn_config_default, march = 1): one network per time window of local time
+   (impinn_pinn_config_init, march = 1): one network per time window of local time
    s in [0, 1], a hard initial condition and scaled residuals; see "Time-marching" below
    impinn_pinn_rank for what it changes.
 
@@ -558,13 +568,13 @@ typedef struct impinn_pinn impinn_pinn;
 
 /* The paper's configuration: m 128, sigma 10, 4 x 128, 8192 / 2048 / 2048 points, Adam 1e-3,
    one network over [0, T] with input t / T and a soft initial condition (march = 0). */
-IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *config);
+IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *config);
 /* The recipe that learns the pattern (README "What accuracy costs"): time-marching windows
    with local time, residuals scaled to O(1), a hard initial condition (grad-norm weights
    off: measured to cost accuracy here, see README) and a smaller network: m 128, sigma 3,
    sigma_t 1, 3 x 64, 2048 PDE / 512 boundary points, Adam 3e-3 with a 200-iteration warm-up
    and halving every 500 iterations, both per window. */
-IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
+IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *config);
 /* Set the numeric field `name` of a configuration ("width", "hard_ic", "causal_eps", ...:
    every int and double field by its C name; integer fields take value rounded toward zero).
    Ranges are checked by impinn_pinn_create. For command lines and ablations (build/train
@@ -751,11 +761,11 @@ IMPINN_DEF double impinn_march_edge(const impinn_pinn_config *config, double T, 
    length^2). Chunked through preallocated workspace: no allocation. A marching model answers
    from the window that holds t (the later one at an edge), and only t <= horizon
    (impinn_pinn_window): later times are an IMPINN_ERR_RANGE. */
-typedef struct impinn_sample {
+typedef struct impinn_prediction {
     double U, V, U_t, V_t, lap_U, lap_V;
-} impinn_sample;
+} impinn_prediction;
 IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const double *uvt,
-                                             int derivatives, impinn_sample *out,
+                                             int derivatives, impinn_prediction *out,
                                              impinn_error *err);
 
 /* Checkpoints (format in README "Checkpoint format"): scene text, configuration, B, weights,
@@ -996,9 +1006,9 @@ typedef struct impinn_metric_grid {
 } impinn_metric_grid;
 
 /* Build the grid for a scene: n in 2..8192. On error *g is zeroed. Thread safe per object. */
-IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const impinn_scene *scene,
+IMPINN_DEF impinn_result impinn_metric_grid_create(impinn_metric_grid *g, const impinn_scene *scene,
                                                  int n, impinn_error *err);
-IMPINN_DEF void impinn_metric_grid_free(impinn_metric_grid *g);
+IMPINN_DEF void impinn_metric_grid_destroy(impinn_metric_grid *g);
 /* The manifold-weighted relative L2 of a against the reference b (n*n values each, on the
    grid). Returns 0 when a == b everywhere, +Inf when b is zero but a is not; NaN inputs give
    NaN. Pure function. */
@@ -1137,8 +1147,8 @@ IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *fi
                                               int ny, double lo, double hi, const char *title,
                                               impinn_error *err);
 
-/* SVG line plots. A zero-filled impinn_plot is a valid empty plot with every default; fill it
-   directly or with impinn_plot_init and impinn_plot_add. The plot only points at the caller's
+/* SVG line plots. Start with impinn_plot_init (every field's default is its zero), then add
+   series with impinn_plot_add or set fields directly. The plot only points at the caller's
    strings and arrays (nothing is copied or freed): they must live until it is written. */
 #define IMPINN_PLOT_MAX_SERIES 16
 
@@ -1194,6 +1204,13 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
                                           int n_triangles, const int *tri, int n_fields,
                                           const char *const *field_names,
                                           const double *const *fields, impinn_error *err);
+
+/* Names before 0.4 (issue 13), kept only until examples/sfem.c, bench/bench_sfem.c and
+   tests/test_sfem.c move to the new ones; do not use them in new code. */
+#define impinn_scene_defaults impinn_scene_init_flat
+#define impinn_scene_default impinn_scene_init_cloth
+#define impinn_metric_grid_init impinn_metric_grid_create
+#define impinn_metric_grid_free impinn_metric_grid_destroy
 
 #ifdef __cplusplus
 }
@@ -2210,7 +2227,7 @@ IMPINN_DEF const char *impinn_gemm_backend(void) { return IMPINN__GEMM_NAME; }
    3. Scene
    ------------------------------------------------------------------------------------------ */
 
-IMPINN_DEF void impinn_scene_defaults(impinn_scene *scene)
+IMPINN_DEF void impinn_scene_init_flat(impinn_scene *scene)
 {
     memset(scene, 0, sizeof *scene);
     scene->grf_sigma = 0.0;
@@ -2771,7 +2788,7 @@ static int impinn__scene_range_line(impinn__scene_parser *ps, int ki)
 }
 
 /* Parses len bytes (a NUL among them is an error). keep_counters: keep scene->counters
-   (impinn_scene_parse), or set it to NULL (impinn_scene_default: *scene may be garbage). */
+   (impinn_scene_parse), or set it to NULL (impinn_scene_init_cloth: *scene may be garbage). */
 static impinn_result impinn__scene_parse_n(impinn_scene *scene, const char *text, size_t len,
                                            const char *source, int keep_counters,
                                            impinn_error *err)
@@ -2790,7 +2807,7 @@ static impinn_result impinn__scene_parse_n(impinn_scene *scene, const char *text
     /* The scene is ~60 KB: too big for every caller's stack. */
     ps.s = IMPINN__CAST(impinn_scene *, impinn__alloc(sizeof *ps.s));
     if (!ps.s) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", source);
-    impinn_scene_defaults(ps.s);
+    impinn_scene_init_flat(ps.s);
     at.source = source;
     at.line = 0;
     at.key = NULL;
@@ -2824,9 +2841,9 @@ static impinn_result impinn__scene_parse_n(impinn_scene *scene, const char *text
     return r;
 }
 
-IMPINN_DEF const char *impinn_scene_default_text(void) { return impinn__default_scene_text; }
+IMPINN_DEF const char *impinn_scene_cloth_text(void) { return impinn__default_scene_text; }
 
-IMPINN_DEF impinn_result impinn_scene_default(impinn_scene *scene, impinn_error *err)
+IMPINN_DEF impinn_result impinn_scene_init_cloth(impinn_scene *scene, impinn_error *err)
 {
     return impinn__scene_parse_n(scene, impinn__default_scene_text,
                                  sizeof impinn__default_scene_text - 1, "<default>", 0, err);
@@ -3345,8 +3362,9 @@ struct impinn_pinn {
     double *B;          /* Fourier matrix m x 3 (as drawn, N(0, sigma^2)) */
     double *Bf;         /* derived, 6 rows of m: 2 pi B_j1, 2 pi B_j2, 2 pi B_j3 (bu, bv, bt),
                            bu^2, 2 bu bv, bv^2 (the metric form of feature j) */
-    impinn_real *params, *grad, *adam_m, *adam_v;
-    impinn_real *snap_params, *snap_m, *snap_v; /* last good state (divergence guard) */
+    impinn_real *params, *grad, *adam_m; /* adam_m: Adam's first moment m */
+    impinn_real *adam_sqrt_v; /* sqrt of Adam's second moment v (v overflows float) */
+    impinn_real *snap_params, *snap_m, *snap_sqrt_v; /* last good state (divergence guard) */
     int64_t snap_iteration, snap_win_iter;
     int64_t iteration;
     double lr_scale; /* halved on every rollback */
@@ -3386,7 +3404,7 @@ struct impinn_pinn {
     int term_mask;            /* terms whose adjoints are set (bits as gn_w); -1: all */
 };
 
-IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *c)
+IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *c)
 {
     memset(c, 0, sizeof *c);
     c->fourier_m = 128;
@@ -3434,9 +3452,9 @@ IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *c)
     c->gradnorm_momentum = 0.9;
 }
 
-IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
+IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *c)
 {
-    impinn_pinn_config_paper(c);
+    impinn_pinn_config_init_paper(c);
     c->fourier_m = 128;
     c->fourier_sigma = 3.0; /* measured: 12 -> 8 -> 6 -> 5 -> 4 -> 3 each better (README) */
     c->lr = 3e-3;
@@ -3663,10 +3681,10 @@ IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
     IMPINN_FREE(p->params);
     IMPINN_FREE(p->grad);
     IMPINN_FREE(p->adam_m);
-    IMPINN_FREE(p->adam_v);
+    IMPINN_FREE(p->adam_sqrt_v);
     IMPINN_FREE(p->snap_params);
     IMPINN_FREE(p->snap_m);
-    IMPINN_FREE(p->snap_v);
+    IMPINN_FREE(p->snap_sqrt_v);
     IMPINN_FREE(p->perm);
     IMPINN_FREE(p->reduce_buf);
     impinn__pointset_free(&p->pool);
@@ -3736,10 +3754,10 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     p->params = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->grad = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->adam_m = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
-    p->adam_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->adam_sqrt_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->snap_params = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->snap_m = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
-    p->snap_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->snap_sqrt_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     maxn = c->n_pde;
     if (c->n_bc > maxn) maxn = c->n_bc;
     if (c->n_ic > maxn) maxn = c->n_ic;
@@ -3767,8 +3785,8 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
                             impinn__calloc((size_t)p->max_tasks, sizeof(impinn__task)));
     p->task_sum = IMPINN__CAST(double *, impinn__calloc((size_t)p->max_tasks, sizeof(double)));
     p->reduce_buf = IMPINN__CAST(double *, impinn__calloc(P + 7, sizeof(double)));
-    ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_v &&
-         p->snap_params && p->snap_m && p->snap_v && p->perm && p->work && p->ggrad &&
+    ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_sqrt_v &&
+         p->snap_params && p->snap_m && p->snap_sqrt_v && p->perm && p->work && p->ggrad &&
          p->tasks && p->task_sum && p->reduce_buf;
     ok = ok && impinn__pointset_alloc(&p->pde, c->n_pde, 5);
     ok = ok && impinn__pointset_alloc(&p->bc, c->n_bc > 0 ? c->n_bc : 1, 3);
@@ -5122,11 +5140,11 @@ static void impinn__adam(impinn_pinn *p, double lr, double gscale)
     const double b1 = c->beta1, b2 = c->beta2, eps = c->adam_eps;
     size_t i;
     for (i = 0; i < p->n_params; ++i) {
-        double g = p->grad[i] * gscale, r = p->adam_v[i];
+        double g = p->grad[i] * gscale, r = p->adam_sqrt_v[i];
         double m = b1 * p->adam_m[i] + (1.0 - b1) * g;
         double v = b2 * r * r + (1.0 - b2) * g * g;
         p->adam_m[i] = (impinn_real)m;
-        p->adam_v[i] = (impinn_real)sqrt(v); /* sqrt(v): v overflows float once |g| > 5.8e20 */
+        p->adam_sqrt_v[i] = (impinn_real)sqrt(v); /* sqrt(v): v overflows float once |g| > 5.8e20 */
         p->params[i] -= (impinn_real)(lr * (m / bc1) / (sqrt(v / bc2) + eps));
     }
 }
@@ -5137,13 +5155,13 @@ static void impinn__snapshot(impinn_pinn *p, int restore)
     if (restore) {
         memcpy(p->params, p->snap_params, bytes);
         memcpy(p->adam_m, p->snap_m, bytes);
-        memcpy(p->adam_v, p->snap_v, bytes);
+        memcpy(p->adam_sqrt_v, p->snap_sqrt_v, bytes);
         p->iteration = p->snap_iteration;
         p->win_iter = p->snap_win_iter;
     } else {
         memcpy(p->snap_params, p->params, bytes);
         memcpy(p->snap_m, p->adam_m, bytes);
-        memcpy(p->snap_v, p->adam_v, bytes);
+        memcpy(p->snap_sqrt_v, p->adam_sqrt_v, bytes);
         p->snap_iteration = p->iteration;
         p->snap_win_iter = p->win_iter;
     }
@@ -5758,7 +5776,7 @@ IMPINN_DEF impinn_result impinn_pinn_window(const impinn_pinn *p, impinn_window_
    closed-form jets, then windows 0, 1, ... in turn: a point whose window is later takes
    U_j+1 = window j at s = 1, a point in window j takes its value at its own s. */
 static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int derivatives,
-                                  impinn_sample *out)
+                                  impinn_prediction *out)
 {
     impinn__pointset *ps = &p->inf;
     impinn_real *keep = p->params;
@@ -5841,7 +5859,7 @@ static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int 
 }
 
 IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const double *uvt,
-                                             int derivatives, impinn_sample *out,
+                                             int derivatives, impinn_prediction *out,
                                              impinn_error *err)
 {
     impinn__pointset *ps;
@@ -5891,7 +5909,7 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const dou
         impinn__forward(p, &p->work[0], &ch);
         impinn__merge_timings(p);
         for (k = 0; k < cnt; ++k) {
-            impinn_sample *o = out + start + k;
+            impinn_prediction *o = out + start + k;
             o->U = IMPINN__OUT(ps, Y, 0, k, 0);
             o->V = IMPINN__OUT(ps, Y, 0, k, 1);
             o->U_t = o->V_t = o->lap_U = o->lap_V = 0.0;
@@ -6026,7 +6044,7 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     for (i = 0; i < m3; ++i) impinn__put_f64(&b, p->B[i]);
     for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->params[i]);
     for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_m[i]);
-    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_v[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_sqrt_v[i]);
     if (p->cfg.march) { /* marching state: the current window, its weights, the frozen ones */
         impinn__put(&b, (uint32_t)p->win, 4);
         impinn__put(&b, (uint64_t)p->win_iter, 8);
@@ -6165,7 +6183,7 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
                          IMPINN__CKPT_VERSION);
         goto done;
     }
-    impinn_pinn_config_paper(&cfg); /* fields a version lacks keep the paper's values */
+    impinn_pinn_config_init_paper(&cfg); /* fields a version lacks keep the paper's values */
     impinn__ckpt_config(&b, &cfg, 0, version);
     iteration = (int64_t)impinn__get(&b, 8);
     lr_scale = impinn__get_f64(&b);
@@ -6196,7 +6214,7 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     memcpy(text, b.p + b.pos, text_len);
     text[text_len] = 0;
     b.pos += text_len;
-    impinn_scene_defaults(scene);
+    impinn_scene_init_flat(scene);
     if ((r = impinn_scene_parse(scene, text, path, err)) != IMPINN_OK) goto done;
     m3 = (size_t)cfg.fourier_m * 3;
     if (b.n - b.pos < 8 * (m3 + 3 * (size_t)nparams) ||
@@ -6210,11 +6228,11 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     impinn__fourier_derive(p);
     for (i = 0; i < p->n_params; ++i) p->params[i] = (impinn_real)impinn__get_f64(&b);
     for (i = 0; i < p->n_params; ++i) p->adam_m[i] = (impinn_real)impinn__get_f64(&b);
-    for (i = 0; i < p->n_params; ++i) p->adam_v[i] = (impinn_real)impinn__get_f64(&b);
+    for (i = 0; i < p->n_params; ++i) p->adam_sqrt_v[i] = (impinn_real)impinn__get_f64(&b);
     for (i = 0; i < m3; ++i) finite &= impinn__finite(p->B[i]);
     for (i = 0; i < p->n_params; ++i)
         finite &= impinn__finite(p->params[i]) && impinn__finite(p->adam_m[i]) &&
-                  impinn__finite(p->adam_v[i]) && p->adam_v[i] >= 0;
+                  impinn__finite(p->adam_sqrt_v[i]) && p->adam_sqrt_v[i] >= 0;
     if (!finite) {
         r = impinn__fail(err, IMPINN_ERR_FORMAT,
                          "%s: a Fourier entry, weight or Adam moment is not finite (or a second "
@@ -6295,7 +6313,7 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
     impinn__fourier_derive(p);
     memcpy(p->params, q->params, bytes);
     memcpy(p->adam_m, q->adam_m, bytes);
-    memcpy(p->adam_v, q->adam_v, bytes);
+    memcpy(p->adam_sqrt_v, q->adam_sqrt_v, bytes);
     p->iteration = q->iteration;
     p->lr_scale = q->lr_scale;
     p->rng = q->rng;
@@ -7555,17 +7573,17 @@ IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, c
    7. Metrics
    ------------------------------------------------------------------------------------------ */
 
-IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const impinn_scene *scene,
+IMPINN_DEF impinn_result impinn_metric_grid_create(impinn_metric_grid *g, const impinn_scene *scene,
                                                  int n, impinn_error *err)
 {
     size_t np;
     int i, j;
     double area = 0.0;
     if (!g || !scene)
-        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_metric_grid_init: NULL argument");
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_metric_grid_create: NULL argument");
     if (n < 2 || n > 8192)
         return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_metric_grid_init: n = %d cells per side (need 2..8192)", n);
+                            "impinn_metric_grid_create: n = %d cells per side (need 2..8192)", n);
     memset(g, 0, sizeof *g);
     np = (size_t)n * (size_t)n;
     g->u = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
@@ -7573,8 +7591,8 @@ IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const im
     g->w = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
     g->F = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
     if (!g->u || !g->v || !g->w || !g->F) {
-        impinn_metric_grid_free(g);
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_metric_grid_init: out of memory");
+        impinn_metric_grid_destroy(g);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_metric_grid_create: out of memory");
     }
     g->n = n;
     for (j = 0; j < n; ++j)
@@ -7589,15 +7607,15 @@ IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const im
             area += g->w[p];
         }
     if (!impinn__finite(area)) {
-        impinn_metric_grid_free(g);
-        return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_metric_grid_init: metric not finite");
+        impinn_metric_grid_destroy(g);
+        return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_metric_grid_create: metric not finite");
     }
     g->area = area;
     impinn__ok(err);
     return IMPINN_OK;
 }
 
-IMPINN_DEF void impinn_metric_grid_free(impinn_metric_grid *g)
+IMPINN_DEF void impinn_metric_grid_destroy(impinn_metric_grid *g)
 {
     if (!g) return;
     IMPINN_FREE(g->u);
@@ -7644,7 +7662,7 @@ IMPINN_DEF impinn_result impinn_pinn_eval_grid(impinn_pinn *p, const impinn_metr
 {
     size_t np, start, i, block;
     double *uvt;
-    impinn_sample *smp;
+    impinn_prediction *smp;
     impinn_result r = IMPINN_OK;
     if (!p || !g || g->n < 0 || (g->n > 0 && (!g->u || !g->v)))
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_eval_grid: NULL argument");
@@ -7652,7 +7670,7 @@ IMPINN_DEF impinn_result impinn_pinn_eval_grid(impinn_pinn *p, const impinn_metr
     block = (size_t)p->inf.cap; /* whole predict chunks: the same values as one call */
     if (block > np) block = np ? np : 1;
     uvt = IMPINN__CAST(double *, impinn__calloc(block * 3, sizeof(double)));
-    smp = IMPINN__CAST(impinn_sample *, impinn__calloc(block, sizeof(impinn_sample)));
+    smp = IMPINN__CAST(impinn_prediction *, impinn__calloc(block, sizeof(impinn_prediction)));
     if (!uvt || !smp) r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_pinn_eval_grid: out of memory");
     for (start = 0; r == IMPINN_OK && start < np; start += block) {
         size_t cnt = np - start < block ? np - start : block;

@@ -198,7 +198,7 @@ static int run_pinn(bench *b, int batch, double sigma, double causal, const int 
     size_t n;
     char name[40], var[24];
     int k, ok = 1;
-    impinn_pinn_config_paper(&cfg);
+    impinn_pinn_config_init_paper(&cfg);
     cfg.n_pde = batch, cfg.n_bc = cfg.n_ic = batch / 4, cfg.causal_eps = causal;
     cfg.fourier_sigma = sigma;
     snprintf(var, sizeof var, "%s", causal > 0 ? " causal" : "");
@@ -238,7 +238,7 @@ static int run_pinn(bench *b, int batch, double sigma, double causal, const int 
     return ok;
 }
 
-/* The time-marching recipe (impinn_pinn_config_default, as build/train): a wall budget of
+/* The time-marching recipe (impinn_pinn_config_init, as build/train): a wall budget of
    `minutes` spread evenly over the windows up to `until` (each window gets an even share of
    what is left), optional configuration changes "name=value,name=value" (the ablation).
    Seconds at t: training time until the window holding t was done. */
@@ -284,7 +284,7 @@ static int run_recipe(bench *b, const char *spec)
     if (sscanf(spec, "%lf:%lf:%199s", &minutes, &until, sets) < 2 || !(minutes > 0) ||
         !(until > 0 && until <= b->sc.T))
         return fail("--recipe wants MINUTES:UNTIL[:name=value,...]");
-    impinn_pinn_config_default(&cfg);
+    impinn_pinn_config_init(&cfg);
     cfg.march_iters = 0;
     snprintf(name, sizeof name, "recipe %gmin t<=%g%s%s", minutes, until, *sets ? " " : "",
              sets);
@@ -518,9 +518,9 @@ int main(int argc, char **argv)
     if (!out) out = quick ? "out/bench_accuracy" : "bench/results";
     mkdir("out", 0777), mkdir(out, 0777);
     gn = quick ? 64 : 128, gm = quick ? 32 : 64, b->snap = quick ? 25 : 10;
-    if (!b || impinn_scene_default(&b->sc, &err) ||
-        impinn_metric_grid_init(&b->g, &b->sc, gn, &err) ||
-        impinn_metric_grid_init(&b->gm, &b->sc, gm, &err))
+    if (!b || impinn_scene_init_cloth(&b->sc, &err) ||
+        impinn_metric_grid_create(&b->g, &b->sc, gn, &err) ||
+        impinn_metric_grid_create(&b->gm, &b->sc, gm, &err))
         return fprintf(stderr, "bench_accuracy: %s\n", b ? err.message : "out of memory"), 1;
     b->U = (double *)malloc(sizeof(double) * gn * gn * (4 + 2 * NT));
     if (!b->U) return fprintf(stderr, "bench_accuracy: out of memory\n"), 1;

@@ -17,7 +17,7 @@
 /* Scene k: the flat key defaults plus the first k effects of the default cloth. */
 static void make_scene(impinn_scene *s, const impinn_scene *cloth, int k)
 {
-    impinn_scene_defaults(s);
+    impinn_scene_init_flat(s);
     if (k >= 1) {
         s->n_wrinkles = cloth->n_wrinkles;
         memcpy(s->wrinkle, cloth->wrinkle, sizeof s->wrinkle);
@@ -72,7 +72,7 @@ int main(int argc, char **argv)
         }
     }
     (void)quick;
-    if (impinn_scene_default(&cloth, &err) != IMPINN_OK) {
+    if (impinn_scene_init_cloth(&cloth, &err) != IMPINN_OK) {
         fprintf(stderr, "bench_effects: %s\n", err.message);
         return 1;
     }
@@ -127,7 +127,7 @@ int main(int argc, char **argv)
         impinn_scene s = sc[k];
         memset(&cnt, 0, sizeof cnt);
         s.counters = &cnt;
-        impinn_pinn_config_paper(&c);
+        impinn_pinn_config_init_paper(&c);
         if (impinn_pinn_create(&p, &s, &c, &err) != IMPINN_OK) {
             fprintf(stderr, "bench_effects: PINN on '%s': %s\n", names[k], err.message);
             return 1;

@@ -158,11 +158,11 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    if (impinn_scene_default(&scene, &err) != IMPINN_OK) {
+    if (impinn_scene_init_cloth(&scene, &err) != IMPINN_OK) {
         fprintf(stderr, "bench_throughput: %s\n", err.message);
         return 1;
     }
-    impinn_pinn_config_paper(&cfg);
+    impinn_pinn_config_init_paper(&cfg);
     load0 = load_average();
     strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", gmtime(&now));
     tmax = threads_max();

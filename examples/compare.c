@@ -138,8 +138,8 @@ int main(int argc, char **argv)
     if (mkdir(out, 0777) != 0 && (stat(out, &st) != 0 || !S_ISDIR(st.st_mode)))
         return fprintf(stderr, "compare: cannot create '%s'\n", out), 1;
     Um = (double *)malloc(sizeof(double) * GM * GM * 4);
-    if (!Um || impinn_metric_grid_init(&g, sc, G, &err) ||
-        impinn_metric_grid_init(&gm, sc, GM, &err))
+    if (!Um || impinn_metric_grid_create(&g, sc, G, &err) ||
+        impinn_metric_grid_create(&gm, sc, GM, &err))
         return fprintf(stderr, "compare: %s\n", Um ? err.message : "out of memory"), 1;
     Vm = Um + GM * GM, Sm = Vm + GM * GM, Tm = Sm + GM * GM;
     t0 = impinn_seconds();
@@ -254,7 +254,7 @@ int main(int argc, char **argv)
     if (!f || fclose(f)) return fprintf(stderr, "compare: cannot write %s\n", path), 1;
     printf("wrote %s/compare.md and U_pinn, V_pinn, U_sfem, V_sfem, error_U, error_V, flux_U, "
            "reaction, potential .png\n", out);
-    impinn_sfem_free(&s), impinn_metric_grid_free(&g), impinn_metric_grid_free(&gm);
+    impinn_sfem_free(&s), impinn_metric_grid_destroy(&g), impinn_metric_grid_destroy(&gm);
     impinn_pinn_destroy(p), free(Um);
     return 0;
 }

@@ -46,7 +46,7 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
          impinn_geometry_statistics(&s, 256, &gs, &err) == IMPINN_OK &&
          impinn_sfem_init(&fem, &s, opt, &err) == IMPINN_OK &&
          impinn_sfem_advance_to(&fem, s.T, &err) == IMPINN_OK &&
-         impinn_metric_grid_init(&g, &s, GRID, &err) == IMPINN_OK;
+         impinn_metric_grid_create(&g, &s, GRID, &err) == IMPINN_OK;
     if (ok) {
         impinn_sfem_sample(&fem, &g, NULL, V);
         ok = impinn_pattern_statistics(V, &g, 0.1, &ps, &err) == IMPINN_OK;
@@ -65,7 +65,7 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
     }
     f[16] = impinn_seconds() - t0;
     impinn_sfem_free(&fem);
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 /* Over the ok rows: mean and standard deviation of column c, and its Pearson correlation
@@ -208,7 +208,7 @@ int main(int argc, char **argv)
     if (status < 0 && rank == 0) usage();
     if (status == 0) {
         impinn_result r = scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                                     : impinn_scene_default(&scene, &err);
+                                     : impinn_scene_init_cloth(&scene, &err);
         if (r == IMPINN_OK && T > 0) scene.T = T;
         if (r != IMPINN_OK || (rank == 0 && impinn_make_dirs(out, &err) != IMPINN_OK)) {
             fprintf(stderr, "ensemble: %s\n", err.message);

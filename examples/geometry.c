@@ -133,9 +133,9 @@ int main(int argc, char **argv)
         }
     }
 
-    impinn_scene_defaults(&scene); /* a defined scene even if loading fails (and for gcc) */
+    impinn_scene_init_flat(&scene); /* a defined scene even if loading fails (and for gcc) */
     if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                    : impinn_scene_default(&scene, &err)) != IMPINN_OK) {
+                    : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK) {
         fprintf(stderr, "geometry: %s\n", err.message);
         return 1;
     }

@@ -95,7 +95,7 @@ int main(int argc, char **argv)
 {
     impinn_pinn *pinn = NULL;
     impinn_error err;
-    impinn_sample *res;
+    impinn_prediction *res;
     double *pts = NULL, T;
     long n, i;
     if (argc >= 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
@@ -135,7 +135,7 @@ int main(int argc, char **argv)
                     x[2] = c * T / 2.0;
                 }
     }
-    res = (impinn_sample *)malloc((size_t)(n > 0 ? n : 1) * sizeof *res);
+    res = (impinn_prediction *)malloc((size_t)(n > 0 ? n : 1) * sizeof *res);
     if (!res || impinn_pinn_predict(pinn, (size_t)n, pts, 1, res, &err) != IMPINN_OK) {
         fprintf(stderr, "probe: %s\n", res ? err.message : "out of memory");
         return 1;

@@ -99,9 +99,9 @@ int main(int argc, char **argv)
     } else { /* the SFEM's V, interpolated onto the render mesh */
         impinn_sfem s;
         impinn_sfem_options o;
-        impinn_scene_defaults(&sc);
+        impinn_scene_init_flat(&sc);
         if (scene_path ? impinn_scene_load(&sc, scene_path, &err)
-                       : impinn_scene_default(&sc, &err))
+                       : impinn_scene_init_cloth(&sc, &err))
             return fprintf(stderr, "render: %s\n", err.message), 1;
         if (t < 0) t = sc.T;
         impinn_sfem_options_defaults(&o);

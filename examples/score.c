@@ -40,7 +40,7 @@ int main(int argc, char **argv)
     impinn_metric_grid g;
     impinn_window_info w;
     double *buf, *U0, *V0, *SU, *SV, *PU, *PV, *uvt, *tmp;
-    impinn_sample *out;
+    impinn_prediction *out;
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 0;
@@ -78,12 +78,12 @@ int main(int argc, char **argv)
     opt.n = n;
     opt.dt = dt;
     if (impinn_sfem_init(&s, impinn_pinn_scene(p), &opt, &err) != IMPINN_OK ||
-        impinn_metric_grid_init(&g, impinn_pinn_scene(p), G, &err) != IMPINN_OK) {
+        impinn_metric_grid_create(&g, impinn_pinn_scene(p), G, &err) != IMPINN_OK) {
         fprintf(stderr, "score: %s\n", err.message);
         return 1;
     }
     buf = (double *)malloc(sizeof(double) * (size_t)G * G * 10);
-    out = (impinn_sample *)malloc(sizeof *out * (size_t)G * G);
+    out = (impinn_prediction *)malloc(sizeof *out * (size_t)G * G);
     if (!buf || !out) return 1;
     U0 = buf, V0 = U0 + G * G, SU = V0 + G * G, SV = SU + G * G, PU = SV + G * G;
     PV = PU + G * G, tmp = PV + G * G, uvt = tmp + G * G;
@@ -118,7 +118,7 @@ int main(int argc, char **argv)
     }
     free(buf);
     free(out);
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
     impinn_sfem_free(&s);
     impinn_pinn_destroy(p);
     return 0;

@@ -116,7 +116,7 @@ static int write_fields(impinn_pinn *p, double T, const char *dir, impinn_error 
     impinn_metric_grid g;
     int f, ok = 1;
     char path[1200], title[64];
-    if (impinn_metric_grid_init(&g, impinn_pinn_scene(p), N, err) != IMPINN_OK) return 0;
+    if (impinn_metric_grid_create(&g, impinn_pinn_scene(p), N, err) != IMPINN_OK) return 0;
     for (f = 0; f <= 4 && ok; ++f) {
         double t = T * f / 4.0;
         ok = impinn_pinn_eval_grid(p, &g, t, U, V, err) == IMPINN_OK;
@@ -127,7 +127,7 @@ static int write_fields(impinn_pinn *p, double T, const char *dir, impinn_error 
         snprintf(title, sizeof title, "V AT T = %g", t);
         ok = ok && impinn_heatmap_write(path, V, N, N, 0, 0, title, err) == IMPINN_OK;
     }
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
     return ok;
 }
 
@@ -243,10 +243,10 @@ int main(int argc, char **argv)
         }
         r = impinn_pinn_load(&p, resume, &err);
     } else {
-        r = scene_path ? impinn_scene_load(scene, scene_path, &err) : impinn_scene_default(scene, &err);
+        r = scene_path ? impinn_scene_load(scene, scene_path, &err) : impinn_scene_init_cloth(scene, &err);
         if (r == IMPINN_OK) {
-            if (paper) impinn_pinn_config_paper(&cfg);
-            else impinn_pinn_config_default(&cfg);
+            if (paper) impinn_pinn_config_init_paper(&cfg);
+            else impinn_pinn_config_init(&cfg);
             cfg.n_pde = (int)batch;
             cfg.n_bc = (int)(batch / 4);
             if (paper || !cfg.hard_ic) cfg.n_ic = (int)(batch / 4);

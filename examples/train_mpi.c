@@ -155,8 +155,8 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
         }
     } else {
         res = scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                         : impinn_scene_default(&scene, &err);
-        impinn_pinn_config_paper(&cfg);
+                         : impinn_scene_init_cloth(&scene, &err);
+        impinn_pinn_config_init_paper(&cfg);
         cfg.n_pde = (int)batch;
         cfg.n_bc = cfg.n_ic = (int)(batch / 4);
         if (cfg.mass_slices > cfg.n_pde) cfg.mass_slices = cfg.n_pde;

@@ -32,18 +32,18 @@ static void locale_scene_text_reads_and_writes_c_numbers(void)
     impinn_error e;
     char *text;
     size_t n;
-    CHECK(impinn_scene_default(&a, &e) == IMPINN_OK); /* the embedded text has "F0 = 0.04" */
+    CHECK(impinn_scene_init_cloth(&a, &e) == IMPINN_OK); /* the embedded text has "F0 = 0.04" */
     CHECK(a.F0 == 0.04 && a.Du == 2e-5);
     n = impinn_scene_to_text(&a, NULL, 0);
     text = (char *)malloc(n + 1);
     if (!text) return;
     impinn_scene_to_text(&a, text, n + 1);
     CHECK(no_decimal_comma(text) && strstr(text, "F0 = 0.04") != NULL);
-    impinn_scene_defaults(&b);
+    impinn_scene_init_flat(&b);
     CHECK(impinn_scene_parse(&b, text, "to_text", &e) == IMPINN_OK);
     CHECK(b.F0 == a.F0 && b.k == a.k && b.wrinkle[0].amplitude == a.wrinkle[0].amplitude);
     free(text);
-    impinn_scene_defaults(&b);
+    impinn_scene_init_flat(&b);
     CHECK(impinn_scene_parse(&b, "F0 = 0,05\n", "comma", &e) == IMPINN_ERR_PARSE);
     CHECK(strstr(e.message, "'0,05' is not a number") != NULL);
 }
@@ -80,8 +80,8 @@ static void locale_checkpoint_saved_here_loads_in_c(void)
     impinn_pinn_config c;
     impinn_pinn *p = NULL, *q = NULL;
     impinn_error e;
-    impinn_scene_default(&s, NULL);
-    impinn_pinn_config_paper(&c);
+    impinn_scene_init_cloth(&s, NULL);
+    impinn_pinn_config_init_paper(&c);
     c.fourier_m = 4;
     c.depth = 1;
     c.width = 6;

@@ -21,7 +21,7 @@ static double par_param_gap(impinn_pinn *a, impinn_pinn *b)
 static impinn_pinn_config par_config(void)
 {
     impinn_pinn_config c;
-    impinn_pinn_config_paper(&c);
+    impinn_pinn_config_init_paper(&c);
     c.fourier_m = 12;
     c.fourier_sigma = 2.0;
     c.depth = 2;
@@ -50,7 +50,7 @@ static impinn_pinn_config par_one_process(impinn_pinn_config c, int P)
 
 static void par_cloth(impinn_scene *s)
 {
-    impinn_scene_default(s, NULL);
+    impinn_scene_init_cloth(s, NULL);
     s->mass_warmup = 0; /* the mass term from the first iteration */
     impinn_scene_prepare(s, NULL);
 }

@@ -9,7 +9,7 @@ enum { GEO_W = 1, GEO_G = 2, GEO_S = 4, GEO_ALL = 7 };
    sag, each switched on by `which`. Built from the key defaults, not from scene text. */
 static void geo_scene(impinn_scene *s, unsigned which)
 {
-    impinn_scene_defaults(s);
+    impinn_scene_init_flat(s);
     if (which & GEO_W) {
         s->n_wrinkles = 3;
         s->wrinkle[0].amplitude = 0.03, s->wrinkle[0].freq_u = 3, s->wrinkle[0].freq_v = 2;
@@ -327,7 +327,7 @@ static void grf_empirical_covariance_matches_squared_exponential(void)
     const int reals = 400, pts = 50;
     double sum[4] = {0, 0, 0, 0}, sum2[4] = {0, 0, 0, 0}, nsamp = (double)reals * pts;
     int q, i, k;
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     s.grf_sigma = 0.5, s.grf_length = l, s.grf_modes = 64;
     impinn_rng_seed(&r, 41);
     for (q = 0; q < reals; ++q) {
@@ -368,7 +368,7 @@ static void statistics_of_single_wrinkle_match_closed_forms(void)
     const int n = 64, ns = 400;
     double c2 = cos(2 * pi / n) * cos(2 * pi / n), area = 0;
     int i, j;
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     s.n_wrinkles = 1;
     s.wrinkle[0].amplitude = A, s.wrinkle[0].freq_u = 1, s.wrinkle[0].freq_v = 1;
     s.wrinkle[0].phase = 0;
@@ -486,7 +486,7 @@ static void effect_counters_show_absent_effects_are_never_evaluated(void)
     int k, zero = 1;
     char buf[128];
 
-    impinn_scene_defaults(&s); /* flat */
+    impinn_scene_init_flat(&s); /* flat */
     memset(&c, 0, sizeof c);
     s.counters = &c;
     CHECK((s.effects & IMPINN_EFFECT_CURVED) == 0);

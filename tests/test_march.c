@@ -7,8 +7,8 @@ static impinn_pinn *march_model(int hard_ic, double causal_eps)
     impinn_scene s;
     impinn_pinn_config c;
     impinn_pinn *p = NULL;
-    impinn_scene_default(&s, NULL);
-    impinn_pinn_config_default(&c);
+    impinn_scene_init_cloth(&s, NULL);
+    impinn_pinn_config_init(&c);
     c.fourier_m = 8;
     c.width = 8;
     c.depth = 2;
@@ -87,7 +87,7 @@ static void march_initial_condition_jets_match_finite_differences(void)
     impinn_scene s;
     const double pts[3][2] = {{0.31, 0.47}, {0.52, 0.18}, {0.07, 0.93}}, h = 1e-4;
     int k, sp;
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     for (k = 0; k < 3; ++k) {
         const double u = pts[k][0], v = pts[k][1];
         double f[3][3][2];
@@ -116,7 +116,7 @@ static void march_hard_ic_reproduces_the_initial_state_at_s_0(void)
 {
     impinn_pinn *p = march_model(1, 0.0);
     double uvt[9] = {0.31, 0.47, 0.0, 0.52, 0.18, 0.0, 0.07, 0.93, 0.0};
-    impinn_sample out[3];
+    impinn_prediction out[3];
     int k;
     if (!p) return;
     march_into_window_1(p); /* trained weights in window 0 */
@@ -146,7 +146,7 @@ static void march_predict_is_continuous_across_a_window_edge(void)
     impinn_pinn *p = march_model(1, 0.0);
     impinn_window_info w;
     double e1, uvt[6];
-    impinn_sample out[2];
+    impinn_prediction out[2];
     if (!p) return;
     march_into_window_1(p);
     CHECK(impinn_pinn_window(p, &w, NULL) == IMPINN_OK);
@@ -212,7 +212,7 @@ static void march_checkpoint_round_trip_and_mid_march_resume_are_bit_exact(void)
     const char *path = "build/tests/march.ckpt";
     impinn_pinn *a = march_model(1, 0.0), *b = NULL;
     double uvt[6] = {0.3, 0.3, 1.0, 0.7, 0.2, 0.0};
-    impinn_sample oa[2], ob[2];
+    impinn_prediction oa[2], ob[2];
     size_t n;
     impinn_window_info wa, wb;
     if (!a) return;
@@ -269,8 +269,8 @@ static void march_window_api_refuses_bad_requests_with_named_errors(void)
     while (p->win + 1 < p->nwin) CHECK(impinn_pinn_next_window(p, NULL) == IMPINN_OK);
     CHECK(impinn_pinn_next_window(p, &e) == IMPINN_ERR_RANGE);
     CHECK(strstr(e.message, "already ends at T") != NULL);
-    impinn_scene_default(&s, NULL);
-    impinn_pinn_config_paper(&c);
+    impinn_scene_init_cloth(&s, NULL);
+    impinn_pinn_config_init_paper(&c);
     c.n_pde = 64;
     c.n_bc = c.n_ic = 16;
     c.fourier_m = 4;
@@ -301,7 +301,7 @@ static void march_version_1_and_2_checkpoints_load_as_the_paper_formulation(void
         impinn_pinn *p = NULL;
         impinn_error e;
         double uvt[3] = {0.5, 0.5, 0.0};
-        impinn_sample o;
+        impinn_prediction o;
         CHECK(impinn_pinn_load(&p, files[k], &e) == IMPINN_OK);
         if (!p) continue;
         CHECK(impinn_pinn_get_config(p)->march == 0);
@@ -322,8 +322,8 @@ static void march_paper_configuration_still_gives_the_v0_2_numbers(void)
     impinn_pinn *p = NULL;
     impinn_losses L;
     int i;
-    impinn_scene_default(&s, NULL);
-    impinn_pinn_config_paper(&c);
+    impinn_scene_init_cloth(&s, NULL);
+    impinn_pinn_config_init_paper(&c);
     c.fourier_m = 16;
     c.width = 16;
     c.depth = 2;
@@ -346,7 +346,7 @@ static void march_config_set_names_fields_and_refuses_unknown_ones(void)
 {
     impinn_pinn_config c, keep;
     impinn_error e;
-    impinn_pinn_config_default(&c);
+    impinn_pinn_config_init(&c);
     CHECK(impinn_pinn_config_set(&c, "width", 96.7, NULL) == IMPINN_OK && c.width == 96);
     CHECK(impinn_pinn_config_set(&c, "causal_eps", 0.25, NULL) == IMPINN_OK &&
           c.causal_eps == 0.25);

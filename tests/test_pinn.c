@@ -4,7 +4,7 @@
 static impinn_pinn_config pinn_small_config(void)
 {
     impinn_pinn_config c;
-    impinn_pinn_config_paper(&c);
+    impinn_pinn_config_init_paper(&c);
     c.fourier_m = 6;
     c.fourier_sigma = 1.5;
     c.depth = 2;
@@ -21,7 +21,7 @@ static impinn_pinn_config pinn_small_config(void)
    residual matters at t ~ T. */
 static void pinn_curved_scene(impinn_scene *s)
 {
-    impinn_scene_defaults(s);
+    impinn_scene_init_flat(s);
     s->n_wrinkles = 2;
     s->wrinkle[0].amplitude = 0.05;
     s->wrinkle[0].freq_u = 1.5;
@@ -46,7 +46,7 @@ static void pinn_curved_scene(impinn_scene *s)
 static void pinn_param_count_matches_paper_82690(void)
 {
     impinn_pinn_config c;
-    impinn_pinn_config_paper(&c);
+    impinn_pinn_config_init_paper(&c);
     CHECK(impinn_pinn_param_count(&c) == 82690);
 }
 
@@ -55,7 +55,7 @@ static void pinn_param_count_matches_paper_82690(void)
 static void pinn_uv(impinn_pinn *p, double u, double v, double t, double *U, double *V)
 {
     double x[3];
-    impinn_sample o;
+    impinn_prediction o;
     x[0] = u;
     x[1] = v;
     x[2] = t;
@@ -83,7 +83,7 @@ static void pinn_jets_match_finite_differences_on_cloth(void)
         const double h = 1e-4, u = 0.1 + 0.8 * impinn_rng_uniform(&r),
                      v = 0.1 + 0.8 * impinn_rng_uniform(&r), t = s.T * impinn_rng_uniform(&r);
         double x[3], Up, Um, Vp, Vm, flux[2][2][2], lapU_fd, lapV_fd;
-        impinn_sample o;
+        impinn_prediction o;
         int d, sgn, sp;
         x[0] = u;
         x[1] = v;
@@ -344,7 +344,7 @@ static void pinn_batched_geometry_matches_impinn_geometry(void)
     impinn_pinn_config c = pinn_small_config();
     double worst = 0;
     int i, k;
-    CHECK(impinn_scene_default(&s, NULL) == IMPINN_OK);
+    CHECK(impinn_scene_init_cloth(&s, NULL) == IMPINN_OK);
     c.n_pde = 203;
     c.n_bc = 37;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
@@ -426,7 +426,7 @@ static void pinn_adam_first_and_second_steps_match_hand_computation(void)
     impinn_real *theta;
     size_t n, i;
     double worst = 0;
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     c.lr = 1e-2;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
@@ -501,7 +501,7 @@ static void pinn_flat_scene_step_evaluates_no_geometry(void)
     impinn_counters cnt;
     impinn_pinn *p = NULL;
     impinn_pinn_config c = pinn_small_config();
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     memset(&cnt, 0, sizeof cnt);
     s.counters = &cnt;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
@@ -530,7 +530,7 @@ static void pinn_nan_gradient_rolls_back_and_halves_learning_rate(void)
     size_t n, i;
     int finite = 1;
     impinn_error e;
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
     p->test_nan_at = 3; /* the private test hook */
@@ -586,7 +586,7 @@ static void pinn_bad_config_is_rejected_with_named_field(void)
     impinn_pinn *p = (impinn_pinn *)&s; /* must be reset to NULL */
     impinn_pinn_config c = pinn_small_config();
     impinn_error e;
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     c.width = 0;
     CHECK(impinn_pinn_create(&p, &s, &c, &e) == IMPINN_ERR_RANGE);
     CHECK(p == NULL);
@@ -619,7 +619,7 @@ static int pinn_same_state(impinn_pinn *a, impinn_pinn *b)
 {
     size_t bytes = a->n_params * sizeof(impinn_real);
     return a->n_params == b->n_params && memcmp(a->params, b->params, bytes) == 0 &&
-           memcmp(a->adam_m, b->adam_m, bytes) == 0 && memcmp(a->adam_v, b->adam_v, bytes) == 0 &&
+           memcmp(a->adam_m, b->adam_m, bytes) == 0 && memcmp(a->adam_sqrt_v, b->adam_sqrt_v, bytes) == 0 &&
            memcmp(a->B, b->B, (size_t)a->cfg.fourier_m * 3 * sizeof(double)) == 0 &&
            a->iteration == b->iteration && memcmp(&a->rng, &b->rng, sizeof a->rng) == 0;
 }
@@ -751,7 +751,7 @@ static long pinn_stderr_bytes_of_training(impinn_log_fn fn, void *user)
     FILE *f;
     long bytes = -1;
     int saved;
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     c.log_every = 2;
     c.log_fn = fn;
     c.log_user = user;
@@ -811,14 +811,14 @@ static void pinn_eval_grid_equals_predict_point_by_point(void)
     impinn_pinn_config c = pinn_small_config();
     impinn_error e;
     static double uvt[3 * N * N], U[N * N], V[N * N], V2[N * N];
-    static impinn_sample out[N * N];
+    static impinn_prediction out[N * N];
     int march, i, same;
     pinn_curved_scene(&s);
-    CHECK(impinn_metric_grid_init(&g, &s, N, NULL) == IMPINN_OK);
+    CHECK(impinn_metric_grid_create(&g, &s, N, NULL) == IMPINN_OK);
     for (march = 0; march <= 1; ++march) {
         impinn_pinn *p = NULL;
         double t = march ? 0.0 : 0.3 * s.T;
-        if (march) impinn_pinn_config_default(&c), c.n_pde = 64, c.n_bc = 16, c.march_pool = 64;
+        if (march) impinn_pinn_config_init(&c), c.n_pde = 64, c.n_bc = 16, c.march_pool = 64;
         CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
         if (!p) continue;
         CHECK(p->inf.cap < N * N); /* several blocks */
@@ -837,7 +837,7 @@ static void pinn_eval_grid_equals_predict_point_by_point(void)
         impinn_pinn_destroy(p);
     }
     CHECK(impinn_pinn_eval_grid(NULL, &g, 0.0, U, V, &e) == IMPINN_ERR_ARGUMENT);
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 static void suite_pinn(void)

@@ -88,8 +88,8 @@ static void scene_parse_starts_from_defaults_and_keeps_counters(void)
     static impinn_scene s, d;
     impinn_counters c;
     impinn_error err;
-    impinn_scene_defaults(&d);
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&d);
+    impinn_scene_init_flat(&s);
     s.counters = &c;
     /* empty text, only comments, a UTF-8 byte order mark: all give the key defaults */
     CHECK(impinn_scene_parse(&s, "", "empty", &err) == IMPINN_OK);
@@ -143,7 +143,7 @@ static void scene_expect_failure(const char *text, size_t len, impinn_result cod
     impinn_error err;
     char where[64], quoted[80];
     impinn_result r;
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     s.counters = &c;
     memcpy(&before, &s, sizeof s);
     if (len == (size_t)-1) {
@@ -238,7 +238,7 @@ static void scene_null_arguments_are_argument_errors(void)
 {
     static impinn_scene s, before;
     impinn_error err;
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     memcpy(&before, &s, sizeof s);
     CHECK(impinn_scene_parse(NULL, "Du = 1", "x", &err) == IMPINN_ERR_ARGUMENT);
     CHECK(err.code == IMPINN_ERR_ARGUMENT && strstr(err.message, "scene is NULL"));
@@ -246,7 +246,7 @@ static void scene_null_arguments_are_argument_errors(void)
     CHECK(strstr(err.message, "text is NULL") != NULL);
     CHECK(impinn_scene_load(&s, NULL, &err) == IMPINN_ERR_ARGUMENT);
     CHECK(impinn_scene_load(NULL, "tests/scenes/flat.txt", NULL) == IMPINN_ERR_ARGUMENT);
-    CHECK(impinn_scene_default(NULL, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_scene_init_cloth(NULL, &err) == IMPINN_ERR_ARGUMENT);
     CHECK(impinn_scene_to_text(NULL, NULL, 0) == 0);
     CHECK(memcmp(&s, &before, sizeof s) == 0);
 }
@@ -261,14 +261,14 @@ static void scene_to_text_round_trips_bit_exactly(void)
     impinn_error err;
     size_t n1, n2;
     int i;
-    CHECK(impinn_scene_default(&a, &err) == IMPINN_OK);
+    CHECK(impinn_scene_init_cloth(&a, &err) == IMPINN_OK);
     n1 = impinn_scene_to_text(&a, text1, sizeof text1);
     CHECK(n1 == strlen(text1) && n1 < sizeof text1);
-    impinn_scene_defaults(&b);
+    impinn_scene_init_flat(&b);
     CHECK(impinn_scene_parse(&b, text1, "round", &err) == IMPINN_OK);
     CHECK(memcmp(&a, &b, sizeof a) == 0); /* derived fields and padding too */
 
-    impinn_scene_defaults(&a);
+    impinn_scene_init_flat(&a);
     a.n_wrinkles = IMPINN_MAX_WRINKLES;
     for (i = 0; i < IMPINN_MAX_WRINKLES; ++i) {
         a.wrinkle[i].amplitude = (i % 2 ? -1.0 : 1.0) / (3.0 + i);
@@ -314,7 +314,7 @@ static void scene_to_text_reports_needed_length_like_snprintf(void)
     static impinn_scene s;
     static char full[8192], small[40];
     size_t need, n;
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     need = impinn_scene_to_text(&s, NULL, 0);
     CHECK(need > 500);
     CHECK(impinn_scene_to_text(&s, full, sizeof full) == need && strlen(full) == need);
@@ -343,10 +343,10 @@ static void scene_default_is_the_embedded_text_and_has_every_effect(void)
     impinn_error err;
     char eff[128];
     memset(&a, 0xA5, sizeof a); /* garbage, as in an uninitialised variable */
-    CHECK(impinn_scene_default(&a, &err) == IMPINN_OK);
+    CHECK(impinn_scene_init_cloth(&a, &err) == IMPINN_OK);
     CHECK(a.counters == NULL);
-    impinn_scene_defaults(&b);
-    CHECK(impinn_scene_parse(&b, impinn_scene_default_text(), "<default>", &err) == IMPINN_OK);
+    impinn_scene_init_flat(&b);
+    CHECK(impinn_scene_parse(&b, impinn_scene_cloth_text(), "<default>", &err) == IMPINN_OK);
     CHECK(memcmp(&a, &b, sizeof a) == 0);
     /* the paper's physics and the brief's choices */
     CHECK(a.Du == 2e-5 && a.Dv == 1e-5 && a.F0 == 0.04 && a.k == 0.06 && a.T == 2000.0);
@@ -364,7 +364,7 @@ static void default_cloth_statistics_match_paper_table2(void)
     static impinn_scene s;
     impinn_geometry_stats st;
     impinn_error err;
-    CHECK(impinn_scene_default(&s, &err) == IMPINN_OK);
+    CHECK(impinn_scene_init_cloth(&s, &err) == IMPINN_OK);
     CHECK(impinn_geometry_statistics(&s, 400, &st, &err) == IMPINN_OK);
     /* Table 2: value within +-30%; K and H extremes within a factor of 2 */
     CHECK_REL(st.z.std, 0.038, 0.3, 0.0);
@@ -391,8 +391,8 @@ static void scene_load_reads_example_files(void)
     impinn_counters c;
     impinn_error err;
     char eff[128];
-    impinn_scene_default(&d, NULL);
-    impinn_scene_defaults(&s);
+    impinn_scene_init_cloth(&d, NULL);
+    impinn_scene_init_flat(&s);
     s.counters = &c;
     CHECK(impinn_scene_load(&s, "tests/scenes/cloth.txt", &err) == IMPINN_OK);
     CHECK(s.counters == &c);
@@ -425,7 +425,7 @@ static void scene_load_file_errors(void)
     static char big[(1 << 20) + 2];
     impinn_error err;
     size_t i;
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     memcpy(&before, &s, sizeof s);
     CHECK(impinn_scene_load(&s, "tests/scenes/no_such_file.txt", &err) == IMPINN_ERR_IO);
     CHECK(err.code == IMPINN_ERR_IO);
@@ -480,7 +480,7 @@ static void scene_absent_effects_are_never_evaluated(void)
     double h[6];
     int i;
     memset(&c, 0, sizeof c);
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     s.counters = &c;
     CHECK(impinn_scene_parse(&s, "# flat\n", "flat", NULL) == IMPINN_OK);
     for (i = 0; i < 100; ++i) impinn_height(&s, 0.01 * i, 0.3, h);

@@ -11,7 +11,7 @@
 static impinn_pinn_config stab_config(void)
 {
     impinn_pinn_config c;
-    impinn_pinn_config_paper(&c);
+    impinn_pinn_config_init_paper(&c);
     c.fourier_m = 8;
     c.fourier_sigma = 10.0;
     c.depth = 2;
@@ -44,7 +44,7 @@ static int stab_losses_finite(const impinn_losses *L)
 static int stab_predictions_ok(impinn_pinn *p)
 {
     double uvt[75 * 3], T = impinn_pinn_scene(p)->T;
-    impinn_sample out[75];
+    impinn_prediction out[75];
     int i, ok = 1;
     for (i = 0; i < 75; ++i) {
         uvt[3 * i] = (i % 5) / 4.0;
@@ -53,7 +53,7 @@ static int stab_predictions_ok(impinn_pinn *p)
     }
     if (impinn_pinn_predict(p, 75, uvt, 1, out, NULL) != IMPINN_OK) return 0;
     for (i = 0; i < 75; ++i) {
-        const impinn_sample *o = out + i;
+        const impinn_prediction *o = out + i;
         ok &= impinn__finite(o->U) && impinn__finite(o->V) && impinn__finite(o->U_t) &&
               impinn__finite(o->V_t) && impinn__finite(o->lap_U) && impinn__finite(o->lap_V);
         ok &= o->U >= 0 && o->V >= 0;
@@ -86,7 +86,7 @@ static void stab_train_check_opt(const char *what, const impinn_scene *s,
     CHECK(losses_ok);
     CHECK(grad_ok);
     CHECK(stab_finite_reals(impinn_pinn_params(p, &n), n));
-    if (moments) CHECK(stab_finite_reals(p->adam_m, n) && stab_finite_reals(p->adam_v, n));
+    if (moments) CHECK(stab_finite_reals(p->adam_m, n) && stab_finite_reals(p->adam_sqrt_v, n));
     CHECK(impinn_pinn_iteration(p) == iters);
     CHECK(stab_predictions_ok(p));
     if (harness_current_failed != before) printf("    (in case: %s)\n", what);
@@ -107,7 +107,7 @@ static void stab_train_check(const char *what, const impinn_scene *s,
 /* The default cloth plus a steep short wrinkle: K range ~40x the paper's, det g up to ~62. */
 static void stab_scene_extreme(impinn_scene *s)
 {
-    impinn_scene_default(s, NULL);
+    impinn_scene_init_cloth(s, NULL);
     s->n_wrinkles = 4;
     s->wrinkle[3].amplitude = 0.08;
     s->wrinkle[3].freq_u = 9.7;
@@ -121,7 +121,7 @@ static void stab_scene_extreme(impinn_scene *s)
 static void stab_scene_max_cloth(impinn_scene *s)
 {
     int k;
-    impinn_scene_defaults(s);
+    impinn_scene_init_flat(s);
     s->n_wrinkles = IMPINN_MAX_WRINKLES;
     for (k = 0; k < IMPINN_MAX_WRINKLES; ++k) {
         s->wrinkle[k].amplitude = k % 2 ? -10.0 : 10.0;
@@ -142,7 +142,7 @@ static void stab_scene_max_cloth(impinn_scene *s)
 /* Flat but for wrinkles, GRF and sag of amplitude 1e-9. */
 static void stab_scene_near_flat(impinn_scene *s, double amp)
 {
-    impinn_scene_defaults(s);
+    impinn_scene_init_flat(s);
     s->n_wrinkles = 2;
     s->wrinkle[0].amplitude = amp;
     s->wrinkle[0].freq_u = 5.3;
@@ -166,7 +166,7 @@ static void stab_default_cloth_trains_with_finite_numbers(void)
 {
     impinn_scene s;
     impinn_pinn_config c = stab_config();
-    CHECK(impinn_scene_default(&s, NULL) == IMPINN_OK);
+    CHECK(impinn_scene_init_cloth(&s, NULL) == IMPINN_OK);
     stab_train_check("default cloth", &s, &c, 6);
 }
 
@@ -210,7 +210,7 @@ static void stab_final_time_from_1_to_1e5_trains_finite(void)
     char what[64];
     size_t i;
     for (i = 0; i < sizeof T / sizeof T[0]; ++i) {
-        impinn_scene_default(&s, NULL);
+        impinn_scene_init_cloth(&s, NULL);
         s.T = T[i];
         impinn_scene_prepare(&s, NULL);
         snprintf(what, sizeof what, "default cloth, T %g", T[i]);
@@ -246,7 +246,7 @@ static void stab_spot_splitting_and_chaotic_regimes_train_finite(void)
     char what[64];
     size_t i;
     for (i = 0; i < sizeof Fk / sizeof Fk[0]; ++i) {
-        impinn_scene_default(&s, NULL);
+        impinn_scene_init_cloth(&s, NULL);
         s.F0 = Fk[i][0];
         s.k = Fk[i][1];
         impinn_scene_prepare(&s, NULL);
@@ -326,7 +326,7 @@ static void stab_edge_cases(int moments)
     s.Du = s.Dv = 1e6;
     impinn_scene_prepare(&s, NULL);
     stab_train_check_opt("max cloth, sigma 1e4, T 1e-9, D 1e6", &s, &c, 2, moments);
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     s.T = 1e9;
     s.F0 = s.k = 1e3;
     s.ic_radius = 1e-3; /* seeds: tanh of arguments ~1e6 */
@@ -357,7 +357,7 @@ static void stab_edges_of_the_accepted_ranges_stay_finite(void)
     impinn_scene_prepare(&s, NULL);
     c.fourier_sigma = 1e3;
     stab_train_check("extreme cloth, T 1e-6, D 1, sigma 1e3", &s, &c, 3);
-    impinn_scene_defaults(&s);
+    impinn_scene_init_flat(&s);
     s.ic_radius = 1e-3;
     s.ic_count = IMPINN_MAX_SEEDS;
     s.ic_amplitude = 1.0;
@@ -600,7 +600,7 @@ static void stab_repeated_divergence_stops_with_a_loadable_checkpoint(void)
     impinn_real good[4096];
     size_t n = 0;
     double uvt[6] = {0.2, 0.7, 100, 0.9, 0.1, 1500};
-    impinn_sample a[2], b[2];
+    impinn_prediction a[2], b[2];
     stab_scene_extreme(&s);
     c.max_rollbacks = 3;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
@@ -653,7 +653,7 @@ static void stab_overflowing_weights_diverge_without_touching_the_model(void)
     const double big = sizeof(impinn_real) == 4 ? 1e30 : 1e200;
     size_t n = 0, i;
     int k;
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     c.max_rollbacks = 2;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
@@ -706,7 +706,7 @@ static void stab_huge_lr_run(int check_v)
         rollbacks += r != IMPINN_OK;
         finite &= stab_finite_reals(impinn_pinn_params(p, &n), n);
         finite &= stab_finite_reals(p->adam_m, n);
-        if (check_v) finite &= stab_finite_reals(p->adam_v, n);
+        if (check_v) finite &= stab_finite_reals(p->adam_sqrt_v, n);
     }
     CHECK(finite);
     CHECK(p->lr_scale == ldexp(1.0, -rollbacks)); /* measured: 3 in float, 0 in double */
@@ -744,7 +744,7 @@ static void stab_failed_save_keeps_the_previous_checkpoint(void)
     impinn_error e;
     unsigned char *before = NULL, *after = NULL;
     size_t nb = 0, na = 0;
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
     CHECK(impinn_pinn_train(p, 2, NULL, NULL, NULL) == IMPINN_OK);
@@ -854,7 +854,7 @@ static void stab_checkpoint_fields_behind_the_crc_are_validated(void)
     size_t n = 0;
     char *du;
     stab_layout L = {0, 0, 0, 0, 0};
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
     CHECK(impinn_pinn_save(p, good, &e) == IMPINN_OK);
@@ -997,7 +997,7 @@ static void stab_sfem_check(const char *what, const impinn_scene *s)
 static void stab_sfem_hard_scenes_stay_finite_and_nonnegative(void)
 {
     impinn_scene s;
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     stab_sfem_check("default cloth", &s);
     stab_scene_extreme(&s);
     stab_sfem_check("extreme cloth", &s);
@@ -1007,7 +1007,7 @@ static void stab_sfem_hard_scenes_stay_finite_and_nonnegative(void)
     stab_sfem_check("extreme cloth, Du/Dv 100", &s);
     stab_scene_near_flat(&s, 1e-9);
     stab_sfem_check("near-flat 1e-9", &s);
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     s.F0 = 0.0367;
     s.k = 0.0649;
     impinn_scene_prepare(&s, NULL);
@@ -1031,7 +1031,7 @@ static void stab_sfem_final_time_from_1_to_1e5(void)
     o.n = 16;
     o.scheme = IMPINN_SFEM_LINEARIZED;
     for (k = 0; k < 3; ++k) {
-        impinn_scene_default(&s, NULL);
+        impinn_scene_init_cloth(&s, NULL);
         s.T = T[k];
         impinn_scene_prepare(&s, NULL);
         o.dt = T[k] / 7.5; /* 8 steps, the last one shortened */
@@ -1057,7 +1057,7 @@ static void stab_sfem_past_the_dt_limit_fails_cleanly(void)
     double *U0, *V0;
     size_t k;
     int q, failed = 0;
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     impinn_sfem_options_defaults(&o);
     o.n = 24;
     for (k = 0; k < 2; ++k) {
@@ -1099,7 +1099,7 @@ static void stab_scene_fold(impinn_scene *s, const double fold[3])
         stab_scene_max_cloth(s);
         return;
     }
-    impinn_scene_defaults(s);
+    impinn_scene_init_flat(s);
     s->n_wrinkles = 1;
     s->wrinkle[0].amplitude = fold[0];
     s->wrinkle[0].freq_u = fold[1];
@@ -1157,10 +1157,10 @@ static void stab_fixed_fast_tanh_propagates_nan(void)
     impinn_scene s;
     impinn_pinn *p = NULL;
     impinn_pinn_config c = stab_config();
-    impinn_sample o;
+    impinn_prediction o;
     double x[3] = {0.3, 0.4, 10};
     CHECK(impinn__tanh_fast(NAN) != impinn__tanh_fast(NAN));
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
     impinn_pinn_params(p, NULL)[0] = (impinn_real)NAN;
@@ -1225,7 +1225,7 @@ static void stab_fixed_checkpoint_rejects_impossible_state(void)
     unsigned char *orig = NULL, *b;
     size_t n = 0, P = 0;
     stab_layout L = {0, 0, 0, 0, 0};
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
     impinn_pinn_params(p, &P);

@@ -19,8 +19,8 @@ static void stats_moments_of_a_cosine_stripe_match_closed_forms(void)
     impinn_pattern_stats st;
     double *V;
     const int n = 240, m = 5;
-    impinn_scene_defaults(&sc); /* flat: equal weights */
-    CHECK(impinn_metric_grid_init(&g, &sc, n, NULL) == IMPINN_OK);
+    impinn_scene_init_flat(&sc); /* flat: equal weights */
+    CHECK(impinn_metric_grid_create(&g, &sc, n, NULL) == IMPINN_OK);
     V = (double *)malloc(sizeof(double) * n * n);
     stats_wave(&g, 0.2, 0.1, m, 0, 0.3, V);
     /* Sums of cos and cos^2 over equispaced cell centres are exact for 0 < 2m < n:
@@ -41,7 +41,7 @@ static void stats_moments_of_a_cosine_stripe_match_closed_forms(void)
     CHECK(impinn_pattern_statistics(V, &g, 0.0, &st, NULL) == IMPINN_OK);
     CHECK_NEAR(st.area_fraction, 1.0, 1e-15);
     free(V);
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 static void stats_wavelength_of_known_waves_is_exact(void)
@@ -56,15 +56,15 @@ static void stats_wavelength_of_known_waves_is_exact(void)
     impinn_rng rng;
     const int sizes[3] = {128, 127, 64};
     int s, w;
-    impinn_scene_defaults(&flat);
-    impinn_scene_default(&cloth, NULL);
+    impinn_scene_init_flat(&flat);
+    impinn_scene_init_cloth(&cloth, NULL);
     impinn_rng_seed(&rng, 5);
     for (s = 0; s < 3; ++s) {
         const int n = sizes[s];
         double *V = (double *)malloc(sizeof(double) * n * n), *W;
         size_t p;
         /* the curved cloth's weights do not enter the spectrum (parametric square) */
-        CHECK(impinn_metric_grid_init(&g, s == 1 ? &cloth : &flat, n, NULL) == IMPINN_OK);
+        CHECK(impinn_metric_grid_create(&g, s == 1 ? &cloth : &flat, n, NULL) == IMPINN_OK);
         stats_wave(&g, 0.2, 0.1, 10, 0, 0.7, V);
         CHECK(impinn_pattern_statistics(V, &g, 0.1, &st, NULL) == IMPINN_OK);
         CHECK_NEAR(st.wavelength, 0.1, 1e-12);
@@ -90,7 +90,7 @@ static void stats_wavelength_of_known_waves_is_exact(void)
         CHECK(impinn_pattern_statistics(V, &g, 0.1, &st, NULL) == IMPINN_OK);
         CHECK_NEAR(st.wavelength, 1.0 / 12.0, 1e-12);
         free(V), free(W);
-        impinn_metric_grid_free(&g);
+        impinn_metric_grid_destroy(&g);
     }
 }
 
@@ -104,8 +104,8 @@ static void stats_wavelength_between_rings_is_interpolated(void)
     const int n = 256;
     double *V = (double *)malloc(sizeof(double) * n * n);
     size_t p;
-    impinn_scene_defaults(&sc);
-    CHECK(impinn_metric_grid_init(&g, &sc, n, NULL) == IMPINN_OK);
+    impinn_scene_init_flat(&sc);
+    CHECK(impinn_metric_grid_create(&g, &sc, n, NULL) == IMPINN_OK);
     stats_wave(&g, 0.0, 1.0, 7, 7, 0.0, V);
     CHECK(impinn_pattern_statistics(V, &g, 0.0, &st, NULL) == IMPINN_OK);
     CHECK_NEAR(st.wavenumber, 7.0 * sqrt(2.0), 0.5);
@@ -114,7 +114,7 @@ static void stats_wavelength_between_rings_is_interpolated(void)
     CHECK(st.wavenumber > 10.0 && st.wavenumber < 11.0);
     CHECK_NEAR(st.wavenumber, 10.5, 0.3);
     free(V);
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 static void stats_ring_spectrum_matches_a_direct_dft_and_parseval(void)
@@ -174,14 +174,14 @@ static void stats_area_fraction_is_manifold_weighted(void)
     double numv = 0.0;
     size_t p;
     int i;
-    impinn_scene_defaults(&sc);
+    impinn_scene_init_flat(&sc);
     sc.n_wrinkles = 1;
     sc.wrinkle[0].amplitude = A;
     sc.wrinkle[0].freq_u = 0.75;
     sc.wrinkle[0].freq_v = 0.0;
     sc.wrinkle[0].phase = 0.0;
     CHECK(impinn_scene_prepare(&sc, NULL) == IMPINN_OK);
-    CHECK(impinn_metric_grid_init(&g, &sc, n, NULL) == IMPINN_OK);
+    CHECK(impinn_metric_grid_create(&g, &sc, n, NULL) == IMPINN_OK);
     for (i = 0; i <= N; ++i) {
         double u = (double)i / N, cu = c * cos(1.5 * IMPINN__PI * u);
         double wt = (i == 0 || i == N) ? 1.0 : (i % 2 ? 4.0 : 2.0), W = sqrt(1.0 + cu * cu);
@@ -198,7 +198,7 @@ static void stats_area_fraction_is_manifold_weighted(void)
     CHECK_NEAR(st.area_fraction, ref, 1e-5);
     CHECK_NEAR(st.mean, mean_ref, 1e-5);
     free(V);
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 static void stats_constant_field_and_bad_arguments(void)
@@ -210,8 +210,8 @@ static void stats_constant_field_and_bad_arguments(void)
     double *V, A[3] = {7, 7, 7};
     const int n = 16;
     size_t p;
-    impinn_scene_defaults(&sc);
-    CHECK(impinn_metric_grid_init(&g, &sc, n, NULL) == IMPINN_OK);
+    impinn_scene_init_flat(&sc);
+    CHECK(impinn_metric_grid_create(&g, &sc, n, NULL) == IMPINN_OK);
     V = (double *)malloc(sizeof(double) * n * n);
     for (p = 0; p < (size_t)n * n; ++p) V[p] = 0.3;
     CHECK(impinn_pattern_statistics(V, &g, 0.1, &st, NULL) == IMPINN_OK);
@@ -236,7 +236,7 @@ static void stats_constant_field_and_bad_arguments(void)
     A[1] = A[2] = 0.0;
     CHECK(impinn_spectrum_peak(A, 2) == 0.0);
     free(V);
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 static void suite_stats(void)

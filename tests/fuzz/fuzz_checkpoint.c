@@ -80,7 +80,7 @@ static void fuzz_write(const char *path, const uint8_t *data, size_t size)
 static void fuzz_check_model(impinn_pinn *p, const char *path)
 {
     static const double uvt[9] = {0, 0, 0, 0.5, 0.5, 0.5, 1, 1, 1};
-    impinn_sample out[3];
+    impinn_prediction out[3];
     impinn_error e;
     impinn_pinn *q = NULL;
     char again[80];

@@ -52,7 +52,7 @@ static void fuzz_check_scene(const impinn_scene *s)
     impinn_error e;
     int i;
     if (!t) abort();
-    impinn_scene_defaults(t);
+    impinn_scene_init_flat(t);
     if (impinn_scene_parse(t, text, "<round trip>", &e) != IMPINN_OK)
         fuzz_fail("impinn_scene_to_text output does not parse", e.message);
     again = fuzz_text(t);
@@ -95,7 +95,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     text[size] = '\0';
 
     /* parse: on failure *scene is untouched */
-    impinn_scene_defaults(a);
+    impinn_scene_init_flat(a);
     a->wrinkle[3].phase = 42.0; /* a mark that the defaults do not set */
     memcpy(keep, a, sizeof *a);
     r1 = impinn_scene_parse(a, text, "fuzz", &e1);
@@ -111,7 +111,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     f = fopen(path, "wb");
     if (!f || fwrite(data, 1, size, f) != size || fclose(f) != 0) abort();
-    impinn_scene_defaults(b);
+    impinn_scene_init_flat(b);
     r2 = impinn_scene_load(b, path, &e2);
     fuzz_check_error(r2, &e2, path);
     if (has_nul && r2 == IMPINN_OK) fuzz_fail("a NUL byte was accepted by impinn_scene_load", NULL);

@@ -18,7 +18,7 @@ static int seed(const char *dir, const char *name, const char *scene_text, int d
     impinn_pinn *p = NULL;
     impinn_error e;
     char path[1024];
-    impinn_pinn_config_paper(&c);
+    impinn_pinn_config_init_paper(&c);
     c.fourier_m = 3;
     c.depth = depth;
     c.width = 4;
@@ -37,7 +37,7 @@ static int seed(const char *dir, const char *name, const char *scene_text, int d
     }
     snprintf(path, sizeof path, "%s/%s", dir, name);
     if ((scene_text ? impinn_scene_parse(&s, scene_text, name, &e)
-                    : impinn_scene_default(&s, &e)) != IMPINN_OK ||
+                    : impinn_scene_init_cloth(&s, &e)) != IMPINN_OK ||
         impinn_pinn_create(&p, &s, &c, &e) != IMPINN_OK ||
         impinn_pinn_train(p, iters, NULL, NULL, &e) != IMPINN_OK ||
         impinn_pinn_save(p, path, &e) != IMPINN_OK) {
