@@ -3354,6 +3354,10 @@ typedef struct impinn__task {
 } impinn__task;
 enum { IMPINN__SET_PDE = 0, IMPINN__SET_BC = 1, IMPINN__SET_IC = 2 };
 
+/* Doubles the allreduce hook sums after the gradient: total, pde, pde_weighted, bc, ic, mass
+   and a 1 per rank (impinn__allreduce). */
+enum { IMPINN__REDUCE_TERMS = 7 };
+
 struct impinn_pinn {
     impinn_scene scene;
     impinn_pinn_config cfg;
@@ -3385,7 +3389,7 @@ struct impinn_pinn {
     int rank;                 /* data parallelism: this replica's rank, hook, reduce buffer */
     impinn_allreduce_fn allreduce;
     void *allreduce_user;
-    double *reduce_buf;       /* n_params + 7 */
+    double *reduce_buf;       /* n_params + IMPINN__REDUCE_TERMS */
     impinn_result comm_status; /* of the last evaluation's allreduce, with its message */
     char comm_message[160];
     impinn_pinn_timings timing;
@@ -3404,52 +3408,75 @@ struct impinn_pinn {
     int term_mask;            /* terms whose adjoints are set (bits as gn_w); -1: all */
 };
 
+/* The numeric fields of impinn_pinn_config, one line each, in the order their ranges are
+   checked: X(kind, field, lo, hi, paper, slot, since). kind I (int), D (double) or E (enum:
+   range checked, not settable by name); [lo, hi] the allowed range (a bound may name another
+   field through c); paper the value of impinn_pinn_config_init_paper; slot the field's place
+   among the int32 (I, E) or float64 (D) records of a checkpoint, present in files of version
+   >= since. This one list makes the defaults, impinn__check_config, impinn_pinn_config_set's
+   names and the checkpoint's order and size. A new field is one line: the next free slot of
+   its kind, since = the new IMPINN__CKPT_VERSION (older files then keep the paper value). */
+#define IMPINN__PINN_FIELDS(X) \
+    X(I, fourier_m, 1, 4096, 128, 0, 1) \
+    X(D, fourier_sigma, 0, 1e4, 10.0, 0, 1) \
+    X(I, depth, 1, 64, 4, 1, 1) \
+    X(I, width, 1, 4096, 128, 2, 1) \
+    X(I, n_pde, 1, 4194304, 8192, 3, 1) \
+    X(I, n_bc, 0, 4194304, 2048, 4, 1) \
+    X(I, n_ic, 0, 4194304, 2048, 5, 1) \
+    X(I, mass_slices, 1, c->n_pde, 32, 6, 1) \
+    X(E, sampler, 0, 1, IMPINN_SAMPLER_STRATIFIED, 7, 1) \
+    X(D, w_pde, 0, 1e12, 1.0, 1, 1) \
+    X(D, w_bc, 0, 1e12, 1.0, 2, 1) \
+    X(D, w_ic, 0, 1e12, 1.0, 3, 1) \
+    X(D, lr, 1e-12, 10, 1e-3, 4, 1) \
+    X(D, beta1, 0, 0.999999, 0.9, 5, 1) \
+    X(D, beta2, 0, 0.99999999, 0.999, 6, 1) \
+    X(D, adam_eps, 1e-30, 1, 1e-8, 7, 1) \
+    X(I, warmup_iters, 0, 1e9, 0, 8, 1) \
+    X(D, decay_rate, 1e-6, 1, 1.0, 8, 1) \
+    X(I, decay_steps, 1, 1e9, 1000, 9, 1) \
+    X(D, clip_norm, 0, 1e12, 0.0, 9, 1) \
+    X(I, log_every, 0, 1e9, 0, 10, 1) \
+    X(I, max_rollbacks, 0, 1000, 5, 11, 1) \
+    X(I, max_total_rollbacks, 0, 1000, 20, 14, 2) \
+    X(D, t_start, 0, 1e9, 0.0, 10, 1) \
+    X(D, t_end, 0, 1e9, 0.0, 11, 1) \
+    X(D, causal_eps, 0, 1e12, 0.0, 12, 1) \
+    X(I, sample_blocks, 1, c->n_pde, 1, 12, 2) \
+    X(I, data_ranks, 1, 1048576, 1, 13, 2) \
+    X(I, march, 0, 1, 0, 15, 3) \
+    X(D, march_first, 1e-9, 1e9, 2.0, 13, 3) \
+    X(D, march_growth, 1, 100, 1.5, 14, 3) \
+    X(D, march_max, 1e-9, 1e9, 10.0, 15, 3) \
+    X(I, march_iters, 0, 1e9, 1000, 16, 3) \
+    X(I, hard_ic, 0, 1, 1, 17, 3) \
+    X(I, march_pool, 16, 262144, 16384, 18, 3) \
+    X(D, fourier_sigma_t, 0, 1e4, 0.0, 16, 3) \
+    X(I, gradnorm_every, 0, 1e9, 0, 19, 3) \
+    X(D, gradnorm_momentum, 0, 0.999999, 0.9, 17, 3)
+
+/* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
+#define IMPINN__COUNT_I(f) +1
+#define IMPINN__COUNT_E(f) +1
+#define IMPINN__COUNT_D(f)
+#define IMPINN__COUNT_INT(kind, f, lo, hi, paper, slot, since) IMPINN__COUNT_##kind(f)
+#define IMPINN__COUNT_REAL(kind, f, lo, hi, paper, slot, since) IMPINN__COUNT_##kind##R(f)
+#define IMPINN__COUNT_IR(f)
+#define IMPINN__COUNT_ER(f)
+#define IMPINN__COUNT_DR(f) +1
+enum {
+    IMPINN__PINN_INTS = 0 IMPINN__PINN_FIELDS(IMPINN__COUNT_INT),
+    IMPINN__PINN_REALS = 0 IMPINN__PINN_FIELDS(IMPINN__COUNT_REAL)
+};
+
 IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *c)
 {
-    memset(c, 0, sizeof *c);
-    c->fourier_m = 128;
-    c->fourier_sigma = 10.0;
-    c->depth = 4;
-    c->width = 128;
-    c->n_pde = 8192;
-    c->n_bc = 2048;
-    c->n_ic = 2048;
-    c->mass_slices = 32;
-    c->sampler = IMPINN_SAMPLER_STRATIFIED;
-    c->w_pde = 1.0;
-    c->w_bc = 1.0;
-    c->w_ic = 1.0;
-    c->lr = 1e-3;
-    c->beta1 = 0.9;
-    c->beta2 = 0.999;
-    c->adam_eps = 1e-8;
-    c->warmup_iters = 0;
-    c->decay_rate = 1.0;
-    c->decay_steps = 1000;
-    c->clip_norm = 0.0;
+    memset(c, 0, sizeof *c); /* ic_fn, ic_user, log_fn, log_user: NULL */
+#define IMPINN__PAPER(kind, f, lo, hi, paper, slot, since) c->f = paper;
+    IMPINN__PINN_FIELDS(IMPINN__PAPER)
+#undef IMPINN__PAPER
     c->seed = 1;
-    c->log_every = 0;
-    c->max_rollbacks = 5;
-    c->max_total_rollbacks = 20;
-    c->log_fn = NULL;
-    c->log_user = NULL;
-    c->t_start = 0.0;
-    c->t_end = 0.0;
-    c->causal_eps = 0.0;
-    c->ic_fn = NULL;
-    c->ic_user = NULL;
-    c->sample_blocks = 1;
-    c->data_ranks = 1;
-    c->march = 0;
-    c->march_first = 2.0;
-    c->march_growth = 1.5;
-    c->march_max = 10.0;
-    c->march_iters = 1000;
-    c->hard_ic = 1;
-    c->march_pool = 16384;
-    c->fourier_sigma_t = 0.0;
-    c->gradnorm_every = 0;
-    c->gradnorm_momentum = 0.9;
 }
 
 IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *c)
@@ -3473,58 +3500,13 @@ IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *c)
     c->gradnorm_every = 0; /* measured: grad-norm weights cost accuracy here (README) */
 }
 
-/* The numeric fields of impinn_pinn_config with their allowed ranges, in the order they are
-   checked: X(kind, field, lo, hi), kind I (int), D (double) or E (enum: range checked, not
-   settable by name). A bound may name another field through c. One list for
-   impinn__check_config and impinn_pinn_config_set; checkpoints keep their own fixed file order
-   (impinn__ckpt_config). */
-#define IMPINN__PINN_FIELDS(X) \
-    X(I, fourier_m, 1, 4096) \
-    X(D, fourier_sigma, 0, 1e4) \
-    X(I, depth, 1, 64) \
-    X(I, width, 1, 4096) \
-    X(I, n_pde, 1, 4194304) \
-    X(I, n_bc, 0, 4194304) \
-    X(I, n_ic, 0, 4194304) \
-    X(I, mass_slices, 1, c->n_pde) \
-    X(E, sampler, 0, 1) \
-    X(D, w_pde, 0, 1e12) \
-    X(D, w_bc, 0, 1e12) \
-    X(D, w_ic, 0, 1e12) \
-    X(D, lr, 1e-12, 10) \
-    X(D, beta1, 0, 0.999999) \
-    X(D, beta2, 0, 0.99999999) \
-    X(D, adam_eps, 1e-30, 1) \
-    X(I, warmup_iters, 0, 1e9) \
-    X(D, decay_rate, 1e-6, 1) \
-    X(I, decay_steps, 1, 1e9) \
-    X(D, clip_norm, 0, 1e12) \
-    X(I, log_every, 0, 1e9) \
-    X(I, max_rollbacks, 0, 1000) \
-    X(I, max_total_rollbacks, 0, 1000) \
-    X(D, t_start, 0, 1e9) \
-    X(D, t_end, 0, 1e9) \
-    X(D, causal_eps, 0, 1e12) \
-    X(I, sample_blocks, 1, c->n_pde) \
-    X(I, data_ranks, 1, 1048576) \
-    X(I, march, 0, 1) \
-    X(D, march_first, 1e-9, 1e9) \
-    X(D, march_growth, 1, 100) \
-    X(D, march_max, 1e-9, 1e9) \
-    X(I, march_iters, 0, 1e9) \
-    X(I, hard_ic, 0, 1) \
-    X(I, march_pool, 16, 262144) \
-    X(D, fourier_sigma_t, 0, 1e4) \
-    X(I, gradnorm_every, 0, 1e9) \
-    X(D, gradnorm_momentum, 0, 0.999999)
-
 IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const char *name,
                                                 double value, impinn_error *err)
 {
 #define IMPINN__SET_I(f) {#f, NULL, &c->f},
 #define IMPINN__SET_D(f) {#f, &c->f, NULL},
 #define IMPINN__SET_E(f)
-#define IMPINN__SET(kind, f, lo, hi) IMPINN__SET_##kind(f)
+#define IMPINN__SET(kind, f, lo, hi, paper, slot, since) IMPINN__SET_##kind(f)
     const struct { const char *name; double *d; int *i; } fields[] = {
         IMPINN__PINN_FIELDS(IMPINN__SET)};
 #undef IMPINN__SET
@@ -3557,7 +3539,7 @@ IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
 static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_error *err)
 {
     impinn_result r;
-#define IMPINN__RULE(kind, field, lo, hi)                                                      \
+#define IMPINN__RULE(kind, field, lo, hi, paper, slot, since)                                 \
     if ((r = impinn__check_range(err, "pinn." #field, (double)c->field, lo, hi,                \
                                  #lo " <= " #field " <= " #hi)) != IMPINN_OK)                 \
         return r;
@@ -3784,7 +3766,7 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     p->tasks = IMPINN__CAST(impinn__task *,
                             impinn__calloc((size_t)p->max_tasks, sizeof(impinn__task)));
     p->task_sum = IMPINN__CAST(double *, impinn__calloc((size_t)p->max_tasks, sizeof(double)));
-    p->reduce_buf = IMPINN__CAST(double *, impinn__calloc(P + 7, sizeof(double)));
+    p->reduce_buf = IMPINN__CAST(double *, impinn__calloc(P + IMPINN__REDUCE_TERMS, sizeof(double)));
     ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_sqrt_v &&
          p->snap_params && p->snap_m && p->snap_sqrt_v && p->perm && p->work && p->ggrad &&
          p->tasks && p->task_sum && p->reduce_buf;
@@ -4968,9 +4950,10 @@ static void impinn__merge_timings(impinn_pinn *p)
    impinn_pinn_step reports before anything is updated. */
 static void impinn__allreduce(impinn_pinn *p, int want_grad, impinn_losses *L)
 {
+    enum { NF = IMPINN__REDUCE_TERMS - 1 }; /* the loss terms, then the 1 */
     const size_t P = want_grad ? p->n_params : 0;
     double *buf = p->reduce_buf, *terms = p->reduce_buf + P, t0 = impinn_seconds(), inv;
-    double *fields[6];
+    double *fields[NF];
     size_t i;
     int rc;
     fields[0] = &L->total;
@@ -4980,25 +4963,25 @@ static void impinn__allreduce(impinn_pinn *p, int want_grad, impinn_losses *L)
     fields[4] = &L->ic;
     fields[5] = &L->mass;
     for (i = 0; i < P; ++i) buf[i] = p->grad[i];
-    for (i = 0; i < 6; ++i) terms[i] = *fields[i];
-    terms[6] = 1.0;
-    rc = p->allreduce(p->allreduce_user, buf, P + 7);
+    for (i = 0; i < NF; ++i) terms[i] = *fields[i];
+    terms[NF] = 1.0;
+    rc = p->allreduce(p->allreduce_user, buf, P + IMPINN__REDUCE_TERMS);
     p->timing.communication += impinn_seconds() - t0;
-    if (rc != 0 || terms[6] != (double)p->cfg.data_ranks) {
+    if (rc != 0 || terms[NF] != (double)p->cfg.data_ranks) {
         p->comm_status = rc != 0 ? IMPINN_ERR_IO : IMPINN_ERR_MISMATCH;
         if (rc != 0)
             snprintf(p->comm_message, sizeof p->comm_message,
                      "the allreduce hook returned %d", rc);
         else
             snprintf(p->comm_message, sizeof p->comm_message,
-                     "the allreduce hook summed over %g ranks, but data_ranks = %d", terms[6],
+                     "the allreduce hook summed over %g ranks, but data_ranks = %d", terms[NF],
                      p->cfg.data_ranks);
-        for (i = 0; i < 6; ++i) *fields[i] = NAN;
+        for (i = 0; i < NF; ++i) *fields[i] = NAN;
         return;
     }
-    inv = 1.0 / terms[6];
+    inv = 1.0 / terms[NF];
     for (i = 0; i < P; ++i) p->grad[i] = (impinn_real)(buf[i] * inv);
-    for (i = 0; i < 6; ++i) *fields[i] = terms[i] * inv;
+    for (i = 0; i < NF; ++i) *fields[i] = terms[i] * inv;
 }
 
 IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losses *out)
@@ -5975,28 +5958,29 @@ static double impinn__get_f64(impinn__bytes *b)
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
 #define IMPINN__CKPT_VERSION 3u
 
-/* The configuration fields, in file order: 20 int32 (12 in version 1, which had no
-   sample_blocks, data_ranks and max_total_rollbacks: they read as 1, 1 and 20; 15 in
-   version 2, which had no marching fields: a v1 or v2 file is the paper's formulation,
-   march = 0), 18 float64 (13 before version 3), the seed. The initial
-   condition callback is code, not data: a loaded model has the scene's (set it again with
-   impinn_pinn_set_window). */
+/* The configuration records of a version-`version` file: the int32 records by slot (I and E
+   fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
+   20 in version 3), then the float64 ones likewise (13, 13, 18), then the seed. A v1 or v2
+   file is the paper's formulation (march = 0); fields a version lacks keep the value already
+   in *c (impinn_pinn_load starts from the paper configuration). The initial condition and
+   log callbacks are code, not data: a loaded model has the scene's initial condition (set it
+   again with impinn_pinn_set_window) and logs to stderr. */
 static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int write,
                                 uint32_t version)
 {
-    int *ints[] = {&c->fourier_m,    &c->depth,       &c->width,       &c->n_pde,
-                   &c->n_bc,         &c->n_ic,        &c->mass_slices, NULL,
-                   &c->warmup_iters, &c->decay_steps, &c->log_every,   &c->max_rollbacks,
-                   &c->sample_blocks, &c->data_ranks, &c->max_total_rollbacks,
-                   &c->march,        &c->march_iters, &c->hard_ic,     &c->march_pool,
-                   &c->gradnorm_every};
-    double *reals[] = {&c->fourier_sigma, &c->w_pde,    &c->w_bc,       &c->w_ic,
-                       &c->lr,            &c->beta1,    &c->beta2,      &c->adam_eps,
-                       &c->decay_rate,    &c->clip_norm, &c->t_start,   &c->t_end,
-                       &c->causal_eps,    &c->march_first, &c->march_growth, &c->march_max,
-                       &c->fourier_sigma_t, &c->gradnorm_momentum};
-    size_t i, nints = version >= 3 ? 20 : version >= 2 ? 15 : 12, nreals = version >= 3 ? 18 : 13;
-    for (i = 0; i < nints; ++i) {
+    int *ints[IMPINN__PINN_INTS];
+    double *reals[IMPINN__PINN_REALS];
+    size_t i, nints = 0, nreals = 0;
+#define IMPINN__CK_I(f, slot, since) ints[slot] = &c->f, nints += (uint32_t)(since) <= version;
+#define IMPINN__CK_E(f, slot, since) ints[slot] = NULL, nints += (uint32_t)(since) <= version;
+#define IMPINN__CK_D(f, slot, since) reals[slot] = &c->f, nreals += (uint32_t)(since) <= version;
+#define IMPINN__CK(kind, f, lo, hi, paper, slot, since) IMPINN__CK_##kind(f, slot, since)
+    IMPINN__PINN_FIELDS(IMPINN__CK)
+#undef IMPINN__CK
+#undef IMPINN__CK_I
+#undef IMPINN__CK_E
+#undef IMPINN__CK_D
+    for (i = 0; i < nints; ++i) { /* the one NULL slot is the sampler (an enum) */
         if (write) impinn__put(b, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
         else {
             int v = (int)(int32_t)(uint32_t)impinn__get(b, 4);
@@ -6024,7 +6008,8 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     text_len = impinn_scene_to_text(&p->scene, NULL, 0);
     m3 = (size_t)p->cfg.fourier_m * 3;
     memset(&b, 0, sizeof b);
-    b.cap = 8 + 4 + 20 * 4 + 18 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
+    b.cap = 8 + 4 + 4 * IMPINN__PINN_INTS + 8 * IMPINN__PINN_REALS + 8 + 8 + 8 + 32 + 8 + 4 +
+            text_len + 1 + 8 * m3 +
             24 * p->n_params + 4;
     if (p->cfg.march) b.cap += 4 + 8 + 32 + 8 * (size_t)p->win * p->n_params;
     b.p = IMPINN__CAST(unsigned char *, impinn__alloc(b.cap));
