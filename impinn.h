@@ -2227,29 +2227,52 @@ IMPINN_DEF const char *impinn_gemm_backend(void) { return IMPINN__GEMM_NAME; }
    3. Scene
    ------------------------------------------------------------------------------------------ */
 
+/* Every scene key, one line each, in the order impinn_scene_to_text writes them and
+   impinn_scene_prepare checks them: X(kind, field, default, lo, hi, why). kind REAL (double),
+   INT (int) or SEED (uint64_t, no range) keys set the field of their name; WRINKLE (the
+   repeatable "wrinkle = A wu wv phase", default none), FREQ ("potential_freq = p q", both
+   default to `default`) and IC ("seeds" or "noise") are parsed by their own code. This one
+   list makes the key table, the defaults of impinn_scene_init_flat and the range checks. */
+#define IMPINN__SCENE_KEYS(X) \
+    X(WRINKLE, wrinkle, 0, 0, 0, "") \
+    X(REAL, grf_sigma, 0.0, -10, 10, "|sigma| <= 10") \
+    X(REAL, grf_length, 0.1, 1e-4, 1e3, "1e-4 <= l <= 1000") \
+    X(INT, grf_modes, 256, 1, IMPINN_MAX_GRF_MODES, "1 <= modes <= 2048") \
+    X(SEED, grf_seed, 1, 0, 0, "") \
+    X(REAL, sag, 0.0, -10, 10, "|sag| <= 10") \
+    X(REAL, Du, 2e-5, 0, 1e6, "0 <= Du <= 1e6") \
+    X(REAL, Dv, 1e-5, 0, 1e6, "0 <= Dv <= 1e6") \
+    X(REAL, F0, 0.04, 0, 1e3, "0 <= F0 <= 1000") \
+    X(REAL, k, 0.06, 0, 1e3, "0 <= k <= 1000") \
+    X(REAL, T, 2000.0, 1e-9, 1e9, "0 < T <= 1e9") \
+    X(REAL, potential_eps, 0.0, -1, 1, "|eps| <= 1 keeps F >= 0") \
+    X(FREQ, potential_freq, 2, -1000, 1000, "") \
+    X(IC, ic, IMPINN_IC_SEEDS, 0, 1, "seeds or noise") \
+    X(REAL, ic_amplitude, 0.01, 0, 1, "0 <= amp <= 1") \
+    X(INT, ic_count, 8, 1, IMPINN_MAX_SEEDS, "1 <= count <= 64") \
+    X(REAL, ic_radius, 0.06, 1e-3, 0.5, "0.001 <= r <= 0.5") \
+    X(SEED, ic_seed, 7, 0, 0, "") \
+    X(REAL, mass_weight, 0.0, 0, 1e12, ">= 0") \
+    X(INT, mass_warmup, 5000, 0, 1e9, ">= 0")
+
 IMPINN_DEF void impinn_scene_init_flat(impinn_scene *scene)
 {
-    memset(scene, 0, sizeof *scene);
-    scene->grf_sigma = 0.0;
-    scene->grf_length = 0.1;
-    scene->grf_modes = 256;
-    scene->grf_seed = 1;
-    scene->sag = 0.0;
-    scene->Du = 2e-5;
-    scene->Dv = 1e-5;
-    scene->F0 = 0.04;
-    scene->k = 0.06;
-    scene->T = 2000.0;
-    scene->potential_eps = 0.0;
-    scene->potential_p = 2;
-    scene->potential_q = 2;
-    scene->ic = IMPINN_IC_SEEDS;
-    scene->ic_amplitude = 0.01;
-    scene->ic_count = 8;
-    scene->ic_radius = 0.06;
-    scene->ic_seed = 7;
-    scene->mass_weight = 0.0;
-    scene->mass_warmup = 5000;
+    memset(scene, 0, sizeof *scene); /* no wrinkles, no counters */
+#define IMPINN__DEF_WRINKLE(f, d)
+#define IMPINN__DEF_REAL(f, d) scene->f = d;
+#define IMPINN__DEF_INT(f, d) scene->f = d;
+#define IMPINN__DEF_SEED(f, d) scene->f = d;
+#define IMPINN__DEF_FREQ(f, d) scene->potential_p = scene->potential_q = d;
+#define IMPINN__DEF_IC(f, d) scene->f = d;
+#define IMPINN__DEF(kind, f, d, lo, hi, why) IMPINN__DEF_##kind(f, d)
+    IMPINN__SCENE_KEYS(IMPINN__DEF)
+#undef IMPINN__DEF
+#undef IMPINN__DEF_WRINKLE
+#undef IMPINN__DEF_REAL
+#undef IMPINN__DEF_INT
+#undef IMPINN__DEF_SEED
+#undef IMPINN__DEF_FREQ
+#undef IMPINN__DEF_IC
     impinn_scene_prepare(scene, NULL);
 }
 
@@ -2265,13 +2288,11 @@ static impinn_result impinn__check_range(impinn_error *err, const char *key, dou
     return IMPINN_OK;
 }
 
-IMPINN_DEF impinn_result impinn_scene_prepare(impinn_scene *s, impinn_error *err)
+/* The wrinkle modes: how many, and each one's four numbers. */
+static impinn_result impinn__check_wrinkles(const impinn_scene *s, impinn_error *err)
 {
-    impinn_rng rng;
-    int i, j;
     impinn_result r = IMPINN_OK;
-    unsigned effects = 0;
-    if (!s) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_prepare: scene is NULL");
+    int i;
     if (s->n_wrinkles < 0 || s->n_wrinkles > IMPINN_MAX_WRINKLES)
         return impinn__fail(err, IMPINN_ERR_RANGE, "key 'wrinkle': %d modes, at most %d allowed",
                             s->n_wrinkles, IMPINN_MAX_WRINKLES);
@@ -2283,32 +2304,35 @@ IMPINN_DEF impinn_result impinn_scene_prepare(impinn_scene *s, impinn_error *err
             (r = impinn__check_range(err, "wrinkle", w->phase, -1e6, 1e6, "|phase| <= 1e6")))
             return r;
     }
-    if ((r = impinn__check_range(err, "grf_sigma", s->grf_sigma, -10, 10, "|sigma| <= 10")) ||
-        (r = impinn__check_range(err, "grf_length", s->grf_length, 1e-4, 1e3,
-                                 "1e-4 <= l <= 1000")) ||
-        (r = impinn__check_range(err, "grf_modes", s->grf_modes, 1, IMPINN_MAX_GRF_MODES,
-                                 "1 <= modes <= 2048")) ||
-        (r = impinn__check_range(err, "sag", s->sag, -10, 10, "|sag| <= 10")) ||
-        (r = impinn__check_range(err, "Du", s->Du, 0, 1e6, "0 <= Du <= 1e6")) ||
-        (r = impinn__check_range(err, "Dv", s->Dv, 0, 1e6, "0 <= Dv <= 1e6")) ||
-        (r = impinn__check_range(err, "F0", s->F0, 0, 1e3, "0 <= F0 <= 1000")) ||
-        (r = impinn__check_range(err, "k", s->k, 0, 1e3, "0 <= k <= 1000")) ||
-        (r = impinn__check_range(err, "T", s->T, 1e-9, 1e9, "0 < T <= 1e9")) ||
-        (r = impinn__check_range(err, "potential_eps", s->potential_eps, -1, 1,
-                                 "|eps| <= 1 keeps F >= 0")) ||
-        (r = impinn__check_range(err, "potential_freq", s->potential_p, -1000, 1000,
-                                 "|p| <= 1000")) ||
-        (r = impinn__check_range(err, "potential_freq", s->potential_q, -1000, 1000,
-                                 "|q| <= 1000")) ||
-        (r = impinn__check_range(err, "ic", s->ic, 0, 1, "seeds or noise")) ||
-        (r = impinn__check_range(err, "ic_amplitude", s->ic_amplitude, 0, 1, "0 <= amp <= 1")) ||
-        (r = impinn__check_range(err, "ic_count", s->ic_count, 1, IMPINN_MAX_SEEDS,
-                                 "1 <= count <= 64")) ||
-        (r = impinn__check_range(err, "ic_radius", s->ic_radius, 1e-3, 0.5,
-                                 "0.001 <= r <= 0.5")) ||
-        (r = impinn__check_range(err, "mass_weight", s->mass_weight, 0, 1e12, ">= 0")) ||
-        (r = impinn__check_range(err, "mass_warmup", s->mass_warmup, 0, 1e9, ">= 0")))
+    return r;
+}
+
+IMPINN_DEF impinn_result impinn_scene_prepare(impinn_scene *s, impinn_error *err)
+{
+    impinn_rng rng;
+    int i, j;
+    impinn_result r = IMPINN_OK;
+    unsigned effects = 0;
+    if (!s) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_prepare: scene is NULL");
+#define IMPINN__CHK_WRINKLE(f, lo, hi, why) if ((r = impinn__check_wrinkles(s, err))) return r;
+#define IMPINN__CHK_REAL(f, lo, hi, why)                                                       \
+    if ((r = impinn__check_range(err, #f, s->f, lo, hi, why))) return r;
+#define IMPINN__CHK_INT(f, lo, hi, why) IMPINN__CHK_REAL(f, lo, hi, why)
+#define IMPINN__CHK_SEED(f, lo, hi, why)
+#define IMPINN__CHK_FREQ(f, lo, hi, why)                                                       \
+    if ((r = impinn__check_range(err, #f, s->potential_p, lo, hi, "|p| <= 1000")) ||          \
+        (r = impinn__check_range(err, #f, s->potential_q, lo, hi, "|q| <= 1000")))            \
         return r;
+#define IMPINN__CHK_IC(f, lo, hi, why) IMPINN__CHK_REAL(f, lo, hi, why)
+#define IMPINN__CHK(kind, f, d, lo, hi, why) IMPINN__CHK_##kind(f, lo, hi, why)
+    IMPINN__SCENE_KEYS(IMPINN__CHK)
+#undef IMPINN__CHK
+#undef IMPINN__CHK_WRINKLE
+#undef IMPINN__CHK_REAL
+#undef IMPINN__CHK_INT
+#undef IMPINN__CHK_SEED
+#undef IMPINN__CHK_FREQ
+#undef IMPINN__CHK_IC
 
     /* GRF modes: kappa ~ N(0, (2 pi l)^-2 I), theta ~ U[0, 2 pi). */
     impinn_rng_seed(&rng, s->grf_seed);
@@ -2462,29 +2486,22 @@ typedef struct impinn__scene_key {
     size_t offset; /* of the field, for REAL, INT and SEED */
 } impinn__scene_key;
 
-/* Every key, in the order impinn_scene_to_text writes them. */
-static const impinn__scene_key impinn__scene_keys[] = {
-    {"wrinkle", IMPINN__SK_WRINKLE, 0},
-    {"grf_sigma", IMPINN__SK_REAL, offsetof(impinn_scene, grf_sigma)},
-    {"grf_length", IMPINN__SK_REAL, offsetof(impinn_scene, grf_length)},
-    {"grf_modes", IMPINN__SK_INT, offsetof(impinn_scene, grf_modes)},
-    {"grf_seed", IMPINN__SK_SEED, offsetof(impinn_scene, grf_seed)},
-    {"sag", IMPINN__SK_REAL, offsetof(impinn_scene, sag)},
-    {"Du", IMPINN__SK_REAL, offsetof(impinn_scene, Du)},
-    {"Dv", IMPINN__SK_REAL, offsetof(impinn_scene, Dv)},
-    {"F0", IMPINN__SK_REAL, offsetof(impinn_scene, F0)},
-    {"k", IMPINN__SK_REAL, offsetof(impinn_scene, k)},
-    {"T", IMPINN__SK_REAL, offsetof(impinn_scene, T)},
-    {"potential_eps", IMPINN__SK_REAL, offsetof(impinn_scene, potential_eps)},
-    {"potential_freq", IMPINN__SK_FREQ, 0},
-    {"ic", IMPINN__SK_IC, 0},
-    {"ic_amplitude", IMPINN__SK_REAL, offsetof(impinn_scene, ic_amplitude)},
-    {"ic_count", IMPINN__SK_INT, offsetof(impinn_scene, ic_count)},
-    {"ic_radius", IMPINN__SK_REAL, offsetof(impinn_scene, ic_radius)},
-    {"ic_seed", IMPINN__SK_SEED, offsetof(impinn_scene, ic_seed)},
-    {"mass_weight", IMPINN__SK_REAL, offsetof(impinn_scene, mass_weight)},
-    {"mass_warmup", IMPINN__SK_INT, offsetof(impinn_scene, mass_warmup)},
-};
+/* Every key (IMPINN__SCENE_KEYS), in the order impinn_scene_to_text writes them. */
+#define IMPINN__KEY_REAL(f) {#f, IMPINN__SK_REAL, offsetof(impinn_scene, f)},
+#define IMPINN__KEY_INT(f) {#f, IMPINN__SK_INT, offsetof(impinn_scene, f)},
+#define IMPINN__KEY_SEED(f) {#f, IMPINN__SK_SEED, offsetof(impinn_scene, f)},
+#define IMPINN__KEY_WRINKLE(f) {#f, IMPINN__SK_WRINKLE, 0},
+#define IMPINN__KEY_FREQ(f) {#f, IMPINN__SK_FREQ, 0},
+#define IMPINN__KEY_IC(f) {#f, IMPINN__SK_IC, 0},
+#define IMPINN__KEY(kind, f, d, lo, hi, why) IMPINN__KEY_##kind(f)
+static const impinn__scene_key impinn__scene_keys[] = {IMPINN__SCENE_KEYS(IMPINN__KEY)};
+#undef IMPINN__KEY
+#undef IMPINN__KEY_REAL
+#undef IMPINN__KEY_INT
+#undef IMPINN__KEY_SEED
+#undef IMPINN__KEY_WRINKLE
+#undef IMPINN__KEY_FREQ
+#undef IMPINN__KEY_IC
 #define IMPINN__SCENE_NKEYS ((int)(sizeof impinn__scene_keys / sizeof impinn__scene_keys[0]))
 
 /* The field at offset `off`, for writing (REAL, INT, SEED keys). */
