@@ -1515,6 +1515,67 @@ IMPINN__PRIVATE impinn_result impinn__outfile_commit(impinn__outfile *o, impinn_
     return IMPINN_OK;
 }
 
+/* The one whole-file reader (scene files, checkpoints): at most `limit` bytes into a
+   NUL-terminated buffer (*size without the NUL; free it with IMPINN_FREE), streamed, so pipes
+   work too. Errors name the path: IMPINN_ERR_IO (cannot open, read error, larger than limit:
+   "<path>: larger than <limit> MiB, ..."), IMPINN_ERR_NOMEM. */
+IMPINN__PRIVATE impinn_result impinn__read_file(const char *path, size_t limit,
+                                                unsigned char **out, size_t *size,
+                                                impinn_error *err)
+{
+    FILE *f;
+    unsigned char *buf = NULL;
+    size_t len = 0, cap = 0;
+    int bad, errnum;
+    *out = NULL;
+    *size = 0;
+    if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "file path is NULL");
+    f = fopen(path, "rb");
+    if (!f) return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    errno = 0;
+    for (;;) { /* grow to limit + 1 bytes at most: one byte more tells "too large" */
+        size_t got;
+        if (len == cap) {
+            size_t next = cap ? 2 * cap : 65536;
+            unsigned char *nb;
+            if (next > limit + 1) next = limit + 1;
+            if (next == cap) break;
+            nb = IMPINN__CAST(unsigned char *, impinn__alloc(next + 1));
+            if (!nb) {
+                fclose(f);
+                IMPINN_FREE(buf);
+                return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
+            }
+            if (len) memcpy(nb, buf, len);
+            IMPINN_FREE(buf);
+            buf = nb;
+            cap = next;
+        }
+        got = fread(buf + len, 1, cap - len, f);
+        len += got;
+        if (got == 0 || ferror(f) || feof(f)) break;
+    }
+    bad = ferror(f);
+    errnum = errno;
+    fclose(f);
+    if (bad || len > limit) {
+        IMPINN_FREE(buf);
+        if (bad)
+            return impinn__fail(err, IMPINN_ERR_IO, "%s: read error: %s", path,
+                                errnum ? strerror(errnum) : "unknown cause");
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: larger than %lu MiB, the most it may hold",
+                            path, (unsigned long)(limit >> 20));
+    }
+    if (!buf) { /* an empty file */
+        buf = IMPINN__CAST(unsigned char *, impinn__alloc(1));
+        if (!buf) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
+    }
+    buf[len] = 0;
+    *out = buf;
+    *size = len;
+    return IMPINN_OK;
+}
+
 IMPINN_DEF impinn_result impinn_make_dirs(const char *path, impinn_error *err)
 {
     char buf[1024];
@@ -2639,17 +2700,13 @@ typedef struct impinn__scene_parser {
 } impinn__scene_parser;
 
 /* One line of n bytes (no newline). */
-static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_where *at,
-                                        const char *raw, size_t n)
+/* A line, step 1: copied into buf without its comment and surrounding blanks; *text is NULL
+   for a blank or comment line. Too long a line or a NUL byte is an error. */
+static impinn_result impinn__scene_clean(impinn__scene_where *at, const char *raw, size_t n,
+                                         char *buf, char **text)
 {
-    char buf[IMPINN__SCENE_LINE_MAX + 1], peek[64], *p, *key, *val, *eq, *hash, *end;
-    char *tok[5] = {NULL, NULL, NULL, NULL, NULL};
-    int ntok = 0, want, ki, i;
-    const impinn__scene_key *sk;
-    impinn_scene *s = ps->s;
-    impinn_result r;
-
-    at->key = NULL;
+    char peek[64], *p, *hash, *end;
+    *text = NULL;
     if (n > IMPINN__SCENE_LINE_MAX || memchr(raw, '\0', n)) {
         impinn__scene_peek_key(raw, n, peek, sizeof peek);
         at->key = peek;
@@ -2666,21 +2723,30 @@ static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_
     for (p = buf; impinn__scene_space(*p); ++p) {}
     for (end = p + strlen(p); end > p && impinn__scene_space(end[-1]); --end) {}
     *end = '\0';
-    if (*p == '\0') return IMPINN_OK; /* blank or comment */
+    if (*p) *text = p;
+    return IMPINN_OK;
+}
 
-    eq = strchr(p, '=');
+/* Step 2: "key = value" split at '='; the key must be known (a hint when only its case is
+   wrong) and set once (wrinkle lines repeat). *val is the text after '='. */
+static impinn_result impinn__scene_key_of(const impinn__scene_parser *ps,
+                                          impinn__scene_where *at, char *text, int *ki,
+                                          char **val)
+{
+    char peek[64], *key, *end, *eq = strchr(text, '=');
+    int i;
     if (!eq) {
-        impinn__scene_peek_key(p, strlen(p), peek, sizeof peek);
+        impinn__scene_peek_key(text, strlen(text), peek, sizeof peek);
         at->key = peek;
         return impinn__scene_fail(at, IMPINN_ERR_PARSE, "missing '=' (expected 'key = value')");
     }
     *eq = '\0';
-    key = p;
+    key = text;
     for (end = eq; end > key && impinn__scene_space(end[-1]); --end) {}
     *end = '\0';
     if (*key == '\0') return impinn__scene_fail(at, IMPINN_ERR_PARSE, "missing key before '='");
-    ki = impinn__scene_key_index(key);
-    if (ki < 0) {
+    *ki = impinn__scene_key_index(key);
+    if (*ki < 0) {
         at->key = key;
         for (i = 0; i < IMPINN__SCENE_NKEYS; ++i)
             if (impinn__scene_same_letters(impinn__scene_keys[i].name, key))
@@ -2689,16 +2755,23 @@ static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_
                                           impinn__scene_keys[i].name);
         return impinn__scene_fail(at, IMPINN_ERR_PARSE, "unknown key");
     }
-    sk = &impinn__scene_keys[ki];
-    at->key = sk->name;
-    if (sk->kind != IMPINN__SK_WRINKLE && ps->key_line[ki])
+    at->key = impinn__scene_keys[*ki].name;
+    if (impinn__scene_keys[*ki].kind != IMPINN__SK_WRINKLE && ps->key_line[*ki])
         return impinn__scene_fail(at, IMPINN_ERR_PARSE, "duplicate key (first set on line %d)",
-                                  ps->key_line[ki]);
+                                  ps->key_line[*ki]);
+    *val = eq + 1;
+    return IMPINN_OK;
+}
 
-    for (val = eq + 1; impinn__scene_space(*val); ++val) {}
+/* Step 3: the value split on blanks into tok[0..4]; the count must be the key's. */
+static impinn_result impinn__scene_tokens(impinn__scene_where *at, const impinn__scene_key *sk,
+                                          char *val, char *tok[5])
+{
+    int ntok = 0, want;
+    char *p;
+    for (; impinn__scene_space(*val); ++val) {}
     if (*val == '\0') return impinn__scene_fail(at, IMPINN_ERR_PARSE, "empty value");
-    /* Split on whitespace; count every token, keep the first five. */
-    for (p = val; *p;) {
+    for (p = val; *p;) { /* count every token, keep the first five */
         if (ntok < 5) tok[ntok] = p;
         ++ntok;
         while (*p && !impinn__scene_space(*p)) ++p;
@@ -2706,16 +2779,23 @@ static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_
         while (impinn__scene_space(*p)) ++p;
     }
     want = sk->kind == IMPINN__SK_WRINKLE ? 4 : sk->kind == IMPINN__SK_FREQ ? 2 : 1;
-    if (ntok != want) {
-        if (sk->kind == IMPINN__SK_WRINKLE)
-            return impinn__scene_fail(at, IMPINN_ERR_PARSE,
-                                      "expected 4 values (A wu wv phase), got %d", ntok);
-        if (sk->kind == IMPINN__SK_FREQ)
-            return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 2 integers (p q), got %d",
-                                      ntok);
-        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 1 value, got %d", ntok);
-    }
+    if (ntok == want) return IMPINN_OK;
+    if (sk->kind == IMPINN__SK_WRINKLE)
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE,
+                                  "expected 4 values (A wu wv phase), got %d", ntok);
+    if (sk->kind == IMPINN__SK_FREQ)
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 2 integers (p q), got %d",
+                                  ntok);
+    return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 1 value, got %d", ntok);
+}
 
+/* Step 4: the tokens parsed by the key's kind into the scene. */
+static impinn_result impinn__scene_set(impinn__scene_parser *ps, impinn__scene_where *at,
+                                       const impinn__scene_key *sk, char *tok[5])
+{
+    impinn_scene *s = ps->s;
+    impinn_result r;
+    int i;
     switch (sk->kind) {
     case IMPINN__SK_REAL: {
         double x = 0.0;
@@ -2768,6 +2848,23 @@ static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_
                                       tok[0]);
         break;
     }
+    return IMPINN_OK;
+}
+
+/* One line of scene text: clean it, find its key, split its value, set the field. */
+static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_where *at,
+                                        const char *raw, size_t n)
+{
+    char buf[IMPINN__SCENE_LINE_MAX + 1], *text, *val = NULL;
+    char *tok[5] = {NULL, NULL, NULL, NULL, NULL};
+    int ki = -1;
+    impinn_result r;
+    at->key = NULL;
+    if ((r = impinn__scene_clean(at, raw, n, buf, &text)) || !text) return r;
+    if ((r = impinn__scene_key_of(ps, at, text, &ki, &val)) ||
+        (r = impinn__scene_tokens(at, &impinn__scene_keys[ki], val, tok)) ||
+        (r = impinn__scene_set(ps, at, &impinn__scene_keys[ki], tok)))
+        return r;
     ps->key_line[ki] = at->line;
     return IMPINN_OK;
 }
@@ -2875,39 +2972,15 @@ IMPINN_DEF impinn_result impinn_scene_parse(impinn_scene *scene, const char *tex
 IMPINN_DEF impinn_result impinn_scene_load(impinn_scene *scene, const char *path,
                                            impinn_error *err)
 {
-    FILE *f;
-    char *buf;
-    size_t len = 0, cap = IMPINN__SCENE_FILE_MAX + 1; /* one byte more tells "too large" */
-    int bad, errnum;
+    unsigned char *buf;
+    size_t len;
     impinn_result r;
     if (!scene || !path)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_load: %s is NULL",
                             scene ? "path" : "scene");
-    f = fopen(path, "rb");
-    if (!f)
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot open the scene file: %s", path,
-                            strerror(errno));
-    buf = IMPINN__CAST(char *, impinn__alloc(cap));
-    if (!buf) {
-        fclose(f);
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
-    }
-    errno = 0;
-    while (len < cap) {
-        size_t got = fread(buf + len, 1, cap - len, f);
-        len += got;
-        if (got == 0 || ferror(f) || feof(f)) break;
-    }
-    bad = ferror(f);
-    errnum = errno;
-    fclose(f);
-    if (bad)
-        r = impinn__fail(err, IMPINN_ERR_IO, "%s: read error: %s", path,
-                         errnum ? strerror(errnum) : "unknown cause");
-    else if (len > IMPINN__SCENE_FILE_MAX)
-        r = impinn__fail(err, IMPINN_ERR_IO, "%s: larger than 1 MiB, not a scene file", path);
-    else
-        r = impinn__scene_parse_n(scene, buf, len, path, 1, err);
+    r = impinn__read_file(path, IMPINN__SCENE_FILE_MAX, &buf, &len, err);
+    if (r != IMPINN_OK) return r;
+    r = impinn__scene_parse_n(scene, (const char *)buf, len, path, 1, err);
     IMPINN_FREE(buf);
     return r;
 }
@@ -6068,43 +6141,6 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     return impinn__outfile_commit(&f, err);
 }
 
-/* Read a whole file (at most `limit` bytes) into memory. */
-static impinn_result impinn__read_file(const char *path, size_t limit, unsigned char **out,
-                                       size_t *size, impinn_error *err)
-{
-    FILE *f;
-    long len;
-    unsigned char *buf;
-    *out = NULL;
-    if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "file path is NULL");
-    f = fopen(path, "rb");
-    if (!f) return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot open", path);
-    if (fseek(f, 0, SEEK_END) != 0 || (len = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        fclose(f);
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot determine the size", path);
-    }
-    if ((unsigned long)len > limit) {
-        fclose(f);
-        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: %ld bytes is larger than the %zu allowed",
-                            path, len, limit);
-    }
-    buf = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)len + 1));
-    if (!buf) {
-        fclose(f);
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
-    }
-    if (fread(buf, 1, (size_t)len, f) != (size_t)len) {
-        fclose(f);
-        IMPINN_FREE(buf);
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: read failed", path);
-    }
-    fclose(f);
-    buf[len] = 0;
-    *out = buf;
-    *size = (size_t)len;
-    return IMPINN_OK;
-}
-
 /* The marching part of a checkpoint into a fresh model: window, its iteration count, the
    grad-norm weights and the frozen windows' weights, from which U_k at the pools and the
    window scales are rebuilt by the same operations, in the same order, as during training
@@ -8650,208 +8686,271 @@ static double impinn__tick_text_px(const impinn__ticks *t, int k)
     return 7.0 * (double)strlen(t->label[k]);
 }
 
+/* Where everything of an SVG plot goes, in SVG pixels (y grows downwards). */
+typedef struct impinn__svg_layout {
+    double width, height;             /* the picture */
+    double left, right, top, bottom;  /* the plot area's edges */
+    double tick_major, tick_minor;    /* tick lengths, outside the area */
+    double xtick_dy, ytick_dx, ytick_dy; /* tick label offsets from their tick */
+    double title_y, xlabel_y, ylabel_x; /* baselines of the title and x label, x of the y label */
+    double marker_r;                  /* marker radius */
+    double legend_row, legend_char;   /* legend: height of a row, width of a character */
+    double legend_pad;                /* legend: its distance from the area's corner */
+} impinn__svg_layout;
+
+/* The layout for a plot whose y tick labels are at most `widest` pixels wide. */
+static void impinn__svg_layout_make(const impinn_plot *p, double widest, impinn__svg_layout *L)
+{
+    L->width = p->width ? p->width : 640;
+    L->height = p->height ? p->height : 400;
+    L->left = 16.0 + widest + (p->ylabel ? 22.0 : 0.0);
+    L->right = L->width - 16.0;
+    L->top = p->title ? 36.0 : 14.0;
+    L->bottom = L->height - (p->xlabel ? 50.0 : 30.0);
+    L->tick_major = 5.0;
+    L->tick_minor = 3.0;
+    L->xtick_dy = 19.0;
+    L->ytick_dx = 8.0;
+    L->ytick_dy = 4.0;
+    L->title_y = 22.0;
+    L->xlabel_y = L->height - 10.0;
+    L->ylabel_x = 16.0;
+    L->marker_r = 2.5;
+    L->legend_row = 18.0;
+    L->legend_char = 7.0;
+    L->legend_pad = 8.0;
+}
+
+static void impinn__svg_line(impinn__sink *s, double x1, double y1, double x2, double y2)
+{
+    impinn__sink_printf(s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n", x1, y1,
+                        x2, y2);
+}
+
+/* The SVG header, background, clip path, grid lines and ticks. */
+static void impinn__svg_frame(impinn__sink *s, const impinn__svg_layout *L,
+                              const impinn__axis *ax, const impinn__axis *ay,
+                              const impinn__ticks *tx, const impinn__ticks *ty)
+{
+    int k;
+    impinn__sink_printf(s,
+                        "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"%g\" "
+                        "height=\"%g\" viewBox=\"0 0 %g %g\"\n     font-family=\"Helvetica, "
+                        "Arial, sans-serif\" font-size=\"12\">\n",
+                        L->width, L->height, L->width, L->height);
+    impinn__sink_printf(s, "<rect width=\"%g\" height=\"%g\" fill=\"white\"/>\n", L->width,
+                        L->height);
+    impinn__sink_printf(s,
+                        "<defs><clipPath id=\"impinn-plot-area\"><rect x=\"%.2f\" y=\"%.2f\" "
+                        "width=\"%.2f\" height=\"%.2f\"/></clipPath></defs>\n",
+                        L->left, L->top, L->right - L->left, L->bottom - L->top);
+    impinn__sink_printf(s, "<g stroke=\"#e6e6e6\" stroke-width=\"1\">\n");
+    for (k = 0; k < tx->n; ++k) {
+        double x = impinn__axis_px(ax, tx->at[k]);
+        impinn__svg_line(s, x, L->top, x, L->bottom);
+    }
+    for (k = 0; k < ty->n; ++k) {
+        double y = impinn__axis_px(ay, ty->at[k]);
+        impinn__svg_line(s, L->left, y, L->right, y);
+    }
+    impinn__sink_printf(s, "</g>\n<g stroke=\"black\" stroke-width=\"1\">\n");
+    for (k = 0; k < tx->n + tx->n_minor; ++k) {
+        int major = k < tx->n;
+        double x = impinn__axis_px(ax, major ? tx->at[k] : tx->minor[k - tx->n]);
+        impinn__svg_line(s, x, L->bottom, x, L->bottom + (major ? L->tick_major : L->tick_minor));
+    }
+    for (k = 0; k < ty->n + ty->n_minor; ++k) {
+        int major = k < ty->n;
+        double y = impinn__axis_px(ay, major ? ty->at[k] : ty->minor[k - ty->n]);
+        impinn__svg_line(s, L->left - (major ? L->tick_major : L->tick_minor), y, L->left, y);
+    }
+    impinn__sink_printf(s, "</g>\n");
+}
+
+/* Tick labels, title and axis labels. */
+static void impinn__svg_labels(impinn__sink *s, const impinn_plot *p, const impinn__svg_layout *L,
+                               const impinn__axis *ax, const impinn__axis *ay,
+                               const impinn__ticks *tx, const impinn__ticks *ty)
+{
+    int k;
+    impinn__sink_printf(s, "<g fill=\"black\">\n");
+    for (k = 0; k < tx->n; ++k) {
+        impinn__sink_printf(s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
+                            impinn__axis_px(ax, tx->at[k]), L->bottom + L->xtick_dy);
+        impinn__svg_tick_text(s, tx, k);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    for (k = 0; k < ty->n; ++k) {
+        impinn__sink_printf(s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"end\">",
+                            L->left - L->ytick_dx, impinn__axis_px(ay, ty->at[k]) + L->ytick_dy);
+        impinn__svg_tick_text(s, ty, k);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    if (p->title) {
+        impinn__sink_printf(s,
+                            "<text x=\"%.2f\" y=\"%g\" text-anchor=\"middle\" font-size=\"15\">",
+                            0.5 * (L->left + L->right), L->title_y);
+        impinn__xml_text(s, p->title);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    if (p->xlabel) {
+        impinn__sink_printf(s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
+                            0.5 * (L->left + L->right), L->xlabel_y);
+        impinn__xml_text(s, p->xlabel);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    if (p->ylabel) {
+        double cy = 0.5 * (L->top + L->bottom);
+        impinn__sink_printf(s,
+                            "<text x=\"%g\" y=\"%.2f\" text-anchor=\"middle\" "
+                            "transform=\"rotate(-90 %g %.2f)\">",
+                            L->ylabel_x, cy, L->ylabel_x, cy);
+        impinn__xml_text(s, p->ylabel);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    impinn__sink_printf(s, "</g>\n");
+}
+
+/* Series k: its line (a path that restarts (M) after every skipped point; a run of one point
+   is a zero-length segment that round caps draw as a dot) and its markers. */
+static void impinn__svg_series(impinn__sink *s, const impinn_plot *p, int k,
+                               const impinn__svg_layout *L, const impinn__axis *ax,
+                               const impinn__axis *ay)
+{
+    const impinn_plot_series *ser = &p->series[k];
+    const char *color = ser->color ? ser->color : impinn__palette[k];
+    int i, drawable = 0, run = 0, on_line = 0;
+    for (i = 0; i < ser->n; ++i) {
+        int ok = 1;
+        impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+        impinn__axis_coord(p->log_y, ser->y[i], &ok);
+        drawable += ok;
+    }
+    if (!drawable) return;
+    if (!ser->no_line) {
+        impinn__sink_printf(s, "<path stroke=\"");
+        impinn__xml_text(s, color);
+        impinn__sink_printf(s, "\" d=\"");
+        for (i = 0; i < ser->n; ++i) {
+            int ok = 1;
+            double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+            double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
+            if (!ok) {
+                if (run == 1) impinn__sink_printf(s, "h0");
+                run = 0;
+                continue;
+            }
+            impinn__sink_printf(s, "%s%c%.2f %.2f", on_line >= 8 ? "\n" : "", run ? 'L' : 'M',
+                                impinn__axis_px(ax, cx), impinn__axis_px(ay, cy));
+            on_line = on_line >= 8 ? 1 : on_line + 1;
+            run++;
+        }
+        if (run == 1) impinn__sink_printf(s, "h0");
+        impinn__sink_printf(s, "\"/>\n");
+    }
+    if (ser->markers) {
+        impinn__sink_printf(s, "<g stroke=\"none\" fill=\"");
+        impinn__xml_text(s, color);
+        impinn__sink_printf(s, "\">\n");
+        for (i = 0; i < ser->n; ++i) {
+            int ok = 1;
+            double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+            double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
+            if (ok)
+                impinn__sink_printf(s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%g\"/>\n",
+                                    impinn__axis_px(ax, cx), impinn__axis_px(ay, cy),
+                                    L->marker_r);
+        }
+        impinn__sink_printf(s, "</g>\n");
+    }
+}
+
+/* Legend: a sample of each named series' line and marker, then its name, in the corner
+   p->legend names (0 top right, 1 top left, 2 bottom left, 3 bottom right). */
+static void impinn__svg_legend(impinn__sink *s, const impinn_plot *p, const impinn__svg_layout *L)
+{
+    int k, n_legend = 0, name_chars = 0;
+    double bw, bh, bx, by, y;
+    for (k = 0; k < p->n_series; ++k) {
+        const char *name = p->series[k].name;
+        if (name && name[0]) {
+            int len = (int)strlen(name);
+            n_legend++;
+            if (len > name_chars) name_chars = len;
+        }
+    }
+    if (n_legend == 0 || p->legend < 0) return;
+    bw = 44.0 + L->legend_char * name_chars;
+    bh = L->legend_pad + L->legend_row * n_legend;
+    bx = (p->legend == 1 || p->legend == 2) ? L->left + L->legend_pad
+                                            : L->right - L->legend_pad - bw;
+    by = p->legend <= 1 ? L->top + L->legend_pad : L->bottom - L->legend_pad - bh;
+    y = by + 13.0;
+    impinn__sink_printf(s,
+                        "<g><rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
+                        "fill=\"white\" fill-opacity=\"0.85\" stroke=\"#999999\"/>\n",
+                        bx, by, bw, bh);
+    for (k = 0; k < p->n_series; ++k) {
+        const impinn_plot_series *ser = &p->series[k];
+        const char *color = ser->color ? ser->color : impinn__palette[k];
+        if (!ser->name || !ser->name[0]) continue;
+        if (!ser->no_line) {
+            impinn__sink_printf(s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" "
+                                   "stroke-width=\"2\" stroke=\"",
+                                bx + 8.0, y - 4.0, bx + 30.0, y - 4.0);
+            impinn__xml_text(s, color);
+            impinn__sink_printf(s, "\"/>\n");
+        }
+        if (ser->markers) {
+            impinn__sink_printf(s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%g\" fill=\"",
+                                bx + 19.0, y - 4.0, L->marker_r);
+            impinn__xml_text(s, color);
+            impinn__sink_printf(s, "\"/>\n");
+        }
+        impinn__sink_printf(s, "<text x=\"%.2f\" y=\"%.2f\">", bx + 36.0, y);
+        impinn__xml_text(s, ser->name);
+        impinn__sink_printf(s, "</text>\n");
+        y += L->legend_row;
+    }
+    impinn__sink_printf(s, "</g>\n");
+}
+
 IMPINN_DEF impinn_result impinn_plot_write_svg(const char *path, const impinn_plot *p,
                                                impinn_error *err)
 {
     impinn__sink s;
     impinn__axis ax, ay;
     impinn__ticks tx, ty;
+    impinn__svg_layout L;
     impinn_result r;
-    double W, H, left, right = 16.0, top, bottom, widest = 0.0;
-    int k, i, n_legend = 0, name_chars = 0;
+    double widest = 0.0;
+    int k;
     if (!path)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_plot_write_svg: path is NULL");
     if (!p) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: plot is NULL", path);
     if ((r = impinn__plot_check(path, p, err)) != IMPINN_OK) return r;
-
-    W = p->width ? p->width : 640;
-    H = p->height ? p->height : 400;
     impinn__axis_range(p, 0, &ax);
     impinn__axis_range(p, 1, &ay);
     impinn__make_ticks(&tx, &ax);
     impinn__make_ticks(&ty, &ay);
     for (k = 0; k < ty.n; ++k) widest = fmax(widest, impinn__tick_text_px(&ty, k));
-    left = 16.0 + widest + (p->ylabel ? 22.0 : 0.0);
-    top = p->title ? 36.0 : 14.0;
-    bottom = p->xlabel ? 50.0 : 30.0;
-    ax.p0 = left;
-    ax.p1 = W - right;
-    ay.p0 = H - bottom; /* y grows downwards in SVG */
-    ay.p1 = top;
-
+    impinn__svg_layout_make(p, widest, &L);
+    ax.p0 = L.left;
+    ax.p1 = L.right;
+    ay.p0 = L.bottom; /* y grows downwards in SVG */
+    ay.p1 = L.top;
     if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) return r;
-    impinn__sink_printf(&s,
-                        "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"%g\" "
-                        "height=\"%g\" viewBox=\"0 0 %g %g\"\n     font-family=\"Helvetica, "
-                        "Arial, sans-serif\" font-size=\"12\">\n",
-                        W, H, W, H);
-    impinn__sink_printf(&s, "<rect width=\"%g\" height=\"%g\" fill=\"white\"/>\n", W, H);
-    impinn__sink_printf(&s,
-                        "<defs><clipPath id=\"impinn-plot-area\"><rect x=\"%.2f\" y=\"%.2f\" "
-                        "width=\"%.2f\" height=\"%.2f\"/></clipPath></defs>\n",
-                        left, top, ax.p1 - left, ay.p0 - top);
-
-    /* Grid lines and ticks. */
-    impinn__sink_printf(&s, "<g stroke=\"#e6e6e6\" stroke-width=\"1\">\n");
-    for (k = 0; k < tx.n; ++k) {
-        double x = impinn__axis_px(&ax, tx.at[k]);
-        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n", x,
-                            top, x, ay.p0);
-    }
-    for (k = 0; k < ty.n; ++k) {
-        double y = impinn__axis_px(&ay, ty.at[k]);
-        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n",
-                            left, y, ax.p1, y);
-    }
-    impinn__sink_printf(&s, "</g>\n<g stroke=\"black\" stroke-width=\"1\">\n");
-    for (k = 0; k < tx.n + tx.n_minor; ++k) {
-        int major = k < tx.n;
-        double x = impinn__axis_px(&ax, major ? tx.at[k] : tx.minor[k - tx.n]);
-        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n", x,
-                            ay.p0, x, ay.p0 + (major ? 5.0 : 3.0));
-    }
-    for (k = 0; k < ty.n + ty.n_minor; ++k) {
-        int major = k < ty.n;
-        double y = impinn__axis_px(&ay, major ? ty.at[k] : ty.minor[k - ty.n]);
-        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n",
-                            left - (major ? 5.0 : 3.0), y, left, y);
-    }
-    impinn__sink_printf(&s, "</g>\n");
-
-    /* Tick labels, title and axis labels. */
-    impinn__sink_printf(&s, "<g fill=\"black\">\n");
-    for (k = 0; k < tx.n; ++k) {
-        impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
-                            impinn__axis_px(&ax, tx.at[k]), ay.p0 + 19.0);
-        impinn__svg_tick_text(&s, &tx, k);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    for (k = 0; k < ty.n; ++k) {
-        impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"end\">", left - 8.0,
-                            impinn__axis_px(&ay, ty.at[k]) + 4.0);
-        impinn__svg_tick_text(&s, &ty, k);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    if (p->title) {
-        impinn__sink_printf(&s,
-                            "<text x=\"%.2f\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">",
-                            0.5 * (left + ax.p1));
-        impinn__xml_text(&s, p->title);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    if (p->xlabel) {
-        impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
-                            0.5 * (left + ax.p1), H - 10.0);
-        impinn__xml_text(&s, p->xlabel);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    if (p->ylabel) {
-        double cy = 0.5 * (top + ay.p0);
-        impinn__sink_printf(&s,
-                            "<text x=\"16\" y=\"%.2f\" text-anchor=\"middle\" "
-                            "transform=\"rotate(-90 16 %.2f)\">",
-                            cy, cy);
-        impinn__xml_text(&s, p->ylabel);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    impinn__sink_printf(&s, "</g>\n");
-
-    /* The series, clipped to the plot area. A path restarts (M) after every skipped point; a
-       run of one point is a zero-length segment that round caps draw as a dot. */
+    impinn__svg_frame(&s, &L, &ax, &ay, &tx, &ty);
+    impinn__svg_labels(&s, p, &L, &ax, &ay, &tx, &ty);
     impinn__sink_printf(&s, "<g clip-path=\"url(#impinn-plot-area)\" fill=\"none\" "
                             "stroke-width=\"1.5\" stroke-linejoin=\"round\" "
                             "stroke-linecap=\"round\">\n");
-    for (k = 0; k < p->n_series; ++k) {
-        const impinn_plot_series *ser = &p->series[k];
-        const char *color = ser->color ? ser->color : impinn__palette[k];
-        int drawable = 0, run = 0, on_line = 0;
-        for (i = 0; i < ser->n; ++i) {
-            int ok = 1;
-            impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
-            impinn__axis_coord(p->log_y, ser->y[i], &ok);
-            drawable += ok;
-        }
-        if (ser->name && ser->name[0]) {
-            int len = (int)strlen(ser->name);
-            n_legend++;
-            if (len > name_chars) name_chars = len;
-        }
-        if (!drawable) continue;
-        if (!ser->no_line) {
-            impinn__sink_printf(&s, "<path stroke=\"");
-            impinn__xml_text(&s, color);
-            impinn__sink_printf(&s, "\" d=\"");
-            for (i = 0; i < ser->n; ++i) {
-                int ok = 1;
-                double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
-                double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
-                if (!ok) {
-                    if (run == 1) impinn__sink_printf(&s, "h0");
-                    run = 0;
-                    continue;
-                }
-                impinn__sink_printf(&s, "%s%c%.2f %.2f", on_line >= 8 ? "\n" : "",
-                                    run ? 'L' : 'M', impinn__axis_px(&ax, cx),
-                                    impinn__axis_px(&ay, cy));
-                on_line = on_line >= 8 ? 1 : on_line + 1;
-                run++;
-            }
-            if (run == 1) impinn__sink_printf(&s, "h0");
-            impinn__sink_printf(&s, "\"/>\n");
-        }
-        if (ser->markers) {
-            impinn__sink_printf(&s, "<g stroke=\"none\" fill=\"");
-            impinn__xml_text(&s, color);
-            impinn__sink_printf(&s, "\">\n");
-            for (i = 0; i < ser->n; ++i) {
-                int ok = 1;
-                double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
-                double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
-                if (ok)
-                    impinn__sink_printf(&s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"2.5\"/>\n",
-                                        impinn__axis_px(&ax, cx), impinn__axis_px(&ay, cy));
-            }
-            impinn__sink_printf(&s, "</g>\n");
-        }
-    }
+    for (k = 0; k < p->n_series; ++k) impinn__svg_series(&s, p, k, &L, &ax, &ay);
     impinn__sink_printf(&s, "</g>\n");
     impinn__sink_printf(&s, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
                             "fill=\"none\" stroke=\"black\"/>\n",
-                        left, top, ax.p1 - left, ay.p0 - top);
-
-    /* Legend: a sample of each named series' line and marker, then its name. */
-    if (n_legend > 0 && p->legend >= 0) {
-        double bw = 44.0 + 7.0 * name_chars, bh = 8.0 + 18.0 * n_legend;
-        double bx = (p->legend == 1 || p->legend == 2) ? left + 8.0 : ax.p1 - 8.0 - bw;
-        double by = p->legend <= 1 ? top + 8.0 : ay.p0 - 8.0 - bh, y = by + 13.0;
-        impinn__sink_printf(&s,
-                            "<g><rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
-                            "fill=\"white\" fill-opacity=\"0.85\" stroke=\"#999999\"/>\n",
-                            bx, by, bw, bh);
-        for (k = 0; k < p->n_series; ++k) {
-            const impinn_plot_series *ser = &p->series[k];
-            const char *color = ser->color ? ser->color : impinn__palette[k];
-            if (!ser->name || !ser->name[0]) continue;
-            if (!ser->no_line) {
-                impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" "
-                                        "stroke-width=\"2\" stroke=\"",
-                                    bx + 8.0, y - 4.0, bx + 30.0, y - 4.0);
-                impinn__xml_text(&s, color);
-                impinn__sink_printf(&s, "\"/>\n");
-            }
-            if (ser->markers) {
-                impinn__sink_printf(&s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"2.5\" fill=\"",
-                                    bx + 19.0, y - 4.0);
-                impinn__xml_text(&s, color);
-                impinn__sink_printf(&s, "\"/>\n");
-            }
-            impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\">", bx + 36.0, y);
-            impinn__xml_text(&s, ser->name);
-            impinn__sink_printf(&s, "</text>\n");
-            y += 18.0;
-        }
-        impinn__sink_printf(&s, "</g>\n");
-    }
+                        L.left, L.top, L.right - L.left, L.bottom - L.top);
+    impinn__svg_legend(&s, p, &L);
     impinn__sink_printf(&s, "</svg>\n");
     return impinn__sink_close(&s, err);
 }
