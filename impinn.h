@@ -81,7 +81,7 @@
         hook, time-marching windows, checkpoints
      6. SFEM reference: mesh, cotangent stiffness, lumped mass, semi-implicit Euler
      7. Metrics: manifold-weighted relative L2, mass balance, pattern statistics
-     8. Output: PNG heat maps, colormap, SVG plots, VTK
+     8. Output: PNG heat maps, APNG movies, colormap, SVG plots, VTK
 */
 #ifndef IMPINN_H
 #define IMPINN_H
@@ -1105,6 +1105,7 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
 /* ==========================================================================================
    8. Output: pictures where people would rather look than read.
      PNG      8-bit RGB, no dependency (stored deflate blocks: exact bytes, ~3 bytes a pixel)
+     APNG     animated PNG of RGB frames or of heat maps on one colour scale (a field over time)
      heat map a scalar field over the parametric square in viridis, with a labelled colour bar
      SVG      line plots (loss histories, accuracy vs time) with linear or log axes
      VTK      legacy ASCII polydata: a triangle mesh with per-vertex fields (ParaView, VisIt)
@@ -1146,6 +1147,23 @@ IMPINN_DEF size_t impinn_field_range(const double *f, size_t n, double *lo, doub
 IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *field, int nx,
                                               int ny, double lo, double hi, const char *title,
                                               impinn_error *err);
+
+/* An animated PNG (APNG, the PNG extension every current browser plays; other viewers show
+   frame 0): `frames` >= 1 RGB images of width x height, rgb holding them one after another
+   (each laid out as impinn_png_write_rgb's), each shown delay_ms milliseconds (0..65535),
+   looping forever. Stored deflate like the PNG writer (~3 bytes a pixel a frame); each frame
+   must fit one chunk. Errors: IMPINN_ERR_ARGUMENT (NULL, sizes, delay), IMPINN_ERR_IO. */
+IMPINN_DEF impinn_result impinn_apng_write_rgb(const char *path, int width, int height,
+                                               int frames, const unsigned char *rgb,
+                                               int delay_ms, impinn_error *err);
+/* A movie of heat maps: frame k is impinn_heatmap_write's picture of fields[k] (nx x ny each)
+   titled titles[k] (titles NULL, or an entry NULL: no title), all on one colour scale:
+   [lo, hi], or with lo == hi the finite range over every frame, so colours compare across
+   time. Errors: those of impinn_heatmap_write and impinn_apng_write_rgb. */
+IMPINN_DEF impinn_result impinn_heatmap_movie_write(const char *path, const double *const *fields,
+                                                    int frames, int nx, int ny, double lo,
+                                                    double hi, const char *const *titles,
+                                                    int delay_ms, impinn_error *err);
 
 /* SVG line plots. Start with impinn_plot_init (every field's default is its zero), then add
    series with impinn_plot_add or set fields directly. The plot only points at the caller's
@@ -8102,67 +8120,178 @@ static void impinn__zstored_put(impinn__zstored *z, const unsigned char *p, size
     }
 }
 
-/* impinn_png_write_rgb with a simulated failure after `budget` bytes (tests). */
-static impinn_result impinn__png_write(const char *path, int w, int h, const unsigned char *rgb,
-                                       size_t budget, impinn_error *err)
+/* Bytes of the zlib stream of a w x h RGB image: each row is a filter-type byte (0: none) and
+   3 w bytes; the stream is a 2-byte header, 5 bytes per stored block, the raw bytes and the
+   4-byte Adler-32. */
+static uint64_t impinn__png_zlen(int w, int h)
 {
-    static const unsigned char signature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
-    unsigned char ihdr[13], b[4];
-    uint64_t raw, zlen;
-    size_t row;
-    impinn__sink s;
-    impinn__zstored z;
-    impinn_result r;
-    int y;
+    const uint64_t raw = (uint64_t)h * (1u + 3u * (uint64_t)w);
+    return 2 + 5 * ((raw + 65534) / 65535) + raw + 4;
+}
+
+/* Arguments every PNG writer checks; the image's zlib stream plus `extra` bytes must fit one
+   chunk (length < 2^31). */
+static impinn_result impinn__png_check(const char *path, int w, int h, const void *data,
+                                       uint64_t extra, impinn_error *err)
+{
     if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_png_write_rgb: path is NULL");
-    if (!rgb) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: pixel data is NULL", path);
+    if (!data) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: pixel data is NULL", path);
     if (w < 1 || h < 1)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: image size %d x %d (need >= 1)", path,
                             w, h);
-    /* Each row is a filter-type byte (0: none) and 3 w bytes. The zlib stream is a 2-byte
-       header, 5 bytes per stored block, the raw bytes and the 4-byte Adler-32, and must fit
-       one IDAT chunk (length < 2^31). */
-    raw = (uint64_t)h * (1u + 3u * (uint64_t)w);
-    zlen = 2 + 5 * ((raw + 65534) / 65535) + raw + 4;
-    if (zlen > 0x7FFFFFFFu)
+    if (impinn__png_zlen(w, h) + extra > 0x7FFFFFFFu)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                             "%s: image %d x %d is too large for one PNG chunk", path, w, h);
-    row = 3 * (size_t)w;
-    if ((r = impinn__sink_open(&s, path, budget, err)) != IMPINN_OK) return r;
-    impinn__sink_put(&s, signature, 8);
+    return IMPINN_OK;
+}
 
-    /* IHDR: width, height, bit depth 8, colour type 2 (RGB), compression 0, filter 0,
-       interlace 0. */
+/* The signature and IHDR: width, height, bit depth 8, colour type 2 (RGB), compression 0,
+   filter 0, interlace 0. */
+static void impinn__png_head(impinn__sink *s, int w, int h)
+{
+    static const unsigned char signature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+    unsigned char ihdr[13];
+    impinn__sink_put(s, signature, 8);
     impinn__be32(ihdr, (uint32_t)w);
     impinn__be32(ihdr + 4, (uint32_t)h);
     ihdr[8] = 8;
     ihdr[9] = 2;
     ihdr[10] = ihdr[11] = ihdr[12] = 0;
-    impinn__png_chunk_begin(&s, "IHDR", 13);
-    impinn__sink_put(&s, ihdr, 13);
-    impinn__png_chunk_end(&s);
+    impinn__png_chunk_begin(s, "IHDR", 13);
+    impinn__sink_put(s, ihdr, 13);
+    impinn__png_chunk_end(s);
+}
 
-    /* IDAT: zlib header 0x78 0x01 (deflate, 32 KiB window, no dictionary; 0x7801 % 31 == 0). */
-    impinn__png_chunk_begin(&s, "IDAT", (uint32_t)zlen);
+/* The zlib stream of an image inside the current chunk: header 0x78 0x01 (deflate, 32 KiB
+   window, no dictionary; 0x7801 % 31 == 0), the rows in stored blocks, the Adler-32. */
+static void impinn__png_zlib(impinn__sink *s, const unsigned char *rgb, int w, int h)
+{
+    const size_t row = 3 * (size_t)w;
+    unsigned char b[4];
+    impinn__zstored z;
+    int y;
     b[0] = 0x78;
     b[1] = 0x01;
-    impinn__sink_put(&s, b, 2);
-    z.s = &s;
+    impinn__sink_put(s, b, 2);
+    z.s = s;
     z.adler = 1;
-    z.left = (size_t)raw;
+    z.left = (size_t)h * (1 + row);
     z.block_left = 0;
-    for (y = 0; y < h && !s.failed; ++y) {
+    for (y = 0; y < h && !s->failed; ++y) {
         static const unsigned char filter_none = 0;
         impinn__zstored_put(&z, &filter_none, 1);
         impinn__zstored_put(&z, rgb + (size_t)y * row, row);
     }
     impinn__be32(b, z.adler);
-    impinn__sink_put(&s, b, 4);
-    impinn__png_chunk_end(&s);
+    impinn__sink_put(s, b, 4);
+}
 
-    impinn__png_chunk_begin(&s, "IEND", 0);
+static void impinn__png_end(impinn__sink *s)
+{
+    impinn__png_chunk_begin(s, "IEND", 0);
+    impinn__png_chunk_end(s);
+}
+
+/* impinn_png_write_rgb with a simulated failure after `budget` bytes (tests). */
+static impinn_result impinn__png_write(const char *path, int w, int h, const unsigned char *rgb,
+                                       size_t budget, impinn_error *err)
+{
+    impinn__sink s;
+    impinn_result r;
+    if ((r = impinn__png_check(path, w, h, rgb, 0, err)) != IMPINN_OK) return r;
+    if ((r = impinn__sink_open(&s, path, budget, err)) != IMPINN_OK) return r;
+    impinn__png_head(&s, w, h);
+    impinn__png_chunk_begin(&s, "IDAT", (uint32_t)impinn__png_zlen(w, h));
+    impinn__png_zlib(&s, rgb, w, h);
     impinn__png_chunk_end(&s);
+    impinn__png_end(&s);
     return impinn__sink_close(&s, err);
+}
+
+/* APNG: after IHDR an acTL (frame count, plays: 0 = forever); frame 0 is an fcTL and the IDAT
+   (the image non-APNG viewers show), frame k > 0 an fcTL and an fdAT (a sequence number, then
+   the zlib stream). fcTL and fdAT share one sequence 0, 1, 2, ... An fcTL says: sequence,
+   width, height, x and y offsets 0, delay delay_ms / 1000 s, dispose and blend op 0 (each
+   frame replaces the whole canvas). The frames come from frame(user, k), in order. */
+static impinn_result impinn__apng_write(const char *path, int w, int h, int frames, int delay_ms,
+                                        const unsigned char *(*frame)(void *user, int k),
+                                        void *user, impinn_error *err)
+{
+    const uint32_t zlen = (uint32_t)impinn__png_zlen(w, h);
+    unsigned char b[26];
+    uint32_t seq = 0;
+    impinn__sink s;
+    impinn_result r;
+    int k;
+    if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) return r;
+    impinn__png_head(&s, w, h);
+    impinn__be32(b, (uint32_t)frames);
+    impinn__be32(b + 4, 0);
+    impinn__png_chunk_begin(&s, "acTL", 8);
+    impinn__sink_put(&s, b, 8);
+    impinn__png_chunk_end(&s);
+    for (k = 0; k < frames && !s.failed; ++k) {
+        impinn__be32(b, seq++);
+        impinn__be32(b + 4, (uint32_t)w);
+        impinn__be32(b + 8, (uint32_t)h);
+        impinn__be32(b + 12, 0);
+        impinn__be32(b + 16, 0);
+        b[20] = (unsigned char)(delay_ms >> 8);
+        b[21] = (unsigned char)(delay_ms & 255);
+        b[22] = 1000 >> 8;
+        b[23] = 1000 & 255;
+        b[24] = b[25] = 0;
+        impinn__png_chunk_begin(&s, "fcTL", 26);
+        impinn__sink_put(&s, b, 26);
+        impinn__png_chunk_end(&s);
+        if (k == 0) {
+            impinn__png_chunk_begin(&s, "IDAT", zlen);
+        } else {
+            impinn__png_chunk_begin(&s, "fdAT", 4 + zlen);
+            impinn__be32(b, seq++);
+            impinn__sink_put(&s, b, 4);
+        }
+        impinn__png_zlib(&s, frame(user, k), w, h);
+        impinn__png_chunk_end(&s);
+    }
+    impinn__png_end(&s);
+    return impinn__sink_close(&s, err);
+}
+
+static impinn_result impinn__apng_check(const char *path, int w, int h, int frames,
+                                        const void *data, int delay_ms, impinn_error *err)
+{
+    impinn_result r = impinn__png_check(path, w, h, data, 4, err);
+    if (r != IMPINN_OK) return r;
+    if (frames < 1)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: %d frames (need >= 1)", path, frames);
+    if (delay_ms < 0 || delay_ms > 65535)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: frame delay %d ms (need 0..65535)",
+                            path, delay_ms);
+    return IMPINN_OK;
+}
+
+typedef struct impinn__rgb_frames {
+    const unsigned char *rgb;
+    size_t bytes; /* of one frame */
+} impinn__rgb_frames;
+
+static const unsigned char *impinn__rgb_frame(void *user, int k)
+{
+    const impinn__rgb_frames *f = (const impinn__rgb_frames *)user;
+    return f->rgb + (size_t)k * f->bytes;
+}
+
+IMPINN_DEF impinn_result impinn_apng_write_rgb(const char *path, int width, int height,
+                                               int frames, const unsigned char *rgb,
+                                               int delay_ms, impinn_error *err)
+{
+    impinn__rgb_frames f;
+    impinn_result r = impinn__apng_check(path, width, height, frames, rgb, delay_ms, err);
+    if (r != IMPINN_OK) return r;
+    f.rgb = rgb;
+    f.bytes = 3 * (size_t)width * (size_t)height;
+    return impinn__apng_write(path, width, height, frames, delay_ms, impinn__rgb_frame, &f, err);
 }
 
 IMPINN_DEF impinn_result impinn_png_write_rgb(const char *path, int width, int height,
@@ -8367,15 +8496,11 @@ static void impinn__frame_rect(unsigned char *img, int W, int x0, int y0, int w,
     impinn__fill_rect(img, W, x0 + w, y0, 1, h, c);
 }
 
-IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *field, int nx,
-                                              int ny, double lo, double hi, const char *title,
-                                              impinn_error *err)
+/* Arguments of the heat-map writers; fills the layout. */
+static impinn_result impinn__heat_check(const char *path, const void *field, int nx, int ny,
+                                        double lo, double hi, int has_title,
+                                        impinn__heat_layout *L, impinn_error *err)
 {
-    static const unsigned char ink[3] = {32, 32, 32};
-    impinn__heat_layout L;
-    unsigned char *img, *cells;
-    impinn_result r;
-    int i, j, k, W, H;
     if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_heatmap_write: path is NULL");
     if (!field) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: field is NULL", path);
     if (nx < 1 || ny < 1)
@@ -8384,58 +8509,144 @@ IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *fi
     if (!impinn__finite(lo) || !impinn__finite(hi) || lo > hi)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                             "%s: colour range [%g, %g] (need finite lo <= hi)", path, lo, hi);
-    if (!impinn__heat_layout_make(nx, ny, title != NULL, &L))
+    if (!impinn__heat_layout_make(nx, ny, has_title, L))
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: grid %d x %d is larger than %d", path,
                             nx, ny, IMPINN__HEAT_MAX_SIDE);
-    if (lo == hi) impinn_field_range(field, (size_t)nx * (size_t)ny, &lo, &hi);
-    W = L.width;
-    H = L.height;
-    img = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)W * (size_t)H * 3));
-    cells = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)nx * 3));
-    if (!img || !cells) {
-        IMPINN_FREE(img);
-        IMPINN_FREE(cells);
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: no memory for a %d x %d picture", path,
-                            W, H);
-    }
-    memset(img, 255, (size_t)W * (size_t)H * 3);
+    return IMPINN_OK;
+}
 
+/* The picture of a field on [lo, hi] into img (L->width x L->height RGB); cells: 3 nx bytes
+   of scratch. */
+static void impinn__heat_draw(unsigned char *img, unsigned char *cells,
+                              const impinn__heat_layout *L, const double *field, int nx, int ny,
+                              double lo, double hi, const char *title)
+{
+    static const unsigned char ink[3] = {32, 32, 32};
+    const int W = L->width, H = L->height;
+    int i, j, k;
+    memset(img, 255, (size_t)W * (size_t)H * 3);
     /* The field: picture row y shows v-row j = ny - 1 - y / sy (v upwards). */
     for (j = 0; j < ny; ++j) {
-        int y0 = L.map_y + (ny - 1 - j) * L.sy;
+        int y0 = L->map_y + (ny - 1 - j) * L->sy;
         for (i = 0; i < nx; ++i)
             impinn_colormap(impinn__heat_t(field[(size_t)j * nx + i], lo, hi), cells + 3 * i);
-        for (k = 0; k < L.sy; ++k) {
-            unsigned char *p = img + 3 * ((size_t)(y0 + k) * W + L.map_x);
-            for (i = 0; i < L.map_w; ++i) memcpy(p + 3 * i, cells + 3 * (i / L.sx), 3);
+        for (k = 0; k < L->sy; ++k) {
+            unsigned char *p = img + 3 * ((size_t)(y0 + k) * W + L->map_x);
+            for (i = 0; i < L->map_w; ++i) memcpy(p + 3 * i, cells + 3 * (i / L->sx), 3);
         }
     }
     /* The bar: t = 1 on the top row, 0 on the bottom row. */
-    for (k = 0; k < L.map_h; ++k) {
+    for (k = 0; k < L->map_h; ++k) {
         unsigned char c[3];
-        impinn_colormap(L.map_h > 1 ? 1.0 - (double)k / (L.map_h - 1) : 0.5, c);
-        impinn__fill_rect(img, W, L.bar_x, L.map_y + k, L.bar_w, 1, c);
+        impinn_colormap(L->map_h > 1 ? 1.0 - (double)k / (L->map_h - 1) : 0.5, c);
+        impinn__fill_rect(img, W, L->bar_x, L->map_y + k, L->bar_w, 1, c);
     }
-    impinn__frame_rect(img, W, L.map_x, L.map_y, L.map_w, L.map_h, ink);
-    impinn__frame_rect(img, W, L.bar_x, L.map_y, L.bar_w, L.map_h, ink);
+    impinn__frame_rect(img, W, L->map_x, L->map_y, L->map_w, L->map_h, ink);
+    impinn__frame_rect(img, W, L->bar_x, L->map_y, L->bar_w, L->map_h, ink);
     /* Labels hi, middle, lo centred on the bar's top, middle and bottom rows (no tick marks:
        beside a number they read as a minus sign). */
     for (k = 0; k < 3; ++k) {
         char label[32];
         double v = k == 0 ? hi : k == 1 ? 0.5 * lo + 0.5 * hi : lo;
-        int row = L.map_y + (k == 0 ? 0 : k == 1 ? (L.map_h - 1) / 2 : L.map_h - 1);
+        int row = L->map_y + (k == 0 ? 0 : k == 1 ? (L->map_h - 1) / 2 : L->map_h - 1);
         snprintf(label, sizeof label, "%.4g", v);
         impinn__c_point(label, sizeof label, impinn__locale_point());
-        impinn__draw_text(img, W, H, L.label_x, row - (7 * L.font) / 2, L.font, label, ink);
+        impinn__draw_text(img, W, H, L->label_x, row - (7 * L->font) / 2, L->font, label, ink);
     }
     if (title) {
         /* Shrink the font when the title is too wide; what still does not fit is clipped. */
-        int font = impinn__text_width(title, L.font) <= W - 2 * L.map_x ? L.font : 1;
-        impinn__draw_text(img, W, H, L.map_x, L.title_y, font, title, ink);
+        int font = impinn__text_width(title, L->font) <= W - 2 * L->map_x ? L->font : 1;
+        impinn__draw_text(img, W, H, L->map_x, L->title_y, font, title, ink);
     }
-    r = impinn_png_write_rgb(path, W, H, img, err);
+}
+
+IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *field, int nx,
+                                              int ny, double lo, double hi, const char *title,
+                                              impinn_error *err)
+{
+    impinn__heat_layout L;
+    unsigned char *img, *cells;
+    impinn_result r = impinn__heat_check(path, field, nx, ny, lo, hi, title != NULL, &L, err);
+    if (r != IMPINN_OK) return r;
+    if (lo == hi) impinn_field_range(field, (size_t)nx * (size_t)ny, &lo, &hi);
+    img = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)L.width * (size_t)L.height * 3));
+    cells = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)nx * 3));
+    if (!img || !cells) {
+        IMPINN_FREE(img);
+        IMPINN_FREE(cells);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: no memory for a %d x %d picture", path,
+                            L.width, L.height);
+    }
+    impinn__heat_draw(img, cells, &L, field, nx, ny, lo, hi, title);
+    r = impinn_png_write_rgb(path, L.width, L.height, img, err);
     IMPINN_FREE(img);
     IMPINN_FREE(cells);
+    return r;
+}
+
+/* The frames of a heat-map movie, drawn one at a time into one picture. */
+typedef struct impinn__heat_movie {
+    const impinn__heat_layout *L;
+    const double *const *fields;
+    const char *const *titles;
+    int nx, ny;
+    double lo, hi;
+    unsigned char *img, *cells;
+} impinn__heat_movie;
+
+static const unsigned char *impinn__heat_movie_frame(void *user, int k)
+{
+    const impinn__heat_movie *m = (const impinn__heat_movie *)user;
+    impinn__heat_draw(m->img, m->cells, m->L, m->fields[k], m->nx, m->ny, m->lo, m->hi,
+                      m->titles ? m->titles[k] : NULL);
+    return m->img;
+}
+
+IMPINN_DEF impinn_result impinn_heatmap_movie_write(const char *path, const double *const *fields,
+                                                    int frames, int nx, int ny, double lo,
+                                                    double hi, const char *const *titles,
+                                                    int delay_ms, impinn_error *err)
+{
+    impinn__heat_layout L;
+    impinn__heat_movie m;
+    impinn_result r;
+    int k, has_title = 0;
+    for (k = 0; titles && k < frames; ++k) has_title |= titles[k] != NULL;
+    if ((r = impinn__heat_check(path, fields, nx, ny, lo, hi, has_title, &L, err)) != IMPINN_OK)
+        return r;
+    for (k = 0; k < frames; ++k)
+        if (!fields[k])
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: field of frame %d is NULL", path,
+                                k);
+    if ((r = impinn__apng_check(path, L.width, L.height, frames, fields, delay_ms, err)))
+        return r;
+    if (lo == hi) { /* the range over every frame */
+        int any = 0;
+        for (k = 0; k < frames; ++k) {
+            double a, b;
+            if (!impinn_field_range(fields[k], (size_t)nx * (size_t)ny, &a, &b)) continue;
+            lo = any && lo < a ? lo : a;
+            hi = any && hi > b ? hi : b;
+            any = 1;
+        }
+    }
+    m.L = &L;
+    m.fields = fields;
+    m.titles = titles;
+    m.nx = nx;
+    m.ny = ny;
+    m.lo = lo;
+    m.hi = hi;
+    m.img = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)L.width * (size_t)L.height * 3));
+    m.cells = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)nx * 3));
+    if (!m.img || !m.cells)
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "%s: no memory for a %d x %d picture", path,
+                         L.width, L.height);
+    else
+        r = impinn__apng_write(path, L.width, L.height, frames, delay_ms,
+                               impinn__heat_movie_frame, &m, err);
+    IMPINN_FREE(m.img);
+    IMPINN_FREE(m.cells);
     return r;
 }
 

@@ -1,12 +1,13 @@
 /* train: the main job. Trains an IM-PINN on a scene (default: the embedded cloth) and writes
    U and V heat maps at five times, the loss history (CSV and SVG) and a checkpoint.
      build/train [scene] [--until T1] [--minutes M] [--iters N] [--paper] [--batch N]
-                 [--set NAME=VALUE] [--seed S] [--out DIR] [--resume CKPT]
+                 [--set NAME=VALUE] [--seed S] [--out DIR] [--resume CKPT] [--movie PATH]
    The default model marches through time windows up to T1 (section 5, "Time-marching"); a
    wall budget of M minutes is spread evenly over the windows. --paper trains the paper's
    single network over [0, T] instead. Ctrl-C (SIGINT) or SIGTERM stops cleanly: the
    checkpoint is written atomically first, and `--resume DIR/model.ckpt` continues exactly
-   where the run stopped. */
+   where the run stopped. --movie PATH also writes V over time of the trained model as an
+   animated PNG (41 frames on one colour scale). */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 
@@ -59,6 +60,7 @@ static void usage(FILE *f)
 {
     fprintf(f, "usage: train [scene] [--until T1] [--minutes M] [--iters N] [--paper] [--batch N]\n"
                "             [--set NAME=VALUE] [--seed S] [--out DIR] [--resume CKPT]\n"
+               "             [--movie PATH]\n"
                "  scene        scene file (default: the embedded cloth)\n"
                "  --until T1   train the time windows up to T1 (default 100; at most T)\n"
                "  --minutes M  wall budget, spread evenly over the windows (default 4 unless\n"
@@ -69,7 +71,8 @@ static void usage(FILE *f)
                "  --batch N    PDE points per iteration; boundary and initial get N/4 (default 2048)\n"
                "  --seed S     seed of B, weights and batches (default 1)\n"
                "  --out DIR    output folder (default out/train)\n"
-               "  --resume CK  continue from a checkpoint (its scene and settings)\n");
+               "  --resume CK  continue from a checkpoint (its scene and settings)\n"
+               "  --movie PATH V over [0, T1] as an animated PNG (APNG)\n");
 }
 
 /* --set NAME=VALUE: any numeric configuration field (the ablation switches). */
@@ -131,6 +134,28 @@ static int write_fields(impinn_pinn *p, double T, const char *dir, impinn_error 
     return ok;
 }
 
+/* V at 41 times in [0, T] on one colour scale: a movie of the pattern forming. */
+static int write_movie(impinn_pinn *p, double T, const char *path, impinn_error *err)
+{
+    enum { N = 128, F = 41 };
+    static double V[F][N * N];
+    static char title[F][48];
+    const double *fields[F];
+    const char *titles[F];
+    impinn_metric_grid g;
+    int f, ok = 1;
+    if (impinn_metric_grid_create(&g, impinn_pinn_scene(p), N, err) != IMPINN_OK) return 0;
+    for (f = 0; f < F && ok; ++f) {
+        ok = impinn_pinn_eval_grid(p, &g, T * f / (F - 1), NULL, V[f], err) == IMPINN_OK;
+        snprintf(title[f], sizeof title[f], "V AT T = %.4g", T * f / (F - 1));
+        fields[f] = V[f];
+        titles[f] = title[f];
+    }
+    impinn_metric_grid_destroy(&g);
+    return ok && impinn_heatmap_movie_write(path, fields, F, N, N, 0, 0, titles, 100, err) ==
+                     IMPINN_OK;
+}
+
 static int write_history(const history *h, const char *dir, impinn_error *err)
 {
     char path[1200], done[1200];
@@ -166,7 +191,7 @@ static int write_history(const history *h, const char *dir, impinn_error *err)
 
 int main(int argc, char **argv)
 {
-    const char *scene_path = NULL, *out = "out/train", *resume = NULL;
+    const char *scene_path = NULL, *out = "out/train", *resume = NULL, *movie = NULL;
     long iters = 3000, batch = 2048, seed = 1;
     double until = 100.0, minutes = 4.0;
     int i, have_iters = 0, have_minutes = 0, paper = 0, nsets = 0;
@@ -218,12 +243,13 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--seed")) {
             if (!parse_long(a, v, 0, 2147483647L, &seed)) return 2;
             ++i;
-        } else if (!strcmp(a, "--out") || !strcmp(a, "--resume")) {
+        } else if (!strcmp(a, "--out") || !strcmp(a, "--resume") || !strcmp(a, "--movie")) {
             if (!v || !*v) {
                 fprintf(stderr, "train: %s needs a value\n", a);
                 return 2;
             }
             if (!strcmp(a, "--out")) out = v;
+            else if (!strcmp(a, "--movie")) movie = v;
             else resume = v;
             ++i;
         } else if (a[0] == '-') {
@@ -329,6 +355,13 @@ int main(int argc, char **argv)
         return 1;
     }
     printf("train: wrote %s/loss.csv, loss.svg, U_t*.png, V_t*.png\n", out);
+    if (movie) {
+        if (!write_movie(p, until, movie, &err)) {
+            fprintf(stderr, "train: %s\n", err.message);
+            return 1;
+        }
+        printf("train: wrote %s (V over [0, %g])\n", movie, until);
+    }
     free(h.it);
     free(scene);
     impinn_pinn_destroy(p);

@@ -120,6 +120,16 @@ if have train; then
     expect train_resume_text_file 1 "$tmp/text.ckpt: not an impinn checkpoint" train \
         --out "$o" --resume "$tmp/text.ckpt"
     gone train_errors_create_no_output_folder "$o"
+    # --movie: V over time as an APNG of 41 frames
+    if (cd "$work" && "$B/train" --batch 8 --iters 2 --until 2 --out "$tmp/movie_out" \
+            --movie "$tmp/movie.png" "$tmp/small.txt") >"$tmp/stdout" 2>"$tmp/stderr" &&
+        [ "$(head -c 8 "$tmp/movie.png" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] &&
+        [ "$(grep -ao acTL "$tmp/movie.png" | wc -l)" -eq 1 ] &&
+        [ "$(grep -ao fcTL "$tmp/movie.png" | wc -l)" -eq 41 ]; then
+        ok train_movie_writes_an_apng_of_41_frames
+    else
+        fail train_movie_writes_an_apng_of_41_frames "$(tail -c 300 "$tmp/stderr")"
+    fi
     : >"$tmp/a_file"
     expect train_out_under_a_file 1 "$tmp/a_file/sub" train --batch 8 --iters 1 \
         --out "$tmp/a_file/sub" "$tmp/small.txt"

@@ -728,11 +728,165 @@ static void font_has_distinct_glyphs_for_upper_and_lower_case(void)
                                  (uint64_t)0x11 << 10 | (uint64_t)0x11 << 5 | 0x0E));
 }
 
+/* An APNG decoded chunk by chunk: every CRC, acTL's frame count, fcTL/fdAT sequence numbers
+   0, 1, 2, ... in file order, and each frame's zlib stream (stored blocks, Adler-32) with its
+   pixels. */
+typedef struct out_apng {
+    int w, h, frames, plays, seq_ok, crcs_ok, fctl_ok, zlib_ok, iend_ok, n_fctl, n_data;
+    int delay_num, delay_den;
+    unsigned char *rgb; /* n_data frames of w * h * 3, malloc'ed */
+} out_apng;
+
+/* The raw bytes of a zlib stream of stored blocks, checked against its Adler-32; 0 when it is
+   not one or its size is not `expect`. */
+static int out_zlib_stored(const unsigned char *z, size_t n, unsigned char *raw, size_t expect)
+{
+    size_t pos = 2, got = 0;
+    if (n < 6 || (z[0] & 15) != 8 || ((unsigned)z[0] * 256u + z[1]) % 31u != 0 || (z[1] & 32))
+        return 0;
+    for (;;) {
+        unsigned hdr, blen, nlen;
+        if (pos + 5 > n) return 0;
+        hdr = z[pos];
+        blen = z[pos + 1] | (unsigned)z[pos + 2] << 8;
+        nlen = z[pos + 3] | (unsigned)z[pos + 4] << 8;
+        if (((hdr >> 1) & 3) != 0 || nlen != (~blen & 0xFFFFu) || pos + 5 + blen > n ||
+            got + blen > expect)
+            return 0;
+        memcpy(raw + got, z + pos + 5, blen);
+        got += blen;
+        pos += 5 + blen;
+        if (hdr & 1) break;
+    }
+    return got == expect && pos + 4 == n && out_be32(z + pos) == out_adler_naive(raw, got);
+}
+
+static void out_apng_decode(const char *path, out_apng *a)
+{
+    size_t len, pos = 8, row = 0, i;
+    unsigned char *file = out_read_file(path, &len), *raw = NULL;
+    uint32_t seq = 0;
+    memset(a, 0, sizeof *a);
+    a->frames = -1;
+    if (!file || len < 8) goto done;
+    a->crcs_ok = a->seq_ok = a->fctl_ok = a->zlib_ok = 1;
+    while (pos + 12 <= len) {
+        uint32_t n = out_be32(file + pos);
+        const unsigned char *type = file + pos + 4, *data = file + pos + 8;
+        if (pos + 12 + n > len) {
+            a->crcs_ok = 0;
+            break;
+        }
+        if (out_crc_bitwise(type, 4 + (size_t)n) != out_be32(data + n)) a->crcs_ok = 0;
+        if (memcmp(type, "IHDR", 4) == 0 && n == 13) {
+            a->w = (int)out_be32(data);
+            a->h = (int)out_be32(data + 4);
+            row = 1 + 3 * (size_t)a->w;
+            raw = (unsigned char *)malloc(row * (size_t)a->h);
+        } else if (memcmp(type, "acTL", 4) == 0 && n == 8) {
+            a->frames = (int)out_be32(data);
+            a->plays = (int)out_be32(data + 4);
+            a->rgb = (unsigned char *)malloc(3 * (size_t)a->w * a->h * (size_t)a->frames + 1);
+        } else if (memcmp(type, "fcTL", 4) == 0 && n == 26) {
+            a->seq_ok &= out_be32(data) == seq++;
+            a->fctl_ok &= (int)out_be32(data + 4) == a->w && (int)out_be32(data + 8) == a->h &&
+                          out_be32(data + 12) == 0 && out_be32(data + 16) == 0 &&
+                          data[24] == 0 && data[25] == 0;
+            a->delay_num = data[20] << 8 | data[21];
+            a->delay_den = data[22] << 8 | data[23];
+            a->n_fctl++;
+        } else if ((memcmp(type, "IDAT", 4) == 0 || memcmp(type, "fdAT", 4) == 0) && raw &&
+                   a->rgb && a->n_data < a->frames) {
+            int fd = type[0] == 'f';
+            if (fd) a->seq_ok &= n >= 4 && out_be32(data) == seq++;
+            a->seq_ok &= a->n_data == (fd ? a->n_fctl - 1 : 0) && a->n_fctl == a->n_data + 1;
+            if (!out_zlib_stored(data + 4 * fd, n - 4 * fd, raw, row * (size_t)a->h)) a->zlib_ok = 0;
+            else
+                for (i = 0; i < (size_t)a->h; ++i)
+                    memcpy(a->rgb + 3 * (size_t)a->w * a->h * a->n_data + i * (row - 1),
+                           raw + i * row + 1, row - 1);
+            a->n_data++;
+        } else if (memcmp(type, "IEND", 4) == 0) {
+            a->iend_ok = n == 0 && pos + 12 == len;
+        }
+        pos += 12 + n;
+    }
+done:
+    free(file);
+    free(raw);
+}
+
+static void apng_frames_decode_with_count_sequence_and_pixels(void)
+{
+    enum { W = 5, H = 4, F = 3 };
+    const char *path = "build/tests/out_movie.png";
+    static unsigned char rgb[F * W * H * 3];
+    const double *fields[2];
+    const char *titles[2] = {"T = 0", NULL};
+    double f0[64], f1[64];
+    out_apng a;
+    impinn_error e;
+    int k, i;
+    for (k = 0; k < F; ++k)
+        for (i = 0; i < W * H; ++i) {
+            unsigned char *p = rgb + 3 * ((size_t)k * W * H + i);
+            p[0] = (unsigned char)(80 * k), p[1] = (unsigned char)(40 * (i % W));
+            p[2] = (unsigned char)(50 * (i / W));
+        }
+    CHECK(impinn_apng_write_rgb(path, W, H, F, rgb, 250, &e) == IMPINN_OK);
+    out_apng_decode(path, &a);
+    CHECK(a.w == W && a.h == H && a.frames == F && a.plays == 0);
+    CHECK(a.crcs_ok && a.seq_ok && a.fctl_ok && a.zlib_ok && a.iend_ok);
+    CHECK(a.n_fctl == F && a.n_data == F);
+    CHECK(a.delay_num == 250 && a.delay_den == 1000);
+    CHECK(a.rgb && memcmp(a.rgb, rgb, sizeof rgb) == 0);
+    free(a.rgb);
+    /* one frame is a valid APNG too (and a plain PNG to other viewers) */
+    CHECK(impinn_apng_write_rgb(path, W, H, 1, rgb, 0, &e) == IMPINN_OK);
+    out_apng_decode(path, &a);
+    CHECK(a.frames == 1 && a.n_data == 1 && a.crcs_ok && a.seq_ok && a.zlib_ok && a.iend_ok);
+    free(a.rgb);
+    CHECK(impinn_apng_write_rgb(path, W, H, 0, rgb, 0, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(e.message, "0 frames") != NULL);
+    CHECK(impinn_apng_write_rgb(path, W, H, 1, rgb, 70000, &e) == IMPINN_ERR_ARGUMENT);
+    /* a heat-map movie: frame k is impinn_heatmap_write's picture, on one colour scale */
+    for (i = 0; i < 64; ++i) f0[i] = i, f1[i] = 2 * i;
+    fields[0] = f0, fields[1] = f1;
+    CHECK(impinn_heatmap_movie_write(path, fields, 2, 8, 8, 0, 0, titles, 100, &e) == IMPINN_OK);
+    out_apng_decode(path, &a);
+    CHECK(a.frames == 2 && a.n_data == 2 && a.crcs_ok && a.seq_ok && a.fctl_ok && a.zlib_ok);
+    if (a.rgb && a.frames == 2) {
+        out_png still;
+        const size_t bytes = 3 * (size_t)a.w * a.h;
+        /* frame 1 holds 2i on [0, 126]: the same picture as the PNG of f1 on that range,
+           titled NULL (the layout keeps the title line of frame 0) */
+        CHECK(impinn_heatmap_write("build/tests/out_movie_still.png", f1, 8, 8, 0, 126, "x",
+                                   &e) == IMPINN_OK);
+        out_png_decode("build/tests/out_movie_still.png", &still);
+        CHECK(still.w == a.w && still.h == a.h);
+        if (still.rgb && still.w == a.w && still.h == a.h) {
+            impinn__heat_layout L; /* identical from the map's top row down */
+            size_t off;
+            impinn__heat_layout_make(8, 8, 1, &L);
+            off = 3 * (size_t)a.w * (size_t)L.map_y;
+            CHECK(memcmp(a.rgb + bytes + off, still.rgb + off, bytes - off) == 0);
+        }
+        free(still.rgb);
+        CHECK(memcmp(a.rgb, a.rgb + bytes, bytes) != 0);
+    }
+    free(a.rgb);
+    fields[1] = NULL;
+    CHECK(impinn_heatmap_movie_write(path, fields, 2, 8, 8, 0, 0, NULL, 100, &e) ==
+          IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(e.message, "frame 1") != NULL);
+}
+
 static void suite_output(void)
 {
     RUN(crc32_and_adler32_match_published_check_values);
     RUN(png_writes_valid_chunks_that_decode_to_the_exact_pixels);
     RUN(png_rejects_bad_arguments_without_leaving_a_file);
+    RUN(apng_frames_decode_with_count_sequence_and_pixels);
     RUN(colormap_is_viridis_with_increasing_luminance);
     RUN(field_range_ignores_nan_and_inf);
     RUN(heatmap_of_a_ramp_puts_the_end_colours_at_the_right_corners);
