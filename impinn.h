@@ -15,23 +15,42 @@
          #include "impinn.h"
      Everywhere else just #include "impinn.h". Link with -lm.
 
-     A PINN on the default cloth, then the SFEM reference and one shared error metric:
+     The quickstart, examples/hello.c (whose lines these are: tests/cli.sh fails when they
+     drift apart): a PINN on the default cloth, the SFEM reference to the same time, one
+     shared error metric, one picture.
 
-         impinn_scene scene; impinn_error err; impinn_pinn_config cfg; impinn_pinn *pinn;
-         impinn_scene_init_cloth(&scene, &err);          // embedded cloth (section 3)
-         impinn_pinn_config_init(&cfg);                  // time-marching recipe (section 5)
-         cfg.log_every = 100;                            // progress: stderr, or cfg.log_fn
-         if (impinn_pinn_create(&pinn, &scene, &cfg, &err)) { puts(err.message); return 1; }
-         impinn_pinn_train(pinn, 13000, NULL, NULL, &err); // 13 windows of 1000: t <= 106
-         impinn_pinn_save(pinn, "cloth.ckpt", &err);     // atomic write
+         impinn_scene scene;
+         impinn_pinn_config cfg;
+         impinn_pinn *pinn = NULL;
+         impinn_sfem sfem;
+         impinn_sfem_options opt;
+         impinn_metric_grid grid;
+         impinn_error err;
+         impinn_scene_init_cloth(&scene, &err);                  // the embedded cloth
+         impinn_pinn_config_init(&cfg);                          // the time-marching recipe
+         cfg.n_pde = 256, cfg.n_bc = 64, cfg.march_pool = 1024;  // small batches: a second
+         if (impinn_pinn_create(&pinn, &scene, &cfg, &err) ||
+             impinn_pinn_march(pinn, t, 0.0, 300, NULL, NULL, &err)) // 300 iterations to t
+             return fprintf(stderr, "hello: %s\n", err.message), 1;
+         impinn_sfem_options_defaults(&opt);                     // the reference solver
+         opt.n = 100;
+         if (impinn_sfem_init(&sfem, &scene, &opt, &err) ||
+             impinn_sfem_advance_to(&sfem, t, &err))
+             return fprintf(stderr, "hello: %s\n", err.message), 1;
+         ok = impinn_metric_grid_create(&grid, &scene, N, &err) == IMPINN_OK && // one quadrature
+              impinn_pinn_eval_grid(pinn, &grid, t, PU, PV, &err) == IMPINN_OK;
+         impinn_sfem_sample(&sfem, &grid, SU, SV);
+         printf("hello: t = %g, relative L2 of PINN vs SFEM: U %.3g, V %.3g\n", t,
+                impinn_rel_l2(PU, SU, &grid), impinn_rel_l2(PV, SV, &grid));   // the metric
+         ok = impinn_heatmap_write(picture, PV, N, N, 0, 0, "PINN V AT T = 2", &err) == IMPINN_OK;
+         impinn_metric_grid_destroy(&grid);
+         impinn_sfem_free(&sfem);
+         impinn_pinn_destroy(pinn);
 
-         impinn_sfem sfem; impinn_sfem_options opt;      // section 6
-         impinn_sfem_options_defaults(&opt);             // n = 200, dt = 1, Delaunay flips
-         impinn_sfem_init(&sfem, &scene, &opt, &err);
-         impinn_sfem_advance_to(&sfem, 500.0, &err);
-         // impinn_metric_grid_create + impinn_sfem_sample + impinn_pinn_eval_grid +
-         // impinn_rel_l2 compare the two at t = 500 on one quadrature (section 7).
-         impinn_sfem_free(&sfem); impinn_pinn_destroy(pinn);
+     A longer training (the default recipe, 13 windows: t <= 106) is
+     impinn_pinn_march(pinn, 106, 0, 1000, NULL, NULL, &err) with cfg as initialised, then
+     impinn_pinn_save(pinn, "cloth.ckpt", &err) (atomic); cfg.log_every = 100 prints progress
+     (to stderr, or to cfg.log_fn).
 
      Every public function is documented where it is declared: what it does, units, who owns
      what, thread safety, and the errors it returns.

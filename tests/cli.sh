@@ -398,5 +398,28 @@ if have sfem; then
     fi
 fi
 
+# --- hello: the quickstart runs, and the header's quickstart is its code ----------------------
+if have hello; then
+    if (cd "$work" && "$B/hello" "$tmp/hello.png") >"$tmp/stdout" 2>"$tmp/stderr" &&
+        grep -q "relative L2 of PINN vs SFEM: U [0-9.e-]*, V [0-9.e-]*" "$tmp/stdout" &&
+        [ -s "$tmp/hello.png" ] && [ -z "$(ls -A "$work")" ]; then
+        ok hello_runs_and_writes_its_picture
+    else
+        fail hello_runs_and_writes_its_picture "$(tail -c 300 "$tmp/stderr")"
+    fi
+fi
+# every line of the quickstart block in impinn.h's top comment is a line of examples/hello.c
+sed 's/^ *//' examples/hello.c >"$tmp/hello_lines"
+awk '/^     The quickstart, examples\/hello.c/ { on = 1; next }
+     on == 1 && /^$/ { on = 2; next }
+     on == 2 && /^$/ { exit }
+     on == 2 { sub(/^ */, ""); print }' impinn.h >"$tmp/quick_lines"
+missing=$(grep -vxF -f "$tmp/hello_lines" "$tmp/quick_lines" | head -n 3)
+if [ "$(wc -l <"$tmp/quick_lines")" -ge 20 ] && [ -z "$missing" ]; then
+    ok header_quickstart_is_the_code_of_hello_c
+else
+    fail header_quickstart_is_the_code_of_hello_c "not in examples/hello.c: $missing"
+fi
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -1,0 +1,50 @@
+/* hello: the library on one page. A PINN learns Gray-Scott on the default cloth for a second,
+   the SFEM solves the same problem to the same time, one metric compares them and one picture
+   shows the pattern. `build/hello [PICTURE.png]` (default hello.png). The quickstart at the
+   top of impinn.h is this file's code (tests/cli.sh checks that they agree). */
+#define IMPINN_IMPLEMENTATION
+#include "impinn.h"
+
+#include <stdio.h>
+
+enum { N = 64 }; /* the metric grid: N x N cells */
+static double PU[N * N], PV[N * N], SU[N * N], SV[N * N];
+
+int main(int argc, char **argv)
+{
+    const char *picture = argc > 1 ? argv[1] : "hello.png";
+    const double t = 2.0; /* the end of the first time window */
+    impinn_scene scene;
+    impinn_pinn_config cfg;
+    impinn_pinn *pinn = NULL;
+    impinn_sfem sfem;
+    impinn_sfem_options opt;
+    impinn_metric_grid grid;
+    impinn_error err;
+    int ok;
+    impinn_scene_init_cloth(&scene, &err);                  // the embedded cloth
+    impinn_pinn_config_init(&cfg);                          // the time-marching recipe
+    cfg.n_pde = 256, cfg.n_bc = 64, cfg.march_pool = 1024;  // small batches: a second
+    if (impinn_pinn_create(&pinn, &scene, &cfg, &err) ||
+        impinn_pinn_march(pinn, t, 0.0, 300, NULL, NULL, &err)) // 300 iterations to t
+        return fprintf(stderr, "hello: %s\n", err.message), 1;
+    impinn_sfem_options_defaults(&opt);                     // the reference solver
+    opt.n = 100;
+    if (impinn_sfem_init(&sfem, &scene, &opt, &err) ||
+        impinn_sfem_advance_to(&sfem, t, &err))
+        return fprintf(stderr, "hello: %s\n", err.message), 1;
+    ok = impinn_metric_grid_create(&grid, &scene, N, &err) == IMPINN_OK && // one quadrature
+         impinn_pinn_eval_grid(pinn, &grid, t, PU, PV, &err) == IMPINN_OK;
+    if (ok) {
+        impinn_sfem_sample(&sfem, &grid, SU, SV);
+        printf("hello: t = %g, relative L2 of PINN vs SFEM: U %.3g, V %.3g\n", t,
+               impinn_rel_l2(PU, SU, &grid), impinn_rel_l2(PV, SV, &grid));   // the metric
+        ok = impinn_heatmap_write(picture, PV, N, N, 0, 0, "PINN V AT T = 2", &err) == IMPINN_OK;
+        impinn_metric_grid_destroy(&grid);
+    }
+    impinn_sfem_free(&sfem);
+    impinn_pinn_destroy(pinn);
+    if (!ok) return fprintf(stderr, "hello: %s\n", err.message), 1;
+    printf("hello: wrote %s\n", picture);
+    return 0;
+}
