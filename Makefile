@@ -31,7 +31,7 @@ TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
 .PHONY: all test run clean fuzz mpi
 all: $(EXAMPLES) $(BENCHES)
 
-$(B)/%: examples/%.c $(HEADER) | $(B)
+$(B)/%: examples/%.c examples/common.h $(HEADER) | $(B)
 	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
 $(B)/%: bench/%.c $(HEADER) | $(B)
 	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
@@ -69,13 +69,13 @@ MPI_B = $(B)_mpi
 MPI_BINS = $(MPI_B)/train_mpi $(MPI_B)/ensemble $(MPI_B)/bench_allreduce_mpi \
            $(MPI_B)/test_mpi $(MPI_B)/test_mpi_double
 mpi: $(MPI_BINS)
-$(MPI_B)/train_mpi: examples/train_mpi.c $(HEADER)
+$(MPI_B)/train_mpi: examples/train_mpi.c examples/common.h $(HEADER)
 	@mkdir -p $(MPI_B)
 	$(MPICC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
 $(MPI_B)/bench_allreduce_mpi: bench/bench_allreduce_mpi.c
 	@mkdir -p $(MPI_B)
 	$(MPICC) $(CFLAGS) -o $@ $<
-$(MPI_B)/ensemble: examples/ensemble.c $(HEADER)
+$(MPI_B)/ensemble: examples/ensemble.c examples/common.h $(HEADER)
 	@mkdir -p $(MPI_B)
 	$(MPICC) $(CFLAGS) -DWITH_MPI -I. -o $@ $< $(LDLIBS)
 $(MPI_B)/test_mpi: tests/mpi/test_mpi.c tests/harness.h tests/parallel_common.h $(HEADER)

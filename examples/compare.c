@@ -8,6 +8,7 @@
    solvers through impinn_mass_balance on one 64^2 grid, snapshots every T/200. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -66,12 +67,8 @@ static int picture(const char *dir, const char *name, const double *f, double lo
 
 static double num(const char *flag, const char *v, double lo, double hi)
 {
-    char *end;
-    double x = v ? strtod(v, &end) : 0;
-    if (!v || end == v || *end || !(x >= lo && x <= hi)) {
-        fprintf(stderr, "compare: %s needs a number in [%g, %g]\n", flag, lo, hi);
-        exit(2);
-    }
+    double x = 0;
+    if (!ex_number("compare", flag, v, lo, hi, &x)) exit(2);
     return x;
 }
 

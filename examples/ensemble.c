@@ -10,6 +10,7 @@
    and the message) and skipped; --fail K corrupts realization K's cloth to show it. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -100,29 +101,26 @@ static int write_outputs(const char *dir, const double *f, const char *msg, int 
 {
     static const int cols[3] = {12, 13, 11};
     static const char *names[3] = {"area fraction V > 0.1", "wavelength", "std V"};
-    char path[1200], tmp[1200];
+    char path[1200];
     double *x = (double *)calloc((size_t)M * 4, sizeof(double)), *y = x + M;
     impinn_plot plot;
-    FILE *csv;
+    ex_csv csv;
     int i, k, n = 0, j;
     const char *c;
     snprintf(path, sizeof path, "%s/ensemble.csv", dir);
-    snprintf(tmp, sizeof tmp, "%s/ensemble.csv.tmp", dir); /* renamed when complete */
-    if (!x || !(csv = fopen(tmp, "w"))) {
+    if (!x || !ex_csv_open(&csv, path, COLUMNS ",message")) {
         free(x);
         return 0;
     }
-    fprintf(csv, "%s,message\n", COLUMNS);
     for (i = 0; i < M; ++i) {
         const double *row = f + (size_t)i * NF;
-        for (k = 0; k < NF; ++k) fprintf(csv, k < 3 ? "%.0f," : "%.9g,", row[k]);
-        fputc('"', csv);
-        for (c = msg + (size_t)i * MSG; *c; ++c) fprintf(csv, *c == '"' ? "\"\"" : "%c", *c);
-        fputs("\"\n", csv);
+        for (k = 0; k < NF; ++k) fprintf(csv.f, k < 3 ? "%.0f," : "%.9g,", row[k]);
+        fputc('"', csv.f);
+        for (c = msg + (size_t)i * MSG; *c; ++c) fprintf(csv.f, *c == '"' ? "\"\"" : "%c", *c);
+        fputs("\"\n", csv.f);
         if (row[2] == 1) x[n++] = row[3];
     }
-    if (fclose(csv) != 0 || rename(tmp, path) != 0) {
-        remove(tmp);
+    if (!ex_csv_commit(&csv)) {
         free(x);
         return 0;
     }

@@ -6,6 +6,7 @@
                   [--el DEG] [--zscale S] [--range LO HI] */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,12 +17,8 @@
 
 static double num(const char *flag, const char *v, double lo, double hi)
 {
-    char *end;
-    double x = v ? strtod(v, &end) : 0;
-    if (!v || end == v || *end || !(x >= lo && x <= hi)) {
-        fprintf(stderr, "render: %s needs a number in [%g, %g] (see --help)\n", flag, lo, hi);
-        exit(2);
-    }
+    double x = 0;
+    if (!ex_number("render", flag, v, lo, hi, &x)) exit(2);
     return x;
 }
 

@@ -10,6 +10,7 @@
    animated PNG (41 frames on one colour scale). */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
 
 #include <signal.h>
 #include <stdio.h>
@@ -95,23 +96,6 @@ static int set_field(impinn_pinn_config *c, const char *kv)
     return 1;
 }
 
-static int parse_long(const char *flag, const char *s, long lo, long hi, long *out)
-{
-    char *end;
-    long v;
-    if (!s) {
-        fprintf(stderr, "train: %s needs a value\n", flag);
-        return 0;
-    }
-    v = strtol(s, &end, 10);
-    if (end == s || *end || v < lo || v > hi) {
-        fprintf(stderr, "train: %s '%s': expected an integer in [%ld, %ld]\n", flag, s, lo, hi);
-        return 0;
-    }
-    *out = v;
-    return 1;
-}
-
 static int write_fields(impinn_pinn *p, double T, const char *dir, impinn_error *err)
 {
     enum { N = 128 };
@@ -158,24 +142,20 @@ static int write_movie(impinn_pinn *p, double T, const char *path, impinn_error 
 
 static int write_history(const history *h, const char *dir, impinn_error *err)
 {
-    char path[1200], done[1200];
+    char path[1200];
     impinn_plot plot;
-    FILE *f;
+    ex_csv csv;
     int64_t k;
-    snprintf(path, sizeof path, "%s/loss.csv.tmp", dir); /* renamed when complete */
-    snprintf(done, sizeof done, "%s/loss.csv", dir);
-    f = fopen(path, "w");
-    if (!f) {
-        fprintf(stderr, "train: %s: cannot write\n", path);
+    snprintf(path, sizeof path, "%s/loss.csv", dir);
+    if (!ex_csv_open(&csv, path, "iteration,total,pde,bc,ic,mass,seconds")) {
+        fprintf(stderr, "train: %s: cannot write\n", csv.tmp);
         return 0;
     }
-    fprintf(f, "iteration,total,pde,bc,ic,mass,seconds\n");
     for (k = 0; k < h->n; ++k)
-        fprintf(f, "%.0f,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", h->it[k], h->total[k], h->pde[k],
-                h->bc[k], h->ic[k], h->mass[k], h->seconds[k]);
-    if (fclose(f) != 0 || rename(path, done) != 0) {
-        remove(path);
-        fprintf(stderr, "train: %s: write failed\n", done);
+        ex_csv_row(&csv, "%.0f,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", h->it[k], h->total[k],
+                   h->pde[k], h->bc[k], h->ic[k], h->mass[k], h->seconds[k]);
+    if (!ex_csv_commit(&csv)) {
+        fprintf(stderr, "train: %s: write failed\n", path);
         return 0;
     }
     impinn_plot_init(&plot, "IM-PINN TRAINING", "iteration", "loss");
@@ -212,7 +192,7 @@ int main(int argc, char **argv)
             usage(stdout);
             return 0;
         } else if (!strcmp(a, "--iters")) {
-            if (!parse_long(a, v, 1, 100000000L, &iters)) return 2;
+            if (!ex_integer("train", a, v, 1, 100000000L, &iters)) return 2;
             have_iters = 1;
             ++i;
         } else if (!strcmp(a, "--until") || !strcmp(a, "--minutes")) {
@@ -238,10 +218,10 @@ int main(int argc, char **argv)
             sets[nsets++] = v;
             ++i;
         } else if (!strcmp(a, "--batch")) {
-            if (!parse_long(a, v, 4, 4194304L, &batch)) return 2;
+            if (!ex_integer("train", a, v, 4, 4194304L, &batch)) return 2;
             ++i;
         } else if (!strcmp(a, "--seed")) {
-            if (!parse_long(a, v, 0, 2147483647L, &seed)) return 2;
+            if (!ex_integer("train", a, v, 0, 2147483647L, &seed)) return 2;
             ++i;
         } else if (!strcmp(a, "--out") || !strcmp(a, "--resume") || !strcmp(a, "--movie")) {
             if (!v || !*v) {

@@ -11,6 +11,9 @@
    the same iteration, after a checkpoint (exit 130). */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
+
+#define PROG "train_mpi"
 
 #include <mpi.h>
 #include <signal.h>
@@ -36,7 +39,7 @@ typedef struct run {
     int rank, save_every, drifted;
     impinn_pinn *model;
     const char *ckpt;
-    FILE *csv; /* rank 0 */
+    ex_csv csv; /* rank 0: loss.csv */
 } run;
 
 /* Replicas stay identical when the allreduce hands every rank the same bits, which MPI
@@ -65,7 +68,7 @@ static int after_iteration(const impinn_progress *pr, void *user)
         return 1;
     }
     if (r->rank == 0) {
-        fprintf(r->csv, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", (long long)pr->iteration,
+        ex_csv_row(&r->csv, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", (long long)pr->iteration,
                 pr->losses.total, pr->losses.pde, pr->losses.bc, pr->losses.ic, pr->losses.mass,
                 pr->seconds);
         if (pr->iteration % 50 == 0 || pr->iteration == pr->target) {
@@ -80,18 +83,6 @@ static int after_iteration(const impinn_progress *pr, void *user)
     }
     MPI_Allreduce(&stop, &any, 1, MPI_INT, MPI_MAX, r->comm);
     return any;
-}
-
-static int parse_long(const char *flag, const char *s, long lo, long hi, long *out)
-{
-    char *end;
-    long v = s ? strtol(s, &end, 10) : 0;
-    if (!s || end == s || *end || v < lo || v > hi) {
-        fprintf(stderr, "train_mpi: %s expects an integer in [%ld, %ld]\n", flag, lo, hi);
-        return 0;
-    }
-    *out = v;
-    return 1;
 }
 
 static void usage(FILE *f)
@@ -126,10 +117,10 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
             if (r->rank == 0) usage(stdout);
             return -1;
         }
-        if (!strcmp(a, "--iters")) ok = parse_long(a, v, 1, 100000000L, iters);
-        else if (!strcmp(a, "--batch")) ok = parse_long(a, v, 4, 4194304L, &batch);
-        else if (!strcmp(a, "--seed")) ok = parse_long(a, v, 0, 2147483647L, &seed);
-        else if (!strcmp(a, "--save-every")) ok = parse_long(a, v, 0, 100000000L, &every);
+        if (!strcmp(a, "--iters")) ok = ex_integer(PROG, a, v, 1, 100000000L, iters);
+        else if (!strcmp(a, "--batch")) ok = ex_integer(PROG, a, v, 4, 4194304L, &batch);
+        else if (!strcmp(a, "--seed")) ok = ex_integer(PROG, a, v, 0, 2147483647L, &seed);
+        else if (!strcmp(a, "--save-every")) ok = ex_integer(PROG, a, v, 0, 100000000L, &every);
         else if (!strcmp(a, "--out") && v) *out = v;
         else if (!strcmp(a, "--resume") && v) resume = v;
         else if (!takes_value && !scene_path) scene_path = a;
@@ -182,7 +173,7 @@ int main(int argc, char **argv)
     impinn_error err;
     impinn_result res = IMPINN_OK;
     impinn_pinn_timings tm;
-    char ckpt[1200], csv[1200], tmp[1200];
+    char ckpt[1200], csv[1200];
     double t0, sec;
     MPI_Init(&argc, &argv);
     memset(&r, 0, sizeof r);
@@ -198,14 +189,13 @@ int main(int argc, char **argv)
     }
     snprintf(ckpt, sizeof ckpt, "%s/model.ckpt", out);
     snprintf(csv, sizeof csv, "%s/loss.csv", out);
-    snprintf(tmp, sizeof tmp, "%s/loss.csv.tmp", out);
     r.ckpt = ckpt;
     if (r.rank == 0) {
-        if (impinn_make_dirs(out, &err) != IMPINN_OK || !(r.csv = fopen(tmp, "w"))) {
+        if (impinn_make_dirs(out, &err) != IMPINN_OK ||
+            !ex_csv_open(&r.csv, csv, "iteration,total,pde,bc,ic,mass,seconds")) {
             fprintf(stderr, "train_mpi: %s: cannot write\n", out);
             MPI_Abort(r.comm, 1);
         }
-        fprintf(r.csv, "iteration,total,pde,bc,ic,mass,seconds\n");
         printf("train_mpi: %d ranks x batch %d (global %d) | %zu parameters | from iteration "
                "%lld to %ld\n", P, impinn_pinn_get_config(r.model)->n_pde,
                P * impinn_pinn_get_config(r.model)->n_pde,
@@ -225,8 +215,7 @@ int main(int argc, char **argv)
                     "MPI sum is not bitwise the same on every rank); not saving\n",
                     (long long)impinn_pinn_iteration(r.model));
         if (r.rank == 0) {
-            fclose(r.csv);
-            remove(tmp);
+            ex_csv_abort(&r.csv);
         }
         impinn_pinn_destroy(r.model);
         MPI_Finalize();
@@ -240,9 +229,8 @@ int main(int argc, char **argv)
             fprintf(stderr, "train_mpi: %s\n", err.message);
             res = IMPINN_ERR_IO;
         }
-        if (fclose(r.csv) != 0 || rename(tmp, csv) != 0) {
+        if (!ex_csv_commit(&r.csv)) {
             fprintf(stderr, "train_mpi: %s: write failed\n", csv);
-            remove(tmp);
             res = IMPINN_ERR_IO;
         }
         if (tm.steps > 0)

@@ -68,7 +68,7 @@ fi
 refused train_mpi_resume_with_another_rank_count_is_refused \
     "trained on 2 ranks; resume with mpirun -np 2" timeout 300 mpirun -np 1 "$MB/train_mpi" \
     --iters 8 --resume "$tmp/half/model.ckpt" --out "$tmp/one"
-refused train_mpi_bad_argument_stops_every_rank "--batch expects an integer" \
+refused train_mpi_bad_argument_stops_every_rank "--batch '0': expected an integer" \
     run2 "$MB/train_mpi" --batch 0
 if run2 "$MB/train_mpi" --help | grep -q "^usage: mpirun"; then ok train_mpi_help
 else fail train_mpi_help "no usage line"; fi
