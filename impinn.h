@@ -1552,6 +1552,127 @@ IMPINN__PRIVATE impinn_result impinn__outfile_commit(impinn__outfile *o, impinn_
     return IMPINN_OK;
 }
 
+/* The one byte sink of the library: bytes go to a file (impinn__sink_open: atomic, committed
+   by impinn__sink_close) or to memory (impinn__sink_mem: at most cap - 1 bytes and a NUL, like
+   snprintf, counting all of them), with a running CRC and an error flag, so writers emit
+   without checking each call. printf output gets a '.' decimal point whatever the locale.
+   budget simulates a write failure after that many bytes (tests); (size_t)-1: none. */
+typedef struct impinn__sink {
+    impinn__outfile o; /* the file; o.f is NULL in memory mode */
+    char *mem;         /* memory mode: the buffer (NULL: count only) and its capacity */
+    size_t cap;
+    size_t len;        /* bytes put so far */
+    size_t budget;
+    uint32_t crc; /* CRC-32 of the bytes passed to impinn__sink_put since it was set to 0 */
+    int failed;
+    char point; /* the locale's decimal point (impinn__locale_point) */
+} impinn__sink;
+
+#define IMPINN__NO_BUDGET ((size_t)-1)
+
+static void impinn__sink_reset(impinn__sink *s, size_t budget)
+{
+    s->o.f = NULL;
+    s->mem = NULL;
+    s->cap = s->len = 0;
+    s->budget = budget;
+    s->crc = 0;
+    s->failed = 0;
+    s->point = impinn__locale_point();
+}
+
+static impinn_result impinn__sink_open(impinn__sink *s, const char *path, size_t budget,
+                                       impinn_error *err)
+{
+    impinn__sink_reset(s, budget);
+    return impinn__outfile_open(&s->o, path, err);
+}
+
+static void impinn__sink_mem(impinn__sink *s, char *buf, size_t cap)
+{
+    impinn__sink_reset(s, IMPINN__NO_BUDGET);
+    s->mem = buf;
+    s->cap = buf ? cap : 0;
+    if (s->cap) buf[0] = '\0';
+}
+
+/* Takes n bytes off the budget; returns how many of them may still be written. */
+static size_t impinn__sink_spend(impinn__sink *s, size_t n)
+{
+    if (s->budget == IMPINN__NO_BUDGET) return n;
+    if (n > s->budget) {
+        n = s->budget;
+        s->failed = 1;
+    }
+    s->budget -= n;
+    return n;
+}
+
+static void impinn__sink_put(impinn__sink *s, const void *data, size_t n)
+{
+    size_t k;
+    if (s->failed || n == 0) return;
+    k = impinn__sink_spend(s, n);
+    if (s->o.f) {
+        if (fwrite(data, 1, k, s->o.f) != k) s->failed = 1;
+    } else if (s->len + 1 < s->cap) { /* memory: what fits, always NUL-terminated */
+        size_t room = s->cap - 1 - s->len, c = k < room ? k : room;
+        memcpy(s->mem + s->len, data, c);
+        s->mem[s->len + c] = '\0';
+    }
+    s->crc = impinn_crc32_update(s->crc, data, k);
+    s->len += k;
+}
+
+/* x as `nbytes` little-endian bytes (checkpoints). */
+static void impinn__sink_le(impinn__sink *s, uint64_t x, int nbytes)
+{
+    unsigned char b[8];
+    int i;
+    for (i = 0; i < nbytes; ++i) b[i] = (unsigned char)(x >> (8 * i));
+    impinn__sink_put(s, b, (size_t)nbytes);
+}
+
+static void impinn__sink_f64(impinn__sink *s, double x)
+{
+    uint64_t u;
+    memcpy(&u, &x, 8);
+    impinn__sink_le(s, u, 8);
+}
+
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((format(printf, 2, 3)))
+#endif
+static void impinn__sink_printf(impinn__sink *s, const char *fmt, ...)
+{
+    char line[512]; /* formats here are lines of markup and numbers; user text goes by _put */
+    va_list ap;
+    int n;
+    if (s->failed) return;
+    va_start(ap, fmt);
+    n = vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    IMPINN_ASSERT(n >= 0 && (size_t)n < sizeof line);
+    if (n < 0 || (size_t)n >= sizeof line) {
+        s->failed = 1;
+        return;
+    }
+    impinn__c_point(line, (size_t)n, s->point);
+    impinn__sink_put(s, line, (size_t)n);
+}
+
+/* Commit when everything was written, else remove the temporary and report. */
+static impinn_result impinn__sink_close(impinn__sink *s, impinn_error *err)
+{
+    if (s->failed || ferror(s->o.f)) {
+        impinn__outfile_abort(&s->o);
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: write failed (disk full?)", s->o.path);
+    }
+    if (impinn__outfile_commit(&s->o, err) != IMPINN_OK) return IMPINN_ERR_IO;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
 /* The one whole-file reader (scene files, checkpoints): at most `limit` bytes into a
    NUL-terminated buffer (*size without the NUL; free it with IMPINN_FREE), streamed, so pipes
    work too. Errors name the path: IMPINN_ERR_IO (cannot open, read error, larger than limit:
@@ -3023,41 +3144,14 @@ IMPINN_DEF impinn_result impinn_scene_load(impinn_scene *scene, const char *path
 }
 
 /* snprintf into a fixed buffer that keeps counting past its end. */
-typedef struct impinn__textbuf {
-    char *buf;
-    size_t cap, len;
-    char point; /* the locale's decimal point (impinn__locale_point) */
-} impinn__textbuf;
-
-#if defined(__GNUC__) || defined(__clang__)
-__attribute__((format(printf, 2, 3)))
-#endif
-static void impinn__textbuf_printf(impinn__textbuf *tb, const char *fmt, ...)
-{
-    va_list ap;
-    int n;
-    va_start(ap, fmt);
-    if (tb->len < tb->cap)
-        n = vsnprintf(tb->buf + tb->len, tb->cap - tb->len, fmt, ap);
-    else
-        n = vsnprintf(NULL, 0, fmt, ap);
-    va_end(ap);
-    if (n > 0 && tb->len < tb->cap) impinn__c_point(tb->buf + tb->len, (size_t)n, tb->point);
-    if (n > 0) tb->len += (size_t)n;
-}
-
 IMPINN_DEF size_t impinn_scene_to_text(const impinn_scene *scene, char *buf, size_t cap)
 {
-    impinn__textbuf tb;
+    impinn__sink tb;
     const char *base = (const char *)scene;
     int i, j;
-    tb.buf = buf;
-    tb.cap = buf ? cap : 0;
-    tb.len = 0;
-    tb.point = impinn__locale_point();
-    if (tb.cap) buf[0] = '\0';
+    impinn__sink_mem(&tb, buf, cap);
     if (!scene) return 0;
-    impinn__textbuf_printf(&tb, "# impinn scene (every key; 17 significant digits)\n");
+    impinn__sink_printf(&tb, "# impinn scene (every key; 17 significant digits)\n");
     for (i = 0; i < IMPINN__SCENE_NKEYS; ++i) {
         const impinn__scene_key *sk = &impinn__scene_keys[i];
         double x;
@@ -3066,30 +3160,30 @@ IMPINN_DEF size_t impinn_scene_to_text(const impinn_scene *scene, char *buf, siz
         switch (sk->kind) {
         case IMPINN__SK_REAL:
             memcpy(&x, base + sk->offset, sizeof x);
-            impinn__textbuf_printf(&tb, "%s = %.17g\n", sk->name, x);
+            impinn__sink_printf(&tb, "%s = %.17g\n", sk->name, x);
             break;
         case IMPINN__SK_INT:
             memcpy(&n, base + sk->offset, sizeof n);
-            impinn__textbuf_printf(&tb, "%s = %d\n", sk->name, n);
+            impinn__sink_printf(&tb, "%s = %d\n", sk->name, n);
             break;
         case IMPINN__SK_SEED:
             memcpy(&seed, base + sk->offset, sizeof seed);
-            impinn__textbuf_printf(&tb, "%s = %llu\n", sk->name, (unsigned long long)seed);
+            impinn__sink_printf(&tb, "%s = %llu\n", sk->name, (unsigned long long)seed);
             break;
         case IMPINN__SK_WRINKLE:
             for (j = 0; j < scene->n_wrinkles && j < IMPINN_MAX_WRINKLES; ++j) {
                 const impinn_wrinkle *w = &scene->wrinkle[j];
-                impinn__textbuf_printf(&tb, "wrinkle = %.17g %.17g %.17g %.17g\n", w->amplitude,
-                                       w->freq_u, w->freq_v, w->phase);
+                impinn__sink_printf(&tb, "wrinkle = %.17g %.17g %.17g %.17g\n", w->amplitude,
+                                    w->freq_u, w->freq_v, w->phase);
             }
             break;
         case IMPINN__SK_FREQ:
-            impinn__textbuf_printf(&tb, "potential_freq = %d %d\n", scene->potential_p,
-                                   scene->potential_q);
+            impinn__sink_printf(&tb, "potential_freq = %d %d\n", scene->potential_p,
+                                scene->potential_q);
             break;
         default:
-            impinn__textbuf_printf(&tb, "ic = %s\n",
-                                   scene->ic == IMPINN_IC_NOISE ? "noise" : "seeds");
+            impinn__sink_printf(&tb, "ic = %s\n",
+                                scene->ic == IMPINN_IC_NOISE ? "noise" : "seeds");
             break;
         }
     }
@@ -6038,29 +6132,13 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const dou
 }
 /* --- checkpoints -------------------------------------------------------------------------- */
 
-/* Little-endian byte stream writer/reader over a buffer; the reader flags overruns. */
+/* Little-endian reader over a checkpoint's bytes; it flags overruns (writing goes through
+   impinn__sink). */
 typedef struct impinn__bytes {
     unsigned char *p;
-    size_t n, cap, pos;
+    size_t n, pos;
     int bad;
 } impinn__bytes;
-
-static void impinn__put(impinn__bytes *b, uint64_t x, int nbytes)
-{
-    int i;
-    if (b->n + (size_t)nbytes > b->cap) {
-        b->bad = 1;
-        return;
-    }
-    for (i = 0; i < nbytes; ++i) b->p[b->n++] = (unsigned char)(x >> (8 * i));
-}
-
-static void impinn__put_f64(impinn__bytes *b, double x)
-{
-    uint64_t u;
-    memcpy(&u, &x, 8);
-    impinn__put(b, u, 8);
-}
 
 static uint64_t impinn__get(impinn__bytes *b, int nbytes)
 {
@@ -6092,90 +6170,92 @@ static double impinn__get_f64(impinn__bytes *b)
    in *c (impinn_pinn_load starts from the paper configuration). The initial condition and
    log callbacks are code, not data: a loaded model has the scene's initial condition (set it
    again with impinn_pinn_set_window) and logs to stderr. */
-static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int write,
-                                uint32_t version)
+/* The records' places: ints[slot] and reals[slot] (NULL: the sampler, an enum), and how many
+   of each a version-`version` file holds. */
+static void impinn__ckpt_slots(impinn_pinn_config *c, uint32_t version,
+                               int *ints[IMPINN__PINN_INTS], double *reals[IMPINN__PINN_REALS],
+                               size_t *nints, size_t *nreals)
 {
-    int *ints[IMPINN__PINN_INTS];
-    double *reals[IMPINN__PINN_REALS];
-    size_t i, nints = 0, nreals = 0;
-#define IMPINN__CK_I(f, slot, since) ints[slot] = &c->f, nints += (uint32_t)(since) <= version;
-#define IMPINN__CK_E(f, slot, since) ints[slot] = NULL, nints += (uint32_t)(since) <= version;
-#define IMPINN__CK_D(f, slot, since) reals[slot] = &c->f, nreals += (uint32_t)(since) <= version;
+    *nints = *nreals = 0;
+#define IMPINN__CK_I(f, slot, since) ints[slot] = &c->f, *nints += (uint32_t)(since) <= version;
+#define IMPINN__CK_E(f, slot, since) ints[slot] = NULL, *nints += (uint32_t)(since) <= version;
+#define IMPINN__CK_D(f, slot, since) reals[slot] = &c->f, *nreals += (uint32_t)(since) <= version;
 #define IMPINN__CK(kind, f, lo, hi, paper, slot, since) IMPINN__CK_##kind(f, slot, since)
     IMPINN__PINN_FIELDS(IMPINN__CK)
 #undef IMPINN__CK
 #undef IMPINN__CK_I
 #undef IMPINN__CK_E
 #undef IMPINN__CK_D
-    for (i = 0; i < nints; ++i) { /* the one NULL slot is the sampler (an enum) */
-        if (write) impinn__put(b, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
-        else {
-            int v = (int)(int32_t)(uint32_t)impinn__get(b, 4);
-            if (ints[i]) *ints[i] = v;
-            else c->sampler = v == 1 ? IMPINN_SAMPLER_STRATIFIED : IMPINN_SAMPLER_UNIFORM;
-        }
+}
+
+static void impinn__ckpt_config_write(impinn__sink *s, impinn_pinn_config *c)
+{
+    int *ints[IMPINN__PINN_INTS];
+    double *reals[IMPINN__PINN_REALS];
+    size_t i, nints, nreals;
+    impinn__ckpt_slots(c, IMPINN__CKPT_VERSION, ints, reals, &nints, &nreals);
+    for (i = 0; i < nints; ++i)
+        impinn__sink_le(s, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
+    for (i = 0; i < nreals; ++i) impinn__sink_f64(s, *reals[i]);
+    impinn__sink_le(s, c->seed, 8);
+}
+
+static void impinn__ckpt_config_read(impinn__bytes *b, impinn_pinn_config *c, uint32_t version)
+{
+    int *ints[IMPINN__PINN_INTS];
+    double *reals[IMPINN__PINN_REALS];
+    size_t i, nints, nreals;
+    impinn__ckpt_slots(c, version, ints, reals, &nints, &nreals);
+    for (i = 0; i < nints; ++i) {
+        int v = (int)(int32_t)(uint32_t)impinn__get(b, 4);
+        if (ints[i]) *ints[i] = v;
+        else c->sampler = v == 1 ? IMPINN_SAMPLER_STRATIFIED : IMPINN_SAMPLER_UNIFORM;
     }
-    for (i = 0; i < nreals; ++i) {
-        if (write) impinn__put_f64(b, *reals[i]);
-        else *reals[i] = impinn__get_f64(b);
-    }
-    if (write) impinn__put(b, c->seed, 8);
-    else c->seed = impinn__get(b, 8);
+    for (i = 0; i < nreals; ++i) *reals[i] = impinn__get_f64(b);
+    c->seed = impinn__get(b, 8);
 }
 
 IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path,
                                           impinn_error *err)
 {
-    impinn__bytes b;
-    impinn__outfile f;
+    impinn__sink s;
     impinn_pinn_config cfg;
     impinn_result r;
     size_t text_len, i, m3;
+    char *text;
     if (!p || !path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_save: NULL argument");
     text_len = impinn_scene_to_text(&p->scene, NULL, 0);
-    m3 = (size_t)p->cfg.fourier_m * 3;
-    memset(&b, 0, sizeof b);
-    b.cap = 8 + 4 + 4 * IMPINN__PINN_INTS + 8 * IMPINN__PINN_REALS + 8 + 8 + 8 + 32 + 8 + 4 +
-            text_len + 1 + 8 * m3 +
-            24 * p->n_params + 4;
-    if (p->cfg.march) b.cap += 4 + 8 + 32 + 8 * (size_t)p->win * p->n_params;
-    b.p = IMPINN__CAST(unsigned char *, impinn__alloc(b.cap));
-    if (!b.p) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
-    memcpy(b.p, IMPINN__CKPT_MAGIC, 8);
-    b.n = 8;
-    impinn__put(&b, IMPINN__CKPT_VERSION, 4);
-    cfg = p->cfg;
-    impinn__ckpt_config(&b, &cfg, 1, IMPINN__CKPT_VERSION);
-    impinn__put(&b, (uint64_t)p->iteration, 8);
-    impinn__put_f64(&b, p->lr_scale);
-    for (i = 0; i < 4; ++i) impinn__put(&b, p->rng.s[i], 8);
-    impinn__put(&b, (uint64_t)p->n_params, 8);
-    impinn__put(&b, (uint32_t)text_len, 4);
-    impinn_scene_to_text(&p->scene, (char *)b.p + b.n, b.cap - b.n);
-    b.n += text_len;
-    for (i = 0; i < m3; ++i) impinn__put_f64(&b, p->B[i]);
-    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->params[i]);
-    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_m[i]);
-    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_sqrt_v[i]);
-    if (p->cfg.march) { /* marching state: the current window, its weights, the frozen ones */
-        impinn__put(&b, (uint32_t)p->win, 4);
-        impinn__put(&b, (uint64_t)p->win_iter, 8);
-        for (i = 0; i < 4; ++i) impinn__put_f64(&b, p->gn_w[i]);
-        for (i = 0; i < (size_t)p->win * p->n_params; ++i) impinn__put_f64(&b, p->wstore[i]);
-    }
-    impinn__put(&b, impinn_crc32(b.p, b.n), 4);
-    IMPINN_ASSERT(!b.bad);
-    if ((r = impinn__outfile_open(&f, path, err)) != IMPINN_OK) {
-        IMPINN_FREE(b.p);
+    text = IMPINN__CAST(char *, impinn__alloc(text_len + 1));
+    if (!text) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
+    impinn_scene_to_text(&p->scene, text, text_len + 1);
+    if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) {
+        IMPINN_FREE(text);
         return r;
     }
-    if (fwrite(b.p, 1, b.n, f.f) != b.n) {
-        impinn__outfile_abort(&f);
-        IMPINN_FREE(b.p);
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: write failed", path);
+    m3 = (size_t)p->cfg.fourier_m * 3;
+    impinn__sink_put(&s, IMPINN__CKPT_MAGIC, 8);
+    impinn__sink_le(&s, IMPINN__CKPT_VERSION, 4);
+    cfg = p->cfg;
+    impinn__ckpt_config_write(&s, &cfg);
+    impinn__sink_le(&s, (uint64_t)p->iteration, 8);
+    impinn__sink_f64(&s, p->lr_scale);
+    for (i = 0; i < 4; ++i) impinn__sink_le(&s, p->rng.s[i], 8);
+    impinn__sink_le(&s, (uint64_t)p->n_params, 8);
+    impinn__sink_le(&s, (uint32_t)text_len, 4);
+    impinn__sink_put(&s, text, text_len);
+    IMPINN_FREE(text);
+    for (i = 0; i < m3; ++i) impinn__sink_f64(&s, p->B[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__sink_f64(&s, p->params[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__sink_f64(&s, p->adam_m[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__sink_f64(&s, p->adam_sqrt_v[i]);
+    if (p->cfg.march) { /* marching state: the current window, its weights, the frozen ones */
+        impinn__sink_le(&s, (uint32_t)p->win, 4);
+        impinn__sink_le(&s, (uint64_t)p->win_iter, 8);
+        for (i = 0; i < 4; ++i) impinn__sink_f64(&s, p->gn_w[i]);
+        for (i = 0; i < (size_t)p->win * p->n_params; ++i) impinn__sink_f64(&s, p->wstore[i]);
     }
-    IMPINN_FREE(b.p);
-    return impinn__outfile_commit(&f, err);
+    impinn__sink_le(&s, s.crc, 4); /* the CRC-32 of every byte before it */
+    return impinn__sink_close(&s, err);
 }
 
 /* The marching part of a checkpoint into a fresh model: window, its iteration count, the
@@ -6259,7 +6339,7 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
         goto done;
     }
     impinn_pinn_config_init_paper(&cfg); /* fields a version lacks keep the paper's values */
-    impinn__ckpt_config(&b, &cfg, 0, version);
+    impinn__ckpt_config_read(&b, &cfg, version);
     iteration = (int64_t)impinn__get(&b, 8);
     lr_scale = impinn__get_f64(&b);
     for (i = 0; i < 4; ++i) rng[i] = impinn__get(&b, 8);
@@ -8000,82 +8080,6 @@ IMPINN__PRIVATE uint32_t impinn__adler32(uint32_t adler, const void *data, size_
         n -= k;
     }
     return (b << 16) | a;
-}
-
-/* Output file with a running CRC and an error flag, so writers can emit without checking each
-   call. budget simulates a write failure after that many bytes (tests); (size_t)-1: none. */
-typedef struct impinn__sink {
-    impinn__outfile o;
-    size_t budget;
-    uint32_t crc; /* CRC-32 of the bytes passed to impinn__sink_put since it was set to 0 */
-    int failed;
-    char point; /* the locale's decimal point (impinn__locale_point) */
-} impinn__sink;
-
-#define IMPINN__NO_BUDGET ((size_t)-1)
-
-static impinn_result impinn__sink_open(impinn__sink *s, const char *path, size_t budget,
-                                       impinn_error *err)
-{
-    s->budget = budget;
-    s->crc = 0;
-    s->failed = 0;
-    s->point = impinn__locale_point();
-    return impinn__outfile_open(&s->o, path, err);
-}
-
-/* Takes n bytes off the budget; returns how many of them may still be written. */
-static size_t impinn__sink_spend(impinn__sink *s, size_t n)
-{
-    if (s->budget == IMPINN__NO_BUDGET) return n;
-    if (n > s->budget) {
-        n = s->budget;
-        s->failed = 1;
-    }
-    s->budget -= n;
-    return n;
-}
-
-static void impinn__sink_put(impinn__sink *s, const void *data, size_t n)
-{
-    size_t k;
-    if (s->failed || n == 0) return;
-    k = impinn__sink_spend(s, n);
-    if (fwrite(data, 1, k, s->o.f) != k) s->failed = 1;
-    s->crc = impinn_crc32_update(s->crc, data, k);
-}
-
-#if defined(__GNUC__) || defined(__clang__)
-__attribute__((format(printf, 2, 3)))
-#endif
-static void impinn__sink_printf(impinn__sink *s, const char *fmt, ...)
-{
-    char line[512]; /* formats here are lines of markup and numbers; user text goes by _put */
-    va_list ap;
-    int n;
-    if (s->failed) return;
-    va_start(ap, fmt);
-    n = vsnprintf(line, sizeof line, fmt, ap);
-    va_end(ap);
-    IMPINN_ASSERT(n >= 0 && (size_t)n < sizeof line);
-    if (n < 0 || (size_t)n >= sizeof line) {
-        s->failed = 1;
-        return;
-    }
-    impinn__c_point(line, (size_t)n, s->point);
-    impinn__sink_put(s, line, (size_t)n);
-}
-
-/* Commit when everything was written, else remove the temporary and report. */
-static impinn_result impinn__sink_close(impinn__sink *s, impinn_error *err)
-{
-    if (s->failed || ferror(s->o.f)) {
-        impinn__outfile_abort(&s->o);
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: write failed (disk full?)", s->o.path);
-    }
-    if (impinn__outfile_commit(&s->o, err) != IMPINN_OK) return IMPINN_ERR_IO;
-    impinn__ok(err);
-    return IMPINN_OK;
 }
 
 /* ---- PNG (ISO/IEC 15948) with a zlib stream (RFC 1950) of stored deflate blocks (RFC 1951) */
