@@ -472,7 +472,7 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
    2R(2m w + (depth-1) w^2 + 2w) FLOPs, weight gradients as many, input gradients
    2R((depth-1) w^2 + 2w): 21.0 GFLOP at the paper config. Everything else (features, jets,
    losses, geometry, sampling, Adam) is vectorized elementwise work, under 20% of an
-   iteration; bench/PERFORMANCE.md has the measured tables. impinn_pinn_get_timings says
+   iteration; bench/README.md has the measured tables. impinn_pinn_get_timings says
    where the time of a model goes.
    Threads (optional: compile with -fopenmp, `make OMP=1`). The chunks of an evaluation are
    cut into IMPINN_PINN_GROUPS (8) groups of about equal work, each with its own gradient,
@@ -5511,6 +5511,8 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
 {
     double t0 = impinn_seconds();
     int64_t start = p->iteration;
+    impinn_error local; /* the rollback message for the log when the caller passes no err */
+    if (!err) err = &local;
     if (iterations < 0)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_train: iterations < 0");
     while (p->iteration < iterations) {
@@ -5523,8 +5525,7 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
         pr.rolled_back = r != IMPINN_OK;
         if (p->cfg.log_every > 0) {
             if (pr.rolled_back)
-                impinn__log(p->cfg.log_fn, p->cfg.log_user, "impinn: %s",
-                            err ? err->message : "rolled back");
+                impinn__log(p->cfg.log_fn, p->cfg.log_user, "impinn: %s", err->message);
             if (p->iteration % p->cfg.log_every == 0 || p->iteration == iterations) {
                 double done = (double)(p->iteration - start);
                 impinn__progress_line(p, &pr, pr.seconds > 0 ? done / pr.seconds : 0.0);

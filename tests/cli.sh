@@ -1,5 +1,5 @@
 #!/bin/sh
-# Command-line tests of the examples (issue 7): every bad flag, scene, points file and
+# Command-line tests of the examples: every bad flag, scene, points file and
 # checkpoint gets a message naming what and where, a non-zero exit status and no partial
 # output; SIGINT / SIGTERM during build/train write a checkpoint atomically and exit 130, and
 # resuming it gives the same model as an uninterrupted run. Uses the binaries in build/ (run

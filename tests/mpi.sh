@@ -1,5 +1,5 @@
 #!/bin/sh
-# MPI tests (issue 8), run by `make test` after `make mpi`: the equivalence test under
+# MPI tests, run by `make test` after `make mpi`: the equivalence test under
 # mpirun -np 2 (float and double), train_mpi (checkpoints from rank 0, resume == uninterrupted,
 # resume with another P refused, SIGTERM), and the ensemble (M = 8 with one broken
 # realization; 2 ranks give the serial program's numbers). Binaries: $IMPINN_MPI_BIN

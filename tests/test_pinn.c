@@ -788,7 +788,8 @@ static void pinn_log_callback_receives_every_line_and_a_silent_one_silences(void
     /* iteration 2; the poisoned step rolls back to 2: its line, and 2 again; then 4 and 6 */
     CHECK(cap.lines == 5);
     CHECK(strncmp(cap.line[0], "impinn: it 2/6  loss ", 21) == 0);
-    CHECK(strcmp(cap.line[1], "impinn: rolled back") == 0);
+    CHECK(strncmp(cap.line[1], "impinn: iteration 3: non-finite loss or gradient; rolled back", 61) ==
+          0);
     CHECK(strncmp(cap.line[2], "impinn: it 2/6  loss ", 21) == 0);
     CHECK(strncmp(cap.line[3], "impinn: it 4/6  loss ", 21) == 0);
     CHECK(strncmp(cap.line[4], "impinn: it 6/6  loss ", 21) == 0);

@@ -1,8 +1,8 @@
-/* Numerical stability (issue 7): hard scenes through the PINN trainer (this file is compiled in
+/* Numerical stability: hard scenes through the PINN trainer (this file is compiled in
    the float and the double build) and the SFEM; activations and the metric at extreme
    arguments; divergence recovery; checkpoints that survive failed saves and reject corrupt
    state. Networks, batches and meshes are tiny so the suite stays fast under ASan too.
-   tests/STABILITY.md records the limits measured with these scenes. */
+   tests/README.md records the limits measured with these scenes. */
 
 #include <float.h>
 #include <sys/stat.h>
