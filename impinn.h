@@ -15,23 +15,42 @@
          #include "impinn.h"
      Everywhere else just #include "impinn.h". Link with -lm.
 
-     A PINN on the default cloth, then the SFEM reference and one shared error metric:
+     The quickstart, examples/hello.c (whose lines these are: tests/cli.sh fails when they
+     drift apart): a PINN on the default cloth, the SFEM reference to the same time, one
+     shared error metric, one picture.
 
-         impinn_scene scene; impinn_error err; impinn_pinn_config cfg; impinn_pinn *pinn;
-         impinn_scene_default(&scene, &err);             // embedded cloth (section 3)
-         impinn_pinn_config_default(&cfg);               // time-marching recipe (section 5)
-         cfg.log_every = 100;                            // progress on stderr
-         if (impinn_pinn_create(&pinn, &scene, &cfg, &err)) { puts(err.message); return 1; }
-         impinn_pinn_train(pinn, 13000, NULL, NULL, &err); // 13 windows of 1000: t <= 106
-         impinn_pinn_save(pinn, "cloth.ckpt", &err);     // atomic write
+         impinn_scene scene;
+         impinn_pinn_config cfg;
+         impinn_pinn *pinn = NULL;
+         impinn_sfem sfem;
+         impinn_sfem_options opt;
+         impinn_metric_grid grid;
+         impinn_error err;
+         impinn_scene_init_cloth(&scene, &err);                  // the embedded cloth
+         impinn_pinn_config_init(&cfg);                          // the time-marching recipe
+         cfg.n_pde = 256, cfg.n_bc = 64, cfg.march_pool = 1024;  // small batches: a second
+         if (impinn_pinn_create(&pinn, &scene, &cfg, &err) ||
+             impinn_pinn_march(pinn, t, 0.0, 300, NULL, NULL, &err)) // 300 iterations to t
+             return fprintf(stderr, "hello: %s\n", err.message), 1;
+         impinn_sfem_options_defaults(&opt);                     // the reference solver
+         opt.n = 100;
+         if (impinn_sfem_init(&sfem, &scene, &opt, &err) ||
+             impinn_sfem_advance_to(&sfem, t, &err))
+             return fprintf(stderr, "hello: %s\n", err.message), 1;
+         ok = impinn_metric_grid_create(&grid, &scene, N, &err) == IMPINN_OK && // one quadrature
+              impinn_pinn_eval_grid(pinn, &grid, t, PU, PV, &err) == IMPINN_OK;
+         impinn_sfem_sample(&sfem, &grid, SU, SV);
+         printf("hello: t = %g, relative L2 of PINN vs SFEM: U %.3g, V %.3g\n", t,
+                impinn_rel_l2(PU, SU, &grid), impinn_rel_l2(PV, SV, &grid));   // the metric
+         ok = impinn_heatmap_write(picture, PV, N, N, 0, 0, "PINN V AT T = 2", &err) == IMPINN_OK;
+         impinn_metric_grid_destroy(&grid);
+         impinn_sfem_free(&sfem);
+         impinn_pinn_destroy(pinn);
 
-         impinn_sfem sfem; impinn_sfem_options opt;      // section 6
-         impinn_sfem_options_defaults(&opt);             // n = 200, dt = 1, Delaunay flips
-         impinn_sfem_init(&sfem, &scene, &opt, &err);
-         impinn_sfem_advance_to(&sfem, 500.0, &err);
-         // impinn_metric_grid_init + impinn_sfem_sample + impinn_pinn_predict + impinn_rel_l2
-         // compare the two at t = 500 on one quadrature (section 7).
-         impinn_sfem_free(&sfem); impinn_pinn_destroy(pinn);
+     A longer training (the default recipe, 13 windows: t <= 106) is
+     impinn_pinn_march(pinn, 106, 0, 1000, NULL, NULL, &err) with cfg as initialised, then
+     impinn_pinn_save(pinn, "cloth.ckpt", &err) (atomic); cfg.log_every = 100 prints progress
+     (to stderr, or to cfg.log_fn).
 
      Every public function is documented where it is declared: what it does, units, who owns
      what, thread safety, and the errors it returns.
@@ -62,9 +81,18 @@
      when different threads pass different objects, unless its documentation says otherwise.
      Units: u, v are dimensionless parametric coordinates in [0,1]; t is in the scene's time
      units (t in [0, T]); Du, Dv in (parametric length)^2 per time unit; F, k per time unit.
+     Names. impinn_<noun>_init[_<variant>](x, ...) fills a caller-owned plain struct with its
+     defaults and owns nothing (impinn_scene_init_flat / _init_cloth, impinn_pinn_config_init /
+     _init_paper, impinn_plot_init, impinn_mass_balance_init): call it first, then edit fields;
+     a zeroed or uninitialised struct is not a valid one. impinn_<noun>_create(&x, ...) makes
+     an object that holds memory and impinn_<noun>_destroy(x) releases it (impinn_pinn,
+     impinn_metric_grid). "sample" means drawing random points (impinn_pinn_sample,
+     impinn_sampler, sample_blocks); a model's values at given points are a prediction
+     (impinn_pinn_predict, impinn_prediction) and on a metric grid an evaluation
+     (impinn_pinn_eval_grid).
 
    CONTENTS (the file reads in the order data flows)
-     1. Basics: version, reals, results and errors, RNG, clock
+     1. Basics: version, reals, results and errors, log lines, RNG, CRC-32, folders, clock
      2. Linear algebra: the IMPINN_GEMM contract and the built-in kernel
      3. Scene: the struct, the text format, the default cloth, effects
      4. Geometry: height, metric, Laplace-Beltrami coefficients, curvature, statistics
@@ -72,7 +100,7 @@
         hook, time-marching windows, checkpoints
      6. SFEM reference: mesh, cotangent stiffness, lumped mass, semi-implicit Euler
      7. Metrics: manifold-weighted relative L2, mass balance, pattern statistics
-     8. Output: PNG heat maps, colormap, SVG plots, VTK
+     8. Output: PNG heat maps, APNG movies, colormap, SVG plots, VTK
 */
 #ifndef IMPINN_H
 #define IMPINN_H
@@ -138,6 +166,11 @@ typedef struct impinn_error {
     char message[512];
 } impinn_error;
 
+/* Where the library's progress lines go: one call per line, `line` without its newline (valid
+   during the call only). Set it in impinn_pinn_config.log_fn; NULL writes to stderr. A
+   function that does nothing silences the library. */
+typedef void (*impinn_log_fn)(void *user, const char *line);
+
 /* Random numbers: xoshiro256** seeded by splitmix64. The same seed gives the same stream on
    every platform. The state is a plain struct you own (copy it to fork a stream). */
 typedef struct impinn_rng {
@@ -154,6 +187,14 @@ IMPINN_DEF double impinn_rng_uniform(impinn_rng *rng);
 IMPINN_DEF double impinn_rng_normal(impinn_rng *rng);
 /* Independent stream `index` derived from `seed` (rank- or thread-partitioned sampling). */
 IMPINN_DEF void impinn_rng_stream(impinn_rng *rng, uint64_t seed, uint64_t index);
+
+/* CRC-32 of n bytes: the one of PNG, zlib, gzip and ZIP (reflected polynomial 0xEDB88320,
+   initial value and final xor 0xFFFFFFFF). impinn_crc32("123456789", 9) == 0xCBF43926.
+   data may be NULL when n == 0. Thread safe (constant tables only). */
+IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n);
+/* Continue a CRC-32 over more bytes, like zlib's crc32(crc, buf, len): start from crc = 0;
+   impinn_crc32_update(impinn_crc32(a, na), b, nb) is the CRC-32 of a followed by b. */
+IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n);
 
 /* Create a folder and its missing parents (mkdir -p), for output folders. POSIX builds only
    (compile with _POSIX_C_SOURCE >= 200112L, as `cc` does by default); elsewhere it returns
@@ -202,7 +243,8 @@ IMPINN_DEF const char *impinn_gemm_backend(void);
        key = value
        wrinkle = A wu wv phase         (repeatable, one mode per line, at most IMPINN_MAX_WRINKLES)
        potential_freq = p q
-   Keys and defaults (impinn_scene_defaults; the embedded default cloth is impinn_scene_default):
+   Keys and defaults (impinn_scene_init_flat; the embedded default cloth is
+   impinn_scene_init_cloth):
      geometry  wrinkle (none), grf_sigma 0, grf_length 0.1, grf_modes 256, grf_seed 1, sag 0
      physics   Du 2e-5, Dv 1e-5, F0 0.04, k 0.06, T 2000
      potential potential_eps 0, potential_freq 2 2
@@ -295,13 +337,13 @@ typedef struct impinn_scene {
 
 /* Fill *scene with the documented key defaults (a flat square with the paper's physics and the
    seeds initial condition) and prepare it. Never fails. */
-IMPINN_DEF void impinn_scene_defaults(impinn_scene *scene);
+IMPINN_DEF void impinn_scene_init_flat(impinn_scene *scene);
 /* The embedded default cloth: wrinkles + GRF + sag + potential, statistics near the paper's
    Table 2 (README "Scenes"). *scene may be uninitialised; its counters pointer is set to NULL.
    Returns IMPINN_OK (the embedded text is tested). */
-IMPINN_DEF impinn_result impinn_scene_default(impinn_scene *scene, impinn_error *err);
+IMPINN_DEF impinn_result impinn_scene_init_cloth(impinn_scene *scene, impinn_error *err);
 /* The embedded default scene as text (static storage). */
-IMPINN_DEF const char *impinn_scene_default_text(void);
+IMPINN_DEF const char *impinn_scene_cloth_text(void);
 /* Parse scene text on top of the key defaults (keys not in the text get their defaults).
    `source` names the text in messages (a file name; NULL means "<string>"). On error *scene is
    unchanged and err names source, line and key: "cloth.txt:12: key 'Du': ...". Unknown keys,
@@ -309,7 +351,7 @@ IMPINN_DEF const char *impinn_scene_default_text(void);
    and lines longer than 1023 characters are errors; NULL scene or text is IMPINN_ERR_ARGUMENT.
    Numbers use '.' as the decimal point whatever the locale (so do impinn_scene_to_text and
    every writer). scene->counters is kept, so *scene must be initialised
-   (impinn_scene_defaults or = {0}). */
+   (impinn_scene_init_flat). */
 IMPINN_DEF impinn_result impinn_scene_parse(impinn_scene *scene, const char *text,
                                             const char *source, impinn_error *err);
 /* Read and parse a scene file of at most 1 MiB. Missing, unreadable or oversized files are
@@ -388,9 +430,9 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
 /* ==========================================================================================
    5. IM-PINN: the network, its second-order jets, the losses, Adam, the trainer, checkpoints.
 
-   Two formulations share this machinery. The paper's (impinn_pinn_config_paper, march = 0):
+   Two formulations share this machinery. The paper's (impinn_pinn_config_init_paper, march = 0):
    one network over [0, T] with tau = t / T, described first. The default one
-   (impinn_pinn_config_default, march = 1): one network per time window of local time
+   (impinn_pinn_config_init, march = 1): one network per time window of local time
    s in [0, 1], a hard initial condition and scaled residuals; see "Time-marching" below
    impinn_pinn_rank for what it changes.
 
@@ -430,7 +472,7 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
    2R(2m w + (depth-1) w^2 + 2w) FLOPs, weight gradients as many, input gradients
    2R((depth-1) w^2 + 2w): 21.0 GFLOP at the paper config. Everything else (features, jets,
    losses, geometry, sampling, Adam) is vectorized elementwise work, under 20% of an
-   iteration; bench/PERFORMANCE.md has the measured tables. impinn_pinn_get_timings says
+   iteration; bench/README.md has the measured tables. impinn_pinn_get_timings says
    where the time of a model goes.
    Threads (optional: compile with -fopenmp, `make OMP=1`). The chunks of an evaluation are
    cut into IMPINN_PINN_GROUPS (8) groups of about equal work, each with its own gradient,
@@ -473,11 +515,13 @@ typedef struct impinn_pinn_config {
     double clip_norm; /* clip the gradient's 2-norm to this; 0 = off */
     /* trainer */
     uint64_t seed;     /* B, initial weights and every batch derive from it */
-    int log_every;     /* a progress line on stderr every N iterations; 0 = silent */
+    int log_every;     /* a progress line every N iterations (to log_fn); 0 = none */
+    impinn_log_fn log_fn; /* receives every line the library prints; NULL: stderr. Not saved
+                             in checkpoints (code, not data): a loaded model logs to stderr */
+    void *log_user;       /* passed to log_fn */
     int max_rollbacks; /* consecutive divergence rollbacks before IMPINN_ERR_DIVERGED; 5 */
     int max_total_rollbacks; /* rollbacks in all before IMPINN_ERR_DIVERGED (each halves the
                                 learning rate for good, so 20 leave 2^-20 of it); 20 */
-    int inject_nan_at; /* test hook: poison the gradient at this iteration; -1 = never */
     /* Time window and causality (time-marching): PDE points lie in [t_start, t_end] (physical
        time; t_end <= 0 means T) and initial points at t_start, with targets from ic_fn (NULL:
        the scene's initial condition; then t_start should be 0). causal_eps > 0 weights the
@@ -543,13 +587,13 @@ typedef struct impinn_pinn impinn_pinn;
 
 /* The paper's configuration: m 128, sigma 10, 4 x 128, 8192 / 2048 / 2048 points, Adam 1e-3,
    one network over [0, T] with input t / T and a soft initial condition (march = 0). */
-IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *config);
+IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *config);
 /* The recipe that learns the pattern (README "What accuracy costs"): time-marching windows
    with local time, residuals scaled to O(1), a hard initial condition (grad-norm weights
    off: measured to cost accuracy here, see README) and a smaller network: m 128, sigma 3,
    sigma_t 1, 3 x 64, 2048 PDE / 512 boundary points, Adam 3e-3 with a 200-iteration warm-up
    and halving every 500 iterations, both per window. */
-IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *config);
+IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *config);
 /* Set the numeric field `name` of a configuration ("width", "hard_ic", "causal_eps", ...:
    every int and double field by its C name; integer fields take value rounded toward zero).
    Ranges are checked by impinn_pinn_create. For command lines and ablations (build/train
@@ -628,8 +672,8 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *pinn, int want_grad, impinn_lo
 IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *pinn, impinn_losses *out,
                                           impinn_error *err);
 /* Train until impinn_pinn_iteration() == iterations (an absolute count, so a resumed run
-   continues to the same end). Prints a progress line on stderr every config.log_every
-   iterations (iteration, each loss term, iterations/s, ETA). callback may be NULL. */
+   continues to the same end). Writes a progress line to config.log_fn (NULL: stderr) every
+   config.log_every iterations (iteration, each loss term, iterations/s, ETA). callback may be NULL. */
 IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *pinn, int64_t iterations,
                                            impinn_progress_fn callback, void *user,
                                            impinn_error *err);
@@ -721,7 +765,7 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *pinn, impinn_error
    share of the wall seconds left (seconds > 0) and at most iters_per_window iterations of it
    (> 0); at least one of the two budgets must be set. A resumed model continues from its
    window and iteration count. Between windows impinn_pinn_next_window runs, and with
-   config.log_every > 0 a line "impinn: window k/K done (t = e), ETA" goes to stderr. callback
+   config.log_every > 0 a line "impinn: window k/K done (t = e), ETA" goes to log_fn. callback
    is impinn_pinn_train's (return non-zero to stop: IMPINN_ERR_INTERRUPTED). Errors: ARGUMENT
    (march = 0, no budget, t_until outside (0, T]) and those of impinn_pinn_train and
    impinn_pinn_next_window. */
@@ -736,11 +780,11 @@ IMPINN_DEF double impinn_march_edge(const impinn_pinn_config *config, double T, 
    length^2). Chunked through preallocated workspace: no allocation. A marching model answers
    from the window that holds t (the later one at an edge), and only t <= horizon
    (impinn_pinn_window): later times are an IMPINN_ERR_RANGE. */
-typedef struct impinn_sample {
+typedef struct impinn_prediction {
     double U, V, U_t, V_t, lap_U, lap_V;
-} impinn_sample;
+} impinn_prediction;
 IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const double *uvt,
-                                             int derivatives, impinn_sample *out,
+                                             int derivatives, impinn_prediction *out,
                                              impinn_error *err);
 
 /* Checkpoints (format in README "Checkpoint format"): scene text, configuration, B, weights,
@@ -1046,9 +1090,9 @@ typedef struct impinn_metric_grid {
 } impinn_metric_grid;
 
 /* Build the grid for a scene: n in 2..8192. On error *g is zeroed. Thread safe per object. */
-IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const impinn_scene *scene,
+IMPINN_DEF impinn_result impinn_metric_grid_create(impinn_metric_grid *g, const impinn_scene *scene,
                                                  int n, impinn_error *err);
-IMPINN_DEF void impinn_metric_grid_free(impinn_metric_grid *g);
+IMPINN_DEF void impinn_metric_grid_destroy(impinn_metric_grid *g);
 /* The manifold-weighted relative L2 of a against the reference b (n*n values each, on the
    grid). Returns 0 when a == b everywhere, +Inf when b is zero but a is not; NaN inputs give
    NaN. Pure function. */
@@ -1058,6 +1102,14 @@ IMPINN_DEF double impinn_metric_integral(const double *f, const impinn_metric_gr
 /* Sample the SFEM fields onto the grid (barycentric interpolation). U or V may be NULL. */
 IMPINN_DEF void impinn_sfem_sample(const impinn_sfem *s, const impinn_metric_grid *g, double *U,
                                    double *V);
+/* The PINN's counterpart: U and V of the model at time t on the n*n grid points (U or V may
+   be NULL), through impinn_pinn_predict in blocks of its chunk size, so the values are those
+   of one impinn_pinn_predict call over every point. Reads only g->n, g->u and g->v: a grid
+   filled by hand (any n*n points) works too. Allocates a block buffer per call. Errors: those
+   of impinn_pinn_predict (RANGE for t past a marching model's horizon), ARGUMENT, NOMEM. */
+IMPINN_DEF impinn_result impinn_pinn_eval_grid(impinn_pinn *pinn, const impinn_metric_grid *g,
+                                               double t, double *U, double *V,
+                                               impinn_error *err);
 
 /* Mass-balance accumulator: zero it with impinn_mass_balance_init, feed snapshots in
    increasing time. Plain struct, caller-owned. */
@@ -1137,6 +1189,7 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
 /* ==========================================================================================
    8. Output: pictures where people would rather look than read.
      PNG      8-bit RGB, no dependency (stored deflate blocks: exact bytes, ~3 bytes a pixel)
+     APNG     animated PNG of RGB frames or of heat maps on one colour scale (a field over time)
      heat map a scalar field over the parametric square in viridis, with a labelled colour bar
      SVG      line plots (loss histories, accuracy vs time) with linear or log axes
      VTK      legacy ASCII polydata: a triangle mesh with per-vertex fields (ParaView, VisIt)
@@ -1145,14 +1198,6 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
    impinn_result and, on error, names the path in err. Thread safe when threads write different
    paths. Numbers are written with a '.' decimal point whatever the locale (LC_NUMERIC).
    ========================================================================================== */
-
-/* CRC-32 of n bytes: the one of PNG, zlib, gzip and ZIP (reflected polynomial 0xEDB88320,
-   initial value and final xor 0xFFFFFFFF). impinn_crc32("123456789", 9) == 0xCBF43926.
-   data may be NULL when n == 0. Thread safe (constant tables only). */
-IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n);
-/* Continue a CRC-32 over more bytes, like zlib's crc32(crc, buf, len): start from crc = 0;
-   impinn_crc32_update(impinn_crc32(a, na), b, nb) is the CRC-32 of a followed by b. */
-IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n);
 
 /* Write an 8-bit RGB PNG. rgb holds width * height * 3 bytes: row-major, top row first, R G B
    per pixel (sRGB). width, height >= 1 and the image must fit one IDAT chunk (3 w h + h < 2^31,
@@ -1187,8 +1232,25 @@ IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *fi
                                               int ny, double lo, double hi, const char *title,
                                               impinn_error *err);
 
-/* SVG line plots. A zero-filled impinn_plot is a valid empty plot with every default; fill it
-   directly or with impinn_plot_init and impinn_plot_add. The plot only points at the caller's
+/* An animated PNG (APNG, the PNG extension every current browser plays; other viewers show
+   frame 0): `frames` >= 1 RGB images of width x height, rgb holding them one after another
+   (each laid out as impinn_png_write_rgb's), each shown delay_ms milliseconds (0..65535),
+   looping forever. Stored deflate like the PNG writer (~3 bytes a pixel a frame); each frame
+   must fit one chunk. Errors: IMPINN_ERR_ARGUMENT (NULL, sizes, delay), IMPINN_ERR_IO. */
+IMPINN_DEF impinn_result impinn_apng_write_rgb(const char *path, int width, int height,
+                                               int frames, const unsigned char *rgb,
+                                               int delay_ms, impinn_error *err);
+/* A movie of heat maps: frame k is impinn_heatmap_write's picture of fields[k] (nx x ny each)
+   titled titles[k] (titles NULL, or an entry NULL: no title), all on one colour scale:
+   [lo, hi], or with lo == hi the finite range over every frame, so colours compare across
+   time. Errors: those of impinn_heatmap_write and impinn_apng_write_rgb. */
+IMPINN_DEF impinn_result impinn_heatmap_movie_write(const char *path, const double *const *fields,
+                                                    int frames, int nx, int ny, double lo,
+                                                    double hi, const char *const *titles,
+                                                    int delay_ms, impinn_error *err);
+
+/* SVG line plots. Start with impinn_plot_init (every field's default is its zero), then add
+   series with impinn_plot_add or set fields directly. The plot only points at the caller's
    strings and arrays (nothing is copied or freed): they must live until it is written. */
 #define IMPINN_PLOT_MAX_SERIES 16
 
@@ -1244,6 +1306,13 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
                                           int n_triangles, const int *tri, int n_fields,
                                           const char *const *field_names,
                                           const double *const *fields, impinn_error *err);
+
+/* Names before 0.4 (issue 13), kept only until examples/sfem.c, bench/bench_sfem.c and
+   tests/test_sfem.c move to the new ones; do not use them in new code. */
+#define impinn_scene_defaults impinn_scene_init_flat
+#define impinn_scene_default impinn_scene_init_cloth
+#define impinn_metric_grid_init impinn_metric_grid_create
+#define impinn_metric_grid_free impinn_metric_grid_destroy
 
 #ifdef __cplusplus
 }
@@ -1301,6 +1370,23 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
 
 #define IMPINN__PI 3.14159265358979323846
 
+/* Elementwise loops run over blocks of exactly IMPINN__VB elements (then one shorter block):
+   a loop with a constant trip count that is a multiple of the vector length is what gcc -O2
+   (its "very cheap" cost model) vectorizes; restrict tells it the rows do not overlap. */
+#define IMPINN__VB 16
+#if defined(__cplusplus)
+#define IMPINN__NOALIAS __restrict
+#else
+#define IMPINN__NOALIAS restrict
+#endif
+#if defined(__GNUC__) || defined(__clang__)
+#define IMPINN__INLINE static inline __attribute__((always_inline))
+#elif defined(_MSC_VER)
+#define IMPINN__INLINE static __forceinline
+#else
+#define IMPINN__INLINE static inline
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -1352,6 +1438,21 @@ IMPINN__PRIVATE void impinn__ok(impinn_error *err)
         err->code = IMPINN_OK;
         err->message[0] = '\0';
     }
+}
+
+/* One line to a log function (NULL: stderr), formatted without its newline. */
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((format(printf, 3, 4)))
+#endif
+IMPINN__PRIVATE void impinn__log(impinn_log_fn fn, void *user, const char *fmt, ...)
+{
+    char line[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    if (fn) fn(user, line);
+    else fprintf(stderr, "%s\n", line);
 }
 
 IMPINN__PRIVATE void *impinn__alloc(size_t bytes)
@@ -1516,6 +1617,188 @@ IMPINN__PRIVATE impinn_result impinn__outfile_commit(impinn__outfile *o, impinn_
     return IMPINN_OK;
 }
 
+/* The one byte sink of the library: bytes go to a file (impinn__sink_open: atomic, committed
+   by impinn__sink_close) or to memory (impinn__sink_mem: at most cap - 1 bytes and a NUL, like
+   snprintf, counting all of them), with a running CRC and an error flag, so writers emit
+   without checking each call. printf output gets a '.' decimal point whatever the locale.
+   budget simulates a write failure after that many bytes (tests); (size_t)-1: none. */
+typedef struct impinn__sink {
+    impinn__outfile o; /* the file; o.f is NULL in memory mode */
+    char *mem;         /* memory mode: the buffer (NULL: count only) and its capacity */
+    size_t cap;
+    size_t len;        /* bytes put so far */
+    size_t budget;
+    uint32_t crc; /* CRC-32 of the bytes passed to impinn__sink_put since it was set to 0 */
+    int failed;
+    char point; /* the locale's decimal point (impinn__locale_point) */
+} impinn__sink;
+
+#define IMPINN__NO_BUDGET ((size_t)-1)
+
+static void impinn__sink_reset(impinn__sink *s, size_t budget)
+{
+    s->o.f = NULL;
+    s->mem = NULL;
+    s->cap = s->len = 0;
+    s->budget = budget;
+    s->crc = 0;
+    s->failed = 0;
+    s->point = impinn__locale_point();
+}
+
+static impinn_result impinn__sink_open(impinn__sink *s, const char *path, size_t budget,
+                                       impinn_error *err)
+{
+    impinn__sink_reset(s, budget);
+    return impinn__outfile_open(&s->o, path, err);
+}
+
+static void impinn__sink_mem(impinn__sink *s, char *buf, size_t cap)
+{
+    impinn__sink_reset(s, IMPINN__NO_BUDGET);
+    s->mem = buf;
+    s->cap = buf ? cap : 0;
+    if (s->cap) buf[0] = '\0';
+}
+
+/* Takes n bytes off the budget; returns how many of them may still be written. */
+static size_t impinn__sink_spend(impinn__sink *s, size_t n)
+{
+    if (s->budget == IMPINN__NO_BUDGET) return n;
+    if (n > s->budget) {
+        n = s->budget;
+        s->failed = 1;
+    }
+    s->budget -= n;
+    return n;
+}
+
+static void impinn__sink_put(impinn__sink *s, const void *data, size_t n)
+{
+    size_t k;
+    if (s->failed || n == 0) return;
+    k = impinn__sink_spend(s, n);
+    if (s->o.f) {
+        if (fwrite(data, 1, k, s->o.f) != k) s->failed = 1;
+    } else if (s->len + 1 < s->cap) { /* memory: what fits, always NUL-terminated */
+        size_t room = s->cap - 1 - s->len, c = k < room ? k : room;
+        memcpy(s->mem + s->len, data, c);
+        s->mem[s->len + c] = '\0';
+    }
+    s->crc = impinn_crc32_update(s->crc, data, k);
+    s->len += k;
+}
+
+/* x as `nbytes` little-endian bytes (checkpoints). */
+static void impinn__sink_le(impinn__sink *s, uint64_t x, int nbytes)
+{
+    unsigned char b[8];
+    int i;
+    for (i = 0; i < nbytes; ++i) b[i] = (unsigned char)(x >> (8 * i));
+    impinn__sink_put(s, b, (size_t)nbytes);
+}
+
+static void impinn__sink_f64(impinn__sink *s, double x)
+{
+    uint64_t u;
+    memcpy(&u, &x, 8);
+    impinn__sink_le(s, u, 8);
+}
+
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((format(printf, 2, 3)))
+#endif
+static void impinn__sink_printf(impinn__sink *s, const char *fmt, ...)
+{
+    char line[512]; /* formats here are lines of markup and numbers; user text goes by _put */
+    va_list ap;
+    int n;
+    if (s->failed) return;
+    va_start(ap, fmt);
+    n = vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    IMPINN_ASSERT(n >= 0 && (size_t)n < sizeof line);
+    if (n < 0 || (size_t)n >= sizeof line) {
+        s->failed = 1;
+        return;
+    }
+    impinn__c_point(line, (size_t)n, s->point);
+    impinn__sink_put(s, line, (size_t)n);
+}
+
+/* Commit when everything was written, else remove the temporary and report. */
+static impinn_result impinn__sink_close(impinn__sink *s, impinn_error *err)
+{
+    if (s->failed || ferror(s->o.f)) {
+        impinn__outfile_abort(&s->o);
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: write failed (disk full?)", s->o.path);
+    }
+    if (impinn__outfile_commit(&s->o, err) != IMPINN_OK) return IMPINN_ERR_IO;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* The one whole-file reader (scene files, checkpoints): at most `limit` bytes into a
+   NUL-terminated buffer (*size without the NUL; free it with IMPINN_FREE), streamed, so pipes
+   work too. Errors name the path: IMPINN_ERR_IO (cannot open, read error, larger than limit:
+   "<path>: larger than <limit> MiB, ..."), IMPINN_ERR_NOMEM. */
+IMPINN__PRIVATE impinn_result impinn__read_file(const char *path, size_t limit,
+                                                unsigned char **out, size_t *size,
+                                                impinn_error *err)
+{
+    FILE *f;
+    unsigned char *buf = NULL;
+    size_t len = 0, cap = 0;
+    int bad, errnum;
+    *out = NULL;
+    *size = 0;
+    if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "file path is NULL");
+    f = fopen(path, "rb");
+    if (!f) return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    errno = 0;
+    for (;;) { /* grow to limit + 1 bytes at most: one byte more tells "too large" */
+        size_t got;
+        if (len == cap) {
+            size_t next = cap ? 2 * cap : 65536;
+            unsigned char *nb;
+            if (next > limit + 1) next = limit + 1;
+            if (next == cap) break;
+            nb = IMPINN__CAST(unsigned char *, impinn__alloc(next + 1));
+            if (!nb) {
+                fclose(f);
+                IMPINN_FREE(buf);
+                return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
+            }
+            if (len) memcpy(nb, buf, len);
+            IMPINN_FREE(buf);
+            buf = nb;
+            cap = next;
+        }
+        got = fread(buf + len, 1, cap - len, f);
+        len += got;
+        if (got == 0 || ferror(f) || feof(f)) break;
+    }
+    bad = ferror(f);
+    errnum = errno;
+    fclose(f);
+    if (bad || len > limit) {
+        IMPINN_FREE(buf);
+        if (bad)
+            return impinn__fail(err, IMPINN_ERR_IO, "%s: read error: %s", path,
+                                errnum ? strerror(errnum) : "unknown cause");
+        return impinn__fail(err, IMPINN_ERR_IO, "%s: larger than %lu MiB, the most it may hold",
+                            path, (unsigned long)(limit >> 20));
+    }
+    if (!buf) { /* an empty file */
+        buf = IMPINN__CAST(unsigned char *, impinn__alloc(1));
+        if (!buf) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
+    }
+    buf[len] = 0;
+    *out = buf;
+    *size = len;
+    return IMPINN_OK;
+}
+
 IMPINN_DEF impinn_result impinn_make_dirs(const char *path, impinn_error *err)
 {
     char buf[1024];
@@ -1553,6 +1836,32 @@ IMPINN_DEF impinn_result impinn_make_dirs(const char *path, impinn_error *err)
 
 /* Finite check that survives -ffast-math folding of x != x. */
 IMPINN__PRIVATE int impinn__finite(double x) { return x - x == 0.0; }
+
+/* CRC-32 four bits at a time: entry k is the CRC register after shifting the 4-bit value k
+   through the reflected polynomial 0xEDB88320. 16 constants, nothing to build at run time. */
+static const uint32_t impinn__crc_nibble[16] = {
+    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
+    0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
+    0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
+
+IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n)
+{
+    const unsigned char *p = IMPINN__CAST(const unsigned char *, data);
+    size_t i;
+    crc = ~crc; /* the register holds the complement between calls (zlib convention) */
+    for (i = 0; i < n; ++i) {
+        crc ^= p[i];
+        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
+        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
+    }
+    return ~crc;
+}
+
+IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n)
+{
+    return impinn_crc32_update(0, data, n);
+}
+
 
 /* ------------------------------------------------------------------------------------------
    2. Linear algebra
@@ -2202,29 +2511,52 @@ IMPINN_DEF const char *impinn_gemm_backend(void) { return IMPINN__GEMM_NAME; }
    3. Scene
    ------------------------------------------------------------------------------------------ */
 
-IMPINN_DEF void impinn_scene_defaults(impinn_scene *scene)
+/* Every scene key, one line each, in the order impinn_scene_to_text writes them and
+   impinn_scene_prepare checks them: X(kind, field, default, lo, hi, why). kind REAL (double),
+   INT (int) or SEED (uint64_t, no range) keys set the field of their name; WRINKLE (the
+   repeatable "wrinkle = A wu wv phase", default none), FREQ ("potential_freq = p q", both
+   default to `default`) and IC ("seeds" or "noise") are parsed by their own code. This one
+   list makes the key table, the defaults of impinn_scene_init_flat and the range checks. */
+#define IMPINN__SCENE_KEYS(X) \
+    X(WRINKLE, wrinkle, 0, 0, 0, "") \
+    X(REAL, grf_sigma, 0.0, -10, 10, "|sigma| <= 10") \
+    X(REAL, grf_length, 0.1, 1e-4, 1e3, "1e-4 <= l <= 1000") \
+    X(INT, grf_modes, 256, 1, IMPINN_MAX_GRF_MODES, "1 <= modes <= 2048") \
+    X(SEED, grf_seed, 1, 0, 0, "") \
+    X(REAL, sag, 0.0, -10, 10, "|sag| <= 10") \
+    X(REAL, Du, 2e-5, 0, 1e6, "0 <= Du <= 1e6") \
+    X(REAL, Dv, 1e-5, 0, 1e6, "0 <= Dv <= 1e6") \
+    X(REAL, F0, 0.04, 0, 1e3, "0 <= F0 <= 1000") \
+    X(REAL, k, 0.06, 0, 1e3, "0 <= k <= 1000") \
+    X(REAL, T, 2000.0, 1e-9, 1e9, "0 < T <= 1e9") \
+    X(REAL, potential_eps, 0.0, -1, 1, "|eps| <= 1 keeps F >= 0") \
+    X(FREQ, potential_freq, 2, -1000, 1000, "") \
+    X(IC, ic, IMPINN_IC_SEEDS, 0, 1, "seeds or noise") \
+    X(REAL, ic_amplitude, 0.01, 0, 1, "0 <= amp <= 1") \
+    X(INT, ic_count, 8, 1, IMPINN_MAX_SEEDS, "1 <= count <= 64") \
+    X(REAL, ic_radius, 0.06, 1e-3, 0.5, "0.001 <= r <= 0.5") \
+    X(SEED, ic_seed, 7, 0, 0, "") \
+    X(REAL, mass_weight, 0.0, 0, 1e12, ">= 0") \
+    X(INT, mass_warmup, 5000, 0, 1e9, ">= 0")
+
+IMPINN_DEF void impinn_scene_init_flat(impinn_scene *scene)
 {
-    memset(scene, 0, sizeof *scene);
-    scene->grf_sigma = 0.0;
-    scene->grf_length = 0.1;
-    scene->grf_modes = 256;
-    scene->grf_seed = 1;
-    scene->sag = 0.0;
-    scene->Du = 2e-5;
-    scene->Dv = 1e-5;
-    scene->F0 = 0.04;
-    scene->k = 0.06;
-    scene->T = 2000.0;
-    scene->potential_eps = 0.0;
-    scene->potential_p = 2;
-    scene->potential_q = 2;
-    scene->ic = IMPINN_IC_SEEDS;
-    scene->ic_amplitude = 0.01;
-    scene->ic_count = 8;
-    scene->ic_radius = 0.06;
-    scene->ic_seed = 7;
-    scene->mass_weight = 0.0;
-    scene->mass_warmup = 5000;
+    memset(scene, 0, sizeof *scene); /* no wrinkles, no counters */
+#define IMPINN__DEF_WRINKLE(f, d)
+#define IMPINN__DEF_REAL(f, d) scene->f = d;
+#define IMPINN__DEF_INT(f, d) scene->f = d;
+#define IMPINN__DEF_SEED(f, d) scene->f = d;
+#define IMPINN__DEF_FREQ(f, d) scene->potential_p = scene->potential_q = d;
+#define IMPINN__DEF_IC(f, d) scene->f = d;
+#define IMPINN__DEF(kind, f, d, lo, hi, why) IMPINN__DEF_##kind(f, d)
+    IMPINN__SCENE_KEYS(IMPINN__DEF)
+#undef IMPINN__DEF
+#undef IMPINN__DEF_WRINKLE
+#undef IMPINN__DEF_REAL
+#undef IMPINN__DEF_INT
+#undef IMPINN__DEF_SEED
+#undef IMPINN__DEF_FREQ
+#undef IMPINN__DEF_IC
     impinn_scene_prepare(scene, NULL);
 }
 
@@ -2240,13 +2572,11 @@ static impinn_result impinn__check_range(impinn_error *err, const char *key, dou
     return IMPINN_OK;
 }
 
-IMPINN_DEF impinn_result impinn_scene_prepare(impinn_scene *s, impinn_error *err)
+/* The wrinkle modes: how many, and each one's four numbers. */
+static impinn_result impinn__check_wrinkles(const impinn_scene *s, impinn_error *err)
 {
-    impinn_rng rng;
-    int i, j;
     impinn_result r = IMPINN_OK;
-    unsigned effects = 0;
-    if (!s) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_prepare: scene is NULL");
+    int i;
     if (s->n_wrinkles < 0 || s->n_wrinkles > IMPINN_MAX_WRINKLES)
         return impinn__fail(err, IMPINN_ERR_RANGE, "key 'wrinkle': %d modes, at most %d allowed",
                             s->n_wrinkles, IMPINN_MAX_WRINKLES);
@@ -2258,32 +2588,35 @@ IMPINN_DEF impinn_result impinn_scene_prepare(impinn_scene *s, impinn_error *err
             (r = impinn__check_range(err, "wrinkle", w->phase, -1e6, 1e6, "|phase| <= 1e6")))
             return r;
     }
-    if ((r = impinn__check_range(err, "grf_sigma", s->grf_sigma, -10, 10, "|sigma| <= 10")) ||
-        (r = impinn__check_range(err, "grf_length", s->grf_length, 1e-4, 1e3,
-                                 "1e-4 <= l <= 1000")) ||
-        (r = impinn__check_range(err, "grf_modes", s->grf_modes, 1, IMPINN_MAX_GRF_MODES,
-                                 "1 <= modes <= 2048")) ||
-        (r = impinn__check_range(err, "sag", s->sag, -10, 10, "|sag| <= 10")) ||
-        (r = impinn__check_range(err, "Du", s->Du, 0, 1e6, "0 <= Du <= 1e6")) ||
-        (r = impinn__check_range(err, "Dv", s->Dv, 0, 1e6, "0 <= Dv <= 1e6")) ||
-        (r = impinn__check_range(err, "F0", s->F0, 0, 1e3, "0 <= F0 <= 1000")) ||
-        (r = impinn__check_range(err, "k", s->k, 0, 1e3, "0 <= k <= 1000")) ||
-        (r = impinn__check_range(err, "T", s->T, 1e-9, 1e9, "0 < T <= 1e9")) ||
-        (r = impinn__check_range(err, "potential_eps", s->potential_eps, -1, 1,
-                                 "|eps| <= 1 keeps F >= 0")) ||
-        (r = impinn__check_range(err, "potential_freq", s->potential_p, -1000, 1000,
-                                 "|p| <= 1000")) ||
-        (r = impinn__check_range(err, "potential_freq", s->potential_q, -1000, 1000,
-                                 "|q| <= 1000")) ||
-        (r = impinn__check_range(err, "ic", s->ic, 0, 1, "seeds or noise")) ||
-        (r = impinn__check_range(err, "ic_amplitude", s->ic_amplitude, 0, 1, "0 <= amp <= 1")) ||
-        (r = impinn__check_range(err, "ic_count", s->ic_count, 1, IMPINN_MAX_SEEDS,
-                                 "1 <= count <= 64")) ||
-        (r = impinn__check_range(err, "ic_radius", s->ic_radius, 1e-3, 0.5,
-                                 "0.001 <= r <= 0.5")) ||
-        (r = impinn__check_range(err, "mass_weight", s->mass_weight, 0, 1e12, ">= 0")) ||
-        (r = impinn__check_range(err, "mass_warmup", s->mass_warmup, 0, 1e9, ">= 0")))
+    return r;
+}
+
+IMPINN_DEF impinn_result impinn_scene_prepare(impinn_scene *s, impinn_error *err)
+{
+    impinn_rng rng;
+    int i, j;
+    impinn_result r = IMPINN_OK;
+    unsigned effects = 0;
+    if (!s) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_prepare: scene is NULL");
+#define IMPINN__CHK_WRINKLE(f, lo, hi, why) if ((r = impinn__check_wrinkles(s, err))) return r;
+#define IMPINN__CHK_REAL(f, lo, hi, why)                                                       \
+    if ((r = impinn__check_range(err, #f, s->f, lo, hi, why))) return r;
+#define IMPINN__CHK_INT(f, lo, hi, why) IMPINN__CHK_REAL(f, lo, hi, why)
+#define IMPINN__CHK_SEED(f, lo, hi, why)
+#define IMPINN__CHK_FREQ(f, lo, hi, why)                                                       \
+    if ((r = impinn__check_range(err, #f, s->potential_p, lo, hi, "|p| <= 1000")) ||          \
+        (r = impinn__check_range(err, #f, s->potential_q, lo, hi, "|q| <= 1000")))            \
         return r;
+#define IMPINN__CHK_IC(f, lo, hi, why) IMPINN__CHK_REAL(f, lo, hi, why)
+#define IMPINN__CHK(kind, f, d, lo, hi, why) IMPINN__CHK_##kind(f, lo, hi, why)
+    IMPINN__SCENE_KEYS(IMPINN__CHK)
+#undef IMPINN__CHK
+#undef IMPINN__CHK_WRINKLE
+#undef IMPINN__CHK_REAL
+#undef IMPINN__CHK_INT
+#undef IMPINN__CHK_SEED
+#undef IMPINN__CHK_FREQ
+#undef IMPINN__CHK_IC
 
     /* GRF modes: kappa ~ N(0, (2 pi l)^-2 I), theta ~ U[0, 2 pi). */
     impinn_rng_seed(&rng, s->grf_seed);
@@ -2339,18 +2672,6 @@ IMPINN_DEF const char *impinn_scene_effects_string(const impinn_scene *s, char *
     }
     if (len == 0) snprintf(buf, cap, "none");
     return buf;
-}
-
-IMPINN_DEF double impinn_potential(const impinn_scene *s, double u, double v)
-{
-    if (s->counters) s->counters->potential++;
-    return cos(2.0 * IMPINN__PI * s->potential_p * u) * sin(2.0 * IMPINN__PI * s->potential_q * v);
-}
-
-IMPINN_DEF double impinn_feed_rate(const impinn_scene *s, double u, double v)
-{
-    if (!(s->effects & IMPINN_EFFECT_POTENTIAL)) return s->F0;
-    return s->F0 * (1.0 + s->potential_eps * impinn_potential(s, u, v));
 }
 
 IMPINN_DEF void impinn_initial_condition(const impinn_scene *s, double u, double v, double *U,
@@ -2449,29 +2770,22 @@ typedef struct impinn__scene_key {
     size_t offset; /* of the field, for REAL, INT and SEED */
 } impinn__scene_key;
 
-/* Every key, in the order impinn_scene_to_text writes them. */
-static const impinn__scene_key impinn__scene_keys[] = {
-    {"wrinkle", IMPINN__SK_WRINKLE, 0},
-    {"grf_sigma", IMPINN__SK_REAL, offsetof(impinn_scene, grf_sigma)},
-    {"grf_length", IMPINN__SK_REAL, offsetof(impinn_scene, grf_length)},
-    {"grf_modes", IMPINN__SK_INT, offsetof(impinn_scene, grf_modes)},
-    {"grf_seed", IMPINN__SK_SEED, offsetof(impinn_scene, grf_seed)},
-    {"sag", IMPINN__SK_REAL, offsetof(impinn_scene, sag)},
-    {"Du", IMPINN__SK_REAL, offsetof(impinn_scene, Du)},
-    {"Dv", IMPINN__SK_REAL, offsetof(impinn_scene, Dv)},
-    {"F0", IMPINN__SK_REAL, offsetof(impinn_scene, F0)},
-    {"k", IMPINN__SK_REAL, offsetof(impinn_scene, k)},
-    {"T", IMPINN__SK_REAL, offsetof(impinn_scene, T)},
-    {"potential_eps", IMPINN__SK_REAL, offsetof(impinn_scene, potential_eps)},
-    {"potential_freq", IMPINN__SK_FREQ, 0},
-    {"ic", IMPINN__SK_IC, 0},
-    {"ic_amplitude", IMPINN__SK_REAL, offsetof(impinn_scene, ic_amplitude)},
-    {"ic_count", IMPINN__SK_INT, offsetof(impinn_scene, ic_count)},
-    {"ic_radius", IMPINN__SK_REAL, offsetof(impinn_scene, ic_radius)},
-    {"ic_seed", IMPINN__SK_SEED, offsetof(impinn_scene, ic_seed)},
-    {"mass_weight", IMPINN__SK_REAL, offsetof(impinn_scene, mass_weight)},
-    {"mass_warmup", IMPINN__SK_INT, offsetof(impinn_scene, mass_warmup)},
-};
+/* Every key (IMPINN__SCENE_KEYS), in the order impinn_scene_to_text writes them. */
+#define IMPINN__KEY_REAL(f) {#f, IMPINN__SK_REAL, offsetof(impinn_scene, f)},
+#define IMPINN__KEY_INT(f) {#f, IMPINN__SK_INT, offsetof(impinn_scene, f)},
+#define IMPINN__KEY_SEED(f) {#f, IMPINN__SK_SEED, offsetof(impinn_scene, f)},
+#define IMPINN__KEY_WRINKLE(f) {#f, IMPINN__SK_WRINKLE, 0},
+#define IMPINN__KEY_FREQ(f) {#f, IMPINN__SK_FREQ, 0},
+#define IMPINN__KEY_IC(f) {#f, IMPINN__SK_IC, 0},
+#define IMPINN__KEY(kind, f, d, lo, hi, why) IMPINN__KEY_##kind(f)
+static const impinn__scene_key impinn__scene_keys[] = {IMPINN__SCENE_KEYS(IMPINN__KEY)};
+#undef IMPINN__KEY
+#undef IMPINN__KEY_REAL
+#undef IMPINN__KEY_INT
+#undef IMPINN__KEY_SEED
+#undef IMPINN__KEY_WRINKLE
+#undef IMPINN__KEY_FREQ
+#undef IMPINN__KEY_IC
 #define IMPINN__SCENE_NKEYS ((int)(sizeof impinn__scene_keys / sizeof impinn__scene_keys[0]))
 
 /* The field at offset `off`, for writing (REAL, INT, SEED keys). */
@@ -2609,17 +2923,13 @@ typedef struct impinn__scene_parser {
 } impinn__scene_parser;
 
 /* One line of n bytes (no newline). */
-static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_where *at,
-                                        const char *raw, size_t n)
+/* A line, step 1: copied into buf without its comment and surrounding blanks; *text is NULL
+   for a blank or comment line. Too long a line or a NUL byte is an error. */
+static impinn_result impinn__scene_clean(impinn__scene_where *at, const char *raw, size_t n,
+                                         char *buf, char **text)
 {
-    char buf[IMPINN__SCENE_LINE_MAX + 1], peek[64], *p, *key, *val, *eq, *hash, *end;
-    char *tok[5] = {NULL, NULL, NULL, NULL, NULL};
-    int ntok = 0, want, ki, i;
-    const impinn__scene_key *sk;
-    impinn_scene *s = ps->s;
-    impinn_result r;
-
-    at->key = NULL;
+    char peek[64], *p, *hash, *end;
+    *text = NULL;
     if (n > IMPINN__SCENE_LINE_MAX || memchr(raw, '\0', n)) {
         impinn__scene_peek_key(raw, n, peek, sizeof peek);
         at->key = peek;
@@ -2636,21 +2946,30 @@ static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_
     for (p = buf; impinn__scene_space(*p); ++p) {}
     for (end = p + strlen(p); end > p && impinn__scene_space(end[-1]); --end) {}
     *end = '\0';
-    if (*p == '\0') return IMPINN_OK; /* blank or comment */
+    if (*p) *text = p;
+    return IMPINN_OK;
+}
 
-    eq = strchr(p, '=');
+/* Step 2: "key = value" split at '='; the key must be known (a hint when only its case is
+   wrong) and set once (wrinkle lines repeat). *val is the text after '='. */
+static impinn_result impinn__scene_key_of(const impinn__scene_parser *ps,
+                                          impinn__scene_where *at, char *text, int *ki,
+                                          char **val)
+{
+    char peek[64], *key, *end, *eq = strchr(text, '=');
+    int i;
     if (!eq) {
-        impinn__scene_peek_key(p, strlen(p), peek, sizeof peek);
+        impinn__scene_peek_key(text, strlen(text), peek, sizeof peek);
         at->key = peek;
         return impinn__scene_fail(at, IMPINN_ERR_PARSE, "missing '=' (expected 'key = value')");
     }
     *eq = '\0';
-    key = p;
+    key = text;
     for (end = eq; end > key && impinn__scene_space(end[-1]); --end) {}
     *end = '\0';
     if (*key == '\0') return impinn__scene_fail(at, IMPINN_ERR_PARSE, "missing key before '='");
-    ki = impinn__scene_key_index(key);
-    if (ki < 0) {
+    *ki = impinn__scene_key_index(key);
+    if (*ki < 0) {
         at->key = key;
         for (i = 0; i < IMPINN__SCENE_NKEYS; ++i)
             if (impinn__scene_same_letters(impinn__scene_keys[i].name, key))
@@ -2659,16 +2978,23 @@ static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_
                                           impinn__scene_keys[i].name);
         return impinn__scene_fail(at, IMPINN_ERR_PARSE, "unknown key");
     }
-    sk = &impinn__scene_keys[ki];
-    at->key = sk->name;
-    if (sk->kind != IMPINN__SK_WRINKLE && ps->key_line[ki])
+    at->key = impinn__scene_keys[*ki].name;
+    if (impinn__scene_keys[*ki].kind != IMPINN__SK_WRINKLE && ps->key_line[*ki])
         return impinn__scene_fail(at, IMPINN_ERR_PARSE, "duplicate key (first set on line %d)",
-                                  ps->key_line[ki]);
+                                  ps->key_line[*ki]);
+    *val = eq + 1;
+    return IMPINN_OK;
+}
 
-    for (val = eq + 1; impinn__scene_space(*val); ++val) {}
+/* Step 3: the value split on blanks into tok[0..4]; the count must be the key's. */
+static impinn_result impinn__scene_tokens(impinn__scene_where *at, const impinn__scene_key *sk,
+                                          char *val, char *tok[5])
+{
+    int ntok = 0, want;
+    char *p;
+    for (; impinn__scene_space(*val); ++val) {}
     if (*val == '\0') return impinn__scene_fail(at, IMPINN_ERR_PARSE, "empty value");
-    /* Split on whitespace; count every token, keep the first five. */
-    for (p = val; *p;) {
+    for (p = val; *p;) { /* count every token, keep the first five */
         if (ntok < 5) tok[ntok] = p;
         ++ntok;
         while (*p && !impinn__scene_space(*p)) ++p;
@@ -2676,16 +3002,23 @@ static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_
         while (impinn__scene_space(*p)) ++p;
     }
     want = sk->kind == IMPINN__SK_WRINKLE ? 4 : sk->kind == IMPINN__SK_FREQ ? 2 : 1;
-    if (ntok != want) {
-        if (sk->kind == IMPINN__SK_WRINKLE)
-            return impinn__scene_fail(at, IMPINN_ERR_PARSE,
-                                      "expected 4 values (A wu wv phase), got %d", ntok);
-        if (sk->kind == IMPINN__SK_FREQ)
-            return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 2 integers (p q), got %d",
-                                      ntok);
-        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 1 value, got %d", ntok);
-    }
+    if (ntok == want) return IMPINN_OK;
+    if (sk->kind == IMPINN__SK_WRINKLE)
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE,
+                                  "expected 4 values (A wu wv phase), got %d", ntok);
+    if (sk->kind == IMPINN__SK_FREQ)
+        return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 2 integers (p q), got %d",
+                                  ntok);
+    return impinn__scene_fail(at, IMPINN_ERR_PARSE, "expected 1 value, got %d", ntok);
+}
 
+/* Step 4: the tokens parsed by the key's kind into the scene. */
+static impinn_result impinn__scene_set(impinn__scene_parser *ps, impinn__scene_where *at,
+                                       const impinn__scene_key *sk, char *tok[5])
+{
+    impinn_scene *s = ps->s;
+    impinn_result r;
+    int i;
     switch (sk->kind) {
     case IMPINN__SK_REAL: {
         double x = 0.0;
@@ -2738,6 +3071,23 @@ static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_
                                       tok[0]);
         break;
     }
+    return IMPINN_OK;
+}
+
+/* One line of scene text: clean it, find its key, split its value, set the field. */
+static impinn_result impinn__scene_line(impinn__scene_parser *ps, impinn__scene_where *at,
+                                        const char *raw, size_t n)
+{
+    char buf[IMPINN__SCENE_LINE_MAX + 1], *text, *val = NULL;
+    char *tok[5] = {NULL, NULL, NULL, NULL, NULL};
+    int ki = -1;
+    impinn_result r;
+    at->key = NULL;
+    if ((r = impinn__scene_clean(at, raw, n, buf, &text)) || !text) return r;
+    if ((r = impinn__scene_key_of(ps, at, text, &ki, &val)) ||
+        (r = impinn__scene_tokens(at, &impinn__scene_keys[ki], val, tok)) ||
+        (r = impinn__scene_set(ps, at, &impinn__scene_keys[ki], tok)))
+        return r;
     ps->key_line[ki] = at->line;
     return IMPINN_OK;
 }
@@ -2775,7 +3125,7 @@ static int impinn__scene_range_line(impinn__scene_parser *ps, int ki)
 }
 
 /* Parses len bytes (a NUL among them is an error). keep_counters: keep scene->counters
-   (impinn_scene_parse), or set it to NULL (impinn_scene_default: *scene may be garbage). */
+   (impinn_scene_parse), or set it to NULL (impinn_scene_init_cloth: *scene may be garbage). */
 static impinn_result impinn__scene_parse_n(impinn_scene *scene, const char *text, size_t len,
                                            const char *source, int keep_counters,
                                            impinn_error *err)
@@ -2794,7 +3144,7 @@ static impinn_result impinn__scene_parse_n(impinn_scene *scene, const char *text
     /* The scene is ~60 KB: too big for every caller's stack. */
     ps.s = IMPINN__CAST(impinn_scene *, impinn__alloc(sizeof *ps.s));
     if (!ps.s) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", source);
-    impinn_scene_defaults(ps.s);
+    impinn_scene_init_flat(ps.s);
     at.source = source;
     at.line = 0;
     at.key = NULL;
@@ -2828,9 +3178,9 @@ static impinn_result impinn__scene_parse_n(impinn_scene *scene, const char *text
     return r;
 }
 
-IMPINN_DEF const char *impinn_scene_default_text(void) { return impinn__default_scene_text; }
+IMPINN_DEF const char *impinn_scene_cloth_text(void) { return impinn__default_scene_text; }
 
-IMPINN_DEF impinn_result impinn_scene_default(impinn_scene *scene, impinn_error *err)
+IMPINN_DEF impinn_result impinn_scene_init_cloth(impinn_scene *scene, impinn_error *err)
 {
     return impinn__scene_parse_n(scene, impinn__default_scene_text,
                                  sizeof impinn__default_scene_text - 1, "<default>", 0, err);
@@ -2845,79 +3195,28 @@ IMPINN_DEF impinn_result impinn_scene_parse(impinn_scene *scene, const char *tex
 IMPINN_DEF impinn_result impinn_scene_load(impinn_scene *scene, const char *path,
                                            impinn_error *err)
 {
-    FILE *f;
-    char *buf;
-    size_t len = 0, cap = IMPINN__SCENE_FILE_MAX + 1; /* one byte more tells "too large" */
-    int bad, errnum;
+    unsigned char *buf;
+    size_t len;
     impinn_result r;
     if (!scene || !path)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_load: %s is NULL",
                             scene ? "path" : "scene");
-    f = fopen(path, "rb");
-    if (!f)
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot open the scene file: %s", path,
-                            strerror(errno));
-    buf = IMPINN__CAST(char *, impinn__alloc(cap));
-    if (!buf) {
-        fclose(f);
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
-    }
-    errno = 0;
-    while (len < cap) {
-        size_t got = fread(buf + len, 1, cap - len, f);
-        len += got;
-        if (got == 0 || ferror(f) || feof(f)) break;
-    }
-    bad = ferror(f);
-    errnum = errno;
-    fclose(f);
-    if (bad)
-        r = impinn__fail(err, IMPINN_ERR_IO, "%s: read error: %s", path,
-                         errnum ? strerror(errnum) : "unknown cause");
-    else if (len > IMPINN__SCENE_FILE_MAX)
-        r = impinn__fail(err, IMPINN_ERR_IO, "%s: larger than 1 MiB, not a scene file", path);
-    else
-        r = impinn__scene_parse_n(scene, buf, len, path, 1, err);
+    r = impinn__read_file(path, IMPINN__SCENE_FILE_MAX, &buf, &len, err);
+    if (r != IMPINN_OK) return r;
+    r = impinn__scene_parse_n(scene, (const char *)buf, len, path, 1, err);
     IMPINN_FREE(buf);
     return r;
 }
 
 /* snprintf into a fixed buffer that keeps counting past its end. */
-typedef struct impinn__textbuf {
-    char *buf;
-    size_t cap, len;
-    char point; /* the locale's decimal point (impinn__locale_point) */
-} impinn__textbuf;
-
-#if defined(__GNUC__) || defined(__clang__)
-__attribute__((format(printf, 2, 3)))
-#endif
-static void impinn__textbuf_printf(impinn__textbuf *tb, const char *fmt, ...)
-{
-    va_list ap;
-    int n;
-    va_start(ap, fmt);
-    if (tb->len < tb->cap)
-        n = vsnprintf(tb->buf + tb->len, tb->cap - tb->len, fmt, ap);
-    else
-        n = vsnprintf(NULL, 0, fmt, ap);
-    va_end(ap);
-    if (n > 0 && tb->len < tb->cap) impinn__c_point(tb->buf + tb->len, (size_t)n, tb->point);
-    if (n > 0) tb->len += (size_t)n;
-}
-
 IMPINN_DEF size_t impinn_scene_to_text(const impinn_scene *scene, char *buf, size_t cap)
 {
-    impinn__textbuf tb;
+    impinn__sink tb;
     const char *base = (const char *)scene;
     int i, j;
-    tb.buf = buf;
-    tb.cap = buf ? cap : 0;
-    tb.len = 0;
-    tb.point = impinn__locale_point();
-    if (tb.cap) buf[0] = '\0';
+    impinn__sink_mem(&tb, buf, cap);
     if (!scene) return 0;
-    impinn__textbuf_printf(&tb, "# impinn scene (every key; 17 significant digits)\n");
+    impinn__sink_printf(&tb, "# impinn scene (every key; 17 significant digits)\n");
     for (i = 0; i < IMPINN__SCENE_NKEYS; ++i) {
         const impinn__scene_key *sk = &impinn__scene_keys[i];
         double x;
@@ -2926,30 +3225,30 @@ IMPINN_DEF size_t impinn_scene_to_text(const impinn_scene *scene, char *buf, siz
         switch (sk->kind) {
         case IMPINN__SK_REAL:
             memcpy(&x, base + sk->offset, sizeof x);
-            impinn__textbuf_printf(&tb, "%s = %.17g\n", sk->name, x);
+            impinn__sink_printf(&tb, "%s = %.17g\n", sk->name, x);
             break;
         case IMPINN__SK_INT:
             memcpy(&n, base + sk->offset, sizeof n);
-            impinn__textbuf_printf(&tb, "%s = %d\n", sk->name, n);
+            impinn__sink_printf(&tb, "%s = %d\n", sk->name, n);
             break;
         case IMPINN__SK_SEED:
             memcpy(&seed, base + sk->offset, sizeof seed);
-            impinn__textbuf_printf(&tb, "%s = %llu\n", sk->name, (unsigned long long)seed);
+            impinn__sink_printf(&tb, "%s = %llu\n", sk->name, (unsigned long long)seed);
             break;
         case IMPINN__SK_WRINKLE:
             for (j = 0; j < scene->n_wrinkles && j < IMPINN_MAX_WRINKLES; ++j) {
                 const impinn_wrinkle *w = &scene->wrinkle[j];
-                impinn__textbuf_printf(&tb, "wrinkle = %.17g %.17g %.17g %.17g\n", w->amplitude,
-                                       w->freq_u, w->freq_v, w->phase);
+                impinn__sink_printf(&tb, "wrinkle = %.17g %.17g %.17g %.17g\n", w->amplitude,
+                                    w->freq_u, w->freq_v, w->phase);
             }
             break;
         case IMPINN__SK_FREQ:
-            impinn__textbuf_printf(&tb, "potential_freq = %d %d\n", scene->potential_p,
-                                   scene->potential_q);
+            impinn__sink_printf(&tb, "potential_freq = %d %d\n", scene->potential_p,
+                                scene->potential_q);
             break;
         default:
-            impinn__textbuf_printf(&tb, "ic = %s\n",
-                                   scene->ic == IMPINN_IC_NOISE ? "noise" : "seeds");
+            impinn__sink_printf(&tb, "ic = %s\n",
+                                scene->ic == IMPINN_IC_NOISE ? "noise" : "seeds");
             break;
         }
     }
@@ -2960,55 +3259,219 @@ IMPINN_DEF size_t impinn_scene_to_text(const impinn_scene *scene, char *buf, siz
    4. Geometry
    ------------------------------------------------------------------------------------------ */
 
-IMPINN_DEF void impinn_height(const impinn_scene *s, double u, double v, double h[6])
+/* --- vectorizable sin and cos ------------------------------------------------------------- */
+
+/* sin x and cos x in double for |x| <= 1e6, to about 1 ulp of 1 (error <= 2.3e-16, tested):
+   k = nearest integer to x / (pi/2) by the 1.5 * 2^52 rounding trick (its low bits are k mod 4),
+   r = x - k pi/2 in two parts (Cody-Waite; pio2_1 has 33 bits, so k pio2_1 is exact for
+   |k| < 2^20), then the fdlibm minimax polynomials on |r| <= pi/4,
+     sin r = r + r^3 (S1 + z S2 + ... + z^5 S6),  cos r = 1 - z/2 + z^2 (C1 + ... + z^5 C6),
+   z = r^2, and the quadrant k mod 4 swaps and negates them with bit masks (no branches, so
+   the compiler vectorizes it). Larger or non-finite |x| go to libm (impinn__sincos_block). */
+IMPINN__INLINE void impinn__sincos1(double x, double *s, double *c)
 {
-    const double tp = 2.0 * IMPINN__PI;
-    int k;
-    for (k = 0; k < 6; ++k) h[k] = 0.0;
-    if (!(s->effects & IMPINN_EFFECT_CURVED)) return;
-    if (s->counters) s->counters->geometry++;
+    const double M = 6755399441055744.0; /* 1.5 * 2^52 */
+    double t = x * 6.36619772367581382433e-01 + M, k = t - M, z, sp, cp;
+    double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
+    uint64_t tb, sb, cb, odd, sv, cv;
+    z = r * r;
+    sp = r + r * z * (-1.66666666666666324348e-01 +
+                      z * (8.33333333332248946124e-03 +
+                           z * (-1.98412698298579493134e-04 +
+                                z * (2.75573137070700676789e-06 +
+                                     z * (-2.50507602534068634195e-08 +
+                                          z * 1.58969099521155010221e-10)))));
+    cp = 1.0 - 0.5 * z +
+         z * z * (4.16666666666666019037e-02 +
+                  z * (-1.38888888888741095749e-03 +
+                       z * (2.48015872894767294178e-05 +
+                            z * (-2.75573143513906633035e-07 +
+                                 z * (2.08757232129817482790e-09 +
+                                      z * -1.13596475577881948265e-11)))));
+    memcpy(&tb, &t, 8);
+    memcpy(&sb, &sp, 8);
+    memcpy(&cb, &cp, 8);
+    odd = (uint64_t)0 - (tb & 1); /* k odd: sin x = +-cos r, cos x = -+sin r */
+    sv = ((cb & odd) | (sb & ~odd)) ^ ((tb & 2) << 62);       /* k = 2, 3: sin x < 0 */
+    cv = ((sb & odd) | (cb & ~odd)) ^ (((tb + 1) & 2) << 62); /* k = 1, 2: cos x < 0 */
+    memcpy(s, &sv, 8);
+    memcpy(c, &cv, 8);
+}
+
+/* s[j], c[j] = sin, cos of x[j] for j < len (len <= IMPINN__VB; a constant at hot call sites). */
+IMPINN__INLINE void impinn__sincos_block(int len, const double *IMPINN__NOALIAS x,
+                                         double *IMPINN__NOALIAS s, double *IMPINN__NOALIAS c)
+{
+    int j, bad = 0;
+    for (j = 0; j < len; ++j) impinn__sincos1(x[j], &s[j], &c[j]); /* must vectorize */
+    for (j = 0; j < len; ++j) bad |= !(fabs(x[j]) <= 1e6);
+    if (bad)
+        for (j = 0; j < len; ++j)
+            if (!(fabs(x[j]) <= 1e6)) {
+                s[j] = sin(x[j]);
+                c[j] = cos(x[j]);
+            }
+}
+
+/* The public-facing check of the kernel above (tests): sin and cos of x. */
+IMPINN__PRIVATE void impinn__sincos(double x, double *s, double *c)
+{
+    impinn__sincos_block(1, &x, s, c);
+}
+
+/* --- height and feed kernels -------------------------------------------------------------- */
+
+/* sin and cos of x[0..len): libm when libm = 1 (the public one-point functions, whose values
+   predate the fast kernel), else impinn__sincos_block (the PINN's batches; within 2.3e-16).
+   A constant at every call site, so the branch folds away. */
+IMPINN__INLINE void impinn__sincos_n(int len, const double *IMPINN__NOALIAS x,
+                                     double *IMPINN__NOALIAS s, double *IMPINN__NOALIAS c,
+                                     int libm)
+{
+    int j;
+    if (!libm) {
+        impinn__sincos_block(len, x, s, c);
+        return;
+    }
+    for (j = 0; j < len; ++j) {
+        s[j] = sin(x[j]);
+        c[j] = cos(x[j]);
+    }
+}
+
+/* The height jets h[k][j] = (z, z_u, z_v, z_uu, z_uv, z_vv) at len <= VB points of a curved
+   scene: wrinkles, then GRF modes, then sag, each summed in this order. The one place these
+   formulas live: impinn_height is its one-point case (libm = 1) and the PINN's batches
+   (impinn__geometry_block) the VB-point one. */
+IMPINN__INLINE void impinn__height_block(int len, const impinn_scene *s,
+                                         const double *IMPINN__NOALIAS u,
+                                         const double *IMPINN__NOALIAS v,
+                                         double h[6][IMPINN__VB], int libm)
+{
+    const double tp = 2.0 * IMPINN__PI, pi = IMPINN__PI;
+    double x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB];
+    double s2[IMPINN__VB], c2[IMPINN__VB];
+    int j, k;
+    for (k = 0; k < 6; ++k)
+        for (j = 0; j < len; ++j) h[k][j] = 0.0;
     if (s->effects & IMPINN_EFFECT_WRINKLES) {
         for (k = 0; k < s->n_wrinkles; ++k) {
             const impinn_wrinkle *w = &s->wrinkle[k];
-            double a = tp * w->freq_u, b = tp * w->freq_v;
-            double su = sin(a * u + w->phase), cu = cos(a * u + w->phase);
-            double sv = sin(b * v), cv = cos(b * v), A = w->amplitude;
-            h[0] += A * su * cv;
-            h[1] += A * a * cu * cv;
-            h[2] -= A * b * su * sv;
-            h[3] -= A * a * a * su * cv;
-            h[4] -= A * a * b * cu * sv;
-            h[5] -= A * b * b * su * cv;
+            const double a = tp * w->freq_u, b = tp * w->freq_v, A = w->amplitude;
+            for (j = 0; j < len; ++j) {
+                x1[j] = a * u[j] + w->phase;
+                x2[j] = b * v[j];
+            }
+            impinn__sincos_n(len, x1, s1, c1, libm); /* su, cu */
+            impinn__sincos_n(len, x2, s2, c2, libm); /* sv, cv */
+            for (j = 0; j < len; ++j) {
+                h[0][j] += A * s1[j] * c2[j];
+                h[1][j] += A * a * c1[j] * c2[j];
+                h[2][j] -= A * b * s1[j] * s2[j];
+                h[3][j] -= A * a * a * s1[j] * c2[j];
+                h[4][j] -= A * a * b * c1[j] * s2[j];
+                h[5][j] -= A * b * b * s1[j] * c2[j];
+            }
         }
-        if (s->counters) s->counters->wrinkles += (uint64_t)s->n_wrinkles;
     }
     if (s->effects & IMPINN_EFFECT_GRF) {
-        double c = s->grf_sigma * sqrt(2.0 / s->grf_modes);
+        const double cg = s->grf_sigma * sqrt(2.0 / s->grf_modes);
         for (k = 0; k < s->grf_modes; ++k) {
-            double ku = tp * s->grf_kx[k], kv = tp * s->grf_ky[k];
-            double ph = ku * u + kv * v + s->grf_theta[k];
-            double cs = c * cos(ph), sn = c * sin(ph);
-            h[0] += cs;
-            h[1] -= ku * sn;
-            h[2] -= kv * sn;
-            h[3] -= ku * ku * cs;
-            h[4] -= ku * kv * cs;
-            h[5] -= kv * kv * cs;
+            const double ku = tp * s->grf_kx[k], kv = tp * s->grf_ky[k], th = s->grf_theta[k];
+            for (j = 0; j < len; ++j) x1[j] = ku * u[j] + kv * v[j] + th;
+            impinn__sincos_n(len, x1, s1, c1, libm);
+            for (j = 0; j < len; ++j) {
+                const double cs = cg * c1[j], sn = cg * s1[j];
+                h[0][j] += cs;
+                h[1][j] -= ku * sn;
+                h[2][j] -= kv * sn;
+                h[3][j] -= ku * ku * cs;
+                h[4][j] -= ku * kv * cs;
+                h[5][j] -= kv * kv * cs;
+            }
         }
-        if (s->counters) s->counters->grf += (uint64_t)s->grf_modes;
     }
     if (s->effects & IMPINN_EFFECT_SAG) {
-        const double pi = IMPINN__PI;
-        double su = sin(pi * u), cu = cos(pi * u), sv = sin(pi * v), cv = cos(pi * v);
-        double d = -s->sag;
-        h[0] += d * su * sv;
-        h[1] += d * pi * cu * sv;
-        h[2] += d * pi * su * cv;
-        h[3] -= d * pi * pi * su * sv;
-        h[4] += d * pi * pi * cu * cv;
-        h[5] -= d * pi * pi * su * sv;
-        if (s->counters) s->counters->sag++;
+        const double d = -s->sag;
+        for (j = 0; j < len; ++j) {
+            x1[j] = pi * u[j];
+            x2[j] = pi * v[j];
+        }
+        impinn__sincos_n(len, x1, s1, c1, libm);
+        impinn__sincos_n(len, x2, s2, c2, libm);
+        for (j = 0; j < len; ++j) {
+            h[0][j] += d * s1[j] * s2[j];
+            h[1][j] += d * pi * c1[j] * s2[j];
+            h[2][j] += d * pi * s1[j] * c2[j];
+            h[3][j] -= d * pi * pi * s1[j] * s2[j];
+            h[4][j] += d * pi * pi * c1[j] * c2[j];
+            h[5][j] -= d * pi * pi * s1[j] * s2[j];
+        }
     }
+}
+
+/* phi = cos(2 pi p u) sin(2 pi q v) at len <= VB points (libm as above). */
+IMPINN__INLINE void impinn__potential_block(int len, const impinn_scene *s,
+                                            const double *IMPINN__NOALIAS u,
+                                            const double *IMPINN__NOALIAS v,
+                                            double *IMPINN__NOALIAS phi, int libm)
+{
+    double x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB], s2[IMPINN__VB];
+    double c2[IMPINN__VB];
+    const double a = 2.0 * IMPINN__PI * s->potential_p, b = 2.0 * IMPINN__PI * s->potential_q;
+    int j;
+    for (j = 0; j < len; ++j) {
+        x1[j] = a * u[j];
+        x2[j] = b * v[j];
+    }
+    impinn__sincos_n(len, x1, s1, c1, libm);
+    impinn__sincos_n(len, x2, s2, c2, libm);
+    for (j = 0; j < len; ++j) phi[j] = c1[j] * s2[j];
+}
+
+/* F = F0 (1 + eps phi) at len <= VB points of a scene with the potential effect. */
+IMPINN__INLINE void impinn__feed_block(int len, const impinn_scene *s,
+                                       const double *IMPINN__NOALIAS u,
+                                       const double *IMPINN__NOALIAS v,
+                                       double *IMPINN__NOALIAS F, int libm)
+{
+    int j;
+    impinn__potential_block(len, s, u, v, F, libm);
+    for (j = 0; j < len; ++j) F[j] = s->F0 * (1.0 + s->potential_eps * F[j]);
+}
+
+IMPINN_DEF void impinn_height(const impinn_scene *s, double u, double v, double h[6])
+{
+    double hb[6][IMPINN__VB];
+    int k;
+    for (k = 0; k < 6; ++k) h[k] = 0.0;
+    if (!(s->effects & IMPINN_EFFECT_CURVED)) return;
+    if (s->counters) {
+        impinn_counters *cn = s->counters;
+        cn->geometry++;
+        if (s->effects & IMPINN_EFFECT_WRINKLES) cn->wrinkles += (uint64_t)s->n_wrinkles;
+        if (s->effects & IMPINN_EFFECT_GRF) cn->grf += (uint64_t)s->grf_modes;
+        if (s->effects & IMPINN_EFFECT_SAG) cn->sag++;
+    }
+    impinn__height_block(1, s, &u, &v, hb, 1);
+    for (k = 0; k < 6; ++k) h[k] = hb[k][0];
+}
+
+IMPINN_DEF double impinn_potential(const impinn_scene *s, double u, double v)
+{
+    double phi;
+    if (s->counters) s->counters->potential++;
+    impinn__potential_block(1, s, &u, &v, &phi, 1);
+    return phi;
+}
+
+IMPINN_DEF double impinn_feed_rate(const impinn_scene *s, double u, double v)
+{
+    double F;
+    if (!(s->effects & IMPINN_EFFECT_POTENTIAL)) return s->F0;
+    if (s->counters) s->counters->potential++;
+    impinn__feed_block(1, s, &u, &v, &F, 1);
+    return F;
 }
 
 IMPINN_DEF void impinn_geometry(const impinn_scene *s, double u, double v, impinn_geom *g)
@@ -3132,23 +3595,6 @@ enum { IMPINN__CH_VAL = 0, IMPINN__CH_U = 1, IMPINN__CH_V = 2, IMPINN__CH_T = 3,
 #define IMPINN_PINN_GROUPS 8
 #endif
 
-/* Elementwise loops run over blocks of exactly IMPINN__VB elements (then one shorter block):
-   a loop with a constant trip count that is a multiple of the vector length is what gcc -O2
-   (its "very cheap" cost model) vectorizes; restrict tells it the rows do not overlap. */
-#define IMPINN__VB 16
-#if defined(__cplusplus)
-#define IMPINN__NOALIAS __restrict
-#else
-#define IMPINN__NOALIAS restrict
-#endif
-#if defined(__GNUC__) || defined(__clang__)
-#define IMPINN__INLINE static inline __attribute__((always_inline))
-#elif defined(_MSC_VER)
-#define IMPINN__INLINE static __forceinline
-#else
-#define IMPINN__INLINE static inline
-#endif
-
 /* Optional threads (compile with -fopenmp): groups of chunks run in parallel (above); loops
    over independent points (geometry, and inside a chunk when it runs alone) are split
    statically; sums over points stay serial. */
@@ -3194,6 +3640,10 @@ typedef struct impinn__task {
 } impinn__task;
 enum { IMPINN__SET_PDE = 0, IMPINN__SET_BC = 1, IMPINN__SET_IC = 2 };
 
+/* Doubles the allreduce hook sums after the gradient: total, pde, pde_weighted, bc, ic, mass
+   and a 1 per rank (impinn__allreduce). */
+enum { IMPINN__REDUCE_TERMS = 7 };
+
 struct impinn_pinn {
     impinn_scene scene;
     impinn_pinn_config cfg;
@@ -3202,12 +3652,15 @@ struct impinn_pinn {
     double *B;          /* Fourier matrix m x 3 (as drawn, N(0, sigma^2)) */
     double *Bf;         /* derived, 6 rows of m: 2 pi B_j1, 2 pi B_j2, 2 pi B_j3 (bu, bv, bt),
                            bu^2, 2 bu bv, bv^2 (the metric form of feature j) */
-    impinn_real *params, *grad, *adam_m, *adam_v;
-    impinn_real *snap_params, *snap_m, *snap_v; /* last good state (divergence guard) */
+    impinn_real *params, *grad, *adam_m; /* adam_m: Adam's first moment m */
+    impinn_real *adam_sqrt_v; /* sqrt of Adam's second moment v (v overflows float) */
+    impinn_real *snap_params, *snap_m, *snap_sqrt_v; /* last good state (divergence guard) */
     int64_t snap_iteration, snap_win_iter;
     int64_t iteration;
     double lr_scale; /* halved on every rollback */
     int consecutive_rollbacks;
+    int64_t test_nan_at; /* test hook (tests set it; no public way): poison the gradient
+                            once at this iteration; -1 = never */
     int nan_injected; /* the test hook fires once */
     impinn_rng rng;
     impinn__pointset pde, bc, ic, inf;
@@ -3222,7 +3675,7 @@ struct impinn_pinn {
     int rank;                 /* data parallelism: this replica's rank, hook, reduce buffer */
     impinn_allreduce_fn allreduce;
     void *allreduce_user;
-    double *reduce_buf;       /* n_params + 7 */
+    double *reduce_buf;       /* n_params + IMPINN__REDUCE_TERMS */
     impinn_result comm_status; /* of the last evaluation's allreduce, with its message */
     char comm_message[160];
     impinn_pinn_timings timing;
@@ -3241,56 +3694,80 @@ struct impinn_pinn {
     int term_mask;            /* terms whose adjoints are set (bits as gn_w); -1: all */
 };
 
-IMPINN_DEF void impinn_pinn_config_paper(impinn_pinn_config *c)
+/* The numeric fields of impinn_pinn_config, one line each, in the order their ranges are
+   checked: X(kind, field, lo, hi, paper, slot, since). kind I (int), D (double) or E (enum:
+   range checked, not settable by name); [lo, hi] the allowed range (a bound may name another
+   field through c); paper the value of impinn_pinn_config_init_paper; slot the field's place
+   among the int32 (I, E) or float64 (D) records of a checkpoint, present in files of version
+   >= since. This one list makes the defaults, impinn__check_config, impinn_pinn_config_set's
+   names and the checkpoint's order and size. A new field is one line: the next free slot of
+   its kind, since = the new IMPINN__CKPT_VERSION (older files then keep the paper value). */
+#define IMPINN__PINN_FIELDS(X) \
+    X(I, fourier_m, 1, 4096, 128, 0, 1) \
+    X(D, fourier_sigma, 0, 1e4, 10.0, 0, 1) \
+    X(I, depth, 1, 64, 4, 1, 1) \
+    X(I, width, 1, 4096, 128, 2, 1) \
+    X(I, n_pde, 1, 4194304, 8192, 3, 1) \
+    X(I, n_bc, 0, 4194304, 2048, 4, 1) \
+    X(I, n_ic, 0, 4194304, 2048, 5, 1) \
+    X(I, mass_slices, 1, c->n_pde, 32, 6, 1) \
+    X(E, sampler, 0, 1, IMPINN_SAMPLER_STRATIFIED, 7, 1) \
+    X(D, w_pde, 0, 1e12, 1.0, 1, 1) \
+    X(D, w_bc, 0, 1e12, 1.0, 2, 1) \
+    X(D, w_ic, 0, 1e12, 1.0, 3, 1) \
+    X(D, lr, 1e-12, 10, 1e-3, 4, 1) \
+    X(D, beta1, 0, 0.999999, 0.9, 5, 1) \
+    X(D, beta2, 0, 0.99999999, 0.999, 6, 1) \
+    X(D, adam_eps, 1e-30, 1, 1e-8, 7, 1) \
+    X(I, warmup_iters, 0, 1e9, 0, 8, 1) \
+    X(D, decay_rate, 1e-6, 1, 1.0, 8, 1) \
+    X(I, decay_steps, 1, 1e9, 1000, 9, 1) \
+    X(D, clip_norm, 0, 1e12, 0.0, 9, 1) \
+    X(I, log_every, 0, 1e9, 0, 10, 1) \
+    X(I, max_rollbacks, 0, 1000, 5, 11, 1) \
+    X(I, max_total_rollbacks, 0, 1000, 20, 14, 2) \
+    X(D, t_start, 0, 1e9, 0.0, 10, 1) \
+    X(D, t_end, 0, 1e9, 0.0, 11, 1) \
+    X(D, causal_eps, 0, 1e12, 0.0, 12, 1) \
+    X(I, sample_blocks, 1, c->n_pde, 1, 12, 2) \
+    X(I, data_ranks, 1, 1048576, 1, 13, 2) \
+    X(I, march, 0, 1, 0, 15, 3) \
+    X(D, march_first, 1e-9, 1e9, 2.0, 13, 3) \
+    X(D, march_growth, 1, 100, 1.5, 14, 3) \
+    X(D, march_max, 1e-9, 1e9, 10.0, 15, 3) \
+    X(I, march_iters, 0, 1e9, 1000, 16, 3) \
+    X(I, hard_ic, 0, 1, 1, 17, 3) \
+    X(I, march_pool, 16, 262144, 16384, 18, 3) \
+    X(D, fourier_sigma_t, 0, 1e4, 0.0, 16, 3) \
+    X(I, gradnorm_every, 0, 1e9, 0, 19, 3) \
+    X(D, gradnorm_momentum, 0, 0.999999, 0.9, 17, 3)
+
+/* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
+#define IMPINN__COUNT_I(f) +1
+#define IMPINN__COUNT_E(f) +1
+#define IMPINN__COUNT_D(f)
+#define IMPINN__COUNT_INT(kind, f, lo, hi, paper, slot, since) IMPINN__COUNT_##kind(f)
+#define IMPINN__COUNT_REAL(kind, f, lo, hi, paper, slot, since) IMPINN__COUNT_##kind##R(f)
+#define IMPINN__COUNT_IR(f)
+#define IMPINN__COUNT_ER(f)
+#define IMPINN__COUNT_DR(f) +1
+enum {
+    IMPINN__PINN_INTS = 0 IMPINN__PINN_FIELDS(IMPINN__COUNT_INT),
+    IMPINN__PINN_REALS = 0 IMPINN__PINN_FIELDS(IMPINN__COUNT_REAL)
+};
+
+IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *c)
 {
-    memset(c, 0, sizeof *c);
-    c->fourier_m = 128;
-    c->fourier_sigma = 10.0;
-    c->depth = 4;
-    c->width = 128;
-    c->n_pde = 8192;
-    c->n_bc = 2048;
-    c->n_ic = 2048;
-    c->mass_slices = 32;
-    c->sampler = IMPINN_SAMPLER_STRATIFIED;
-    c->w_pde = 1.0;
-    c->w_bc = 1.0;
-    c->w_ic = 1.0;
-    c->lr = 1e-3;
-    c->beta1 = 0.9;
-    c->beta2 = 0.999;
-    c->adam_eps = 1e-8;
-    c->warmup_iters = 0;
-    c->decay_rate = 1.0;
-    c->decay_steps = 1000;
-    c->clip_norm = 0.0;
+    memset(c, 0, sizeof *c); /* ic_fn, ic_user, log_fn, log_user: NULL */
+#define IMPINN__PAPER(kind, f, lo, hi, paper, slot, since) c->f = paper;
+    IMPINN__PINN_FIELDS(IMPINN__PAPER)
+#undef IMPINN__PAPER
     c->seed = 1;
-    c->log_every = 0;
-    c->max_rollbacks = 5;
-    c->max_total_rollbacks = 20;
-    c->inject_nan_at = -1;
-    c->t_start = 0.0;
-    c->t_end = 0.0;
-    c->causal_eps = 0.0;
-    c->ic_fn = NULL;
-    c->ic_user = NULL;
-    c->sample_blocks = 1;
-    c->data_ranks = 1;
-    c->march = 0;
-    c->march_first = 2.0;
-    c->march_growth = 1.5;
-    c->march_max = 10.0;
-    c->march_iters = 1000;
-    c->hard_ic = 1;
-    c->march_pool = 16384;
-    c->fourier_sigma_t = 0.0;
-    c->gradnorm_every = 0;
-    c->gradnorm_momentum = 0.9;
 }
 
-IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
+IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *c)
 {
-    impinn_pinn_config_paper(c);
+    impinn_pinn_config_init_paper(c);
     c->fourier_m = 128;
     c->fourier_sigma = 3.0; /* measured: 12 -> 8 -> 6 -> 5 -> 4 -> 3 each better (README) */
     c->lr = 3e-3;
@@ -3309,58 +3786,13 @@ IMPINN_DEF void impinn_pinn_config_default(impinn_pinn_config *c)
     c->gradnorm_every = 0; /* measured: grad-norm weights cost accuracy here (README) */
 }
 
-/* The numeric fields of impinn_pinn_config with their allowed ranges, in the order they are
-   checked: X(kind, field, lo, hi), kind I (int), D (double) or E (enum: range checked, not
-   settable by name). A bound may name another field through c. One list for
-   impinn__check_config and impinn_pinn_config_set; checkpoints keep their own fixed file order
-   (impinn__ckpt_config). */
-#define IMPINN__PINN_FIELDS(X) \
-    X(I, fourier_m, 1, 4096) \
-    X(D, fourier_sigma, 0, 1e4) \
-    X(I, depth, 1, 64) \
-    X(I, width, 1, 4096) \
-    X(I, n_pde, 1, 4194304) \
-    X(I, n_bc, 0, 4194304) \
-    X(I, n_ic, 0, 4194304) \
-    X(I, mass_slices, 1, c->n_pde) \
-    X(E, sampler, 0, 1) \
-    X(D, w_pde, 0, 1e12) \
-    X(D, w_bc, 0, 1e12) \
-    X(D, w_ic, 0, 1e12) \
-    X(D, lr, 1e-12, 10) \
-    X(D, beta1, 0, 0.999999) \
-    X(D, beta2, 0, 0.99999999) \
-    X(D, adam_eps, 1e-30, 1) \
-    X(I, warmup_iters, 0, 1e9) \
-    X(D, decay_rate, 1e-6, 1) \
-    X(I, decay_steps, 1, 1e9) \
-    X(D, clip_norm, 0, 1e12) \
-    X(I, log_every, 0, 1e9) \
-    X(I, max_rollbacks, 0, 1000) \
-    X(I, max_total_rollbacks, 0, 1000) \
-    X(D, t_start, 0, 1e9) \
-    X(D, t_end, 0, 1e9) \
-    X(D, causal_eps, 0, 1e12) \
-    X(I, sample_blocks, 1, c->n_pde) \
-    X(I, data_ranks, 1, 1048576) \
-    X(I, march, 0, 1) \
-    X(D, march_first, 1e-9, 1e9) \
-    X(D, march_growth, 1, 100) \
-    X(D, march_max, 1e-9, 1e9) \
-    X(I, march_iters, 0, 1e9) \
-    X(I, hard_ic, 0, 1) \
-    X(I, march_pool, 16, 262144) \
-    X(D, fourier_sigma_t, 0, 1e4) \
-    X(I, gradnorm_every, 0, 1e9) \
-    X(D, gradnorm_momentum, 0, 0.999999)
-
 IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const char *name,
                                                 double value, impinn_error *err)
 {
 #define IMPINN__SET_I(f) {#f, NULL, &c->f},
 #define IMPINN__SET_D(f) {#f, &c->f, NULL},
 #define IMPINN__SET_E(f)
-#define IMPINN__SET(kind, f, lo, hi) IMPINN__SET_##kind(f)
+#define IMPINN__SET(kind, f, lo, hi, paper, slot, since) IMPINN__SET_##kind(f)
     const struct { const char *name; double *d; int *i; } fields[] = {
         IMPINN__PINN_FIELDS(IMPINN__SET)};
 #undef IMPINN__SET
@@ -3393,7 +3825,7 @@ IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
 static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_error *err)
 {
     impinn_result r;
-#define IMPINN__RULE(kind, field, lo, hi)                                                      \
+#define IMPINN__RULE(kind, field, lo, hi, paper, slot, since)                                 \
     if ((r = impinn__check_range(err, "pinn." #field, (double)c->field, lo, hi,                \
                                  #lo " <= " #field " <= " #hi)) != IMPINN_OK)                 \
         return r;
@@ -3517,10 +3949,10 @@ IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
     IMPINN_FREE(p->params);
     IMPINN_FREE(p->grad);
     IMPINN_FREE(p->adam_m);
-    IMPINN_FREE(p->adam_v);
+    IMPINN_FREE(p->adam_sqrt_v);
     IMPINN_FREE(p->snap_params);
     IMPINN_FREE(p->snap_m);
-    IMPINN_FREE(p->snap_v);
+    IMPINN_FREE(p->snap_sqrt_v);
     IMPINN_FREE(p->perm);
     IMPINN_FREE(p->reduce_buf);
     impinn__pointset_free(&p->pool);
@@ -3590,10 +4022,10 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     p->params = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->grad = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->adam_m = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
-    p->adam_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->adam_sqrt_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->snap_params = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->snap_m = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
-    p->snap_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->snap_sqrt_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     maxn = c->n_pde;
     if (c->n_bc > maxn) maxn = c->n_bc;
     if (c->n_ic > maxn) maxn = c->n_ic;
@@ -3620,9 +4052,9 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     p->tasks = IMPINN__CAST(impinn__task *,
                             impinn__calloc((size_t)p->max_tasks, sizeof(impinn__task)));
     p->task_sum = IMPINN__CAST(double *, impinn__calloc((size_t)p->max_tasks, sizeof(double)));
-    p->reduce_buf = IMPINN__CAST(double *, impinn__calloc(P + 7, sizeof(double)));
-    ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_v &&
-         p->snap_params && p->snap_m && p->snap_v && p->perm && p->work && p->ggrad &&
+    p->reduce_buf = IMPINN__CAST(double *, impinn__calloc(P + IMPINN__REDUCE_TERMS, sizeof(double)));
+    ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_sqrt_v &&
+         p->snap_params && p->snap_m && p->snap_sqrt_v && p->perm && p->work && p->ggrad &&
          p->tasks && p->task_sum && p->reduce_buf;
     ok = ok && impinn__pointset_alloc(&p->pde, c->n_pde, 5);
     ok = ok && impinn__pointset_alloc(&p->bc, c->n_bc > 0 ? c->n_bc : 1, 3);
@@ -3656,6 +4088,7 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     }
     IMPINN_ASSERT(off == P);
     p->lr_scale = 1.0;
+    p->test_nan_at = -1;
     p->term_mask = -1;
     for (k = 0; k < 4; ++k) p->gn_w[k] = 1.0;
     if (c->march) { /* a zero head: every window starts by holding its initial state */
@@ -3719,145 +4152,23 @@ IMPINN_DEF void impinn_pinn_reset_timings(impinn_pinn *p)
     if (p) memset(&p->timing, 0, sizeof p->timing);
 }
 
-/* --- vectorizable sin and cos ------------------------------------------------------------- */
-
-/* sin x and cos x in double for |x| <= 1e6, to about 1 ulp of 1 (error <= 2.3e-16, tested):
-   k = nearest integer to x / (pi/2) by the 1.5 * 2^52 rounding trick (its low bits are k mod 4),
-   r = x - k pi/2 in two parts (Cody-Waite; pio2_1 has 33 bits, so k pio2_1 is exact for
-   |k| < 2^20), then the fdlibm minimax polynomials on |r| <= pi/4,
-     sin r = r + r^3 (S1 + z S2 + ... + z^5 S6),  cos r = 1 - z/2 + z^2 (C1 + ... + z^5 C6),
-   z = r^2, and the quadrant k mod 4 swaps and negates them with bit masks (no branches, so
-   the compiler vectorizes it). Larger or non-finite |x| go to libm (impinn__sincos_block). */
-IMPINN__INLINE void impinn__sincos1(double x, double *s, double *c)
-{
-    const double M = 6755399441055744.0; /* 1.5 * 2^52 */
-    double t = x * 6.36619772367581382433e-01 + M, k = t - M, z, sp, cp;
-    double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
-    uint64_t tb, sb, cb, odd, sv, cv;
-    z = r * r;
-    sp = r + r * z * (-1.66666666666666324348e-01 +
-                      z * (8.33333333332248946124e-03 +
-                           z * (-1.98412698298579493134e-04 +
-                                z * (2.75573137070700676789e-06 +
-                                     z * (-2.50507602534068634195e-08 +
-                                          z * 1.58969099521155010221e-10)))));
-    cp = 1.0 - 0.5 * z +
-         z * z * (4.16666666666666019037e-02 +
-                  z * (-1.38888888888741095749e-03 +
-                       z * (2.48015872894767294178e-05 +
-                            z * (-2.75573143513906633035e-07 +
-                                 z * (2.08757232129817482790e-09 +
-                                      z * -1.13596475577881948265e-11)))));
-    memcpy(&tb, &t, 8);
-    memcpy(&sb, &sp, 8);
-    memcpy(&cb, &cp, 8);
-    odd = (uint64_t)0 - (tb & 1); /* k odd: sin x = +-cos r, cos x = -+sin r */
-    sv = ((cb & odd) | (sb & ~odd)) ^ ((tb & 2) << 62);       /* k = 2, 3: sin x < 0 */
-    cv = ((sb & odd) | (cb & ~odd)) ^ (((tb + 1) & 2) << 62); /* k = 1, 2: cos x < 0 */
-    memcpy(s, &sv, 8);
-    memcpy(c, &cv, 8);
-}
-
-/* s[j], c[j] = sin, cos of x[j] for j < len (len <= IMPINN__VB; a constant at hot call sites). */
-IMPINN__INLINE void impinn__sincos_block(int len, const double *IMPINN__NOALIAS x,
-                                         double *IMPINN__NOALIAS s, double *IMPINN__NOALIAS c)
-{
-    int j, bad = 0;
-    for (j = 0; j < len; ++j) impinn__sincos1(x[j], &s[j], &c[j]); /* must vectorize */
-    for (j = 0; j < len; ++j) bad |= !(fabs(x[j]) <= 1e6);
-    if (bad)
-        for (j = 0; j < len; ++j)
-            if (!(fabs(x[j]) <= 1e6)) {
-                s[j] = sin(x[j]);
-                c[j] = cos(x[j]);
-            }
-}
-
-/* The public-facing check of the kernel above (tests): sin and cos of x. */
-IMPINN__PRIVATE void impinn__sincos(double x, double *s, double *c)
-{
-    impinn__sincos_block(1, &x, s, c);
-}
-
 /* --- geometry and sampling ---------------------------------------------------------------- */
 
-/* impinn_geometry (section 4) for len <= VB points at once: the heights of impinn_height by
-   the same formulas in the same order of sums, with impinn__sincos_block for the modes (the
-   cost: every GRF mode at every point), then impinn_geometry_from_height point by point. */
+/* impinn_geometry (section 4) for len <= VB points at once: section 4's height kernel with
+   impinn__sincos_block for the modes (the cost: every GRF mode at every point), then
+   impinn_geometry_from_height point by point. */
 IMPINN__INLINE void impinn__geometry_block(int len, const impinn_scene *s,
                                            const double *IMPINN__NOALIAS u,
                                            const double *IMPINN__NOALIAS v,
                                            impinn__pointset *ps, int i0)
 {
-    const double tp = 2.0 * IMPINN__PI, pi = IMPINN__PI;
-    double h0[IMPINN__VB], h1[IMPINN__VB], h2[IMPINN__VB], h3[IMPINN__VB], h4[IMPINN__VB];
-    double h5[IMPINN__VB], x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB];
-    double s2[IMPINN__VB], c2[IMPINN__VB];
+    double hb[6][IMPINN__VB];
     int j, k;
-    for (j = 0; j < len; ++j) h0[j] = h1[j] = h2[j] = h3[j] = h4[j] = h5[j] = 0.0;
-    if (s->effects & IMPINN_EFFECT_WRINKLES) {
-        for (k = 0; k < s->n_wrinkles; ++k) {
-            const impinn_wrinkle *w = &s->wrinkle[k];
-            const double a = tp * w->freq_u, b = tp * w->freq_v, A = w->amplitude;
-            for (j = 0; j < len; ++j) {
-                x1[j] = a * u[j] + w->phase;
-                x2[j] = b * v[j];
-            }
-            impinn__sincos_block(len, x1, s1, c1); /* su, cu */
-            impinn__sincos_block(len, x2, s2, c2); /* sv, cv */
-            for (j = 0; j < len; ++j) {
-                h0[j] += A * s1[j] * c2[j];
-                h1[j] += A * a * c1[j] * c2[j];
-                h2[j] -= A * b * s1[j] * s2[j];
-                h3[j] -= A * a * a * s1[j] * c2[j];
-                h4[j] -= A * a * b * c1[j] * s2[j];
-                h5[j] -= A * b * b * s1[j] * c2[j];
-            }
-        }
-    }
-    if (s->effects & IMPINN_EFFECT_GRF) {
-        const double cg = s->grf_sigma * sqrt(2.0 / s->grf_modes);
-        for (k = 0; k < s->grf_modes; ++k) {
-            const double ku = tp * s->grf_kx[k], kv = tp * s->grf_ky[k], th = s->grf_theta[k];
-            for (j = 0; j < len; ++j) x1[j] = ku * u[j] + kv * v[j] + th;
-            impinn__sincos_block(len, x1, s1, c1);
-            for (j = 0; j < len; ++j) {
-                const double cs = cg * c1[j], sn = cg * s1[j];
-                h0[j] += cs;
-                h1[j] -= ku * sn;
-                h2[j] -= kv * sn;
-                h3[j] -= ku * ku * cs;
-                h4[j] -= ku * kv * cs;
-                h5[j] -= kv * kv * cs;
-            }
-        }
-    }
-    if (s->effects & IMPINN_EFFECT_SAG) {
-        const double d = -s->sag;
-        for (j = 0; j < len; ++j) {
-            x1[j] = pi * u[j];
-            x2[j] = pi * v[j];
-        }
-        impinn__sincos_block(len, x1, s1, c1);
-        impinn__sincos_block(len, x2, s2, c2);
-        for (j = 0; j < len; ++j) {
-            h0[j] += d * s1[j] * s2[j];
-            h1[j] += d * pi * c1[j] * s2[j];
-            h2[j] += d * pi * s1[j] * c2[j];
-            h3[j] -= d * pi * pi * s1[j] * s2[j];
-            h4[j] += d * pi * pi * c1[j] * c2[j];
-            h5[j] -= d * pi * pi * s1[j] * s2[j];
-        }
-    }
+    impinn__height_block(len, s, u, v, hb, 0);
     for (j = 0; j < len; ++j) { /* the metric from the heights: section 4's own formulas */
         double h[6];
         impinn_geom g;
-        h[0] = h0[j];
-        h[1] = h1[j];
-        h[2] = h2[j];
-        h[3] = h3[j];
-        h[4] = h4[j];
-        h[5] = h5[j];
+        for (k = 0; k < 6; ++k) h[k] = hb[k][j];
         impinn_geometry_from_height(h, &g);
         ps->gi11[i0 + j] = g.gi11;
         ps->gi12[i0 + j] = g.gi12;
@@ -3866,25 +4177,6 @@ IMPINN__INLINE void impinn__geometry_block(int len, const impinn_scene *s,
         ps->cv[i0 + j] = g.lb_c * g.zv;
         ps->sqrt_g[i0 + j] = g.sqrt_g;
     }
-}
-
-/* F = F0 (1 + eps cos(2 pi p u) sin(2 pi q v)) (impinn_feed_rate) for len <= VB points. */
-IMPINN__INLINE void impinn__feed_block(int len, const impinn_scene *s,
-                                       const double *IMPINN__NOALIAS u,
-                                       const double *IMPINN__NOALIAS v,
-                                       double *IMPINN__NOALIAS F)
-{
-    double x1[IMPINN__VB], x2[IMPINN__VB], s1[IMPINN__VB], c1[IMPINN__VB], s2[IMPINN__VB];
-    double c2[IMPINN__VB];
-    const double a = 2.0 * IMPINN__PI * s->potential_p, b = 2.0 * IMPINN__PI * s->potential_q;
-    int j;
-    for (j = 0; j < len; ++j) {
-        x1[j] = a * u[j];
-        x2[j] = b * v[j];
-    }
-    impinn__sincos_block(len, x1, s1, c1);
-    impinn__sincos_block(len, x2, s2, c2);
-    for (j = 0; j < len; ++j) F[j] = s->F0 * (1.0 + s->potential_eps * (c1[j] * s2[j]));
 }
 
 /* Per-point metric data and feed rate for points [0, n) of a set whose u, v are filled. The
@@ -3915,9 +4207,9 @@ static void impinn__pointset_geometry(impinn_pinn *p, impinn__pointset *ps)
         if (!pot) {
             for (j = i; j < i + len; ++j) ps->F[j] = s->F0;
         } else if (len == IMPINN__VB) {
-            impinn__feed_block(IMPINN__VB, s, ps->u + i, ps->v + i, ps->F + i);
+            impinn__feed_block(IMPINN__VB, s, ps->u + i, ps->v + i, ps->F + i, 0);
         } else {
-            impinn__feed_block(len, s, ps->u + i, ps->v + i, ps->F + i);
+            impinn__feed_block(len, s, ps->u + i, ps->v + i, ps->F + i, 0);
         }
     }
     if (s->counters) {
@@ -4944,9 +5236,10 @@ static void impinn__merge_timings(impinn_pinn *p)
    impinn_pinn_step reports before anything is updated. */
 static void impinn__allreduce(impinn_pinn *p, int want_grad, impinn_losses *L)
 {
+    enum { NF = IMPINN__REDUCE_TERMS - 1 }; /* the loss terms, then the 1 */
     const size_t P = want_grad ? p->n_params : 0;
     double *buf = p->reduce_buf, *terms = p->reduce_buf + P, t0 = impinn_seconds(), inv;
-    double *fields[6];
+    double *fields[NF];
     size_t i;
     int rc;
     fields[0] = &L->total;
@@ -4956,25 +5249,25 @@ static void impinn__allreduce(impinn_pinn *p, int want_grad, impinn_losses *L)
     fields[4] = &L->ic;
     fields[5] = &L->mass;
     for (i = 0; i < P; ++i) buf[i] = p->grad[i];
-    for (i = 0; i < 6; ++i) terms[i] = *fields[i];
-    terms[6] = 1.0;
-    rc = p->allreduce(p->allreduce_user, buf, P + 7);
+    for (i = 0; i < NF; ++i) terms[i] = *fields[i];
+    terms[NF] = 1.0;
+    rc = p->allreduce(p->allreduce_user, buf, P + IMPINN__REDUCE_TERMS);
     p->timing.communication += impinn_seconds() - t0;
-    if (rc != 0 || terms[6] != (double)p->cfg.data_ranks) {
+    if (rc != 0 || terms[NF] != (double)p->cfg.data_ranks) {
         p->comm_status = rc != 0 ? IMPINN_ERR_IO : IMPINN_ERR_MISMATCH;
         if (rc != 0)
             snprintf(p->comm_message, sizeof p->comm_message,
                      "the allreduce hook returned %d", rc);
         else
             snprintf(p->comm_message, sizeof p->comm_message,
-                     "the allreduce hook summed over %g ranks, but data_ranks = %d", terms[6],
+                     "the allreduce hook summed over %g ranks, but data_ranks = %d", terms[NF],
                      p->cfg.data_ranks);
-        for (i = 0; i < 6; ++i) *fields[i] = NAN;
+        for (i = 0; i < NF; ++i) *fields[i] = NAN;
         return;
     }
-    inv = 1.0 / terms[6];
+    inv = 1.0 / terms[NF];
     for (i = 0; i < P; ++i) p->grad[i] = (impinn_real)(buf[i] * inv);
-    for (i = 0; i < 6; ++i) *fields[i] = terms[i] * inv;
+    for (i = 0; i < NF; ++i) *fields[i] = terms[i] * inv;
 }
 
 IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losses *out)
@@ -5116,11 +5409,11 @@ static void impinn__adam(impinn_pinn *p, double lr, double gscale)
     const double b1 = c->beta1, b2 = c->beta2, eps = c->adam_eps;
     size_t i;
     for (i = 0; i < p->n_params; ++i) {
-        double g = p->grad[i] * gscale, r = p->adam_v[i];
+        double g = p->grad[i] * gscale, r = p->adam_sqrt_v[i];
         double m = b1 * p->adam_m[i] + (1.0 - b1) * g;
         double v = b2 * r * r + (1.0 - b2) * g * g;
         p->adam_m[i] = (impinn_real)m;
-        p->adam_v[i] = (impinn_real)sqrt(v); /* sqrt(v): v overflows float once |g| > 5.8e20 */
+        p->adam_sqrt_v[i] = (impinn_real)sqrt(v); /* sqrt(v): v overflows float once |g| > 5.8e20 */
         p->params[i] -= (impinn_real)(lr * (m / bc1) / (sqrt(v / bc2) + eps));
     }
 }
@@ -5131,13 +5424,13 @@ static void impinn__snapshot(impinn_pinn *p, int restore)
     if (restore) {
         memcpy(p->params, p->snap_params, bytes);
         memcpy(p->adam_m, p->snap_m, bytes);
-        memcpy(p->adam_v, p->snap_v, bytes);
+        memcpy(p->adam_sqrt_v, p->snap_sqrt_v, bytes);
         p->iteration = p->snap_iteration;
         p->win_iter = p->snap_win_iter;
     } else {
         memcpy(p->snap_params, p->params, bytes);
         memcpy(p->snap_m, p->adam_m, bytes);
-        memcpy(p->snap_v, p->adam_v, bytes);
+        memcpy(p->snap_sqrt_v, p->adam_sqrt_v, bytes);
         p->snap_iteration = p->iteration;
         p->snap_win_iter = p->win_iter;
     }
@@ -5204,7 +5497,7 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
                             p->comm_message);
     }
     t1 = impinn_seconds();
-    if (p->cfg.inject_nan_at >= 0 && it == p->cfg.inject_nan_at && !p->nan_injected) {
+    if (p->test_nan_at >= 0 && it == p->test_nan_at && !p->nan_injected) {
         p->nan_injected = 1;
         p->grad[0] = (impinn_real)NAN;
         L.grad_norm = NAN;
@@ -5261,18 +5554,18 @@ static void impinn__progress_line(const impinn_pinn *p, const impinn_progress *p
             snprintf(etas, sizeof etas, "  ETA %d:%02d", (int)(eta / 60), (int)eta % 60);
             snprintf(target, sizeof target, "/%lld", (long long)pr->target);
         }
-        fprintf(stderr,
+        impinn__log(p->cfg.log_fn, p->cfg.log_user,
                 "impinn: it %lld%s  window %d/%d [%g, %g] it %lld  loss %.3e  pde U %.3e  "
                 "V %.3e  bc %.3e  ic %.3e  w %.3g %.3g %.3g  causal min %.3f  lr %.2e  "
-                "%.1f it/s%s\n",
+                "%.1f it/s%s",
                 (long long)pr->iteration, target, p->win + 1, p->nwin, meta[0],
                 meta[0] + meta[1], (long long)p->win_iter, L->total, L->pde_u, L->pde_v, L->bc,
                 L->ic, p->gn_w[0], p->gn_w[1], p->gn_w[2], L->causal_min, L->lr, rate, etas);
         return;
     }
-    fprintf(stderr,
+    impinn__log(p->cfg.log_fn, p->cfg.log_user,
             "impinn: it %lld/%lld  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e (x%.3g)  "
-            "lr %.2e  %.2f it/s  ETA %d:%02d\n",
+            "lr %.2e  %.2f it/s  ETA %d:%02d",
             (long long)pr->iteration, (long long)pr->target, L->total, L->pde, L->bc, L->ic,
             L->mass, L->mass_weight, L->lr, rate, (int)(eta / 60), (int)eta % 60);
 }
@@ -5283,6 +5576,8 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
 {
     double t0 = impinn_seconds();
     int64_t start = p->iteration;
+    impinn_error local; /* the rollback message for the log when the caller passes no err */
+    if (!err) err = &local;
     if (iterations < 0)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_train: iterations < 0");
     while (p->iteration < iterations) {
@@ -5294,7 +5589,8 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
         pr.seconds = impinn_seconds() - t0;
         pr.rolled_back = r != IMPINN_OK;
         if (p->cfg.log_every > 0) {
-            if (pr.rolled_back) fprintf(stderr, "impinn: %s\n", err ? err->message : "rolled back");
+            if (pr.rolled_back)
+                impinn__log(p->cfg.log_fn, p->cfg.log_user, "impinn: %s", err->message);
             if (p->iteration % p->cfg.log_every == 0 || p->iteration == iterations) {
                 double done = (double)(p->iteration - start);
                 impinn__progress_line(p, &pr, pr.seconds > 0 ? done / pr.seconds : 0.0);
@@ -5703,11 +5999,13 @@ IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, doubl
         if (p->cfg.log_every > 0) {
             double left = end - impinn_seconds();
             if (seconds > 0)
-                fprintf(stderr, "impinn: window %d/%d done (t = %g), ETA %d:%02d\n", p->win,
+                impinn__log(p->cfg.log_fn, p->cfg.log_user,
+                            "impinn: window %d/%d done (t = %g), ETA %d:%02d", p->win,
                         last + 1, p->wmeta[4 * (size_t)p->win], (int)(left / 60),
                         (int)left % 60);
             else
-                fprintf(stderr, "impinn: window %d/%d done (t = %g)\n", p->win, last + 1,
+                impinn__log(p->cfg.log_fn, p->cfg.log_user,
+                            "impinn: window %d/%d done (t = %g)", p->win, last + 1,
                         p->wmeta[4 * (size_t)p->win]);
         }
     }
@@ -5748,7 +6046,7 @@ IMPINN_DEF impinn_result impinn_pinn_window(const impinn_pinn *p, impinn_window_
    closed-form jets, then windows 0, 1, ... in turn: a point whose window is later takes
    U_j+1 = window j at s = 1, a point in window j takes its value at its own s. */
 static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int derivatives,
-                                  impinn_sample *out)
+                                  impinn_prediction *out)
 {
     impinn__pointset *ps = &p->inf;
     impinn_real *keep = p->params;
@@ -5831,7 +6129,7 @@ static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int 
 }
 
 IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const double *uvt,
-                                             int derivatives, impinn_sample *out,
+                                             int derivatives, impinn_prediction *out,
                                              impinn_error *err)
 {
     impinn__pointset *ps;
@@ -5881,7 +6179,7 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const dou
         impinn__forward(p, &p->work[0], &ch);
         impinn__merge_timings(p);
         for (k = 0; k < cnt; ++k) {
-            impinn_sample *o = out + start + k;
+            impinn_prediction *o = out + start + k;
             o->U = IMPINN__OUT(ps, Y, 0, k, 0);
             o->V = IMPINN__OUT(ps, Y, 0, k, 1);
             o->U_t = o->V_t = o->lap_U = o->lap_V = 0.0;
@@ -5900,29 +6198,13 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const dou
 }
 /* --- checkpoints -------------------------------------------------------------------------- */
 
-/* Little-endian byte stream writer/reader over a buffer; the reader flags overruns. */
+/* Little-endian reader over a checkpoint's bytes; it flags overruns (writing goes through
+   impinn__sink). */
 typedef struct impinn__bytes {
     unsigned char *p;
-    size_t n, cap, pos;
+    size_t n, pos;
     int bad;
 } impinn__bytes;
-
-static void impinn__put(impinn__bytes *b, uint64_t x, int nbytes)
-{
-    int i;
-    if (b->n + (size_t)nbytes > b->cap) {
-        b->bad = 1;
-        return;
-    }
-    for (i = 0; i < nbytes; ++i) b->p[b->n++] = (unsigned char)(x >> (8 * i));
-}
-
-static void impinn__put_f64(impinn__bytes *b, double x)
-{
-    uint64_t u;
-    memcpy(&u, &x, 8);
-    impinn__put(b, u, 8);
-}
 
 static uint64_t impinn__get(impinn__bytes *b, int nbytes)
 {
@@ -5947,132 +6229,99 @@ static double impinn__get_f64(impinn__bytes *b)
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
 #define IMPINN__CKPT_VERSION 3u
 
-/* The configuration fields, in file order: 20 int32 (12 in version 1, which had no
-   sample_blocks, data_ranks and max_total_rollbacks: they read as 1, 1 and 20; 15 in
-   version 2, which had no marching fields: a v1 or v2 file is the paper's formulation,
-   march = 0), 18 float64 (13 before version 3), the seed. The initial
-   condition callback is code, not data: a loaded model has the scene's (set it again with
-   impinn_pinn_set_window). */
-static void impinn__ckpt_config(impinn__bytes *b, impinn_pinn_config *c, int write,
-                                uint32_t version)
+/* The configuration records of a version-`version` file: the int32 records by slot (I and E
+   fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
+   20 in version 3), then the float64 ones likewise (13, 13, 18), then the seed. A v1 or v2
+   file is the paper's formulation (march = 0); fields a version lacks keep the value already
+   in *c (impinn_pinn_load starts from the paper configuration). The initial condition and
+   log callbacks are code, not data: a loaded model has the scene's initial condition (set it
+   again with impinn_pinn_set_window) and logs to stderr. */
+/* The records' places: ints[slot] and reals[slot] (NULL: the sampler, an enum), and how many
+   of each a version-`version` file holds. */
+static void impinn__ckpt_slots(impinn_pinn_config *c, uint32_t version,
+                               int *ints[IMPINN__PINN_INTS], double *reals[IMPINN__PINN_REALS],
+                               size_t *nints, size_t *nreals)
 {
-    int *ints[] = {&c->fourier_m,    &c->depth,       &c->width,       &c->n_pde,
-                   &c->n_bc,         &c->n_ic,        &c->mass_slices, NULL,
-                   &c->warmup_iters, &c->decay_steps, &c->log_every,   &c->max_rollbacks,
-                   &c->sample_blocks, &c->data_ranks, &c->max_total_rollbacks,
-                   &c->march,        &c->march_iters, &c->hard_ic,     &c->march_pool,
-                   &c->gradnorm_every};
-    double *reals[] = {&c->fourier_sigma, &c->w_pde,    &c->w_bc,       &c->w_ic,
-                       &c->lr,            &c->beta1,    &c->beta2,      &c->adam_eps,
-                       &c->decay_rate,    &c->clip_norm, &c->t_start,   &c->t_end,
-                       &c->causal_eps,    &c->march_first, &c->march_growth, &c->march_max,
-                       &c->fourier_sigma_t, &c->gradnorm_momentum};
-    size_t i, nints = version >= 3 ? 20 : version >= 2 ? 15 : 12, nreals = version >= 3 ? 18 : 13;
+    *nints = *nreals = 0;
+#define IMPINN__CK_I(f, slot, since) ints[slot] = &c->f, *nints += (uint32_t)(since) <= version;
+#define IMPINN__CK_E(f, slot, since) ints[slot] = NULL, *nints += (uint32_t)(since) <= version;
+#define IMPINN__CK_D(f, slot, since) reals[slot] = &c->f, *nreals += (uint32_t)(since) <= version;
+#define IMPINN__CK(kind, f, lo, hi, paper, slot, since) IMPINN__CK_##kind(f, slot, since)
+    IMPINN__PINN_FIELDS(IMPINN__CK)
+#undef IMPINN__CK
+#undef IMPINN__CK_I
+#undef IMPINN__CK_E
+#undef IMPINN__CK_D
+}
+
+static void impinn__ckpt_config_write(impinn__sink *s, impinn_pinn_config *c)
+{
+    int *ints[IMPINN__PINN_INTS];
+    double *reals[IMPINN__PINN_REALS];
+    size_t i, nints, nreals;
+    impinn__ckpt_slots(c, IMPINN__CKPT_VERSION, ints, reals, &nints, &nreals);
+    for (i = 0; i < nints; ++i)
+        impinn__sink_le(s, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
+    for (i = 0; i < nreals; ++i) impinn__sink_f64(s, *reals[i]);
+    impinn__sink_le(s, c->seed, 8);
+}
+
+static void impinn__ckpt_config_read(impinn__bytes *b, impinn_pinn_config *c, uint32_t version)
+{
+    int *ints[IMPINN__PINN_INTS];
+    double *reals[IMPINN__PINN_REALS];
+    size_t i, nints, nreals;
+    impinn__ckpt_slots(c, version, ints, reals, &nints, &nreals);
     for (i = 0; i < nints; ++i) {
-        if (write) impinn__put(b, (uint32_t)(ints[i] ? *ints[i] : (int)c->sampler), 4);
-        else {
-            int v = (int)(int32_t)(uint32_t)impinn__get(b, 4);
-            if (ints[i]) *ints[i] = v;
-            else c->sampler = v == 1 ? IMPINN_SAMPLER_STRATIFIED : IMPINN_SAMPLER_UNIFORM;
-        }
+        int v = (int)(int32_t)(uint32_t)impinn__get(b, 4);
+        if (ints[i]) *ints[i] = v;
+        else c->sampler = v == 1 ? IMPINN_SAMPLER_STRATIFIED : IMPINN_SAMPLER_UNIFORM;
     }
-    for (i = 0; i < nreals; ++i) {
-        if (write) impinn__put_f64(b, *reals[i]);
-        else *reals[i] = impinn__get_f64(b);
-    }
-    if (write) impinn__put(b, c->seed, 8);
-    else c->seed = impinn__get(b, 8);
+    for (i = 0; i < nreals; ++i) *reals[i] = impinn__get_f64(b);
+    c->seed = impinn__get(b, 8);
 }
 
 IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path,
                                           impinn_error *err)
 {
-    impinn__bytes b;
-    impinn__outfile f;
+    impinn__sink s;
     impinn_pinn_config cfg;
     impinn_result r;
     size_t text_len, i, m3;
+    char *text;
     if (!p || !path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_save: NULL argument");
     text_len = impinn_scene_to_text(&p->scene, NULL, 0);
-    m3 = (size_t)p->cfg.fourier_m * 3;
-    memset(&b, 0, sizeof b);
-    b.cap = 8 + 4 + 20 * 4 + 18 * 8 + 8 + 8 + 8 + 32 + 8 + 4 + text_len + 1 + 8 * m3 +
-            24 * p->n_params + 4;
-    if (p->cfg.march) b.cap += 4 + 8 + 32 + 8 * (size_t)p->win * p->n_params;
-    b.p = IMPINN__CAST(unsigned char *, impinn__alloc(b.cap));
-    if (!b.p) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
-    memcpy(b.p, IMPINN__CKPT_MAGIC, 8);
-    b.n = 8;
-    impinn__put(&b, IMPINN__CKPT_VERSION, 4);
-    cfg = p->cfg;
-    impinn__ckpt_config(&b, &cfg, 1, IMPINN__CKPT_VERSION);
-    impinn__put(&b, (uint64_t)p->iteration, 8);
-    impinn__put_f64(&b, p->lr_scale);
-    for (i = 0; i < 4; ++i) impinn__put(&b, p->rng.s[i], 8);
-    impinn__put(&b, (uint64_t)p->n_params, 8);
-    impinn__put(&b, (uint32_t)text_len, 4);
-    impinn_scene_to_text(&p->scene, (char *)b.p + b.n, b.cap - b.n);
-    b.n += text_len;
-    for (i = 0; i < m3; ++i) impinn__put_f64(&b, p->B[i]);
-    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->params[i]);
-    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_m[i]);
-    for (i = 0; i < p->n_params; ++i) impinn__put_f64(&b, p->adam_v[i]);
-    if (p->cfg.march) { /* marching state: the current window, its weights, the frozen ones */
-        impinn__put(&b, (uint32_t)p->win, 4);
-        impinn__put(&b, (uint64_t)p->win_iter, 8);
-        for (i = 0; i < 4; ++i) impinn__put_f64(&b, p->gn_w[i]);
-        for (i = 0; i < (size_t)p->win * p->n_params; ++i) impinn__put_f64(&b, p->wstore[i]);
-    }
-    impinn__put(&b, impinn_crc32(b.p, b.n), 4);
-    IMPINN_ASSERT(!b.bad);
-    if ((r = impinn__outfile_open(&f, path, err)) != IMPINN_OK) {
-        IMPINN_FREE(b.p);
+    text = IMPINN__CAST(char *, impinn__alloc(text_len + 1));
+    if (!text) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
+    impinn_scene_to_text(&p->scene, text, text_len + 1);
+    if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) {
+        IMPINN_FREE(text);
         return r;
     }
-    if (fwrite(b.p, 1, b.n, f.f) != b.n) {
-        impinn__outfile_abort(&f);
-        IMPINN_FREE(b.p);
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: write failed", path);
+    m3 = (size_t)p->cfg.fourier_m * 3;
+    impinn__sink_put(&s, IMPINN__CKPT_MAGIC, 8);
+    impinn__sink_le(&s, IMPINN__CKPT_VERSION, 4);
+    cfg = p->cfg;
+    impinn__ckpt_config_write(&s, &cfg);
+    impinn__sink_le(&s, (uint64_t)p->iteration, 8);
+    impinn__sink_f64(&s, p->lr_scale);
+    for (i = 0; i < 4; ++i) impinn__sink_le(&s, p->rng.s[i], 8);
+    impinn__sink_le(&s, (uint64_t)p->n_params, 8);
+    impinn__sink_le(&s, (uint32_t)text_len, 4);
+    impinn__sink_put(&s, text, text_len);
+    IMPINN_FREE(text);
+    for (i = 0; i < m3; ++i) impinn__sink_f64(&s, p->B[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__sink_f64(&s, p->params[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__sink_f64(&s, p->adam_m[i]);
+    for (i = 0; i < p->n_params; ++i) impinn__sink_f64(&s, p->adam_sqrt_v[i]);
+    if (p->cfg.march) { /* marching state: the current window, its weights, the frozen ones */
+        impinn__sink_le(&s, (uint32_t)p->win, 4);
+        impinn__sink_le(&s, (uint64_t)p->win_iter, 8);
+        for (i = 0; i < 4; ++i) impinn__sink_f64(&s, p->gn_w[i]);
+        for (i = 0; i < (size_t)p->win * p->n_params; ++i) impinn__sink_f64(&s, p->wstore[i]);
     }
-    IMPINN_FREE(b.p);
-    return impinn__outfile_commit(&f, err);
-}
-
-/* Read a whole file (at most `limit` bytes) into memory. */
-static impinn_result impinn__read_file(const char *path, size_t limit, unsigned char **out,
-                                       size_t *size, impinn_error *err)
-{
-    FILE *f;
-    long len;
-    unsigned char *buf;
-    *out = NULL;
-    if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "file path is NULL");
-    f = fopen(path, "rb");
-    if (!f) return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot open", path);
-    if (fseek(f, 0, SEEK_END) != 0 || (len = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        fclose(f);
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: cannot determine the size", path);
-    }
-    if ((unsigned long)len > limit) {
-        fclose(f);
-        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: %ld bytes is larger than the %zu allowed",
-                            path, len, limit);
-    }
-    buf = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)len + 1));
-    if (!buf) {
-        fclose(f);
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
-    }
-    if (fread(buf, 1, (size_t)len, f) != (size_t)len) {
-        fclose(f);
-        IMPINN_FREE(buf);
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: read failed", path);
-    }
-    fclose(f);
-    buf[len] = 0;
-    *out = buf;
-    *size = (size_t)len;
-    return IMPINN_OK;
+    impinn__sink_le(&s, s.crc, 4); /* the CRC-32 of every byte before it */
+    return impinn__sink_close(&s, err);
 }
 
 /* The marching part of a checkpoint into a fresh model: window, its iteration count, the
@@ -6155,8 +6404,8 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
                          IMPINN__CKPT_VERSION);
         goto done;
     }
-    impinn_pinn_config_paper(&cfg); /* fields a version lacks keep the paper's values */
-    impinn__ckpt_config(&b, &cfg, 0, version);
+    impinn_pinn_config_init_paper(&cfg); /* fields a version lacks keep the paper's values */
+    impinn__ckpt_config_read(&b, &cfg, version);
     iteration = (int64_t)impinn__get(&b, 8);
     lr_scale = impinn__get_f64(&b);
     for (i = 0; i < 4; ++i) rng[i] = impinn__get(&b, 8);
@@ -6186,7 +6435,7 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     memcpy(text, b.p + b.pos, text_len);
     text[text_len] = 0;
     b.pos += text_len;
-    impinn_scene_defaults(scene);
+    impinn_scene_init_flat(scene);
     if ((r = impinn_scene_parse(scene, text, path, err)) != IMPINN_OK) goto done;
     m3 = (size_t)cfg.fourier_m * 3;
     if (b.n - b.pos < 8 * (m3 + 3 * (size_t)nparams) ||
@@ -6200,11 +6449,11 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     impinn__fourier_derive(p);
     for (i = 0; i < p->n_params; ++i) p->params[i] = (impinn_real)impinn__get_f64(&b);
     for (i = 0; i < p->n_params; ++i) p->adam_m[i] = (impinn_real)impinn__get_f64(&b);
-    for (i = 0; i < p->n_params; ++i) p->adam_v[i] = (impinn_real)impinn__get_f64(&b);
+    for (i = 0; i < p->n_params; ++i) p->adam_sqrt_v[i] = (impinn_real)impinn__get_f64(&b);
     for (i = 0; i < m3; ++i) finite &= impinn__finite(p->B[i]);
     for (i = 0; i < p->n_params; ++i)
         finite &= impinn__finite(p->params[i]) && impinn__finite(p->adam_m[i]) &&
-                  impinn__finite(p->adam_v[i]) && p->adam_v[i] >= 0;
+                  impinn__finite(p->adam_sqrt_v[i]) && p->adam_sqrt_v[i] >= 0;
     if (!finite) {
         r = impinn__fail(err, IMPINN_ERR_FORMAT,
                          "%s: a Fourier entry, weight or Adam moment is not finite (or a second "
@@ -6285,7 +6534,7 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
     impinn__fourier_derive(p);
     memcpy(p->params, q->params, bytes);
     memcpy(p->adam_m, q->adam_m, bytes);
-    memcpy(p->adam_v, q->adam_v, bytes);
+    memcpy(p->adam_sqrt_v, q->adam_sqrt_v, bytes);
     p->iteration = q->iteration;
     p->lr_scale = q->lr_scale;
     p->rng = q->rng;
@@ -7989,17 +8238,17 @@ IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, c
    7. Metrics
    ------------------------------------------------------------------------------------------ */
 
-IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const impinn_scene *scene,
+IMPINN_DEF impinn_result impinn_metric_grid_create(impinn_metric_grid *g, const impinn_scene *scene,
                                                  int n, impinn_error *err)
 {
     size_t np;
     int i, j;
     double area = 0.0;
     if (!g || !scene)
-        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_metric_grid_init: NULL argument");
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_metric_grid_create: NULL argument");
     if (n < 2 || n > 8192)
         return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_metric_grid_init: n = %d cells per side (need 2..8192)", n);
+                            "impinn_metric_grid_create: n = %d cells per side (need 2..8192)", n);
     memset(g, 0, sizeof *g);
     np = (size_t)n * (size_t)n;
     g->u = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
@@ -8007,8 +8256,8 @@ IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const im
     g->w = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
     g->F = IMPINN__CAST(double *, impinn__calloc(np, sizeof(double)));
     if (!g->u || !g->v || !g->w || !g->F) {
-        impinn_metric_grid_free(g);
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_metric_grid_init: out of memory");
+        impinn_metric_grid_destroy(g);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_metric_grid_create: out of memory");
     }
     g->n = n;
     for (j = 0; j < n; ++j)
@@ -8023,15 +8272,15 @@ IMPINN_DEF impinn_result impinn_metric_grid_init(impinn_metric_grid *g, const im
             area += g->w[p];
         }
     if (!impinn__finite(area)) {
-        impinn_metric_grid_free(g);
-        return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_metric_grid_init: metric not finite");
+        impinn_metric_grid_destroy(g);
+        return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_metric_grid_create: metric not finite");
     }
     g->area = area;
     impinn__ok(err);
     return IMPINN_OK;
 }
 
-IMPINN_DEF void impinn_metric_grid_free(impinn_metric_grid *g)
+IMPINN_DEF void impinn_metric_grid_destroy(impinn_metric_grid *g)
 {
     if (!g) return;
     IMPINN_FREE(g->u);
@@ -8070,6 +8319,41 @@ IMPINN_DEF void impinn_sfem_sample(const impinn_sfem *s, const impinn_metric_gri
         if (U) U[p] = impinn_sfem_interpolate(s, s->U, g->u[p], g->v[p]);
         if (V) V[p] = impinn_sfem_interpolate(s, s->V, g->u[p], g->v[p]);
     }
+}
+
+IMPINN_DEF impinn_result impinn_pinn_eval_grid(impinn_pinn *p, const impinn_metric_grid *g,
+                                               double t, double *U, double *V,
+                                               impinn_error *err)
+{
+    size_t np, start, i, block;
+    double *uvt;
+    impinn_prediction *smp;
+    impinn_result r = IMPINN_OK;
+    if (!p || !g || g->n < 0 || (g->n > 0 && (!g->u || !g->v)))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_eval_grid: NULL argument");
+    np = (size_t)g->n * (size_t)g->n;
+    block = (size_t)p->inf.cap; /* whole predict chunks: the same values as one call */
+    if (block > np) block = np ? np : 1;
+    uvt = IMPINN__CAST(double *, impinn__calloc(block * 3, sizeof(double)));
+    smp = IMPINN__CAST(impinn_prediction *, impinn__calloc(block, sizeof(impinn_prediction)));
+    if (!uvt || !smp) r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_pinn_eval_grid: out of memory");
+    for (start = 0; r == IMPINN_OK && start < np; start += block) {
+        size_t cnt = np - start < block ? np - start : block;
+        for (i = 0; i < cnt; ++i) {
+            uvt[3 * i] = g->u[start + i];
+            uvt[3 * i + 1] = g->v[start + i];
+            uvt[3 * i + 2] = t;
+        }
+        if ((r = impinn_pinn_predict(p, cnt, uvt, 0, smp, err)) != IMPINN_OK) break;
+        for (i = 0; i < cnt; ++i) {
+            if (U) U[start + i] = smp[i].U;
+            if (V) V[start + i] = smp[i].V;
+        }
+    }
+    IMPINN_FREE(uvt);
+    IMPINN_FREE(smp);
+    if (r == IMPINN_OK) impinn__ok(err);
+    return r;
 }
 
 IMPINN_DEF void impinn_mass_balance_init(impinn_mass_balance *mb)
@@ -8286,30 +8570,6 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
    8. Output
    ------------------------------------------------------------------------------------------ */
 
-/* CRC-32 four bits at a time: entry k is the CRC register after shifting the 4-bit value k
-   through the reflected polynomial 0xEDB88320. 16 constants, nothing to build at run time. */
-static const uint32_t impinn__crc_nibble[16] = {
-    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
-    0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
-    0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
-
-IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n)
-{
-    const unsigned char *p = IMPINN__CAST(const unsigned char *, data);
-    size_t i;
-    crc = ~crc; /* the register holds the complement between calls (zlib convention) */
-    for (i = 0; i < n; ++i) {
-        crc ^= p[i];
-        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
-        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
-    }
-    return ~crc;
-}
-
-IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n)
-{
-    return impinn_crc32_update(0, data, n);
-}
 
 /* Adler-32 (RFC 1950 section 8): a = 1 + sum of bytes, b = sum of the successive a, both mod
    65521; value b * 65536 + a. Start from adler = 1. The sums are reduced every 5552 bytes, the
@@ -8330,82 +8590,6 @@ IMPINN__PRIVATE uint32_t impinn__adler32(uint32_t adler, const void *data, size_
         n -= k;
     }
     return (b << 16) | a;
-}
-
-/* Output file with a running CRC and an error flag, so writers can emit without checking each
-   call. budget simulates a write failure after that many bytes (tests); (size_t)-1: none. */
-typedef struct impinn__sink {
-    impinn__outfile o;
-    size_t budget;
-    uint32_t crc; /* CRC-32 of the bytes passed to impinn__sink_put since it was set to 0 */
-    int failed;
-    char point; /* the locale's decimal point (impinn__locale_point) */
-} impinn__sink;
-
-#define IMPINN__NO_BUDGET ((size_t)-1)
-
-static impinn_result impinn__sink_open(impinn__sink *s, const char *path, size_t budget,
-                                       impinn_error *err)
-{
-    s->budget = budget;
-    s->crc = 0;
-    s->failed = 0;
-    s->point = impinn__locale_point();
-    return impinn__outfile_open(&s->o, path, err);
-}
-
-/* Takes n bytes off the budget; returns how many of them may still be written. */
-static size_t impinn__sink_spend(impinn__sink *s, size_t n)
-{
-    if (s->budget == IMPINN__NO_BUDGET) return n;
-    if (n > s->budget) {
-        n = s->budget;
-        s->failed = 1;
-    }
-    s->budget -= n;
-    return n;
-}
-
-static void impinn__sink_put(impinn__sink *s, const void *data, size_t n)
-{
-    size_t k;
-    if (s->failed || n == 0) return;
-    k = impinn__sink_spend(s, n);
-    if (fwrite(data, 1, k, s->o.f) != k) s->failed = 1;
-    s->crc = impinn_crc32_update(s->crc, data, k);
-}
-
-#if defined(__GNUC__) || defined(__clang__)
-__attribute__((format(printf, 2, 3)))
-#endif
-static void impinn__sink_printf(impinn__sink *s, const char *fmt, ...)
-{
-    char line[512]; /* formats here are lines of markup and numbers; user text goes by _put */
-    va_list ap;
-    int n;
-    if (s->failed) return;
-    va_start(ap, fmt);
-    n = vsnprintf(line, sizeof line, fmt, ap);
-    va_end(ap);
-    IMPINN_ASSERT(n >= 0 && (size_t)n < sizeof line);
-    if (n < 0 || (size_t)n >= sizeof line) {
-        s->failed = 1;
-        return;
-    }
-    impinn__c_point(line, (size_t)n, s->point);
-    impinn__sink_put(s, line, (size_t)n);
-}
-
-/* Commit when everything was written, else remove the temporary and report. */
-static impinn_result impinn__sink_close(impinn__sink *s, impinn_error *err)
-{
-    if (s->failed || ferror(s->o.f)) {
-        impinn__outfile_abort(&s->o);
-        return impinn__fail(err, IMPINN_ERR_IO, "%s: write failed (disk full?)", s->o.path);
-    }
-    if (impinn__outfile_commit(&s->o, err) != IMPINN_OK) return IMPINN_ERR_IO;
-    impinn__ok(err);
-    return IMPINN_OK;
 }
 
 /* ---- PNG (ISO/IEC 15948) with a zlib stream (RFC 1950) of stored deflate blocks (RFC 1951) */
@@ -8469,67 +8653,178 @@ static void impinn__zstored_put(impinn__zstored *z, const unsigned char *p, size
     }
 }
 
-/* impinn_png_write_rgb with a simulated failure after `budget` bytes (tests). */
-static impinn_result impinn__png_write(const char *path, int w, int h, const unsigned char *rgb,
-                                       size_t budget, impinn_error *err)
+/* Bytes of the zlib stream of a w x h RGB image: each row is a filter-type byte (0: none) and
+   3 w bytes; the stream is a 2-byte header, 5 bytes per stored block, the raw bytes and the
+   4-byte Adler-32. */
+static uint64_t impinn__png_zlen(int w, int h)
 {
-    static const unsigned char signature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
-    unsigned char ihdr[13], b[4];
-    uint64_t raw, zlen;
-    size_t row;
-    impinn__sink s;
-    impinn__zstored z;
-    impinn_result r;
-    int y;
+    const uint64_t raw = (uint64_t)h * (1u + 3u * (uint64_t)w);
+    return 2 + 5 * ((raw + 65534) / 65535) + raw + 4;
+}
+
+/* Arguments every PNG writer checks; the image's zlib stream plus `extra` bytes must fit one
+   chunk (length < 2^31). */
+static impinn_result impinn__png_check(const char *path, int w, int h, const void *data,
+                                       uint64_t extra, impinn_error *err)
+{
     if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_png_write_rgb: path is NULL");
-    if (!rgb) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: pixel data is NULL", path);
+    if (!data) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: pixel data is NULL", path);
     if (w < 1 || h < 1)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: image size %d x %d (need >= 1)", path,
                             w, h);
-    /* Each row is a filter-type byte (0: none) and 3 w bytes. The zlib stream is a 2-byte
-       header, 5 bytes per stored block, the raw bytes and the 4-byte Adler-32, and must fit
-       one IDAT chunk (length < 2^31). */
-    raw = (uint64_t)h * (1u + 3u * (uint64_t)w);
-    zlen = 2 + 5 * ((raw + 65534) / 65535) + raw + 4;
-    if (zlen > 0x7FFFFFFFu)
+    if (impinn__png_zlen(w, h) + extra > 0x7FFFFFFFu)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                             "%s: image %d x %d is too large for one PNG chunk", path, w, h);
-    row = 3 * (size_t)w;
-    if ((r = impinn__sink_open(&s, path, budget, err)) != IMPINN_OK) return r;
-    impinn__sink_put(&s, signature, 8);
+    return IMPINN_OK;
+}
 
-    /* IHDR: width, height, bit depth 8, colour type 2 (RGB), compression 0, filter 0,
-       interlace 0. */
+/* The signature and IHDR: width, height, bit depth 8, colour type 2 (RGB), compression 0,
+   filter 0, interlace 0. */
+static void impinn__png_head(impinn__sink *s, int w, int h)
+{
+    static const unsigned char signature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+    unsigned char ihdr[13];
+    impinn__sink_put(s, signature, 8);
     impinn__be32(ihdr, (uint32_t)w);
     impinn__be32(ihdr + 4, (uint32_t)h);
     ihdr[8] = 8;
     ihdr[9] = 2;
     ihdr[10] = ihdr[11] = ihdr[12] = 0;
-    impinn__png_chunk_begin(&s, "IHDR", 13);
-    impinn__sink_put(&s, ihdr, 13);
-    impinn__png_chunk_end(&s);
+    impinn__png_chunk_begin(s, "IHDR", 13);
+    impinn__sink_put(s, ihdr, 13);
+    impinn__png_chunk_end(s);
+}
 
-    /* IDAT: zlib header 0x78 0x01 (deflate, 32 KiB window, no dictionary; 0x7801 % 31 == 0). */
-    impinn__png_chunk_begin(&s, "IDAT", (uint32_t)zlen);
+/* The zlib stream of an image inside the current chunk: header 0x78 0x01 (deflate, 32 KiB
+   window, no dictionary; 0x7801 % 31 == 0), the rows in stored blocks, the Adler-32. */
+static void impinn__png_zlib(impinn__sink *s, const unsigned char *rgb, int w, int h)
+{
+    const size_t row = 3 * (size_t)w;
+    unsigned char b[4];
+    impinn__zstored z;
+    int y;
     b[0] = 0x78;
     b[1] = 0x01;
-    impinn__sink_put(&s, b, 2);
-    z.s = &s;
+    impinn__sink_put(s, b, 2);
+    z.s = s;
     z.adler = 1;
-    z.left = (size_t)raw;
+    z.left = (size_t)h * (1 + row);
     z.block_left = 0;
-    for (y = 0; y < h && !s.failed; ++y) {
+    for (y = 0; y < h && !s->failed; ++y) {
         static const unsigned char filter_none = 0;
         impinn__zstored_put(&z, &filter_none, 1);
         impinn__zstored_put(&z, rgb + (size_t)y * row, row);
     }
     impinn__be32(b, z.adler);
-    impinn__sink_put(&s, b, 4);
-    impinn__png_chunk_end(&s);
+    impinn__sink_put(s, b, 4);
+}
 
-    impinn__png_chunk_begin(&s, "IEND", 0);
+static void impinn__png_end(impinn__sink *s)
+{
+    impinn__png_chunk_begin(s, "IEND", 0);
+    impinn__png_chunk_end(s);
+}
+
+/* impinn_png_write_rgb with a simulated failure after `budget` bytes (tests). */
+static impinn_result impinn__png_write(const char *path, int w, int h, const unsigned char *rgb,
+                                       size_t budget, impinn_error *err)
+{
+    impinn__sink s;
+    impinn_result r;
+    if ((r = impinn__png_check(path, w, h, rgb, 0, err)) != IMPINN_OK) return r;
+    if ((r = impinn__sink_open(&s, path, budget, err)) != IMPINN_OK) return r;
+    impinn__png_head(&s, w, h);
+    impinn__png_chunk_begin(&s, "IDAT", (uint32_t)impinn__png_zlen(w, h));
+    impinn__png_zlib(&s, rgb, w, h);
     impinn__png_chunk_end(&s);
+    impinn__png_end(&s);
     return impinn__sink_close(&s, err);
+}
+
+/* APNG: after IHDR an acTL (frame count, plays: 0 = forever); frame 0 is an fcTL and the IDAT
+   (the image non-APNG viewers show), frame k > 0 an fcTL and an fdAT (a sequence number, then
+   the zlib stream). fcTL and fdAT share one sequence 0, 1, 2, ... An fcTL says: sequence,
+   width, height, x and y offsets 0, delay delay_ms / 1000 s, dispose and blend op 0 (each
+   frame replaces the whole canvas). The frames come from frame(user, k), in order. */
+static impinn_result impinn__apng_write(const char *path, int w, int h, int frames, int delay_ms,
+                                        const unsigned char *(*frame)(void *user, int k),
+                                        void *user, impinn_error *err)
+{
+    const uint32_t zlen = (uint32_t)impinn__png_zlen(w, h);
+    unsigned char b[26];
+    uint32_t seq = 0;
+    impinn__sink s;
+    impinn_result r;
+    int k;
+    if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) return r;
+    impinn__png_head(&s, w, h);
+    impinn__be32(b, (uint32_t)frames);
+    impinn__be32(b + 4, 0);
+    impinn__png_chunk_begin(&s, "acTL", 8);
+    impinn__sink_put(&s, b, 8);
+    impinn__png_chunk_end(&s);
+    for (k = 0; k < frames && !s.failed; ++k) {
+        impinn__be32(b, seq++);
+        impinn__be32(b + 4, (uint32_t)w);
+        impinn__be32(b + 8, (uint32_t)h);
+        impinn__be32(b + 12, 0);
+        impinn__be32(b + 16, 0);
+        b[20] = (unsigned char)(delay_ms >> 8);
+        b[21] = (unsigned char)(delay_ms & 255);
+        b[22] = 1000 >> 8;
+        b[23] = 1000 & 255;
+        b[24] = b[25] = 0;
+        impinn__png_chunk_begin(&s, "fcTL", 26);
+        impinn__sink_put(&s, b, 26);
+        impinn__png_chunk_end(&s);
+        if (k == 0) {
+            impinn__png_chunk_begin(&s, "IDAT", zlen);
+        } else {
+            impinn__png_chunk_begin(&s, "fdAT", 4 + zlen);
+            impinn__be32(b, seq++);
+            impinn__sink_put(&s, b, 4);
+        }
+        impinn__png_zlib(&s, frame(user, k), w, h);
+        impinn__png_chunk_end(&s);
+    }
+    impinn__png_end(&s);
+    return impinn__sink_close(&s, err);
+}
+
+static impinn_result impinn__apng_check(const char *path, int w, int h, int frames,
+                                        const void *data, int delay_ms, impinn_error *err)
+{
+    impinn_result r = impinn__png_check(path, w, h, data, 4, err);
+    if (r != IMPINN_OK) return r;
+    if (frames < 1)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: %d frames (need >= 1)", path, frames);
+    if (delay_ms < 0 || delay_ms > 65535)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: frame delay %d ms (need 0..65535)",
+                            path, delay_ms);
+    return IMPINN_OK;
+}
+
+typedef struct impinn__rgb_frames {
+    const unsigned char *rgb;
+    size_t bytes; /* of one frame */
+} impinn__rgb_frames;
+
+static const unsigned char *impinn__rgb_frame(void *user, int k)
+{
+    const impinn__rgb_frames *f = (const impinn__rgb_frames *)user;
+    return f->rgb + (size_t)k * f->bytes;
+}
+
+IMPINN_DEF impinn_result impinn_apng_write_rgb(const char *path, int width, int height,
+                                               int frames, const unsigned char *rgb,
+                                               int delay_ms, impinn_error *err)
+{
+    impinn__rgb_frames f;
+    impinn_result r = impinn__apng_check(path, width, height, frames, rgb, delay_ms, err);
+    if (r != IMPINN_OK) return r;
+    f.rgb = rgb;
+    f.bytes = 3 * (size_t)width * (size_t)height;
+    return impinn__apng_write(path, width, height, frames, delay_ms, impinn__rgb_frame, &f, err);
 }
 
 IMPINN_DEF impinn_result impinn_png_write_rgb(const char *path, int width, int height,
@@ -8734,15 +9029,11 @@ static void impinn__frame_rect(unsigned char *img, int W, int x0, int y0, int w,
     impinn__fill_rect(img, W, x0 + w, y0, 1, h, c);
 }
 
-IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *field, int nx,
-                                              int ny, double lo, double hi, const char *title,
-                                              impinn_error *err)
+/* Arguments of the heat-map writers; fills the layout. */
+static impinn_result impinn__heat_check(const char *path, const void *field, int nx, int ny,
+                                        double lo, double hi, int has_title,
+                                        impinn__heat_layout *L, impinn_error *err)
 {
-    static const unsigned char ink[3] = {32, 32, 32};
-    impinn__heat_layout L;
-    unsigned char *img, *cells;
-    impinn_result r;
-    int i, j, k, W, H;
     if (!path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_heatmap_write: path is NULL");
     if (!field) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: field is NULL", path);
     if (nx < 1 || ny < 1)
@@ -8751,58 +9042,144 @@ IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *fi
     if (!impinn__finite(lo) || !impinn__finite(hi) || lo > hi)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                             "%s: colour range [%g, %g] (need finite lo <= hi)", path, lo, hi);
-    if (!impinn__heat_layout_make(nx, ny, title != NULL, &L))
+    if (!impinn__heat_layout_make(nx, ny, has_title, L))
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: grid %d x %d is larger than %d", path,
                             nx, ny, IMPINN__HEAT_MAX_SIDE);
-    if (lo == hi) impinn_field_range(field, (size_t)nx * (size_t)ny, &lo, &hi);
-    W = L.width;
-    H = L.height;
-    img = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)W * (size_t)H * 3));
-    cells = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)nx * 3));
-    if (!img || !cells) {
-        IMPINN_FREE(img);
-        IMPINN_FREE(cells);
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: no memory for a %d x %d picture", path,
-                            W, H);
-    }
-    memset(img, 255, (size_t)W * (size_t)H * 3);
+    return IMPINN_OK;
+}
 
+/* The picture of a field on [lo, hi] into img (L->width x L->height RGB); cells: 3 nx bytes
+   of scratch. */
+static void impinn__heat_draw(unsigned char *img, unsigned char *cells,
+                              const impinn__heat_layout *L, const double *field, int nx, int ny,
+                              double lo, double hi, const char *title)
+{
+    static const unsigned char ink[3] = {32, 32, 32};
+    const int W = L->width, H = L->height;
+    int i, j, k;
+    memset(img, 255, (size_t)W * (size_t)H * 3);
     /* The field: picture row y shows v-row j = ny - 1 - y / sy (v upwards). */
     for (j = 0; j < ny; ++j) {
-        int y0 = L.map_y + (ny - 1 - j) * L.sy;
+        int y0 = L->map_y + (ny - 1 - j) * L->sy;
         for (i = 0; i < nx; ++i)
             impinn_colormap(impinn__heat_t(field[(size_t)j * nx + i], lo, hi), cells + 3 * i);
-        for (k = 0; k < L.sy; ++k) {
-            unsigned char *p = img + 3 * ((size_t)(y0 + k) * W + L.map_x);
-            for (i = 0; i < L.map_w; ++i) memcpy(p + 3 * i, cells + 3 * (i / L.sx), 3);
+        for (k = 0; k < L->sy; ++k) {
+            unsigned char *p = img + 3 * ((size_t)(y0 + k) * W + L->map_x);
+            for (i = 0; i < L->map_w; ++i) memcpy(p + 3 * i, cells + 3 * (i / L->sx), 3);
         }
     }
     /* The bar: t = 1 on the top row, 0 on the bottom row. */
-    for (k = 0; k < L.map_h; ++k) {
+    for (k = 0; k < L->map_h; ++k) {
         unsigned char c[3];
-        impinn_colormap(L.map_h > 1 ? 1.0 - (double)k / (L.map_h - 1) : 0.5, c);
-        impinn__fill_rect(img, W, L.bar_x, L.map_y + k, L.bar_w, 1, c);
+        impinn_colormap(L->map_h > 1 ? 1.0 - (double)k / (L->map_h - 1) : 0.5, c);
+        impinn__fill_rect(img, W, L->bar_x, L->map_y + k, L->bar_w, 1, c);
     }
-    impinn__frame_rect(img, W, L.map_x, L.map_y, L.map_w, L.map_h, ink);
-    impinn__frame_rect(img, W, L.bar_x, L.map_y, L.bar_w, L.map_h, ink);
+    impinn__frame_rect(img, W, L->map_x, L->map_y, L->map_w, L->map_h, ink);
+    impinn__frame_rect(img, W, L->bar_x, L->map_y, L->bar_w, L->map_h, ink);
     /* Labels hi, middle, lo centred on the bar's top, middle and bottom rows (no tick marks:
        beside a number they read as a minus sign). */
     for (k = 0; k < 3; ++k) {
         char label[32];
         double v = k == 0 ? hi : k == 1 ? 0.5 * lo + 0.5 * hi : lo;
-        int row = L.map_y + (k == 0 ? 0 : k == 1 ? (L.map_h - 1) / 2 : L.map_h - 1);
+        int row = L->map_y + (k == 0 ? 0 : k == 1 ? (L->map_h - 1) / 2 : L->map_h - 1);
         snprintf(label, sizeof label, "%.4g", v);
         impinn__c_point(label, sizeof label, impinn__locale_point());
-        impinn__draw_text(img, W, H, L.label_x, row - (7 * L.font) / 2, L.font, label, ink);
+        impinn__draw_text(img, W, H, L->label_x, row - (7 * L->font) / 2, L->font, label, ink);
     }
     if (title) {
         /* Shrink the font when the title is too wide; what still does not fit is clipped. */
-        int font = impinn__text_width(title, L.font) <= W - 2 * L.map_x ? L.font : 1;
-        impinn__draw_text(img, W, H, L.map_x, L.title_y, font, title, ink);
+        int font = impinn__text_width(title, L->font) <= W - 2 * L->map_x ? L->font : 1;
+        impinn__draw_text(img, W, H, L->map_x, L->title_y, font, title, ink);
     }
-    r = impinn_png_write_rgb(path, W, H, img, err);
+}
+
+IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *field, int nx,
+                                              int ny, double lo, double hi, const char *title,
+                                              impinn_error *err)
+{
+    impinn__heat_layout L;
+    unsigned char *img, *cells;
+    impinn_result r = impinn__heat_check(path, field, nx, ny, lo, hi, title != NULL, &L, err);
+    if (r != IMPINN_OK) return r;
+    if (lo == hi) impinn_field_range(field, (size_t)nx * (size_t)ny, &lo, &hi);
+    img = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)L.width * (size_t)L.height * 3));
+    cells = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)nx * 3));
+    if (!img || !cells) {
+        IMPINN_FREE(img);
+        IMPINN_FREE(cells);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: no memory for a %d x %d picture", path,
+                            L.width, L.height);
+    }
+    impinn__heat_draw(img, cells, &L, field, nx, ny, lo, hi, title);
+    r = impinn_png_write_rgb(path, L.width, L.height, img, err);
     IMPINN_FREE(img);
     IMPINN_FREE(cells);
+    return r;
+}
+
+/* The frames of a heat-map movie, drawn one at a time into one picture. */
+typedef struct impinn__heat_movie {
+    const impinn__heat_layout *L;
+    const double *const *fields;
+    const char *const *titles;
+    int nx, ny;
+    double lo, hi;
+    unsigned char *img, *cells;
+} impinn__heat_movie;
+
+static const unsigned char *impinn__heat_movie_frame(void *user, int k)
+{
+    const impinn__heat_movie *m = (const impinn__heat_movie *)user;
+    impinn__heat_draw(m->img, m->cells, m->L, m->fields[k], m->nx, m->ny, m->lo, m->hi,
+                      m->titles ? m->titles[k] : NULL);
+    return m->img;
+}
+
+IMPINN_DEF impinn_result impinn_heatmap_movie_write(const char *path, const double *const *fields,
+                                                    int frames, int nx, int ny, double lo,
+                                                    double hi, const char *const *titles,
+                                                    int delay_ms, impinn_error *err)
+{
+    impinn__heat_layout L;
+    impinn__heat_movie m;
+    impinn_result r;
+    int k, has_title = 0;
+    for (k = 0; titles && k < frames; ++k) has_title |= titles[k] != NULL;
+    if ((r = impinn__heat_check(path, fields, nx, ny, lo, hi, has_title, &L, err)) != IMPINN_OK)
+        return r;
+    for (k = 0; k < frames; ++k)
+        if (!fields[k])
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: field of frame %d is NULL", path,
+                                k);
+    if ((r = impinn__apng_check(path, L.width, L.height, frames, fields, delay_ms, err)))
+        return r;
+    if (lo == hi) { /* the range over every frame */
+        int any = 0;
+        for (k = 0; k < frames; ++k) {
+            double a, b;
+            if (!impinn_field_range(fields[k], (size_t)nx * (size_t)ny, &a, &b)) continue;
+            lo = any && lo < a ? lo : a;
+            hi = any && hi > b ? hi : b;
+            any = 1;
+        }
+    }
+    m.L = &L;
+    m.fields = fields;
+    m.titles = titles;
+    m.nx = nx;
+    m.ny = ny;
+    m.lo = lo;
+    m.hi = hi;
+    m.img = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)L.width * (size_t)L.height * 3));
+    m.cells = IMPINN__CAST(unsigned char *, impinn__alloc((size_t)nx * 3));
+    if (!m.img || !m.cells)
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "%s: no memory for a %d x %d picture", path,
+                         L.width, L.height);
+    else
+        r = impinn__apng_write(path, L.width, L.height, frames, delay_ms,
+                               impinn__heat_movie_frame, &m, err);
+    IMPINN_FREE(m.img);
+    IMPINN_FREE(m.cells);
     return r;
 }
 
@@ -9053,208 +9430,271 @@ static double impinn__tick_text_px(const impinn__ticks *t, int k)
     return 7.0 * (double)strlen(t->label[k]);
 }
 
+/* Where everything of an SVG plot goes, in SVG pixels (y grows downwards). */
+typedef struct impinn__svg_layout {
+    double width, height;             /* the picture */
+    double left, right, top, bottom;  /* the plot area's edges */
+    double tick_major, tick_minor;    /* tick lengths, outside the area */
+    double xtick_dy, ytick_dx, ytick_dy; /* tick label offsets from their tick */
+    double title_y, xlabel_y, ylabel_x; /* baselines of the title and x label, x of the y label */
+    double marker_r;                  /* marker radius */
+    double legend_row, legend_char;   /* legend: height of a row, width of a character */
+    double legend_pad;                /* legend: its distance from the area's corner */
+} impinn__svg_layout;
+
+/* The layout for a plot whose y tick labels are at most `widest` pixels wide. */
+static void impinn__svg_layout_make(const impinn_plot *p, double widest, impinn__svg_layout *L)
+{
+    L->width = p->width ? p->width : 640;
+    L->height = p->height ? p->height : 400;
+    L->left = 16.0 + widest + (p->ylabel ? 22.0 : 0.0);
+    L->right = L->width - 16.0;
+    L->top = p->title ? 36.0 : 14.0;
+    L->bottom = L->height - (p->xlabel ? 50.0 : 30.0);
+    L->tick_major = 5.0;
+    L->tick_minor = 3.0;
+    L->xtick_dy = 19.0;
+    L->ytick_dx = 8.0;
+    L->ytick_dy = 4.0;
+    L->title_y = 22.0;
+    L->xlabel_y = L->height - 10.0;
+    L->ylabel_x = 16.0;
+    L->marker_r = 2.5;
+    L->legend_row = 18.0;
+    L->legend_char = 7.0;
+    L->legend_pad = 8.0;
+}
+
+static void impinn__svg_line(impinn__sink *s, double x1, double y1, double x2, double y2)
+{
+    impinn__sink_printf(s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n", x1, y1,
+                        x2, y2);
+}
+
+/* The SVG header, background, clip path, grid lines and ticks. */
+static void impinn__svg_frame(impinn__sink *s, const impinn__svg_layout *L,
+                              const impinn__axis *ax, const impinn__axis *ay,
+                              const impinn__ticks *tx, const impinn__ticks *ty)
+{
+    int k;
+    impinn__sink_printf(s,
+                        "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"%g\" "
+                        "height=\"%g\" viewBox=\"0 0 %g %g\"\n     font-family=\"Helvetica, "
+                        "Arial, sans-serif\" font-size=\"12\">\n",
+                        L->width, L->height, L->width, L->height);
+    impinn__sink_printf(s, "<rect width=\"%g\" height=\"%g\" fill=\"white\"/>\n", L->width,
+                        L->height);
+    impinn__sink_printf(s,
+                        "<defs><clipPath id=\"impinn-plot-area\"><rect x=\"%.2f\" y=\"%.2f\" "
+                        "width=\"%.2f\" height=\"%.2f\"/></clipPath></defs>\n",
+                        L->left, L->top, L->right - L->left, L->bottom - L->top);
+    impinn__sink_printf(s, "<g stroke=\"#e6e6e6\" stroke-width=\"1\">\n");
+    for (k = 0; k < tx->n; ++k) {
+        double x = impinn__axis_px(ax, tx->at[k]);
+        impinn__svg_line(s, x, L->top, x, L->bottom);
+    }
+    for (k = 0; k < ty->n; ++k) {
+        double y = impinn__axis_px(ay, ty->at[k]);
+        impinn__svg_line(s, L->left, y, L->right, y);
+    }
+    impinn__sink_printf(s, "</g>\n<g stroke=\"black\" stroke-width=\"1\">\n");
+    for (k = 0; k < tx->n + tx->n_minor; ++k) {
+        int major = k < tx->n;
+        double x = impinn__axis_px(ax, major ? tx->at[k] : tx->minor[k - tx->n]);
+        impinn__svg_line(s, x, L->bottom, x, L->bottom + (major ? L->tick_major : L->tick_minor));
+    }
+    for (k = 0; k < ty->n + ty->n_minor; ++k) {
+        int major = k < ty->n;
+        double y = impinn__axis_px(ay, major ? ty->at[k] : ty->minor[k - ty->n]);
+        impinn__svg_line(s, L->left - (major ? L->tick_major : L->tick_minor), y, L->left, y);
+    }
+    impinn__sink_printf(s, "</g>\n");
+}
+
+/* Tick labels, title and axis labels. */
+static void impinn__svg_labels(impinn__sink *s, const impinn_plot *p, const impinn__svg_layout *L,
+                               const impinn__axis *ax, const impinn__axis *ay,
+                               const impinn__ticks *tx, const impinn__ticks *ty)
+{
+    int k;
+    impinn__sink_printf(s, "<g fill=\"black\">\n");
+    for (k = 0; k < tx->n; ++k) {
+        impinn__sink_printf(s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
+                            impinn__axis_px(ax, tx->at[k]), L->bottom + L->xtick_dy);
+        impinn__svg_tick_text(s, tx, k);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    for (k = 0; k < ty->n; ++k) {
+        impinn__sink_printf(s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"end\">",
+                            L->left - L->ytick_dx, impinn__axis_px(ay, ty->at[k]) + L->ytick_dy);
+        impinn__svg_tick_text(s, ty, k);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    if (p->title) {
+        impinn__sink_printf(s,
+                            "<text x=\"%.2f\" y=\"%g\" text-anchor=\"middle\" font-size=\"15\">",
+                            0.5 * (L->left + L->right), L->title_y);
+        impinn__xml_text(s, p->title);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    if (p->xlabel) {
+        impinn__sink_printf(s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
+                            0.5 * (L->left + L->right), L->xlabel_y);
+        impinn__xml_text(s, p->xlabel);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    if (p->ylabel) {
+        double cy = 0.5 * (L->top + L->bottom);
+        impinn__sink_printf(s,
+                            "<text x=\"%g\" y=\"%.2f\" text-anchor=\"middle\" "
+                            "transform=\"rotate(-90 %g %.2f)\">",
+                            L->ylabel_x, cy, L->ylabel_x, cy);
+        impinn__xml_text(s, p->ylabel);
+        impinn__sink_printf(s, "</text>\n");
+    }
+    impinn__sink_printf(s, "</g>\n");
+}
+
+/* Series k: its line (a path that restarts (M) after every skipped point; a run of one point
+   is a zero-length segment that round caps draw as a dot) and its markers. */
+static void impinn__svg_series(impinn__sink *s, const impinn_plot *p, int k,
+                               const impinn__svg_layout *L, const impinn__axis *ax,
+                               const impinn__axis *ay)
+{
+    const impinn_plot_series *ser = &p->series[k];
+    const char *color = ser->color ? ser->color : impinn__palette[k];
+    int i, drawable = 0, run = 0, on_line = 0;
+    for (i = 0; i < ser->n; ++i) {
+        int ok = 1;
+        impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+        impinn__axis_coord(p->log_y, ser->y[i], &ok);
+        drawable += ok;
+    }
+    if (!drawable) return;
+    if (!ser->no_line) {
+        impinn__sink_printf(s, "<path stroke=\"");
+        impinn__xml_text(s, color);
+        impinn__sink_printf(s, "\" d=\"");
+        for (i = 0; i < ser->n; ++i) {
+            int ok = 1;
+            double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+            double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
+            if (!ok) {
+                if (run == 1) impinn__sink_printf(s, "h0");
+                run = 0;
+                continue;
+            }
+            impinn__sink_printf(s, "%s%c%.2f %.2f", on_line >= 8 ? "\n" : "", run ? 'L' : 'M',
+                                impinn__axis_px(ax, cx), impinn__axis_px(ay, cy));
+            on_line = on_line >= 8 ? 1 : on_line + 1;
+            run++;
+        }
+        if (run == 1) impinn__sink_printf(s, "h0");
+        impinn__sink_printf(s, "\"/>\n");
+    }
+    if (ser->markers) {
+        impinn__sink_printf(s, "<g stroke=\"none\" fill=\"");
+        impinn__xml_text(s, color);
+        impinn__sink_printf(s, "\">\n");
+        for (i = 0; i < ser->n; ++i) {
+            int ok = 1;
+            double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
+            double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
+            if (ok)
+                impinn__sink_printf(s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%g\"/>\n",
+                                    impinn__axis_px(ax, cx), impinn__axis_px(ay, cy),
+                                    L->marker_r);
+        }
+        impinn__sink_printf(s, "</g>\n");
+    }
+}
+
+/* Legend: a sample of each named series' line and marker, then its name, in the corner
+   p->legend names (0 top right, 1 top left, 2 bottom left, 3 bottom right). */
+static void impinn__svg_legend(impinn__sink *s, const impinn_plot *p, const impinn__svg_layout *L)
+{
+    int k, n_legend = 0, name_chars = 0;
+    double bw, bh, bx, by, y;
+    for (k = 0; k < p->n_series; ++k) {
+        const char *name = p->series[k].name;
+        if (name && name[0]) {
+            int len = (int)strlen(name);
+            n_legend++;
+            if (len > name_chars) name_chars = len;
+        }
+    }
+    if (n_legend == 0 || p->legend < 0) return;
+    bw = 44.0 + L->legend_char * name_chars;
+    bh = L->legend_pad + L->legend_row * n_legend;
+    bx = (p->legend == 1 || p->legend == 2) ? L->left + L->legend_pad
+                                            : L->right - L->legend_pad - bw;
+    by = p->legend <= 1 ? L->top + L->legend_pad : L->bottom - L->legend_pad - bh;
+    y = by + 13.0;
+    impinn__sink_printf(s,
+                        "<g><rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
+                        "fill=\"white\" fill-opacity=\"0.85\" stroke=\"#999999\"/>\n",
+                        bx, by, bw, bh);
+    for (k = 0; k < p->n_series; ++k) {
+        const impinn_plot_series *ser = &p->series[k];
+        const char *color = ser->color ? ser->color : impinn__palette[k];
+        if (!ser->name || !ser->name[0]) continue;
+        if (!ser->no_line) {
+            impinn__sink_printf(s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" "
+                                   "stroke-width=\"2\" stroke=\"",
+                                bx + 8.0, y - 4.0, bx + 30.0, y - 4.0);
+            impinn__xml_text(s, color);
+            impinn__sink_printf(s, "\"/>\n");
+        }
+        if (ser->markers) {
+            impinn__sink_printf(s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%g\" fill=\"",
+                                bx + 19.0, y - 4.0, L->marker_r);
+            impinn__xml_text(s, color);
+            impinn__sink_printf(s, "\"/>\n");
+        }
+        impinn__sink_printf(s, "<text x=\"%.2f\" y=\"%.2f\">", bx + 36.0, y);
+        impinn__xml_text(s, ser->name);
+        impinn__sink_printf(s, "</text>\n");
+        y += L->legend_row;
+    }
+    impinn__sink_printf(s, "</g>\n");
+}
+
 IMPINN_DEF impinn_result impinn_plot_write_svg(const char *path, const impinn_plot *p,
                                                impinn_error *err)
 {
     impinn__sink s;
     impinn__axis ax, ay;
     impinn__ticks tx, ty;
+    impinn__svg_layout L;
     impinn_result r;
-    double W, H, left, right = 16.0, top, bottom, widest = 0.0;
-    int k, i, n_legend = 0, name_chars = 0;
+    double widest = 0.0;
+    int k;
     if (!path)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_plot_write_svg: path is NULL");
     if (!p) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: plot is NULL", path);
     if ((r = impinn__plot_check(path, p, err)) != IMPINN_OK) return r;
-
-    W = p->width ? p->width : 640;
-    H = p->height ? p->height : 400;
     impinn__axis_range(p, 0, &ax);
     impinn__axis_range(p, 1, &ay);
     impinn__make_ticks(&tx, &ax);
     impinn__make_ticks(&ty, &ay);
     for (k = 0; k < ty.n; ++k) widest = fmax(widest, impinn__tick_text_px(&ty, k));
-    left = 16.0 + widest + (p->ylabel ? 22.0 : 0.0);
-    top = p->title ? 36.0 : 14.0;
-    bottom = p->xlabel ? 50.0 : 30.0;
-    ax.p0 = left;
-    ax.p1 = W - right;
-    ay.p0 = H - bottom; /* y grows downwards in SVG */
-    ay.p1 = top;
-
+    impinn__svg_layout_make(p, widest, &L);
+    ax.p0 = L.left;
+    ax.p1 = L.right;
+    ay.p0 = L.bottom; /* y grows downwards in SVG */
+    ay.p1 = L.top;
     if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) return r;
-    impinn__sink_printf(&s,
-                        "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"%g\" "
-                        "height=\"%g\" viewBox=\"0 0 %g %g\"\n     font-family=\"Helvetica, "
-                        "Arial, sans-serif\" font-size=\"12\">\n",
-                        W, H, W, H);
-    impinn__sink_printf(&s, "<rect width=\"%g\" height=\"%g\" fill=\"white\"/>\n", W, H);
-    impinn__sink_printf(&s,
-                        "<defs><clipPath id=\"impinn-plot-area\"><rect x=\"%.2f\" y=\"%.2f\" "
-                        "width=\"%.2f\" height=\"%.2f\"/></clipPath></defs>\n",
-                        left, top, ax.p1 - left, ay.p0 - top);
-
-    /* Grid lines and ticks. */
-    impinn__sink_printf(&s, "<g stroke=\"#e6e6e6\" stroke-width=\"1\">\n");
-    for (k = 0; k < tx.n; ++k) {
-        double x = impinn__axis_px(&ax, tx.at[k]);
-        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n", x,
-                            top, x, ay.p0);
-    }
-    for (k = 0; k < ty.n; ++k) {
-        double y = impinn__axis_px(&ay, ty.at[k]);
-        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n",
-                            left, y, ax.p1, y);
-    }
-    impinn__sink_printf(&s, "</g>\n<g stroke=\"black\" stroke-width=\"1\">\n");
-    for (k = 0; k < tx.n + tx.n_minor; ++k) {
-        int major = k < tx.n;
-        double x = impinn__axis_px(&ax, major ? tx.at[k] : tx.minor[k - tx.n]);
-        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n", x,
-                            ay.p0, x, ay.p0 + (major ? 5.0 : 3.0));
-    }
-    for (k = 0; k < ty.n + ty.n_minor; ++k) {
-        int major = k < ty.n;
-        double y = impinn__axis_px(&ay, major ? ty.at[k] : ty.minor[k - ty.n]);
-        impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\"/>\n",
-                            left - (major ? 5.0 : 3.0), y, left, y);
-    }
-    impinn__sink_printf(&s, "</g>\n");
-
-    /* Tick labels, title and axis labels. */
-    impinn__sink_printf(&s, "<g fill=\"black\">\n");
-    for (k = 0; k < tx.n; ++k) {
-        impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
-                            impinn__axis_px(&ax, tx.at[k]), ay.p0 + 19.0);
-        impinn__svg_tick_text(&s, &tx, k);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    for (k = 0; k < ty.n; ++k) {
-        impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"end\">", left - 8.0,
-                            impinn__axis_px(&ay, ty.at[k]) + 4.0);
-        impinn__svg_tick_text(&s, &ty, k);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    if (p->title) {
-        impinn__sink_printf(&s,
-                            "<text x=\"%.2f\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">",
-                            0.5 * (left + ax.p1));
-        impinn__xml_text(&s, p->title);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    if (p->xlabel) {
-        impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\">",
-                            0.5 * (left + ax.p1), H - 10.0);
-        impinn__xml_text(&s, p->xlabel);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    if (p->ylabel) {
-        double cy = 0.5 * (top + ay.p0);
-        impinn__sink_printf(&s,
-                            "<text x=\"16\" y=\"%.2f\" text-anchor=\"middle\" "
-                            "transform=\"rotate(-90 16 %.2f)\">",
-                            cy, cy);
-        impinn__xml_text(&s, p->ylabel);
-        impinn__sink_printf(&s, "</text>\n");
-    }
-    impinn__sink_printf(&s, "</g>\n");
-
-    /* The series, clipped to the plot area. A path restarts (M) after every skipped point; a
-       run of one point is a zero-length segment that round caps draw as a dot. */
+    impinn__svg_frame(&s, &L, &ax, &ay, &tx, &ty);
+    impinn__svg_labels(&s, p, &L, &ax, &ay, &tx, &ty);
     impinn__sink_printf(&s, "<g clip-path=\"url(#impinn-plot-area)\" fill=\"none\" "
                             "stroke-width=\"1.5\" stroke-linejoin=\"round\" "
                             "stroke-linecap=\"round\">\n");
-    for (k = 0; k < p->n_series; ++k) {
-        const impinn_plot_series *ser = &p->series[k];
-        const char *color = ser->color ? ser->color : impinn__palette[k];
-        int drawable = 0, run = 0, on_line = 0;
-        for (i = 0; i < ser->n; ++i) {
-            int ok = 1;
-            impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
-            impinn__axis_coord(p->log_y, ser->y[i], &ok);
-            drawable += ok;
-        }
-        if (ser->name && ser->name[0]) {
-            int len = (int)strlen(ser->name);
-            n_legend++;
-            if (len > name_chars) name_chars = len;
-        }
-        if (!drawable) continue;
-        if (!ser->no_line) {
-            impinn__sink_printf(&s, "<path stroke=\"");
-            impinn__xml_text(&s, color);
-            impinn__sink_printf(&s, "\" d=\"");
-            for (i = 0; i < ser->n; ++i) {
-                int ok = 1;
-                double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
-                double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
-                if (!ok) {
-                    if (run == 1) impinn__sink_printf(&s, "h0");
-                    run = 0;
-                    continue;
-                }
-                impinn__sink_printf(&s, "%s%c%.2f %.2f", on_line >= 8 ? "\n" : "",
-                                    run ? 'L' : 'M', impinn__axis_px(&ax, cx),
-                                    impinn__axis_px(&ay, cy));
-                on_line = on_line >= 8 ? 1 : on_line + 1;
-                run++;
-            }
-            if (run == 1) impinn__sink_printf(&s, "h0");
-            impinn__sink_printf(&s, "\"/>\n");
-        }
-        if (ser->markers) {
-            impinn__sink_printf(&s, "<g stroke=\"none\" fill=\"");
-            impinn__xml_text(&s, color);
-            impinn__sink_printf(&s, "\">\n");
-            for (i = 0; i < ser->n; ++i) {
-                int ok = 1;
-                double cx = impinn__axis_coord(p->log_x, ser->x ? ser->x[i] : (double)i, &ok);
-                double cy = impinn__axis_coord(p->log_y, ser->y[i], &ok);
-                if (ok)
-                    impinn__sink_printf(&s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"2.5\"/>\n",
-                                        impinn__axis_px(&ax, cx), impinn__axis_px(&ay, cy));
-            }
-            impinn__sink_printf(&s, "</g>\n");
-        }
-    }
+    for (k = 0; k < p->n_series; ++k) impinn__svg_series(&s, p, k, &L, &ax, &ay);
     impinn__sink_printf(&s, "</g>\n");
     impinn__sink_printf(&s, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
                             "fill=\"none\" stroke=\"black\"/>\n",
-                        left, top, ax.p1 - left, ay.p0 - top);
-
-    /* Legend: a sample of each named series' line and marker, then its name. */
-    if (n_legend > 0 && p->legend >= 0) {
-        double bw = 44.0 + 7.0 * name_chars, bh = 8.0 + 18.0 * n_legend;
-        double bx = (p->legend == 1 || p->legend == 2) ? left + 8.0 : ax.p1 - 8.0 - bw;
-        double by = p->legend <= 1 ? top + 8.0 : ay.p0 - 8.0 - bh, y = by + 13.0;
-        impinn__sink_printf(&s,
-                            "<g><rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
-                            "fill=\"white\" fill-opacity=\"0.85\" stroke=\"#999999\"/>\n",
-                            bx, by, bw, bh);
-        for (k = 0; k < p->n_series; ++k) {
-            const impinn_plot_series *ser = &p->series[k];
-            const char *color = ser->color ? ser->color : impinn__palette[k];
-            if (!ser->name || !ser->name[0]) continue;
-            if (!ser->no_line) {
-                impinn__sink_printf(&s, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" "
-                                        "stroke-width=\"2\" stroke=\"",
-                                    bx + 8.0, y - 4.0, bx + 30.0, y - 4.0);
-                impinn__xml_text(&s, color);
-                impinn__sink_printf(&s, "\"/>\n");
-            }
-            if (ser->markers) {
-                impinn__sink_printf(&s, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"2.5\" fill=\"",
-                                    bx + 19.0, y - 4.0);
-                impinn__xml_text(&s, color);
-                impinn__sink_printf(&s, "\"/>\n");
-            }
-            impinn__sink_printf(&s, "<text x=\"%.2f\" y=\"%.2f\">", bx + 36.0, y);
-            impinn__xml_text(&s, ser->name);
-            impinn__sink_printf(&s, "</text>\n");
-            y += 18.0;
-        }
-        impinn__sink_printf(&s, "</g>\n");
-    }
+                        L.left, L.top, L.right - L.left, L.bottom - L.top);
+    impinn__svg_legend(&s, p, &L);
     impinn__sink_printf(&s, "</svg>\n");
     return impinn__sink_close(&s, err);
 }

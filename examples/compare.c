@@ -8,6 +8,7 @@
    solvers through impinn_mass_balance on one 64^2 grid, snapshots every T/200. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -19,8 +20,7 @@
 #define GM 64 /* mass balance */
 
 static impinn_pinn *p;
-static double pts[3 * G * G], PU[G * G], PV[G * G], SU[G * G], SV[G * G], W[G * G];
-static impinn_sample smp[G * G];
+static double PU[G * G], PV[G * G], SU[G * G], SV[G * G], W[G * G], su[G * G], sv[G * G];
 static char tab[12][2][96];
 static const char *metric[12] = {
     "Initial rel. L2 of U (t < T/4)", "rel. L2 of U / V at t = T",
@@ -45,18 +45,15 @@ static void put(int r, int c, const char *fmt, ...)
     va_end(ap);
 }
 
+/* The PINN on the grid shifted by (du, dv): a grid's points filled by hand. */
 static int predict(const impinn_metric_grid *g, double t, double du, double dv, double *U,
                    double *V, impinn_error *err)
 {
-    int i, n = g->n * g->n;
-    for (i = 0; i < n; ++i)
-        pts[3 * i] = g->u[i] + du, pts[3 * i + 1] = g->v[i] + dv, pts[3 * i + 2] = t;
-    if (impinn_pinn_predict(p, (size_t)n, pts, 0, smp, err) != IMPINN_OK) return 0;
-    for (i = 0; i < n; ++i) {
-        U[i] = smp[i].U;
-        if (V) V[i] = smp[i].V;
-    }
-    return 1;
+    impinn_metric_grid shifted = *g;
+    int i;
+    for (i = 0; i < g->n * g->n; ++i) su[i] = g->u[i] + du, sv[i] = g->v[i] + dv;
+    shifted.u = su, shifted.v = sv;
+    return impinn_pinn_eval_grid(p, &shifted, t, U, V, err) == IMPINN_OK;
 }
 
 /* A heat map; lo == hi: the field's own range. */
@@ -70,12 +67,8 @@ static int picture(const char *dir, const char *name, const double *f, double lo
 
 static double num(const char *flag, const char *v, double lo, double hi)
 {
-    char *end;
-    double x = v ? strtod(v, &end) : 0;
-    if (!v || end == v || *end || !(x >= lo && x <= hi)) {
-        fprintf(stderr, "compare: %s needs a number in [%g, %g]\n", flag, lo, hi);
-        exit(2);
-    }
+    double x = 0;
+    if (!ex_number("compare", flag, v, lo, hi, &x)) exit(2);
     return x;
 }
 
@@ -142,8 +135,8 @@ int main(int argc, char **argv)
     if (mkdir(out, 0777) != 0 && (stat(out, &st) != 0 || !S_ISDIR(st.st_mode)))
         return fprintf(stderr, "compare: cannot create '%s'\n", out), 1;
     Um = (double *)malloc(sizeof(double) * GM * GM * 4);
-    if (!Um || impinn_metric_grid_init(&g, sc, G, &err) ||
-        impinn_metric_grid_init(&gm, sc, GM, &err))
+    if (!Um || impinn_metric_grid_create(&g, sc, G, &err) ||
+        impinn_metric_grid_create(&gm, sc, GM, &err))
         return fprintf(stderr, "compare: %s\n", Um ? err.message : "out of memory"), 1;
     Vm = Um + GM * GM, Sm = Vm + GM * GM, Tm = Sm + GM * GM;
     t0 = impinn_seconds();
@@ -258,7 +251,7 @@ int main(int argc, char **argv)
     if (!f || fclose(f)) return fprintf(stderr, "compare: cannot write %s\n", path), 1;
     printf("wrote %s/compare.md and U_pinn, V_pinn, U_sfem, V_sfem, error_U, error_V, flux_U, "
            "reaction, potential .png\n", out);
-    impinn_sfem_free(&s), impinn_metric_grid_free(&g), impinn_metric_grid_free(&gm);
+    impinn_sfem_free(&s), impinn_metric_grid_destroy(&g), impinn_metric_grid_destroy(&gm);
     impinn_pinn_destroy(p), free(Um);
     return 0;
 }

@@ -10,6 +10,7 @@
    and the message) and skipped; --fail K corrupts realization K's cloth to show it. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -46,7 +47,7 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
          impinn_geometry_statistics(&s, 256, &gs, &err) == IMPINN_OK &&
          impinn_sfem_init(&fem, &s, opt, &err) == IMPINN_OK &&
          impinn_sfem_advance_to(&fem, s.T, &err) == IMPINN_OK &&
-         impinn_metric_grid_init(&g, &s, GRID, &err) == IMPINN_OK;
+         impinn_metric_grid_create(&g, &s, GRID, &err) == IMPINN_OK;
     if (ok) {
         impinn_sfem_sample(&fem, &g, NULL, V);
         ok = impinn_pattern_statistics(V, &g, 0.1, &ps, &err) == IMPINN_OK;
@@ -65,7 +66,7 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
     }
     f[16] = impinn_seconds() - t0;
     impinn_sfem_free(&fem);
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 /* Over the ok rows: mean and standard deviation of column c, and its Pearson correlation
@@ -100,29 +101,26 @@ static int write_outputs(const char *dir, const double *f, const char *msg, int 
 {
     static const int cols[3] = {12, 13, 11};
     static const char *names[3] = {"area fraction V > 0.1", "wavelength", "std V"};
-    char path[1200], tmp[1200];
+    char path[1200];
     double *x = (double *)calloc((size_t)M * 4, sizeof(double)), *y = x + M;
     impinn_plot plot;
-    FILE *csv;
+    ex_csv csv;
     int i, k, n = 0, j;
     const char *c;
     snprintf(path, sizeof path, "%s/ensemble.csv", dir);
-    snprintf(tmp, sizeof tmp, "%s/ensemble.csv.tmp", dir); /* renamed when complete */
-    if (!x || !(csv = fopen(tmp, "w"))) {
+    if (!x || !ex_csv_open(&csv, path, COLUMNS ",message")) {
         free(x);
         return 0;
     }
-    fprintf(csv, "%s,message\n", COLUMNS);
     for (i = 0; i < M; ++i) {
         const double *row = f + (size_t)i * NF;
-        for (k = 0; k < NF; ++k) fprintf(csv, k < 3 ? "%.0f," : "%.9g,", row[k]);
-        fputc('"', csv);
-        for (c = msg + (size_t)i * MSG; *c; ++c) fprintf(csv, *c == '"' ? "\"\"" : "%c", *c);
-        fputs("\"\n", csv);
+        for (k = 0; k < NF; ++k) fprintf(csv.f, k < 3 ? "%.0f," : "%.9g,", row[k]);
+        fputc('"', csv.f);
+        for (c = msg + (size_t)i * MSG; *c; ++c) fprintf(csv.f, *c == '"' ? "\"\"" : "%c", *c);
+        fputs("\"\n", csv.f);
         if (row[2] == 1) x[n++] = row[3];
     }
-    if (fclose(csv) != 0 || rename(tmp, path) != 0) {
-        remove(tmp);
+    if (!ex_csv_commit(&csv)) {
         free(x);
         return 0;
     }
@@ -208,7 +206,7 @@ int main(int argc, char **argv)
     if (status < 0 && rank == 0) usage();
     if (status == 0) {
         impinn_result r = scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                                     : impinn_scene_default(&scene, &err);
+                                     : impinn_scene_init_cloth(&scene, &err);
         if (r == IMPINN_OK && T > 0) scene.T = T;
         if (r != IMPINN_OK || (rank == 0 && impinn_make_dirs(out, &err) != IMPINN_OK)) {
             fprintf(stderr, "ensemble: %s\n", err.message);

@@ -1,14 +1,16 @@
 /* train: the main job. Trains an IM-PINN on a scene (default: the embedded cloth) and writes
    U and V heat maps at five times, the loss history (CSV and SVG) and a checkpoint.
      build/train [scene] [--until T1] [--minutes M] [--iters N] [--paper] [--batch N]
-                 [--set NAME=VALUE] [--seed S] [--out DIR] [--resume CKPT]
+                 [--set NAME=VALUE] [--seed S] [--out DIR] [--resume CKPT] [--movie PATH]
    The default model marches through time windows up to T1 (section 5, "Time-marching"); a
    wall budget of M minutes is spread evenly over the windows. --paper trains the paper's
    single network over [0, T] instead. Ctrl-C (SIGINT) or SIGTERM stops cleanly: the
    checkpoint is written atomically first, and `--resume DIR/model.ckpt` continues exactly
-   where the run stopped. */
+   where the run stopped. --movie PATH also writes V over time of the trained model as an
+   animated PNG (41 frames on one colour scale). */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
 
 #include <signal.h>
 #include <stdio.h>
@@ -59,6 +61,7 @@ static void usage(FILE *f)
 {
     fprintf(f, "usage: train [scene] [--until T1] [--minutes M] [--iters N] [--paper] [--batch N]\n"
                "             [--set NAME=VALUE] [--seed S] [--out DIR] [--resume CKPT]\n"
+               "             [--movie PATH]\n"
                "  scene        scene file (default: the embedded cloth)\n"
                "  --until T1   train the time windows up to T1 (default 100; at most T)\n"
                "  --minutes M  wall budget, spread evenly over the windows (default 4 unless\n"
@@ -69,7 +72,8 @@ static void usage(FILE *f)
                "  --batch N    PDE points per iteration; boundary and initial get N/4 (default 2048)\n"
                "  --seed S     seed of B, weights and batches (default 1)\n"
                "  --out DIR    output folder (default out/train)\n"
-               "  --resume CK  continue from a checkpoint (its scene and settings)\n");
+               "  --resume CK  continue from a checkpoint (its scene and settings)\n"
+               "  --movie PATH V over [0, T1] as an animated PNG (APNG)\n");
 }
 
 /* --set NAME=VALUE: any numeric configuration field (the ablation switches). */
@@ -92,72 +96,66 @@ static int set_field(impinn_pinn_config *c, const char *kv)
     return 1;
 }
 
-static int parse_long(const char *flag, const char *s, long lo, long hi, long *out)
-{
-    char *end;
-    long v;
-    if (!s) {
-        fprintf(stderr, "train: %s needs a value\n", flag);
-        return 0;
-    }
-    v = strtol(s, &end, 10);
-    if (end == s || *end || v < lo || v > hi) {
-        fprintf(stderr, "train: %s '%s': expected an integer in [%ld, %ld]\n", flag, s, lo, hi);
-        return 0;
-    }
-    *out = v;
-    return 1;
-}
-
 static int write_fields(impinn_pinn *p, double T, const char *dir, impinn_error *err)
 {
     enum { N = 128 };
-    static double pts[N * N * 3], U[N * N], V[N * N];
-    static impinn_sample out[N * N];
-    int f, i;
+    static double U[N * N], V[N * N];
+    impinn_metric_grid g;
+    int f, ok = 1;
     char path[1200], title[64];
-    for (f = 0; f <= 4; ++f) {
+    if (impinn_metric_grid_create(&g, impinn_pinn_scene(p), N, err) != IMPINN_OK) return 0;
+    for (f = 0; f <= 4 && ok; ++f) {
         double t = T * f / 4.0;
-        for (i = 0; i < N * N; ++i) {
-            pts[3 * i] = (i % N + 0.5) / N;
-            pts[3 * i + 1] = (i / N + 0.5) / N;
-            pts[3 * i + 2] = t;
-        }
-        if (impinn_pinn_predict(p, N * N, pts, 0, out, err) != IMPINN_OK) return 0;
-        for (i = 0; i < N * N; ++i) {
-            U[i] = out[i].U;
-            V[i] = out[i].V;
-        }
+        ok = impinn_pinn_eval_grid(p, &g, t, U, V, err) == IMPINN_OK;
         snprintf(path, sizeof path, "%s/U_t%g.png", dir, t);
         snprintf(title, sizeof title, "U AT T = %g", t);
-        if (impinn_heatmap_write(path, U, N, N, 0, 0, title, err) != IMPINN_OK) return 0;
+        ok = ok && impinn_heatmap_write(path, U, N, N, 0, 0, title, err) == IMPINN_OK;
         snprintf(path, sizeof path, "%s/V_t%g.png", dir, t);
         snprintf(title, sizeof title, "V AT T = %g", t);
-        if (impinn_heatmap_write(path, V, N, N, 0, 0, title, err) != IMPINN_OK) return 0;
+        ok = ok && impinn_heatmap_write(path, V, N, N, 0, 0, title, err) == IMPINN_OK;
     }
-    return 1;
+    impinn_metric_grid_destroy(&g);
+    return ok;
+}
+
+/* V at 41 times in [0, T] on one colour scale: a movie of the pattern forming. */
+static int write_movie(impinn_pinn *p, double T, const char *path, impinn_error *err)
+{
+    enum { N = 128, F = 41 };
+    static double V[F][N * N];
+    static char title[F][48];
+    const double *fields[F];
+    const char *titles[F];
+    impinn_metric_grid g;
+    int f, ok = 1;
+    if (impinn_metric_grid_create(&g, impinn_pinn_scene(p), N, err) != IMPINN_OK) return 0;
+    for (f = 0; f < F && ok; ++f) {
+        ok = impinn_pinn_eval_grid(p, &g, T * f / (F - 1), NULL, V[f], err) == IMPINN_OK;
+        snprintf(title[f], sizeof title[f], "V AT T = %.4g", T * f / (F - 1));
+        fields[f] = V[f];
+        titles[f] = title[f];
+    }
+    impinn_metric_grid_destroy(&g);
+    return ok && impinn_heatmap_movie_write(path, fields, F, N, N, 0, 0, titles, 100, err) ==
+                     IMPINN_OK;
 }
 
 static int write_history(const history *h, const char *dir, impinn_error *err)
 {
-    char path[1200], done[1200];
+    char path[1200];
     impinn_plot plot;
-    FILE *f;
+    ex_csv csv;
     int64_t k;
-    snprintf(path, sizeof path, "%s/loss.csv.tmp", dir); /* renamed when complete */
-    snprintf(done, sizeof done, "%s/loss.csv", dir);
-    f = fopen(path, "w");
-    if (!f) {
-        fprintf(stderr, "train: %s: cannot write\n", path);
+    snprintf(path, sizeof path, "%s/loss.csv", dir);
+    if (!ex_csv_open(&csv, path, "iteration,total,pde,bc,ic,mass,seconds")) {
+        fprintf(stderr, "train: %s: cannot write\n", csv.tmp);
         return 0;
     }
-    fprintf(f, "iteration,total,pde,bc,ic,mass,seconds\n");
     for (k = 0; k < h->n; ++k)
-        fprintf(f, "%.0f,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", h->it[k], h->total[k], h->pde[k],
-                h->bc[k], h->ic[k], h->mass[k], h->seconds[k]);
-    if (fclose(f) != 0 || rename(path, done) != 0) {
-        remove(path);
-        fprintf(stderr, "train: %s: write failed\n", done);
+        ex_csv_row(&csv, "%.0f,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", h->it[k], h->total[k],
+                   h->pde[k], h->bc[k], h->ic[k], h->mass[k], h->seconds[k]);
+    if (!ex_csv_commit(&csv)) {
+        fprintf(stderr, "train: %s: write failed\n", path);
         return 0;
     }
     impinn_plot_init(&plot, "IM-PINN TRAINING", "iteration", "loss");
@@ -173,7 +171,7 @@ static int write_history(const history *h, const char *dir, impinn_error *err)
 
 int main(int argc, char **argv)
 {
-    const char *scene_path = NULL, *out = "out/train", *resume = NULL;
+    const char *scene_path = NULL, *out = "out/train", *resume = NULL, *movie = NULL;
     long iters = 3000, batch = 2048, seed = 1;
     double until = 100.0, minutes = 4.0;
     int i, have_iters = 0, have_minutes = 0, paper = 0, nsets = 0;
@@ -194,7 +192,7 @@ int main(int argc, char **argv)
             usage(stdout);
             return 0;
         } else if (!strcmp(a, "--iters")) {
-            if (!parse_long(a, v, 1, 100000000L, &iters)) return 2;
+            if (!ex_integer("train", a, v, 1, 100000000L, &iters)) return 2;
             have_iters = 1;
             ++i;
         } else if (!strcmp(a, "--until") || !strcmp(a, "--minutes")) {
@@ -220,17 +218,18 @@ int main(int argc, char **argv)
             sets[nsets++] = v;
             ++i;
         } else if (!strcmp(a, "--batch")) {
-            if (!parse_long(a, v, 4, 4194304L, &batch)) return 2;
+            if (!ex_integer("train", a, v, 4, 4194304L, &batch)) return 2;
             ++i;
         } else if (!strcmp(a, "--seed")) {
-            if (!parse_long(a, v, 0, 2147483647L, &seed)) return 2;
+            if (!ex_integer("train", a, v, 0, 2147483647L, &seed)) return 2;
             ++i;
-        } else if (!strcmp(a, "--out") || !strcmp(a, "--resume")) {
+        } else if (!strcmp(a, "--out") || !strcmp(a, "--resume") || !strcmp(a, "--movie")) {
             if (!v || !*v) {
                 fprintf(stderr, "train: %s needs a value\n", a);
                 return 2;
             }
             if (!strcmp(a, "--out")) out = v;
+            else if (!strcmp(a, "--movie")) movie = v;
             else resume = v;
             ++i;
         } else if (a[0] == '-') {
@@ -250,10 +249,10 @@ int main(int argc, char **argv)
         }
         r = impinn_pinn_load(&p, resume, &err);
     } else {
-        r = scene_path ? impinn_scene_load(scene, scene_path, &err) : impinn_scene_default(scene, &err);
+        r = scene_path ? impinn_scene_load(scene, scene_path, &err) : impinn_scene_init_cloth(scene, &err);
         if (r == IMPINN_OK) {
-            if (paper) impinn_pinn_config_paper(&cfg);
-            else impinn_pinn_config_default(&cfg);
+            if (paper) impinn_pinn_config_init_paper(&cfg);
+            else impinn_pinn_config_init(&cfg);
             cfg.n_pde = (int)batch;
             cfg.n_bc = (int)(batch / 4);
             if (paper || !cfg.hard_ic) cfg.n_ic = (int)(batch / 4);
@@ -336,6 +335,13 @@ int main(int argc, char **argv)
         return 1;
     }
     printf("train: wrote %s/loss.csv, loss.svg, U_t*.png, V_t*.png\n", out);
+    if (movie) {
+        if (!write_movie(p, until, movie, &err)) {
+            fprintf(stderr, "train: %s\n", err.message);
+            return 1;
+        }
+        printf("train: wrote %s (V over [0, %g])\n", movie, until);
+    }
     free(h.it);
     free(scene);
     impinn_pinn_destroy(p);

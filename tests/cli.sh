@@ -120,6 +120,16 @@ if have train; then
     expect train_resume_text_file 1 "$tmp/text.ckpt: not an impinn checkpoint" train \
         --out "$o" --resume "$tmp/text.ckpt"
     gone train_errors_create_no_output_folder "$o"
+    # --movie: V over time as an APNG of 41 frames
+    if (cd "$work" && "$B/train" --batch 8 --iters 2 --until 2 --out "$tmp/movie_out" \
+            --movie "$tmp/movie.png" "$tmp/small.txt") >"$tmp/stdout" 2>"$tmp/stderr" &&
+        [ "$(head -c 8 "$tmp/movie.png" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] &&
+        [ "$(grep -ao acTL "$tmp/movie.png" | wc -l)" -eq 1 ] &&
+        [ "$(grep -ao fcTL "$tmp/movie.png" | wc -l)" -eq 41 ]; then
+        ok train_movie_writes_an_apng_of_41_frames
+    else
+        fail train_movie_writes_an_apng_of_41_frames "$(tail -c 300 "$tmp/stderr")"
+    fi
     : >"$tmp/a_file"
     expect train_out_under_a_file 1 "$tmp/a_file/sub" train --batch 8 --iters 1 \
         --out "$tmp/a_file/sub" "$tmp/small.txt"
@@ -398,6 +408,29 @@ if have sfem; then
         fi
         rm -rf "$o"
     fi
+fi
+
+# --- hello: the quickstart runs, and the header's quickstart is its code ----------------------
+if have hello; then
+    if (cd "$work" && "$B/hello" "$tmp/hello.png") >"$tmp/stdout" 2>"$tmp/stderr" &&
+        grep -q "relative L2 of PINN vs SFEM: U [0-9.e-]*, V [0-9.e-]*" "$tmp/stdout" &&
+        [ -s "$tmp/hello.png" ] && [ -z "$(ls -A "$work")" ]; then
+        ok hello_runs_and_writes_its_picture
+    else
+        fail hello_runs_and_writes_its_picture "$(tail -c 300 "$tmp/stderr")"
+    fi
+fi
+# every line of the quickstart block in impinn.h's top comment is a line of examples/hello.c
+sed 's/^ *//' examples/hello.c >"$tmp/hello_lines"
+awk '/^     The quickstart, examples\/hello.c/ { on = 1; next }
+     on == 1 && /^$/ { on = 2; next }
+     on == 2 && /^$/ { exit }
+     on == 2 { sub(/^ */, ""); print }' impinn.h >"$tmp/quick_lines"
+missing=$(grep -vxF -f "$tmp/hello_lines" "$tmp/quick_lines" | head -n 3)
+if [ "$(wc -l <"$tmp/quick_lines")" -ge 20 ] && [ -z "$missing" ]; then
+    ok header_quickstart_is_the_code_of_hello_c
+else
+    fail header_quickstart_is_the_code_of_hello_c "not in examples/hello.c: $missing"
 fi
 
 echo "$passed passed, $failed failed"
