@@ -23,7 +23,7 @@
          impinn_pinn_config cfg;
          impinn_pinn *pinn = NULL;
          impinn_sfem sfem;
-         impinn_sfem_options opt;
+         impinn_sfem_config opt;
          impinn_metric_grid grid;
          impinn_error err;
          impinn_scene_init_cloth(&scene, &err);                  // the embedded cloth
@@ -32,19 +32,19 @@
          if (impinn_pinn_create(&pinn, &scene, &cfg, &err) ||
              impinn_pinn_march(pinn, t, 0.0, 300, NULL, NULL, &err)) // 300 iterations to t
              return fprintf(stderr, "hello: %s\n", err.message), 1;
-         impinn_sfem_options_defaults(&opt);                     // the reference solver
+         impinn_sfem_config_init(&opt);                     // the reference solver
          opt.n = 100;
-         if (impinn_sfem_init(&sfem, &scene, &opt, &err) ||
+         if (impinn_sfem_create(&sfem, &scene, &opt, &err) ||
              impinn_sfem_advance_to(&sfem, t, &err))
              return fprintf(stderr, "hello: %s\n", err.message), 1;
          ok = impinn_metric_grid_create(&grid, &scene, N, &err) == IMPINN_OK && // one quadrature
               impinn_pinn_eval_grid(pinn, &grid, t, PU, PV, &err) == IMPINN_OK;
-         impinn_sfem_sample(&sfem, &grid, SU, SV);
+         impinn_sfem_eval_grid(&sfem, &grid, SU, SV);
          printf("hello: t = %g, relative L2 of PINN vs SFEM: U %.3g, V %.3g\n", t,
                 impinn_rel_l2(PU, SU, &grid), impinn_rel_l2(PV, SV, &grid));   // the metric
          ok = impinn_heatmap_write(picture, PV, N, N, 0, 0, "PINN V AT T = 2", &err) == IMPINN_OK;
          impinn_metric_grid_destroy(&grid);
-         impinn_sfem_free(&sfem);
+         impinn_sfem_destroy(&sfem);
          impinn_pinn_destroy(pinn);
 
      A longer training (the default recipe, 13 windows: t <= 106) is
@@ -894,8 +894,8 @@ struct impinn_sfem;
 typedef void (*impinn_sfem_source_fn)(void *user, double t, const struct impinn_sfem *s,
                                       double *SU, double *SV);
 
-/* Options for impinn_sfem_init. Start from impinn_sfem_options_defaults and edit. */
-typedef struct impinn_sfem_options {
+/* Configuration of impinn_sfem_create. Start from impinn_sfem_config_init and edit. */
+typedef struct impinn_sfem_config {
     int n;                     /* vertices per side, 2..4096 (default 200: 40,000 vertices) */
     double dt;                 /* time step, > 0 (default 1; t in scene time units) */
     int delaunay;              /* 1: intrinsic Delaunay flips, and boundary edges (which
@@ -920,7 +920,7 @@ typedef struct impinn_sfem_options {
                                   bit-identical for every count (fixed-block reductions) */
     impinn_sfem_source_fn source; /* optional (default NULL) */
     void *source_user;         /* passed to source */
-} impinn_sfem_options;
+} impinn_sfem_config;
 
 /* Mesh quality of the triangulation in use (after mollification and flips). */
 typedef struct impinn_mesh_quality {
@@ -937,11 +937,11 @@ typedef struct impinn_mesh_quality {
     double area;           /* sum of triangle areas (= sum of lumped masses) */
 } impinn_mesh_quality;
 
-/* Solver state. Allocated by impinn_sfem_init, released by impinn_sfem_free. Fields are
+/* Solver state. Allocated by impinn_sfem_create, released by impinn_sfem_destroy. Fields are
    read-only for users except U and V (see impinn_sfem_set_state). Not thread safe: one
    thread per object (different objects in different threads are fine). */
 typedef struct impinn_sfem {
-    impinn_sfem_options opt;
+    impinn_sfem_config cfg;
     impinn_mesh_quality quality;
     int n, nv;          /* vertices per side, n*n vertices */
     double Du, Dv, k;   /* from the scene */
@@ -1013,20 +1013,21 @@ typedef struct impinn_cg_info {
 /* n = 200, dt = 1, delaunay = 1 (flips + boundary clamp), lumped, IMEX, mollify = 1e-6,
    cg_tol = 1e-10, cg_max_iter = 1000, mass_fix = 1, extrapolate = 4, tol = 0 (fixed dt),
    dt_min = 1e-6, dt_max = 50, threads = 0, no source. */
-IMPINN_DEF void impinn_sfem_options_defaults(impinn_sfem_options *opt);
+IMPINN_DEF void impinn_sfem_config_init(impinn_sfem_config *config);
 
 /* Build the mesh, its quality report, K and M, F at the vertices and the scene's initial
-   condition (impinn_initial_condition) at the vertices; t = 0. `opt` NULL means defaults.
+   condition (impinn_initial_condition) at the vertices; t = 0. `config` comes from
+   impinn_sfem_config_init, then edited.
    Errors (*s is then untouched): ARGUMENT for NULL pointers; RANGE for n outside 2..4096,
    dt <= 0 or not finite, NaN or out-of-range options, a scene with negative or non-finite
    Du, Dv, F0, k or T <= 0; NUMERIC when a height is not finite or a triangle is degenerate
    with mollification off; NOMEM. The scene is read, not kept. Cost: O(n^2) time plus n^2
    height evaluations; memory about 55 n^2 doubles kept, 85 n^2 at the peak of the build
-   (n = 1000: 0.7 GB). Release with impinn_sfem_free. */
-IMPINN_DEF impinn_result impinn_sfem_init(impinn_sfem *s, const impinn_scene *scene,
-                                          const impinn_sfem_options *opt, impinn_error *err);
+   (n = 1000: 0.7 GB). Release with impinn_sfem_destroy. */
+IMPINN_DEF impinn_result impinn_sfem_create(impinn_sfem *s, const impinn_scene *scene,
+                                            const impinn_sfem_config *config, impinn_error *err);
 /* Release everything; *s is zeroed. NULL or a zeroed struct is fine. */
-IMPINN_DEF void impinn_sfem_free(impinn_sfem *s);
+IMPINN_DEF void impinn_sfem_destroy(impinn_sfem *s);
 
 /* Take `steps` time steps: of opt.dt (two-step schemes: at most 2x the previous step), or,
    adaptive, `steps` accepted steps of the controller's length. No allocation. Errors:
@@ -1099,9 +1100,9 @@ IMPINN_DEF void impinn_metric_grid_destroy(impinn_metric_grid *g);
 IMPINN_DEF double impinn_rel_l2(const double *a, const double *b, const impinn_metric_grid *g);
 /* sum w f: the integral of f dM. */
 IMPINN_DEF double impinn_metric_integral(const double *f, const impinn_metric_grid *g);
-/* Sample the SFEM fields onto the grid (barycentric interpolation). U or V may be NULL. */
-IMPINN_DEF void impinn_sfem_sample(const impinn_sfem *s, const impinn_metric_grid *g, double *U,
-                                   double *V);
+/* The SFEM fields at the grid's points (impinn_sfem_interpolate). U or V may be NULL. */
+IMPINN_DEF void impinn_sfem_eval_grid(const impinn_sfem *s, const impinn_metric_grid *g,
+                                      double *U, double *V);
 /* The PINN's counterpart: U and V of the model at time t on the n*n grid points (U or V may
    be NULL), through impinn_pinn_predict in blocks of its chunk size, so the values are those
    of one impinn_pinn_predict call over every point. Reads only g->n, g->u and g->v: a grid
@@ -1306,13 +1307,6 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
                                           int n_triangles, const int *tri, int n_fields,
                                           const char *const *field_names,
                                           const double *const *fields, impinn_error *err);
-
-/* Names before 0.4 (issue 13), kept only until examples/sfem.c, bench/bench_sfem.c and
-   tests/test_sfem.c move to the new ones; do not use them in new code. */
-#define impinn_scene_defaults impinn_scene_init_flat
-#define impinn_scene_default impinn_scene_init_cloth
-#define impinn_metric_grid_init impinn_metric_grid_create
-#define impinn_metric_grid_free impinn_metric_grid_destroy
 
 #ifdef __cplusplus
 }
@@ -6549,24 +6543,32 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
    6. SFEM reference
    ------------------------------------------------------------------------------------------ */
 
-IMPINN_DEF void impinn_sfem_options_defaults(impinn_sfem_options *opt)
+/* Every numeric field of impinn_sfem_config: X(kind, name, lo, hi, default, need). kind I is
+   int, D double, E the scheme enum; a value must be finite and in [lo, hi], and `need` says so
+   in the error message. This one list makes the defaults and the range checks. */
+#define IMPINN__SFEM_FIELDS(X) \
+    X(I, n, 2, 4096, 200, "2..4096 vertices per side") \
+    X(D, dt, 1e-300, 1e300, 1.0, "a finite time step > 0") \
+    X(I, delaunay, 0, 2, 1, "0..2") \
+    X(I, consistent_mass, 0, 1, 0, "0 or 1") \
+    X(E, scheme, 0, 3, IMPINN_SFEM_IMEX, "0..3: IMEX, LINEARIZED, SBDF2, CNAB2") \
+    X(D, mollify, -1e300, 0.1, 1e-6, "finite, <= 0.1; <= 0 is off") \
+    X(D, cg_tol, 1e-300, 0.999999, 1e-10, "0 < cg_tol < 1") \
+    X(I, cg_max_iter, 1, 1e9, 1000, "1..1e9") \
+    X(I, mass_fix, 0, 1, 1, "0 or 1") \
+    X(I, extrapolate, 0, IMPINN__SFEM_HIST, 4, "0..5") \
+    X(D, tol, 0, 0.999999, 0.0, "0 <= tol < 1; 0 is fixed dt") \
+    X(D, dt_min, 1e-300, 1e300, 1e-6, "finite, > 0") \
+    X(D, dt_max, 1e-300, 1e300, 50.0, "finite, > 0") \
+    X(I, threads, 0, 1024, 0, "0..1024")
+
+#define IMPINN__SFEM_DEF(kind, f, lo, hi, def, need) c->f = def;
+IMPINN_DEF void impinn_sfem_config_init(impinn_sfem_config *c)
 {
-    memset(opt, 0, sizeof *opt);
-    opt->n = 200;
-    opt->dt = 1.0;
-    opt->delaunay = 1;
-    opt->consistent_mass = 0;
-    opt->scheme = IMPINN_SFEM_IMEX;
-    opt->mollify = 1e-6;
-    opt->cg_tol = 1e-10;
-    opt->cg_max_iter = 1000;
-    opt->mass_fix = 1;
-    opt->extrapolate = 4;
-    opt->tol = 0.0;
-    opt->dt_min = 1e-6;
-    opt->dt_max = 50.0;
-    opt->threads = 0;
+    memset(c, 0, sizeof *c); /* source = source_user = NULL */
+    IMPINN__SFEM_FIELDS(IMPINN__SFEM_DEF)
 }
+#undef IMPINN__SFEM_DEF
 
 /* Kahan's Heron: accurate for needles and caps. Returns 0 when the lengths violate a triangle
    inequality (or are not finite), so callers test area > 0. */
@@ -6854,7 +6856,7 @@ static impinn_result impinn__sfem_assemble(impinn_sfem *s, const impinn__itri *m
     int *fill = IMPINN__CAST(int *, impinn__calloc((size_t)nv + 1, sizeof(int)));
     impinn_result r = IMPINN_OK;
     if (!cnt || !tcol || !tk || !tm || !fill) {
-        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory assembling K");
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory assembling K");
         goto done;
     }
     /* directed entries of every non-loop edge, bucketed by row */
@@ -6871,7 +6873,7 @@ static impinn_result impinn__sfem_assemble(impinn_sfem *s, const impinn__itri *m
         for (c = 0; c < 3; ++c) {
             int sl = 3 * t + c, a = m->vert[3 * t + (c + 1) % 3], b = m->vert[3 * t + (c + 2) % 3];
             double w = 0.5 * impinn__slot_cot(m, sl);
-            if (m->twin[sl] < 0 && w < 0.0 && s->opt.delaunay == 1) { /* see quality.clamped */
+            if (m->twin[sl] < 0 && w < 0.0 && s->cfg.delaunay == 1) { /* see quality.clamped */
                 w = 0.0;
                 s->quality.clamped++;
             }
@@ -6890,7 +6892,7 @@ static impinn_result impinn__sfem_assemble(impinn_sfem *s, const impinn__itri *m
     /* sort, merge duplicates, compact */
     s->row_ptr = IMPINN__CAST(int *, impinn__calloc((size_t)nv + 1, sizeof(int)));
     if (!s->row_ptr) {
-        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (row_ptr)");
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory (row_ptr)");
         goto done;
     }
     for (v = 0; v < nv; ++v) {
@@ -6915,7 +6917,7 @@ static impinn_result impinn__sfem_assemble(impinn_sfem *s, const impinn__itri *m
     s->K_off = IMPINN__CAST(double *, impinn__calloc((size_t)nnz, sizeof(double)));
     if (s->M_diag) s->M_off = IMPINN__CAST(double *, impinn__calloc((size_t)nnz, sizeof(double)));
     if (!s->col || !s->K_off || (s->M_diag && !s->M_off)) {
-        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (CSR)");
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory (CSR)");
         goto done;
     }
     memcpy(s->col, tcol, (size_t)nnz * sizeof(int));
@@ -6969,7 +6971,7 @@ static double *impinn__st(const impinn_sfem *s, double *base, int o)
 #define IMPINN__RESTRICT restrict
 #endif
 
-IMPINN_DEF void impinn_sfem_free(impinn_sfem *s)
+IMPINN_DEF void impinn_sfem_destroy(impinn_sfem *s)
 {
     if (!s) return;
     IMPINN_FREE(s->z);
@@ -7015,7 +7017,7 @@ static impinn_result impinn__sfem_split(impinn_sfem *s, impinn_error *err)
     if (s->M_off) s->ms_ = IMPINN__CAST(double *, impinn__calloc(4 * cs, sizeof(double)));
     if (s->M_off) s->as_ = IMPINN__CAST(double *, impinn__calloc(8 * cs, sizeof(double)));
     if (!s->ks_ || (s->M_off && (!s->ms_ || !s->as_)))
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (stencil)");
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory (stencil)");
     for (q = 0; q < 4; ++q) s->as_key_[q] = -1.0; /* nothing built yet */
     for (i = 0; i < nv; ++i)
         for (e = s->row_ptr[i]; e < s->row_ptr[i + 1]; ++e) {
@@ -7032,7 +7034,7 @@ static impinn_result impinn__sfem_split(impinn_sfem *s, impinn_error *err)
     s->rem_k_ = IMPINN__CAST(double *, impinn__calloc((size_t)nrem, sizeof(double)));
     s->rem_m_ = IMPINN__CAST(double *, impinn__calloc((size_t)nrem, sizeof(double)));
     if (!s->rem_row_ || !s->rem_col_ || !s->rem_k_ || !s->rem_m_)
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (stencil)");
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory (stencil)");
     nrem = 0;
     for (i = 0; i < nv; ++i)
         for (e = s->row_ptr[i]; e < s->row_ptr[i + 1]; ++e) {
@@ -7057,7 +7059,7 @@ static impinn_result impinn__sfem_split(impinn_sfem *s, impinn_error *err)
                                                     sizeof(double)));
     s->rem_blk_ = IMPINN__CAST(int *, impinn__calloc((size_t)s->nblk_ + 1, sizeof(int)));
     if (!s->blk_ || !s->rem_blk_)
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (blocks)");
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory (blocks)");
     for (q = 0, e = 0; q <= s->nblk_; ++q) { /* rem_row_ ascends */
         while (e < nrem && s->rem_row_[e] < q * IMPINN__SFEM_BS) ++e;
         s->rem_blk_[q] = e;
@@ -7065,48 +7067,39 @@ static impinn_result impinn__sfem_split(impinn_sfem *s, impinn_error *err)
     return IMPINN_OK;
 }
 
-static impinn_result impinn__sfem_check_options(const impinn_sfem_options *o, impinn_error *err)
+#define IMPINN__SFEM_VALUE_I(f) "%d", o->f
+#define IMPINN__SFEM_VALUE_E(f) "%d", (int)o->f
+#define IMPINN__SFEM_VALUE_D(f) "%g", o->f
+#define IMPINN__SFEM_CHK(kind, f, lo, hi, def, need) \
+    if (!((double)o->f >= (lo) && (double)o->f <= (hi))) \
+        return impinn__sfem_bad(err, #f, need, IMPINN__SFEM_VALUE_##kind(f));
+
+/* "impinn_sfem_create: name = value (need ...)" */
+static impinn_result impinn__sfem_bad(impinn_error *err, const char *name, const char *need,
+                                      const char *fmt, ...)
 {
-    if (o->n < 2 || o->n > 4096)
+    char value[64];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(value, sizeof value, fmt, ap);
+    va_end(ap);
+    return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_create: %s = %s (need %s)", name,
+                        value, need);
+}
+
+static impinn_result impinn__sfem_check_options(const impinn_sfem_config *o, impinn_error *err)
+{
+    IMPINN__SFEM_FIELDS(IMPINN__SFEM_CHK) /* also catches NaN: every comparison fails */
+    if (o->dt_min > o->dt_max)
         return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_sfem_init: n = %d vertices per side (need 2..4096)", o->n);
-    if (!impinn__finite(o->dt) || o->dt <= 0.0)
-        return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_sfem_init: time step dt = %g (need a finite dt > 0)", o->dt);
-    if (o->delaunay < 0 || o->delaunay > 2)
-        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: delaunay = %d (need 0..2)",
-                            o->delaunay);
-    if (o->scheme != IMPINN_SFEM_IMEX && o->scheme != IMPINN_SFEM_LINEARIZED &&
-        o->scheme != IMPINN_SFEM_SBDF2 && o->scheme != IMPINN_SFEM_CNAB2)
-        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: unknown scheme %d",
-                            (int)o->scheme);
-    if (!impinn__finite(o->mollify) || o->mollify > 0.1)
-        return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_sfem_init: mollify = %g (need finite, <= 0.1; <= 0 is off)",
-                            o->mollify);
-    if (!impinn__finite(o->cg_tol) || o->cg_tol <= 0.0 || o->cg_tol >= 1.0)
-        return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_sfem_init: cg_tol = %g (need 0 < tol < 1)", o->cg_tol);
-    if (o->extrapolate < 0 || o->extrapolate > IMPINN__SFEM_HIST)
-        return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_sfem_init: extrapolate = %d (need 0..%d)", o->extrapolate,
-                            IMPINN__SFEM_HIST);
-    if (o->cg_max_iter < 1)
-        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: cg_max_iter = %d (need >= 1)",
-                            o->cg_max_iter);
-    if (!impinn__finite(o->tol) || o->tol < 0.0 || o->tol >= 1.0)
-        return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_sfem_init: tol = %g (need 0 <= tol < 1; 0 is fixed dt)", o->tol);
-    if (o->tol > 0.0 && (!impinn__finite(o->dt_min) || !impinn__finite(o->dt_max) ||
-                         !(o->dt_min > 0.0) || !(o->dt_max >= o->dt_min)))
-        return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_sfem_init: dt_min = %g, dt_max = %g (need 0 < dt_min <= "
-                            "dt_max, finite)", o->dt_min, o->dt_max);
-    if (o->threads < 0 || o->threads > 1024)
-        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_init: threads = %d (need 0..1024)",
-                            o->threads);
+                            "impinn_sfem_create: dt_min = %g, dt_max = %g (need dt_min <= dt_max)",
+                            o->dt_min, o->dt_max);
     return IMPINN_OK;
 }
+#undef IMPINN__SFEM_CHK
+#undef IMPINN__SFEM_VALUE_I
+#undef IMPINN__SFEM_VALUE_E
+#undef IMPINN__SFEM_VALUE_D
 
 /* The lifted grid: heights and feed at the vertices, two triangles a cell with their 3D
    chord lengths; *mean_len = the mean edge length. */
@@ -7123,7 +7116,7 @@ static impinn_result impinn__sfem_lift(impinn_sfem *s, const impinn_scene *scene
             impinn_height(scene, u, v, hh);
             if (!impinn__finite(hh[0]))
                 return impinn__fail(err, IMPINN_ERR_NUMERIC,
-                                    "impinn_sfem_init: height z(%g, %g) = %g is not finite", u, v,
+                                    "impinn_sfem_create: height z(%g, %g) = %g is not finite", u, v,
                                     hh[0]);
             s->z[j * n + i] = hh[0];
             s->F[j * n + i] = impinn_feed_rate(scene, u, v);
@@ -7187,24 +7180,24 @@ static impinn_result impinn__sfem_build(impinn_sfem *s, const impinn_scene *scen
     m.twin = IMPINN__CAST(int *, impinn__calloc((size_t)3 * m.ntri, sizeof(int)));
     m.len = IMPINN__CAST(double *, impinn__calloc((size_t)3 * m.ntri, sizeof(double)));
     if (!m.vert || !m.twin || !m.len) {
-        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (mesh, n = %d)",
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory (mesh, n = %d)",
                          n);
         goto done;
     }
     if ((r = impinn__sfem_lift(s, scene, &m, &mean_len, err)) != IMPINN_OK) goto done;
     if (!impinn__itri_link(&m)) {
-        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (adjacency)");
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory (adjacency)");
         goto done;
     }
-    if (s->opt.mollify > 0.0)
-        s->quality.mollify_eps = impinn__mollify(m.len, m.ntri, s->opt.mollify * mean_len);
+    if (s->cfg.mollify > 0.0)
+        s->quality.mollify_eps = impinn__mollify(m.len, m.ntri, s->cfg.mollify * mean_len);
     for (t = 0; t < m.ntri; ++t) {
         const double *l = m.len + 3 * t;
         double A = impinn__slot_area(&m, t);
         if (!(A > 0.0) || !impinn__finite(A)) {
             int a = m.vert[3 * t];
             r = impinn__fail(err, IMPINN_ERR_NUMERIC,
-                             "impinn_sfem_init: triangle %d at (u,v) = (%g, %g) is degenerate "
+                             "impinn_sfem_create: triangle %d at (u,v) = (%g, %g) is degenerate "
                              "(edge lengths %.17g, %.17g, %.17g); enable mollification "
                              "(opt.mollify > 0) or use a smoother surface", t, (a % n) * h,
                              (a / n) * h, l[0], l[1], l[2]);
@@ -7217,22 +7210,22 @@ static impinn_result impinn__sfem_build(impinn_sfem *s, const impinn_scene *scen
         impinn__itri_census(&m, &neg, &negb, &mw);
         s->quality.negative_lifted = neg;
     }
-    if (s->opt.delaunay) {
+    if (s->cfg.delaunay) {
         flips = impinn__itri_delaunay(&m);
         if (flips == -1) {
-            r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (flips)");
+            r = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory (flips)");
             goto done;
         }
         if (flips == -2) {
             r = impinn__fail(err, IMPINN_ERR_NUMERIC,
-                             "impinn_sfem_init: intrinsic Delaunay flips did not terminate");
+                             "impinn_sfem_create: intrinsic Delaunay flips did not terminate");
             goto done;
         }
     }
     s->quality.flips = (int)flips;
     impinn__itri_census(&m, &s->quality.negative_weights, &s->quality.negative_boundary,
                         &s->quality.min_weight);
-    if (s->opt.delaunay == 1) { /* the boundary weights that will be clamped to 0 */
+    if (s->cfg.delaunay == 1) { /* the boundary weights that will be clamped to 0 */
         s->quality.negative_weights -= s->quality.negative_boundary;
         if (s->quality.negative_boundary > 0 && s->quality.min_weight < 0.0)
             s->quality.min_weight = impinn__itri_min_interior(&m);
@@ -7247,7 +7240,7 @@ static impinn_result impinn__sfem_build(impinn_sfem *s, const impinn_scene *scen
     for (i = 0; i < nv; ++i)
         if (!impinn__finite(s->K_diag[i]) || !(s->mass[i] > 0.0)) {
             r = impinn__fail(err, IMPINN_ERR_NUMERIC,
-                             "impinn_sfem_init: vertex %d: stiffness or mass not finite", i);
+                             "impinn_sfem_create: vertex %d: stiffness or mass not finite", i);
             goto done;
         }
 done:
@@ -7257,30 +7250,29 @@ done:
     return r;
 }
 
-IMPINN_DEF impinn_result impinn_sfem_init(impinn_sfem *out, const impinn_scene *scene,
-                                          const impinn_sfem_options *opt, impinn_error *err)
+IMPINN_DEF impinn_result impinn_sfem_create(impinn_sfem *out, const impinn_scene *scene,
+                                            const impinn_sfem_config *config, impinn_error *err)
 {
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_sfem tmp, *s = &tmp;
     impinn_result r;
     size_t nv;
     int i;
-    if (!out || !scene)
-        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_init: NULL argument");
-    if (opt) o = *opt;
-    else impinn_sfem_options_defaults(&o);
+    if (!out || !scene || !config)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_create: NULL argument");
+    o = *config;
     if ((r = impinn__sfem_check_options(&o, err)) != IMPINN_OK) return r;
     if (!impinn__finite(scene->Du) || !impinn__finite(scene->Dv) || scene->Du < 0.0 ||
         scene->Dv < 0.0 || !impinn__finite(scene->k) || scene->k < 0.0 ||
         !impinn__finite(scene->F0) || scene->F0 < 0.0)
         return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_sfem_init: scene Du = %g, Dv = %g, F0 = %g, k = %g (need "
+                            "impinn_sfem_create: scene Du = %g, Dv = %g, F0 = %g, k = %g (need "
                             "finite and >= 0)", scene->Du, scene->Dv, scene->F0, scene->k);
     if (!impinn__finite(scene->T) || scene->T <= 0.0)
         return impinn__fail(err, IMPINN_ERR_RANGE,
-                            "impinn_sfem_init: scene T = %g (need a finite T > 0)", scene->T);
+                            "impinn_sfem_create: scene T = %g (need a finite T > 0)", scene->T);
     memset(s, 0, sizeof *s);
-    s->opt = o;
+    s->cfg = o;
     s->n = o.n;
     s->nv = o.n * o.n;
     nv = (size_t)s->nv;
@@ -7300,12 +7292,12 @@ IMPINN_DEF impinn_result impinn_sfem_init(impinn_sfem *out, const impinn_scene *
                                                       IMPINN__SW_COUNT, sizeof(double)));
     if (!s->z || !s->F || !s->U || !s->V || !s->mass || !s->K_diag || !s->w_ ||
         (o.consistent_mass && !s->M_diag)) {
-        impinn_sfem_free(s);
-        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_init: out of memory (n = %d)",
+        impinn_sfem_destroy(s);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_create: out of memory (n = %d)",
                             o.n);
     }
     if ((r = impinn__sfem_build(s, scene, err)) != IMPINN_OK) {
-        impinn_sfem_free(s);
+        impinn_sfem_destroy(s);
         return r;
     }
     for (i = 0; i < s->nv; ++i) {
@@ -7622,8 +7614,8 @@ static void impinn__sfem_k_first(impinn_sfem *s, void *ctx, int b, int lo, int h
 static int impinn__sfem_cg2(impinn_sfem *s, const impinn__op *op, const int want[2],
                             int iters[2], double resid[2])
 {
-    const int nv = s->nv, maxit = s->opt.cg_max_iter;
-    const double tol2 = s->opt.cg_tol * s->opt.cg_tol;
+    const int nv = s->nv, maxit = s->cfg.cg_max_iter;
+    const double tol2 = s->cfg.cg_tol * s->cfg.cg_tol;
     double bb[2], rr[2], rz[2], pq[2], sums[6];
     impinn__cg_ctx cx;
     int it, c, i, bad = 0;
@@ -7692,7 +7684,7 @@ typedef struct impinn__sfem_coef {
 
 static int impinn__sfem_two_step(const impinn_sfem *s)
 {
-    return s->opt.scheme == IMPINN_SFEM_SBDF2 || s->opt.scheme == IMPINN_SFEM_CNAB2;
+    return s->cfg.scheme == IMPINN_SFEM_SBDF2 || s->cfg.scheme == IMPINN_SFEM_CNAB2;
 }
 
 static impinn__sfem_coef impinn__sfem_coefs(const impinn_sfem *s, double dt)
@@ -7702,10 +7694,10 @@ static impinn__sfem_coef impinn__sfem_coefs(const impinn_sfem *s, double dt)
     c.a0 = c.th = c.al0 = c.be0 = 1.0;
     c.al1 = c.be1 = 0.0;
     c.two = 0;
-    if (s->opt.scheme == IMPINN_SFEM_CNAB2) c.th = 0.5;
+    if (s->cfg.scheme == IMPINN_SFEM_CNAB2) c.th = 0.5;
     if (!impinn__sfem_two_step(s) || s->prev_valid_ == 0) return c;
     c.two = 1;
-    if (s->opt.scheme == IMPINN_SFEM_SBDF2) { /* variable-step BDF2, linear extrapolation */
+    if (s->cfg.scheme == IMPINN_SFEM_SBDF2) { /* variable-step BDF2, linear extrapolation */
         c.a0 = (1.0 + 2.0 * w) / (1.0 + w);
         c.al0 = 1.0 + w;
         c.al1 = -w * w / (1.0 + w);
@@ -7757,7 +7749,7 @@ static void impinn__sfem_k_setup(impinn_sfem *s, void *ctx, int b, int lo, int h
 {
     const impinn__step_ctx *cx = (const impinn__step_ctx *)ctx;
     const impinn__sfem_coef *c = &cx->c;
-    const int lin = s->opt.scheme == IMPINN_SFEM_LINEARIZED, cn = c->th < 1.0;
+    const int lin = s->cfg.scheme == IMPINN_SFEM_LINEARIZED, cn = c->th < 1.0;
     const double k = s->k, dt = cx->dt, kx = (1.0 - c->th) * dt;
     double *X0 = impinn__sw(s, IMPINN__SW_X, 0), *X1 = impinn__sw(s, IMPINN__SW_X, 1);
     double *B0 = impinn__sw(s, IMPINN__SW_B, 0), *B1 = impinn__sw(s, IMPINN__SW_B, 1);
@@ -7869,7 +7861,7 @@ static void impinn__sfem_k_check(impinn_sfem *s, void *ctx, int b, int lo, int h
 static void impinn__sfem_k_commit(impinn_sfem *s, void *ctx, int b, int lo, int hi, double *sum)
 {
     const impinn__step_ctx *cx = (const impinn__step_ctx *)ctx;
-    const int lin = s->opt.scheme == IMPINN_SFEM_LINEARIZED;
+    const int lin = s->cfg.scheme == IMPINN_SFEM_LINEARIZED;
     const double *X0 = impinn__sw(s, IMPINN__SW_X, 0), *X1 = impinn__sw(s, IMPINN__SW_X, 1);
     double *H0 = impinn__sw(s, IMPINN__SW_H0 + s->hist_[0], 0);
     double *H1 = impinn__sw(s, IMPINN__SW_H0 + s->hist_[0], 1); /* = cx->H[0], writable */
@@ -7903,7 +7895,7 @@ static void impinn__sfem_k_commit(impinn_sfem *s, void *ctx, int b, int lo, int 
 static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accepted,
                                            impinn_error *err)
 {
-    const int order = impinn__sfem_two_step(s) ? 2 : 1, adaptive = s->opt.tol > 0.0;
+    const int order = impinn__sfem_two_step(s) ? 2 : 1, adaptive = s->cfg.tol > 0.0;
     const int want[2] = {1, 1};
     double a[2], sum[6], chk[6], ex[2], rho;
     impinn__step_ctx cx;
@@ -7914,26 +7906,26 @@ static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accep
     cx.c = impinn__sfem_coefs(s, dt);
     cx.bk[0] = cx.c.th * dt * s->Du;
     cx.bk[1] = cx.c.th * dt * s->Dv;
-    cx.depth = s->prev_valid_ < s->opt.extrapolate ? s->prev_valid_ : s->opt.extrapolate;
+    cx.depth = s->prev_valid_ < s->cfg.extrapolate ? s->prev_valid_ : s->cfg.extrapolate;
     impinn__sfem_lagrange(s, dt, cx.depth, cx.wk);
     cx.pdepth = adaptive && s->prev_valid_ >= order ? order : -1;
     if (cx.pdepth >= 0) impinn__sfem_lagrange(s, dt, cx.pdepth, cx.wp);
     for (q = 0; q < IMPINN__SFEM_HIST; ++q)
         for (c = 0; c < 2; ++c) cx.H[q][c] = impinn__sw(s, IMPINN__SW_H0 + s->hist_[q], c);
-    if (s->opt.source) {
+    if (s->cfg.source) {
         double *S0[2], *S1[2];
         for (c = 0; c < 2; ++c) {
             cx.S0[c] = S0[c] = impinn__sw(s, IMPINN__SW_S0, c);
             S1[c] = impinn__sw(s, IMPINN__SW_S1, c);
         }
-        s->opt.source(s->opt.source_user, s->t, s, S0[0], S0[1]);
+        s->cfg.source(s->cfg.source_user, s->t, s, S0[0], S0[1]);
         if (cx.c.two) {
-            s->opt.source(s->opt.source_user, s->t - s->hdt_[0], s, S1[0], S1[1]);
+            s->cfg.source(s->cfg.source_user, s->t - s->hdt_[0], s, S1[0], S1[1]);
             cx.S1[0] = S1[0];
             cx.S1[1] = S1[1];
         }
     }
-    cx.fresh = s->opt.scheme == IMPINN_SFEM_LINEARIZED || s->dkey_[0] != cx.c.a0 ||
+    cx.fresh = s->cfg.scheme == IMPINN_SFEM_LINEARIZED || s->dkey_[0] != cx.c.a0 ||
                s->dkey_[1] != cx.bk[0] || s->dkey_[2] != cx.bk[1];
     impinn__sfem_blocks(s, impinn__sfem_k_setup, &cx, 6, sum);
     if (cx.fresh) {
@@ -7954,7 +7946,7 @@ static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accep
        shift changes A x only by E-weighted constants) */
     for (c = 0; c < 2; ++c) {
         ex[c] = chk[c];
-        cx.shift[c] = s->opt.mass_fix ? (sum[c] - ex[c]) / sum[4 + c] : 0.0;
+        cx.shift[c] = s->cfg.mass_fix ? (sum[c] - ex[c]) / sum[4 + c] : 0.0;
     }
     if (bad || !impinn__finite(ex[0]) || !impinn__finite(ex[1]) ||
         !impinn__finite(cx.shift[0]) || !impinn__finite(cx.shift[1])) {
@@ -7975,7 +7967,7 @@ static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accep
                                                                                 : 1e-300));
             if (rel > e) e = rel;
         }
-        s->last_error = IMPINN__SFEM_MILNE * e / s->opt.tol;
+        s->last_error = IMPINN__SFEM_MILNE * e / s->cfg.tol;
         if (!(s->last_error <= 1.0)) {
             *accepted = 0;
             return IMPINN_OK;
@@ -7994,7 +7986,7 @@ static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accep
         cx.H[0][1] = impinn__sw(s, IMPINN__SW_H0 + oldest, 1);
     }
     impinn__sfem_blocks(s, impinn__sfem_k_commit, &cx, 2, chk);
-    if (s->opt.scheme == IMPINN_SFEM_LINEARIZED) {
+    if (s->cfg.scheme == IMPINN_SFEM_LINEARIZED) {
         sum[2] = chk[0];
         sum[3] = chk[1];
     }
@@ -8016,11 +8008,11 @@ static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accep
    adaptive steps, reach a target in equal steps rather than with one short last step. */
 static double impinn__sfem_pick(const impinn_sfem *s, double rem)
 {
-    double h = s->opt.tol > 0.0 ? s->dt_next : s->opt.dt, k;
+    double h = s->cfg.tol > 0.0 ? s->dt_next : s->cfg.dt, k;
     if (impinn__sfem_two_step(s) && s->prev_valid_ > 0 && h > 2.0 * s->hdt_[0])
         h = 2.0 * s->hdt_[0];
     if (rem <= h * (1.0 + 1e-9)) return rem;
-    if (!impinn__sfem_two_step(s) && s->opt.tol <= 0.0) return h;
+    if (!impinn__sfem_two_step(s) && s->cfg.tol <= 0.0) return h;
     if (rem == HUGE_VAL) return h;
     k = ceil(rem / h - 1e-9);
     return rem / k;
@@ -8032,7 +8024,7 @@ static double impinn__sfem_pick(const impinn_sfem *s, double rem)
 static impinn_result impinn__sfem_advance(impinn_sfem *s, double rem, impinn_error *err)
 {
     const double t_start = impinn_seconds(), kp = impinn__sfem_two_step(s) ? 3.0 : 2.0;
-    const double planned = s->opt.tol > 0.0 ? s->dt_next : s->opt.dt;
+    const double planned = s->cfg.tol > 0.0 ? s->dt_next : s->cfg.dt;
     double h = impinn__sfem_pick(s, rem), fac;
     int accepted = 0, rejected = 0;
     impinn_result r;
@@ -8042,16 +8034,16 @@ static impinn_result impinn__sfem_advance(impinn_sfem *s, double rem, impinn_err
         if (accepted) break;
         s->rejected++;
         rejected = 1;
-        if (h <= s->opt.dt_min * (1.0 + 1e-12))
+        if (h <= s->cfg.dt_min * (1.0 + 1e-12))
             return impinn__fail(err, IMPINN_ERR_NUMERIC,
                                 "impinn_sfem_step: t = %g: the error estimate %.3g x tol = %g "
                                 "needs dt < dt_min = %g; state kept", s->t, s->last_error,
-                                s->opt.tol, s->opt.dt_min);
+                                s->cfg.tol, s->cfg.dt_min);
         fac = s->last_error < HUGE_VAL ? 0.9 * pow(s->last_error, -1.0 / kp) : 0.2;
         h *= fac < 0.2 ? 0.2 : fac;
-        if (h < s->opt.dt_min) h = s->opt.dt_min;
+        if (h < s->cfg.dt_min) h = s->cfg.dt_min;
     }
-    if (s->opt.tol > 0.0 && s->last_error > 0.0) {
+    if (s->cfg.tol > 0.0 && s->last_error > 0.0) {
         const double e = s->last_error > 1e-4 ? s->last_error : 1e-4;
         fac = 0.9 * pow(e, -0.7 / kp) * pow(s->err_prev_ > 0.0 ? s->err_prev_ : e, 0.4 / kp);
         if (fac > 2.0) fac = 2.0;
@@ -8061,8 +8053,8 @@ static impinn_result impinn__sfem_advance(impinn_sfem *s, double rem, impinn_err
         s->dt_next = h < planned * (1.0 - 1e-9) && fac * h < planned ? (fac < 1.0 ? fac : 1.0) *
                                                                            planned
                                                                      : fac * h;
-        if (s->dt_next > s->opt.dt_max) s->dt_next = s->opt.dt_max;
-        if (s->dt_next < s->opt.dt_min) s->dt_next = s->opt.dt_min;
+        if (s->dt_next > s->cfg.dt_max) s->dt_next = s->cfg.dt_max;
+        if (s->dt_next < s->cfg.dt_min) s->dt_next = s->cfg.dt_min;
         s->err_prev_ = e;
     }
     if (s->steps == 1 || h < s->dt_min_used) s->dt_min_used = h;
@@ -8095,7 +8087,7 @@ IMPINN_DEF impinn_result impinn_sfem_advance_to(impinn_sfem *s, double t_end, im
                             "impinn_sfem_advance_to: t_end = %g (need finite, >= t = %g)", t_end,
                             s->t);
     /* a remainder below 1e-9 dt is dropped so round-off in t never costs a tiny extra step */
-    while (t_end - s->t > 1e-9 * s->opt.dt)
+    while (t_end - s->t > 1e-9 * s->cfg.dt)
         if ((r = impinn__sfem_advance(s, t_end - s->t, err)) != IMPINN_OK) return r;
     s->t = t_end;
     impinn__ok(err);
@@ -8311,8 +8303,8 @@ IMPINN_DEF double impinn_metric_integral(const double *f, const impinn_metric_gr
     return sum;
 }
 
-IMPINN_DEF void impinn_sfem_sample(const impinn_sfem *s, const impinn_metric_grid *g, double *U,
-                                   double *V)
+IMPINN_DEF void impinn_sfem_eval_grid(const impinn_sfem *s, const impinn_metric_grid *g,
+                                      double *U, double *V)
 {
     size_t p, np = (size_t)g->n * (size_t)g->n;
     for (p = 0; p < np; ++p) {

@@ -63,7 +63,7 @@ static int sfem_fields(bench *b, void *state, const impinn_metric_grid *gr, doub
     (void)b;
     if (t > r->s.t && impinn_sfem_advance_to(&r->s, t, &err) != IMPINN_OK) return fail(err.message);
     r->sec += impinn_seconds() - t0;
-    impinn_sfem_sample(&r->s, gr, U, V);
+    impinn_sfem_eval_grid(&r->s, gr, U, V);
     *sec = r->sec;
     return 1;
 }
@@ -161,14 +161,14 @@ static const char *scheme_names[4] = {"imex", "linearized", "sbdf2", "cnab2"};
 static int run_sfem_to(bench *b, int n, double dt, int scheme, double tol, int truth, double tmax)
 {
     sfem_run r;
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_error err;
     char cfg[72];
     double t0 = impinn_seconds();
     int ok;
-    impinn_sfem_options_defaults(&o);
+    impinn_sfem_config_init(&o);
     o.n = n, o.dt = dt, o.scheme = (impinn_sfem_scheme)scheme, o.tol = tol, o.threads = 1;
-    if (impinn_sfem_init(&r.s, &b->sc, &o, &err) != IMPINN_OK) return fail(err.message);
+    if (impinn_sfem_create(&r.s, &b->sc, &o, &err) != IMPINN_OK) return fail(err.message);
     r.sec = impinn_seconds() - t0;
     if (tol > 0) snprintf(cfg, sizeof cfg, "%s n=%d tol=%g", scheme_names[scheme], n, tol);
     else if (scheme) snprintf(cfg, sizeof cfg, "%s n=%d dt=%g%s", scheme_names[scheme], n, dt,
@@ -180,7 +180,7 @@ static int run_sfem_to(bench *b, int n, double dt, int scheme, double tol, int t
         b->steps[b->nrows - 1] = r.s.steps, b->rejected[b->nrows - 1] = r.s.rejected;
         b->dtmin[b->nrows - 1] = r.s.dt_min_used, b->dtmax[b->nrows - 1] = r.s.dt_max_used;
     }
-    impinn_sfem_free(&r.s);
+    impinn_sfem_destroy(&r.s);
     return ok;
 }
 

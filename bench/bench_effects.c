@@ -89,14 +89,14 @@ int main(int argc, char **argv)
     /* SFEM first, so the peak RSS after it is the SFEM run's own. */
     for (k = 0; k < NSCENES; ++k) {
         impinn_sfem s;
-        impinn_sfem_options o;
+        impinn_sfem_config o;
         double t0;
         long it0;
         int q;
-        impinn_sfem_options_defaults(&o);
+        impinn_sfem_config_init(&o);
         o.n = sfem_n;
         t0 = impinn_seconds();
-        if (impinn_sfem_init(&s, &sc[k], &o, &err) != IMPINN_OK) {
+        if (impinn_sfem_create(&s, &sc[k], &o, &err) != IMPINN_OK) {
             fprintf(stderr, "bench_effects: SFEM on '%s': %s\n", names[k], err.message);
             return 1;
         }
@@ -115,7 +115,7 @@ int main(int argc, char **argv)
         }
         sfem_step[k] = median(t, sfem_steps);
         sfem_cg[k] = (double)(s.total_iters - it0) / (2.0 * sfem_steps);
-        impinn_sfem_free(&s);
+        impinn_sfem_destroy(&s);
     }
     rss_sfem = peak_rss_mb();
 

@@ -22,33 +22,33 @@ static int row(const impinn_scene *scene, int n, int delaunay, int extrapolate, 
                double *times, int scheme, int threads, double *median)
 {
     impinn_sfem s;
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_error err;
     double t0, init;
     long it0;
     int q;
-    impinn_sfem_options_defaults(&o);
+    impinn_sfem_config_init(&o);
     o.n = n;
     o.delaunay = delaunay;
     o.extrapolate = extrapolate;
     o.scheme = (impinn_sfem_scheme)scheme;
     o.threads = threads;
     t0 = impinn_seconds();
-    if (impinn_sfem_init(&s, scene, &o, &err) != IMPINN_OK) {
+    if (impinn_sfem_create(&s, scene, &o, &err) != IMPINN_OK) {
         fprintf(stderr, "bench_sfem: %s\n", err.message);
         return 0;
     }
     init = impinn_seconds() - t0;
     if (impinn_sfem_step(&s, 100, &err) != IMPINN_OK) {
         fprintf(stderr, "bench_sfem: %s\n", err.message);
-        impinn_sfem_free(&s);
+        impinn_sfem_destroy(&s);
         return 0;
     }
     it0 = s.total_iters;
     for (q = 0; q < steps; ++q) {
         if (impinn_sfem_step(&s, 1, &err) != IMPINN_OK) {
             fprintf(stderr, "bench_sfem: %s\n", err.message);
-            impinn_sfem_free(&s);
+            impinn_sfem_destroy(&s);
             return 0;
         }
         times[q] = s.last_step_seconds;
@@ -59,7 +59,7 @@ static int row(const impinn_scene *scene, int n, int delaunay, int extrapolate, 
         static const char *names[4] = {"imex", "linearized", "sbdf2", "cnab2"};
         printf("%-11s %7d %9.3f %9.3f %8.2f", names[scheme], threads, 1e3 * times[steps / 2],
                1e3 * times[steps / 10], (double)(s.total_iters - it0) / (2.0 * steps));
-        impinn_sfem_free(&s);
+        impinn_sfem_destroy(&s);
         return 1;
     }
     printf("%5d %8d %4s %6d %6d %5d %5d %9.1f %9.3f %9.3f %8.2f %9.1e\n", n, s.nv,
@@ -68,7 +68,7 @@ static int row(const impinn_scene *scene, int n, int delaunay, int extrapolate, 
            1e3 * times[steps / 10], (double)(s.total_iters - it0) / (2.0 * steps),
            s.last_resid[0] > s.last_resid[1] ? s.last_resid[0] : s.last_resid[1]);
     fflush(stdout);
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
     return 1;
 }
 
@@ -112,9 +112,9 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    impinn_scene_defaults(&scene);
+    impinn_scene_init_flat(&scene);
     if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                    : impinn_scene_default(&scene, &err)) != IMPINN_OK) {
+                    : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK) {
         fprintf(stderr, "bench_sfem: %s\n", err.message);
         return 1;
     }

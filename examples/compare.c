@@ -92,7 +92,7 @@ static double logged_seconds(const char *ckpt)
 int main(int argc, char **argv)
 {
     const char *ckpt = NULL, *out = "out/compare";
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_sfem s;
     impinn_metric_grid g, gm;
     impinn_mass_balance mp, ms;
@@ -107,7 +107,7 @@ int main(int argc, char **argv)
     FILE *f;
     int i, k, ok;
     struct stat st;
-    impinn_sfem_options_defaults(&o);
+    impinn_sfem_config_init(&o);
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -140,7 +140,7 @@ int main(int argc, char **argv)
         return fprintf(stderr, "compare: %s\n", Um ? err.message : "out of memory"), 1;
     Vm = Um + GM * GM, Sm = Vm + GM * GM, Tm = Sm + GM * GM;
     t0 = impinn_seconds();
-    if (impinn_sfem_init(&s, sc, &o, &err) != IMPINN_OK)
+    if (impinn_sfem_create(&s, sc, &o, &err) != IMPINN_OK)
         return fprintf(stderr, "compare: %s\n", err.message), 1;
     solve = impinn_seconds() - t0;
     impinn_mass_balance_init(&mp), impinn_mass_balance_init(&ms);
@@ -151,12 +151,12 @@ int main(int argc, char **argv)
         t0 = impinn_seconds();
         ok = impinn_sfem_advance_to(&s, t, &err) == IMPINN_OK;
         solve += impinn_seconds() - t0;
-        impinn_sfem_sample(&s, &gm, Sm, Tm);
+        impinn_sfem_eval_grid(&s, &gm, Sm, Tm);
         ok = ok && predict(&gm, t, 0, 0, Um, Vm, &err) &&
              !impinn_mass_balance_add(&mp, &gm, t, Um, Vm, &err) &&
              !impinn_mass_balance_add(&ms, &gm, t, Sm, Tm, &err);
         if (ok && k % 5 == 0 && k > 0 && k < 50) { /* the early window t < T/4 */
-            impinn_sfem_sample(&s, &g, SU, SV);
+            impinn_sfem_eval_grid(&s, &g, SU, SV);
             ok = predict(&g, t, 0, 0, PU, PV, &err);
             for (i = 0; i < G * G; ++i)
                 num2 += g.w[i] * (PU[i] - SU[i]) * (PU[i] - SU[i]), den2 += g.w[i] * SU[i] * SU[i];
@@ -168,7 +168,7 @@ int main(int argc, char **argv)
     ok = predict(&g, T, 0, 0, PU, PV, &err);
     tinf = (impinn_seconds() - t0) / (G * G);
     t0 = impinn_seconds();
-    impinn_sfem_sample(&s, &g, SU, SV);
+    impinn_sfem_eval_grid(&s, &g, SU, SV);
     tint = (impinn_seconds() - t0) / (2.0 * G * G);
     eU = impinn_rel_l2(PU, SU, &g), eV = impinn_rel_l2(PV, SV, &g);
     ok = ok && !impinn_pattern_statistics(PV, &g, 0.1, &stp, &err) &&
@@ -251,7 +251,7 @@ int main(int argc, char **argv)
     if (!f || fclose(f)) return fprintf(stderr, "compare: cannot write %s\n", path), 1;
     printf("wrote %s/compare.md and U_pinn, V_pinn, U_sfem, V_sfem, error_U, error_V, flux_U, "
            "reaction, potential .png\n", out);
-    impinn_sfem_free(&s), impinn_metric_grid_destroy(&g), impinn_metric_grid_destroy(&gm);
+    impinn_sfem_destroy(&s), impinn_metric_grid_destroy(&g), impinn_metric_grid_destroy(&gm);
     impinn_pinn_destroy(p), free(Um);
     return 0;
 }

@@ -26,7 +26,7 @@ enum { NF = 17, MSG = sizeof(((impinn_error *)0)->message), GRID = 128 };
 /* Realization i of `base`: its own cloth, the SFEM to T, the COLUMNS into f[0..NF) and, when
    it fails, the reason into message[0..MSG). */
 static void run_member(const impinn_scene *base, int i, uint64_t seed, int corrupt,
-                       const impinn_sfem_options *opt, double *f, char *message)
+                       const impinn_sfem_config *opt, double *f, char *message)
 {
     static double V[GRID * GRID]; /* one realization at a time per process */
     impinn_scene s = *base;
@@ -45,11 +45,11 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
     if (corrupt) s.grf_sigma = 1e300; /* a broken cloth: the scene check rejects it */
     ok = impinn_scene_prepare(&s, &err) == IMPINN_OK &&
          impinn_geometry_statistics(&s, 256, &gs, &err) == IMPINN_OK &&
-         impinn_sfem_init(&fem, &s, opt, &err) == IMPINN_OK &&
+         impinn_sfem_create(&fem, &s, opt, &err) == IMPINN_OK &&
          impinn_sfem_advance_to(&fem, s.T, &err) == IMPINN_OK &&
          impinn_metric_grid_create(&g, &s, GRID, &err) == IMPINN_OK;
     if (ok) {
-        impinn_sfem_sample(&fem, &g, NULL, V);
+        impinn_sfem_eval_grid(&fem, &g, NULL, V);
         ok = impinn_pattern_statistics(V, &g, 0.1, &ps, &err) == IMPINN_OK;
     }
     if (ok) {
@@ -65,7 +65,7 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
         memcpy(message, err.message, MSG);
     }
     f[16] = impinn_seconds() - t0;
-    impinn_sfem_free(&fem);
+    impinn_sfem_destroy(&fem);
     impinn_metric_grid_destroy(&g);
 }
 
@@ -156,7 +156,7 @@ static void usage(void)
 
 /* Options into the arguments; returns 0 to run, -1 after --help, 2 on a bad argument. */
 static int parse(int argc, char **argv, const char **scene_path, const char **out, long *M,
-                 long *seed0, long *fail, double *T, impinn_sfem_options *opt)
+                 long *seed0, long *fail, double *T, impinn_sfem_config *opt)
 {
     int i;
     for (i = 1; i < argc; ++i) {
@@ -193,14 +193,14 @@ int main(int argc, char **argv)
     double T = 0, t0, wall, *f = NULL;
     char *msg = NULL;
     impinn_scene scene;
-    impinn_sfem_options opt;
+    impinn_sfem_config opt;
     impinn_error err;
 #ifdef WITH_MPI
     MPI_Init(&argc, &argv);
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     MPI_Comm_size(MPI_COMM_WORLD, &P);
 #endif
-    impinn_sfem_options_defaults(&opt);
+    impinn_sfem_config_init(&opt);
     opt.n = 128;
     status = parse(argc, argv, &scene_path, &out, &M, &seed0, &fail, &T, &opt);
     if (status < 0 && rank == 0) usage();

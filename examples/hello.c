@@ -18,7 +18,7 @@ int main(int argc, char **argv)
     impinn_pinn_config cfg;
     impinn_pinn *pinn = NULL;
     impinn_sfem sfem;
-    impinn_sfem_options opt;
+    impinn_sfem_config opt;
     impinn_metric_grid grid;
     impinn_error err;
     int ok;
@@ -28,21 +28,21 @@ int main(int argc, char **argv)
     if (impinn_pinn_create(&pinn, &scene, &cfg, &err) ||
         impinn_pinn_march(pinn, t, 0.0, 300, NULL, NULL, &err)) // 300 iterations to t
         return fprintf(stderr, "hello: %s\n", err.message), 1;
-    impinn_sfem_options_defaults(&opt);                     // the reference solver
+    impinn_sfem_config_init(&opt);                     // the reference solver
     opt.n = 100;
-    if (impinn_sfem_init(&sfem, &scene, &opt, &err) ||
+    if (impinn_sfem_create(&sfem, &scene, &opt, &err) ||
         impinn_sfem_advance_to(&sfem, t, &err))
         return fprintf(stderr, "hello: %s\n", err.message), 1;
     ok = impinn_metric_grid_create(&grid, &scene, N, &err) == IMPINN_OK && // one quadrature
          impinn_pinn_eval_grid(pinn, &grid, t, PU, PV, &err) == IMPINN_OK;
     if (ok) {
-        impinn_sfem_sample(&sfem, &grid, SU, SV);
+        impinn_sfem_eval_grid(&sfem, &grid, SU, SV);
         printf("hello: t = %g, relative L2 of PINN vs SFEM: U %.3g, V %.3g\n", t,
                impinn_rel_l2(PU, SU, &grid), impinn_rel_l2(PV, SV, &grid));   // the metric
         ok = impinn_heatmap_write(picture, PV, N, N, 0, 0, "PINN V AT T = 2", &err) == IMPINN_OK;
         impinn_metric_grid_destroy(&grid);
     }
-    impinn_sfem_free(&sfem);
+    impinn_sfem_destroy(&sfem);
     impinn_pinn_destroy(pinn);
     if (!ok) return fprintf(stderr, "hello: %s\n", err.message), 1;
     printf("hello: wrote %s\n", picture);

@@ -95,19 +95,19 @@ int main(int argc, char **argv)
         impinn_pinn_destroy(p), free(uv);
     } else { /* the SFEM's V, interpolated onto the render mesh */
         impinn_sfem s;
-        impinn_sfem_options o;
+        impinn_sfem_config o;
         impinn_scene_init_flat(&sc);
         if (scene_path ? impinn_scene_load(&sc, scene_path, &err)
                        : impinn_scene_init_cloth(&sc, &err))
             return fprintf(stderr, "render: %s\n", err.message), 1;
         if (t < 0) t = sc.T;
-        impinn_sfem_options_defaults(&o);
+        impinn_sfem_config_init(&o);
         o.n = n;
-        if (impinn_sfem_init(&s, &sc, &o, &err) || impinn_sfem_advance_to(&s, t, &err))
+        if (impinn_sfem_create(&s, &sc, &o, &err) || impinn_sfem_advance_to(&s, t, &err))
             return fprintf(stderr, "render: %s\n", err.message), 1;
         for (i = 0; i < M * M; ++i)
             V[i] = impinn_sfem_interpolate(&s, s.V, (i % M) / (M - 1.0), (i / M) / (M - 1.0));
-        impinn_sfem_free(&s);
+        impinn_sfem_destroy(&s);
     }
     impinn_field_range(V, M * M, &lo, &hi);
     printf("render: V at t = %g in [%.4g, %.4g]\n", t, lo, hi);

@@ -36,7 +36,7 @@ int main(int argc, char **argv)
     impinn_pinn *p = NULL;
     impinn_error err;
     impinn_sfem s;
-    impinn_sfem_options opt;
+    impinn_sfem_config opt;
     impinn_metric_grid g;
     impinn_window_info w;
     double *buf, *U0, *V0, *SU, *SV, *PU, *PV, *uvt, *tmp;
@@ -74,10 +74,10 @@ int main(int argc, char **argv)
         return 1;
     }
     horizon = impinn_pinn_window(p, &w, NULL) == IMPINN_OK ? w.horizon : impinn_pinn_scene(p)->T;
-    impinn_sfem_options_defaults(&opt);
+    impinn_sfem_config_init(&opt);
     opt.n = n;
     opt.dt = dt;
-    if (impinn_sfem_init(&s, impinn_pinn_scene(p), &opt, &err) != IMPINN_OK ||
+    if (impinn_sfem_create(&s, impinn_pinn_scene(p), &opt, &err) != IMPINN_OK ||
         impinn_metric_grid_create(&g, impinn_pinn_scene(p), G, &err) != IMPINN_OK) {
         fprintf(stderr, "score: %s\n", err.message);
         return 1;
@@ -87,7 +87,7 @@ int main(int argc, char **argv)
     if (!buf || !out) return 1;
     U0 = buf, V0 = U0 + G * G, SU = V0 + G * G, SV = SU + G * G, PU = SV + G * G;
     PV = PU + G * G, tmp = PV + G * G, uvt = tmp + G * G;
-    impinn_sfem_sample(&s, &g, U0, V0);
+    impinn_sfem_eval_grid(&s, &g, U0, V0);
     printf("score: truth SFEM n = %d, dt = %g; grid %d^2; model answers t <= %g\n", n, dt, G,
            horizon);
     printf("     t   U pinn  V pinn | U held  V held | U const V const\n");
@@ -98,7 +98,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "score: %s\n", err.message);
             return 1;
         }
-        impinn_sfem_sample(&s, &g, SU, SV);
+        impinn_sfem_eval_grid(&s, &g, SU, SV);
         for (i = 0; i < G * G; ++i) {
             uvt[3 * i] = g.u[i];
             uvt[3 * i + 1] = g.v[i];
@@ -119,7 +119,7 @@ int main(int argc, char **argv)
     free(buf);
     free(out);
     impinn_metric_grid_destroy(&g);
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
     impinn_pinn_destroy(p);
     return 0;
 }

@@ -5,22 +5,25 @@
    into DIR.
 
    usage: build/sfem [scene] [--n N] [--dt DT] [--T T] [--out DIR] [--scheme S] [--tol TOL]
-                     [--threads N] [--delaunay 0|1|2] */
+                     [--threads N] [--delaunay 0|1|2] [--movie PATH] */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 
-#include <errno.h>
+#include "common.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define GRID 256 /* metric and picture grid: GRID x GRID cell centres */
+#define GRID 256  /* metric and picture grid: GRID x GRID cell centres */
+#define MOVIE 96  /* --movie: frames of MOVIE x MOVIE cells */
+#define FRAMES 40 /* --movie: frames after t = 0 */
 
 static void usage(FILE *f)
 {
     fprintf(f, "usage: sfem [scene] [--n N] [--dt DT] [--T T] [--out DIR] [--scheme S] "
-               "[--tol TOL] [--threads N] [--delaunay D]\n"
+               "[--tol TOL] [--threads N] [--delaunay D] [--movie PATH]\n"
                "  scene        scene text file (default: the embedded default scene)\n"
                "  --n N        vertices per side, 2..4096 (default 200: 40,000 vertices)\n"
                "  --dt DT      time step > 0 (default 1; with --tol the first step)\n"
@@ -31,31 +34,10 @@ static void usage(FILE *f)
                "  --tol TOL    adaptive steps: relative local error per step (default 0: "
                "fixed dt)\n"
                "  --threads N  OpenMP threads of the step (make OMP=1; default 0: all)\n"
-               "  --delaunay D 1 flips + boundary clamp (default), 2 flips only, 0 lifted grid\n");
+               "  --delaunay D 1 flips + boundary clamp (default), 2 flips only, 0 lifted grid\n"
+               "  --movie PATH V over time as an animated PNG (%d frames)\n", FRAMES + 1);
 }
 
-
-/* A number in [lo, hi] (an integer when integral is set). Returns 0 after a message. */
-static int parse_num(const char *opt, const char *v, double lo, double hi, int integral,
-                     double *out)
-{
-    char *end;
-    double x;
-    if (!v) return fprintf(stderr, "sfem: %s needs a value\n", opt), 0;
-    errno = 0;
-    x = strtod(v, &end);
-    if (errno || end == v || *end || !(x >= lo && x <= hi) || (integral && x != floor(x)))
-        return fprintf(stderr, "sfem: %s '%s': need a%s number in [%g, %g]\n", opt, v,
-                       integral ? "n integral" : "", lo, hi), 0;
-    *out = x;
-    return 1;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 /* Heat maps of U and V sampled on the grid at the current time. */
 static int write_maps(const impinn_sfem *s, const impinn_metric_grid *g, const char *dir,
@@ -64,7 +46,7 @@ static int write_maps(const impinn_sfem *s, const impinn_metric_grid *g, const c
     char path[1100], title[64];
     impinn_error err;
     int k;
-    impinn_sfem_sample(s, g, U, V);
+    impinn_sfem_eval_grid(s, g, U, V);
     for (k = 0; k < 2; ++k) {
         snprintf(path, sizeof path, "%s/%s_t%06.0f.png", dir, k ? "V" : "U", s->t);
         snprintf(title, sizeof title, "%s AT T = %g", k ? "V" : "U", s->t);
@@ -107,66 +89,71 @@ static int write_vtk(const impinn_sfem *s, const char *dir)
     return ok;
 }
 
+/* One argument; returns 0 (after a message) on a bad one. */
+static int option(const char *a, const char *v, double *num, const char **path, int *scheme)
+{
+    static const char *schemes[4] = {"imex", "linearized", "sbdf2", "cnab2"};
+    long l;
+    if (!strcmp(a, "--n")) return ex_integer("sfem", a, v, 2, 4096, &l) && (num[0] = l, 1);
+    if (!strcmp(a, "--dt")) return ex_number("sfem", a, v, 1e-12, 1e9, &num[1]);
+    if (!strcmp(a, "--T")) return ex_number("sfem", a, v, 1e-12, 1e9, &num[2]);
+    if (!strcmp(a, "--delaunay")) return ex_integer("sfem", a, v, 0, 2, &l) && (num[3] = l, 1);
+    if (!strcmp(a, "--tol")) return ex_number("sfem", a, v, 0, 0.5, &num[4]);
+    if (!strcmp(a, "--threads")) return ex_integer("sfem", a, v, 0, 1024, &l) && (num[5] = l, 1);
+    if ((!strcmp(a, "--out") || !strcmp(a, "--movie")) && v && *v) return *path = v, 1;
+    if (!strcmp(a, "--scheme") && v) {
+        for (*scheme = 3; *scheme >= 0 && strcmp(v, schemes[*scheme]); --*scheme) {}
+        if (*scheme >= 0) return 1;
+        return fprintf(stderr, "sfem: --scheme '%s': need imex, linearized, sbdf2 or cnab2\n",
+                       v), 0;
+    }
+    return fprintf(stderr, "sfem: bad option or value at '%s' (see --help)\n", a), 0;
+}
+
 int main(int argc, char **argv)
 {
-    const char *scene_path = NULL, *out = "out/sfem";
-    static const char *schemes[4] = {"imex", "linearized", "sbdf2", "cnab2"};
-    double n = 200, dt = 1.0, T = -1.0, dl = 1, tol = 0, th = 0, *U, *V, *times, t_map, mean_it;
-    double t_csv;
+    static const char *names[4] = {"imex", "linearized", "sbdf2", "cnab2"};
+    const char *scene_path = NULL, *out = "out/sfem", *movie = NULL;
+    double num[6] = {200, 1.0, -1.0, 1, 0, 0}, *U, *V, *frames = NULL, t_map = 0, t_csv = 0;
     impinn_scene scene;
-    impinn_sfem_options opt;
+    impinn_sfem_config cfg;
     impinn_sfem s;
-    impinn_metric_grid g;
+    impinn_metric_grid g, gm;
     impinn_mass_balance mb;
     impinn_sfem_balance b;
     impinn_error err;
+    ex_csv csv;
     char fx[160], path[1100];
-    long maps = 0, nt = 0, cap = 1024;
-    int i, ok = 1, scheme = 0;
-    FILE *csv;
+    int i, ok = 1, scheme = 0, maps = 0, nf = 0;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) return usage(stdout), 0;
-        else if (!strcmp(a, "--n")) ok = parse_num(a, v, 2, 4096, 1, &n), ++i;
-        else if (!strcmp(a, "--dt")) ok = parse_num(a, v, 1e-12, 1e9, 0, &dt), ++i;
-        else if (!strcmp(a, "--T")) ok = parse_num(a, v, 1e-12, 1e9, 0, &T), ++i;
-        else if (!strcmp(a, "--delaunay")) ok = parse_num(a, v, 0, 2, 1, &dl), ++i;
-        else if (!strcmp(a, "--tol")) ok = parse_num(a, v, 0, 0.5, 0, &tol), ++i;
-        else if (!strcmp(a, "--threads")) ok = parse_num(a, v, 0, 1024, 1, &th), ++i;
-        else if (!strcmp(a, "--out") && v && *v) out = v, ++i;
-        else if (!strcmp(a, "--scheme") && v) {
-            for (scheme = 3; scheme >= 0 && strcmp(v, schemes[scheme]); --scheme) {}
-            if (scheme < 0)
-                return fprintf(stderr, "sfem: --scheme '%s': need imex, linearized, sbdf2 or "
-                                       "cnab2\n", v), 2;
+        if (a[0] != '-') {
+            if (scene_path) return fprintf(stderr, "sfem: more than one scene ('%s')\n", a), 2;
+            scene_path = a;
+        } else if (!option(a, v, num, !strcmp(a, "--movie") ? &movie : &out, &scheme)) {
+            return 2;
+        } else {
             ++i;
         }
-        else if (a[0] == '-')
-            return fprintf(stderr, "sfem: bad option or value at '%s' (see --help)\n", a), 2;
-        else if (!scene_path) scene_path = a;
-        else return fprintf(stderr, "sfem: more than one scene ('%s')\n", a), 2;
-        if (!ok) return 2;
     }
-    impinn_sfem_options_defaults(&opt);
-    opt.scheme = (impinn_sfem_scheme)scheme;
-    opt.tol = tol;
-    opt.threads = (int)th;
-    impinn_scene_defaults(&scene);
+    impinn_sfem_config_init(&cfg);
+    cfg.n = (int)num[0], cfg.dt = num[1], cfg.delaunay = (int)num[3];
+    cfg.scheme = (impinn_sfem_scheme)scheme, cfg.tol = num[4], cfg.threads = (int)num[5];
+    impinn_scene_init_flat(&scene);
     if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                    : impinn_scene_default(&scene, &err)) != IMPINN_OK)
+                    : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK)
         return fprintf(stderr, "sfem: %s\n", err.message), 1;
-    if (T > 0) scene.T = T;
-    opt.n = (int)n;
-    opt.dt = dt;
-    opt.delaunay = (int)dl;
-    if (tol <= 0 && scene.T / dt > 1e7)
-        return fprintf(stderr, "sfem: T/dt = %.3g steps is too many\n", scene.T / dt), 2;
+    if (num[2] > 0) scene.T = num[2];
+    if (cfg.tol <= 0 && scene.T / cfg.dt > 1e7)
+        return fprintf(stderr, "sfem: T/dt = %.3g steps is too many\n", scene.T / cfg.dt), 2;
     printf("sfem: scene %s, effects %s, n %d (%d vertices), dt %g, T %g, %s, tol %g, "
            "delaunay %d\n", scene_path ? scene_path : "<default>",
-           impinn_scene_effects_string(&scene, fx, sizeof fx), opt.n, opt.n * opt.n, dt, scene.T,
-           schemes[scheme], tol, opt.delaunay);
-    if (impinn_sfem_init(&s, &scene, &opt, &err) != IMPINN_OK ||
-        impinn_metric_grid_init(&g, &scene, GRID, &err) != IMPINN_OK)
+           impinn_scene_effects_string(&scene, fx, sizeof fx), cfg.n, cfg.n * cfg.n, cfg.dt,
+           scene.T, names[scheme], cfg.tol, cfg.delaunay);
+    if (impinn_sfem_create(&s, &scene, &cfg, &err) != IMPINN_OK ||
+        impinn_metric_grid_create(&g, &scene, GRID, &err) != IMPINN_OK ||
+        impinn_metric_grid_create(&gm, &scene, MOVIE, &err) != IMPINN_OK)
         return fprintf(stderr, "sfem: %s\n", err.message), 1;
     printf("mesh: %d triangles, %d edges, angles %.2f..%.2f deg, area %.6f, mollify eps %g\n"
            "      negative cotangent weights: lifted grid %d -> in use %d (%d flips, %d boundary "
@@ -174,31 +161,31 @@ int main(int argc, char **argv)
            s.quality.min_angle_deg, s.quality.max_angle_deg, s.quality.area,
            s.quality.mollify_eps, s.quality.negative_lifted, s.quality.negative_weights,
            s.quality.flips, s.quality.clamped, s.quality.min_weight);
-    if (impinn_make_dirs(out, NULL) != IMPINN_OK) return fprintf(stderr, "sfem: cannot create '%s'\n", out), 1;
-    snprintf(path, sizeof path, "%s/mass.csv.tmp", out); /* renamed to mass.csv when complete */
+    if (impinn_make_dirs(out, NULL) != IMPINN_OK)
+        return fprintf(stderr, "sfem: cannot create '%s'\n", out), 1;
+    snprintf(path, sizeof path, "%s/mass.csv", out);
     U = (double *)malloc(sizeof(double) * GRID * GRID);
     V = (double *)malloc(sizeof(double) * GRID * GRID);
-    times = (double *)malloc(sizeof(double) * (size_t)cap);
-    csv = fopen(path, "w");
-    if (!U || !V || !times || !csv) return fprintf(stderr, "sfem: cannot start (%s)\n", path), 1;
-    fprintf(csv, "t,mass,drift,reaction,residual_rel,grid_mass,grid_drift,grid_residual_rel,"
-                 "mean_V,min_U,min_V,cg_U,cg_V\n");
+    if (movie) frames = (double *)malloc(sizeof(double) * MOVIE * MOVIE * (FRAMES + 1));
+    if (!U || !V || (movie && !frames) ||
+        !ex_csv_open(&csv, path, "t,mass,drift,reaction,residual_rel,grid_mass,grid_drift,"
+                                 "grid_residual_rel,mean_V,min_U,min_V,cg_U,cg_V"))
+        return fprintf(stderr, "sfem: cannot start (%s)\n", path), 1;
     impinn_mass_balance_init(&mb);
-    t_map = t_csv = 0.0;
     for (;;) { /* a step at a time: k dt, or the controller's steps with the last landing on T */
-        if (s.t >= t_csv - 1e-9 * dt || s.t >= scene.T) {
+        if (s.t >= t_csv - 1e-9 * cfg.dt || s.t >= scene.T) {
             double umin = 1e300, vmin = 1e300;
-            impinn_sfem_sample(&s, &g, U, V);
+            impinn_sfem_eval_grid(&s, &g, U, V);
             ok = impinn_mass_balance_add(&mb, &g, s.t, U, V, &err) == IMPINN_OK;
             for (i = 0; i < s.nv; ++i) umin = fmin(umin, s.U[i]), vmin = fmin(vmin, s.V[i]);
             b = impinn_sfem_mass_balance(&s);
-            fprintf(csv, "%.10g,%.15g,%.6e,%.6e,%.3e,%.15g,%.6e,%.3e,%.8f,%.6e,%.6e,%d,%d\n", s.t,
-                    b.mass, b.drift, b.reaction, b.residual_rel, mb.mass, mb.drift,
-                    mb.residual_rel, impinn_metric_integral(V, &g) / g.area, umin, vmin,
-                    s.last_iters[0], s.last_iters[1]);
+            ex_csv_row(&csv, "%.10g,%.15g,%.6e,%.6e,%.3e,%.15g,%.6e,%.3e,%.8f,%.6e,%.6e,%d,%d\n",
+                       s.t, b.mass, b.drift, b.reaction, b.residual_rel, mb.mass, mb.drift,
+                       mb.residual_rel, impinn_metric_integral(V, &g) / g.area, umin, vmin,
+                       s.last_iters[0], s.last_iters[1]);
             t_csv += scene.T / 200;
         }
-        if (ok && s.t >= t_map - 1e-9 * dt) {
+        if (ok && s.t >= t_map - 1e-9 * cfg.dt) {
             b = impinn_sfem_mass_balance(&s);
             printf("t %8.2f  mean U %.5f  mean V %.5f  CG %d+%d it (residual %.1e)  step %.2f ms\n",
                    s.t, b.mass / s.quality.area, b.mass_V / s.quality.area, s.last_iters[0],
@@ -207,42 +194,40 @@ int main(int argc, char **argv)
             ok = write_maps(&s, &g, out, U, V);
             t_map = scene.T * (double)++maps / 4.0;
         }
+        while (movie && nf <= FRAMES && s.t >= scene.T * nf / FRAMES - 1e-9 * cfg.dt)
+            impinn_sfem_eval_grid(&s, &gm, NULL, frames + (size_t)MOVIE * MOVIE * nf++);
+        /* (adaptive steps longer than a frame repeat the state of the step past it) */
         if (!ok || s.t >= scene.T) break;
-        {
-            const double sec0 = s.total_step_seconds, target = fmin(scene.T, (s.steps + 1) * dt);
-            const long n0 = s.steps;
-            if (tol > 0 && s.t + 2.0 * s.dt_next < scene.T) ok = !impinn_sfem_step(&s, 1, &err);
-            else ok = !impinn_sfem_advance_to(&s, tol > 0 ? scene.T : target, &err);
-            if (nt == cap && !(times = (double *)realloc(times, sizeof(double) * (cap *= 2))))
-                return fprintf(stderr, "sfem: out of memory\n"), 1;
-            times[nt++] = (s.total_step_seconds - sec0) / (double)(s.steps > n0 ? s.steps - n0 : 1);
-        }
+        if (cfg.tol > 0 && s.t + 2.0 * s.dt_next < scene.T) ok = !impinn_sfem_step(&s, 1, &err);
+        else ok = !impinn_sfem_advance_to(&s, cfg.tol > 0 ? scene.T
+                                          : fmin(scene.T, (s.steps + 1) * cfg.dt), &err);
     }
-    if (fclose(csv) != 0 || !ok) {
-        remove(path); /* no half-written mass.csv */
+    if (!ok || !ex_csv_commit(&csv)) { /* no half-written mass.csv */
+        ex_csv_abort(&csv);
         return fprintf(stderr, "sfem: %s\n", ok ? path : err.message), 1;
     }
-    {
-        char done[1100];
-        snprintf(done, sizeof done, "%s/mass.csv", out);
-        if (rename(path, done) != 0) return remove(path), fprintf(stderr, "sfem: %s\n", done), 1;
-    }
     if (!write_vtk(&s, out)) return 1;
-    qsort(times, (size_t)nt, sizeof(double), cmp_double);
-    mean_it = (double)s.total_iters / (2.0 * (double)s.steps);
+    if (movie) {
+        const double *fp[FRAMES + 1];
+        for (i = 0; i < nf; ++i) fp[i] = frames + (size_t)MOVIE * MOVIE * i;
+        if (impinn_heatmap_movie_write(movie, fp, nf, MOVIE, MOVIE, 0, 0, NULL, 120, &err))
+            return fprintf(stderr, "sfem: %s\n", err.message), 1;
+    }
     b = impinn_sfem_mass_balance(&s);
-    printf("steps %ld (%ld rejected), dt %.4g / %.4g / %.4g (min / mean / max): median %.3f ms, "
-           "mean %.3f ms a step; CG %.2f iterations a solve (mean)\n", s.steps, s.rejected,
-           s.dt_min_used, scene.T / (double)s.steps, s.dt_max_used, 1e3 * times[nt / 2],
-           1e3 * s.total_step_seconds / (double)s.steps, mean_it);
+    printf("steps %ld (%ld rejected), dt %.4g / %.4g / %.4g (min / mean / max), %.3f ms a step "
+           "(mean); CG %.2f iterations a solve\n", s.steps, s.rejected, s.dt_min_used,
+           scene.T / (double)s.steps, s.dt_max_used, 1e3 * s.total_step_seconds / (double)s.steps,
+           (double)s.total_iters / (2.0 * (double)s.steps));
     printf("mass (scheme, lumped dM): int U %.8f -> %.8f, drift %+.6e (%+.3f%%), "
            "balance residual %.2e of int|R_U|\n", s.mass0, b.mass, b.drift,
            100.0 * b.drift / s.mass0, b.residual_rel);
     printf("mass (metric grid %d^2, trapezoid over %d snapshots): drift %+.6e, balance residual "
            "%.2e of int|R_U|\n", GRID, mb.count, mb.drift, mb.residual_rel);
-    printf("wrote %s/{U,V}_t*.png, %s/sfem.vtk, %s/mass.csv\n", out, out, out);
-    free(U), free(V), free(times);
-    impinn_metric_grid_free(&g);
-    impinn_sfem_free(&s);
+    printf("wrote %s/{U,V}_t*.png, %s/sfem.vtk, %s/mass.csv%s%s\n", out, out, out,
+           movie ? ", " : "", movie ? movie : "");
+    free(U), free(V), free(frames);
+    impinn_metric_grid_destroy(&g);
+    impinn_metric_grid_destroy(&gm);
+    impinn_sfem_destroy(&s);
     return 0;
 }

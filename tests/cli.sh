@@ -369,7 +369,7 @@ if have embed; then
     help embed_help embed
     expect embed_frames_match_a_counted_step_run 0 "verify ok: max |difference| 0" embed \
         --frames 6 --iters 10 --verify
-    expect embed_frame_dt_not_a_step_multiple 2 "bad option or value at '--frame-dt'" embed \
+    expect embed_frame_dt_not_a_step_multiple 2 "--frame-dt 0.3: need a multiple of 0.5" embed \
         --frame-dt 0.3
     expect embed_past_T 2 "is past T" embed --frames 100000 --iters 0
 fi
@@ -379,16 +379,27 @@ if have sfem; then
     o=$tmp/sfem_out
     help sfem_help sfem
     expect sfem_n_missing 2 "--n needs a value" sfem --out "$o" --n
-    expect sfem_n_too_small 2 "--n '1': need an integral number in [2, 4096]" sfem --out "$o" --n 1
+    expect sfem_n_too_small 2 "--n '1': expected an integer in [2, 4096]" sfem --out "$o" --n 1
     expect sfem_n_fraction 2 "--n '20.5'" sfem --out "$o" --n 20.5
     expect sfem_dt_zero 2 "--dt '0'" sfem --out "$o" --dt 0
     expect sfem_dt_not_a_number 2 "--dt 'nan'" sfem --out "$o" --dt nan
     expect sfem_T_negative 2 "--T '-5'" sfem --out "$o" --T -5
     expect sfem_delaunay_out_of_range 2 "--delaunay '3'" sfem --out "$o" --delaunay 3
     expect sfem_scheme_unknown 2 "--scheme 'rk4': need imex" sfem --out "$o" --scheme rk4
-    expect sfem_tol_out_of_range 2 "--tol '2': need a number in [0, 0.5]" sfem --out "$o" --tol 2
+    expect sfem_tol_out_of_range 2 "--tol '2': expected a number in [0, 0.5]" sfem --out "$o" --tol 2
     expect sfem_threads_not_integral 2 "--threads '1.5'" sfem --out "$o" --threads 1.5
     expect sfem_out_empty 2 "bad option or value at '--out'" sfem --out ""
+    # --movie: V over time as an APNG of 41 frames; adaptive steps land on T
+    if (cd "$work" && "$B/sfem" --n 20 --T 40 --scheme cnab2 --tol 1e-3 --out "$tmp/sfem_mv" \
+            --movie "$tmp/sfem_movie.png") >"$tmp/stdout" 2>"$tmp/stderr" &&
+        [ "$(head -c 8 "$tmp/sfem_movie.png" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] &&
+        [ "$(grep -ao acTL "$tmp/sfem_movie.png" | wc -l)" -eq 1 ] &&
+        [ "$(grep -ao fcTL "$tmp/sfem_movie.png" | wc -l)" -eq 41 ] &&
+        grep -q "^t    40.00" "$tmp/stdout"; then
+        ok sfem_movie_writes_an_apng_of_41_frames
+    else
+        fail sfem_movie_writes_an_apng_of_41_frames "$(tail -c 300 "$tmp/stderr")"
+    fi
     expect sfem_unknown_option 2 "bad option or value at '--bogus'" sfem --out "$o" --bogus
     expect sfem_too_many_steps 2 "steps is too many" sfem --out "$o" --dt 1e-9
     expect sfem_two_scenes 2 "more than one scene" sfem --out "$o" "$tmp/small.txt" "$tmp/small.txt"

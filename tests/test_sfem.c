@@ -5,7 +5,7 @@
 /* A steep cloth: wrinkles + GRF + sag, slopes up to ~2 (many negative weights when lifted). */
 static void sfem_steep_cloth(impinn_scene *sc)
 {
-    impinn_scene_defaults(sc);
+    impinn_scene_init_flat(sc);
     sc->n_wrinkles = 2;
     sc->wrinkle[0].amplitude = 0.06;
     sc->wrinkle[0].freq_u = 3;
@@ -27,7 +27,7 @@ static void sfem_steep_cloth(impinn_scene *sc)
    (Neumann) condition. */
 static void sfem_bump_scene(impinn_scene *sc, double a)
 {
-    impinn_scene_defaults(sc);
+    impinn_scene_init_flat(sc);
     sc->n_wrinkles = 1;
     sc->wrinkle[0].amplitude = a;
     sc->wrinkle[0].freq_u = 0.5;
@@ -50,10 +50,10 @@ static double sfem_lap_ustar(const impinn_scene *sc, double u, double v)
     return g.gi11 * puu + 2.0 * g.gi12 * puv + g.gi22 * pvv - g.lb_c * (g.zu * pu + g.zv * pv);
 }
 
-static impinn_sfem_options sfem_opts(int n, double dt, int delaunay)
+static impinn_sfem_config sfem_opts(int n, double dt, int delaunay)
 {
-    impinn_sfem_options o;
-    impinn_sfem_options_defaults(&o);
+    impinn_sfem_config o;
+    impinn_sfem_config_init(&o);
     o.n = n;
     o.dt = dt;
     o.delaunay = delaunay;
@@ -99,10 +99,10 @@ static void sfem_stiffness_is_symmetric_with_zero_row_sums_and_psd(void)
     sfem_steep_cloth(&sc);
     for (pass = 0; pass < 2; ++pass) { /* lifted grid (negative weights), then flipped */
         impinn_sfem s;
-        impinn_sfem_options o = sfem_opts(7, 1.0, pass);
+        impinn_sfem_config o = sfem_opts(7, 1.0, pass);
         double *A, *eig, kmax = 0.0, emin = 1e300, e2 = 1e300;
         int i, e, asym = 0, nv, zeros = 0;
-        CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
         nv = s.nv;
         if (pass == 0) CHECK(s.quality.negative_weights > 0);
         A = (double *)calloc((size_t)nv * nv, sizeof(double));
@@ -158,7 +158,7 @@ static void sfem_stiffness_is_symmetric_with_zero_row_sums_and_psd(void)
         CHECK(e2 > 1e-4 * kmax);
         free(A);
         free(eig);
-        impinn_sfem_free(&s);
+        impinn_sfem_destroy(&s);
     }
 }
 
@@ -166,14 +166,14 @@ static void sfem_fast_operator_matches_csr_including_long_intrinsic_edges(void)
 {
     impinn_scene sc;
     impinn_sfem s;
-    impinn_sfem_options o = sfem_opts(41, 1.0, 1);
+    impinn_sfem_config o = sfem_opts(41, 1.0, 1);
     impinn_cg_info info;
     impinn_rng rng;
     double *rhs, *x, *y, rr = 0.0, bb = 0.0;
     int i;
     sfem_steep_cloth(&sc);
     o.consistent_mass = 1;
-    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
     CHECK(s.nrem_ > 0); /* flips made edges outside the 4-offset stencil */
     rhs = (double *)calloc((size_t)s.nv, sizeof(double));
     x = (double *)calloc((size_t)s.nv, sizeof(double));
@@ -191,7 +191,7 @@ static void sfem_fast_operator_matches_csr_including_long_intrinsic_edges(void)
     free(rhs);
     free(x);
     free(y);
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
 }
 
 static void sfem_lumped_mass_sums_to_the_surface_area(void)
@@ -204,11 +204,11 @@ static void sfem_lumped_mass_sums_to_the_surface_area(void)
     CHECK(impinn_geometry_statistics(&sc, 512, &st, NULL) == IMPINN_OK);
     for (n = 17; n <= 65; n = 2 * n - 1, ++k) {
         impinn_sfem s, f;
-        impinn_sfem_options o = sfem_opts(n, 1.0, 0), of = sfem_opts(n, 1.0, 1);
+        impinn_sfem_config o = sfem_opts(n, 1.0, 0), of = sfem_opts(n, 1.0, 1);
         double sum = 0.0, sumf = 0.0, e;
         int i;
-        CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
-        CHECK(impinn_sfem_init(&f, &sc, &of, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&f, &sc, &of, NULL) == IMPINN_OK);
         for (i = 0; i < s.nv; ++i) {
             sum += s.mass[i];
             sumf += f.mass[i];
@@ -220,8 +220,8 @@ static void sfem_lumped_mass_sums_to_the_surface_area(void)
         if (k > 0) CHECK(e < 0.35 * err_prev); /* O(h^2): about 1/4 per halving */
         err_prev = e;
         area_flip = sumf;
-        impinn_sfem_free(&s);
-        impinn_sfem_free(&f);
+        impinn_sfem_destroy(&s);
+        impinn_sfem_destroy(&f);
     }
     CHECK(area_flip < st.area); /* an inscribed polyhedron has less area */
 }
@@ -232,13 +232,13 @@ static double sfem_steady_error(const impinn_scene *sc, const impinn_metric_grid
                                 int delaunay, int consistent)
 {
     impinn_sfem s;
-    impinn_sfem_options o = sfem_opts(n, 1.0, delaunay);
+    impinn_sfem_config o = sfem_opts(n, 1.0, delaunay);
     double *f, *rhs, *x, *a, *b, e;
     int i;
     size_t p, np = (size_t)g->n * g->n;
     o.consistent_mass = consistent;
     o.cg_tol = 1e-12;
-    if (impinn_sfem_init(&s, sc, &o, NULL) != IMPINN_OK) return 1e9;
+    if (impinn_sfem_create(&s, sc, &o, NULL) != IMPINN_OK) return 1e9;
     f = (double *)calloc((size_t)s.nv, sizeof(double));
     rhs = (double *)calloc((size_t)s.nv, sizeof(double));
     x = (double *)calloc((size_t)s.nv, sizeof(double));
@@ -260,7 +260,7 @@ static double sfem_steady_error(const impinn_scene *sc, const impinn_metric_grid
     free(x);
     free(a);
     free(b);
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
     return e;
 }
 
@@ -270,7 +270,7 @@ static void sfem_steady_manufactured_solution_converges_at_order_two(void)
     impinn_metric_grid g;
     int variant;
     sfem_bump_scene(&sc, 0.3);
-    CHECK(impinn_metric_grid_init(&g, &sc, 192, NULL) == IMPINN_OK);
+    CHECK(impinn_metric_grid_create(&g, &sc, 192, NULL) == IMPINN_OK);
     for (variant = 0; variant < 3; ++variant) { /* lifted; Delaunay; Delaunay + consistent */
         double e1 = sfem_steady_error(&sc, &g, 17, variant > 0, variant == 2);
         double e2 = sfem_steady_error(&sc, &g, 33, variant > 0, variant == 2);
@@ -283,7 +283,7 @@ static void sfem_steady_manufactured_solution_converges_at_order_two(void)
             printf("    steady variant %d: errors %.3e %.3e %.3e orders %.3f %.3f\n", variant, e1,
                    e2, e3, p1, p2);
     }
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 /* Heat equation u_t = Delta_M u + f with u*(t) = exp(-t) cos(pi u) cos(pi v), so
@@ -292,13 +292,13 @@ static void sfem_steady_manufactured_solution_converges_at_order_two(void)
 static double sfem_heat_error(const impinn_scene *sc, const impinn_metric_grid *g, int n)
 {
     impinn_sfem s;
-    impinn_sfem_options o = sfem_opts(n, 1.0, 1);
+    impinn_sfem_config o = sfem_opts(n, 1.0, 1);
     const double h = 1.0 / (n - 1), dt = 0.25 * h * h, T = 0.0625;
     int steps = (int)(T / dt + 0.5), i, q;
     double *phi, *x, *tmp, *rhs, *a, *b, e;
     size_t p, np = (size_t)g->n * g->n;
     o.cg_tol = 1e-12;
-    if (impinn_sfem_init(&s, sc, &o, NULL) != IMPINN_OK) return 1e9;
+    if (impinn_sfem_create(&s, sc, &o, NULL) != IMPINN_OK) return 1e9;
     phi = (double *)calloc((size_t)s.nv, sizeof(double));
     x = (double *)calloc((size_t)s.nv, sizeof(double));
     tmp = (double *)calloc((size_t)s.nv, sizeof(double));
@@ -327,7 +327,7 @@ static double sfem_heat_error(const impinn_scene *sc, const impinn_metric_grid *
     free(rhs);
     free(a);
     free(b);
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
     return e;
 }
 
@@ -337,7 +337,7 @@ static void sfem_heat_manufactured_solution_converges_at_order_two(void)
     impinn_metric_grid g;
     double e1, e2, e3, p1, p2;
     sfem_bump_scene(&sc, 0.3);
-    CHECK(impinn_metric_grid_init(&g, &sc, 128, NULL) == IMPINN_OK);
+    CHECK(impinn_metric_grid_create(&g, &sc, 128, NULL) == IMPINN_OK);
     e1 = sfem_heat_error(&sc, &g, 9);
     e2 = sfem_heat_error(&sc, &g, 17);
     e3 = sfem_heat_error(&sc, &g, 33);
@@ -347,7 +347,7 @@ static void sfem_heat_manufactured_solution_converges_at_order_two(void)
     CHECK(p2 >= 1.8 && p2 <= 2.2);
     if (!(p1 >= 1.8 && p1 <= 2.2 && p2 >= 1.8 && p2 <= 2.2))
         printf("    heat: errors %.3e %.3e %.3e orders %.3f %.3f\n", e1, e2, e3, p1, p2);
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 /* Independent reference: vertex-centred 5-point finite differences with mirror (Neumann)
@@ -390,7 +390,7 @@ static void sfem_flat_scene_matches_an_independent_finite_difference_solver(void
     double *Vf = (double *)calloc(n * n, sizeof(double));
     double err[2], dts[2] = {1.0, 0.5}, scale = 0.0, floor_;
     int k, i;
-    impinn_scene_defaults(&sc);
+    impinn_scene_init_flat(&sc);
     sc.Du = 2e-3; /* diffusion that matters on a 33 x 33 grid: D dt / h^2 = 2 */
     sc.Dv = 1e-3;
     sc.ic_radius = 0.15;
@@ -400,14 +400,14 @@ static void sfem_flat_scene_matches_an_independent_finite_difference_solver(void
     for (i = 0; i < n * n; ++i) scale += Vf[i] * Vf[i];
     for (k = 0; k < 2; ++k) {
         impinn_sfem s;
-        impinn_sfem_options o = sfem_opts(n, dts[k], 1);
+        impinn_sfem_config o = sfem_opts(n, dts[k], 1);
         double d = 0.0;
-        CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
         CHECK(s.quality.flips == 0 && s.quality.negative_weights == 0);
         CHECK(impinn_sfem_advance_to(&s, T, NULL) == IMPINN_OK);
         for (i = 0; i < n * n; ++i) d += (s.V[i] - Vf[i]) * (s.V[i] - Vf[i]);
         err[k] = sqrt(d / scale);
-        impinn_sfem_free(&s);
+        impinn_sfem_destroy(&s);
     }
     /* V moves by O(1) over the run. The semi-implicit step is first order in dt (measured
        8.8e-2 at dt 1, 5.0e-2 at dt 0.5); what remains as dt -> 0 (Richardson, 1.2e-2) is the
@@ -433,19 +433,19 @@ static void sfem_discrete_mass_balance_is_exact(void)
     impinn_scene_prepare(&sc, NULL);
     for (variant = 0; variant < 6; ++variant) {
         impinn_sfem s;
-        impinn_sfem_options o = sfem_opts(25, 2.0, 1);
+        impinn_sfem_config o = sfem_opts(25, 2.0, 1);
         impinn_sfem_balance b;
         o.scheme = variant & 1 ? IMPINN_SFEM_LINEARIZED : IMPINN_SFEM_IMEX;
         o.consistent_mass = (variant >> 1) & 1;
         o.mass_fix = variant < 4;
-        CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
         CHECK(impinn_sfem_step(&s, 40, NULL) == IMPINN_OK);
         b = impinn_sfem_mass_balance(&s);
         CHECK(fabs(b.drift) > 1e-3 * b.mass); /* Gray-Scott is not conservative */
         if (o.mass_fix) CHECK(fabs(b.residual_rel) < 1e-12);
         else CHECK(fabs(b.residual_rel) < 1e-7); /* the solver's 1^T r, tol 1e-10 */
         CHECK(s.last_resid[0] <= 1e-10 && s.last_resid[1] <= 1e-10);
-        impinn_sfem_free(&s);
+        impinn_sfem_destroy(&s);
     }
 }
 
@@ -453,19 +453,19 @@ static double sfem_min_after(const impinn_scene *sc, int n, double dt, int delau
                              double T, double *umin)
 {
     impinn_sfem s;
-    impinn_sfem_options o = sfem_opts(n, dt, delaunay);
+    impinn_sfem_config o = sfem_opts(n, dt, delaunay);
     double vmin = 1e9;
     int i;
     o.scheme = (impinn_sfem_scheme)scheme;
     *umin = 1e9;
-    CHECK(impinn_sfem_init(&s, sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, sc, &o, NULL) == IMPINN_OK);
     if (delaunay) CHECK(s.quality.negative_weights == 0);
     CHECK(impinn_sfem_advance_to(&s, T, NULL) == IMPINN_OK);
     for (i = 0; i < s.nv; ++i) {
         if (s.U[i] < *umin) *umin = s.U[i];
         if (s.V[i] < vmin) vmin = s.V[i];
     }
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
     return vmin;
 }
 
@@ -474,19 +474,19 @@ static void sfem_delaunay_flips_remove_negative_weights_and_keep_fields_nonnegat
     impinn_scene sc[2];
     int k;
     sfem_steep_cloth(&sc[0]);
-    CHECK(impinn_scene_default(&sc[1], NULL) == IMPINN_OK);
+    CHECK(impinn_scene_init_cloth(&sc[1], NULL) == IMPINN_OK);
     for (k = 0; k < 2; ++k) {
         impinn_sfem s;
-        impinn_sfem_options o = sfem_opts(65, 1.0, 1);
+        impinn_sfem_config o = sfem_opts(65, 1.0, 1);
         double umin, vmin;
-        CHECK(impinn_sfem_init(&s, &sc[k], &o, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&s, &sc[k], &o, NULL) == IMPINN_OK);
         CHECK(s.quality.negative_lifted > 1000);
         CHECK(s.quality.flips >= s.quality.negative_lifted / 2);
         CHECK(s.quality.negative_weights == 0);
         CHECK(s.quality.clamped <= 10); /* a handful of unflippable boundary edges at most */
         CHECK(s.quality.min_weight >= -1e-12);
         CHECK(s.quality.min_angle_deg > 0.0 && s.quality.max_angle_deg < 180.0);
-        impinn_sfem_free(&s);
+        impinn_sfem_destroy(&s);
         /* the paper's physics from the seeds, 33 x 33: fronts a few cells wide */
         vmin = sfem_min_after(&sc[k], 33, 1.0, 1, IMPINN_SFEM_IMEX, 200.0, &umin);
         CHECK(umin >= -1e-9 && vmin >= -1e-9); /* non-negative up to the solver tolerance */
@@ -521,33 +521,33 @@ static void sfem_extreme_slopes_give_finite_matrices_and_steps(void)
 {
     impinn_scene sc;
     impinn_sfem s;
-    impinn_sfem_options o = sfem_opts(9, 1.0, 1);
+    impinn_sfem_config o = sfem_opts(9, 1.0, 1);
     int i, finite = 1;
-    impinn_scene_defaults(&sc);
+    impinn_scene_init_flat(&sc);
     sc.n_wrinkles = 1;
     sc.wrinkle[0].amplitude = 10.0; /* slopes ~ 6e4 against cells of 1/8 */
     sc.wrinkle[0].freq_u = 997;
     sc.wrinkle[0].freq_v = 3;
     impinn_scene_prepare(&sc, NULL);
-    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
     CHECK(s.quality.min_angle_deg > 0.0);
     CHECK(impinn_sfem_step(&s, 3, NULL) == IMPINN_OK);
     for (i = 0; i < s.nv; ++i) finite &= impinn__finite(s.U[i]) && impinn__finite(s.V[i]) &&
                                          impinn__finite(s.K_diag[i]) && s.mass[i] > 0.0;
     CHECK(finite);
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
 }
 
 static void sfem_interpolation_reproduces_linear_fields(void)
 {
     impinn_scene sc;
     impinn_sfem s;
-    impinn_sfem_options o = sfem_opts(11, 1.0, 1);
+    impinn_sfem_config o = sfem_opts(11, 1.0, 1);
     impinn_rng rng;
     double *f, worst = 0.0, Uv;
     int i, k;
     sfem_steep_cloth(&sc);
-    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
     f = (double *)calloc((size_t)s.nv, sizeof(double));
     for (i = 0; i < s.nv; ++i) f[i] = 0.3 + 2.0 * (i % 11) / 10.0 - 0.7 * (i / 11) / 10.0;
     impinn_rng_seed(&rng, 3);
@@ -561,24 +561,24 @@ static void sfem_interpolation_reproduces_linear_fields(void)
     CHECK_NEAR(Uv, s.U[6 * 11 + 3], 1e-15);
     CHECK_NEAR(impinn_sfem_interpolate(&s, f, -1.0, 2.0), f[10 * 11], 1e-15); /* clamped */
     free(f);
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
 }
 
 static void sfem_initial_condition_is_the_scene_function_and_advance_lands_on_time(void)
 {
     impinn_scene sc;
     impinn_sfem s;
-    impinn_sfem_options o = sfem_opts(21, 1.0, 1);
+    impinn_sfem_config o = sfem_opts(21, 1.0, 1);
     double U, V;
     sfem_steep_cloth(&sc);
-    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
     impinn_initial_condition(&sc, 7 * (1.0 / 20), 16 * (1.0 / 20), &U, &V);
     CHECK(s.U[16 * 21 + 7] == U && s.V[16 * 21 + 7] == V);
     CHECK_NEAR(s.F[3], impinn_feed_rate(&sc, 0.15, 0.0), 1e-15);
     CHECK(impinn_sfem_advance_to(&s, 2.5, NULL) == IMPINN_OK);
     CHECK(s.t == 2.5 && s.steps == 3);
     CHECK(fabs(impinn_sfem_mass_balance(&s).residual_rel) < 1e-12);
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
 }
 
 static void sfem_metric_grid_weights_and_relative_l2(void)
@@ -589,7 +589,7 @@ static void sfem_metric_grid_weights_and_relative_l2(void)
     double *a, *b, *z;
     size_t p, np;
     sfem_steep_cloth(&sc);
-    CHECK(impinn_metric_grid_init(&g, &sc, 64, NULL) == IMPINN_OK);
+    CHECK(impinn_metric_grid_create(&g, &sc, 64, NULL) == IMPINN_OK);
     CHECK(impinn_geometry_statistics(&sc, 64, &st, NULL) == IMPINN_OK);
     CHECK_REL(g.area, st.area, 1e-13, 1.0); /* the same midpoint rule */
     np = (size_t)g.n * g.n;
@@ -609,8 +609,8 @@ static void sfem_metric_grid_weights_and_relative_l2(void)
     free(a);
     free(b);
     free(z);
-    impinn_metric_grid_free(&g);
-    CHECK(impinn_metric_grid_init(&g, &sc, 1, NULL) == IMPINN_ERR_RANGE);
+    impinn_metric_grid_destroy(&g);
+    CHECK(impinn_metric_grid_create(&g, &sc, 1, NULL) == IMPINN_ERR_RANGE);
 }
 
 /* U(t) = 1 - (1 - U0) exp(-F t), V = 0 solves dU/dt = F (1 - U) = R_U exactly: the
@@ -624,7 +624,7 @@ static void sfem_mass_balance_accumulator_converges_on_an_exact_solution(void)
     sfem_steep_cloth(&sc);
     sc.potential_eps = 0.0; /* uniform F, so U stays uniform */
     impinn_scene_prepare(&sc, NULL);
-    CHECK(impinn_metric_grid_init(&g, &sc, 16, NULL) == IMPINN_OK);
+    CHECK(impinn_metric_grid_create(&g, &sc, 16, NULL) == IMPINN_OK);
     for (k = 0; k < 2; ++k) {
         impinn_mass_balance mb;
         size_t np = (size_t)g.n * g.n, p;
@@ -654,14 +654,14 @@ static void sfem_mass_balance_accumulator_converges_on_an_exact_solution(void)
     }
     CHECK(res[0] < 1e-3);
     CHECK(res[1] < 0.3 * res[0]); /* trapezoid: about 1/4 per halving */
-    impinn_metric_grid_free(&g);
+    impinn_metric_grid_destroy(&g);
 }
 
 static void sfem_sfem_on_the_metric_grid_balances_to_discretization_accuracy(void)
 {
     impinn_scene sc;
     impinn_sfem s;
-    impinn_sfem_options o = sfem_opts(41, 1.0, 1);
+    impinn_sfem_config o = sfem_opts(41, 1.0, 1);
     impinn_metric_grid g;
     impinn_mass_balance mb;
     double *U, *V;
@@ -670,14 +670,14 @@ static void sfem_sfem_on_the_metric_grid_balances_to_discretization_accuracy(voi
     sc.Du = 1e-3;
     sc.Dv = 5e-4;
     impinn_scene_prepare(&sc, NULL);
-    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
-    CHECK(impinn_metric_grid_init(&g, &sc, 40, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_metric_grid_create(&g, &sc, 40, NULL) == IMPINN_OK);
     U = (double *)calloc(1600, sizeof(double));
     V = (double *)calloc(1600, sizeof(double));
     impinn_mass_balance_init(&mb);
     for (q = 0; q <= 60; ++q) {
         if (q) CHECK(impinn_sfem_step(&s, 1, NULL) == IMPINN_OK);
-        impinn_sfem_sample(&s, &g, U, V);
+        impinn_sfem_eval_grid(&s, &g, U, V);
         CHECK(impinn_mass_balance_add(&mb, &g, s.t, U, V, NULL) == IMPINN_OK);
     }
     /* the SFEM's own balance is exact; the shared quadrature sees O(dt) + O(h^2) */
@@ -686,15 +686,15 @@ static void sfem_sfem_on_the_metric_grid_balances_to_discretization_accuracy(voi
     CHECK_REL(mb.drift, impinn_sfem_mass_balance(&s).drift, 0.05, 1e-6);
     free(U);
     free(V);
-    impinn_metric_grid_free(&g);
-    impinn_sfem_free(&s);
+    impinn_metric_grid_destroy(&g);
+    impinn_sfem_destroy(&s);
 }
 
 static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
 {
     impinn_scene sc;
     impinn_sfem s, copy;
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_error err;
     double *U0;
     int i;
@@ -702,53 +702,54 @@ static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
     memset(&s, 0xA5, sizeof s);
     copy = s;
     o = sfem_opts(1, 1.0, 1);
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     CHECK(strstr(err.message, "n = 1") != NULL);
     o = sfem_opts(-3, 1.0, 1);
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     o = sfem_opts(8, 0.0, 1);
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     CHECK(strstr(err.message, "dt") != NULL);
     o = sfem_opts(8, -1.0, 1);
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     o = sfem_opts(8, NAN, 1);
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     o = sfem_opts(8, 1.0, 1);
     o.cg_tol = NAN;
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     o = sfem_opts(8, 1.0, 1);
     o.mollify = NAN;
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     o = sfem_opts(8, 1.0, 1);
     o.scheme = (impinn_sfem_scheme)7;
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
-    CHECK(strstr(err.message, "scheme 7") != NULL);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(strstr(err.message, "scheme = 7") != NULL);
     o = sfem_opts(8, 1.0, 1);
     o.tol = -1e-3;
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     CHECK(strstr(err.message, "tol") != NULL);
     o.tol = 1e-3;
     o.dt_min = 2.0;
     o.dt_max = 1.0;
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     CHECK(strstr(err.message, "dt_min = 2") != NULL);
     o = sfem_opts(8, 1.0, 1);
     o.threads = -2;
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     CHECK(strstr(err.message, "threads = -2") != NULL);
     o = sfem_opts(8, 1.0, 1);
     sc.T = 0.0;
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     CHECK(strstr(err.message, "T = 0") != NULL);
     sc.T = 2000.0;
     sc.Du = NAN;
-    CHECK(impinn_sfem_init(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     sc.Du = 2e-5;
-    CHECK(impinn_sfem_init(NULL, &sc, &o, &err) == IMPINN_ERR_ARGUMENT);
-    CHECK(impinn_sfem_init(&s, NULL, &o, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_sfem_create(NULL, &sc, &o, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_sfem_create(&s, NULL, &o, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_sfem_create(&s, &sc, NULL, &err) == IMPINN_ERR_ARGUMENT); /* init it first */
     CHECK(memcmp(&s, &copy, sizeof s) == 0); /* untouched by every failure */
     /* a working solver: bad step arguments leave the state as it was */
-    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
     CHECK(impinn_sfem_step(&s, 2, NULL) == IMPINN_OK);
     U0 = (double *)calloc((size_t)s.nv, sizeof(double));
     memcpy(U0, s.U, sizeof(double) * s.nv);
@@ -763,9 +764,9 @@ static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
     CHECK(s.t == 2.0 && s.steps == 2);
     for (i = 0; i < s.nv; ++i) CHECK(s.U[i] == U0[i]);
     free(U0);
-    impinn_sfem_free(&s);
-    impinn_sfem_free(NULL);
-    impinn_sfem_free(&s); /* zeroed: fine twice */
+    impinn_sfem_destroy(&s);
+    impinn_sfem_destroy(NULL);
+    impinn_sfem_destroy(&s); /* zeroed: fine twice */
 }
 
 /* ||a - b|| / ||b|| in L2(dM) with the lumped mass, U and V together. */
@@ -794,17 +795,17 @@ static void sfem_time_order_self_convergence_is_one_or_two(void)
 {
     impinn_scene sc;
     int scheme, k;
-    CHECK(impinn_scene_default(&sc, NULL) == IMPINN_OK);
+    CHECK(impinn_scene_init_cloth(&sc, NULL) == IMPINN_OK);
     for (scheme = 0; scheme < 4; ++scheme) {
         const double want = scheme >= IMPINN_SFEM_SBDF2 ? 2.0 : 1.0;
         const double slack = want == 2.0 ? 0.2 : 0.1;
         impinn_sfem s[5];
         double e[4];
         for (k = 0; k < 5; ++k) {
-            impinn_sfem_options o = sfem_opts(30, 1.0 / (1 << k), 1);
+            impinn_sfem_config o = sfem_opts(30, 1.0 / (1 << k), 1);
             o.scheme = (impinn_sfem_scheme)scheme;
             o.cg_tol = 1e-13;
-            CHECK(impinn_sfem_init(&s[k], &sc, &o, NULL) == IMPINN_OK);
+            CHECK(impinn_sfem_create(&s[k], &sc, &o, NULL) == IMPINN_OK);
             CHECK(impinn_sfem_advance_to(&s[k], 50.0, NULL) == IMPINN_OK);
         }
         for (k = 0; k < 4; ++k) e[k] = sfem_rel_diff(&s[0], s[k].U, s[k].V, s[k + 1].U, s[k + 1].V);
@@ -815,7 +816,7 @@ static void sfem_time_order_self_convergence_is_one_or_two(void)
                        order, 1.0 / (1 << k), 1.0 / (1 << (k + 1)));
             CHECK_NEAR(order, want, slack);
         }
-        for (k = 0; k < 5; ++k) impinn_sfem_free(&s[k]);
+        for (k = 0; k < 5; ++k) impinn_sfem_destroy(&s[k]);
     }
 }
 
@@ -872,11 +873,11 @@ static double sfem_mms_error(int scheme, int consistent, double dt)
     const int n = 17;
     impinn_scene sc;
     impinn_sfem s;
-    impinn_sfem_options o = sfem_opts(n, dt, 1);
+    impinn_sfem_config o = sfem_opts(n, dt, 1);
     sfem_mms m;
     double *U, *V, e;
     int i;
-    CHECK(impinn_scene_default(&sc, NULL) == IMPINN_OK);
+    CHECK(impinn_scene_init_cloth(&sc, NULL) == IMPINN_OK);
     sc.Du = 2e-3; /* diffusion that matters on this coarse mesh */
     sc.Dv = 1e-3;
     o.scheme = (impinn_sfem_scheme)scheme;
@@ -890,7 +891,7 @@ static double sfem_mms_error(int scheme, int consistent, double dt)
     m.y = (double *)calloc(n * n, sizeof(double));
     U = (double *)calloc(n * n, sizeof(double));
     V = (double *)calloc(n * n, sizeof(double));
-    CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
     for (i = 0; i < s.nv; ++i) {
         double du, dv;
         sfem_mms_fields(n, 0.0, i, &U[i], &V[i], &du, &dv);
@@ -902,7 +903,7 @@ static double sfem_mms_error(int scheme, int consistent, double dt)
         sfem_mms_fields(n, 8.0, i, &U[i], &V[i], &du, &dv);
     }
     e = sfem_rel_diff(&s, s.U, s.V, U, V);
-    impinn_sfem_free(&s);
+    impinn_sfem_destroy(&s);
     free(m.dU), free(m.dV), free(m.y), free(U), free(V);
     return e;
 }
@@ -943,12 +944,12 @@ static void sfem_two_step_schemes_balance_mass_exactly(void)
     for (consistent = 0; consistent < 2; ++consistent)
         for (scheme = IMPINN_SFEM_SBDF2; scheme <= IMPINN_SFEM_CNAB2; ++scheme) {
             impinn_sfem s;
-            impinn_sfem_options o = sfem_opts(25, 2.0, 1);
+            impinn_sfem_config o = sfem_opts(25, 2.0, 1);
             double Q[STEPS + 1], R[STEPS + 1], dt = o.dt;
             impinn_sfem_balance b;
             o.scheme = (impinn_sfem_scheme)scheme;
             o.consistent_mass = consistent;
-            CHECK(impinn_sfem_init(&s, &sc, &o, NULL) == IMPINN_OK);
+            CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
             for (step = 0; step <= STEPS; ++step) {
                 Q[step] = R[step] = 0.0;
                 for (i = 0; i < s.nv; ++i) {
@@ -970,7 +971,7 @@ static void sfem_two_step_schemes_balance_mass_exactly(void)
             CHECK(fabs(Q[STEPS] - Q[0]) > 1e-3 * Q[0]); /* mass does change */
             b = impinn_sfem_mass_balance(&s);
             CHECK(fabs(b.residual_rel) < 1e-12);
-            impinn_sfem_free(&s);
+            impinn_sfem_destroy(&s);
         }
 }
 
@@ -985,13 +986,13 @@ static void sfem_threads_give_bit_identical_steps(void)
     for (variant = 0; variant < 3; ++variant) {
         impinn_sfem s[3];
         for (th = 0; th < 3; ++th) {
-            impinn_sfem_options o = sfem_opts(61, 1.0, 1); /* 3721 vertices: 8 blocks */
+            impinn_sfem_config o = sfem_opts(61, 1.0, 1); /* 3721 vertices: 8 blocks */
             o.scheme = variant == 0 ? IMPINN_SFEM_SBDF2 : variant == 1 ? IMPINN_SFEM_CNAB2
                                                                        : IMPINN_SFEM_IMEX;
             o.consistent_mass = variant == 1;
             o.tol = variant == 0 ? 1e-3 : 0.0;
             o.threads = th + 1;
-            CHECK(impinn_sfem_init(&s[th], &sc, &o, NULL) == IMPINN_OK);
+            CHECK(impinn_sfem_create(&s[th], &sc, &o, NULL) == IMPINN_OK);
             CHECK(s[th].nrem_ > 0);
             CHECK(impinn_sfem_advance_to(&s[th], 40.0, NULL) == IMPINN_OK);
         }
@@ -1000,7 +1001,7 @@ static void sfem_threads_give_bit_identical_steps(void)
             CHECK(memcmp(s[th].U, s[0].U, sizeof(double) * s[0].nv) == 0);
             CHECK(memcmp(s[th].V, s[0].V, sizeof(double) * s[0].nv) == 0);
         }
-        for (th = 0; th < 3; ++th) impinn_sfem_free(&s[th]);
+        for (th = 0; th < 3; ++th) impinn_sfem_destroy(&s[th]);
     }
 }
 
@@ -1011,19 +1012,19 @@ static void sfem_adaptive_steps_follow_the_tolerance(void)
 {
     impinn_scene sc;
     impinn_sfem ref, s[2];
-    impinn_sfem_options o = sfem_opts(30, 1.0 / 16, 1);
+    impinn_sfem_config o = sfem_opts(30, 1.0 / 16, 1);
     impinn_error err;
     double e[2], t_before, *U0;
     int k, q;
-    CHECK(impinn_scene_default(&sc, NULL) == IMPINN_OK);
+    CHECK(impinn_scene_init_cloth(&sc, NULL) == IMPINN_OK);
     o.scheme = IMPINN_SFEM_SBDF2;
     o.cg_tol = 1e-13;
-    CHECK(impinn_sfem_init(&ref, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&ref, &sc, &o, NULL) == IMPINN_OK);
     CHECK(impinn_sfem_advance_to(&ref, 60.0, NULL) == IMPINN_OK);
     for (k = 0; k < 2; ++k) {
         o.dt = 0.25;
         o.tol = k ? 1e-4 : 1e-3;
-        CHECK(impinn_sfem_init(&s[k], &sc, &o, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&s[k], &sc, &o, NULL) == IMPINN_OK);
         for (q = 1; q <= 7; ++q) { /* frames at awkward times */
             double t = q == 7 ? 60.0 : 8.3 * q;
             CHECK(impinn_sfem_advance_to(&s[k], t, NULL) == IMPINN_OK);
@@ -1035,20 +1036,20 @@ static void sfem_adaptive_steps_follow_the_tolerance(void)
     CHECK(s[1].steps > s[0].steps);
     CHECK(e[1] < e[0] / 3.0);
     CHECK(e[0] < 1e-2);
-    impinn_sfem_free(&s[0]);
-    impinn_sfem_free(&s[1]);
-    impinn_sfem_free(&ref);
+    impinn_sfem_destroy(&s[0]);
+    impinn_sfem_destroy(&s[1]);
+    impinn_sfem_destroy(&ref);
     /* rejections, then failure at dt_min */
     o.dt = 4.0;
     o.tol = 1e-5;
-    CHECK(impinn_sfem_init(&s[0], &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s[0], &sc, &o, NULL) == IMPINN_OK);
     CHECK(impinn_sfem_advance_to(&s[0], 20.0, NULL) == IMPINN_OK);
     CHECK(s[0].rejected > 0);
-    impinn_sfem_free(&s[0]);
+    impinn_sfem_destroy(&s[0]);
     o.tol = 1e-12;
     o.dt = 1.0;
     o.dt_min = 0.5;
-    CHECK(impinn_sfem_init(&s[0], &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s[0], &sc, &o, NULL) == IMPINN_OK);
     CHECK(impinn_sfem_advance_to(&s[0], 2.0, NULL) == IMPINN_OK); /* unchecked start-up steps */
     U0 = (double *)malloc(sizeof(double) * s[0].nv);
     memcpy(U0, s[0].U, sizeof(double) * s[0].nv);
@@ -1058,7 +1059,7 @@ static void sfem_adaptive_steps_follow_the_tolerance(void)
     CHECK(s[0].t == t_before);
     CHECK(memcmp(U0, s[0].U, sizeof(double) * s[0].nv) == 0);
     free(U0);
-    impinn_sfem_free(&s[0]);
+    impinn_sfem_destroy(&s[0]);
 }
 
 static void suite_sfem(void)

@@ -953,15 +953,15 @@ static void stab_sfem_check(const char *what, const impinn_scene *s)
     static const double frac[] = {0.01, 0.1, 0.5, 1.0};
     static const double big[] = {1, 10, 100, 1e3, 1e4};
     impinn_sfem f;
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_error e;
     double lim = 0;
     size_t k;
     int q, i, before = harness_current_failed;
-    impinn_sfem_options_defaults(&o);
+    impinn_sfem_config_init(&o);
     o.n = 24;
     for (k = 0; k < sizeof frac / sizeof frac[0]; ++k) {
-        CHECK(impinn_sfem_init(&f, s, &o, &e) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&f, s, &o, &e) == IMPINN_OK);
         if (!f.w_) break;
         CHECK(f.quality.negative_weights == 0 && f.quality.min_weight >= -1e-12); /* round-off */
         if (k == 0) { /* the limit at t = 0 */
@@ -972,24 +972,24 @@ static void stab_sfem_check(const char *what, const impinn_scene *s)
             }
             lim = 1.0 / lim;
         }
-        f.opt.dt = frac[k] * lim;
-        for (q = 0; q < 12 && stab_sfem_within_imex_limit(&f, f.opt.dt); ++q) {
+        f.cfg.dt = frac[k] * lim;
+        for (q = 0; q < 12 && stab_sfem_within_imex_limit(&f, f.cfg.dt); ++q) {
             CHECK(impinn_sfem_step(&f, 1, &e) == IMPINN_OK);
             CHECK(stab_sfem_fields_ok(&f, STAB_SFEM_FLOOR));
         }
         CHECK(q == 12 || (k > 0 && q >= 1)); /* V grows: the limit tightens */
         CHECK_NEAR(impinn_sfem_mass_balance(&f).residual_rel, 0, 1e-10);
-        impinn_sfem_free(&f);
+        impinn_sfem_destroy(&f);
     }
     o.scheme = IMPINN_SFEM_LINEARIZED;
     for (k = 0; k < sizeof big / sizeof big[0]; ++k) {
         o.dt = big[k];
-        CHECK(impinn_sfem_init(&f, s, &o, &e) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&f, s, &o, &e) == IMPINN_OK);
         if (!f.w_) break;
         CHECK(impinn_sfem_step(&f, 6, &e) == IMPINN_OK);
         CHECK(stab_sfem_fields_ok(&f, STAB_SFEM_FLOOR));
         CHECK_NEAR(impinn_sfem_mass_balance(&f).residual_rel, 0, 1e-10);
-        impinn_sfem_free(&f);
+        impinn_sfem_destroy(&f);
     }
     if (harness_current_failed != before) printf("    (in case: %s)\n", what);
 }
@@ -1024,10 +1024,10 @@ static void stab_sfem_final_time_from_1_to_1e5(void)
     static const double T[] = {1, 100, 1e5};
     impinn_scene s;
     impinn_sfem f;
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_error e;
     size_t k;
-    impinn_sfem_options_defaults(&o);
+    impinn_sfem_config_init(&o);
     o.n = 16;
     o.scheme = IMPINN_SFEM_LINEARIZED;
     for (k = 0; k < 3; ++k) {
@@ -1035,12 +1035,12 @@ static void stab_sfem_final_time_from_1_to_1e5(void)
         s.T = T[k];
         impinn_scene_prepare(&s, NULL);
         o.dt = T[k] / 7.5; /* 8 steps, the last one shortened */
-        CHECK(impinn_sfem_init(&f, &s, &o, &e) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&f, &s, &o, &e) == IMPINN_OK);
         if (!f.w_) continue;
         CHECK(impinn_sfem_advance_to(&f, s.T, &e) == IMPINN_OK);
         CHECK(f.t == s.T && f.steps == 8);
         CHECK(stab_sfem_fields_ok(&f, STAB_SFEM_FLOOR));
-        impinn_sfem_free(&f);
+        impinn_sfem_destroy(&f);
     }
 }
 
@@ -1052,17 +1052,17 @@ static void stab_sfem_past_the_dt_limit_fails_cleanly(void)
     static const double dt[] = {16, 1e3};
     impinn_scene s;
     impinn_sfem f;
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_error e;
     double *U0, *V0;
     size_t k;
     int q, failed = 0;
     impinn_scene_init_cloth(&s, NULL);
-    impinn_sfem_options_defaults(&o);
+    impinn_sfem_config_init(&o);
     o.n = 24;
     for (k = 0; k < 2; ++k) {
         o.dt = dt[k];
-        CHECK(impinn_sfem_init(&f, &s, &o, &e) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&f, &s, &o, &e) == IMPINN_OK);
         if (!f.w_) continue;
         U0 = (double *)malloc((size_t)f.nv * sizeof(double));
         V0 = (double *)malloc((size_t)f.nv * sizeof(double));
@@ -1086,7 +1086,7 @@ static void stab_sfem_past_the_dt_limit_fails_cleanly(void)
         }
         free(U0);
         free(V0);
-        impinn_sfem_free(&f);
+        impinn_sfem_destroy(&f);
     }
     CHECK(failed >= 1); /* measured: dt 16 survives 40 steps here, dt 1e3 fails at t = 5000 */
 }
@@ -1104,17 +1104,17 @@ static void stab_sfem_second_order_schemes_keep_sign_below_their_measured_dt_lim
     impinn_scene s;
     impinn_error e;
     int k;
-    impinn_scene_default(&s, NULL);
+    impinn_scene_init_cloth(&s, NULL);
     for (k = 0; k < 3; ++k) {
         impinn_sfem f;
-        impinn_sfem_options o;
+        impinn_sfem_config o;
         impinn_result r = IMPINN_OK;
         int ok = 1;
-        impinn_sfem_options_defaults(&o);
+        impinn_sfem_config_init(&o);
         o.n = 40;
         o.dt = dts[k];
         o.scheme = schemes[k];
-        CHECK(impinn_sfem_init(&f, &s, &o, &e) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&f, &s, &o, &e) == IMPINN_OK);
         if (!f.w_) continue;
         while (f.t < 2000.0 - 1e-9 && r == IMPINN_OK) {
             r = impinn_sfem_step(&f, 1, &e);
@@ -1123,7 +1123,7 @@ static void stab_sfem_second_order_schemes_keep_sign_below_their_measured_dt_lim
         CHECK(ok);
         if (k < 2) CHECK(r == IMPINN_OK);
         else CHECK(r == IMPINN_ERR_NUMERIC && strstr(e.message, "NaN or Inf") != NULL);
-        impinn_sfem_free(&f);
+        impinn_sfem_destroy(&f);
     }
 }
 
@@ -1154,7 +1154,7 @@ static void stab_sfem_slivers_are_repaired_or_rejected(void)
                                      {0, 0, 16}, {0, 0, 48}}; /* A, f, n; A 0: max cloth */
     impinn_scene s;
     impinn_sfem f;
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_error e;
     size_t k;
     int i, m;
@@ -1162,16 +1162,16 @@ static void stab_sfem_slivers_are_repaired_or_rejected(void)
         for (m = 0; m < 2; ++m) { /* mollification on (default), off */
             impinn_result r;
             stab_scene_fold(&s, fold[k]);
-            impinn_sfem_options_defaults(&o);
+            impinn_sfem_config_init(&o);
             o.n = (int)fold[k][2];
             o.mollify = m ? 0.0 : 1e-6;
             memset(&f, 0x5a, sizeof f);
-            r = impinn_sfem_init(&f, &s, &o, &e);
+            r = impinn_sfem_create(&f, &s, &o, &e);
             CHECK(r == IMPINN_OK || r == IMPINN_ERR_NUMERIC);
             if (r != IMPINN_OK) {
                 unsigned char mark[sizeof f];
                 memset(mark, 0x5a, sizeof mark);
-                CHECK(strncmp(e.message, "impinn_sfem_init: ", 18) == 0);
+                CHECK(strncmp(e.message, "impinn_sfem_create: ", 18) == 0);
                 CHECK(memcmp(&f, mark, sizeof f) == 0);
                 continue;
             }
@@ -1181,7 +1181,7 @@ static void stab_sfem_slivers_are_repaired_or_rejected(void)
             CHECK(impinn__finite(f.quality.area) && f.quality.min_angle_deg > 0);
             CHECK(impinn_sfem_step(&f, 3, &e) == IMPINN_OK);
             CHECK(stab_sfem_fields_ok(&f, -HUGE_VAL));
-            impinn_sfem_free(&f);
+            impinn_sfem_destroy(&f);
         }
 }
 
@@ -1342,14 +1342,14 @@ static void stab_fixed_sfem_folds_build_delaunay(void)
                                      {0, 0, 48}}; /* A, f, n; A 0: max cloth */
     impinn_scene s;
     impinn_sfem f;
-    impinn_sfem_options o;
+    impinn_sfem_config o;
     impinn_error e;
     size_t k;
     for (k = 0; k < sizeof fold / sizeof fold[0]; ++k) {
         stab_scene_fold(&s, fold[k]);
-        impinn_sfem_options_defaults(&o);
+        impinn_sfem_config_init(&o);
         o.n = (int)fold[k][2];
-        CHECK(impinn_sfem_init(&f, &s, &o, &e) == IMPINN_OK);
+        CHECK(impinn_sfem_create(&f, &s, &o, &e) == IMPINN_OK);
         if (!f.w_) {
             printf("    (fold %d: %s)\n", (int)k, e.message);
             continue;
@@ -1357,7 +1357,7 @@ static void stab_fixed_sfem_folds_build_delaunay(void)
         CHECK(f.quality.negative_weights == 0 && f.quality.min_weight >= -1e-12);
         CHECK(impinn_sfem_step(&f, 3, &e) == IMPINN_OK);
         CHECK(stab_sfem_fields_ok(&f, STAB_SFEM_FLOOR));
-        impinn_sfem_free(&f);
+        impinn_sfem_destroy(&f);
     }
 }
 
