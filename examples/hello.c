@@ -28,7 +28,7 @@ int main(int argc, char **argv)
     if (impinn_pinn_create(&pinn, &scene, &cfg, &err) ||
         impinn_pinn_march(pinn, t, 0.0, 300, NULL, NULL, &err)) // 300 iterations to t
         return fprintf(stderr, "hello: %s\n", err.message), 1;
-    impinn_sfem_config_init(&opt);                     // the reference solver
+    impinn_sfem_config_init(&opt);                          // the reference solver
     opt.n = 100;
     if (impinn_sfem_create(&sfem, &scene, &opt, &err) ||
         impinn_sfem_advance_to(&sfem, t, &err))

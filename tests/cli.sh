@@ -443,6 +443,17 @@ if [ "$(wc -l <"$tmp/quick_lines")" -ge 20 ] && [ -z "$missing" ]; then
 else
     fail header_quickstart_is_the_code_of_hello_c "not in examples/hello.c: $missing"
 fi
+# and so is README's (its lines after the marker, comment lines aside)
+awk '/^<!-- quickstart: examples\/hello.c -->/ { on = 1; next }
+     on == 1 && /^```c/ { on = 2; next }
+     on == 2 && /^```/ { exit }
+     on == 2 && !/^\/\*/ { sub(/^ */, ""); print }' README.md >"$tmp/readme_lines"
+missing=$(grep -vxF -f "$tmp/hello_lines" "$tmp/readme_lines" | head -n 3)
+if [ "$(wc -l <"$tmp/readme_lines")" -ge 20 ] && [ -z "$missing" ]; then
+    ok readme_quickstart_is_the_code_of_hello_c
+else
+    fail readme_quickstart_is_the_code_of_hello_c "not in examples/hello.c: $missing"
+fi
 
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
