@@ -1,4 +1,4 @@
-/* impinn.h - v0.3.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.4.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -106,9 +106,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 3
+#define IMPINN_VERSION_MINOR 4
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.3.0"
+#define IMPINN_VERSION_STRING "0.4.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -139,7 +139,7 @@ typedef double impinn_real;
 typedef float impinn_real;
 #endif
 
-/* The version string, IMPINN_VERSION_STRING ("0.3.0"). Thread safe. */
+/* The version string, IMPINN_VERSION_STRING ("0.4.0"). Thread safe. */
 IMPINN_DEF const char *impinn_version(void);
 
 typedef enum impinn_result {
@@ -9782,6 +9782,26 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
 
 #endif /* IMPINN_IMPLEMENTATION_DONE */
 #endif /* IMPINN_IMPLEMENTATION */
+
+/*
+   VERSION HISTORY
+     0.4.0 (2026-12-15) One way to do each thing, and a second-order SFEM.
+           Renamed (old -> new): impinn_scene_defaults -> impinn_scene_init_flat,
+           impinn_scene_default -> impinn_scene_init_cloth, impinn_scene_default_text ->
+           impinn_scene_cloth_text, impinn_pinn_config_default -> impinn_pinn_config_init,
+           impinn_pinn_config_paper -> impinn_pinn_config_init_paper, impinn_metric_grid_init /
+           _free -> impinn_metric_grid_create / _destroy, impinn_sample -> impinn_prediction,
+           impinn_sfem_options -> impinn_sfem_config, impinn_sfem_options_defaults ->
+           impinn_sfem_config_init, impinn_sfem_init / _free -> impinn_sfem_create / _destroy
+           (a config is now required), impinn_sfem_sample -> impinn_sfem_eval_grid, the
+           solver's s->opt -> s->cfg; inject_nan_at left the public config.
+           New: SBDF2 and CNAB2 schemes, adaptive steps (tol, dt_min, dt_max), OpenMP threads
+           and a source term in the SFEM; impinn_pinn_eval_grid; cfg.log_fn; APNG movies
+           (impinn_apng_write_rgb, impinn_heatmap_movie_write). Checkpoints unchanged (v3).
+     0.3.0 (2026-12-15) The time-marching PINN recipe (impinn_pinn_march); checkpoint v3.
+     0.2.0 (2026-12-14) Data parallelism, max_total_rollbacks; checkpoint v2.
+     0.1.0 (2026-12-13) First release.
+*/
 
 /*
 ------------------------------------------------------------------------------

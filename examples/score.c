@@ -2,8 +2,8 @@
      build/score CKPT [--n N] [--dt DT] [--grid G] [t1 t2 ...]
    Prints, for each time (default 0, 25, 100, 250, 500 and 2000, those the model answers):
    the manifold-weighted relative L2 (impinn_rel_l2) of the PINN's U and V against an SFEM
-   truth (n = 200, dt = 0.25 by default), and the same for doing nothing (holding the initial
-   condition) and for the best constant field, on one G x G metric grid (default 128). */
+   truth (SBDF2, n = 200, dt = 0.5 by default), and the same for doing nothing (holding the
+   initial condition) and for the best constant field, on one G x G metric grid (default 128). */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 
@@ -15,7 +15,7 @@ static void usage(FILE *f)
 {
     fprintf(f, "usage: score CKPT [--n N] [--dt DT] [--grid G] [t1 t2 ...]\n"
                "  --n N     SFEM vertices per side (default 200)\n"
-               "  --dt DT   SFEM time step (default 0.25)\n"
+               "  --dt DT   SFEM time step (SBDF2, second order; default 0.5)\n"
                "  --grid G  metric grid cells per side (default 128)\n"
                "  t1 ...    times (default 0 25 100 250 500 2000, up to the trained span)\n");
 }
@@ -31,7 +31,7 @@ static double best_constant(const double *f, const impinn_metric_grid *g, double
 
 int main(int argc, char **argv)
 {
-    double times[64] = {0, 25, 100, 250, 500, 2000}, dt = 0.25, horizon;
+    double times[64] = {0, 25, 100, 250, 500, 2000}, dt = 0.5, horizon;
     int nt = 6, n = 200, G = 128, i, k, user_times = 0;
     impinn_pinn *p = NULL;
     impinn_error err;
@@ -77,6 +77,7 @@ int main(int argc, char **argv)
     impinn_sfem_config_init(&opt);
     opt.n = n;
     opt.dt = dt;
+    opt.scheme = IMPINN_SFEM_SBDF2; /* time error 3e-6 at dt 0.125, n = 400 (bench/README.md) */
     if (impinn_sfem_create(&s, impinn_pinn_scene(p), &opt, &err) != IMPINN_OK ||
         impinn_metric_grid_create(&g, impinn_pinn_scene(p), G, &err) != IMPINN_OK) {
         fprintf(stderr, "score: %s\n", err.message);
