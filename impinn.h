@@ -854,9 +854,11 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *pinn, const char *path
      est > tol is rejected and retried shorter (factor max(0.2, 0.9 (tol/est)^(1/(p+1)))).
      The next step is dt (0.9 (tol/est)^(0.7/(p+1)) (est_prev/tol)^(0.4/(p+1))) (a PI
      controller, Gustafsson 1991), the factor clamped to [0.2, 2] and to 1 after a
-     rejection, dt to [dt_min, dt_max]. The first steps, before the history holds p + 1
-     states, are taken at opt.dt unchecked. est measures the local error of the step within
-     a factor of a few (tests/test_sfem.c; bench/README.md): tol is a knob, not a bound.
+     rejection, dt to [dt_min, dt_max]. While the history holds fewer than p + 1 states
+     (the first steps, and after set_state) the predictor has the order the history allows
+     (X^n itself, then linear): a larger estimate, so the first steps start short and are
+     checked too. est measures the local error of the step within a factor of a few
+     (bench/README.md): tol is a knob for the error per step, not a bound.
    Solver. The two systems are solved together by Jacobi-preconditioned CG (SPD,
      mass-dominated: condition about 1 + 8 dt D / h^2), started from the Lagrange
      extrapolation of the last opt.extrapolate + 1 solutions to t + dt (error O(dt^(p+1)): at
@@ -7908,7 +7910,7 @@ static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accep
     cx.bk[1] = cx.c.th * dt * s->Dv;
     cx.depth = s->prev_valid_ < s->cfg.extrapolate ? s->prev_valid_ : s->cfg.extrapolate;
     impinn__sfem_lagrange(s, dt, cx.depth, cx.wk);
-    cx.pdepth = adaptive && s->prev_valid_ >= order ? order : -1;
+    cx.pdepth = !adaptive ? -1 : s->prev_valid_ < order ? s->prev_valid_ : order;
     if (cx.pdepth >= 0) impinn__sfem_lagrange(s, dt, cx.pdepth, cx.wp);
     for (q = 0; q < IMPINN__SFEM_HIST; ++q)
         for (c = 0; c < 2; ++c) cx.H[q][c] = impinn__sw(s, IMPINN__SW_H0 + s->hist_[q], c);
@@ -8025,7 +8027,8 @@ static impinn_result impinn__sfem_advance(impinn_sfem *s, double rem, impinn_err
 {
     const double t_start = impinn_seconds(), kp = impinn__sfem_two_step(s) ? 3.0 : 2.0;
     const double planned = s->cfg.tol > 0.0 ? s->dt_next : s->cfg.dt;
-    double h = impinn__sfem_pick(s, rem), fac;
+    const double first = impinn__sfem_pick(s, rem);
+    double h = first, fac;
     int accepted = 0, rejected = 0;
     impinn_result r;
     s->last_error = 0.0;
@@ -8049,10 +8052,11 @@ static impinn_result impinn__sfem_advance(impinn_sfem *s, double rem, impinn_err
         if (fac > 2.0) fac = 2.0;
         if (fac < 0.2) fac = 0.2;
         if (rejected && fac > 1.0) fac = 1.0;
-        /* a step cut short to land on a target says nothing against the planned length */
-        s->dt_next = h < planned * (1.0 - 1e-9) && fac * h < planned ? (fac < 1.0 ? fac : 1.0) *
-                                                                           planned
-                                                                     : fac * h;
+        s->dt_next = fac * h;
+        /* a step cut short to land on a target (or by the growth cap) says nothing against the
+           planned length; a rejected one does */
+        if (!rejected && first < planned * (1.0 - 1e-9) && s->dt_next < planned)
+            s->dt_next = fac < 1.0 ? fac * planned : planned;
         if (s->dt_next > s->cfg.dt_max) s->dt_next = s->cfg.dt_max;
         if (s->dt_next < s->cfg.dt_min) s->dt_next = s->cfg.dt_min;
         s->err_prev_ = e;

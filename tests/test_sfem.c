@@ -1006,8 +1006,9 @@ static void sfem_threads_give_bit_identical_steps(void)
 }
 
 /* Adaptive steps: land on every requested time exactly; a 10x smaller tol buys a smaller error
-   against a fine fixed-step reference with more steps; a tol too small for dt_min fails with
-   NUMERIC and keeps the last accepted state. */
+   against a fine fixed-step reference with more steps; a too long first step is rejected, not
+   taken blind; a tol too small for dt_min fails with NUMERIC and keeps the last accepted
+   state (here the initial one: the first step is checked too). */
 static void sfem_adaptive_steps_follow_the_tolerance(void)
 {
     impinn_scene sc;
@@ -1050,7 +1051,6 @@ static void sfem_adaptive_steps_follow_the_tolerance(void)
     o.dt = 1.0;
     o.dt_min = 0.5;
     CHECK(impinn_sfem_create(&s[0], &sc, &o, NULL) == IMPINN_OK);
-    CHECK(impinn_sfem_advance_to(&s[0], 2.0, NULL) == IMPINN_OK); /* unchecked start-up steps */
     U0 = (double *)malloc(sizeof(double) * s[0].nv);
     memcpy(U0, s[0].U, sizeof(double) * s[0].nv);
     t_before = s[0].t;
