@@ -1309,6 +1309,12 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
                                           int n_triangles, const int *tri, int n_fields,
                                           const char *const *field_names,
                                           const double *const *fields, impinn_error *err);
+/* The SFEM's state for ParaView: the lifted surface (vertex (u_i, v_j, z), the parametric
+   triangulation split along (i,j)-(i+1,j+1), flat facets; the intrinsic flips change the
+   operator, not the picture) with U and V at the vertices, through impinn_vtk_write. Errors:
+   ARGUMENT (NULL, no solver), NOMEM, and those of impinn_vtk_write. */
+IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char *path,
+                                               impinn_error *err);
 
 #ifdef __cplusplus
 }
@@ -9778,6 +9784,44 @@ IMPINN_DEF impinn_result impinn_vtk_write(const char *path, int n_vertices, cons
         }
     }
     return impinn__sink_close(&s, err);
+}
+
+IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char *path,
+                                               impinn_error *err)
+{
+    static const char *names[2] = {"U", "V"};
+    const double *fields[2];
+    double *xyz;
+    int *tri, i, j, c = 0, n, nt;
+    impinn_result r;
+    if (!s || !s->U || !path)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_write_vtk: NULL argument");
+    n = s->n;
+    nt = 2 * (n - 1) * (n - 1);
+    xyz = IMPINN__CAST(double *, impinn__calloc(3 * (size_t)s->nv, sizeof(double)));
+    tri = IMPINN__CAST(int *, impinn__calloc(3 * (size_t)nt, sizeof(int)));
+    if (!xyz || !tri) {
+        IMPINN_FREE(xyz);
+        IMPINN_FREE(tri);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_write_vtk: out of memory");
+    }
+    for (j = 0; j < n - 1; ++j)
+        for (i = 0; i < n - 1; ++i, c += 6) {
+            const int a = j * n + i;
+            tri[c] = a, tri[c + 1] = a + 1, tri[c + 2] = a + n + 1;
+            tri[c + 3] = a, tri[c + 4] = a + n + 1, tri[c + 5] = a + n;
+        }
+    for (i = 0; i < s->nv; ++i) {
+        xyz[3 * i] = (i % n) / (n - 1.0);
+        xyz[3 * i + 1] = (i / n) / (n - 1.0);
+        xyz[3 * i + 2] = s->z[i];
+    }
+    fields[0] = s->U;
+    fields[1] = s->V;
+    r = impinn_vtk_write(path, s->nv, xyz, nt, tri, 2, names, fields, err);
+    IMPINN_FREE(xyz);
+    IMPINN_FREE(tri);
+    return r;
 }
 
 #ifdef __cplusplus

@@ -58,37 +58,6 @@ static int write_maps(const impinn_sfem *s, const impinn_metric_grid *g, const c
     return 1;
 }
 
-/* VTK of the lifted surface (the parametric triangulation, flat facets) with U and V. */
-static int write_vtk(const impinn_sfem *s, const char *dir)
-{
-    const int n = s->n, nt = 2 * (n - 1) * (n - 1);
-    int *tri = (int *)malloc(sizeof(int) * 3 * (size_t)nt), i, j, c = 0, ok = 0;
-    double *xyz = (double *)malloc(sizeof(double) * 3 * (size_t)s->nv);
-    const char *names[2] = {"U", "V"};
-    const double *fields[2];
-    char path[1100];
-    impinn_error err;
-    fields[0] = s->U, fields[1] = s->V;
-    snprintf(path, sizeof path, "%s/sfem.vtk", dir);
-    if (tri && xyz) {
-        for (j = 0; j < n - 1; ++j)
-            for (i = 0; i < n - 1; ++i, c += 6) {
-                int a = j * n + i;
-                tri[c] = a, tri[c + 1] = a + 1, tri[c + 2] = a + n + 1;
-                tri[c + 3] = a, tri[c + 4] = a + n + 1, tri[c + 5] = a + n;
-            }
-        for (i = 0; i < s->nv; ++i)
-            xyz[3 * i] = (i % n) / (n - 1.0), xyz[3 * i + 1] = (i / n) / (n - 1.0),
-                    xyz[3 * i + 2] = s->z[i];
-        ok = impinn_vtk_write(path, s->nv, xyz, nt, tri, 2, names, fields, &err) == IMPINN_OK;
-        if (!ok) fprintf(stderr, "sfem: %s\n", err.message);
-    } else {
-        fprintf(stderr, "sfem: out of memory for %s\n", path);
-    }
-    free(tri), free(xyz);
-    return ok;
-}
-
 /* One argument; returns 0 (after a message) on a bad one. */
 static int option(const char *a, const char *v, double *num, const char **path, int *scheme)
 {
@@ -206,7 +175,8 @@ int main(int argc, char **argv)
         ex_csv_abort(&csv);
         return fprintf(stderr, "sfem: %s\n", ok ? path : err.message), 1;
     }
-    if (!write_vtk(&s, out)) return 1;
+    snprintf(path, sizeof path, "%s/sfem.vtk", out);
+    if (impinn_sfem_write_vtk(&s, path, &err)) return fprintf(stderr, "sfem: %s\n", err.message), 1;
     if (movie) {
         const double *fp[FRAMES + 1];
         for (i = 0; i < nf; ++i) fp[i] = frames + (size_t)MOVIE * MOVIE * i;

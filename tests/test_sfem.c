@@ -1062,6 +1062,52 @@ static void sfem_adaptive_steps_follow_the_tolerance(void)
     impinn_sfem_destroy(&s[0]);
 }
 
+/* The SFEM's VTK: the lifted grid's n^2 points (u, v, z), 2 (n-1)^2 triangles split along the
+   cell diagonal, and U, V at the vertices, numbers exact (read back with strtod). */
+static void sfem_vtk_holds_the_lifted_grid_and_the_fields(void)
+{
+    const char *path = "build/tests/out_sfem.vtk";
+    impinn_scene sc;
+    impinn_sfem s;
+    impinn_sfem_config o = sfem_opts(3, 1.0, 1);
+    impinn_error err;
+    unsigned char *txt;
+    const char *p;
+    size_t len;
+    CHECK(impinn_scene_init_cloth(&sc, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_step(&s, 2, NULL) == IMPINN_OK);
+    CHECK(impinn_sfem_write_vtk(&s, path, &err) == IMPINN_OK);
+    CHECK(impinn_sfem_write_vtk(NULL, path, &err) == IMPINN_ERR_ARGUMENT);
+    txt = out_read_file(path, &len);
+    CHECK(txt != NULL);
+    if (txt) {
+        double z4, u8;
+        p = strstr((const char *)txt, "POINTS 9 double\n");
+        CHECK(p != NULL);
+        if (p) { /* vertex 4 is the centre (0.5, 0.5, z) */
+            int q;
+            p += strlen("POINTS 9 double\n");
+            for (q = 0; q < 14; ++q) p = strchr(p, q % 3 == 2 ? '\n' : ' ') + 1;
+            z4 = strtod(p, NULL);
+            CHECK(z4 == s.z[4]);
+        }
+        CHECK(strstr((const char *)txt, "\nPOLYGONS 8 32\n3 0 1 4\n3 0 4 3\n") != NULL);
+        p = strstr((const char *)txt, "SCALARS U double 1\nLOOKUP_TABLE default\n");
+        CHECK(p != NULL);
+        if (p) {
+            int q;
+            p += strlen("SCALARS U double 1\nLOOKUP_TABLE default\n");
+            for (q = 0; q < 8; ++q) p = strchr(p, '\n') + 1;
+            u8 = strtod(p, NULL);
+            CHECK(u8 == s.U[8]);
+        }
+        CHECK(strstr((const char *)txt, "SCALARS V double 1\n") != NULL);
+        free(txt);
+    }
+    impinn_sfem_destroy(&s);
+}
+
 static void suite_sfem(void)
 {
     RUN(sfem_stiffness_is_symmetric_with_zero_row_sums_and_psd);
@@ -1085,4 +1131,5 @@ static void suite_sfem(void)
     RUN(sfem_two_step_schemes_balance_mass_exactly);
     RUN(sfem_threads_give_bit_identical_steps);
     RUN(sfem_adaptive_steps_follow_the_tolerance);
+    RUN(sfem_vtk_holds_the_lifted_grid_and_the_fields);
 }
