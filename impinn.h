@@ -71,8 +71,9 @@
      IMPINN_ASSERT(x)       your assert (default: assert from <assert.h>)
      IMPINN_PINN_CHUNK      points per network chunk (default 256; sliced PDE sets: whole slices)
      IMPINN_PINN_GROUPS     chunk groups with their own gradient; at most this many threads (8)
-     -fopenmp               threads over chunk groups and GEMM row blocks (bit-identical results
-                            for the built-in GEMM at any thread count)
+     -fopenmp               threads over chunk groups, GEMM row blocks and the SFEM step
+                            (bit-identical results for the built-in GEMM and the SFEM at any
+                            thread count)
 
    CONVENTIONS
      Errors are values: every fallible function returns impinn_result and fills an optional
@@ -83,13 +84,14 @@
      units (t in [0, T]); Du, Dv in (parametric length)^2 per time unit; F, k per time unit.
      Names. impinn_<noun>_init[_<variant>](x, ...) fills a caller-owned plain struct with its
      defaults and owns nothing (impinn_scene_init_flat / _init_cloth, impinn_pinn_config_init /
-     _init_paper, impinn_plot_init, impinn_mass_balance_init): call it first, then edit fields;
-     a zeroed or uninitialised struct is not a valid one. impinn_<noun>_create(&x, ...) makes
-     an object that holds memory and impinn_<noun>_destroy(x) releases it (impinn_pinn,
-     impinn_metric_grid). "sample" means drawing random points (impinn_pinn_sample,
-     impinn_sampler, sample_blocks); a model's values at given points are a prediction
-     (impinn_pinn_predict, impinn_prediction) and on a metric grid an evaluation
-     (impinn_pinn_eval_grid).
+     _init_paper, impinn_sfem_config_init, impinn_plot_init, impinn_mass_balance_init): call
+     it first, then edit fields; a zeroed or uninitialised struct is not a valid one.
+     impinn_<noun>_create(&x, ...) makes an object that holds memory and
+     impinn_<noun>_destroy(x) releases it (impinn_pinn, impinn_sfem, impinn_metric_grid).
+     "sample" means drawing random points (impinn_pinn_sample, impinn_sampler,
+     sample_blocks); a model's values at given points are a prediction (impinn_pinn_predict,
+     impinn_prediction) and on a metric grid an evaluation (impinn_pinn_eval_grid,
+     impinn_sfem_eval_grid).
 
    CONTENTS (the file reads in the order data flows)
      1. Basics: version, reals, results and errors, log lines, RNG, CRC-32, folders, clock
@@ -98,7 +100,8 @@
      4. Geometry: height, metric, Laplace-Beltrami coefficients, curvature, statistics
      5. IM-PINN: Fourier-feature MLP, second-order jets, losses, Adam, trainer, data-parallel
         hook, time-marching windows, checkpoints
-     6. SFEM reference: mesh, cotangent stiffness, lumped mass, semi-implicit Euler
+     6. SFEM reference: mesh, cotangent stiffness, lumped mass, first- and second-order IMEX
+        steps, adaptive steps, threads
      7. Metrics: manifold-weighted relative L2, mass balance, pattern statistics
      8. Output: PNG heat maps, APNG movies, colormap, SVG plots, VTK
 */
