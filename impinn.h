@@ -8233,7 +8233,7 @@ IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, c
         info->iterations = its[0];
         info->residual = res[0];
     }
-    /* the step rebuilds X, B, D, ID; the extrapolation history XP is untouched */
+    /* the next step rebuilds X, B, D, ID and E (dkey_ reset above); the history is untouched */
     if (bad) return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_sfem_solve: CG breakdown");
     impinn__ok(err);
     return IMPINN_OK;
