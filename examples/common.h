@@ -1,10 +1,13 @@
 /* examples/common.h: what the example programs share, so that each reads as a lesson about
-   the library: command-line numbers with a message naming the program, the flag and the
-   value, and CSV files written atomically (a reader sees the old file or the whole new one,
-   never half of one, like every writer of impinn.h). Include it after impinn.h. */
+   the library: command-line values with a message naming the program, the flag and the
+   value; errors and output folders with the same messages; CSV files written atomically (a
+   reader sees the old file or the whole new one, never half of one, like every writer of
+   impinn.h); the loss history's columns; a clean stop on SIGINT / SIGTERM. Include it after
+   impinn.h. */
 #ifndef IMPINN_EXAMPLES_COMMON_H
 #define IMPINN_EXAMPLES_COMMON_H
 
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,6 +32,14 @@ static inline int ex_integer(const char *prog, const char *flag, const char *val
     }
     *out = v;
     return 1;
+}
+
+/* The text `value` of `flag` (a path) into *out; else "<prog>: <flag> needs a value" and 0. */
+static inline int ex_text(const char *prog, const char *flag, const char *value, const char **out)
+{
+    if (value && *value) return *out = value, 1;
+    fprintf(stderr, "%s: %s needs a value\n", prog, flag);
+    return 0;
 }
 
 /* The number `value` of `flag` in [lo, hi] into *out; else a message like ex_integer's
@@ -93,6 +104,98 @@ static inline int ex_csv_commit(ex_csv *c)
     if (ok && rename(c->tmp, c->path) == 0) return 1;
     remove(c->tmp);
     return 0;
+}
+
+/* "<prog>: <why>" on stderr for a failed library call; returns 1, the exit status. */
+static inline int ex_fail(const char *prog, const impinn_error *err)
+{
+    fprintf(stderr, "%s: %s\n", prog, err->message);
+    return 1;
+}
+
+/* The output folder and its parents; else ex_fail's message (it names the path) and 0. */
+static inline int ex_make_dirs(const char *prog, const char *dir)
+{
+    impinn_error err;
+    if (impinn_make_dirs(dir, &err) == IMPINN_OK) return 1;
+    ex_fail(prog, &err);
+    return 0;
+}
+
+/* A training run's loss history, one column per EX_LOSS_COLUMNS, kept bounded: when it is
+   full, every other entry goes. ex_history_write writes it as DIR/loss.csv and, given a
+   title, plots it as DIR/loss.svg. */
+#define EX_LOSS_COLUMNS "iteration,total,pde,bc,ic,mass,seconds"
+enum { EX_HISTORY_CAP = 100000 };
+typedef struct ex_history {
+    int64_t n;
+    double *col[7];
+} ex_history;
+
+static inline int ex_history_init(ex_history *h)
+{
+    int c;
+    h->n = 0;
+    h->col[0] = (double *)calloc((size_t)EX_HISTORY_CAP * 7, sizeof(double));
+    for (c = 1; c < 7; ++c) h->col[c] = h->col[0] ? h->col[0] + (size_t)c * EX_HISTORY_CAP : NULL;
+    return h->col[0] != NULL;
+}
+
+static inline void ex_history_add(ex_history *h, const impinn_progress *pr)
+{
+    const double v[7] = {(double)pr->iteration, pr->losses.total, pr->losses.pde,
+                         pr->losses.bc, pr->losses.ic, pr->losses.mass, pr->seconds};
+    int64_t k;
+    int c;
+    if (h->n == EX_HISTORY_CAP) {
+        for (k = 0; k < h->n / 2; ++k)
+            for (c = 0; c < 7; ++c) h->col[c][k] = h->col[c][2 * k + 1];
+        h->n /= 2;
+    }
+    for (c = 0; c < 7; ++c) h->col[c][h->n] = v[c];
+    h->n++;
+}
+
+static inline int ex_history_write(const ex_history *h, const char *dir, const char *title,
+                                   impinn_error *err)
+{
+    static const char *name[5] = {"total", "pde", "bc", "ic", "mass"};
+    double *const *v = h->col;
+    char path[1200];
+    impinn_plot plot;
+    ex_csv csv;
+    int64_t k;
+    int c;
+    snprintf(path, sizeof path, "%s/loss.csv", dir);
+    if (!ex_csv_open(&csv, path, EX_LOSS_COLUMNS))
+        return snprintf(err->message, sizeof err->message, "%.400s: cannot write", csv.tmp), 0;
+    for (k = 0; k < h->n; ++k)
+        ex_csv_row(&csv, "%.0f,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", v[0][k], v[1][k], v[2][k],
+                   v[3][k], v[4][k], v[5][k], v[6][k]);
+    if (!ex_csv_commit(&csv))
+        return snprintf(err->message, sizeof err->message, "%.400s: write failed", path), 0;
+    if (!title) return 1;
+    impinn_plot_init(&plot, title, "iteration", "loss");
+    plot.log_y = 1;
+    for (c = 0; c < 5; ++c) impinn_plot_add(&plot, name[c], (int)h->n, v[0], v[c + 1]);
+    snprintf(path, sizeof path, "%s/loss.svg", dir);
+    return impinn_plot_write_svg(path, &plot, err) == IMPINN_OK;
+}
+
+/* A training run's stop request: ex_catch_stop makes SIGINT (Ctrl-C) and SIGTERM set ex_stop
+   instead of killing the program, so that the progress callback can stop training at the end
+   of an iteration and the program saves its checkpoint before it exits. */
+static volatile sig_atomic_t ex_stop;
+static inline void ex_on_signal(int sig)
+{
+    (void)sig;
+    ex_stop = 1;
+}
+
+static inline void ex_catch_stop(void)
+{
+    signal(SIGINT, ex_on_signal);
+    signal(SIGTERM, ex_on_signal);
 }
 
 #endif /* IMPINN_EXAMPLES_COMMON_H */
