@@ -7,26 +7,14 @@
    trains with batch P N in P sample blocks (tests/mpi/test_mpi.c checks it). Rank 0 alone
    writes the checkpoint (atomically) every --save-every iterations, after checking that all
    replicas hold the same weights, and at the end, and the loss history; --resume needs the
-   same P. SIGINT/SIGTERM on any rank stop all of them at
-   the same iteration, after a checkpoint (exit 130). */
+   same P. SIGINT/SIGTERM on any rank stop all of them at the same iteration, after a
+   checkpoint (exit 130). */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "common.h"
+#include <mpi.h>
 
 #define PROG "train_mpi"
-
-#include <mpi.h>
-#include <signal.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
-static volatile sig_atomic_t stop_requested;
-static void on_signal(int sig)
-{
-    (void)sig;
-    stop_requested = 1;
-}
 
 /* impinn's hook: the sum over the ranks, in place. */
 static int mpi_sum(void *user, double *data, size_t n)
@@ -39,7 +27,7 @@ typedef struct run {
     int rank, save_every, drifted;
     impinn_pinn *model;
     const char *ckpt;
-    ex_csv csv; /* rank 0: loss.csv */
+    ex_history loss; /* rank 0's */
 } run;
 
 /* Replicas stay identical when the allreduce hands every rank the same bits, which MPI
@@ -61,16 +49,14 @@ static int replicas_differ(run *r)
 static int after_iteration(const impinn_progress *pr, void *user)
 {
     run *r = (run *)user;
-    int stop = stop_requested != 0, any = 0;
+    int stop = ex_stop != 0, any = 0;
     impinn_error err;
     if (r->save_every > 0 && pr->iteration % r->save_every == 0 && replicas_differ(r)) {
         r->drifted = 1;
         return 1;
     }
     if (r->rank == 0) {
-        ex_csv_row(&r->csv, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n", (long long)pr->iteration,
-                pr->losses.total, pr->losses.pde, pr->losses.bc, pr->losses.ic, pr->losses.mass,
-                pr->seconds);
+        ex_history_add(&r->loss, pr);
         if (pr->iteration % 50 == 0 || pr->iteration == pr->target) {
             printf("train_mpi: it %lld/%lld  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e  "
                    "%.2f s\n", (long long)pr->iteration, (long long)pr->target, pr->losses.total,
@@ -79,24 +65,24 @@ static int after_iteration(const impinn_progress *pr, void *user)
         }
         if (r->save_every > 0 && pr->iteration % r->save_every == 0 &&
             impinn_pinn_save(r->model, r->ckpt, &err) != IMPINN_OK)
-            fprintf(stderr, "train_mpi: %s\n", err.message);
+            ex_fail(PROG, &err);
     }
     MPI_Allreduce(&stop, &any, 1, MPI_INT, MPI_MAX, r->comm);
     return any;
 }
 
-static void usage(FILE *f)
+static void usage(void)
 {
-    fprintf(f, "usage: mpirun -np P train_mpi [scene] [--iters N] [--batch N] [--seed S] "
-               "[--out DIR] [--resume CKPT] [--save-every N]\n"
-               "  scene          scene file (default: the embedded cloth)\n"
-               "  --iters N      total iterations (default 1000)\n"
-               "  --batch N      PDE points per rank and iteration; boundary and initial get "
-               "N/4 (default 2048)\n"
-               "  --seed S       seed of B, weights and batches (default 1)\n"
-               "  --out DIR      output folder of rank 0 (default out/train_mpi)\n"
-               "  --resume CK    continue from a checkpoint written with the same P\n"
-               "  --save-every N checkpoint every N iterations (default 100; 0: only at the end)\n");
+    printf("usage: mpirun -np P train_mpi [scene] [--iters N] [--batch N] [--seed S] "
+           "[--out DIR] [--resume CKPT] [--save-every N]\n"
+           "  scene          scene file (default: the embedded cloth)\n"
+           "  --iters N      total iterations (default 1000)\n"
+           "  --batch N      PDE points per rank and iteration; boundary and initial get "
+           "N/4 (default 2048)\n"
+           "  --seed S       seed of B, weights and batches (default 1)\n"
+           "  --out DIR      output folder of rank 0 (default out/train_mpi)\n"
+           "  --resume CK    continue from a checkpoint written with the same P\n"
+           "  --save-every N checkpoint every N iterations (default 100; 0: only at the end)\n");
 }
 
 /* Parse, build or load the model; returns 0 when the run can start, else an exit code
@@ -114,7 +100,7 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         int ok = 1, takes_value = a[0] == '-';
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            if (r->rank == 0) usage(stdout);
+            if (r->rank == 0) usage();
             return -1;
         }
         if (!strcmp(a, "--iters")) ok = ex_integer(PROG, a, v, 1, 100000000L, iters);
@@ -124,24 +110,19 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
         else if (!strcmp(a, "--out") && v) *out = v;
         else if (!strcmp(a, "--resume") && v) resume = v;
         else if (!takes_value && !scene_path) scene_path = a;
-        else {
-            fprintf(stderr, "train_mpi: bad argument '%s' (see --help)\n", a);
-            ok = 0;
-        }
+        else ok = (fprintf(stderr, "train_mpi: bad argument '%s' (see --help)\n", a), 0);
         if (!ok) return 2;
         i += takes_value;
     }
     r->save_every = (int)every;
-    if (resume && scene_path) {
-        fprintf(stderr, "train_mpi: --resume takes the checkpoint's scene; drop '%s'\n", scene_path);
-        return 2;
-    }
+    if (resume && scene_path)
+        return fprintf(stderr, "train_mpi: --resume takes the checkpoint's scene; drop '%s'\n",
+                       scene_path), 2;
     if (resume) {
         res = impinn_pinn_load(&r->model, resume, &err);
-        if (res == IMPINN_OK && impinn_pinn_get_config(r->model)->data_ranks != P) {
+        if (res == IMPINN_OK && (i = impinn_pinn_get_config(r->model)->data_ranks) != P) {
             fprintf(stderr, "train_mpi: %s was trained on %d ranks; resume with mpirun -np %d\n",
-                    resume, impinn_pinn_get_config(r->model)->data_ranks,
-                    impinn_pinn_get_config(r->model)->data_ranks);
+                    resume, i, i);
             return 2;
         }
     } else {
@@ -157,11 +138,9 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
     }
     if (res == IMPINN_OK)
         res = impinn_pinn_set_parallel(r->model, r->rank, mpi_sum, (void *)&r->comm, &err);
-    if (res != IMPINN_OK) {
-        fprintf(stderr, "train_mpi: rank %d: %s\n", r->rank, err.message);
-        return 1;
-    }
-    return 0;
+    if (res == IMPINN_OK) return 0;
+    fprintf(stderr, "train_mpi: rank %d: %s\n", r->rank, err.message);
+    return 1;
 }
 
 int main(int argc, char **argv)
@@ -173,7 +152,7 @@ int main(int argc, char **argv)
     impinn_error err;
     impinn_result res = IMPINN_OK;
     impinn_pinn_timings tm;
-    char ckpt[1200], csv[1200];
+    char ckpt[1200];
     double t0, sec;
     MPI_Init(&argc, &argv);
     memset(&r, 0, sizeof r);
@@ -188,49 +167,31 @@ int main(int argc, char **argv)
         return code < 0 ? 0 : code;
     }
     snprintf(ckpt, sizeof ckpt, "%s/model.ckpt", out);
-    snprintf(csv, sizeof csv, "%s/loss.csv", out);
     r.ckpt = ckpt;
     if (r.rank == 0) {
-        if (impinn_make_dirs(out, &err) != IMPINN_OK ||
-            !ex_csv_open(&r.csv, csv, "iteration,total,pde,bc,ic,mass,seconds")) {
-            fprintf(stderr, "train_mpi: %s: cannot write\n", out);
-            MPI_Abort(r.comm, 1);
-        }
+        if (!ex_make_dirs(PROG, out) || !ex_history_init(&r.loss)) MPI_Abort(r.comm, 1);
+        const impinn_pinn_config *c = impinn_pinn_get_config(r.model);
         printf("train_mpi: %d ranks x batch %d (global %d) | %zu parameters | from iteration "
-               "%lld to %ld\n", P, impinn_pinn_get_config(r.model)->n_pde,
-               P * impinn_pinn_get_config(r.model)->n_pde,
-               impinn_pinn_param_count(impinn_pinn_get_config(r.model)),
+               "%lld to %ld\n", P, c->n_pde, P * c->n_pde, impinn_pinn_param_count(c),
                (long long)impinn_pinn_iteration(r.model), iters);
     }
-    signal(SIGINT, on_signal);
-    signal(SIGTERM, on_signal);
+    ex_catch_stop();
     MPI_Barrier(r.comm);
     t0 = impinn_seconds();
     if (impinn_pinn_iteration(r.model) < iters)
         res = impinn_pinn_train(r.model, iters, after_iteration, &r, &err);
     sec = impinn_seconds() - t0;
-    if (r.drifted) {
-        if (r.rank == 0)
-            fprintf(stderr, "train_mpi: the replicas' weights differ at iteration %lld (the "
-                    "MPI sum is not bitwise the same on every rank); not saving\n",
-                    (long long)impinn_pinn_iteration(r.model));
-        if (r.rank == 0) {
-            ex_csv_abort(&r.csv);
-        }
-        impinn_pinn_destroy(r.model);
-        MPI_Finalize();
-        return 1;
-    }
-    if (res != IMPINN_OK && res != IMPINN_ERR_INTERRUPTED)
+    if (r.drifted && r.rank == 0)
+        fprintf(stderr, "train_mpi: the replicas' weights differ at iteration %lld (the MPI sum "
+                "is not bitwise the same on every rank); not saving\n",
+                (long long)impinn_pinn_iteration(r.model));
+    if (!r.drifted && res != IMPINN_OK && res != IMPINN_ERR_INTERRUPTED)
         fprintf(stderr, "train_mpi: rank %d: %s\n", r.rank, err.message);
     impinn_pinn_get_timings(r.model, &tm);
-    if (r.rank == 0) {
-        if (impinn_pinn_save(r.model, ckpt, &err) != IMPINN_OK) {
-            fprintf(stderr, "train_mpi: %s\n", err.message);
-            res = IMPINN_ERR_IO;
-        }
-        if (!ex_csv_commit(&r.csv)) {
-            fprintf(stderr, "train_mpi: %s: write failed\n", csv);
+    if (r.rank == 0 && !r.drifted) { /* the checkpoint, then the loss history */
+        if (impinn_pinn_save(r.model, ckpt, &err) != IMPINN_OK ||
+            !ex_history_write(&r.loss, out, NULL, &err)) {
+            ex_fail(PROG, &err);
             res = IMPINN_ERR_IO;
         }
         if (tm.steps > 0)
@@ -238,7 +199,8 @@ int main(int argc, char **argv)
                    "(%.1f%%); checkpoint %s\n", (long long)tm.steps, sec, tm.total / tm.steps,
                    tm.communication / tm.steps, 100.0 * tm.communication / tm.total, ckpt);
     }
+    free(r.loss.col[0]);
     impinn_pinn_destroy(r.model);
     MPI_Finalize();
-    return res == IMPINN_OK ? 0 : res == IMPINN_ERR_INTERRUPTED ? 130 : 1;
+    return r.drifted ? 1 : res == IMPINN_OK ? 0 : res == IMPINN_ERR_INTERRUPTED ? 130 : 1;
 }
