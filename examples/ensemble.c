@@ -12,11 +12,11 @@
 #include "impinn.h"
 #include "common.h"
 
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#ifdef WITH_MPI
+#ifdef WITH_MPI /* ON_MPI(code): code only in the MPI build (make mpi) */
 #include <mpi.h>
+#define ON_MPI(code) code
+#else
+#define ON_MPI(code)
 #endif
 
 #define COLUMNS "index,grf_seed,ok,K_std,K_min,K_max,H_std,detg_mean,detg_max,area,V_mean," \
@@ -36,7 +36,7 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
     impinn_metric_grid g;
     impinn_error err;
     double t0 = impinn_seconds();
-    int ok;
+    int k, ok;
     memset(&fem, 0, sizeof fem);
     memset(&g, 0, sizeof g);
     f[0] = i;
@@ -48,11 +48,8 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
          impinn_sfem_create(&fem, &s, opt, &err) == IMPINN_OK &&
          impinn_sfem_advance_to(&fem, s.T, &err) == IMPINN_OK &&
          impinn_metric_grid_create(&g, &s, GRID, &err) == IMPINN_OK;
-    if (ok) {
-        impinn_sfem_eval_grid(&fem, &g, NULL, V);
-        ok = impinn_pattern_statistics(V, &g, 0.1, &ps, &err) == IMPINN_OK;
-    }
-    if (ok) {
+    if (ok) impinn_sfem_eval_grid(&fem, &g, NULL, V);
+    if (ok && impinn_pattern_statistics(V, &g, 0.1, &ps, &err) == IMPINN_OK) {
         const double row[] = {gs.K.std,  gs.K.min,          gs.K.max,   gs.H.std,
                               gs.det_g.mean, gs.det_g.max,  gs.area,    ps.mean,
                               ps.std,    ps.area_fraction,  ps.wavelength, ps.peak_fraction,
@@ -60,7 +57,6 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
         memcpy(f + 3, row, sizeof row);
         f[2] = 1;
     } else { /* statistics NaN ("nan" in the CSV), the reason in the message */
-        int k;
         for (k = 3; k < 16; ++k) f[k] = NAN;
         memcpy(message, err.message, MSG);
     }
@@ -69,75 +65,56 @@ static void run_member(const impinn_scene *base, int i, uint64_t seed, int corru
     impinn_metric_grid_destroy(&g);
 }
 
-/* Over the ok rows: mean and standard deviation of column c, and its Pearson correlation
-   with the std of K (column 3): "mean +- std (r = ...)". */
-static void summarize(const double *f, int M, int c, const char *name)
+/* The pattern statistics set beside the std of K (column 3): their columns and names. */
+static const int stat_col[3] = {12, 13, 11};
+static const char *stat_name[3] = {"area fraction V > 0.1", "wavelength", "std V"};
+
+/* "mean +- std" of y[0..n) and its Pearson correlation with x, the std of K. */
+static void summarize(const double *x, const double *y, int n, const char *name)
 {
-    double n = 0, mx = 0, my = 0, sxx = 0, syy = 0, sxy = 0;
+    double mx = 0, my = 0, sxx = 0, syy = 0, sxy = 0;
     int i;
-    for (i = 0; i < M; ++i)
-        if (f[i * NF + 2] == 1) {
-            n++;
-            mx += f[i * NF + 3];
-            my += f[i * NF + c];
-        }
     if (n < 2) return;
-    mx /= n;
-    my /= n;
-    for (i = 0; i < M; ++i)
-        if (f[i * NF + 2] == 1) {
-            double dx = f[i * NF + 3] - mx, dy = f[i * NF + c] - my;
-            sxx += dx * dx;
-            syy += dy * dy;
-            sxy += dx * dy;
-        }
+    for (i = 0; i < n; ++i) mx += x[i], my += y[i];
+    mx /= n, my /= n;
+    for (i = 0; i < n; ++i) {
+        double dx = x[i] - mx, dy = y[i] - my;
+        sxx += dx * dx, syy += dy * dy, sxy += dx * dy;
+    }
     printf("ensemble: %-22s %.4g +- %.2g (std over realizations), r with std K = %.2f\n", name,
            my, sqrt(syy / (n - 1)), sxx > 0 && syy > 0 ? sxy / sqrt(sxx * syy) : 0.0);
 }
 
-/* Rank 0 writes the CSV and the SVG (values / ensemble mean against the std of K). */
+/* Rank 0 writes the CSV of all M rows and the SVG of the n ok ones: y[k M ..], each divided
+   by its ensemble mean, against x, the std of K. */
 static int write_outputs(const char *dir, const double *f, const char *msg, int M,
-                         impinn_error *err)
+                         const double *x, double *y, int n, impinn_error *err)
 {
-    static const int cols[3] = {12, 13, 11};
-    static const char *names[3] = {"area fraction V > 0.1", "wavelength", "std V"};
     char path[1200];
-    double *x = (double *)calloc((size_t)M * 4, sizeof(double)), *y = x + M;
     impinn_plot plot;
     ex_csv csv;
-    int i, k, n = 0, j;
+    int i, k;
     const char *c;
     snprintf(path, sizeof path, "%s/ensemble.csv", dir);
-    if (!x || !ex_csv_open(&csv, path, COLUMNS ",message")) {
-        free(x);
-        return 0;
-    }
+    if (!ex_csv_open(&csv, path, COLUMNS ",message")) return 0;
     for (i = 0; i < M; ++i) {
-        const double *row = f + (size_t)i * NF;
-        for (k = 0; k < NF; ++k) fprintf(csv.f, k < 3 ? "%.0f," : "%.9g,", row[k]);
+        for (k = 0; k < NF; ++k) fprintf(csv.f, k < 3 ? "%.0f," : "%.9g,", f[(size_t)i * NF + k]);
         fputc('"', csv.f);
         for (c = msg + (size_t)i * MSG; *c; ++c) fprintf(csv.f, *c == '"' ? "\"\"" : "%c", *c);
         fputs("\"\n", csv.f);
-        if (row[2] == 1) x[n++] = row[3];
     }
-    if (!ex_csv_commit(&csv)) {
-        free(x);
-        return 0;
-    }
+    if (!ex_csv_commit(&csv)) return 0;
     impinn_plot_init(&plot, "ENSEMBLE: PATTERN VS CURVATURE", "std of Gaussian curvature K",
                      "value / ensemble mean");
     for (k = 0; k < 3; ++k) {
-        double mean = 0;
-        for (i = 0, j = 0; i < M; ++i)
-            if (f[i * NF + 2] == 1) mean += (y[k * M + j++] = f[i * NF + cols[k]]) / n;
-        for (j = 0; j < n; ++j) y[k * M + j] = mean != 0 ? y[k * M + j] / mean : 0;
-        j = impinn_plot_add(&plot, names[k], n, x, y + k * M);
-        plot.series[j].markers = plot.series[j].no_line = 1;
+        double mean = 0, *yk = y + (size_t)k * M;
+        for (i = 0; i < n; ++i) mean += yk[i] / n;
+        for (i = 0; i < n; ++i) yk[i] = mean != 0 ? yk[i] / mean : 0;
+        i = impinn_plot_add(&plot, stat_name[k], n, x, yk);
+        plot.series[i].markers = plot.series[i].no_line = 1;
     }
     snprintf(path, sizeof path, "%s/ensemble.svg", dir);
-    k = impinn_plot_write_svg(path, &plot, err) == IMPINN_OK;
-    free(x);
-    return k;
+    return impinn_plot_write_svg(path, &plot, err) == IMPINN_OK;
 }
 
 static void usage(void)
@@ -154,113 +131,91 @@ static void usage(void)
            "  --fail K     corrupt realization K's cloth (shows a failed row)\n");
 }
 
-/* Options into the arguments; returns 0 to run, -1 after --help, 2 on a bad argument. */
-static int parse(int argc, char **argv, const char **scene_path, const char **out, long *M,
-                 long *seed0, long *fail, double *T, impinn_sfem_config *opt)
-{
-    int i;
-    for (i = 1; i < argc; ++i) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : "";
-        char *end;
-        double x = strtod(v, &end);
-        int num = end != v && !*end;
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) return -1;
-        if (a[0] != '-' && !*scene_path) {
-            *scene_path = a;
-            continue;
-        }
-        ++i; /* every option takes a value */
-        if (!strcmp(a, "--members") && num && x >= 1 && x <= 100000) *M = (long)x;
-        else if (!strcmp(a, "--n") && num && x >= 2 && x <= 4096) opt->n = (int)x;
-        else if (!strcmp(a, "--dt") && num && x > 0) opt->dt = x;
-        else if (!strcmp(a, "--T") && num && x > 0) *T = x;
-        else if (!strcmp(a, "--seed0") && num && x >= 0 && x < 1e15) *seed0 = (long)x;
-        else if (!strcmp(a, "--fail") && num) *fail = (long)x;
-        else if (!strcmp(a, "--out") && *v) *out = v;
-        else {
-            fprintf(stderr, "ensemble: bad argument '%s %s' (see --help)\n", a, v);
-            return 2;
-        }
-    }
-    return 0;
-}
-
 int main(int argc, char **argv)
 {
     const char *scene_path = NULL, *out = "out/ensemble";
     long M = 8, seed0 = 1, fail = -1;
-    int rank = 0, P = 1, i, ok = 0, status;
-    double T = 0, t0, wall, *f = NULL;
+    int rank = 0, P = 1, i, k, n = 0, status;
+    double T = 0, t0, wall = 0, *f = NULL, *ok_rows = NULL;
     char *msg = NULL;
     impinn_scene scene;
     impinn_sfem_config opt;
     impinn_error err;
-#ifdef WITH_MPI
-    MPI_Init(&argc, &argv);
-    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-    MPI_Comm_size(MPI_COMM_WORLD, &P);
-#endif
+    ON_MPI(MPI_Init(&argc, &argv); MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+           MPI_Comm_size(MPI_COMM_WORLD, &P));
     impinn_sfem_config_init(&opt);
     opt.n = 128;
-    status = parse(argc, argv, &scene_path, &out, &M, &seed0, &fail, &T, &opt);
+    for (i = 1, status = 0; i < argc && status == 0; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : "";
+        char *end;
+        double x = strtod(v, &end);
+        int num = end != v && !*end, takes_value = a[0] == '-' || scene_path != NULL;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) status = -1;
+        else if (!takes_value) scene_path = a;
+        else if (!strcmp(a, "--members") && num && x >= 1 && x <= 100000) M = (long)x;
+        else if (!strcmp(a, "--n") && num && x >= 2 && x <= 4096) opt.n = (int)x;
+        else if (!strcmp(a, "--dt") && num && x > 0) opt.dt = x;
+        else if (!strcmp(a, "--T") && num && x > 0) T = x;
+        else if (!strcmp(a, "--seed0") && num && x >= 0 && x < 1e15) seed0 = (long)x;
+        else if (!strcmp(a, "--fail") && num) fail = (long)x;
+        else if (!strcmp(a, "--out") && *v) out = v;
+        else status = (fprintf(stderr, "ensemble: bad argument '%s %s' (see --help)\n", a, v), 2);
+        i += takes_value; /* every option takes a value */
+    }
     if (status < 0 && rank == 0) usage();
     if (status == 0) {
-        impinn_result r = scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                                     : impinn_scene_init_cloth(&scene, &err);
-        if (r == IMPINN_OK && T > 0) scene.T = T;
-        if (r != IMPINN_OK || (rank == 0 && impinn_make_dirs(out, &err) != IMPINN_OK)) {
-            fprintf(stderr, "ensemble: %s\n", err.message);
+        if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
+                        : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK)
+            status = ex_fail("ensemble", &err);
+        else if (rank == 0 && !ex_make_dirs("ensemble", out))
             status = 1;
-        }
+        if (T > 0) scene.T = T;
         f = (double *)calloc((size_t)M * NF, sizeof(double));
         msg = (char *)calloc((size_t)M * MSG, 1);
-        if (!f || !msg) status = 1;
+        ok_rows = (double *)calloc((size_t)M * 4, sizeof(double)); /* std K, 3 statistics */
+        if (!f || !msg || !ok_rows) status = 1;
     }
-#ifdef WITH_MPI /* any rank's problem stops all */
-    MPI_Allreduce(MPI_IN_PLACE, &status, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-#endif
+    /* any rank's problem stops all */
+    ON_MPI(MPI_Allreduce(MPI_IN_PLACE, &status, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD));
     if (status == 0) {
         t0 = impinn_seconds();
         for (i = rank; i < M; i += P)
             run_member(&scene, i, (uint64_t)(seed0 + i), i == fail, &opt, f + (size_t)i * NF,
                        msg + (size_t)i * MSG);
-#ifdef WITH_MPI /* each row is one rank's and zero on the others: a sum (an or) gathers it */
-        MPI_Reduce(rank ? f : MPI_IN_PLACE, f, (int)(M * NF), MPI_DOUBLE, MPI_SUM, 0,
-                   MPI_COMM_WORLD);
-        MPI_Reduce(rank ? msg : MPI_IN_PLACE, msg, (int)(M * MSG), MPI_BYTE, MPI_BOR, 0,
-                   MPI_COMM_WORLD);
-#endif
+        /* each row is one rank's and zero on the others: a sum (an or) gathers it */
+        ON_MPI(MPI_Reduce(rank ? f : MPI_IN_PLACE, f, (int)(M * NF), MPI_DOUBLE, MPI_SUM, 0,
+                          MPI_COMM_WORLD);
+               MPI_Reduce(rank ? msg : MPI_IN_PLACE, msg, (int)(M * MSG), MPI_BYTE, MPI_BOR, 0,
+                          MPI_COMM_WORLD));
         wall = impinn_seconds() - t0;
     }
     for (i = 0; status == 0 && rank == 0 && i < M; ++i) {
         const double *row = f + (size_t)i * NF;
-        ok += row[2] == 1;
-        if (row[2] == 1)
-            printf("ensemble: %3d  grf_seed %-4.0f std K %7.1f  area %.4f | V: std %.4f  area "
-                   "fraction %.3f  wavelength %.4f | %.2f s\n", i, row[1], row[3], row[9],
-                   row[11], row[12], row[13], row[16]);
-        else
+        if (row[2] != 1) {
             printf("ensemble: %3d  grf_seed %-4.0f FAILED, skipped: %s\n", i, row[1],
                    msg + (size_t)i * MSG);
+            continue;
+        }
+        printf("ensemble: %3d  grf_seed %-4.0f std K %7.1f  area %.4f | V: std %.4f  area "
+               "fraction %.3f  wavelength %.4f | %.2f s\n", i, row[1], row[3], row[9], row[11],
+               row[12], row[13], row[16]);
+        ok_rows[n] = row[3]; /* std K and the statistics set beside it */
+        for (k = 0; k < 3; ++k) ok_rows[(k + 1) * M + n] = row[stat_col[k]];
+        n++;
     }
     if (status == 0 && rank == 0) {
         printf("ensemble: %d of %ld realizations ok, %d ranks, %.2f s wall, %.3f s per "
-               "realization\n", ok, M, P, wall, wall / M);
-        summarize(f, (int)M, 12, "area fraction V > 0.1");
-        summarize(f, (int)M, 13, "wavelength");
-        summarize(f, (int)M, 11, "std V");
-        if (!write_outputs(out, f, msg, (int)M, &err)) {
+               "realization\n", n, M, P, wall, wall / M);
+        for (k = 0; k < 3; ++k) summarize(ok_rows, ok_rows + (k + 1) * M, n, stat_name[k]);
+        if (!write_outputs(out, f, msg, (int)M, ok_rows, ok_rows + M, n, &err)) {
             fprintf(stderr, "ensemble: cannot write %s/ensemble.csv or .svg\n", out);
             status = 1;
         } else {
             printf("ensemble: wrote %s/ensemble.csv and %s/ensemble.svg\n", out, out);
-            if (ok == 0) status = 3;
+            if (n == 0) status = 3;
         }
     }
-    free(f);
-    free(msg);
-#ifdef WITH_MPI
-    MPI_Finalize();
-#endif
+    free(f), free(msg), free(ok_rows);
+    ON_MPI(MPI_Finalize());
     return status < 0 ? 0 : status;
 }
