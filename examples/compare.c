@@ -9,11 +9,8 @@
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "common.h"
+#include "compare_parts.h" /* the table, and the training time train logged */
 
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 #include <sys/stat.h>
 
 #define G 128 /* pictures and errors */
@@ -21,29 +18,7 @@
 
 static impinn_pinn *p;
 static double PU[G * G], PV[G * G], SU[G * G], SV[G * G], W[G * G], su[G * G], sv[G * G];
-static char tab[12][2][96];
-static const char *metric[12] = {
-    "Initial rel. L2 of U (t < T/4)", "rel. L2 of U / V at t = T",
-    "Mass: balance residual at T (rel.)", "Mass: drift of int U dM at T (physics)",
-    "Pattern at T: mean V, area V>0.1, wavelength", "Training / solver time",
-    "Time per iteration / step", "Parameter count / DoF", "Model size",
-    "Inference time (per point)", "Scheme's own mass balance", "Batch (PDE points)"};
-static const char *paper[12] = {
-    "2.31e-2 / -", "not given", "not given", "E_mass 0.157 / 0.258 (definition not given)",
-    "anisotropic spots (both)", "773 s / 0.54 s per step", "0.077 s / 0.54 s",
-    "82,690 / ~40,000 DoF", "~0.33 MB / > 5.0 MB", "< 1 ms / N/A (re-solve)", "-", "8192"};
-
-/* Cell (r, c) of the table: c = 0 our PINN, 1 our SFEM. */
-#if defined(__GNUC__)
-__attribute__((format(printf, 3, 4)))
-#endif
-static void put(int r, int c, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(tab[r][c], sizeof tab[r][c], fmt, ap);
-    va_end(ap);
-}
+static double Um[GM * GM], Vm[GM * GM], Sm[GM * GM], Vs[GM * GM]; /* PINN, SFEM */
 
 /* The PINN on the grid shifted by (du, dv): a grid's points filled by hand. */
 static int predict(const impinn_metric_grid *g, double t, double du, double dv, double *U,
@@ -72,23 +47,6 @@ static double num(const char *flag, const char *v, double lo, double hi)
     return x;
 }
 
-/* The training time train wrote: the last "seconds" of loss.csv beside the checkpoint. */
-static double logged_seconds(const char *ckpt)
-{
-    char path[1100], line[512];
-    double s = -1, x;
-    const char *slash = strrchr(ckpt, '/');
-    FILE *f;
-    snprintf(path, sizeof path, "%.*sloss.csv", slash ? (int)(slash - ckpt + 1) : 0, ckpt);
-    if (!(f = fopen(path, "r"))) return -1;
-    while (fgets(line, sizeof line, f)) {
-        const char *c = strrchr(line, ',');
-        if (c && sscanf(c + 1, "%lf", &x) == 1) s = x;
-    }
-    fclose(f);
-    return s;
-}
-
 int main(int argc, char **argv)
 {
     const char *ckpt = NULL, *out = "out/compare";
@@ -100,11 +58,10 @@ int main(int argc, char **argv)
     impinn_error err;
     impinn_losses L;
     const impinn_scene *sc;
-    double T, num2 = 0, den2 = 0, solve = 0, t0, tinf, tint, logged, per_it, *Um, *Vm, *Sm, *Tm;
+    double T, num2 = 0, den2 = 0, solve = 0, t0, tinf, tint, logged, per_it;
     double mb_sfem, sfem_bytes, eU, eV, it, steps[5], lo, hi;
     const impinn_pinn_config *c;
     char path[1100];
-    FILE *f;
     int i, k, ok;
     struct stat st;
     impinn_sfem_config_init(&o);
@@ -124,24 +81,18 @@ int main(int argc, char **argv)
         else ckpt = a;
     }
     if (!ckpt) return fprintf(stderr, "compare: no checkpoint given (see --help)\n"), 2;
-    if (impinn_pinn_load(&p, ckpt, &err) != IMPINN_OK)
-        return fprintf(stderr, "compare: %s\n", err.message), 1;
+    if (impinn_pinn_load(&p, ckpt, &err) != IMPINN_OK) return ex_fail("compare", &err);
     sc = impinn_pinn_scene(p), c = impinn_pinn_get_config(p);
     T = sc->T;
     {   /* a marching model: compare at the end of its trained windows */
         impinn_window_info w;
         if (impinn_pinn_window(p, &w, NULL) == IMPINN_OK) T = w.horizon;
     }
-    if (mkdir(out, 0777) != 0 && (stat(out, &st) != 0 || !S_ISDIR(st.st_mode)))
-        return fprintf(stderr, "compare: cannot create '%s'\n", out), 1;
-    Um = (double *)malloc(sizeof(double) * GM * GM * 4);
-    if (!Um || impinn_metric_grid_create(&g, sc, G, &err) ||
-        impinn_metric_grid_create(&gm, sc, GM, &err))
-        return fprintf(stderr, "compare: %s\n", Um ? err.message : "out of memory"), 1;
-    Vm = Um + GM * GM, Sm = Vm + GM * GM, Tm = Sm + GM * GM;
+    if (!ex_make_dirs("compare", out)) return 1;
+    if (impinn_metric_grid_create(&g, sc, G, &err) || impinn_metric_grid_create(&gm, sc, GM, &err))
+        return ex_fail("compare", &err);
     t0 = impinn_seconds();
-    if (impinn_sfem_create(&s, sc, &o, &err) != IMPINN_OK)
-        return fprintf(stderr, "compare: %s\n", err.message), 1;
+    if (impinn_sfem_create(&s, sc, &o, &err) != IMPINN_OK) return ex_fail("compare", &err);
     solve = impinn_seconds() - t0;
     impinn_mass_balance_init(&mp), impinn_mass_balance_init(&ms);
     printf("compare: %s (%lld iterations), SFEM n %d (%d vertices), dt %g, T %g\n", ckpt,
@@ -151,10 +102,10 @@ int main(int argc, char **argv)
         t0 = impinn_seconds();
         ok = impinn_sfem_advance_to(&s, t, &err) == IMPINN_OK;
         solve += impinn_seconds() - t0;
-        impinn_sfem_eval_grid(&s, &gm, Sm, Tm);
+        impinn_sfem_eval_grid(&s, &gm, Sm, Vs);
         ok = ok && predict(&gm, t, 0, 0, Um, Vm, &err) &&
              !impinn_mass_balance_add(&mp, &gm, t, Um, Vm, &err) &&
-             !impinn_mass_balance_add(&ms, &gm, t, Sm, Tm, &err);
+             !impinn_mass_balance_add(&ms, &gm, t, Sm, Vs, &err);
         if (ok && k % 5 == 0 && k > 0 && k < 50) { /* the early window t < T/4 */
             impinn_sfem_eval_grid(&s, &g, SU, SV);
             ok = predict(&g, t, 0, 0, PU, PV, &err);
@@ -162,7 +113,7 @@ int main(int argc, char **argv)
                 num2 += g.w[i] * (PU[i] - SU[i]) * (PU[i] - SU[i]), den2 += g.w[i] * SU[i] * SU[i];
         }
     }
-    if (!ok) return fprintf(stderr, "compare: %s\n", err.message), 1;
+    if (!ok) return ex_fail("compare", &err);
     /* Fields at T, errors and pictures. */
     t0 = impinn_seconds();
     ok = predict(&g, T, 0, 0, PU, PV, &err);
@@ -204,7 +155,7 @@ int main(int argc, char **argv)
         }
         ok = ok && picture(out, "flux_U", W, 0, 0, "FLUX |GRAD_M U| (PINN) AT T", &err);
     }
-    if (!ok) return fprintf(stderr, "compare: %s\n", err.message), 1;
+    if (!ok) return ex_fail("compare", &err);
     mb_sfem = impinn_sfem_mass_balance(&s).residual_rel;
     sfem_bytes = 8.0 * s.nv * 7 + 4.0 * (s.nv + 1) + 12.0 * s.nnz + 12.0 * s.ntri;
     logged = logged_seconds(ckpt);
@@ -239,19 +190,10 @@ int main(int argc, char **argv)
     put(10, 0, "-"), put(10, 1, "%+.1e", mb_sfem);
     put(11, 0, "%d", c->n_pde), put(11, 1, "-");
     snprintf(path, sizeof path, "%s/compare.md", out);
-    f = fopen(path, "w");
-    for (k = 0; k < 2; ++k) {
-        FILE *o2 = k ? f : stdout;
-        if (!o2) break;
-        fprintf(o2, "| metric | our IM-PINN | our SFEM | paper (PINN / SFEM) |\n"
-                    "| --- | --- | --- | --- |\n");
-        for (i = 0; i < 12; ++i)
-            fprintf(o2, "| %s | %s | %s | %s |\n", metric[i], tab[i][0], tab[i][1], paper[i]);
-    }
-    if (!f || fclose(f)) return fprintf(stderr, "compare: cannot write %s\n", path), 1;
+    if (!write_table(path)) return fprintf(stderr, "compare: cannot write %s\n", path), 1;
     printf("wrote %s/compare.md and U_pinn, V_pinn, U_sfem, V_sfem, error_U, error_V, flux_U, "
            "reaction, potential .png\n", out);
     impinn_sfem_destroy(&s), impinn_metric_grid_destroy(&g), impinn_metric_grid_destroy(&gm);
-    impinn_pinn_destroy(p), free(Um);
+    impinn_pinn_destroy(p);
     return 0;
 }
