@@ -31,7 +31,7 @@ TEST_BINS = $(B)/tests/run_float $(B)/tests/run_double $(B)/tests/run_cxx \
 .PHONY: all test run clean fuzz mpi
 all: $(EXAMPLES) $(BENCHES)
 
-$(B)/%: examples/%.c examples/common.h $(HEADER) | $(B)
+$(B)/%: examples/%.c $(wildcard examples/*.h) $(HEADER) | $(B)
 	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
 $(B)/%: bench/%.c $(HEADER) | $(B)
 	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
