@@ -893,9 +893,11 @@ typedef enum impinn_sfem_scheme {
 
 struct impinn_sfem;
 /* A source added to the reaction terms: fill SU[i], SV[i] (1/time) for every vertex i
-   (u = (i % n)/(n - 1), v = (i / n)/(n - 1)) at time t. Called from the step, once per
-   explicit time level it uses (t^n, and t^(n-1) for the two-step schemes); it must not
-   change the solver. Used for forcing and for manufactured solutions. */
+   (u = (i % n)/(n - 1), v = (i / n)/(n - 1)) at time t. Called from the step for the
+   explicit time levels it uses (t^n, and t^(n-1) for the two-step schemes), once a time:
+   the values must depend on i and t only, since they are kept for the next step and for
+   retries (set_state forgets them). It must not change the solver. Used for forcing and
+   for manufactured solutions. */
 typedef void (*impinn_sfem_source_fn)(void *user, double t, const struct impinn_sfem *s,
                                       double *SU, double *SV);
 
@@ -992,6 +994,7 @@ typedef struct impinn_sfem {
     double hdt_[8];      /* t^n - t^(n-1), t^(n-1) - t^(n-2), ... */
     double rho_prev_;    /* the last step's filtered reaction (two-step balance) */
     double dkey_[3], dsum_[2]; /* (a0, bk_0, bk_1) the D, ID, E slots hold, and sum E */
+    double src_t_[2];    /* times of the source held in the S0, S1 slots (-inf: none) */
     double err_prev_;    /* the controller's previous error ratio */
     int threads_, nblk_; /* threads in use; row blocks of IMPINN__SFEM_BS */
     double *blk_;        /* per-block partial sums [nblk_ * 8] */
@@ -7319,6 +7322,7 @@ IMPINN_DEF impinn_result impinn_sfem_create(impinn_sfem *out, const impinn_scene
     for (i = 0; i < s->nv; ++i) s->mass0 += s->mass[i] * s->U[i];
     s->dt_next = o.dt;
     s->dkey_[0] = -1.0; /* nothing built */
+    s->src_t_[0] = s->src_t_[1] = -HUGE_VAL;
     s->threads_ = 1;
 #ifdef _OPENMP
     s->threads_ = o.threads > 0 ? o.threads : omp_get_max_threads();
@@ -7893,12 +7897,21 @@ static void impinn__sfem_k_commit(impinn_sfem *s, void *ctx, int b, int lo, int 
     }
 }
 
-/* Local error constant of the predictor-corrector difference (Milne's device): the step's
-   error is about IMPINN__SFEM_MILNE |x - pred|, with pred the extrapolation of the same
-   order as the scheme. For BDF2 the constant runs from 2/11 (diffusion-dominated) to 4/5
-   (reaction-dominated), for Euler from 1/3 to 1; 1/2 is measured to track the true local
-   error within a factor 2 on the default cloth (tests/test_sfem.c). */
-#define IMPINN__SFEM_MILNE 1.0
+
+/* The slot (0 or 1 of IMPINN__SW_S0, S1) that holds the source at time tt, evaluated only when
+   neither holds it: a two-step scheme needs t^n and t^(n-1), the next step's t^(n-1) is this
+   one's t^n, and a retried step asks for the same times. The slot holding `keep` is spared. */
+static int impinn__sfem_source_slot(impinn_sfem *s, double tt, double keep)
+{
+    int k;
+    for (k = 0; k < 2; ++k)
+        if (s->src_t_[k] == tt) return k;
+    k = s->src_t_[0] == keep ? 1 : 0;
+    s->cfg.source(s->cfg.source_user, tt, s, impinn__sw(s, IMPINN__SW_S0 + k, 0),
+                  impinn__sw(s, IMPINN__SW_S0 + k, 1));
+    s->src_t_[k] = tt;
+    return k;
+}
 
 /* One attempt at a step of length dt. *accepted = 0 when the adaptive error test failed or
    the attempt produced NaN/Inf in adaptive mode: the state is then unchanged and
@@ -7924,16 +7937,12 @@ static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accep
     for (q = 0; q < IMPINN__SFEM_HIST; ++q)
         for (c = 0; c < 2; ++c) cx.H[q][c] = impinn__sw(s, IMPINN__SW_H0 + s->hist_[q], c);
     if (s->cfg.source) {
-        double *S0[2], *S1[2];
-        for (c = 0; c < 2; ++c) {
-            cx.S0[c] = S0[c] = impinn__sw(s, IMPINN__SW_S0, c);
-            S1[c] = impinn__sw(s, IMPINN__SW_S1, c);
-        }
-        s->cfg.source(s->cfg.source_user, s->t, s, S0[0], S0[1]);
+        const double t1 = cx.c.two ? s->t - s->hdt_[0] : -HUGE_VAL;
+        const int k0 = impinn__sfem_source_slot(s, s->t, t1);
+        for (c = 0; c < 2; ++c) cx.S0[c] = impinn__sw(s, IMPINN__SW_S0 + k0, c);
         if (cx.c.two) {
-            s->cfg.source(s->cfg.source_user, s->t - s->hdt_[0], s, S1[0], S1[1]);
-            cx.S1[0] = S1[0];
-            cx.S1[1] = S1[1];
+            const int k1 = impinn__sfem_source_slot(s, t1, s->t);
+            for (c = 0; c < 2; ++c) cx.S1[c] = impinn__sw(s, IMPINN__SW_S0 + k1, c);
         }
     }
     cx.fresh = s->cfg.scheme == IMPINN_SFEM_LINEARIZED || s->dkey_[0] != cx.c.a0 ||
@@ -7971,14 +7980,17 @@ static impinn_result impinn__sfem_one_step(impinn_sfem *s, double dt, int *accep
                             s->t, bad ? "CG breakdown (matrix not positive definite)"
                                       : "the fields became NaN or Inf");
     }
-    if (cx.pdepth >= 0) { /* relative L2(dM) local error, the worse component */
+    /* The estimate is |x - pred| itself, relative in L2(dM), the worse component (Milne's
+       device with no constant: theory puts the step's error at 2/11 to 4/5 of it for BDF2,
+       1/3 to 1 for Euler; measured 0.4 to 3.7 times it, bench/README.md). */
+    if (cx.pdepth >= 0) {
         double e = 0.0;
         for (c = 0; c < 2; ++c) {
             const double rel = sqrt(chk[2 + 2 * c] / (chk[3 + 2 * c] > 1e-300 ? chk[3 + 2 * c]
                                                                                 : 1e-300));
             if (rel > e) e = rel;
         }
-        s->last_error = IMPINN__SFEM_MILNE * e / s->cfg.tol;
+        s->last_error = e / s->cfg.tol;
         if (!(s->last_error <= 1.0)) {
             *accepted = 0;
             return IMPINN_OK;
@@ -8130,6 +8142,7 @@ IMPINN_DEF impinn_result impinn_sfem_set_state(impinn_sfem *s, double t, const d
     s->reaction = s->reaction_abs = 0.0;
     s->prev_valid_ = 0; /* two-step schemes restart with their one-step member */
     s->rho_prev_ = s->err_prev_ = 0.0;
+    s->src_t_[0] = s->src_t_[1] = -HUGE_VAL; /* a new state: evaluate the source afresh */
     impinn__ok(err);
     return IMPINN_OK;
 }

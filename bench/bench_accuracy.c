@@ -37,6 +37,7 @@ typedef struct bench {
     double truth_dt;
     long steps[MAXROWS], rejected[MAXROWS]; /* SFEM rows */
     double dtmin[MAXROWS], dtmax[MAXROWS];
+    int scheme[MAXROWS];
 } bench;
 
 /* A solver fills U, V on grid gr at time t (calls come in increasing t) and its seconds to t. */
@@ -179,6 +180,7 @@ static int run_sfem_to(bench *b, int n, double dt, int scheme, double tol, int t
     if (ok) {
         b->steps[b->nrows - 1] = r.s.steps, b->rejected[b->nrows - 1] = r.s.rejected;
         b->dtmin[b->nrows - 1] = r.s.dt_min_used, b->dtmax[b->nrows - 1] = r.s.dt_max_used;
+        b->scheme[b->nrows - 1] = scheme;
     }
     impinn_sfem_destroy(&r.s);
     return ok;
@@ -243,10 +245,7 @@ static int write_sfem(const bench *b, const char *dir, const char *mach, double 
             int pick = -1;
             for (i = 2; i < b->nrows; ++i) {
                 const row *r = &b->rows[i];
-                const char *name = r->config;
-                int s2 = !strncmp(name, "linearized", 10) ? 1 : !strncmp(name, "sbdf2", 5) ? 2
-                       : !strncmp(name, "cnab2", 5) ? 3 : !strncmp(name, "n=", 2) ? 0 : -1;
-                if (s2 != sc || !(r->eU[2] < best)) continue;
+                if (b->scheme[i] != sc || !(r->eU[2] < best)) continue;
                 if (pick < 0 || r->sec[2] < b->rows[pick].sec[2]) pick = i;
             }
             if (pick < 0) break;

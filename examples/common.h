@@ -13,6 +13,14 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* 1 when `flag` has a value; else "<prog>: <flag> needs a value" on stderr and 0. */
+static inline int ex_present(const char *prog, const char *flag, const char *value)
+{
+    if (value) return 1;
+    fprintf(stderr, "%s: %s needs a value\n", prog, flag);
+    return 0;
+}
+
 /* The integer `value` of `flag` in [lo, hi] into *out; else "<prog>: <flag> needs a value" or
    "<prog>: <flag> '<value>': expected an integer in [lo, hi]" on stderr and 0. */
 static inline int ex_integer(const char *prog, const char *flag, const char *value, long lo,
@@ -20,10 +28,7 @@ static inline int ex_integer(const char *prog, const char *flag, const char *val
 {
     char *end;
     long v;
-    if (!value) {
-        fprintf(stderr, "%s: %s needs a value\n", prog, flag);
-        return 0;
-    }
+    if (!ex_present(prog, flag, value)) return 0;
     v = strtol(value, &end, 10);
     if (end == value || *end || v < lo || v > hi) {
         fprintf(stderr, "%s: %s '%s': expected an integer in [%ld, %ld]\n", prog, flag, value, lo,
@@ -37,9 +42,9 @@ static inline int ex_integer(const char *prog, const char *flag, const char *val
 /* The text `value` of `flag` (a path) into *out; else "<prog>: <flag> needs a value" and 0. */
 static inline int ex_text(const char *prog, const char *flag, const char *value, const char **out)
 {
-    if (value && *value) return *out = value, 1;
-    fprintf(stderr, "%s: %s needs a value\n", prog, flag);
-    return 0;
+    if (!ex_present(prog, flag, value && *value ? value : NULL)) return 0;
+    *out = value;
+    return 1;
 }
 
 /* The number `value` of `flag` in [lo, hi] into *out; else a message like ex_integer's
@@ -49,10 +54,7 @@ static inline int ex_number(const char *prog, const char *flag, const char *valu
 {
     char *end;
     double x;
-    if (!value) {
-        fprintf(stderr, "%s: %s needs a value\n", prog, flag);
-        return 0;
-    }
+    if (!ex_present(prog, flag, value)) return 0;
     x = strtod(value, &end);
     if (end == value || *end || !(x >= lo && x <= hi)) {
         fprintf(stderr, "%s: %s '%s': expected a number in [%g, %g]\n", prog, flag, value, lo, hi);

@@ -58,21 +58,27 @@ static int write_maps(const impinn_sfem *s, const impinn_metric_grid *g, const c
     return 1;
 }
 
-/* One argument; returns 0 (after a message) on a bad one. */
-static int option(const char *a, const char *v, double *num, const char **path, int *scheme)
+static const char *schemes[4] = {"imex", "linearized", "sbdf2", "cnab2"};
+
+/* One option into the solver's configuration (T: the scene's end time, path: --out or
+   --movie); returns 0 (after a message) on a bad one. */
+static int option(const char *a, const char *v, impinn_sfem_config *cfg, double *T,
+                  const char **path)
 {
-    static const char *schemes[4] = {"imex", "linearized", "sbdf2", "cnab2"};
     long l;
-    if (!strcmp(a, "--n")) return ex_integer("sfem", a, v, 2, 4096, &l) && (num[0] = l, 1);
-    if (!strcmp(a, "--dt")) return ex_number("sfem", a, v, 1e-12, 1e9, &num[1]);
-    if (!strcmp(a, "--T")) return ex_number("sfem", a, v, 1e-12, 1e9, &num[2]);
-    if (!strcmp(a, "--delaunay")) return ex_integer("sfem", a, v, 0, 2, &l) && (num[3] = l, 1);
-    if (!strcmp(a, "--tol")) return ex_number("sfem", a, v, 0, 0.5, &num[4]);
-    if (!strcmp(a, "--threads")) return ex_integer("sfem", a, v, 0, 1024, &l) && (num[5] = l, 1);
+    int k;
+    if (!strcmp(a, "--n")) return ex_integer("sfem", a, v, 2, 4096, &l) && (cfg->n = (int)l, 1);
+    if (!strcmp(a, "--dt")) return ex_number("sfem", a, v, 1e-12, 1e9, &cfg->dt);
+    if (!strcmp(a, "--T")) return ex_number("sfem", a, v, 1e-12, 1e9, T);
+    if (!strcmp(a, "--delaunay"))
+        return ex_integer("sfem", a, v, 0, 2, &l) && (cfg->delaunay = (int)l, 1);
+    if (!strcmp(a, "--tol")) return ex_number("sfem", a, v, 0, 0.5, &cfg->tol);
+    if (!strcmp(a, "--threads"))
+        return ex_integer("sfem", a, v, 0, 1024, &l) && (cfg->threads = (int)l, 1);
     if ((!strcmp(a, "--out") || !strcmp(a, "--movie")) && v && *v) return *path = v, 1;
     if (!strcmp(a, "--scheme") && v) {
-        for (*scheme = 3; *scheme >= 0 && strcmp(v, schemes[*scheme]); --*scheme) {}
-        if (*scheme >= 0) return 1;
+        for (k = 3; k >= 0 && strcmp(v, schemes[k]); --k) {}
+        if (k >= 0) return cfg->scheme = (impinn_sfem_scheme)k, 1;
         return fprintf(stderr, "sfem: --scheme '%s': need imex, linearized, sbdf2 or cnab2\n",
                        v), 0;
     }
@@ -81,9 +87,8 @@ static int option(const char *a, const char *v, double *num, const char **path, 
 
 int main(int argc, char **argv)
 {
-    static const char *names[4] = {"imex", "linearized", "sbdf2", "cnab2"};
     const char *scene_path = NULL, *out = "out/sfem", *movie = NULL;
-    double num[6] = {200, 1.0, -1.0, 1, 0, 0}, *U, *V, *frames = NULL, t_map = 0, t_csv = 0;
+    double T = -1.0, *U, *V, *frames = NULL, t_map = 0, t_csv = 0;
     impinn_scene scene;
     impinn_sfem_config cfg;
     impinn_sfem s;
@@ -93,33 +98,31 @@ int main(int argc, char **argv)
     impinn_error err;
     ex_csv csv;
     char fx[160], path[1100];
-    int i, ok = 1, scheme = 0, maps = 0, nf = 0;
+    int i, ok = 1, maps = 0, nf = 0;
+    impinn_sfem_config_init(&cfg); /* the options edit it */
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) return usage(stdout), 0;
         if (a[0] != '-') {
             if (scene_path) return fprintf(stderr, "sfem: more than one scene ('%s')\n", a), 2;
             scene_path = a;
-        } else if (!option(a, v, num, !strcmp(a, "--movie") ? &movie : &out, &scheme)) {
+        } else if (!option(a, v, &cfg, &T, !strcmp(a, "--movie") ? &movie : &out)) {
             return 2;
         } else {
             ++i;
         }
     }
-    impinn_sfem_config_init(&cfg);
-    cfg.n = (int)num[0], cfg.dt = num[1], cfg.delaunay = (int)num[3];
-    cfg.scheme = (impinn_sfem_scheme)scheme, cfg.tol = num[4], cfg.threads = (int)num[5];
     impinn_scene_init_flat(&scene);
     if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
                     : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK)
         return fprintf(stderr, "sfem: %s\n", err.message), 1;
-    if (num[2] > 0) scene.T = num[2];
+    if (T > 0) scene.T = T;
     if (cfg.tol <= 0 && scene.T / cfg.dt > 1e7)
         return fprintf(stderr, "sfem: T/dt = %.3g steps is too many\n", scene.T / cfg.dt), 2;
     printf("sfem: scene %s, effects %s, n %d (%d vertices), dt %g, T %g, %s, tol %g, "
            "delaunay %d\n", scene_path ? scene_path : "<default>",
            impinn_scene_effects_string(&scene, fx, sizeof fx), cfg.n, cfg.n * cfg.n, cfg.dt,
-           scene.T, names[scheme], cfg.tol, cfg.delaunay);
+           scene.T, schemes[cfg.scheme], cfg.tol, cfg.delaunay);
     if (impinn_sfem_create(&s, &scene, &cfg, &err) != IMPINN_OK ||
         impinn_metric_grid_create(&g, &scene, GRID, &err) != IMPINN_OK ||
         impinn_metric_grid_create(&gm, &scene, MOVIE, &err) != IMPINN_OK)

@@ -824,7 +824,7 @@ static void sfem_time_order_self_convergence_is_one_or_two(void)
    source S = m^-1 (M dXs/dt + D K Xs) - R(Xs) (M consistent when the solver's is), so Xs(t)
    solves the SFEM's ODE exactly and the error of a run is the time error alone. */
 typedef struct sfem_mms {
-    int n;
+    int n, calls;
     double *dU, *dV, *y; /* scratch [nv] */
 } sfem_mms;
 
@@ -842,6 +842,7 @@ static void sfem_mms_source(void *user, double t, const impinn_sfem *s, double *
 {
     sfem_mms *m = (sfem_mms *)user;
     int i, c;
+    m->calls++;
     for (c = 0; c < 2; ++c) {
         double *S = c ? SV : SU, D = c ? s->Dv : s->Du;
         for (i = 0; i < s->nv; ++i) {
@@ -886,6 +887,7 @@ static double sfem_mms_error(int scheme, int consistent, double dt)
     o.source = sfem_mms_source;
     o.source_user = &m;
     m.n = n;
+    m.calls = 0;
     m.dU = (double *)calloc(n * n, sizeof(double));
     m.dV = (double *)calloc(n * n, sizeof(double));
     m.y = (double *)calloc(n * n, sizeof(double));
@@ -903,6 +905,7 @@ static double sfem_mms_error(int scheme, int consistent, double dt)
         sfem_mms_fields(n, 8.0, i, &U[i], &V[i], &du, &dv);
     }
     e = sfem_rel_diff(&s, s.U, s.V, U, V);
+    CHECK(m.calls == s.steps); /* one time a step: t^(n-1) is the last step's t^n, reused */
     impinn_sfem_destroy(&s);
     free(m.dU), free(m.dV), free(m.y), free(U), free(V);
     return e;
