@@ -37,7 +37,7 @@ typedef struct bench {
     double truth_dt;
     long steps[MAXROWS], rejected[MAXROWS]; /* SFEM rows */
     double dtmin[MAXROWS], dtmax[MAXROWS];
-    int scheme[MAXROWS];
+    int scheme[MAXROWS], first_scheme_row; /* --sfem: rows before it are the truth's */
 } bench;
 
 /* A solver fills U, V on grid gr at time t (calls come in increasing t) and its seconds to t. */
@@ -204,6 +204,7 @@ static int sfem_table(bench *b, int quick)
     ok = quick ? run_sfem_to(b, 200, 0.25, IMPINN_SFEM_SBDF2, 0, 1, tmax)
                : run_sfem_to(b, 400, 0.125, IMPINN_SFEM_SBDF2, 0, 1, tmax) &&
                      run_sfem_to(b, 400, 0.0625, IMPINN_SFEM_SBDF2, 0, 0, tmax);
+    b->first_scheme_row = b->nrows;
     for (i = 0; ok && i < 4; ++i) ok = run_sfem_to(b, n, imex[i], IMPINN_SFEM_IMEX, 0, 0, tmax);
     for (i = 0; ok && i < 3; ++i) ok = run_sfem_to(b, n, lin[i], IMPINN_SFEM_LINEARIZED, 0, 0, tmax);
     for (i = 0; ok && i < 6; ++i) ok = run_sfem_to(b, n, sbdf[i], IMPINN_SFEM_SBDF2, 0, 0, tmax);
@@ -236,14 +237,14 @@ static int write_sfem(const bench *b, const char *dir, const char *mach, double 
         for (k = 0; k < 3; ++k) fprintf(f, " %.2g / %.2g |", r->eU[k], r->eV[k]);
         fprintf(f, "\n");
     }
-    fprintf(f, "\nThe second row is the truth's own time error (dt halved).\n\nLower envelope "
+    fprintf(f, "\nWithout --quick the second row is the truth's own time error (dt halved).\n\nLower envelope "
                "per scheme (rows no cheaper row beats), U at t=500: seconds -> error\n\n");
     for (sc = 0; sc < 4; ++sc) {
         double best = HUGE_VAL;
         fprintf(f, "- %s:", scheme_names[sc]);
         for (;;) { /* the cheapest row not yet listed that improves on the best so far */
             int pick = -1;
-            for (i = 2; i < b->nrows; ++i) {
+            for (i = b->first_scheme_row; i < b->nrows; ++i) {
                 const row *r = &b->rows[i];
                 if (b->scheme[i] != sc || !(r->eU[2] < best)) continue;
                 if (pick < 0 || r->sec[2] < b->rows[pick].sec[2]) pick = i;
@@ -256,7 +257,7 @@ static int write_sfem(const bench *b, const char *dir, const char *mach, double 
     }
     {
         int fixed = -1, adapt = -1;
-        for (i = 2; i < b->nrows; ++i) {
+        for (i = b->first_scheme_row; i < b->nrows; ++i) {
             int *which = strstr(b->rows[i].config, "tol=") ? &adapt : &fixed;
             if (b->rows[i].eU[2] <= 0.005 && (*which < 0 || b->steps[i] < b->steps[*which]))
                 *which = i;
