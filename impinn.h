@@ -1,4 +1,4 @@
-/* impinn.h - v0.4.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.5.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -109,9 +109,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 4
+#define IMPINN_VERSION_MINOR 5
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.4.0"
+#define IMPINN_VERSION_STRING "0.5.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -477,13 +477,16 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *scene, i
    losses, geometry, sampling, Adam) is vectorized elementwise work, under 20% of an
    iteration; bench/README.md has the measured tables. impinn_pinn_get_timings says
    where the time of a model goes.
-   Threads (optional: compile with -fopenmp, `make OMP=1`). The chunks of an evaluation are
-   cut into IMPINN_PINN_GROUPS (8) groups of about equal work, each with its own gradient,
-   added in group order; min(OpenMP threads at impinn_pinn_create, 8) threads run the groups.
-   So with the built-in GEMM the results are bit-identical for every thread count (with a
-   BLAS, for a fixed one when the BLAS is deterministic). Set OPENBLAS_NUM_THREADS=1 with
-   OMP=1 and OpenBLAS, so OpenBLAS does not start threads inside ours. Causal weighting runs
-   its PDE chunks in order (threads only inside each chunk's GEMMs and loops).
+   Threads (compile with -fopenmp, as `make` does by default; without it the header is plain
+   C99 with libc and libm, one thread). The chunks of an evaluation are cut into
+   IMPINN_PINN_GROUPS (8) groups of about equal work, each with its own gradient, added in
+   group order; min(OpenMP threads at impinn_pinn_create, 8) threads run the groups. So with
+   the built-in GEMM the results are bit-identical for every thread count (with a BLAS, for a
+   fixed one when the BLAS is deterministic). With OpenBLAS and -fopenmp set
+   OPENBLAS_NUM_THREADS=1, so OpenBLAS does not start threads inside ours (`make
+   BLAS=openblas` builds without -fopenmp and leaves the threads to OpenBLAS). MPI ranks on
+   one machine: OMP_NUM_THREADS = cores / ranks. Causal weighting runs its PDE chunks in order
+   (threads only inside each chunk's GEMMs and loops).
    ========================================================================================== */
 
 typedef enum impinn_sampler {
@@ -557,6 +560,8 @@ typedef struct impinn_pinn_config {
     double fourier_sigma_t; /* sigma of the time column of B; 0: fourier_sigma */
     int gradnorm_every;     /* grad-norm weights every N iterations; 0: off (weights 1) */
     double gradnorm_momentum; /* w <- m w + (1 - m) w_new; 0.9 */
+    double march_focus;     /* f in [0, 1): the share of PDE draws that follow the rate at the
+                               window's start (the fronts), importance-weighted; 0: uniform */
 } impinn_pinn_config;
 
 /* Loss terms of one iteration (unweighted), their weighted total, and gradient facts. */
@@ -594,7 +599,7 @@ IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *config);
 /* The recipe that learns the pattern (README "What accuracy costs"): time-marching windows
    with local time, residuals scaled to O(1), a hard initial condition (grad-norm weights
    off: measured to cost accuracy here, see README) and a smaller network: m 128, sigma 3,
-   sigma_t 1, 3 x 64, 2048 PDE / 512 boundary points, Adam 3e-3 with a 200-iteration warm-up
+   sigma_t 1, 3 x 64, 512 PDE / 128 boundary points, Adam 3e-3 with a 200-iteration warm-up
    and halving every 500 iterations, both per window. */
 IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *config);
 /* Set the numeric field `name` of a configuration ("width", "hard_ic", "causal_eps", ...:
@@ -744,6 +749,12 @@ IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
    takes the gradient), smoothed by gradnorm_momentum.
    The PDE points of a batch are drawn from a fixed pool of march_pool spatial points (so U_k
    and its jets are computed once per window, not per iteration) with fresh local times.
+   Front sampling (march_focus = f > 0): pool point i is drawn with probability
+       P_i = (1 - f) / n + f rho_i / sum_j rho_j,  rho_i = |rate_U,i| / sigma_U + |rate_V,i| / sigma_V
+   (the physical rates at e_k, where the fronts are) and its residuals carry sqrt(w_i),
+   w_i = 1 / (n P_i), so the batch mean of w r^2 estimates the pool's mean of r^2 (unbiased;
+   w <= 1 / (1 - f)); the mass term then weights by sqrt(w) too. Measured neutral here
+   (bench/README), so the default is 0.
    The learning-rate schedule runs on the iterations of the current window (warm start: the
    weights and Adam moments carry over to the next window). */
 typedef struct impinn_window_info {
@@ -769,9 +780,12 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *pinn, impinn_error
    (> 0); at least one of the two budgets must be set. A resumed model continues from its
    window and iteration count. Between windows impinn_pinn_next_window runs, and with
    config.log_every > 0 a line "impinn: window k/K done (t = e), ETA" goes to log_fn. callback
-   is impinn_pinn_train's (return non-zero to stop: IMPINN_ERR_INTERRUPTED). Errors: ARGUMENT
-   (march = 0, no budget, t_until outside (0, T]) and those of impinn_pinn_train and
-   impinn_pinn_next_window. */
+   is impinn_pinn_train's (return non-zero to stop: IMPINN_ERR_INTERRUPTED). Data-parallel (a
+   hook set, data_ranks > 1): call it on every rank with the same arguments; a wall budget
+   then runs on rank 0's clock (the hook sums one "window over" flag after every iteration),
+   so every rank moves on at the same iteration; a callback that stops must agree over the
+   ranks too (examples/train_mpi.c). Errors: ARGUMENT (march = 0, no budget, t_until outside
+   (0, T]) and those of impinn_pinn_train and impinn_pinn_next_window. */
 IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *pinn, double t_until, double seconds,
                                            int64_t iters_per_window, impinn_progress_fn callback,
                                            void *user, impinn_error *err);
@@ -3696,6 +3710,8 @@ struct impinn_pinn {
     double *base, *bbase;     /* U_k jets at the pools: [8][pool] U, U_u, U_v, lap U, then V;
                                  [6][bpool] U, U_u, U_v, V, V_u, V_v */
     int *pidx, *bidx;         /* pool index of each PDE and boundary batch point */
+    double *pcdf, *psw;       /* march_focus > 0: the pool's sampling CDF in window k and the
+                                 square roots of the importance weights (impinn__march_scales) */
     double *pscr;             /* predict: [chunk * 9] U_k jets (8) and local time per point */
     int *pwin;                /* predict: [chunk] window of each point */
     double gn_w[4];           /* grad-norm weights: pde U, pde V, bc, ic */
@@ -3748,7 +3764,8 @@ struct impinn_pinn {
     X(I, march_pool, 16, 262144, 16384, 18, 3) \
     X(D, fourier_sigma_t, 0, 1e4, 0.0, 16, 3) \
     X(I, gradnorm_every, 0, 1e9, 0, 19, 3) \
-    X(D, gradnorm_momentum, 0, 0.999999, 0.9, 17, 3)
+    X(D, gradnorm_momentum, 0, 0.999999, 0.9, 17, 3) \
+    X(D, march_focus, 0, 0.99, 0.0, 18, 4)
 
 /* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
 #define IMPINN__COUNT_I(f) +1
@@ -3785,8 +3802,8 @@ IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *c)
     c->fourier_sigma_t = 1.0;
     c->depth = 3;
     c->width = 64;
-    c->n_pde = 2048;
-    c->n_bc = 512;
+    c->n_pde = 512; /* measured: at equal wall time 2048 -> 1024 -> 512 each better, 256 worse */
+    c->n_bc = 128;
     c->n_ic = 0;
     c->mass_slices = 16;
     c->march = 1;
@@ -3968,6 +3985,8 @@ IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
     IMPINN_FREE(p->base);
     IMPINN_FREE(p->bbase);
     IMPINN_FREE(p->pidx);
+    IMPINN_FREE(p->pcdf);
+    IMPINN_FREE(p->psw);
     IMPINN_FREE(p->bidx);
     IMPINN_FREE(p->wmeta);
     IMPINN_FREE(p->wstore);
@@ -4358,6 +4377,15 @@ static void impinn__march_sample(impinn_pinn *p)
     int i;
     for (i = 0; i < p->pde.n; ++i) {
         int q = (int)(p->pde.u[i] * np);
+        if (p->pcdf) { /* the first pool point whose CDF exceeds the draw (bisection) */
+            int lo = 0, hi = np - 1;
+            while (lo < hi) {
+                int mid = lo + (hi - lo) / 2;
+                if (p->pcdf[mid] > p->pde.u[i]) hi = mid;
+                else lo = mid + 1;
+            }
+            q = lo;
+        }
         p->pidx[i] = q < np ? q : np - 1;
     }
     impinn__gather(&p->pde, &p->pool, p->pidx, 0, p->pde.n);
@@ -4980,6 +5008,10 @@ static double impinn__march_residuals(impinn_pinn *p, int i0, int i1)
         uvv = X[0] * X[1] * X[1];
         rU = (Xs[0] - D * (s->Du * lap[0] - uvv + F * (1.0 - X[0]))) / (D * meta[2]);
         rV = (Xs[1] - D * (s->Dv * lap[1] + uvv - (F + s->k) * X[1])) / (D * meta[3]);
+        if (p->psw) { /* importance weight: the mean of w r^2 is the pool's mean of r^2 */
+            rU *= p->psw[p->pidx[i]];
+            rV *= p->psw[p->pidx[i]];
+        }
         sum += rU * rU + rV * rV;
         ps->res[i] = rU;
         ps->b[i] = rV;
@@ -5005,6 +5037,10 @@ static void impinn__march_adjoints(impinn_pinn *p, int i, double gU, double gV)
         X[sp] = h * b[4 * sp * np] + psi * A[sp] * IMPINN__OUT(ps, Y, 0, i, sp);
     eU = gU / (D * meta[2]);
     eV = gV / (D * meta[3]);
+    if (p->psw) { /* the residuals carry sqrt(w) (impinn__march_residuals) */
+        eU *= p->psw[p->pidx[i]];
+        eV *= p->psw[p->pidx[i]];
+    }
     dXs[0] = eU;
     dXs[1] = eV;
     dlap[0] = -eU * D * s->Du;
@@ -5791,6 +5827,24 @@ static void impinn__march_scales(impinn_pinn *p, int k)
     meta[1] = impinn_march_edge(&p->cfg, s->T, k + 1) - meta[0];
     meta[2] = su > 1e-4 ? su : 1e-4;
     meta[3] = sv > 1e-4 ? sv : 1e-4;
+    if (p->pcdf) { /* front sampling: rho_i = |rate_U| / sigma_U + |rate_V| / sigma_V */
+        const double f = p->cfg.march_focus;
+        double total = 0.0, run = 0.0;
+        for (i = 0; i < n; ++i) {
+            double U = b[i], V = b[4 * (size_t)n + i], F = p->pool.F[i], uvv = U * V * V;
+            double fu = s->Du * b[3 * (size_t)n + i] - uvv + F * (1.0 - U);
+            double fv = s->Dv * b[7 * (size_t)n + i] + uvv - (F + s->k) * V;
+            p->psw[i] = fabs(fu) / meta[2] + fabs(fv) / meta[3];
+            total += p->psw[i];
+        }
+        for (i = 0; i < n; ++i) { /* P_i = (1 - f) / n + f rho_i / sum rho; w_i = 1 / (n P_i) */
+            double pr = (1.0 - f) / n + (total > 0.0 ? f * p->psw[i] / total : f / n);
+            run += pr;
+            p->pcdf[i] = run;
+            p->psw[i] = sqrt(1.0 / (n * pr));
+        }
+        for (i = 0; i < n; ++i) p->pcdf[i] /= run; /* exactly 1 at the end */
+    }
 }
 
 
@@ -5899,8 +5953,12 @@ static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
                              impinn__calloc((size_t)p->nwin * p->n_params, sizeof(impinn_real)));
     p->pscr = IMPINN__CAST(double *, impinn__calloc((size_t)p->chunk * 9, sizeof(double)));
     p->pwin = IMPINN__CAST(int *, impinn__calloc((size_t)p->chunk, sizeof(int)));
+    if (c->march_focus > 0.0) {
+        p->pcdf = IMPINN__CAST(double *, impinn__calloc((size_t)np, sizeof(double)));
+        p->psw = IMPINN__CAST(double *, impinn__calloc((size_t)np, sizeof(double)));
+    }
     if (!ok || !p->base || !p->bbase || !p->pidx || !p->bidx || !p->wmeta || !p->wstore ||
-        !p->pscr || !p->pwin)
+        !p->pscr || !p->pwin || (c->march_focus > 0.0 && (!p->pcdf || !p->psw)))
         return impinn__fail(err, IMPINN_ERR_NOMEM,
                             "impinn_pinn_create: out of memory for %d marching windows", p->nwin);
     impinn_rng_stream(&rng, c->seed, 0x706f6f6cu);
@@ -5962,6 +6020,7 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *p, impinn_error *e
 
 /* impinn_pinn_march's callback around the user's: it also stops a window at its deadline. */
 typedef struct impinn__march_stop {
+    impinn_pinn *p;
     impinn_progress_fn fn;
     void *user;
     double deadline; /* impinn_seconds() at which the window ends; 0: none */
@@ -5971,8 +6030,16 @@ typedef struct impinn__march_stop {
 static int impinn__march_check(const impinn_progress *pr, void *u)
 {
     impinn__march_stop *m = (impinn__march_stop *)u;
+    impinn_pinn *p = m->p;
     if (m->fn && m->fn(pr, m->user)) m->user_stopped = 1;
-    if (m->deadline > 0 && impinn_seconds() >= m->deadline) m->timed_out = 1;
+    if (m->deadline > 0) {
+        double late = impinn_seconds() >= m->deadline;
+        if (p->allreduce && p->cfg.data_ranks > 1) { /* rank 0's clock, for every rank */
+            if (p->rank != 0) late = 0.0;
+            if (p->allreduce(p->allreduce_user, &late, 1) != 0) late = 1.0;
+        }
+        if (late > 0.0) m->timed_out = 1;
+    }
     return m->user_stopped || m->timed_out;
 }
 
@@ -5993,6 +6060,7 @@ IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, doubl
         impinn__march_stop m;
         impinn_result r;
         const int64_t done = p->win_iter;
+        m.p = p;
         m.fn = callback;
         m.user = user;
         m.timed_out = m.user_stopped = 0;
@@ -6235,11 +6303,11 @@ static double impinn__get_f64(impinn__bytes *b)
 }
 
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
-#define IMPINN__CKPT_VERSION 3u
+#define IMPINN__CKPT_VERSION 4u
 
 /* The configuration records of a version-`version` file: the int32 records by slot (I and E
    fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
-   20 in version 3), then the float64 ones likewise (13, 13, 18), then the seed. A v1 or v2
+   20 in version 3 and 4), then the float64 ones likewise (13, 13, 18, 19), then the seed. A v1 or v2
    file is the paper's formulation (march = 0); fields a version lacks keep the value already
    in *c (impinn_pinn_load starts from the paper configuration). The initial condition and
    log callbacks are code, not data: a loaded model has the scene's initial condition (set it
@@ -9849,6 +9917,13 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.5.0 (2026-12-16) The long horizon, every core, marching over ranks. The recipe's batch
+           is 512 PDE / 128 boundary points (2048 / 512 before: at equal wall time smaller
+           batches won, bench/README "The long horizon"). march_focus: PDE draws that follow
+           the rate at a window's start, importance-weighted (default 0). impinn_pinn_march
+           over data-parallel ranks with a wall budget ends each window on rank 0's clock.
+           Checkpoint v4 (adds march_focus; v1-v3 still load). The Makefile builds with
+           -fopenmp by default (OMP=0: one thread).
      0.4.0 (2026-12-15) One way to do each thing, and a second-order SFEM.
            Renamed (old -> new): impinn_scene_defaults -> impinn_scene_init_flat,
            impinn_scene_default -> impinn_scene_init_cloth, impinn_scene_default_text ->

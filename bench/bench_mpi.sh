@@ -1,12 +1,13 @@
 #!/bin/sh
-# Scaling out on this machine (make mpi first): seconds per training iteration for 1 and 2
-# ranks at the paper's batch (strong: the global batch 8192 split; weak: 8192 per rank), and
+# Scaling out on this machine (make mpi first): the seconds of one marching window (the
+# recipe, global batch 1024) on 1 and 2 ranks; seconds per training iteration for 1 and 2
+# ranks at the paper's batch (strong: the global batch 8192 split; weak: 8192 per rank); and
 # seconds per ensemble realization for 1 and 2 ranks. One run, ratios in the same run.
 #   sh bench/bench_mpi.sh [--quick]        (--quick: fewer iterations and realizations)
 cd "$(dirname "$0")/.." || exit 1
 MB=${IMPINN_MPI_BIN:-build_mpi}
-iters=40 members=8
-[ "$1" = "--quick" ] && iters=10 members=2
+iters=40 members=8 witers=300
+[ "$1" = "--quick" ] && iters=10 members=2 witers=50
 [ -x "$MB/train_mpi" ] && [ -x "$MB/ensemble" ] && [ -x "$MB/bench_allreduce_mpi" ] || { echo "bench_mpi: run make mpi first" >&2; exit 1; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/impinn_bench_mpi.XXXXXX") || exit 1
@@ -17,9 +18,21 @@ echo "bench_mpi: $(date -u +%Y-%m-%dT%H:%MZ), $(getconf _NPROCESSORS_ONLN) cores
 
 # train P BATCH: the s/iteration and allreduce lines of train_mpi
 train() {
-    mpirun -np "$1" --oversubscribe "$MB/train_mpi" --iters "$iters" --batch "$2" \
+    mpirun -np "$1" --oversubscribe "$MB/train_mpi" --paper --iters "$iters" --batch "$2" \
         --save-every 0 --out "$tmp/t" 2>/dev/null | sed -n 's/^train_mpi: .* s: //p'
 }
+# window P BATCH: seconds of the first window [0, 2] of the marching recipe, witers iterations
+window() {
+    mpirun -np "$1" --oversubscribe "$MB/train_mpi" --until 2 --iters "$witers" --batch "$2" \
+        --save-every 0 --out "$tmp/w" 2>/dev/null | sed -n 's/^train_mpi: [0-9]* iterations in \([0-9.]*\) s.*/\1/p'
+}
+w1=$(window 1 1024)
+w2=$(window 2 512)
+echo "marching, the recipe's window [0, 2], global batch 1024 PDE points, $witers iterations:"
+echo "  1 rank  x 1024: $w1 s"
+echo "  2 ranks x  512: $w2 s"
+awk -v a="$w1" -v b="$w2" 'BEGIN { printf "  2 ranks: %.2fx faster per window\n", a / b }'
+
 s1=$(train 1 8192)
 s0=$(train 1 4096)
 s2=$(train 2 4096)

@@ -3,7 +3,13 @@
    Prints, for each time (default 0, 25, 100, 250, 500 and 2000, those the model answers):
    the manifold-weighted relative L2 (impinn_rel_l2) of the PINN's U and V against an SFEM
    truth (SBDF2, n = 200, dt = 0.5 by default), and the same for doing nothing (holding the
-   initial condition) and for the best constant field, on one G x G metric grid (default 128). */
+   initial condition) and for the best constant field, on one G x G metric grid (default 128).
+   A second table compares the patterns, which a pointwise error cannot do once a labyrinth
+   moves: V's mass-weighted mean, standard deviation, area fraction where V > 0.1 and dominant
+   wavelength (impinn_pattern_statistics) of the model beside the truth, with the relative
+   difference of each, and the area fraction where the model's V leaves its physical range
+   [0, 1] by more than 0.001 (the truth's stays inside it: V = 0 and V = 1 bound it from
+   below and above by the maximum principle, given U in [0, 1]) with the smallest V. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 
@@ -29,9 +35,31 @@ static double best_constant(const double *f, const impinn_metric_grid *g, double
     return impinn_rel_l2(tmp, f, g);
 }
 
+/* Area fraction of the grid where V leaves [0, 1] by more than OUTSIDE_TOL (the trivial
+   state V = 0 covers much of the cloth, and rounding around it is not a defect; U is not
+   counted, since the initial condition's 1% noise already lifts it above 1). */
+#define OUTSIDE_TOL 1e-3
+static double outside_fraction(const double *V, const impinn_metric_grid *g)
+{
+    int i, n = g->n * g->n;
+    double out = 0.0;
+    for (i = 0; i < n; ++i)
+        if (V[i] < -OUTSIDE_TOL || V[i] > 1.0 + OUTSIDE_TOL) out += g->w[i];
+    return out / g->area;
+}
+
+/* "model/truth +d%" for one statistic, the difference relative to the truth. */
+static void print_stat(double model, double truth)
+{
+    printf(" %6.4f/%6.4f %+4.0f%%", model, truth,
+           truth != 0.0 ? 100.0 * (model - truth) / truth : 0.0);
+}
+
 int main(int argc, char **argv)
 {
-    double times[64] = {0, 25, 100, 250, 500, 2000}, dt = 0.5, horizon;
+    double times[64] = {0, 25, 100, 250, 500, 2000}, dt = 0.5, horizon, outside[64];
+    int done[64] = {0};
+    impinn_pattern_stats model[64], truth[64];
     int nt = 6, n = 200, G = 128, i, k, user_times = 0;
     impinn_pinn *p = NULL;
     impinn_error err;
@@ -116,6 +144,26 @@ int main(int argc, char **argv)
         printf("%6g   %.4f  %.4f | %.4f  %.4f | %.4f  %.4f\n", t, impinn_rel_l2(PU, SU, &g),
                impinn_rel_l2(PV, SV, &g), impinn_rel_l2(U0, SU, &g), impinn_rel_l2(V0, SV, &g),
                best_constant(SU, &g, tmp), best_constant(SV, &g, tmp));
+        if (impinn_pattern_statistics(PV, &g, 0.1, &model[k], &err) != IMPINN_OK ||
+            impinn_pattern_statistics(SV, &g, 0.1, &truth[k], &err) != IMPINN_OK) {
+            fprintf(stderr, "score: %s\n", err.message);
+            return 1;
+        }
+        outside[k] = outside_fraction(PV, &g);
+        done[k] = 1;
+    }
+    printf("V patterns, model/truth and difference; 'outside': area where V < -0.001 or "
+           "V > 1.001\n"
+           "     t   mean                 std                  area V > 0.1         "
+           "wavelength           outside  min V\n");
+    for (k = 0; k < nt; ++k) {
+        if (!done[k]) continue;
+        printf("%6g ", times[k]);
+        print_stat(model[k].mean, truth[k].mean);
+        print_stat(model[k].std, truth[k].std);
+        print_stat(model[k].area_fraction, truth[k].area_fraction);
+        print_stat(model[k].wavelength, truth[k].wavelength);
+        printf("  %6.4f  %+.4f\n", outside[k], model[k].min);
     }
     free(buf);
     free(out);

@@ -42,7 +42,8 @@ static void usage(void)
            "  --iters N    iterations per window (with --paper: in all; default 3000)\n"
            "  --paper      the paper's formulation: one network over [0, T], soft IC\n"
            "  --set K=V    set a numeric configuration field (e.g. hard_ic=0, width=128)\n"
-           "  --batch N    PDE points per iteration; boundary and initial get N/4 (default 2048)\n"
+           "  --batch N    PDE points per iteration; boundary and initial get N/4 (default 512;\n"
+           "               --paper 2048)\n"
            "  --seed S     seed of B, weights and batches (default 1)\n"
            "  --out DIR    output folder (default out/train)\n"
            "  --resume CK  continue from a checkpoint (its scene and settings)\n"
@@ -105,7 +106,7 @@ static int pictures(impinn_pinn *p, double T, int frames, const char *to, impinn
 int main(int argc, char **argv)
 {
     const char *scene_path = NULL, *out = "out/train", *resume = NULL, *movie = NULL, *sets[16];
-    long iters = 3000, batch = 2048, seed = 1;
+    long iters = 3000, batch = 0, seed = 1;
     double until = 100.0, minutes = 4.0, t0;
     int i, have_iters = 0, have_minutes = 0, paper = 0, nsets = 0;
     static impinn_scene scene; /* large: not on the stack */
@@ -152,6 +153,7 @@ int main(int argc, char **argv)
         if (r == IMPINN_OK) {
             if (paper) impinn_pinn_config_init_paper(&cfg);
             else impinn_pinn_config_init(&cfg);
+            if (batch == 0) batch = paper ? 2048 : cfg.n_pde;
             cfg.n_pde = (int)batch;
             cfg.n_bc = (int)(batch / 4);
             if (paper || !cfg.hard_ic) cfg.n_ic = (int)(batch / 4);

@@ -1,10 +1,13 @@
 /* train_mpi: data-parallel IM-PINN training over MPI ranks (make mpi; needs mpicc).
-     mpirun -np P build_mpi/train_mpi [scene] [--iters N] [--batch N] [--seed S] [--out DIR]
-                                      [--resume CKPT] [--save-every N]
-   Every rank holds a replica; each draws its own sample block of every batch (batch N PDE
-   points per rank, so the global batch is P N) and the gradients are summed with
-   MPI_Allreduce through impinn's allreduce hook. P ranks train exactly what one process
-   trains with batch P N in P sample blocks (tests/mpi/test_mpi.c checks it). Rank 0 alone
+     mpirun -np P build_mpi/train_mpi [scene] [--until T1] [--iters N] [--minutes M] [--paper]
+                 [--batch N] [--seed S] [--out DIR] [--resume CKPT] [--save-every N]
+   The marching recipe (build/train's) by default: windows up to T1, N iterations or an even
+   share of M minutes each (rank 0's clock decides when a window ends, for every rank);
+   --paper trains the paper's single network for N iterations. Every rank holds a replica;
+   each draws its own sample block of every batch (batch N PDE points per rank, so the global
+   batch is P N) and the gradients are summed with MPI_Allreduce through impinn's allreduce
+   hook. P ranks train exactly what one process trains with batch P N in P sample blocks
+   (tests/mpi/test_mpi.c and tests/test_parallel.c check it, windows included). Rank 0 alone
    writes the checkpoint (atomically) every --save-every iterations, after checking that all
    replicas hold the same weights, and at the end, and the loss history; --resume needs the
    same P. SIGINT/SIGTERM on any rank stop all of them at the same iteration, after a
@@ -58,9 +61,9 @@ static int after_iteration(const impinn_progress *pr, void *user)
     if (r->rank == 0) {
         ex_history_add(&r->loss, pr);
         if (pr->iteration % 50 == 0 || pr->iteration == pr->target) {
-            printf("train_mpi: it %lld/%lld  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e  "
-                   "%.2f s\n", (long long)pr->iteration, (long long)pr->target, pr->losses.total,
-                   pr->losses.pde, pr->losses.bc, pr->losses.ic, pr->losses.mass, pr->seconds);
+            printf("train_mpi: it %lld  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e  "
+                   "%.2f s\n", (long long)pr->iteration, pr->losses.total, pr->losses.pde,
+                   pr->losses.bc, pr->losses.ic, pr->losses.mass, pr->seconds);
             fflush(stdout);
         }
         if (r->save_every > 0 && pr->iteration % r->save_every == 0 &&
@@ -73,12 +76,16 @@ static int after_iteration(const impinn_progress *pr, void *user)
 
 static void usage(void)
 {
-    printf("usage: mpirun -np P train_mpi [scene] [--iters N] [--batch N] [--seed S] "
-           "[--out DIR] [--resume CKPT] [--save-every N]\n"
+    printf("usage: mpirun -np P train_mpi [scene] [--until T1] [--iters N] [--minutes M] "
+           "[--paper]\n                   [--batch N] [--seed S] [--out DIR] [--resume CKPT] "
+           "[--save-every N]\n"
            "  scene          scene file (default: the embedded cloth)\n"
-           "  --iters N      total iterations (default 1000)\n"
-           "  --batch N      PDE points per rank and iteration; boundary and initial get "
-           "N/4 (default 2048)\n"
+           "  --until T1     march the time windows up to T1 (default 100)\n"
+           "  --iters N      iterations per window (with --paper: in all; default 1000)\n"
+           "  --minutes M    wall budget spread over the windows (instead of --iters)\n"
+           "  --paper        the paper's formulation: one network over [0, T]\n"
+           "  --batch N      PDE points per rank and iteration; boundary (and initial, with\n"
+           "                 --paper) get N/4 (default 512; --paper 2048)\n"
            "  --seed S       seed of B, weights and batches (default 1)\n"
            "  --out DIR      output folder of rank 0 (default out/train_mpi)\n"
            "  --resume CK    continue from a checkpoint written with the same P\n"
@@ -87,10 +94,12 @@ static void usage(void)
 
 /* Parse, build or load the model; returns 0 when the run can start, else an exit code
    (-1: --help was printed). */
-static int setup(int argc, char **argv, int P, run *r, const char **out, long *iters)
+static int setup(int argc, char **argv, int P, run *r, const char **out, long *iters,
+                 double *until, double *minutes)
 {
     const char *scene_path = NULL, *resume = NULL;
-    long batch = 2048, seed = 1, every = 100;
+    long batch = 0, seed = 1, every = 100;
+    int paper = 0;
     impinn_scene scene;
     impinn_pinn_config cfg;
     impinn_error err;
@@ -98,12 +107,15 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
     int i;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        int ok = 1, takes_value = a[0] == '-';
+        int ok = 1, takes_value = a[0] == '-' && strcmp(a, "--paper") != 0;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             if (r->rank == 0) usage();
             return -1;
         }
-        if (!strcmp(a, "--iters")) ok = ex_integer(PROG, a, v, 1, 100000000L, iters);
+        if (!strcmp(a, "--paper")) paper = 1;
+        else if (!strcmp(a, "--iters")) ok = ex_integer(PROG, a, v, 1, 100000000L, iters);
+        else if (!strcmp(a, "--until")) ok = ex_number(PROG, a, v, 1e-9, 1e9, until);
+        else if (!strcmp(a, "--minutes")) ok = ex_number(PROG, a, v, 1e-9, 1e9, minutes);
         else if (!strcmp(a, "--batch")) ok = ex_integer(PROG, a, v, 4, 4194304L, &batch);
         else if (!strcmp(a, "--seed")) ok = ex_integer(PROG, a, v, 0, 2147483647L, &seed);
         else if (!strcmp(a, "--save-every")) ok = ex_integer(PROG, a, v, 0, 100000000L, &every);
@@ -128,9 +140,12 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
     } else {
         res = scene_path ? impinn_scene_load(&scene, scene_path, &err)
                          : impinn_scene_init_cloth(&scene, &err);
-        impinn_pinn_config_init_paper(&cfg);
-        cfg.n_pde = (int)batch;
-        cfg.n_bc = cfg.n_ic = (int)(batch / 4);
+        if (paper) impinn_pinn_config_init_paper(&cfg);
+        else impinn_pinn_config_init(&cfg);
+        cfg.n_pde = batch > 0 ? (int)batch : paper ? 2048 : cfg.n_pde;
+        cfg.n_bc = cfg.n_pde / 4;
+        if (paper) cfg.n_ic = cfg.n_pde / 4;
+        cfg.march_iters = 0; /* impinn_pinn_march moves the windows on */
         if (cfg.mass_slices > cfg.n_pde) cfg.mass_slices = cfg.n_pde;
         cfg.seed = (uint64_t)seed;
         cfg.data_ranks = P;
@@ -146,8 +161,9 @@ static int setup(int argc, char **argv, int P, run *r, const char **out, long *i
 int main(int argc, char **argv)
 {
     const char *out = "out/train_mpi";
-    long iters = 1000;
-    int P, code;
+    long iters = 0;
+    double until = 100.0, minutes = 0.0;
+    int P, code, march;
     run r;
     impinn_error err;
     impinn_result res = IMPINN_OK;
@@ -159,7 +175,7 @@ int main(int argc, char **argv)
     r.comm = MPI_COMM_WORLD;
     MPI_Comm_size(r.comm, &P);
     MPI_Comm_rank(r.comm, &r.rank);
-    code = setup(argc, argv, P, &r, &out, &iters);
+    code = setup(argc, argv, P, &r, &out, &iters, &until, &minutes);
     MPI_Allreduce(MPI_IN_PLACE, &code, 1, MPI_INT, MPI_MAX, r.comm); /* any rank's failure */
     if (code != 0) {
         impinn_pinn_destroy(r.model);
@@ -168,17 +184,24 @@ int main(int argc, char **argv)
     }
     snprintf(ckpt, sizeof ckpt, "%s/model.ckpt", out);
     r.ckpt = ckpt;
+    march = impinn_pinn_get_config(r.model)->march;
+    if (until > impinn_pinn_scene(r.model)->T) until = impinn_pinn_scene(r.model)->T;
+    if (iters == 0 && (!march || minutes <= 0)) iters = 1000;
     if (r.rank == 0) {
         if (!ex_make_dirs(PROG, out) || !ex_history_init(&r.loss)) MPI_Abort(r.comm, 1);
         const impinn_pinn_config *c = impinn_pinn_get_config(r.model);
-        printf("train_mpi: %d ranks x batch %d (global %d) | %zu parameters | from iteration "
-               "%lld to %ld\n", P, c->n_pde, P * c->n_pde, impinn_pinn_param_count(c),
-               (long long)impinn_pinn_iteration(r.model), iters);
+        printf("train_mpi: %d ranks x batch %d (global %d) | %zu parameters | ", P, c->n_pde,
+               P * c->n_pde, impinn_pinn_param_count(c));
+        if (!march) printf("paper, to iteration %ld\n", iters);
+        else if (iters > 0) printf("marching to t = %g, %ld iterations a window\n", until, iters);
+        else printf("marching to t = %g in %g minutes\n", until, minutes);
     }
     ex_catch_stop();
     MPI_Barrier(r.comm);
     t0 = impinn_seconds();
-    if (impinn_pinn_iteration(r.model) < iters)
+    if (march)
+        res = impinn_pinn_march(r.model, until, minutes * 60.0, iters, after_iteration, &r, &err);
+    else if (impinn_pinn_iteration(r.model) < iters)
         res = impinn_pinn_train(r.model, iters, after_iteration, &r, &err);
     sec = impinn_seconds() - t0;
     if (r.drifted && r.rank == 0)

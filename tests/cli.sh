@@ -246,6 +246,21 @@ if have train && have probe; then
     else
         ok train_march_resume_equals_uninterrupted_run
     fi
+    # score's pattern table: at t = 0 the model is the initial condition exactly (hard IC), so
+    # its V statistics match the truth's (the same field on the SFEM mesh) to within 3% (5%
+    # for the wavelength, a spectral peak on a 40 x 40 mesh), and no V leaves [0, 1]
+    if have score && "$B/score" "$tmp/m_straight/model.ckpt" --n 40 0 5 >"$tmp/score.out" 2>&1 &&
+        awk '/^V patterns/ { table = 1 } table && $1 == "0" { rows++
+                 for (c = 3; c <= 9; c += 2) { d = $c; sub(/%/, "", d); d = d < 0 ? -d : d
+                                               if (d > (c == 9 ? 5 : 3)) bad = 1 }
+                 if ($10 != 0) bad = 1 }
+             table && $1 == "5" { rows++ }
+             END { exit !(rows == 2 && !bad) }' "$tmp/score.out"; then
+        ok score_pattern_statistics_of_the_exact_initial_condition_match_the_truth
+    else
+        fail score_pattern_statistics_of_the_exact_initial_condition_match_the_truth \
+            "$(tail -n 4 "$tmp/score.out")"
+    fi
     # probe refuses times past the trained windows (t = 5 lies in window [2, 5])
     printf 'u,v,t\n0.5,0.5,4.9\n0.5,0.5,5.1\n' >"$tmp/m_pts.csv"
     expect probe_refuses_t_past_the_trained_windows 1 "outside [0,1]^2 x [0,5]" \

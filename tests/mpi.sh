@@ -26,6 +26,8 @@ tmp=$(mktemp -d "${TMPDIR:-/tmp}/impinn_mpi.XXXXXX") || exit 1
 trap 'rm -rf "$tmp"' EXIT
 # OpenMPI refuses root unless told; --oversubscribe lets 2 ranks share fewer cores.
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+# The ranks are the parallelism here: one OpenMP thread each, or 2 ranks fight over the cores.
+export OMP_NUM_THREADS=1
 # Containers often forbid the cross-process memory copy Open MPI's shared-memory transport
 # tries first for large messages; plain copies through shared memory always work.
 export OMPI_MCA_btl_vader_single_copy_mechanism=none
@@ -54,8 +56,8 @@ for t in test_mpi test_mpi_double; do
     failed=$((failed + f))
 done
 
-# train_mpi: 6 iterations straight vs 3 + resume to 6: the same checkpoint bytes.
-T="$MB/train_mpi --batch 64 --save-every 3"
+# train_mpi --paper: 6 iterations straight vs 3 + resume to 6: the same checkpoint bytes.
+T="$MB/train_mpi --paper --batch 64 --save-every 3"
 if run2 $T --iters 6 --out "$tmp/full" >"$tmp/log" 2>&1 &&
     run2 $T --iters 3 --out "$tmp/half" >>"$tmp/log" 2>&1 &&
     run2 $T --iters 6 --resume "$tmp/half/model.ckpt" --out "$tmp/half" >>"$tmp/log" 2>&1 &&
@@ -64,6 +66,28 @@ if run2 $T --iters 6 --out "$tmp/full" >"$tmp/log" 2>&1 &&
     ok train_mpi_resume_equals_uninterrupted_run
 else
     fail train_mpi_resume_equals_uninterrupted_run "$(tail -n 5 "$tmp/log")"
+fi
+# train_mpi marching (the default): windows [0, 2] and [2, 5], 6 iterations each, straight vs
+# the first window alone + resume to t = 5: the same checkpoint bytes.
+M="$MB/train_mpi --batch 64 --iters 6 --save-every 0"
+if run2 $M --until 5 --out "$tmp/mfull" >"$tmp/log" 2>&1 &&
+    run2 $M --until 2 --out "$tmp/mhalf" >>"$tmp/log" 2>&1 &&
+    run2 $M --until 5 --resume "$tmp/mhalf/model.ckpt" --out "$tmp/mhalf" >>"$tmp/log" 2>&1 &&
+    cmp -s "$tmp/mfull/model.ckpt" "$tmp/mhalf/model.ckpt" &&
+    [ "$(wc -l <"$tmp/mfull/loss.csv")" -eq 13 ]; then
+    ok train_mpi_marching_resume_across_a_window_edge_equals_uninterrupted_run
+else
+    fail train_mpi_marching_resume_across_a_window_edge_equals_uninterrupted_run \
+        "$(tail -n 5 "$tmp/log")"
+fi
+# --minutes: rank 0's clock ends every window for all ranks (a 2-window march in 3 s).
+if run2 "$MB/train_mpi" --batch 64 --save-every 0 --until 5 --minutes 0.05 \
+    --out "$tmp/mwall" >"$tmp/log" 2>&1 &&
+    grep -q "marching to t = 5 in 0.05 minutes" "$tmp/log" &&
+    "$B/score" "$tmp/mwall/model.ckpt" --n 30 5 >>"$tmp/log" 2>&1; then
+    ok train_mpi_wall_budget_moves_every_rank_through_the_windows
+else
+    fail train_mpi_wall_budget_moves_every_rank_through_the_windows "$(tail -n 5 "$tmp/log")"
 fi
 refused train_mpi_resume_with_another_rank_count_is_refused \
     "trained on 2 ranks; resume with mpirun -np 2" timeout 300 mpirun -np 1 "$MB/train_mpi" \
@@ -78,14 +102,14 @@ mpirun -np 2 --oversubscribe "$MB/train_mpi" --batch 64 --iters 100000000 --save
     --out "$tmp/sig" >"$tmp/sig.log" 2>&1 &
 pid=$!
 i=0
-while [ $i -lt 600 ] && ! grep -q "train_mpi: it 50/" "$tmp/sig.log"; do sleep 0.1; i=$((i + 1)); done
+while [ $i -lt 600 ] && ! grep -q "train_mpi: it 50 " "$tmp/sig.log"; do sleep 0.1; i=$((i + 1)); done
 kill -TERM $pid
 (sleep 60 && kill -KILL $pid) >/dev/null 2>&1 & # never hang CI if the stop goes wrong
 watchdog=$!
 wait $pid
 kill $watchdog 2>/dev/null
 if [ -s "$tmp/sig/model.ckpt" ] &&
-    run2 $T --iters 1 --resume "$tmp/sig/model.ckpt" --out "$tmp/sig2" >/dev/null 2>&1; then
+    run2 $M --until 2 --resume "$tmp/sig/model.ckpt" --out "$tmp/sig2" >/dev/null 2>&1; then
     ok train_mpi_sigterm_saves_a_checkpoint_that_resumes
 else
     fail train_mpi_sigterm_saves_a_checkpoint_that_resumes "$(tail -n 3 "$tmp/sig.log")"

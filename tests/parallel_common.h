@@ -48,6 +48,21 @@ static impinn_pinn_config par_one_process(impinn_pinn_config c, int P)
     return c;
 }
 
+/* par_config as a marching model (the recipe's formulation): a small pool, and windows that
+   move on after 3 iterations, so a run of 8 iterations crosses two window edges (each of
+   which computes U_k+1 on the pool from the frozen window). */
+static impinn_pinn_config par_march_config(void)
+{
+    impinn_pinn_config c = par_config();
+    c.march = 1;
+    c.hard_ic = 1;
+    c.n_ic = 0;
+    c.march_pool = 192;
+    c.march_iters = 3;
+    c.fourier_sigma_t = 1.0;
+    return c;
+}
+
 static void par_cloth(impinn_scene *s)
 {
     impinn_scene_init_cloth(s, NULL);

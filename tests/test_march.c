@@ -2,7 +2,7 @@
    initial condition, grad-norm weights, window edges, checkpoints and resume. */
 
 /* A small marching model on the default cloth (every effect on, mass loss included). */
-static impinn_pinn *march_model(int hard_ic, double causal_eps)
+static impinn_pinn *march_model_focus(int hard_ic, double causal_eps, double focus)
 {
     impinn_scene s;
     impinn_pinn_config c;
@@ -21,8 +21,14 @@ static impinn_pinn *march_model(int hard_ic, double causal_eps)
     c.causal_eps = causal_eps;
     c.march_iters = 3;
     c.gradnorm_every = 2;
+    c.march_focus = focus;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     return p;
+}
+
+static impinn_pinn *march_model(int hard_ic, double causal_eps)
+{
+    return march_model_focus(hard_ic, causal_eps, 0.0);
 }
 
 /* Some training in window 0, then window 1 with a non-zero head: U_1 comes from a network. */
@@ -79,6 +85,91 @@ static void march_window_loss_gradients_match_finite_differences(void)
         impinn_pinn_destroy(p);
     }
 #endif
+}
+
+/* Front sampling (march_focus): the importance-weighted losses keep exact gradients. */
+static void march_focused_loss_gradients_match_finite_differences(void)
+{
+#ifdef IMPINN_DOUBLE
+    impinn_pinn *p = march_model_focus(1, 0.0, 0.6);
+    if (!p) return;
+    march_into_window_1(p);
+    CHECK(p->win == 1 && p->pcdf != NULL);
+    CHECK_NEAR(march_gradient_gap(p), 0.0, 1e-6);
+    impinn_pinn_destroy(p);
+#endif
+}
+
+/* Front sampling draws pool points by the rate at the window's start and weights them by
+   1 / (n P): its PDE loss estimates the same pool mean as uniform draws (the means over 300
+   batches of two estimators agree), while the draws crowd onto the fast points: the tenth of
+   the pool with the largest sampling probability gets several times its uniform share. */
+static int march_desc(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x < y) - (x > y);
+}
+
+static void march_front_sampling_is_unbiased_and_concentrates_on_fast_points(void)
+{
+    impinn_pinn *uni = march_model_focus(1, 0.0, 0.0), *foc = march_model_focus(1, 0.0, 0.6);
+    double mu = 0.0, mf = 0.0, *pr = NULL, cut, share = 0.0;
+    int it, i, np, top, hits = 0, draws = 0;
+    if (!uni || !foc) goto done;
+    np = foc->pool.n;
+    top = np / 10;
+    pr = (double *)malloc(sizeof(double) * (size_t)np);
+    if (!pr) goto done;
+    for (i = 0; i < np; ++i) pr[i] = foc->pcdf[i] - (i ? foc->pcdf[i - 1] : 0.0);
+    qsort(pr, (size_t)np, sizeof *pr, march_desc);
+    cut = pr[top - 1];
+    for (i = 0; i < top; ++i) share += pr[i];
+    for (it = 0; it < 300; ++it) {
+        impinn_losses L;
+        impinn_pinn_sample(uni);
+        impinn_pinn_evaluate(uni, 0, &L);
+        mu += L.pde / 300;
+        impinn_pinn_sample(foc);
+        impinn_pinn_evaluate(foc, 0, &L);
+        mf += L.pde / 300;
+        for (i = 0; i < foc->pde.n; ++i, ++draws) {
+            int q = foc->pidx[i];
+            hits += foc->pcdf[q] - (q ? foc->pcdf[q - 1] : 0.0) >= cut;
+        }
+    }
+    CHECK_REL(mf, mu, 0.08, 0.0);
+    CHECK_REL((double)hits / draws, share, 0.15, 0.0); /* drawn as often as P says */
+    CHECK(share > 3.0 * top / np);
+done:
+    free(pr);
+    impinn_pinn_destroy(uni);
+    impinn_pinn_destroy(foc);
+}
+
+/* The sampling CDF is rebuilt from the pool's state at every window edge and on load, so a
+   focused model resumes bit for bit (nothing about it is stored). */
+static void march_focused_model_resumes_bit_exactly(void)
+{
+    const char *path = "build/tests/march_focus.ckpt";
+    impinn_pinn *a = march_model_focus(1, 0.0, 0.5), *b = NULL;
+    size_t n;
+    if (!a) return;
+    march_into_window_1(a);
+    CHECK(impinn_pinn_train(a, 5, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_save(a, path, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_load(&b, path, NULL) == IMPINN_OK);
+    if (b) {
+        CHECK(impinn_pinn_get_config(b)->march_focus == 0.5);
+        CHECK(memcmp(a->pcdf, b->pcdf, sizeof(double) * (size_t)a->pool.n) == 0);
+        CHECK(impinn_pinn_train(a, 12, NULL, NULL, NULL) == IMPINN_OK);
+        CHECK(impinn_pinn_train(b, 12, NULL, NULL, NULL) == IMPINN_OK);
+        impinn_pinn_params(a, &n);
+        CHECK(memcmp(impinn_pinn_params(a, NULL), impinn_pinn_params(b, NULL),
+                     n * sizeof(impinn_real)) == 0);
+    }
+    impinn_pinn_destroy(a);
+    impinn_pinn_destroy(b);
+    remove(path);
 }
 
 /* The U_0 jets in closed form against central differences of impinn_initial_condition. */
@@ -393,4 +484,7 @@ static void suite_march(void)
     RUN(march_paper_configuration_still_gives_the_v0_2_numbers);
     RUN(march_config_set_names_fields_and_refuses_unknown_ones);
     RUN(march_budgeted_loop_trains_each_window_to_its_budget);
+    RUN(march_focused_loss_gradients_match_finite_differences);
+    RUN(march_front_sampling_is_unbiased_and_concentrates_on_fast_points);
+    RUN(march_focused_model_resumes_bit_exactly);
 }

@@ -171,6 +171,16 @@ static void par_uniform_sampler_without_slices_matches_too(void)
     par_check("uniform, no slices", &s, c, 2);
 }
 
+/* The time-marching recipe over ranks: sample blocks draw from the same pool on every rank,
+   and the window edges (U_k+1 and the residual scales on the pool) are the same on every
+   replica, so P ranks train what one process trains with P blocks across window edges. */
+static void par_marching_ranks_equal_one_process_across_window_edges(void)
+{
+    impinn_scene s;
+    par_cloth(&s);
+    par_check("marching, two window edges", &s, par_march_config(), 2);
+}
+
 static int par_identity(void *user, double *data, size_t n)
 {
     (void)user;
@@ -271,12 +281,13 @@ static void par_checkpoint_keeps_the_layout_and_reads_version_1(void)
         impinn_pinn_destroy(q);
         q = NULL;
     }
-    /* version 1 from version 3: drop the marching float64 (the last five of eighteen, at
-       12 + 80 + 104) and the int32 after the first twelve (offset 12 + 48), renumber, re-CRC */
+    /* version 1 from version 4: drop the float64 after the first thirteen (marching and
+       march_focus: the last six of nineteen, at 12 + 80 + 104) and the int32 after the first
+       twelve (offset 12 + 48), renumber, re-CRC */
     CHECK(impinn__read_file(path, 1u << 30, &b, &n, NULL) == IMPINN_OK);
     if (b && n > 300) {
-        memmove(b + 196, b + 236, n - 236);
-        n -= 40;
+        memmove(b + 196, b + 244, n - 244);
+        n -= 48;
         memmove(b + 60, b + 92, n - 92);
         n -= 32;
         b[8] = 1;
@@ -309,6 +320,7 @@ static void suite_parallel(void)
     RUN(par_three_ranks_equal_one_process_with_three_blocks);
     RUN(par_causal_weights_run_per_block_in_both_layouts);
     RUN(par_uniform_sampler_without_slices_matches_too);
+    RUN(par_marching_ranks_equal_one_process_across_window_edges);
     RUN(par_bad_hooks_and_ranks_fail_without_changing_the_model);
     RUN(par_blocks_that_do_not_divide_the_batch_are_rejected);
     RUN(par_checkpoint_keeps_the_layout_and_reads_version_1);

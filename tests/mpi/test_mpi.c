@@ -100,6 +100,15 @@ static void mpi_ranks_equal_one_process_with_causal_weights(void)
     mpi_check_equivalence(&s, c);
 }
 
+/* The marching recipe: MPI_ITERS iterations cross three window edges (march_iters 3), each
+   computing U_k+1 on the pool on every replica. */
+static void mpi_marching_ranks_equal_one_process_across_window_edges(void)
+{
+    impinn_scene s;
+    par_cloth(&s);
+    mpi_check_equivalence(&s, par_march_config());
+}
+
 /* Rank 0 saves at MPI_ITERS / 2, every rank loads it and continues: the same bits as the
    uninterrupted run. */
 static void mpi_checkpoint_from_rank_0_resumes_exactly_on_every_rank(void)
@@ -162,6 +171,7 @@ int main(int argc, char **argv)
                sizeof(impinn_real) == 8 ? "double" : "float");
     MPI_RUN(mpi_ranks_equal_one_process_with_all_blocks_on_the_cloth);
     MPI_RUN(mpi_ranks_equal_one_process_with_causal_weights);
+    MPI_RUN(mpi_marching_ranks_equal_one_process_across_window_edges);
     MPI_RUN(mpi_checkpoint_from_rank_0_resumes_exactly_on_every_rank);
     if (mpi_rank == 0) printf("%d passed, %d failed\n", harness_passed, harness_failed);
     MPI_Finalize();
