@@ -5820,6 +5820,10 @@ static void impinn__march_scales(impinn_pinn *p, int k)
         double fv = s->Dv * b[7 * (size_t)n + i] + uvv - (F + s->k) * V;
         su += fu * fu;
         sv += fv * fv;
+        if (p->pcdf) { /* |rates| for front sampling, scaled below */
+            p->psw[i] = fabs(fu);
+            p->pcdf[i] = fabs(fv);
+        }
     }
     su = sqrt(su / n);
     sv = sqrt(sv / n);
@@ -5831,10 +5835,7 @@ static void impinn__march_scales(impinn_pinn *p, int k)
         const double f = p->cfg.march_focus;
         double total = 0.0, run = 0.0;
         for (i = 0; i < n; ++i) {
-            double U = b[i], V = b[4 * (size_t)n + i], F = p->pool.F[i], uvv = U * V * V;
-            double fu = s->Du * b[3 * (size_t)n + i] - uvv + F * (1.0 - U);
-            double fv = s->Dv * b[7 * (size_t)n + i] + uvv - (F + s->k) * V;
-            p->psw[i] = fabs(fu) / meta[2] + fabs(fv) / meta[3];
+            p->psw[i] = p->psw[i] / meta[2] + p->pcdf[i] / meta[3];
             total += p->psw[i];
         }
         for (i = 0; i < n; ++i) { /* P_i = (1 - f) / n + f rho_i / sum rho; w_i = 1 / (n P_i) */
@@ -6307,11 +6308,11 @@ static double impinn__get_f64(impinn__bytes *b)
 
 /* The configuration records of a version-`version` file: the int32 records by slot (I and E
    fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
-   20 in version 3 and 4), then the float64 ones likewise (13, 13, 18, 19), then the seed. A v1 or v2
-   file is the paper's formulation (march = 0); fields a version lacks keep the value already
-   in *c (impinn_pinn_load starts from the paper configuration). The initial condition and
-   log callbacks are code, not data: a loaded model has the scene's initial condition (set it
-   again with impinn_pinn_set_window) and logs to stderr. */
+   20 in version 3 and 4), then the float64 ones likewise (13, 13, 18, 19), then the seed. A
+   v1 or v2 file is the paper's formulation (march = 0); fields a version lacks keep the value
+   already in *c (impinn_pinn_load starts from the paper configuration). The initial
+   condition and log callbacks are code, not data: a loaded model has the scene's initial
+   condition (set it again with impinn_pinn_set_window) and logs to stderr. */
 /* The records' places: ints[slot] and reals[slot] (NULL: the sampler, an enum), and how many
    of each a version-`version` file holds. */
 static void impinn__ckpt_slots(impinn_pinn_config *c, uint32_t version,

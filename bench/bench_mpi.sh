@@ -6,8 +6,8 @@
 #   sh bench/bench_mpi.sh [--quick]        (--quick: fewer iterations and realizations)
 cd "$(dirname "$0")/.." || exit 1
 MB=${IMPINN_MPI_BIN:-build_mpi}
-iters=40 members=8 witers=300
-[ "$1" = "--quick" ] && iters=10 members=2 witers=50
+iters=40 members=8 witers=300 # witers: a window needs >= 300 iterations to dwarf start-up
+[ "$1" = "--quick" ] && iters=10 members=2 witers=150
 [ -x "$MB/train_mpi" ] && [ -x "$MB/ensemble" ] && [ -x "$MB/bench_allreduce_mpi" ] || { echo "bench_mpi: run make mpi first" >&2; exit 1; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/impinn_bench_mpi.XXXXXX") || exit 1
