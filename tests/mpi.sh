@@ -56,30 +56,30 @@ for t in test_mpi test_mpi_double; do
     failed=$((failed + f))
 done
 
-# train_mpi --paper: 6 iterations straight vs 3 + resume to 6: the same checkpoint bytes.
+# resumes NAME "CMD" "FULL" "HALF" ROWS: CMD FULL straight, against CMD HALF and then CMD FULL
+# resumed from its checkpoint, must write the same checkpoint bytes, and the straight run's
+# loss.csv must hold ROWS lines (the header and one per iteration).
+resumes() {
+    r_name=$1 r_cmd=$2 r_full=$3 r_half=$4 r_rows=$5
+    if run2 $r_cmd $r_full --out "$tmp/$r_name.full" >"$tmp/log" 2>&1 &&
+        run2 $r_cmd $r_half --out "$tmp/$r_name.half" >>"$tmp/log" 2>&1 &&
+        run2 $r_cmd $r_full --resume "$tmp/$r_name.half/model.ckpt" --out "$tmp/$r_name.half" \
+            >>"$tmp/log" 2>&1 &&
+        cmp -s "$tmp/$r_name.full/model.ckpt" "$tmp/$r_name.half/model.ckpt" &&
+        [ "$(wc -l <"$tmp/$r_name.full/loss.csv")" -eq "$r_rows" ]; then
+        ok "$r_name"
+    else
+        fail "$r_name" "$(tail -n 5 "$tmp/log")"
+    fi
+}
+# train_mpi --paper: 6 iterations straight vs 3 + resume to 6.
 T="$MB/train_mpi --paper --batch 64 --save-every 3"
-if run2 $T --iters 6 --out "$tmp/full" >"$tmp/log" 2>&1 &&
-    run2 $T --iters 3 --out "$tmp/half" >>"$tmp/log" 2>&1 &&
-    run2 $T --iters 6 --resume "$tmp/half/model.ckpt" --out "$tmp/half" >>"$tmp/log" 2>&1 &&
-    cmp -s "$tmp/full/model.ckpt" "$tmp/half/model.ckpt" &&
-    [ "$(wc -l <"$tmp/full/loss.csv")" -eq 7 ]; then
-    ok train_mpi_resume_equals_uninterrupted_run
-else
-    fail train_mpi_resume_equals_uninterrupted_run "$(tail -n 5 "$tmp/log")"
-fi
+resumes train_mpi_resume_equals_uninterrupted_run "$T" "--iters 6" "--iters 3" 7
 # train_mpi marching (the default): windows [0, 2] and [2, 5], 6 iterations each, straight vs
-# the first window alone + resume to t = 5: the same checkpoint bytes.
+# the first window alone + resume to t = 5.
 M="$MB/train_mpi --batch 64 --iters 6 --save-every 0"
-if run2 $M --until 5 --out "$tmp/mfull" >"$tmp/log" 2>&1 &&
-    run2 $M --until 2 --out "$tmp/mhalf" >>"$tmp/log" 2>&1 &&
-    run2 $M --until 5 --resume "$tmp/mhalf/model.ckpt" --out "$tmp/mhalf" >>"$tmp/log" 2>&1 &&
-    cmp -s "$tmp/mfull/model.ckpt" "$tmp/mhalf/model.ckpt" &&
-    [ "$(wc -l <"$tmp/mfull/loss.csv")" -eq 13 ]; then
-    ok train_mpi_marching_resume_across_a_window_edge_equals_uninterrupted_run
-else
-    fail train_mpi_marching_resume_across_a_window_edge_equals_uninterrupted_run \
-        "$(tail -n 5 "$tmp/log")"
-fi
+resumes train_mpi_marching_resume_across_a_window_edge_equals_uninterrupted_run "$M" \
+    "--until 5" "--until 2" 13
 # --minutes: rank 0's clock ends every window for all ranks (a 2-window march in 3 s).
 if run2 "$MB/train_mpi" --batch 64 --save-every 0 --until 5 --minutes 0.05 \
     --out "$tmp/mwall" >"$tmp/log" 2>&1 &&
@@ -91,7 +91,8 @@ else
 fi
 refused train_mpi_resume_with_another_rank_count_is_refused \
     "trained on 2 ranks; resume with mpirun -np 2" timeout 300 mpirun -np 1 "$MB/train_mpi" \
-    --iters 8 --resume "$tmp/half/model.ckpt" --out "$tmp/one"
+    --iters 8 --resume "$tmp/train_mpi_resume_equals_uninterrupted_run.half/model.ckpt" \
+    --out "$tmp/one"
 refused train_mpi_bad_argument_stops_every_rank "--batch '0': expected an integer" \
     run2 "$MB/train_mpi" --batch 0
 if run2 "$MB/train_mpi" --help | grep -q "^usage: mpirun"; then ok train_mpi_help
