@@ -1,4 +1,4 @@
-/* impinn.h - v0.5.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.6.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -102,16 +102,17 @@
         hook, time-marching windows, checkpoints
      6. SFEM reference: mesh, cotangent stiffness, lumped mass, first- and second-order IMEX
         steps, adaptive steps, threads
-     7. Metrics: manifold-weighted relative L2, mass balance, pattern statistics
-     8. Output: PNG heat maps, APNG movies, colormap, SVG plots, VTK
+     7. Inverse problems: observations, learnable coefficients, the SFEM fit
+     8. Metrics: manifold-weighted relative L2, mass balance, pattern statistics
+     9. Output: PNG heat maps, APNG movies, colormap, SVG plots, VTK
 */
 #ifndef IMPINN_H
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 5
+#define IMPINN_VERSION_MINOR 6
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.5.0"
+#define IMPINN_VERSION_STRING "0.6.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -562,6 +563,11 @@ typedef struct impinn_pinn_config {
     double gradnorm_momentum; /* w <- m w + (1 - m) w_new; 0.9 */
     double march_focus;     /* f in [0, 1): the share of PDE draws that follow the rate at the
                                window's start (the fronts), importance-weighted; 0: uniform */
+    int learn;              /* IMPINN_LEARN bits of the coefficients trained beside the network
+                               (section 7, "The PINN method"; marching only); 0: none */
+    double w_data;          /* weight of the data loss (impinn_pinn_set_observations); 1 */
+    double coef_lr;         /* Adam's step for the learned coefficients, in their log (eps:
+                               linear) space; 1e-3 */
 } impinn_pinn_config;
 
 /* Loss terms of one iteration (unweighted), their weighted total, and gradient facts. */
@@ -574,6 +580,8 @@ typedef struct impinn_losses {
     double grad_norm;   /* 2-norm of the total gradient (before clipping) */
     double lr;          /* learning rate used */
     double pde_u, pde_v; /* the two halves of pde: mean r_U^2 and mean r_V^2 (marching) */
+    double data;        /* mean squared misfit to the window's observations, in units of the
+                           window's change D sigma (section 7); 0 without observations */
 } impinn_losses;
 
 /* Passed to the training callback after every iteration. */
@@ -1087,7 +1095,172 @@ IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, c
                                            double *x, impinn_cg_info *info, impinn_error *err);
 
 /* ==========================================================================================
-   7. Metrics: one quadrature for every solver (the SFEM, the PINN, anything).
+   7. Inverse problems: the coefficients behind an observed pattern.
+     Someone who has seen a pattern on a surface asks which F0, k, Du, Dv (and eps, the
+     amplitude of the chemical potential) make it. Observations are scattered values of V
+     (and optionally U) at (u, v, t), t in the scene's time units. The scene supplies the
+     surface, the initial condition and the starting values; two methods fit the rest:
+       impinn_sfem_fit    Levenberg-Marquardt through the reference solver: each trial runs
+                          the SFEM from t = 0 to the last observation; sensitivities come
+                          from finite differences (no derivatives of the solver are needed).
+       the PINN           impinn_pinn_config.learn: the coefficients are trained beside the
+                          network (section 5).
+     Estimates live in log space for F0, k, Du, Dv (so they stay positive) and in linear
+     space for eps; each is clamped to impinn_coef_range.
+   ========================================================================================== */
+
+/* The learnable coefficients: indices, and bits of a mask (IMPINN_LEARN(IMPINN_COEF_K)). */
+enum { IMPINN_COEF_F0, IMPINN_COEF_K, IMPINN_COEF_DU, IMPINN_COEF_DV, IMPINN_COEF_EPS,
+       IMPINN_COEF_COUNT };
+#define IMPINN_LEARN(c) (1 << (c))
+#define IMPINN_LEARN_ALL ((1 << IMPINN_COEF_COUNT) - 1)
+
+/* "F0", "k", "Du", "Dv", "eps" (the scene keys are F0, k, Du, Dv, potential_eps); NULL for an
+   index outside [0, IMPINN_COEF_COUNT). Thread safe. */
+IMPINN_DEF const char *impinn_coef_name(int c);
+/* The physical range an estimate is kept in: F0, k in [1e-4, 0.5] per time unit; Du, Dv in
+   [1e-9, 1e-2] (parametric length)^2 per time unit; eps in [-1, 1]. */
+IMPINN_DEF void impinn_coef_range(int c, double *lo, double *hi);
+/* The scene's value of coefficient c (F0, k, Du, Dv or potential_eps); NaN outside. */
+IMPINN_DEF double impinn_scene_coef(const impinn_scene *scene, int c);
+/* Set coefficient c and re-derive the scene's effects (impinn_scene_prepare). Errors: ARGUMENT
+   (NULL, c outside), RANGE (x outside impinn_coef_range or not finite); the scene is then
+   unchanged. */
+IMPINN_DEF impinn_result impinn_scene_set_coef(impinn_scene *scene, int c, double x,
+                                               impinn_error *err);
+/* Parse a comma-separated list of names ("F0,k,Du,Dv"; "eps" or "potential_eps"; spaces
+   allowed) into a mask of IMPINN_LEARN bits. Errors: PARSE naming the unknown entry, or an
+   empty list; *mask is then unchanged. */
+IMPINN_DEF impinn_result impinn_learn_parse(const char *list, int *mask, impinn_error *err);
+
+/* One observation: V (and U, NaN when not observed) at parametric (u, v) and time t. */
+typedef struct impinn_observation {
+    double u, v, t, U, V;
+} impinn_observation;
+
+/* A set of observations, sorted by time (rows of one time keep their file order). Made by
+   impinn_observations_parse / _load, released by impinn_observations_destroy. */
+typedef struct impinn_observations {
+    impinn_observation *rows; /* [n] */
+    size_t n;
+    int has_U;                /* 1 when U was observed too (header u,v,t,U,V) */
+    int n_times;              /* distinct observation times */
+    double *times;            /* [n_times], ascending */
+    size_t *first;            /* [n_times + 1]: rows of times[j] are [first[j], first[j+1]) */
+} impinn_observations;
+
+/* Observations from CSV text: a header line `u,v,t,V` or `u,v,t,U,V` (spaces around names
+   allowed), then one row per observation; '#' starts a comment line; blank lines are skipped.
+   `source` names the text in messages. Every value must be a finite number; u and v must lie
+   in [0, 1]; t in [0, t_max] (t_max: the horizon asked for; pass INFINITY for none).
+   Errors name source, line and column ("obs.csv:12: column 3 (t): -1 is negative"): PARSE for
+   a wrong header, a row with the wrong number of fields, text that is not a number, NaN or
+   infinity, or no observations at all; RANGE for u, v, t outside; ARGUMENT for NULL; NOMEM.
+   On error *obs is unchanged. */
+IMPINN_DEF impinn_result impinn_observations_parse(impinn_observations *obs, const char *text,
+                                                   size_t len, const char *source, double t_max,
+                                                   impinn_error *err);
+/* The same from a file (at most 256 MiB); IO errors name the path. */
+IMPINN_DEF impinn_result impinn_observations_load(impinn_observations *obs, const char *path,
+                                                  double t_max, impinn_error *err);
+/* Write observations as CSV (the header follows has_U; 17 significant digits, C locale),
+   atomically. Errors: ARGUMENT, IO naming the path. */
+IMPINN_DEF impinn_result impinn_observations_save(const impinn_observations *obs,
+                                                  const char *path, impinn_error *err);
+/* Release the rows; *obs is zeroed. NULL or a zeroed struct is fine. */
+IMPINN_DEF void impinn_observations_destroy(impinn_observations *obs);
+
+/* Synthetic observations from a solver state: `count` points drawn uniformly in [0, 1]^2 from
+   rng, the SFEM's V (and U when with_U) there at time s->t, each multiplied by
+   (1 + noise N(0, 1)) (relative noise: 0.01 is 1%). Appends to *obs (a zeroed struct to
+   start), keeping it sorted; s->t must not be earlier than obs's last time. For tests,
+   benchmarks and examples/observe.c. Errors: ARGUMENT, NOMEM (then *obs is unchanged). */
+IMPINN_DEF impinn_result impinn_observations_add_sfem(impinn_observations *obs,
+                                                      const impinn_sfem *s, size_t count,
+                                                      int with_U, double noise, impinn_rng *rng,
+                                                      impinn_error *err);
+
+/* The SFEM fit. */
+typedef struct impinn_fit_config {
+    int learn;                /* IMPINN_LEARN bits (default F0, k, Du, Dv) */
+    impinn_sfem_config sfem;  /* the solver of each trial (default impinn_sfem_config_init) */
+    int max_iterations;       /* Levenberg-Marquardt iterations per level (default 20) */
+    double tol;               /* stop when a step lowers the misfit by less than tol of it
+                                 (default 1e-4) */
+    int mesh_check;           /* 1 (default): fit first on the coarse level (n/2, 2 dt), start
+                                 the fine fit there, and count the difference as spread */
+    impinn_log_fn log_fn;     /* one line per iteration when non-NULL (default NULL: silent) */
+    void *log_user;
+} impinn_fit_config;
+
+#define IMPINN_FIT_MAX_HISTORY 128
+
+/* What a fit found. Arrays are indexed by IMPINN_COEF_*; entries not learned hold the
+   scene's value and a zero spread. */
+typedef struct impinn_fit_report {
+    int learn;
+    double start[IMPINN_COEF_COUNT];    /* the scene's values */
+    double estimate[IMPINN_COEF_COUNT];
+    double spread[IMPINN_COEF_COUNT];   /* sqrt(spread_noise^2 + spread_mesh^2) */
+    double spread_noise[IMPINN_COEF_COUNT]; /* 1 sigma from the misfit's curvature:
+                                               s^2 (J^T J)^-1, s^2 = misfit / (m - p) */
+    double spread_mesh[IMPINN_COEF_COUNT];  /* |fine estimate - coarse estimate| */
+    double rms;               /* RMS of model - observation at the estimate */
+    int iterations;           /* accepted Levenberg-Marquardt steps, both levels */
+    int solves;               /* SFEM runs, both levels */
+    double seconds;           /* wall time of the fit */
+    int n_history;            /* estimates after each accepted step (coarse level first) */
+    double history[IMPINN_FIT_MAX_HISTORY][IMPINN_COEF_COUNT];
+} impinn_fit_report;
+
+/* learn = F0, k, Du, Dv; the default SFEM options; 20 iterations; tol 1e-4; mesh_check 1. */
+IMPINN_DEF void impinn_fit_config_init(impinn_fit_config *config);
+/* Fit the learned coefficients of `scene` to `obs` through the SFEM: minimise
+   sum_i (model_i - obs_i)^2 over V (and U where observed) with Levenberg-Marquardt steps
+   (J^T J + lambda diag(J^T J)) d = -J^T r, J by forward differences of 1e-4 in the estimate's
+   space. Cost: (learned + ~1.5) SFEM runs to the last observation time per iteration; the
+   default cloth with n = 200, dt = 1 and four coefficients takes about a minute on 2 cores.
+   Errors: ARGUMENT (NULL, no coefficient learned, fewer observations than coefficients, a
+   learned log-space coefficient whose starting value is 0), RANGE, NOMEM; NUMERIC when the
+   SFEM fails at the starting values. Thread safe for distinct reports. */
+IMPINN_DEF impinn_result impinn_sfem_fit(const impinn_scene *scene, const impinn_observations *obs,
+                                         const impinn_fit_config *config, impinn_fit_report *out,
+                                         impinn_error *err);
+
+/* --- The PINN method -------------------------------------------------------------------
+   Set impinn_pinn_config.learn to the IMPINN_LEARN bits of the unknown coefficients (the
+   marching recipe only) and attach observations. The estimates then live beside the network:
+     - the residuals of every window use the current estimates, and their gradient with the
+       network held fixed is exact and cheap, since the residuals are linear in Du, Dv, F, k
+       (F = F0 (1 + eps phi)): dr_U/dDu = -Delta_M U, dr_U/dF = -(1 - U), dr_V/dDv = -Delta_M V,
+       dr_V/dF = dr_V/dk = V, each over the window's scale D sigma;
+     - one shared estimate over all windows, with its own Adam state (cfg.coef_lr), carried
+       from window to window and updated only in windows that hold observations (elsewhere
+       the free network could absorb any value);
+     - a data loss on the window's observations, U = h U_k + psi(s) A N at each one's local
+       time, e = (U - U_obs) / (D sigma) in the units of the residuals, weight cfg.w_data;
+     - the spread of an estimate is the standard deviation of its values at the ends of the
+       windows that held observations (how much the data windows disagree); NaN with fewer
+       than two such windows.
+   Checkpoints keep the estimates, their Adam state and their history; the observations are
+   not stored, only their CRC: attach the same ones again after impinn_pinn_load. */
+
+/* Attach observations to a marching model (copied; rows beyond the scene's T are dropped).
+   The data loss applies to the current window at once. Errors: ARGUMENT (NULL, not a
+   marching model), MISMATCH (the model was trained with other observations: CRC differs),
+   NOMEM; on error the model is unchanged. */
+IMPINN_DEF impinn_result impinn_pinn_set_observations(impinn_pinn *pinn,
+                                                      const impinn_observations *obs,
+                                                      impinn_error *err);
+
+/* The PINN's estimates, in the fit report's shape: start, estimate and spread per
+   coefficient (spread_noise = spread, spread_mesh = 0), rms = the root of the current
+   window's data loss times D sigma_V (NaN without observations), iterations, seconds 0,
+   and the history: the estimates at the start of each window so far, then now. */
+IMPINN_DEF void impinn_pinn_coefficients(const impinn_pinn *pinn, impinn_fit_report *out);
+
+/* ==========================================================================================
+   8. Metrics: one quadrature for every solver (the SFEM, the PINN, anything).
      Grid: the n x n parametric cell centres u_i = (i + 1/2)/n, v_j = (j + 1/2)/n, index
        j*n + i, weights w = sqrt(det g)(u_i, v_j) / n^2 (midpoint rule for dM = W du dv;
        sum w = the area of impinn_geometry_statistics at the same n).
@@ -1210,7 +1383,7 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
                                                    impinn_error *err);
 
 /* ==========================================================================================
-   8. Output: pictures where people would rather look than read.
+   9. Output: pictures where people would rather look than read.
      PNG      8-bit RGB, no dependency (stored deflate blocks: exact bytes, ~3 bytes a pixel)
      APNG     animated PNG of RGB frames or of heat maps on one colour scale (a field over time)
      heat map a scalar field over the parametric square in viridis, with a labelled colour bar
@@ -3660,11 +3833,13 @@ typedef struct impinn__work {
 typedef struct impinn__task {
     int kind, i0, i1, s0, s1;
 } impinn__task;
-enum { IMPINN__SET_PDE = 0, IMPINN__SET_BC = 1, IMPINN__SET_IC = 2 };
+enum { IMPINN__SET_PDE = 0, IMPINN__SET_BC = 1, IMPINN__SET_IC = 2, IMPINN__SET_DATA = 3 };
 
 /* Doubles the allreduce hook sums after the gradient: total, pde, pde_weighted, bc, ic, mass
    and a 1 per rank (impinn__allreduce). */
 enum { IMPINN__REDUCE_TERMS = 7 };
+/* With learned coefficients (cfg.learn) the hook also sums their gradients and the data term. */
+enum { IMPINN__REDUCE_COEF = IMPINN_COEF_COUNT + 1 };
 
 struct impinn_pinn {
     impinn_scene scene;
@@ -3716,6 +3891,22 @@ struct impinn_pinn {
     int *pwin;                /* predict: [chunk] window of each point */
     double gn_w[4];           /* grad-norm weights: pde U, pde V, bc, ic */
     int term_mask;            /* terms whose adjoints are set (bits as gn_w); -1: all */
+    /* inverse problems (cfg.learn, section 7): coordinates x = log c (eps: x = c), Adam's
+       moments, the gradient dL/dx of the last evaluation, the divergence guard's copies */
+    double coef_x[IMPINN_COEF_COUNT], coef_m[IMPINN_COEF_COUNT], coef_v[IMPINN_COEF_COUNT];
+    double coef_g[IMPINN_COEF_COUNT], snap_coef[3][IMPINN_COEF_COUNT];
+    int64_t coef_steps, snap_coef_steps;
+    double *coef_at;          /* [(nwin + 1) * COUNT]: the coefficients at each window's start */
+    double *pphi;             /* [pool]: phi at the pool points, F = F0 (1 + eps phi) */
+    double *cgrad;            /* [COUNT * n_pde]: dL/dc of each PDE point (summed in order) */
+    impinn_observation *obs;  /* the attached observations (a copy), sorted by time */
+    size_t n_obs;
+    int obs_U;
+    uint32_t obs_crc;         /* CRC-32 of their bytes (0: none attached yet) */
+    impinn__pointset dat;     /* the current window's observations: local time in tau, the
+                                 observed U (NaN: not observed) in a, V in b */
+    double *dbase;            /* [2 * dat.cap]: U_k and V_k at them */
+    int data_chunks;          /* chunks of dat counted in max_tasks */
 };
 
 /* The numeric fields of impinn_pinn_config, one line each, in the order their ranges are
@@ -3765,7 +3956,10 @@ struct impinn_pinn {
     X(D, fourier_sigma_t, 0, 1e4, 0.0, 16, 3) \
     X(I, gradnorm_every, 0, 1e9, 0, 19, 3) \
     X(D, gradnorm_momentum, 0, 0.999999, 0.9, 17, 3) \
-    X(D, march_focus, 0, 0.99, 0.0, 18, 4)
+    X(D, march_focus, 0, 0.99, 0.0, 18, 4) \
+    X(I, learn, 0, IMPINN_LEARN_ALL, 0, 20, 5) \
+    X(D, w_data, 0, 1e12, 1.0, 19, 5) \
+    X(D, coef_lr, 0, 1, 1e-3, 20, 5)
 
 /* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
 #define IMPINN__COUNT_I(f) +1
@@ -3860,6 +4054,9 @@ static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_er
         return impinn__fail(err, IMPINN_ERR_RANGE,
                             "pinn.march_max: %g is shorter than march_first = %g",
                             c->march_max, c->march_first);
+    if (c->learn && !c->march)
+        return impinn__fail(err, IMPINN_ERR_RANGE, "pinn.learn: learned coefficients need the "
+                            "marching recipe (march = 1)");
     {   /* every sample block holds the same number of points */
         const int count[3] = {c->n_pde, c->n_bc, c->n_ic};
         const char *name[3] = {"n_pde", "n_bc", "n_ic"};
@@ -3992,6 +4189,12 @@ IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
     IMPINN_FREE(p->wstore);
     IMPINN_FREE(p->pscr);
     IMPINN_FREE(p->pwin);
+    IMPINN_FREE(p->coef_at);
+    IMPINN_FREE(p->pphi);
+    IMPINN_FREE(p->cgrad);
+    IMPINN_FREE(p->obs);
+    impinn__pointset_free(&p->dat);
+    IMPINN_FREE(p->dbase);
     IMPINN_FREE(p);
 }
 
@@ -4079,7 +4282,8 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     p->tasks = IMPINN__CAST(impinn__task *,
                             impinn__calloc((size_t)p->max_tasks, sizeof(impinn__task)));
     p->task_sum = IMPINN__CAST(double *, impinn__calloc((size_t)p->max_tasks, sizeof(double)));
-    p->reduce_buf = IMPINN__CAST(double *, impinn__calloc(P + IMPINN__REDUCE_TERMS, sizeof(double)));
+    p->reduce_buf = IMPINN__CAST(double *, impinn__calloc(P + IMPINN__REDUCE_TERMS + IMPINN__REDUCE_COEF,
+                                                          sizeof(double)));
     ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_sqrt_v &&
          p->snap_params && p->snap_m && p->snap_sqrt_v && p->perm && p->work && p->ggrad &&
          p->tasks && p->task_sum && p->reduce_buf;
@@ -4961,6 +5165,121 @@ static void impinn__backward(const impinn_pinn *p, impinn__work *wk, const impin
     }
 }
 
+/* --- learned coefficients (section 7, "The PINN method") ---------------------------------- */
+
+/* Names, ranges, scene fields and coordinates of the learnable coefficients (section 7). */
+static const char *const impinn__coef_names[IMPINN_COEF_COUNT] = {"F0", "k", "Du", "Dv", "eps"};
+static const double impinn__coef_lo[IMPINN_COEF_COUNT] = {1e-4, 1e-4, 1e-9, 1e-9, -1.0};
+static const double impinn__coef_hi[IMPINN_COEF_COUNT] = {0.5, 0.5, 1e-2, 1e-2, 1.0};
+
+static double *impinn__coef_field(impinn_scene *s, int c)
+{
+    switch (c) {
+    case IMPINN_COEF_F0: return &s->F0;
+    case IMPINN_COEF_K: return &s->k;
+    case IMPINN_COEF_DU: return &s->Du;
+    case IMPINN_COEF_DV: return &s->Dv;
+    case IMPINN_COEF_EPS: return &s->potential_eps;
+    default: return NULL;
+    }
+}
+
+/* The estimate space: log for the positive coefficients, linear for eps. */
+static double impinn__fit_value(int c, double x) { return c == IMPINN_COEF_EPS ? x : exp(x); }
+static double impinn__fit_coord(int c, double v) { return c == IMPINN_COEF_EPS ? v : log(v); }
+static double impinn__fit_clamp(int c, double x)
+{
+    const double lo = impinn__fit_coord(c, impinn__coef_lo[c]);
+    const double hi = impinn__fit_coord(c, impinn__coef_hi[c]);
+    return x < lo ? lo : x > hi ? hi : x;
+}
+
+static double impinn__coef_value(const impinn_pinn *p, int c)
+{
+    return impinn__fit_value(c, p->coef_x[c]);
+}
+
+/* F = F0 (1 + eps phi) at the pool from the scene, when F0 or eps is learned (the batches
+   copy F from there). pphi keeps phi for the gradient dF/deps = F0 phi. */
+static void impinn__coef_pool(impinn_pinn *p)
+{
+    const int n = p->pool.n;
+    int i;
+    if (!(p->cfg.learn & (IMPINN_LEARN(IMPINN_COEF_F0) | IMPINN_LEARN(IMPINN_COEF_EPS))))
+        return;
+    for (i = 0; i < n; i += IMPINN__VB) { /* as impinn__pointset_geometry, bit for bit */
+        const int len = n - i < IMPINN__VB ? n - i : IMPINN__VB;
+        if (len == IMPINN__VB)
+            impinn__feed_block(IMPINN__VB, &p->scene, p->pool.u + i, p->pool.v + i,
+                               p->pool.F + i, 0);
+        else
+            impinn__feed_block(len, &p->scene, p->pool.u + i, p->pool.v + i, p->pool.F + i, 0);
+    }
+}
+
+/* The learned coefficients from their coordinates into the model's scene and pool. */
+static void impinn__coef_apply(impinn_pinn *p)
+{
+    int c;
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c)
+        if (p->cfg.learn & IMPINN_LEARN(c))
+            *impinn__coef_field(&p->scene, c) = impinn__coef_value(p, c);
+    impinn__coef_pool(p);
+}
+
+/* Coefficient values v[COUNT] into the scene and the pool, as they were at a window's start
+   (a checkpoint's replay; the coordinates are not touched). */
+static void impinn__coef_set(impinn_pinn *p, const double *v)
+{
+    int c;
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c)
+        if (p->cfg.learn & IMPINN_LEARN(c)) *impinn__coef_field(&p->scene, c) = v[c];
+    impinn__coef_pool(p);
+}
+
+/* The model's scene with the coefficients it started from (what a checkpoint stores). */
+static void impinn__start_scene(const impinn_pinn *p, impinn_scene *out)
+{
+    int c;
+    *out = p->scene;
+    for (c = 0; c < IMPINN_COEF_COUNT && p->coef_at; ++c)
+        *impinn__coef_field(out, c) = p->coef_at[c];
+}
+
+/* The coefficients of the current scene, at window k's start. */
+static void impinn__coef_mark(impinn_pinn *p, int k)
+{
+    int c;
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c)
+        p->coef_at[(size_t)k * IMPINN_COEF_COUNT + c] = impinn_scene_coef(&p->scene, c);
+}
+
+/* Starting coordinates from the scene (each inside impinn_coef_range, log-space ones > 0)
+   and phi at the pool. */
+static impinn_result impinn__coef_init(impinn_pinn *p, impinn_error *err)
+{
+    int c, i;
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
+        const double v = impinn_scene_coef(&p->scene, c);
+        if (!(p->cfg.learn & IMPINN_LEARN(c))) continue;
+        if (!(v >= impinn__coef_lo[c] && v <= impinn__coef_hi[c]))
+            return impinn__fail(err, IMPINN_ERR_RANGE, "pinn.learn: the starting %s = %g is "
+                                "outside [%g, %g]", impinn__coef_names[c], v, impinn__coef_lo[c],
+                                impinn__coef_hi[c]);
+        p->coef_x[c] = impinn__fit_coord(c, v);
+    }
+    for (i = 0; i < p->pool.n; i += IMPINN__VB) { /* as impinn__pointset_geometry's F */
+        const int len = p->pool.n - i < IMPINN__VB ? p->pool.n - i : IMPINN__VB;
+        if (len == IMPINN__VB)
+            impinn__potential_block(IMPINN__VB, &p->scene, p->pool.u + i, p->pool.v + i,
+                                    p->pphi + i, 0);
+        else
+            impinn__potential_block(len, &p->scene, p->pool.u + i, p->pool.v + i, p->pphi + i, 0);
+    }
+    impinn__coef_mark(p, 0); /* the scene keeps its exact values until the first step */
+    return IMPINN_OK;
+}
+
 /* --- losses ------------------------------------------------------------------------------- */
 
 static double impinn__mass_weight_at(const impinn_pinn *p, int64_t it)
@@ -5047,6 +5366,21 @@ static void impinn__march_adjoints(impinn_pinn *p, int i, double gU, double gV)
     dlap[1] = -eV * D * s->Dv;
     dX[0] = D * (eU * (X[1] * X[1] + F) - eV * X[1] * X[1]);
     dX[1] = D * (eU * 2.0 * X[0] * X[1] + eV * (F + s->k - 2.0 * X[0] * X[1]));
+    if (p->cgrad) { /* dL/dc: the residuals are linear in Du, Dv, F and k */
+        const size_t n = (size_t)p->cfg.n_pde;
+        double lap[2], dF;
+        for (sp = 0; sp < 2; ++sp)
+            lap[sp] = h * b[(4 * sp + 3) * np] +
+                      psi * A[sp] * (IMPINN__OUT(ps, Y, 4, i, sp) -
+                                     (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, sp) +
+                                      ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, sp)));
+        dF = D * (eV * X[1] - eU * (1.0 - X[0]));
+        p->cgrad[IMPINN_COEF_F0 * n + i] = dF * (1.0 + s->potential_eps * p->pphi[p->pidx[i]]);
+        p->cgrad[IMPINN_COEF_K * n + i] = D * eV * X[1];
+        p->cgrad[IMPINN_COEF_DU * n + i] = -D * eU * lap[0];
+        p->cgrad[IMPINN_COEF_DV * n + i] = -D * eV * lap[1];
+        p->cgrad[IMPINN_COEF_EPS * n + i] = dF * s->F0 * p->pphi[p->pidx[i]];
+    }
     for (sp = 0; sp < 2; ++sp) {
         const double a = psi * A[sp];
         IMPINN__OUT(ps, Ybar, 0, i, sp) = (impinn_real)(a * dX[sp] + dpsi * A[sp] * dXs[sp]);
@@ -5193,9 +5527,38 @@ static double impinn__loss_ic(impinn_pinn *p, int i0, int i1, int want_grad)
     return sum;
 }
 
+/* Data loss of the window's observations [i0, i1) (section 7): with the ansatz
+   U = h U_k + psi(s) A N at the observation's local time s, e = (U - U_obs) / (D sigma_U),
+   likewise V; the mean of e^2 over the observed values. Returns the chunk's sum of e^2. */
+static double impinn__loss_data(impinn_pinn *p, int i0, int i1, int want_grad)
+{
+    impinn__pointset *ps = &p->dat;
+    const double *meta = p->wmeta + 4 * (size_t)p->win, D = meta[1];
+    const double m = (double)ps->n * (p->obs_U ? 2 : 1), w = p->cfg.w_data;
+    double h, A[2], sum = 0.0;
+    int i, sp;
+    impinn__march_factors(p, p->win, &h, &A[0], &A[1]);
+    for (i = i0; i < i1; ++i) {
+        const double psi = p->cfg.hard_ic ? ps->tau[i] : 1.0;
+        for (sp = 0; sp < 2; ++sp) {
+            const double target = sp ? ps->b[i] : ps->a[i], scale = D * meta[2 + sp];
+            const double X = h * p->dbase[(size_t)sp * ps->cap + i] +
+                             psi * A[sp] * IMPINN__OUT(ps, Y, 0, i, sp);
+            const double e = target == target ? (X - target) / scale : 0.0; /* NaN: not seen */
+            sum += e * e;
+            if (want_grad)
+                IMPINN__OUT(ps, Ybar, 0, i, sp) = (impinn_real)(w * 2.0 * e * psi * A[sp] / (scale * m));
+        }
+    }
+    return sum;
+}
+
 static impinn__pointset *impinn__set(impinn_pinn *p, int kind)
 {
-    return kind == IMPINN__SET_PDE ? &p->pde : kind == IMPINN__SET_BC ? &p->bc : &p->ic;
+    return kind == IMPINN__SET_PDE  ? &p->pde
+           : kind == IMPINN__SET_BC   ? &p->bc
+           : kind == IMPINN__SET_DATA ? &p->dat
+                                      : &p->ic;
 }
 
 /* Appends the chunks of one set to t (sliced PDE: whole slices, as many as fit in a chunk,
@@ -5241,6 +5604,8 @@ static double impinn__run_task(impinn_pinn *p, impinn__work *wk, const impinn__t
         sum = impinn__loss_pde(p, t->i0, t->i1, t->s0, t->s1, want_grad, lambda, acc);
     else if (t->kind == IMPINN__SET_BC)
         sum = impinn__loss_bc(p, t->i0, t->i1, want_grad);
+    else if (t->kind == IMPINN__SET_DATA)
+        sum = impinn__loss_data(p, t->i0, t->i1, want_grad);
     else
         sum = impinn__loss_ic(p, t->i0, t->i1, want_grad);
     wk->t.loss += impinn_seconds() - t0;
@@ -5281,9 +5646,9 @@ static void impinn__merge_timings(impinn_pinn *p)
 static void impinn__allreduce(impinn_pinn *p, int want_grad, impinn_losses *L)
 {
     enum { NF = IMPINN__REDUCE_TERMS - 1 }; /* the loss terms, then the 1 */
-    const size_t P = want_grad ? p->n_params : 0;
+    const size_t P = want_grad ? p->n_params : 0, E = p->cfg.learn ? IMPINN__REDUCE_COEF : 0;
     double *buf = p->reduce_buf, *terms = p->reduce_buf + P, t0 = impinn_seconds(), inv;
-    double *fields[NF];
+    double *extra = terms + IMPINN__REDUCE_TERMS, *fields[NF];
     size_t i;
     int rc;
     fields[0] = &L->total;
@@ -5295,7 +5660,8 @@ static void impinn__allreduce(impinn_pinn *p, int want_grad, impinn_losses *L)
     for (i = 0; i < P; ++i) buf[i] = p->grad[i];
     for (i = 0; i < NF; ++i) terms[i] = *fields[i];
     terms[NF] = 1.0;
-    rc = p->allreduce(p->allreduce_user, buf, P + IMPINN__REDUCE_TERMS);
+    for (i = 0; i < E; ++i) extra[i] = i < IMPINN_COEF_COUNT ? p->coef_g[i] : L->data;
+    rc = p->allreduce(p->allreduce_user, buf, P + IMPINN__REDUCE_TERMS + E);
     p->timing.communication += impinn_seconds() - t0;
     if (rc != 0 || terms[NF] != (double)p->cfg.data_ranks) {
         p->comm_status = rc != 0 ? IMPINN_ERR_IO : IMPINN_ERR_MISMATCH;
@@ -5312,6 +5678,7 @@ static void impinn__allreduce(impinn_pinn *p, int want_grad, impinn_losses *L)
     inv = 1.0 / terms[NF];
     for (i = 0; i < P; ++i) p->grad[i] = (impinn_real)(buf[i] * inv);
     for (i = 0; i < NF; ++i) *fields[i] = terms[i] * inv;
+    for (i = 0; i < E; ++i) *(i < IMPINN_COEF_COUNT ? &p->coef_g[i] : &L->data) = extra[i] * inv;
 }
 
 IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losses *out)
@@ -5323,7 +5690,7 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
     impinn_losses L;
     impinn__causal_sums acc;
     double lambda = impinn__mass_weight_at(p, p->iteration), norm = 0.0, rows = 0, cum = 0, t0;
-    double sums[3] = {0, 0, 0};
+    double sums[4] = {0, 0, 0, 0};
     int nt = 0, npde = 0, first = 0, gb[G + 1], k, g, nth = 1;
     size_t i;
     memset(&L, 0, sizeof L);
@@ -5334,6 +5701,7 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
     if (c->w_pde > 0.0 || lambda > 0.0) nt = npde = impinn__plan(p, IMPINN__SET_PDE, p->tasks);
     if (c->w_bc > 0.0 && p->bc.n > 0) nt += impinn__plan(p, IMPINN__SET_BC, p->tasks + nt);
     if (c->w_ic > 0.0 && p->ic.n > 0) nt += impinn__plan(p, IMPINN__SET_IC, p->tasks + nt);
+    if (c->w_data > 0.0 && p->dat.n > 0) nt += impinn__plan(p, IMPINN__SET_DATA, p->tasks + nt);
     IMPINN_ASSERT(nt <= p->max_tasks);
     /* Causal weights need the slices before: those chunks run in order, alone (threads only
        inside each chunk), straight into p->grad. */
@@ -5394,6 +5762,17 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
     L.causal_min = acc.min_w;
     if (p->bc.n > 0) L.bc = sums[IMPINN__SET_BC] / p->bc.n;
     if (p->ic.n > 0) L.ic = sums[IMPINN__SET_IC] / p->ic.n;
+    if (p->dat.n > 0) L.data = sums[IMPINN__SET_DATA] / ((double)p->dat.n * (p->obs_U ? 2 : 1));
+    if (p->cgrad && want_grad) { /* per-point coefficient gradients in point order */
+        const size_t n = (size_t)p->pde.n;
+        int cc;
+        for (cc = 0; cc < IMPINN_COEF_COUNT; ++cc) {
+            double g = 0.0;
+            if (npde > 0 && (c->learn & IMPINN_LEARN(cc)))
+                for (i = 0; i < n; ++i) g += p->cgrad[(size_t)cc * c->n_pde + i];
+            p->coef_g[cc] = cc == IMPINN_COEF_EPS ? g : g * impinn__coef_value(p, cc);
+        }
+    }
     L.total = c->w_pde * L.pde_weighted + c->w_bc * L.bc + c->w_ic * L.ic + lambda * L.mass;
     if (c->march && npde > 0) { /* the U and V halves, each with its grad-norm weight */
         double half[2] = {0, 0}, wh[2] = {0, 0};
@@ -5419,6 +5798,7 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
         L.total = c->w_pde * (p->gn_w[0] * wh[0] + p->gn_w[1] * wh[1]) +
                   c->w_bc * p->gn_w[2] * L.bc + c->w_ic * p->gn_w[3] * L.ic + lambda * L.mass;
     }
+    L.total += c->w_data * L.data;
     p->timing.optimizer += impinn_seconds() - t0;
     p->comm_status = IMPINN_OK;
     if (p->allreduce) impinn__allreduce(p, want_grad, &L);
@@ -5471,13 +5851,48 @@ static void impinn__snapshot(impinn_pinn *p, int restore)
         memcpy(p->adam_sqrt_v, p->snap_sqrt_v, bytes);
         p->iteration = p->snap_iteration;
         p->win_iter = p->snap_win_iter;
+        if (p->cfg.learn) {
+            memcpy(p->coef_x, p->snap_coef[0], sizeof p->coef_x);
+            memcpy(p->coef_m, p->snap_coef[1], sizeof p->coef_m);
+            memcpy(p->coef_v, p->snap_coef[2], sizeof p->coef_v);
+            p->coef_steps = p->snap_coef_steps;
+            impinn__coef_apply(p);
+        }
     } else {
         memcpy(p->snap_params, p->params, bytes);
         memcpy(p->snap_m, p->adam_m, bytes);
         memcpy(p->snap_sqrt_v, p->adam_sqrt_v, bytes);
         p->snap_iteration = p->iteration;
         p->snap_win_iter = p->win_iter;
+        memcpy(p->snap_coef[0], p->coef_x, sizeof p->coef_x);
+        memcpy(p->snap_coef[1], p->coef_m, sizeof p->coef_m);
+        memcpy(p->snap_coef[2], p->coef_v, sizeof p->coef_v);
+        p->snap_coef_steps = p->coef_steps;
     }
+}
+
+/* Adam on the learned coefficients' coordinates, in windows that hold observations only:
+   elsewhere nothing ties them to the data, and the free network could absorb any value.
+   Each coordinate is then clamped to its range (impinn_coef_range). */
+static void impinn__coef_adam(impinn_pinn *p)
+{
+    const impinn_pinn_config *c = &p->cfg;
+    double t, bc1, bc2;
+    int k;
+    if (!c->learn || p->dat.n == 0 || c->coef_lr <= 0.0) return;
+    t = (double)++p->coef_steps;
+    bc1 = 1.0 - pow(c->beta1, t);
+    bc2 = 1.0 - pow(c->beta2, t);
+    for (k = 0; k < IMPINN_COEF_COUNT; ++k) {
+        const double g = p->coef_g[k];
+        if (!(c->learn & IMPINN_LEARN(k))) continue;
+        p->coef_m[k] = c->beta1 * p->coef_m[k] + (1.0 - c->beta1) * g;
+        p->coef_v[k] = c->beta2 * p->coef_v[k] + (1.0 - c->beta2) * g * g;
+        p->coef_x[k] = impinn__fit_clamp(
+            k, p->coef_x[k] - c->coef_lr * (p->coef_m[k] / bc1) /
+                                  (sqrt(p->coef_v[k] / bc2) + c->adam_eps));
+    }
+    impinn__coef_apply(p);
 }
 
 /* Grad-norm weights on the current batch: the gradient of each active term alone (unit
@@ -5526,6 +5941,10 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                             "impinn_pinn_step: data_ranks = %d but no allreduce hook is set "
                             "(impinn_pinn_set_parallel)", p->cfg.data_ranks);
+    if (p->cfg.learn && p->obs_crc && !p->obs)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_pinn_step: the model learns from observations: attach them "
+                            "again after loading (impinn_pinn_set_observations)");
     if (p->cfg.march && p->cfg.march_iters > 0 && p->win_iter >= p->cfg.march_iters &&
         p->win + 1 < p->nwin) {
         impinn_result r = impinn_pinn_next_window(p, err);
@@ -5548,6 +5967,11 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
     }
     L.lr = impinn__lr_at(p, p->cfg.march ? p->win_iter : it);
     if (out) *out = L;
+    if (p->cfg.learn) {
+        int k;
+        for (k = 0; k < IMPINN_COEF_COUNT; ++k)
+            if (!impinn__finite(p->coef_g[k])) L.grad_norm = NAN;
+    }
     if (!impinn__finite(L.total) || !impinn__finite(L.grad_norm)) {
         /* Never let NaN/Inf reach the weights: back to the state before the last update. */
         int64_t back = p->snap_iteration;
@@ -5578,6 +6002,7 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
     if (p->cfg.clip_norm > 0.0 && L.grad_norm > p->cfg.clip_norm)
         scale = p->cfg.clip_norm / L.grad_norm;
     impinn__adam(p, L.lr, scale);
+    impinn__coef_adam(p);
     p->iteration++;
     p->win_iter++;
     p->timing.optimizer += impinn_seconds() - t1;
@@ -5598,13 +6023,22 @@ static void impinn__progress_line(const impinn_pinn *p, const impinn_progress *p
             snprintf(etas, sizeof etas, "  ETA %d:%02d", (int)(eta / 60), (int)eta % 60);
             snprintf(target, sizeof target, "/%lld", (long long)pr->target);
         }
+        char coefs[160] = "";
+        int c, n = 0;
+        for (c = 0; c < IMPINN_COEF_COUNT && p->cfg.learn; ++c) /* the estimates, when learned */
+            if ((p->cfg.learn & IMPINN_LEARN(c)) && n >= 0 && n < (int)sizeof coefs)
+                n += snprintf(coefs + n, sizeof coefs - (size_t)n, "%s%s %.5g", n ? " " : "  ",
+                              impinn__coef_names[c], impinn_scene_coef(&p->scene, c));
+        if (p->n_obs && n >= 0 && n < (int)sizeof coefs)
+            snprintf(coefs + n, sizeof coefs - (size_t)n, "  data %.3e (%d)", L->data, p->dat.n);
         impinn__log(p->cfg.log_fn, p->cfg.log_user,
                 "impinn: it %lld%s  window %d/%d [%g, %g] it %lld  loss %.3e  pde U %.3e  "
                 "V %.3e  bc %.3e  ic %.3e  w %.3g %.3g %.3g  causal min %.3f  lr %.2e  "
-                "%.1f it/s%s",
+                "%.1f it/s%s%s",
                 (long long)pr->iteration, target, p->win + 1, p->nwin, meta[0],
                 meta[0] + meta[1], (long long)p->win_iter, L->total, L->pde_u, L->pde_v, L->bc,
-                L->ic, p->gn_w[0], p->gn_w[1], p->gn_w[2], L->causal_min, L->lr, rate, etas);
+                L->ic, p->gn_w[0], p->gn_w[1], p->gn_w[2], L->causal_min, L->lr, rate, etas,
+                coefs);
         return;
     }
     impinn__log(p->cfg.log_fn, p->cfg.log_user,
@@ -5937,6 +6371,7 @@ static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
     const impinn_pinn_config *c = &p->cfg;
     const int np = c->march_pool, nb = c->march_pool / 4 > 4 ? c->march_pool / 4 : 4;
     impinn_rng rng;
+    impinn_result r;
     int i, ok;
     p->nwin = impinn__march_count(c, p->scene.T);
     if (p->nwin > IMPINN__MAX_WINDOWS)
@@ -5958,8 +6393,16 @@ static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
         p->pcdf = IMPINN__CAST(double *, impinn__calloc((size_t)np, sizeof(double)));
         p->psw = IMPINN__CAST(double *, impinn__calloc((size_t)np, sizeof(double)));
     }
+    if (c->learn) {
+        p->coef_at = IMPINN__CAST(double *, impinn__calloc((size_t)(p->nwin + 1) * IMPINN_COEF_COUNT,
+                                                           sizeof(double)));
+        p->pphi = IMPINN__CAST(double *, impinn__calloc((size_t)np, sizeof(double)));
+        p->cgrad = IMPINN__CAST(double *, impinn__calloc((size_t)c->n_pde * IMPINN_COEF_COUNT,
+                                                         sizeof(double)));
+    }
     if (!ok || !p->base || !p->bbase || !p->pidx || !p->bidx || !p->wmeta || !p->wstore ||
-        !p->pscr || !p->pwin || (c->march_focus > 0.0 && (!p->pcdf || !p->psw)))
+        !p->pscr || !p->pwin || (c->march_focus > 0.0 && (!p->pcdf || !p->psw)) ||
+        (c->learn && (!p->coef_at || !p->pphi || !p->cgrad)))
         return impinn__fail(err, IMPINN_ERR_NOMEM,
                             "impinn_pinn_create: out of memory for %d marching windows", p->nwin);
     impinn_rng_stream(&rng, c->seed, 0x706f6f6cu);
@@ -5987,10 +6430,163 @@ static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
         p->bpool.b[i] = uside ? p->bpool.gi12[i] : p->bpool.gi22[i];
     }
     impinn__march_ic_base(p);
+    if (c->learn && (r = impinn__coef_init(p, err)) != IMPINN_OK) return r;
     impinn__march_scales(p, 0);
     p->win = 0;
     p->win_iter = 0;
     return IMPINN_OK;
+}
+
+static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int derivatives,
+                                  impinn_prediction *out);
+
+/* The attached observations of window k = win, e_k < t <= e_k+1 (window 0 also takes t = 0),
+   into p->dat with their local times, and U_k, V_k there from the frozen windows (the same
+   operations as impinn_pinn_predict at t = e_k). */
+static void impinn__data_window(impinn_pinn *p)
+{
+    impinn__pointset *ps = &p->dat;
+    const double *meta = p->wmeta + 4 * (size_t)p->win, e0 = meta[0], e1 = meta[0] + meta[1];
+    double uvt[3 * 64];
+    impinn_prediction pr[64];
+    const int lim = p->chunk < 64 ? p->chunk : 64;
+    size_t r;
+    int i, j, cnt;
+    ps->n = 0;
+    for (r = 0; r < p->n_obs && ps->cap > 0; ++r) {
+        const impinn_observation *o = p->obs + r;
+        if (!(o->t > e0 || (p->win == 0 && o->t == 0.0)) || o->t > e1 * (1 + 1e-12)) continue;
+        if (ps->n == ps->cap) break; /* cannot happen: cap is the largest window's count */
+        ps->u[ps->n] = o->u;
+        ps->v[ps->n] = o->v;
+        ps->tau[ps->n] = (o->t - e0) / meta[1];
+        ps->a[ps->n] = o->U;
+        ps->b[ps->n] = o->V;
+        ps->n++;
+    }
+    ps->curved = 0;
+    for (i = 0; i < ps->n; i += cnt) {
+        cnt = ps->n - i < lim ? ps->n - i : lim;
+        for (j = 0; j < cnt; ++j) {
+            uvt[3 * j] = ps->u[i + j];
+            uvt[3 * j + 1] = ps->v[i + j];
+            uvt[3 * j + 2] = e0;
+        }
+        impinn__march_predict(p, cnt, uvt, 0, pr);
+        for (j = 0; j < cnt; ++j) {
+            p->dbase[i + j] = pr[j].U;
+            p->dbase[(size_t)ps->cap + i + j] = pr[j].V;
+        }
+    }
+}
+
+IMPINN_DEF impinn_result impinn_pinn_set_observations(impinn_pinn *p,
+                                                      const impinn_observations *obs,
+                                                      impinn_error *err)
+{
+    impinn_observation *copy;
+    impinn__pointset dat;
+    impinn__task *tasks;
+    double *task_sum, *dbase;
+    size_t n = 0, r;
+    uint32_t crc;
+    int k, most = 0, chunks;
+    if (!p || !obs || (obs->n && !obs->rows) || !p->cfg.march)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_set_observations: %s",
+                            p && obs && p->cfg.march ? "no rows" : "NULL, or not a marching model");
+    while (n < obs->n && obs->rows[n].t <= p->scene.T) ++n;
+    crc = n ? impinn_crc32(obs->rows, n * sizeof *obs->rows) : 0;
+    if (crc == 0) crc = 1; /* 0 means "none attached" */
+    if (p->obs_crc && p->obs_crc != crc && p->iteration > 0)
+        return impinn__fail(err, IMPINN_ERR_MISMATCH, "impinn_pinn_set_observations: the model "
+                            "was trained with other observations (CRC %08x, these %08x)",
+                            (unsigned)p->obs_crc, (unsigned)crc);
+    for (k = 0; k < p->nwin; ++k) { /* the largest window's count sizes the set */
+        const double e0 = impinn_march_edge(&p->cfg, p->scene.T, k);
+        const double e1 = impinn_march_edge(&p->cfg, p->scene.T, k + 1);
+        int cnt = 0;
+        for (r = 0; r < n; ++r)
+            cnt += (obs->rows[r].t > e0 || (k == 0 && obs->rows[r].t == 0.0)) &&
+                   obs->rows[r].t <= e1 * (1 + 1e-12);
+        if (cnt > most) most = cnt;
+    }
+    memset(&dat, 0, sizeof dat);
+    chunks = (most + p->chunk - 1) / p->chunk;
+    copy = IMPINN__CAST(impinn_observation *, impinn__calloc(n ? n : 1, sizeof *copy));
+    dbase = IMPINN__CAST(double *, impinn__calloc((size_t)2 * (most ? most : 1), sizeof(double)));
+    tasks = IMPINN__CAST(impinn__task *, impinn__calloc((size_t)(p->max_tasks + chunks),
+                                                        sizeof(impinn__task)));
+    task_sum = IMPINN__CAST(double *, impinn__calloc((size_t)(p->max_tasks + chunks),
+                                                     sizeof(double)));
+    if (!copy || !dbase || !tasks || !task_sum || !impinn__pointset_alloc(&dat, most ? most : 1, 1)) {
+        IMPINN_FREE(copy);
+        IMPINN_FREE(dbase);
+        IMPINN_FREE(tasks);
+        IMPINN_FREE(task_sum);
+        impinn__pointset_free(&dat);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_pinn_set_observations: out of memory "
+                            "for %zu observations", n);
+    }
+    if (n) memcpy(copy, obs->rows, n * sizeof *copy);
+    IMPINN_FREE(p->obs);
+    IMPINN_FREE(p->dbase);
+    IMPINN_FREE(p->tasks);
+    IMPINN_FREE(p->task_sum);
+    impinn__pointset_free(&p->dat);
+    p->obs = copy;
+    p->n_obs = n;
+    p->obs_U = obs->has_U;
+    p->obs_crc = crc;
+    p->dat = dat;
+    p->dat.cap = most;
+    p->dbase = dbase;
+    p->tasks = tasks;
+    p->task_sum = task_sum;
+    p->max_tasks += chunks - p->data_chunks;
+    p->data_chunks = chunks;
+    impinn__data_window(p);
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF void impinn_pinn_coefficients(const impinn_pinn *p, impinn_fit_report *out)
+{
+    double sum[IMPINN_COEF_COUNT] = {0}, sq[IMPINN_COEF_COUNT] = {0};
+    int c, k, nd = 0;
+    memset(out, 0, sizeof *out);
+    out->learn = p->cfg.learn;
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
+        out->estimate[c] = impinn_scene_coef(&p->scene, c);
+        out->start[c] = p->coef_at ? p->coef_at[c] : out->estimate[c];
+    }
+    for (k = 0; k <= p->win && p->coef_at; ++k) { /* windows with data: their end values */
+        const double e0 = p->wmeta[4 * (size_t)k], e1 = e0 + p->wmeta[4 * (size_t)k + 1];
+        const double *end = k < p->win ? p->coef_at + (size_t)(k + 1) * IMPINN_COEF_COUNT
+                                       : out->estimate;
+        size_t r;
+        int seen = 0;
+        for (r = 0; r < p->n_obs && !seen; ++r)
+            seen = (p->obs[r].t > e0 || (k == 0 && p->obs[r].t == 0.0)) &&
+                   p->obs[r].t <= e1 * (1 + 1e-12);
+        if (!seen || (k == p->win && p->win_iter == 0)) continue;
+        for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
+            sum[c] += end[c];
+            sq[c] += end[c] * end[c];
+        }
+        ++nd;
+    }
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
+        double var = nd > 1 ? (sq[c] - sum[c] * sum[c] / nd) / (nd - 1) : NAN;
+        if (!(out->learn & IMPINN_LEARN(c))) continue;
+        out->spread[c] = out->spread_noise[c] = var > 0.0 ? sqrt(var) : var == var ? 0.0 : NAN;
+    }
+    out->rms = NAN;
+    out->iterations = (int)(p->iteration < 2147483647 ? p->iteration : 2147483647);
+    for (k = 0; k <= p->win && p->coef_at && out->n_history < IMPINN_FIT_MAX_HISTORY; ++k)
+        memcpy(out->history[out->n_history++], p->coef_at + (size_t)k * IMPINN_COEF_COUNT,
+               sizeof out->history[0]);
+    if (p->coef_at && out->n_history < IMPINN_FIT_MAX_HISTORY)
+        memcpy(out->history[out->n_history++], out->estimate, sizeof out->estimate);
 }
 
 IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *p, impinn_error *err)
@@ -6013,7 +6609,9 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *p, impinn_error *e
     impinn__march_advance_base(p, p->win, p->params);
     p->win++;
     p->win_iter = 0;
+    if (p->cfg.learn) impinn__coef_mark(p, p->win);
     impinn__march_scales(p, p->win);
+    impinn__data_window(p);
     impinn__snapshot(p, 0);
     impinn__ok(err);
     return IMPINN_OK;
@@ -6304,7 +6902,7 @@ static double impinn__get_f64(impinn__bytes *b)
 }
 
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
-#define IMPINN__CKPT_VERSION 4u
+#define IMPINN__CKPT_VERSION 5u
 
 /* The configuration records of a version-`version` file: the int32 records by slot (I and E
    fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
@@ -6366,11 +6964,16 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     impinn_result r;
     size_t text_len, i, m3;
     char *text;
+    impinn_scene *start;
     if (!p || !path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_save: NULL argument");
-    text_len = impinn_scene_to_text(&p->scene, NULL, 0);
+    start = IMPINN__CAST(impinn_scene *, impinn__alloc(sizeof *start)); /* 50 KB: not on the stack */
+    if (!start) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
+    impinn__start_scene(p, start);
+    text_len = impinn_scene_to_text(start, NULL, 0);
     text = IMPINN__CAST(char *, impinn__alloc(text_len + 1));
+    if (text) impinn_scene_to_text(start, text, text_len + 1);
+    IMPINN_FREE(start);
     if (!text) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
-    impinn_scene_to_text(&p->scene, text, text_len + 1);
     if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) {
         IMPINN_FREE(text);
         return r;
@@ -6396,6 +6999,17 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
         impinn__sink_le(&s, (uint64_t)p->win_iter, 8);
         for (i = 0; i < 4; ++i) impinn__sink_f64(&s, p->gn_w[i]);
         for (i = 0; i < (size_t)p->win * p->n_params; ++i) impinn__sink_f64(&s, p->wstore[i]);
+        if (p->cfg.learn) { /* v5: the estimates, their Adam state and history, the data CRC */
+            for (i = 0; i < IMPINN_COEF_COUNT; ++i) {
+                impinn__sink_f64(&s, p->coef_x[i]);
+                impinn__sink_f64(&s, p->coef_m[i]);
+                impinn__sink_f64(&s, p->coef_v[i]);
+            }
+            impinn__sink_le(&s, (uint64_t)p->coef_steps, 8);
+            impinn__sink_le(&s, p->obs_crc, 4);
+            for (i = 0; i < (size_t)(p->win + 1) * IMPINN_COEF_COUNT; ++i)
+                impinn__sink_f64(&s, p->coef_at[i]);
+        }
     }
     impinn__sink_le(&s, s.crc, 4); /* the CRC-32 of every byte before it */
     return impinn__sink_close(&s, err);
@@ -6405,6 +7019,8 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
    grad-norm weights and the frozen windows' weights, from which U_k at the pools and the
    window scales are rebuilt by the same operations, in the same order, as during training
    (so a resumed run is bit-identical). */
+#define IMPINN__CKPT_LEARN_BYTES(win) \
+    (8 * 3 * (size_t)IMPINN_COEF_COUNT + 8 + 4 + 8 * ((size_t)(win) + 1) * IMPINN_COEF_COUNT)
 static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, const char *path,
                                         impinn_error *err)
 {
@@ -6422,7 +7038,7 @@ static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, const 
         ok &= impinn__finite(p->gn_w[i]) && p->gn_w[i] > 0.0;
     }
     if (!ok || win >= (uint32_t)p->nwin || win_iter < 0 || win_iter > ((int64_t)1 << 53) ||
-        b->n - b->pos != 8 * (size_t)win * P)
+        b->n - b->pos != 8 * (size_t)win * P + (p->cfg.learn ? IMPINN__CKPT_LEARN_BYTES(win) : 0))
         return impinn__fail(err, IMPINN_ERR_FORMAT,
                             "%s: marching state (window %u of %d) does not match the payload",
                             path, win, p->nwin);
@@ -6433,12 +7049,36 @@ static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, const 
     if (!ok)
         return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: a frozen window weight is not finite",
                             path);
-    for (j = 0; j < (int)win; ++j) {
+    if (p->cfg.learn) {
+        for (i = 0; i < IMPINN_COEF_COUNT; ++i) {
+            p->coef_x[i] = impinn__get_f64(b);
+            p->coef_m[i] = impinn__get_f64(b);
+            p->coef_v[i] = impinn__get_f64(b);
+            ok &= impinn__finite(p->coef_x[i]) && impinn__finite(p->coef_m[i]) &&
+                  p->coef_v[i] >= 0.0 && impinn__finite(p->coef_v[i]) &&
+                  p->coef_x[i] == impinn__fit_clamp((int)i, p->coef_x[i]);
+        }
+        p->coef_steps = (int64_t)impinn__get(b, 8);
+        p->obs_crc = (uint32_t)impinn__get(b, 4);
+        for (i = 0; i < ((size_t)win + 1) * IMPINN_COEF_COUNT; ++i) {
+            p->coef_at[i] = impinn__get_f64(b);
+            ok &= impinn__finite(p->coef_at[i]);
+        }
+        ok &= p->coef_steps >= 0;
+        for (i = 0; i < IMPINN_COEF_COUNT; ++i) /* the file's scene holds the start */
+            ok &= p->coef_at[i] == impinn_scene_coef(&p->scene, (int)i);
+        if (!ok)
+            return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: a learned coefficient's state is "
+                                "not finite, outside its range, or not the scene's start", path);
+    }
+    for (j = 0; j < (int)win; ++j) { /* replayed with each window's coefficients */
         impinn__march_advance_base(p, j, p->wstore + (size_t)j * P);
+        if (p->cfg.learn) impinn__coef_set(p, p->coef_at + (size_t)(j + 1) * IMPINN_COEF_COUNT);
         impinn__march_scales(p, j + 1);
     }
     p->win = (int)win;
     p->win_iter = win_iter;
+    if (p->cfg.learn) impinn__coef_apply(p); /* the current estimates */
     return IMPINN_OK;
 }
 
@@ -6572,9 +7212,19 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
     }
     if (p->cfg.march || q->cfg.march) { /* U_k lives on the pools: same scene, seed, windows */
         char *ta = NULL, *tb = NULL;
-        size_t la = impinn_scene_to_text(&p->scene, NULL, 0);
-        size_t lb = impinn_scene_to_text(&q->scene, NULL, 0);
-        int same = la == lb && p->cfg.march == q->cfg.march && p->cfg.seed == q->cfg.seed &&
+        impinn_scene *sa = IMPINN__CAST(impinn_scene *, impinn__alloc(2 * sizeof *sa)), *sb = sa + 1;
+        size_t la, lb;
+        int same;
+        if (!sa) {
+            impinn_pinn_destroy(q);
+            return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
+        }
+        impinn__start_scene(p, sa); /* learned coefficients: the scenes they started from */
+        impinn__start_scene(q, sb);
+        la = impinn_scene_to_text(sa, NULL, 0);
+        lb = impinn_scene_to_text(sb, NULL, 0);
+        same = la == lb && p->cfg.march == q->cfg.march && p->cfg.seed == q->cfg.seed &&
+               p->cfg.learn == q->cfg.learn &&
                    p->nwin == q->nwin && p->cfg.march_pool == q->cfg.march_pool &&
                    p->cfg.hard_ic == q->cfg.hard_ic && p->cfg.n_pde == q->cfg.n_pde &&
                    p->cfg.n_bc == q->cfg.n_bc && p->cfg.n_ic == q->cfg.n_ic;
@@ -6583,11 +7233,12 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
             tb = IMPINN__CAST(char *, impinn__alloc(lb + 1));
             if (!ta || !tb) same = -1;
             else {
-                impinn_scene_to_text(&p->scene, ta, la + 1);
-                impinn_scene_to_text(&q->scene, tb, lb + 1);
+                impinn_scene_to_text(sa, ta, la + 1);
+                impinn_scene_to_text(sb, tb, lb + 1);
                 same = memcmp(ta, tb, la) == 0;
             }
         }
+        IMPINN_FREE(sa);
         IMPINN_FREE(ta);
         IMPINN_FREE(tb);
         if (same != 1) {
@@ -6605,6 +7256,23 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
         memcpy(p->gn_w, q->gn_w, sizeof p->gn_w);
         p->win = q->win;
         p->win_iter = q->win_iter;
+        if (p->cfg.learn) {
+            memcpy(p->coef_x, q->coef_x, sizeof p->coef_x);
+            memcpy(p->coef_m, q->coef_m, sizeof p->coef_m);
+            memcpy(p->coef_v, q->coef_v, sizeof p->coef_v);
+            memcpy(p->coef_at, q->coef_at, (size_t)(p->nwin + 1) * IMPINN_COEF_COUNT * sizeof(double));
+            memcpy(p->pool.F, q->pool.F, (size_t)p->pool.n * sizeof(double));
+            p->coef_steps = q->coef_steps;
+            impinn__coef_set(p, q->coef_at); /* scene values as q has them now: */
+            {
+                int c;
+                for (c = 0; c < IMPINN_COEF_COUNT; ++c)
+                    *impinn__coef_field(&p->scene, c) = impinn_scene_coef(&q->scene, c);
+            }
+            if (p->obs_crc && q->obs_crc != p->obs_crc) p->n_obs = 0; /* not these data */
+            p->obs_crc = q->obs_crc;
+            impinn__data_window(p);
+        }
     }
     bytes = p->n_params * sizeof(impinn_real);
     memcpy(p->B, q->B, (size_t)p->cfg.fourier_m * 3 * sizeof(double));
@@ -8322,7 +8990,592 @@ IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, c
 }
 
 /* ------------------------------------------------------------------------------------------
-   7. Metrics
+   7. Inverse problems
+   ------------------------------------------------------------------------------------------ */
+
+IMPINN_DEF const char *impinn_coef_name(int c)
+{
+    return c >= 0 && c < IMPINN_COEF_COUNT ? impinn__coef_names[c] : NULL;
+}
+
+IMPINN_DEF void impinn_coef_range(int c, double *lo, double *hi)
+{
+    int ok = c >= 0 && c < IMPINN_COEF_COUNT;
+    if (lo) *lo = ok ? impinn__coef_lo[c] : NAN;
+    if (hi) *hi = ok ? impinn__coef_hi[c] : NAN;
+}
+
+IMPINN_DEF double impinn_scene_coef(const impinn_scene *s, int c)
+{
+    if (!s) return NAN;
+    switch (c) {
+    case IMPINN_COEF_F0: return s->F0;
+    case IMPINN_COEF_K: return s->k;
+    case IMPINN_COEF_DU: return s->Du;
+    case IMPINN_COEF_DV: return s->Dv;
+    case IMPINN_COEF_EPS: return s->potential_eps;
+    default: return NAN;
+    }
+}
+
+IMPINN_DEF impinn_result impinn_scene_set_coef(impinn_scene *s, int c, double x,
+                                               impinn_error *err)
+{
+    impinn_scene trial;
+    impinn_result r;
+    if (!s || !impinn__coef_field(s, c))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_set_coef: %s",
+                            s ? "no such coefficient" : "NULL scene");
+    if (!(x >= impinn__coef_lo[c] && x <= impinn__coef_hi[c]))
+        return impinn__fail(err, IMPINN_ERR_RANGE, "coefficient %s = %g is outside [%g, %g]",
+                            impinn__coef_names[c], x, impinn__coef_lo[c], impinn__coef_hi[c]);
+    trial = *s;
+    *impinn__coef_field(&trial, c) = x;
+    r = impinn_scene_prepare(&trial, err);
+    if (r == IMPINN_OK) *s = trial;
+    return r;
+}
+
+IMPINN_DEF impinn_result impinn_learn_parse(const char *list, int *mask, impinn_error *err)
+{
+    int m = 0;
+    const char *p = list;
+    if (!list || !mask) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_learn_parse: NULL");
+    for (;;) {
+        const char *e;
+        size_t n;
+        int c, found = -1;
+        while (*p == ' ') ++p;
+        for (e = p; *e && *e != ','; ++e) {}
+        n = (size_t)(e - p);
+        while (n && p[n - 1] == ' ') --n;
+        for (c = 0; c < IMPINN_COEF_COUNT; ++c)
+            if (strlen(impinn__coef_names[c]) == n && strncmp(p, impinn__coef_names[c], n) == 0)
+                found = c;
+        if (n == 13 && strncmp(p, "potential_eps", 13) == 0) found = IMPINN_COEF_EPS;
+        if (found < 0)
+            return impinn__fail(err, IMPINN_ERR_PARSE,
+                                "'%.*s' is not a coefficient (F0, k, Du, Dv, eps)",
+                                (int)(n < 64 ? n : 64), p);
+        m |= IMPINN_LEARN(found);
+        if (!*e) break;
+        p = e + 1;
+    }
+    *mask = m;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* --- observations ------------------------------------------------------------------------- */
+
+#define IMPINN__OBS_FILE_MAX (256ul << 20)
+
+typedef struct impinn__obs_key {
+    double t;
+    size_t index;
+} impinn__obs_key;
+
+static int impinn__obs_cmp(const void *a, const void *b)
+{
+    const impinn__obs_key *x = (const impinn__obs_key *)a, *y = (const impinn__obs_key *)b;
+    if (x->t != y->t) return x->t < y->t ? -1 : 1;
+    return x->index < y->index ? -1 : x->index > y->index;
+}
+
+/* Sort rows by time (stably) and fill times and first. rows is taken over; on failure it
+   is released and NOMEM returned. */
+static impinn_result impinn__obs_index(impinn_observations *o, impinn_observation *rows,
+                                       size_t n, int has_U, impinn_error *err)
+{
+    impinn__obs_key *key = IMPINN__CAST(impinn__obs_key *, impinn__calloc(n, sizeof *key));
+    impinn_observation *sorted = IMPINN__CAST(impinn_observation *, impinn__calloc(n, sizeof *sorted));
+    double *times = NULL;
+    size_t *first = NULL, i;
+    int nt = 0;
+    if (key && sorted) {
+        for (i = 0; i < n; ++i) {
+            key[i].t = rows[i].t;
+            key[i].index = i;
+        }
+        qsort(key, n, sizeof *key, impinn__obs_cmp);
+        for (i = 0; i < n; ++i) {
+            sorted[i] = rows[key[i].index];
+            nt += i == 0 || sorted[i].t != sorted[i - 1].t;
+        }
+        times = IMPINN__CAST(double *, impinn__calloc((size_t)nt, sizeof *times));
+        first = IMPINN__CAST(size_t *, impinn__calloc((size_t)nt + 1, sizeof *first));
+    }
+    IMPINN_FREE(key);
+    IMPINN_FREE(rows);
+    if (!times || !first) {
+        IMPINN_FREE(sorted);
+        IMPINN_FREE(times);
+        IMPINN_FREE(first);
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "observations: out of memory for %zu rows", n);
+    }
+    for (i = 0, nt = 0; i < n; ++i)
+        if (i == 0 || sorted[i].t != sorted[i - 1].t) {
+            times[nt] = sorted[i].t;
+            first[nt++] = i;
+        }
+    first[nt] = n;
+    o->rows = sorted;
+    o->n = n;
+    o->has_U = has_U;
+    o->n_times = nt;
+    o->times = times;
+    o->first = first;
+    return IMPINN_OK;
+}
+
+/* The header's fields, trimmed, against `want` ("u,v,t,V"). */
+static int impinn__obs_header_is(const char *line, size_t n, const char *want)
+{
+    size_t i = 0;
+    while (i < n || *want) {
+        while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
+        if (i < n && *want && line[i] == *want) {
+            ++i;
+            ++want;
+            continue;
+        }
+        return i == n && !*want;
+    }
+    return 1;
+}
+
+IMPINN_DEF impinn_result impinn_observations_parse(impinn_observations *obs, const char *text,
+                                                   size_t len, const char *source, double t_max,
+                                                   impinn_error *err)
+{
+    static const char *const names[5] = {"u", "v", "t", "U", "V"};
+    const char dp = impinn__locale_point();
+    impinn_observation *rows = NULL;
+    size_t n = 0, cap = 0, pos = 0;
+    int line_no = 0, ncol = 0;
+    if (!obs || (!text && len))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_observations_parse: NULL");
+    if (!source) source = "<observations>";
+    while (pos < len) {
+        const char *line = text + pos, *end = (const char *)memchr(line, '\n', len - pos);
+        size_t ln = end ? (size_t)(end - line) : len - pos, i = 0;
+        double x[5];
+        int col;
+        pos += ln + (end ? 1 : 0);
+        ++line_no;
+        if (ln && line[ln - 1] == '\r') --ln;
+        while (i < ln && (line[i] == ' ' || line[i] == '\t')) ++i;
+        if (i == ln || line[i] == '#') continue;
+        if (!ncol) {
+            ncol = impinn__obs_header_is(line, ln, "u,v,t,V")     ? 4
+                   : impinn__obs_header_is(line, ln, "u,v,t,U,V") ? 5
+                                                                  : 0;
+            if (!ncol) {
+                IMPINN_FREE(rows);
+                return impinn__fail(err, IMPINN_ERR_PARSE,
+                                    "%s:%d: the header must be 'u,v,t,V' or 'u,v,t,U,V', not "
+                                    "'%.*s'", source, line_no, (int)(ln < 80 ? ln : 80), line);
+            }
+            continue;
+        }
+        for (col = 0; col < ncol; ++col) { /* field col: from i to the next ',' */
+            char buf[128], *stop;
+            const int name = ncol == 4 && col == 3 ? 4 : col;
+            size_t a = i, b, m;
+            while (i < ln && line[i] != ',') ++i;
+            b = i;
+            while (a < b && (line[a] == ' ' || line[a] == '\t')) ++a;
+            while (b > a && (line[b - 1] == ' ' || line[b - 1] == '\t')) --b;
+            m = b - a < sizeof buf - 1 ? b - a : sizeof buf - 1;
+            memcpy(buf, line + a, m);
+            buf[m] = '\0';
+            if ((i == ln) != (col == ncol - 1)) {
+                IMPINN_FREE(rows);
+                return impinn__fail(err, IMPINN_ERR_PARSE, "%s:%d: %s fields, the header has %d",
+                                    source, line_no, i == ln ? "fewer" : "more", ncol);
+            }
+            ++i;
+            x[name] = m ? impinn__strtod_c(buf, &stop, dp) : 0.0;
+            if (!m || *stop) {
+                IMPINN_FREE(rows);
+                return impinn__fail(err, IMPINN_ERR_PARSE, "%s:%d: column %d (%s): '%s' is not a "
+                                    "number", source, line_no, col + 1, names[name], buf);
+            }
+            if (!impinn__finite(x[name])) {
+                IMPINN_FREE(rows);
+                return impinn__fail(err, IMPINN_ERR_PARSE, "%s:%d: column %d (%s): '%s' is not "
+                                    "finite", source, line_no, col + 1, names[name], buf);
+            }
+            if ((name < 2 && (x[name] < 0.0 || x[name] > 1.0)) ||
+                (name == 2 && (x[name] < 0.0 || x[name] > t_max))) {
+                IMPINN_FREE(rows);
+                return impinn__fail(err, IMPINN_ERR_RANGE, "%s:%d: column %d (%s): %g is %s",
+                                    source, line_no, col + 1, names[name], x[name],
+                                    name < 2   ? "outside [0, 1]"
+                                    : x[2] < 0 ? "negative"
+                                               : "beyond the horizon asked for");
+            }
+        }
+        if (ncol == 4) x[3] = NAN;
+        if (n == cap) {
+            size_t next = cap ? 2 * cap : 1024;
+            impinn_observation *nr =
+                IMPINN__CAST(impinn_observation *, impinn__calloc(next, sizeof *nr));
+            if (!nr) {
+                IMPINN_FREE(rows);
+                return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", source);
+            }
+            if (n) memcpy(nr, rows, n * sizeof *nr);
+            IMPINN_FREE(rows);
+            rows = nr;
+            cap = next;
+        }
+        rows[n].u = x[0];
+        rows[n].v = x[1];
+        rows[n].t = x[2];
+        rows[n].U = x[3];
+        rows[n].V = x[4];
+        ++n;
+    }
+    if (!n) {
+        IMPINN_FREE(rows);
+        return impinn__fail(err, IMPINN_ERR_PARSE, "%s: no observations (%s)", source,
+                            ncol ? "only a header" : "empty");
+    }
+    if (impinn__obs_index(obs, rows, n, ncol == 5, err) != IMPINN_OK) return IMPINN_ERR_NOMEM;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF impinn_result impinn_observations_load(impinn_observations *obs, const char *path,
+                                                  double t_max, impinn_error *err)
+{
+    unsigned char *buf;
+    size_t len;
+    impinn_result r;
+    if (!obs || !path)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_observations_load: NULL");
+    r = impinn__read_file(path, IMPINN__OBS_FILE_MAX, &buf, &len, err);
+    if (r != IMPINN_OK) return r;
+    r = impinn_observations_parse(obs, (const char *)buf, len, path, t_max, err);
+    IMPINN_FREE(buf);
+    return r;
+}
+
+IMPINN_DEF impinn_result impinn_observations_save(const impinn_observations *obs,
+                                                  const char *path, impinn_error *err)
+{
+    impinn__sink s;
+    size_t i;
+    impinn_result r;
+    if (!obs || !path || (obs->n && !obs->rows))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_observations_save: NULL");
+    r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err);
+    if (r != IMPINN_OK) return r;
+    impinn__sink_printf(&s, obs->has_U ? "u,v,t,U,V\n" : "u,v,t,V\n");
+    for (i = 0; i < obs->n; ++i) {
+        const impinn_observation *o = obs->rows + i;
+        if (obs->has_U)
+            impinn__sink_printf(&s, "%.17g,%.17g,%.17g,%.17g,%.17g\n", o->u, o->v, o->t, o->U,
+                                o->V);
+        else
+            impinn__sink_printf(&s, "%.17g,%.17g,%.17g,%.17g\n", o->u, o->v, o->t, o->V);
+    }
+    return impinn__sink_close(&s, err);
+}
+
+IMPINN_DEF void impinn_observations_destroy(impinn_observations *obs)
+{
+    if (!obs) return;
+    IMPINN_FREE(obs->rows);
+    IMPINN_FREE(obs->times);
+    IMPINN_FREE(obs->first);
+    memset(obs, 0, sizeof *obs);
+}
+
+IMPINN_DEF impinn_result impinn_observations_add_sfem(impinn_observations *obs,
+                                                      const impinn_sfem *s, size_t count,
+                                                      int with_U, double noise, impinn_rng *rng,
+                                                      impinn_error *err)
+{
+    impinn_observation *rows;
+    impinn_observations next;
+    size_t i;
+    if (!obs || !s || !rng || !s->U || !count || !(noise >= 0.0) ||
+        (obs->n && (with_U != obs->has_U || s->t < obs->times[obs->n_times - 1])))
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "impinn_observations_add_sfem: %s",
+                            obs && obs->n && with_U != obs->has_U ? "with_U differs from the set"
+                            : obs && obs->n && s && s->t < obs->times[obs->n_times - 1]
+                                ? "the solver's time is before the set's last time"
+                                : "NULL, zero count or negative noise");
+    rows = IMPINN__CAST(impinn_observation *, impinn__calloc(obs->n + count, sizeof *rows));
+    if (!rows) return impinn__fail(err, IMPINN_ERR_NOMEM, "observations: out of memory");
+    if (obs->n) memcpy(rows, obs->rows, obs->n * sizeof *rows);
+    for (i = 0; i < count; ++i) {
+        impinn_observation *o = rows + obs->n + i;
+        o->u = impinn_rng_uniform(rng);
+        o->v = impinn_rng_uniform(rng);
+        o->t = s->t;
+        impinn_sfem_eval(s, o->u, o->v, &o->U, &o->V);
+        o->V *= 1.0 + noise * impinn_rng_normal(rng);
+        o->U = with_U ? o->U * (1.0 + noise * impinn_rng_normal(rng)) : NAN;
+    }
+    if (impinn__obs_index(&next, rows, obs->n + count, with_U, err) != IMPINN_OK)
+        return IMPINN_ERR_NOMEM;
+    impinn_observations_destroy(obs);
+    *obs = next;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* --- the SFEM fit ------------------------------------------------------------------------- */
+
+IMPINN_DEF void impinn_fit_config_init(impinn_fit_config *c)
+{
+    memset(c, 0, sizeof *c);
+    c->learn = IMPINN_LEARN(IMPINN_COEF_F0) | IMPINN_LEARN(IMPINN_COEF_K) |
+               IMPINN_LEARN(IMPINN_COEF_DU) | IMPINN_LEARN(IMPINN_COEF_DV);
+    impinn_sfem_config_init(&c->sfem);
+    c->max_iterations = 20;
+    c->tol = 1e-4;
+    c->mesh_check = 1;
+}
+
+/* One fit level: the solver options, the observations, the learned indices, the residuals. */
+typedef struct impinn__fit {
+    const impinn_scene *scene;
+    const impinn_observations *obs;
+    impinn_sfem_config sfem;
+    int idx[IMPINN_COEF_COUNT], p;
+    size_t m; /* residuals: one per V, one more per observed U */
+    impinn_fit_report *rep;
+} impinn__fit;
+
+/* r = model - observation for the coordinates x; returns the sum of squares, or NaN when the
+   solver fails (a trial the step control then rejects). */
+static double impinn__fit_run(impinn__fit *f, const double *x, double *r)
+{
+    impinn_scene sc = *f->scene;
+    impinn_sfem s;
+    double sum = 0.0;
+    size_t q = 0, i;
+    int j, ok = 1;
+    for (j = 0; j < f->p; ++j)
+        *impinn__coef_field(&sc, f->idx[j]) = impinn__fit_value(f->idx[j], x[j]);
+    f->rep->solves++;
+    if (impinn_scene_prepare(&sc, NULL) != IMPINN_OK ||
+        impinn_sfem_create(&s, &sc, &f->sfem, NULL) != IMPINN_OK)
+        return NAN;
+    for (j = 0; j < f->obs->n_times && ok; ++j) {
+        ok = impinn_sfem_advance_to(&s, f->obs->times[j], NULL) == IMPINN_OK;
+        for (i = f->obs->first[j]; i < f->obs->first[j + 1] && ok; ++i) {
+            const impinn_observation *o = f->obs->rows + i;
+            double U, V;
+            impinn_sfem_eval(&s, o->u, o->v, &U, &V);
+            r[q++] = V - o->V;
+            if (f->obs->has_U) r[q++] = U - o->U;
+        }
+    }
+    impinn_sfem_destroy(&s);
+    if (!ok) return NAN;
+    for (i = 0; i < f->m; ++i) sum += r[i] * r[i];
+    return impinn__finite(sum) ? sum : NAN;
+}
+
+/* Solve the p x p system A x = b (A symmetric positive definite) by Cholesky; 0 if singular. */
+static int impinn__cholesky_solve(int p, const double *A, const double *b, double *x)
+{
+    double L[IMPINN_COEF_COUNT * IMPINN_COEF_COUNT];
+    int i, j, k;
+    for (i = 0; i < p; ++i)
+        for (j = 0; j <= i; ++j) {
+            double s = A[i * p + j];
+            for (k = 0; k < j; ++k) s -= L[i * p + k] * L[j * p + k];
+            if (i == j) {
+                if (!(s > 0.0)) return 0;
+                L[i * p + i] = sqrt(s);
+            } else {
+                L[i * p + j] = s / L[j * p + j];
+            }
+        }
+    for (i = 0; i < p; ++i) { /* L y = b, then L^T x = y */
+        double s = b[i];
+        for (k = 0; k < i; ++k) s -= L[i * p + k] * x[k];
+        x[i] = s / L[i * p + i];
+    }
+    for (i = p - 1; i >= 0; --i) {
+        double s = x[i];
+        for (k = i + 1; k < p; ++k) s -= L[k * p + i] * x[k];
+        x[i] = s / L[i * p + i];
+    }
+    return 1;
+}
+
+static void impinn__fit_record(impinn__fit *f, const double *x)
+{
+    impinn_fit_report *rep = f->rep;
+    int j;
+    for (j = 0; j < f->p; ++j) rep->estimate[f->idx[j]] = impinn__fit_value(f->idx[j], x[j]);
+    if (rep->n_history < IMPINN_FIT_MAX_HISTORY)
+        memcpy(rep->history[rep->n_history++], rep->estimate, sizeof rep->estimate);
+}
+
+/* Levenberg-Marquardt from x (updated in place) on one level; fills the noise spread from the
+   last Jacobian. buf holds (p + 2) m doubles. */
+static impinn_result impinn__fit_level(impinn__fit *f, const impinn_fit_config *cfg, double *x,
+                                       double *buf, const char *level, impinn_error *err)
+{
+    const int p = f->p;
+    const size_t m = f->m;
+    double *r = buf, *rt = buf + m, *J = buf + 2 * m; /* J column j at J + j m */
+    double A[IMPINN_COEF_COUNT * IMPINN_COEF_COUNT], g[IMPINN_COEF_COUNT], d[IMPINN_COEF_COUNT];
+    double xt[IMPINN_COEF_COUNT], S, lambda = 1e-3, h = 1e-4;
+    int it, j, k, small;
+    size_t q;
+    S = impinn__fit_run(f, x, r);
+    if (!impinn__finite(S))
+        return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_sfem_fit: the SFEM (%s level, "
+                            "n = %d) fails at the starting values", level, f->sfem.n);
+    for (it = 0; it < cfg->max_iterations; ++it) {
+        double St = NAN;
+        int accepted = 0, tries;
+        for (j = 0; j < p; ++j) { /* forward differences */
+            double Sj;
+            memcpy(xt, x, sizeof xt);
+            xt[j] += h;
+            Sj = impinn__fit_run(f, xt, J + (size_t)j * m);
+            if (!impinn__finite(Sj))
+                return impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_sfem_fit: the SFEM fails "
+                                    "next to %s = %g", impinn__coef_names[f->idx[j]],
+                                    impinn__fit_value(f->idx[j], x[j]));
+            for (q = 0; q < m; ++q) J[(size_t)j * m + q] = (J[(size_t)j * m + q] - r[q]) / h;
+        }
+        for (j = 0; j < p; ++j) {
+            double s = 0.0;
+            for (q = 0; q < m; ++q) s += J[(size_t)j * m + q] * r[q];
+            g[j] = s;
+            for (k = 0; k <= j; ++k) {
+                double a = 0.0;
+                for (q = 0; q < m; ++q) a += J[(size_t)j * m + q] * J[(size_t)k * m + q];
+                A[j * p + k] = A[k * p + j] = a;
+            }
+        }
+        { /* noise spread at the current Jacobian: s^2 (J^T J)^-1, column by column */
+            const double s2 = m > (size_t)p ? S / (double)(m - (size_t)p) : 0.0;
+            for (j = 0; j < p; ++j) {
+                double e[IMPINN_COEF_COUNT] = {0}, col[IMPINN_COEF_COUNT];
+                const int c = f->idx[j];
+                e[j] = 1.0;
+                f->rep->spread_noise[c] =
+                    impinn__cholesky_solve(p, A, e, col)
+                        ? sqrt(s2 * col[j]) * (c == IMPINN_COEF_EPS ? 1.0 : f->rep->estimate[c])
+                        : INFINITY;
+            }
+        }
+        for (tries = 0; tries < 12 && !accepted; ++tries) {
+            double M[IMPINN_COEF_COUNT * IMPINN_COEF_COUNT], ng[IMPINN_COEF_COUNT];
+            memcpy(M, A, sizeof M);
+            for (j = 0; j < p; ++j) {
+                M[j * p + j] += lambda * (A[j * p + j] > 0.0 ? A[j * p + j] : 1.0);
+                ng[j] = -g[j];
+            }
+            if (impinn__cholesky_solve(p, M, ng, d)) {
+                for (j = 0; j < p; ++j) xt[j] = impinn__fit_clamp(f->idx[j], x[j] + d[j]);
+                St = impinn__fit_run(f, xt, rt);
+                accepted = impinn__finite(St) && St < S;
+            }
+            if (!accepted) lambda *= 4.0;
+        }
+        if (!accepted) break; /* no step lowers the misfit: a minimum at this resolution */
+        lambda = lambda / 3.0 > 1e-9 ? lambda / 3.0 : 1e-9;
+        memcpy(x, xt, sizeof xt);
+        memcpy(r, rt, m * sizeof *r);
+        f->rep->iterations++;
+        impinn__fit_record(f, x);
+        if (cfg->log_fn) {
+            char line[256];
+            int n = snprintf(line, sizeof line, "impinn_sfem_fit: %s level, iteration %d, rms %.4g",
+                             level, it + 1, sqrt(St / (double)m));
+            for (j = 0; j < p && n > 0 && (size_t)n < sizeof line; ++j)
+                n += snprintf(line + n, sizeof line - (size_t)n, "  %s %.5g",
+                              impinn__coef_names[f->idx[j]], f->rep->estimate[f->idx[j]]);
+            cfg->log_fn(cfg->log_user, line);
+        }
+        small = S - St < cfg->tol * S;
+        S = St;
+        if (small) break;
+    }
+    f->rep->rms = sqrt(S / (double)m);
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+IMPINN_DEF impinn_result impinn_sfem_fit(const impinn_scene *scene, const impinn_observations *obs,
+                                         const impinn_fit_config *cfg, impinn_fit_report *out,
+                                         impinn_error *err)
+{
+    impinn__fit f;
+    impinn_fit_report rep;
+    double x[IMPINN_COEF_COUNT], coarse[IMPINN_COEF_COUNT], *buf, t0 = impinn_seconds();
+    impinn_result r = IMPINN_OK;
+    int c, j;
+    if (!scene || !obs || !cfg || !out || !obs->n)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_fit: NULL argument or no "
+                            "observations");
+    memset(&f, 0, sizeof f);
+    memset(&rep, 0, sizeof rep);
+    rep.learn = cfg->learn & IMPINN_LEARN_ALL;
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
+        rep.start[c] = rep.estimate[c] = impinn_scene_coef(scene, c);
+        if (!(rep.learn & IMPINN_LEARN(c))) continue;
+        if (c != IMPINN_COEF_EPS && !(rep.start[c] > 0.0))
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_fit: cannot learn %s "
+                                "from the starting value %g (it must be > 0)",
+                                impinn__coef_names[c], rep.start[c]);
+        x[f.p] = impinn__fit_clamp(c, impinn__fit_coord(c, rep.start[c]));
+        f.idx[f.p++] = c;
+    }
+    f.m = obs->n * (obs->has_U ? 2u : 1u);
+    if (!f.p || f.m < (size_t)f.p)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_fit: %s", f.p ?
+                            "fewer observations than learned coefficients" :
+                            "no coefficient to learn (config.learn is 0)");
+    if (cfg->max_iterations < 0 || !(cfg->tol >= 0.0))
+        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_fit: max_iterations >= 0 and "
+                            "tol >= 0 are needed");
+    buf = IMPINN__CAST(double *, impinn__calloc(f.m * (size_t)(f.p + 2), sizeof(double)));
+    if (!buf) return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_fit: out of memory");
+    f.scene = scene;
+    f.obs = obs;
+    f.rep = &rep;
+    impinn__fit_record(&f, x);
+    if (cfg->mesh_check) { /* the coarse level: half the vertices per side, twice the step */
+        f.sfem = cfg->sfem;
+        f.sfem.n = cfg->sfem.n / 2 > 2 ? cfg->sfem.n / 2 : 2;
+        f.sfem.dt = 2.0 * cfg->sfem.dt;
+        r = impinn__fit_level(&f, cfg, x, buf, "coarse", err);
+        memcpy(coarse, x, sizeof x);
+    }
+    f.sfem = cfg->sfem;
+    if (r == IMPINN_OK) r = impinn__fit_level(&f, cfg, x, buf, "fine", err);
+    IMPINN_FREE(buf);
+    if (r != IMPINN_OK) return r;
+    for (j = 0; j < f.p; ++j) {
+        c = f.idx[j];
+        rep.spread_mesh[c] =
+            cfg->mesh_check ? fabs(rep.estimate[c] - impinn__fit_value(c, coarse[j])) : 0.0;
+        rep.spread[c] = sqrt(rep.spread_noise[c] * rep.spread_noise[c] +
+                             rep.spread_mesh[c] * rep.spread_mesh[c]);
+    }
+    rep.seconds = impinn_seconds() - t0;
+    *out = rep;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* ------------------------------------------------------------------------------------------
+   8. Metrics
    ------------------------------------------------------------------------------------------ */
 
 IMPINN_DEF impinn_result impinn_metric_grid_create(impinn_metric_grid *g, const impinn_scene *scene,
@@ -8654,7 +9907,7 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
 }
 
 /* ------------------------------------------------------------------------------------------
-   8. Output
+   9. Output
    ------------------------------------------------------------------------------------------ */
 
 
@@ -9918,6 +11171,13 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.6.0 (2026-12-17) Inverse problems (section 7): observations (impinn_observations_load,
+           file:line:column errors), the learnable coefficients F0, k, Du, Dv, eps
+           (impinn_learn_parse, impinn_scene_set_coef), impinn_sfem_fit (Levenberg-Marquardt
+           through the SFEM, spreads from the curvature and from a coarse level), and the PINN
+           method: impinn_pinn_config.learn, w_data, coef_lr, impinn_pinn_set_observations,
+           impinn_pinn_coefficients. impinn_losses.data. Checkpoint v5 (the learned
+           coefficients' state; v1-v4 still load).
      0.5.0 (2026-12-16) The long horizon, every core, marching over ranks. The recipe's batch
            is 512 PDE / 128 boundary points (2048 / 512 before: at equal wall time smaller
            batches won, bench/README "The long horizon"). march_focus: PDE draws that follow

@@ -446,6 +446,53 @@ if have hello; then
         fail hello_runs_and_writes_its_picture "$(tail -c 300 "$tmp/stderr")"
     fi
 fi
+# infer / observe: every kind of bad observation file is refused with file, line and column,
+# a non-zero exit and no output folder; observe then infer --method sfem recovers k
+if have infer && have observe; then
+    help infer_help infer
+    help observe_help observe
+    printf 'u,v,t,V\n0.5,0.5,10,nan\n' >"$tmp/obs_nan.csv"
+    expect infer_refuses_nan 1 "obs_nan.csv:2: column 4 (V): 'nan' is not finite" infer "$tmp/obs_nan.csv"
+    printf 'u,v,t,V\n1.5,0.5,10,0.1\n' >"$tmp/obs_u.csv"
+    expect infer_refuses_u_outside 1 "obs_u.csv:2: column 1 (u): 1.5 is outside [0, 1]" infer "$tmp/obs_u.csv"
+    printf 'u,v,t,V\n0.5,0.5,-1,0.1\n' >"$tmp/obs_t.csv"
+    expect infer_refuses_negative_time 1 "obs_t.csv:2: column 3 (t): -1 is negative" infer "$tmp/obs_t.csv"
+    printf 'u,v,t,V\n0.5,0.5,5000,0.1\n' >"$tmp/obs_late.csv"
+    expect infer_refuses_time_beyond_the_horizon 1 "beyond the horizon" infer "$tmp/obs_late.csv"
+    : >"$tmp/obs_empty.csv"
+    expect infer_refuses_an_empty_file 1 "obs_empty.csv: no observations (empty)" infer "$tmp/obs_empty.csv"
+    printf 'x,y,t,V\n' >"$tmp/obs_head.csv"
+    expect infer_refuses_a_wrong_header 1 "obs_head.csv:1: the header must be" infer "$tmp/obs_head.csv"
+    expect infer_refuses_a_missing_file 1 "no_such.csv: cannot open" infer "$tmp/no_such.csv"
+    expect infer_refuses_an_unknown_method 2 "--method 'fem': expected pinn or sfem" infer "$tmp/obs_nan.csv" --method fem
+    printf 'u,v,t,V\n0.5,0.5,10,0.1\n' >"$tmp/obs_ok.csv"
+    expect infer_refuses_an_unknown_coefficient 2 "--learn 'F0,kk': 'kk' is not a coefficient" infer "$tmp/obs_ok.csv" --learn F0,kk
+    expect observe_refuses_an_unknown_coefficient 2 "--set 'Q=1': 'Q' is not a coefficient" observe "$tmp/o.csv" --set Q=1
+    gone infer_bad_file_makes_no_folder "$work/out"
+    if "$B/observe" "$tmp/o.csv" --set k=0.062 --times 5,10 --points 300 --n 24 --dt 0.5 \
+        >"$tmp/stdout" 2>"$tmp/stderr" &&
+        "$B/infer" "$tmp/o.csv" --method sfem --learn k --n 24 --dt 0.5 --out "$tmp/inf" \
+            >"$tmp/stdout" 2>"$tmp/stderr" &&
+        [ "$(head -n 1 "$tmp/inf/params.csv")" = "name,estimate,spread" ] &&
+        awk -F, 'NR == 2 && $1 == "k" { e = $2 / 0.062 - 1; if (e < 0) e = -e; ok = e < 0.01 && e < 3 * $3 / 0.062 }
+                 END { exit !(ok && NR == 2) }' "$tmp/inf/params.csv" &&
+        [ -s "$tmp/inf/estimates.svg" ] && [ -s "$tmp/inf/V_t5.png" ] && [ -s "$tmp/inf/V_t10.png" ]
+    then
+        ok observe_then_infer_sfem_recovers_k
+    else
+        fail observe_then_infer_sfem_recovers_k "$(tail -c 300 "$tmp/stderr") $(cat "$tmp/inf/params.csv" 2>/dev/null)"
+    fi
+    if "$B/observe" "$tmp/o2.csv" --times 1,2 --points 50 --n 16 --dt 0.5 >"$tmp/stdout" 2>"$tmp/stderr" &&
+        "$B/infer" "$tmp/o2.csv" --learn k,Dv --minutes 0.05 --out "$tmp/inf2" \
+            >"$tmp/stdout" 2>"$tmp/stderr" &&
+        [ "$(wc -l <"$tmp/inf2/params.csv")" -eq 3 ] && [ -s "$tmp/inf2/model.ckpt" ] &&
+        grep -q '^Dv,' "$tmp/inf2/params.csv" && [ -s "$tmp/inf2/V_t2.png" ]
+    then
+        ok infer_pinn_writes_estimates_checkpoint_and_pictures
+    else
+        fail infer_pinn_writes_estimates_checkpoint_and_pictures "$(tail -c 300 "$tmp/stderr")"
+    fi
+fi
 # every line of the quickstart block in impinn.h's top comment is a line of examples/hello.c
 sed 's/^ *//' examples/hello.c >"$tmp/hello_lines"
 awk '/^     The quickstart, examples\/hello.c/ { on = 1; next }

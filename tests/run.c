@@ -17,6 +17,7 @@
 #include "test_stats.c"
 #include "test_parallel.c"
 #include "test_march.c"
+#include "test_inverse.c"
 
 int main(int argc, char **argv)
 {
@@ -37,6 +38,7 @@ int main(int argc, char **argv)
     suite_stats();
     suite_parallel();
     suite_march();
+    suite_inverse();
     printf("%d passed, %d failed\n", harness_passed, harness_failed);
     return harness_failed ? 1 : 0;
 }

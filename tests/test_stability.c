@@ -789,7 +789,7 @@ static void stab_failed_save_keeps_the_previous_checkpoint(void)
     impinn_pinn_destroy(p);
 }
 
-/* Checkpoint layout (impinn.h section 5, README "Checkpoint format"): magic 8, version 4, 12 int32 config, float64 config
+/* Checkpoint layout (impinn.h section 5, README "Checkpoint format"): magic 8, version 4, int32 config, float64 config
    values, seed 8, iteration 8, lr_scale 8, rng 32, n_params 8, text_len 4, scene text, B,
    params, m, v, CRC. The offsets after the config are found from the scene text, which
    impinn_scene_to_text starts with "# impinn scene". */
@@ -868,8 +868,8 @@ static void stab_checkpoint_fields_behind_the_crc_are_validated(void)
     STAB_FRESH();
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_OK); /* the harness itself is sound */
     STAB_FRESH();
-    stab_put(b + STAB_CK_VERSION, 5, 4); /* the first version this build does not know */
-    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 5"));
+    stab_put(b + STAB_CK_VERSION, 6, 4); /* the first version this build does not know */
+    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 6"));
     STAB_FRESH();
     stab_put(b + STAB_CK_VERSION, 0, 4);
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 0"));

@@ -1,0 +1,180 @@
+/* infer: which coefficients made this pattern? Fits F0, k, Du, Dv (and eps) of a scene to
+   observations of V (or U and V) at scattered points and times (section 7).
+     build/infer OBS.csv [scene] [--learn F0,k,Du,Dv,eps] [--method pinn|sfem]
+                 [--minutes M] [--out DIR] [--seed S] [--n N] [--dt DT]
+   pinn (default): the marching PINN to the last observation time, the coefficients trained
+   beside the network (impinn_pinn_set_observations); sfem: Levenberg-Marquardt through the
+   reference solver (impinn_sfem_fit). Both write DIR/params.csv (name,estimate,spread),
+   DIR/estimates.svg (each estimate over its starting value, along the fit) and
+   DIR/V_t<time>.png: the model's V beside the observed values at each observation time;
+   the PINN also writes DIR/model.ckpt. Siblings: observe.c makes observations to try it on;
+   train.c trains without data; sfem.c runs the solver alone. */
+#define IMPINN_IMPLEMENTATION
+#include "impinn.h"
+#include "common.h"
+
+#define PROG "infer"
+enum { N = 128 }; /* picture side per panel */
+
+static void usage(void)
+{
+    printf("usage: infer OBS.csv [scene] [--learn LIST] [--method pinn|sfem] [--minutes M]\n"
+           "             [--out DIR] [--seed S] [--n N] [--dt DT]\n"
+           "  OBS.csv      header u,v,t,V or u,v,t,U,V; t in the scene's time units\n"
+           "  scene        surface, initial condition and starting values (default: the cloth)\n"
+           "  --learn L    coefficients to learn (default F0,k,Du,Dv; also eps)\n"
+           "  --method M   pinn (default) or sfem\n"
+           "  --minutes M  pinn: wall budget (default 30)\n"
+           "  --out DIR    output folder (default out/infer)\n"
+           "  --seed S     pinn: seed of the network and batches (default 1)\n"
+           "  --n N, --dt DT  sfem: vertices per side and SBDF2 step (default 200, 1)\n");
+}
+
+/* Model V (left) and observed V painted at its points (right) on one colour scale. */
+static int picture(const char *dir, double t, const double *V, const impinn_observations *o,
+                   int j, impinn_error *err)
+{
+    static unsigned char rgb[N * (2 * N + 4) * 3];
+    const int W = 2 * N + 4;
+    double lo = 0.0, hi = 1e-9;
+    char path[1200];
+    size_t r;
+    int i;
+    for (r = o->first[j]; r < o->first[j + 1]; ++r) hi = o->rows[r].V > hi ? o->rows[r].V : hi;
+    memset(rgb, 40, sizeof rgb);
+    for (i = 0; i < N * N; ++i) /* grid row 0 is v near 0: draw it at the bottom */
+        impinn_colormap((V[i] - lo) / (hi - lo), rgb + 3 * ((N - 1 - i / N) * W + i % N));
+    for (r = o->first[j]; r < o->first[j + 1]; ++r) {
+        int x = (int)(o->rows[r].u * (N - 1)), y = N - 1 - (int)(o->rows[r].v * (N - 1));
+        impinn_colormap((o->rows[r].V - lo) / (hi - lo), rgb + 3 * (y * W + N + 4 + x));
+    }
+    snprintf(path, sizeof path, "%s/V_t%g.png", dir, t);
+    return impinn_png_write_rgb(path, W, N, rgb, err) == IMPINN_OK;
+}
+
+/* params.csv, estimates.svg and the pictures of either method's report. */
+static int report(const char *dir, const impinn_fit_report *rep, const impinn_observations *o,
+                  impinn_pinn *pinn, const impinn_scene *scene, const impinn_sfem_config *opt,
+                  impinn_error *err)
+{
+    static double V[N * N], x[IMPINN_FIT_MAX_HISTORY], y[IMPINN_COEF_COUNT][IMPINN_FIT_MAX_HISTORY];
+    char path[1200];
+    impinn_plot plot;
+    impinn_metric_grid g;
+    impinn_sfem s;
+    ex_csv csv;
+    int c, k, j, ok = 1;
+    snprintf(path, sizeof path, "%s/params.csv", dir);
+    if (!ex_csv_open(&csv, path, "name,estimate,spread")) return 0;
+    printf("%-4s %12s %12s %12s\n", "name", "start", "estimate", "spread");
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c)
+        if (rep->learn & IMPINN_LEARN(c)) {
+            ex_csv_row(&csv, "%s,%.9g,%.9g\n", impinn_coef_name(c), rep->estimate[c],
+                       rep->spread[c]);
+            printf("%-4s %12.6g %12.6g %12.3g\n", impinn_coef_name(c), rep->start[c],
+                   rep->estimate[c], rep->spread[c]);
+        }
+    if (!ex_csv_commit(&csv)) return 0;
+    impinn_plot_init(&plot, "ESTIMATES OVER THEIR STARTING VALUES", pinn ? "WINDOW" : "STEP",
+                     "ESTIMATE / START");
+    for (k = 0; k < rep->n_history; ++k) x[k] = k;
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c)
+        if (rep->learn & IMPINN_LEARN(c)) {
+            for (k = 0; k < rep->n_history; ++k) y[c][k] = rep->history[k][c] / rep->start[c];
+            impinn_plot_add(&plot, impinn_coef_name(c), rep->n_history, x, y[c]);
+        }
+    snprintf(path, sizeof path, "%s/estimates.svg", dir);
+    if (impinn_plot_write_svg(path, &plot, err) != IMPINN_OK ||
+        impinn_metric_grid_create(&g, scene, N, err) != IMPINN_OK)
+        return 0;
+    if (!pinn) ok = impinn_sfem_create(&s, scene, opt, err) == IMPINN_OK;
+    for (j = 0; j < o->n_times && ok; ++j) {
+        if (pinn) ok = impinn_pinn_eval_grid(pinn, &g, o->times[j], NULL, V, err) == IMPINN_OK;
+        else if ((ok = impinn_sfem_advance_to(&s, o->times[j], err) == IMPINN_OK))
+            impinn_sfem_eval_grid(&s, &g, NULL, V);
+        ok = ok && picture(dir, o->times[j], V, o, j, err);
+    }
+    if (!pinn) impinn_sfem_destroy(&s);
+    impinn_metric_grid_destroy(&g);
+    return ok;
+}
+
+int main(int argc, char **argv)
+{
+    const char *obs_path = NULL, *scene_path = NULL, *learn = "F0,k,Du,Dv", *method = "pinn";
+    const char *out = "out/infer";
+    long seed = 1, n = 200;
+    double minutes = 30, dt = 1, t0;
+    int i, ok = 1;
+    static impinn_scene scene, fitted;
+    static impinn_fit_report rep;
+    impinn_observations obs;
+    impinn_fit_config fc;
+    impinn_pinn_config cfg;
+    impinn_pinn *p = NULL;
+    impinn_error err;
+    char path[1200];
+    impinn_fit_config_init(&fc);
+    for (i = 1; i < argc && ok; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) return usage(), 0;
+        if (a[0] != '-' && !obs_path) obs_path = a;
+        else if (a[0] != '-' && !scene_path) scene_path = a;
+        else if (a[0] != '-') return fprintf(stderr, PROG ": unexpected argument '%s'\n", a), 2;
+        else if (!strcmp(a, "--learn")) ok = ex_text(PROG, a, v, &learn);
+        else if (!strcmp(a, "--method")) ok = ex_text(PROG, a, v, &method);
+        else if (!strcmp(a, "--minutes")) ok = ex_number(PROG, a, v, 1e-3, 1e6, &minutes);
+        else if (!strcmp(a, "--out")) ok = ex_text(PROG, a, v, &out);
+        else if (!strcmp(a, "--seed")) ok = ex_integer(PROG, a, v, 0, 2147483647L, &seed);
+        else if (!strcmp(a, "--n")) ok = ex_integer(PROG, a, v, 4, 4096, &n);
+        else if (!strcmp(a, "--dt")) ok = ex_number(PROG, a, v, 1e-6, 100, &dt);
+        else return fprintf(stderr, PROG ": unknown option '%s' (see --help)\n", a), 2;
+        i += a[0] == '-';
+    }
+    if (!ok) return 2;
+    if (!obs_path) return usage(), 2;
+    if (strcmp(method, "pinn") && strcmp(method, "sfem"))
+        return fprintf(stderr, PROG ": --method '%s': expected pinn or sfem\n", method), 2;
+    memset(&obs, 0, sizeof obs);
+    if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
+                    : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK ||
+        impinn_observations_load(&obs, obs_path, scene.T, &err) != IMPINN_OK)
+        return ex_fail(PROG, &err);
+    if (impinn_learn_parse(learn, &fc.learn, &err) != IMPINN_OK)
+        return impinn_observations_destroy(&obs),
+               fprintf(stderr, PROG ": --learn '%s': %s\n", learn, err.message), 2;
+    if (!ex_make_dirs(PROG, out)) return impinn_observations_destroy(&obs), 1;
+    printf(PROG ": %zu observations of %s at %d times (t = %g..%g); method %s\n", obs.n,
+           obs.has_U ? "U and V" : "V", obs.n_times, obs.times[0], obs.times[obs.n_times - 1],
+           method);
+    fc.sfem.n = (int)n;
+    fc.sfem.dt = dt;
+    fc.sfem.scheme = IMPINN_SFEM_SBDF2; /* second order in time too */
+    t0 = impinn_seconds();
+    if (!strcmp(method, "sfem")) {
+        ok = impinn_sfem_fit(&scene, &obs, &fc, &rep, &err) == IMPINN_OK;
+    } else {
+        impinn_pinn_config_init(&cfg);
+        cfg.learn = fc.learn;
+        cfg.march_iters = 0;
+        cfg.log_every = 200;
+        cfg.seed = (uint64_t)seed;
+        ok = impinn_pinn_create(&p, &scene, &cfg, &err) == IMPINN_OK &&
+             impinn_pinn_set_observations(p, &obs, &err) == IMPINN_OK &&
+             impinn_pinn_march(p, obs.times[obs.n_times - 1], minutes * 60, 0, NULL, NULL,
+                               &err) == IMPINN_OK;
+        snprintf(path, sizeof path, "%s/model.ckpt", out);
+        ok = ok && impinn_pinn_save(p, path, &err) == IMPINN_OK;
+        if (ok) impinn_pinn_coefficients(p, &rep);
+    }
+    fitted = scene;
+    for (i = 0; i < IMPINN_COEF_COUNT && ok; ++i) /* the SFEM pictures use the estimates */
+        if (fc.learn & IMPINN_LEARN(i))
+            ok = impinn_scene_set_coef(&fitted, i, rep.estimate[i], &err) == IMPINN_OK;
+    ok = ok && report(out, &rep, &obs, p, &fitted, &fc.sfem, &err);
+    if (ok) printf(PROG ": %s fit in %.1f s; wrote %s/params.csv, estimates.svg, V_t*.png%s\n",
+                   method, impinn_seconds() - t0, out, p ? ", model.ckpt" : "");
+    impinn_pinn_destroy(p);
+    impinn_observations_destroy(&obs);
+    return ok ? 0 : ex_fail(PROG, &err);
+}
