@@ -113,14 +113,14 @@ FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 30
 FUZZ_FLAGS = -std=c99 -D_POSIX_C_SOURCE=200809L $(WARN) -g -O1 \
              -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
-FUZZERS = build/fuzz/fuzz_scene build/fuzz/fuzz_checkpoint
+FUZZERS = build/fuzz/fuzz_scene build/fuzz/fuzz_checkpoint build/fuzz/fuzz_observations
 
 build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(HEADER)
 	@mkdir -p build/fuzz
 	$(FUZZ_CC) $(FUZZ_FLAGS) -o $@ $< $(LDLIBS)
 
 fuzz: $(FUZZERS)
-	@for f in scene checkpoint; do \
+	@for f in scene checkpoint observations; do \
 	    rm -rf build/fuzz/new_$$f && mkdir -p build/fuzz/new_$$f build/fuzz/crashes && \
 	    echo "== fuzz_$$f, $(FUZZ_SECONDS) s" && \
 	    if build/fuzz/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -max_len=8192 -timeout=10 \

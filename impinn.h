@@ -1104,7 +1104,7 @@ IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, c
                           the SFEM from t = 0 to the last observation; sensitivities come
                           from finite differences (no derivatives of the solver are needed).
        the PINN           impinn_pinn_config.learn: the coefficients are trained beside the
-                          network (section 5).
+                          marching network ("The PINN method" below).
      Estimates live in log space for F0, k, Du, Dv (so they stay positive) and in linear
      space for eps; each is clamped to impinn_coef_range.
    ========================================================================================== */
@@ -1202,8 +1202,8 @@ typedef struct impinn_fit_report {
     double start[IMPINN_COEF_COUNT];    /* the scene's values */
     double estimate[IMPINN_COEF_COUNT];
     double spread[IMPINN_COEF_COUNT];   /* sqrt(spread_noise^2 + spread_mesh^2) */
-    double spread_noise[IMPINN_COEF_COUNT]; /* 1 sigma from the misfit's curvature:
-                                               s^2 (J^T J)^-1, s^2 = misfit / (m - p) */
+    double spread_noise[IMPINN_COEF_COUNT]; /* 1 sigma from the misfit's curvature and the
+                                               residuals (the sandwich covariance, HC1) */
     double spread_mesh[IMPINN_COEF_COUNT];  /* |fine estimate - coarse estimate| */
     double rms;               /* RMS of model - observation at the estimate */
     int iterations;           /* accepted Levenberg-Marquardt steps, both levels */
@@ -1239,9 +1239,12 @@ IMPINN_DEF impinn_result impinn_sfem_fit(const impinn_scene *scene, const impinn
        the free network could absorb any value);
      - a data loss on the window's observations, U = h U_k + psi(s) A N at each one's local
        time, e = (U - U_obs) / (D sigma) in the units of the residuals, weight cfg.w_data;
-     - the spread of an estimate is the standard deviation of its values at the ends of the
-       windows that held observations (how much the data windows disagree); NaN with fewer
-       than two such windows.
+     - the spread of an estimate is sqrt(s_w^2 + d^2): s_w the standard deviation of its
+       values at the ends of the windows that held observations (how much they disagree;
+       NaN, and so the spread, with fewer than two), d its distance from the start. The d
+       term is deliberately pessimistic: measured on the cloth (bench/README, "The inverse
+       problem"), this method's error is of the order of the distance it travels, and s_w
+       alone claimed up to 28 times too much certainty.
    Checkpoints keep the estimates, their Adam state and their history; the observations are
    not stored, only their CRC: attach the same ones again after impinn_pinn_load. */
 
@@ -1254,9 +1257,10 @@ IMPINN_DEF impinn_result impinn_pinn_set_observations(impinn_pinn *pinn,
                                                       impinn_error *err);
 
 /* The PINN's estimates, in the fit report's shape: start, estimate and spread per
-   coefficient (spread_noise = spread, spread_mesh = 0), rms = the root of the current
-   window's data loss times D sigma_V (NaN without observations), iterations, seconds 0,
-   and the history: the estimates at the start of each window so far, then now. */
+   coefficient (spread_noise = spread, spread_mesh = 0; see above), rms NaN (no single misfit
+   over all windows: impinn_losses.data is the window's), iterations = training iterations,
+   seconds 0, and the history: the estimates at the start of each window so far (the first
+   IMPINN_FIT_MAX_HISTORY - 1 of them), then now. Thread safe for distinct reports. */
 IMPINN_DEF void impinn_pinn_coefficients(const impinn_pinn *pinn, impinn_fit_report *out);
 
 /* ==========================================================================================
@@ -4282,8 +4286,8 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     p->tasks = IMPINN__CAST(impinn__task *,
                             impinn__calloc((size_t)p->max_tasks, sizeof(impinn__task)));
     p->task_sum = IMPINN__CAST(double *, impinn__calloc((size_t)p->max_tasks, sizeof(double)));
-    p->reduce_buf = IMPINN__CAST(double *, impinn__calloc(P + IMPINN__REDUCE_TERMS + IMPINN__REDUCE_COEF,
-                                                          sizeof(double)));
+    p->reduce_buf = IMPINN__CAST(
+        double *, impinn__calloc(P + IMPINN__REDUCE_TERMS + IMPINN__REDUCE_COEF, sizeof(double)));
     ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_sqrt_v &&
          p->snap_params && p->snap_m && p->snap_sqrt_v && p->perm && p->work && p->ggrad &&
          p->tasks && p->task_sum && p->reduce_buf;
@@ -5547,7 +5551,8 @@ static double impinn__loss_data(impinn_pinn *p, int i0, int i1, int want_grad)
             const double e = target == target ? (X - target) / scale : 0.0; /* NaN: not seen */
             sum += e * e;
             if (want_grad)
-                IMPINN__OUT(ps, Ybar, 0, i, sp) = (impinn_real)(w * 2.0 * e * psi * A[sp] / (scale * m));
+                IMPINN__OUT(ps, Ybar, 0, i, sp) =
+                    (impinn_real)(w * 2.0 * e * psi * A[sp] / (scale * m));
         }
     }
     return sum;
@@ -6394,8 +6399,8 @@ static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
         p->psw = IMPINN__CAST(double *, impinn__calloc((size_t)np, sizeof(double)));
     }
     if (c->learn) {
-        p->coef_at = IMPINN__CAST(double *, impinn__calloc((size_t)(p->nwin + 1) * IMPINN_COEF_COUNT,
-                                                           sizeof(double)));
+        p->coef_at = IMPINN__CAST(double *, impinn__calloc((size_t)(p->nwin + 1) *
+                                                               IMPINN_COEF_COUNT, sizeof(double)));
         p->pphi = IMPINN__CAST(double *, impinn__calloc((size_t)np, sizeof(double)));
         p->cgrad = IMPINN__CAST(double *, impinn__calloc((size_t)c->n_pde * IMPINN_COEF_COUNT,
                                                          sizeof(double)));
@@ -6518,7 +6523,8 @@ IMPINN_DEF impinn_result impinn_pinn_set_observations(impinn_pinn *p,
                                                         sizeof(impinn__task)));
     task_sum = IMPINN__CAST(double *, impinn__calloc((size_t)(p->max_tasks + chunks),
                                                      sizeof(double)));
-    if (!copy || !dbase || !tasks || !task_sum || !impinn__pointset_alloc(&dat, most ? most : 1, 1)) {
+    if (!copy || !dbase || !tasks || !task_sum ||
+        !impinn__pointset_alloc(&dat, most ? most : 1, 1)) {
         IMPINN_FREE(copy);
         IMPINN_FREE(dbase);
         IMPINN_FREE(tasks);
@@ -6575,10 +6581,12 @@ IMPINN_DEF void impinn_pinn_coefficients(const impinn_pinn *p, impinn_fit_report
         }
         ++nd;
     }
-    for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c) { /* sqrt(var over data windows + travel^2) */
+        const double travel = out->estimate[c] - out->start[c];
         double var = nd > 1 ? (sq[c] - sum[c] * sum[c] / nd) / (nd - 1) : NAN;
         if (!(out->learn & IMPINN_LEARN(c))) continue;
-        out->spread[c] = out->spread_noise[c] = var > 0.0 ? sqrt(var) : var == var ? 0.0 : NAN;
+        out->spread[c] = out->spread_noise[c] = sqrt((var > 0.0 ? var : var == var ? 0.0 : NAN) +
+                                                     travel * travel);
     }
     out->rms = NAN;
     out->iterations = (int)(p->iteration < 2147483647 ? p->iteration : 2147483647);
@@ -6966,8 +6974,9 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     char *text;
     impinn_scene *start;
     if (!p || !path) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_save: NULL argument");
-    start = IMPINN__CAST(impinn_scene *, impinn__alloc(sizeof *start)); /* 50 KB: not on the stack */
-    if (!start) return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
+    start = IMPINN__CAST(impinn_scene *, impinn__alloc(sizeof *start)); /* 50 KB: heap */
+    if (!start)
+        return impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory for checkpoint", path);
     impinn__start_scene(p, start);
     text_len = impinn_scene_to_text(start, NULL, 0);
     text = IMPINN__CAST(char *, impinn__alloc(text_len + 1));
@@ -7212,7 +7221,8 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
     }
     if (p->cfg.march || q->cfg.march) { /* U_k lives on the pools: same scene, seed, windows */
         char *ta = NULL, *tb = NULL;
-        impinn_scene *sa = IMPINN__CAST(impinn_scene *, impinn__alloc(2 * sizeof *sa)), *sb = sa + 1;
+        impinn_scene *sa = IMPINN__CAST(impinn_scene *, impinn__alloc(2 * sizeof *sa));
+        impinn_scene *sb = sa + 1;
         size_t la, lb;
         int same;
         if (!sa) {
@@ -7260,7 +7270,8 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
             memcpy(p->coef_x, q->coef_x, sizeof p->coef_x);
             memcpy(p->coef_m, q->coef_m, sizeof p->coef_m);
             memcpy(p->coef_v, q->coef_v, sizeof p->coef_v);
-            memcpy(p->coef_at, q->coef_at, (size_t)(p->nwin + 1) * IMPINN_COEF_COUNT * sizeof(double));
+            memcpy(p->coef_at, q->coef_at,
+                   (size_t)(p->nwin + 1) * IMPINN_COEF_COUNT * sizeof(double));
             memcpy(p->pool.F, q->pool.F, (size_t)p->pool.n * sizeof(double));
             p->coef_steps = q->coef_steps;
             impinn__coef_set(p, q->coef_at); /* scene values as q has them now: */
@@ -9088,7 +9099,8 @@ static impinn_result impinn__obs_index(impinn_observations *o, impinn_observatio
                                        size_t n, int has_U, impinn_error *err)
 {
     impinn__obs_key *key = IMPINN__CAST(impinn__obs_key *, impinn__calloc(n, sizeof *key));
-    impinn_observation *sorted = IMPINN__CAST(impinn_observation *, impinn__calloc(n, sizeof *sorted));
+    impinn_observation *sorted =
+        IMPINN__CAST(impinn_observation *, impinn__calloc(n, sizeof *sorted));
     double *times = NULL;
     size_t *first = NULL, i;
     int nt = 0;
@@ -9421,6 +9433,42 @@ static void impinn__fit_record(impinn__fit *f, const double *x)
         memcpy(rep->history[rep->n_history++], rep->estimate, sizeof rep->estimate);
 }
 
+/* The noise spread at the Jacobian J (p columns of m) and residuals r, A = J^T J: the
+   sandwich (heteroscedasticity-consistent, HC1) covariance
+     C = m / (m - p) A^-1 (sum_i r_i^2 J_i J_i^T) A^-1,
+   which holds when the noise is larger where V is (relative noise) and the plain
+   s^2 A^-1 would claim too much certainty; spread = sqrt(C_jj), times c in log space. */
+static void impinn__fit_spread(impinn__fit *f, const double *A, const double *J, const double *r)
+{
+    enum { C = IMPINN_COEF_COUNT };
+    const int p = f->p;
+    const size_t m = f->m;
+    double Ainv[C * C], B[C * C], e[C], col[C];
+    int j, k, a, b, ok = 1;
+    size_t q;
+    for (j = 0; j < p && ok; ++j) {
+        for (k = 0; k < p; ++k) e[k] = k == j;
+        ok = impinn__cholesky_solve(p, A, e, col);
+        for (k = 0; k < p; ++k) Ainv[k * p + j] = col[k];
+    }
+    for (j = 0; j < p; ++j)
+        for (k = 0; k < p; ++k) {
+            double sum = 0.0;
+            for (q = 0; q < m; ++q) sum += r[q] * r[q] * J[(size_t)j * m + q] * J[(size_t)k * m + q];
+            B[j * p + k] = sum;
+        }
+    for (j = 0; j < p; ++j) {
+        const int c = f->idx[j];
+        double v = 0.0;
+        for (a = 0; a < p; ++a)
+            for (b = 0; b < p; ++b) v += Ainv[j * p + a] * B[a * p + b] * Ainv[b * p + j];
+        v *= m > (size_t)p ? (double)m / (double)(m - (size_t)p) : 1.0;
+        f->rep->spread_noise[c] =
+            ok && v >= 0.0 ? sqrt(v) * (c == IMPINN_COEF_EPS ? 1.0 : f->rep->estimate[c])
+                           : INFINITY;
+    }
+}
+
 /* Levenberg-Marquardt from x (updated in place) on one level; fills the noise spread from the
    last Jacobian. buf holds (p + 2) m doubles. */
 static impinn_result impinn__fit_level(impinn__fit *f, const impinn_fit_config *cfg, double *x,
@@ -9461,18 +9509,7 @@ static impinn_result impinn__fit_level(impinn__fit *f, const impinn_fit_config *
                 A[j * p + k] = A[k * p + j] = a;
             }
         }
-        { /* noise spread at the current Jacobian: s^2 (J^T J)^-1, column by column */
-            const double s2 = m > (size_t)p ? S / (double)(m - (size_t)p) : 0.0;
-            for (j = 0; j < p; ++j) {
-                double e[IMPINN_COEF_COUNT] = {0}, col[IMPINN_COEF_COUNT];
-                const int c = f->idx[j];
-                e[j] = 1.0;
-                f->rep->spread_noise[c] =
-                    impinn__cholesky_solve(p, A, e, col)
-                        ? sqrt(s2 * col[j]) * (c == IMPINN_COEF_EPS ? 1.0 : f->rep->estimate[c])
-                        : INFINITY;
-            }
-        }
+        impinn__fit_spread(f, A, J, r);
         for (tries = 0; tries < 12 && !accepted; ++tries) {
             double M[IMPINN_COEF_COUNT * IMPINN_COEF_COUNT], ng[IMPINN_COEF_COUNT];
             memcpy(M, A, sizeof M);

@@ -1,14 +1,10 @@
 /* infer: which coefficients made this pattern? Fits F0, k, Du, Dv (and eps) of a scene to
-   observations of V (or U and V) at scattered points and times (section 7).
-     build/infer OBS.csv [scene] [--learn F0,k,Du,Dv,eps] [--method pinn|sfem]
-                 [--minutes M] [--out DIR] [--seed S] [--n N] [--dt DT]
-   pinn (default): the marching PINN to the last observation time, the coefficients trained
-   beside the network (impinn_pinn_set_observations); sfem: Levenberg-Marquardt through the
-   reference solver (impinn_sfem_fit). Both write DIR/params.csv (name,estimate,spread),
-   DIR/estimates.svg (each estimate over its starting value, along the fit) and
-   DIR/V_t<time>.png: the model's V beside the observed values at each observation time;
-   the PINN also writes DIR/model.ckpt. Siblings: observe.c makes observations to try it on;
-   train.c trains without data; sfem.c runs the solver alone. */
+   observations of V (or U and V) at scattered points and times (impinn.h section 7). pinn
+   (default): the marching PINN to the last observation time, the coefficients trained beside
+   the network (impinn_pinn_set_observations); sfem: Levenberg-Marquardt through the SFEM
+   (impinn_sfem_fit). Writes DIR/params.csv (name,estimate,spread), DIR/estimates.svg and
+   DIR/V_t<time>.png (the model's V beside the observed values at each time); the PINN also
+   DIR/model.ckpt and DIR/loss.csv. Siblings: observe.c makes observations to try it on. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "common.h"
@@ -23,32 +19,32 @@ static void usage(void)
            "  OBS.csv      header u,v,t,V or u,v,t,U,V; t in the scene's time units\n"
            "  scene        surface, initial condition and starting values (default: the cloth)\n"
            "  --learn L    coefficients to learn (default F0,k,Du,Dv; also eps)\n"
-           "  --method M   pinn (default) or sfem\n"
-           "  --minutes M  pinn: wall budget (default 30)\n"
-           "  --out DIR    output folder (default out/infer)\n"
-           "  --seed S     pinn: seed of the network and batches (default 1)\n"
-           "  --n N, --dt DT  sfem: vertices per side and SBDF2 step (default 200, 1)\n");
+           "  --method M   pinn (default; --minutes M of wall time, default 30, --seed S) or\n"
+           "               sfem (--n N vertices per side, default 200; --dt DT SBDF2 step, 1)\n"
+           "  --out DIR    output folder (default out/infer)\n");
 }
 
-/* Model V (left) and observed V painted at its points (right) on one colour scale. */
-static int picture(const char *dir, double t, const double *V, const impinn_observations *o,
-                   int j, impinn_error *err)
+/* Model V (left) and the observed V painted at its points (right), on one colour scale. */
+static int picture(const char *dir, const double *V, const impinn_observations *o, int j,
+                   impinn_error *err)
 {
     static unsigned char rgb[N * (2 * N + 4) * 3];
     const int W = 2 * N + 4;
-    double lo = 0.0, hi = 1e-9;
+    double hi = 1e-9;
     char path[1200];
     size_t r;
     int i;
     for (r = o->first[j]; r < o->first[j + 1]; ++r) hi = o->rows[r].V > hi ? o->rows[r].V : hi;
     memset(rgb, 40, sizeof rgb);
-    for (i = 0; i < N * N; ++i) /* grid row 0 is v near 0: draw it at the bottom */
-        impinn_colormap((V[i] - lo) / (hi - lo), rgb + 3 * ((N - 1 - i / N) * W + i % N));
-    for (r = o->first[j]; r < o->first[j + 1]; ++r) {
-        int x = (int)(o->rows[r].u * (N - 1)), y = N - 1 - (int)(o->rows[r].v * (N - 1));
-        impinn_colormap((o->rows[r].V - lo) / (hi - lo), rgb + 3 * (y * W + N + 4 + x));
-    }
-    snprintf(path, sizeof path, "%s/V_t%g.png", dir, t);
+    for (i = 0; i < N * N; ++i) /* grid row 0 is v near 0: drawn at the bottom */
+        impinn_colormap(V[i] / hi, rgb + 3 * ((N - 1 - i / N) * W + i % N));
+    for (r = o->first[j]; r < o->first[j + 1]; ++r)
+        for (i = 0; i < 9; ++i) { /* a 3 x 3 dot per observation */
+            int x = (int)(o->rows[r].u * (N - 3)) + i % 3;
+            int y = N - 3 - (int)(o->rows[r].v * (N - 3));
+            impinn_colormap(o->rows[r].V / hi, rgb + 3 * ((y + i / 3) * W + N + 4 + x));
+        }
+    snprintf(path, sizeof path, "%s/V_t%g.png", dir, o->times[j]);
     return impinn_png_write_rgb(path, W, N, rgb, err) == IMPINN_OK;
 }
 
@@ -66,25 +62,20 @@ static int report(const char *dir, const impinn_fit_report *rep, const impinn_ob
     int c, k, j, ok = 1;
     snprintf(path, sizeof path, "%s/params.csv", dir);
     if (!ex_csv_open(&csv, path, "name,estimate,spread")) return 0;
-    printf("%-4s %12s %12s %12s\n", "name", "start", "estimate", "spread");
-    for (c = 0; c < IMPINN_COEF_COUNT; ++c)
-        if (rep->learn & IMPINN_LEARN(c)) {
-            ex_csv_row(&csv, "%s,%.9g,%.9g\n", impinn_coef_name(c), rep->estimate[c],
-                       rep->spread[c]);
-            printf("%-4s %12.6g %12.6g %12.3g\n", impinn_coef_name(c), rep->start[c],
-                   rep->estimate[c], rep->spread[c]);
-        }
-    if (!ex_csv_commit(&csv)) return 0;
     impinn_plot_init(&plot, "ESTIMATES OVER THEIR STARTING VALUES", pinn ? "WINDOW" : "STEP",
                      "ESTIMATE / START");
+    printf("%-4s %12s %12s %12s\n", "name", "start", "estimate", "spread");
     for (k = 0; k < rep->n_history; ++k) x[k] = k;
-    for (c = 0; c < IMPINN_COEF_COUNT; ++c)
-        if (rep->learn & IMPINN_LEARN(c)) {
-            for (k = 0; k < rep->n_history; ++k) y[c][k] = rep->history[k][c] / rep->start[c];
-            impinn_plot_add(&plot, impinn_coef_name(c), rep->n_history, x, y[c]);
-        }
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
+        if (!(rep->learn & IMPINN_LEARN(c))) continue;
+        ex_csv_row(&csv, "%s,%.9g,%.9g\n", impinn_coef_name(c), rep->estimate[c], rep->spread[c]);
+        printf("%-4s %12.6g %12.6g %12.3g\n", impinn_coef_name(c), rep->start[c],
+               rep->estimate[c], rep->spread[c]);
+        for (k = 0; k < rep->n_history; ++k) y[c][k] = rep->history[k][c] / rep->start[c];
+        impinn_plot_add(&plot, impinn_coef_name(c), rep->n_history, x, y[c]);
+    }
     snprintf(path, sizeof path, "%s/estimates.svg", dir);
-    if (impinn_plot_write_svg(path, &plot, err) != IMPINN_OK ||
+    if (!ex_csv_commit(&csv) || impinn_plot_write_svg(path, &plot, err) != IMPINN_OK ||
         impinn_metric_grid_create(&g, scene, N, err) != IMPINN_OK)
         return 0;
     if (!pinn) ok = impinn_sfem_create(&s, scene, opt, err) == IMPINN_OK;
@@ -92,11 +83,59 @@ static int report(const char *dir, const impinn_fit_report *rep, const impinn_ob
         if (pinn) ok = impinn_pinn_eval_grid(pinn, &g, o->times[j], NULL, V, err) == IMPINN_OK;
         else if ((ok = impinn_sfem_advance_to(&s, o->times[j], err) == IMPINN_OK))
             impinn_sfem_eval_grid(&s, &g, NULL, V);
-        ok = ok && picture(dir, o->times[j], V, o, j, err);
+        ok = ok && picture(dir, V, o, j, err);
     }
     if (!pinn) impinn_sfem_destroy(&s);
     impinn_metric_grid_destroy(&g);
     return ok;
+}
+
+/* Every 20 iterations a line of DIR/loss.csv: the losses and the estimates. */
+typedef struct pinn_log {
+    ex_csv csv;
+    const impinn_pinn *p;
+} pinn_log;
+
+static int log_row(const impinn_progress *pr, void *user)
+{
+    pinn_log *log = (pinn_log *)user;
+    int c;
+    if (pr->iteration % 20 == 0) {
+        ex_csv_row(&log->csv, "%lld,%.6g,%.6g,%.6g,%.1f", (long long)pr->iteration,
+                   pr->losses.total, pr->losses.pde, pr->losses.data, pr->seconds);
+        for (c = 0; c < IMPINN_COEF_COUNT; ++c)
+            ex_csv_row(&log->csv, c + 1 < IMPINN_COEF_COUNT ? ",%.9g" : ",%.9g\n",
+                       impinn_scene_coef(impinn_pinn_scene(log->p), c));
+    }
+    return ex_stop != 0;
+}
+
+/* The PINN method: march to the last observation time, the coefficients learned beside the
+   network; DIR/loss.csv and DIR/model.ckpt. */
+static int fit_pinn(const impinn_scene *scene, const impinn_observations *obs, int learn,
+                    double minutes, long seed, const char *dir, impinn_pinn **p,
+                    impinn_fit_report *rep, impinn_error *err)
+{
+    impinn_pinn_config cfg;
+    pinn_log log;
+    char path[1200];
+    impinn_pinn_config_init(&cfg);
+    cfg.learn = learn, cfg.seed = (uint64_t)seed;   /* the recipe, learning */
+    cfg.march_iters = 0, cfg.log_every = 200;         /* windows end on the clock */
+    snprintf(path, sizeof path, "%s/loss.csv", dir);
+    if (impinn_pinn_create(p, scene, &cfg, err) != IMPINN_OK ||
+        impinn_pinn_set_observations(*p, obs, err) != IMPINN_OK)
+        return 0;
+    if (!ex_csv_open(&log.csv, path, "iteration,total,pde,data,seconds,F0,k,Du,Dv,eps"))
+        return snprintf(err->message, sizeof err->message, "%.400s: cannot write", path), 0;
+    log.p = *p;
+    ex_catch_stop();
+    if (impinn_pinn_march(*p, obs->times[obs->n_times - 1], minutes * 60, 0, log_row, &log,
+                          err) != IMPINN_OK || !ex_csv_commit(&log.csv))
+        return ex_csv_abort(&log.csv), 0;
+    snprintf(path, sizeof path, "%s/model.ckpt", dir);
+    impinn_pinn_coefficients(*p, rep);
+    return impinn_pinn_save(*p, path, err) == IMPINN_OK;
 }
 
 int main(int argc, char **argv)
@@ -106,15 +145,12 @@ int main(int argc, char **argv)
     long seed = 1, n = 200;
     double minutes = 30, dt = 1, t0;
     int i, ok = 1;
-    static impinn_scene scene, fitted;
+    static impinn_scene scene, fitted; /* large: not on the stack */
     static impinn_fit_report rep;
     impinn_observations obs;
     impinn_fit_config fc;
-    impinn_pinn_config cfg;
     impinn_pinn *p = NULL;
     impinn_error err;
-    char path[1200];
-    impinn_fit_config_init(&fc);
     for (i = 1; i < argc && ok; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) return usage(), 0;
@@ -131,11 +167,10 @@ int main(int argc, char **argv)
         else return fprintf(stderr, PROG ": unknown option '%s' (see --help)\n", a), 2;
         i += a[0] == '-';
     }
-    if (!ok) return 2;
-    if (!obs_path) return usage(), 2;
+    if (!ok || !obs_path) return ok ? (usage(), 2) : 2;
     if (strcmp(method, "pinn") && strcmp(method, "sfem"))
         return fprintf(stderr, PROG ": --method '%s': expected pinn or sfem\n", method), 2;
-    memset(&obs, 0, sizeof obs);
+    impinn_fit_config_init(&fc);
     if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
                     : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK ||
         impinn_observations_load(&obs, obs_path, scene.T, &err) != IMPINN_OK)
@@ -144,36 +179,21 @@ int main(int argc, char **argv)
         return impinn_observations_destroy(&obs),
                fprintf(stderr, PROG ": --learn '%s': %s\n", learn, err.message), 2;
     if (!ex_make_dirs(PROG, out)) return impinn_observations_destroy(&obs), 1;
-    printf(PROG ": %zu observations of %s at %d times (t = %g..%g); method %s\n", obs.n,
-           obs.has_U ? "U and V" : "V", obs.n_times, obs.times[0], obs.times[obs.n_times - 1],
-           method);
-    fc.sfem.n = (int)n;
-    fc.sfem.dt = dt;
+    printf(PROG ": %zu observations of %s at %d times up to t = %g; method %s\n", obs.n,
+           obs.has_U ? "U and V" : "V", obs.n_times, obs.times[obs.n_times - 1], method);
+    fc.sfem.n = (int)n, fc.sfem.dt = dt;
     fc.sfem.scheme = IMPINN_SFEM_SBDF2; /* second order in time too */
     t0 = impinn_seconds();
-    if (!strcmp(method, "sfem")) {
-        ok = impinn_sfem_fit(&scene, &obs, &fc, &rep, &err) == IMPINN_OK;
-    } else {
-        impinn_pinn_config_init(&cfg);
-        cfg.learn = fc.learn;
-        cfg.march_iters = 0;
-        cfg.log_every = 200;
-        cfg.seed = (uint64_t)seed;
-        ok = impinn_pinn_create(&p, &scene, &cfg, &err) == IMPINN_OK &&
-             impinn_pinn_set_observations(p, &obs, &err) == IMPINN_OK &&
-             impinn_pinn_march(p, obs.times[obs.n_times - 1], minutes * 60, 0, NULL, NULL,
-                               &err) == IMPINN_OK;
-        snprintf(path, sizeof path, "%s/model.ckpt", out);
-        ok = ok && impinn_pinn_save(p, path, &err) == IMPINN_OK;
-        if (ok) impinn_pinn_coefficients(p, &rep);
-    }
-    fitted = scene;
-    for (i = 0; i < IMPINN_COEF_COUNT && ok; ++i) /* the SFEM pictures use the estimates */
+    ok = strcmp(method, "sfem")
+             ? fit_pinn(&scene, &obs, fc.learn, minutes, seed, out, &p, &rep, &err)
+             : impinn_sfem_fit(&scene, &obs, &fc, &rep, &err) == IMPINN_OK;
+    fitted = scene; /* the SFEM's pictures run at the estimates */
+    for (i = 0; i < IMPINN_COEF_COUNT && ok; ++i)
         if (fc.learn & IMPINN_LEARN(i))
             ok = impinn_scene_set_coef(&fitted, i, rep.estimate[i], &err) == IMPINN_OK;
     ok = ok && report(out, &rep, &obs, p, &fitted, &fc.sfem, &err);
     if (ok) printf(PROG ": %s fit in %.1f s; wrote %s/params.csv, estimates.svg, V_t*.png%s\n",
-                   method, impinn_seconds() - t0, out, p ? ", model.ckpt" : "");
+                   method, impinn_seconds() - t0, out, p ? ", loss.csv, model.ckpt" : "");
     impinn_pinn_destroy(p);
     impinn_observations_destroy(&obs);
     return ok ? 0 : ex_fail(PROG, &err);

@@ -55,7 +55,8 @@ static int parse_times(const char *list, double *times)
     while (p && *p && n < MAX_TIMES) {
         char *end;
         times[n] = strtod(p, &end);
-        if (end == p || (*end && *end != ',') || !(times[n] >= 0) || (n && times[n] <= times[n - 1]))
+        if (end == p || (*end && *end != ',') || !(times[n] >= 0) ||
+            (n && times[n] <= times[n - 1]))
             return fprintf(stderr, PROG ": --times '%s': expected ascending times >= 0\n", list), 0;
         ++n;
         p = *end ? end + 1 : end;
