@@ -6445,7 +6445,14 @@ static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
 static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int derivatives,
                                   impinn_prediction *out);
 
-/* The attached observations of window k = win, e_k < t <= e_k+1 (window 0 also takes t = 0),
+/* Whether an observation at time t belongs to window k = [e0, e1]: e0 < t <= e1, and window 0
+   also takes t = 0 (every window edge within round-off of e1 counts as e1). */
+static int impinn__in_window(double t, int k, double e0, double e1)
+{
+    return (t > e0 || (k == 0 && t == 0.0)) && t <= e1 * (1 + 1e-12);
+}
+
+/* The attached observations of window k = win (impinn__in_window),
    into p->dat with their local times, and U_k, V_k there from the frozen windows (the same
    operations as impinn_pinn_predict at t = e_k). */
 static void impinn__data_window(impinn_pinn *p)
@@ -6460,7 +6467,7 @@ static void impinn__data_window(impinn_pinn *p)
     ps->n = 0;
     for (r = 0; r < p->n_obs && ps->cap > 0; ++r) {
         const impinn_observation *o = p->obs + r;
-        if (!(o->t > e0 || (p->win == 0 && o->t == 0.0)) || o->t > e1 * (1 + 1e-12)) continue;
+        if (!impinn__in_window(o->t, p->win, e0, e1)) continue;
         if (ps->n == ps->cap) break; /* cannot happen: cap is the largest window's count */
         ps->u[ps->n] = o->u;
         ps->v[ps->n] = o->v;
@@ -6510,9 +6517,7 @@ IMPINN_DEF impinn_result impinn_pinn_set_observations(impinn_pinn *p,
         const double e0 = impinn_march_edge(&p->cfg, p->scene.T, k);
         const double e1 = impinn_march_edge(&p->cfg, p->scene.T, k + 1);
         int cnt = 0;
-        for (r = 0; r < n; ++r)
-            cnt += (obs->rows[r].t > e0 || (k == 0 && obs->rows[r].t == 0.0)) &&
-                   obs->rows[r].t <= e1 * (1 + 1e-12);
+        for (r = 0; r < n; ++r) cnt += impinn__in_window(obs->rows[r].t, k, e0, e1);
         if (cnt > most) most = cnt;
     }
     memset(&dat, 0, sizeof dat);
@@ -6571,9 +6576,7 @@ IMPINN_DEF void impinn_pinn_coefficients(const impinn_pinn *p, impinn_fit_report
                                        : out->estimate;
         size_t r;
         int seen = 0;
-        for (r = 0; r < p->n_obs && !seen; ++r)
-            seen = (p->obs[r].t > e0 || (k == 0 && p->obs[r].t == 0.0)) &&
-                   p->obs[r].t <= e1 * (1 + 1e-12);
+        for (r = 0; r < p->n_obs && !seen; ++r) seen = impinn__in_window(p->obs[r].t, k, e0, e1);
         if (!seen || (k == p->win && p->win_iter == 0)) continue;
         for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
             sum[c] += end[c];

@@ -203,22 +203,32 @@ static void inverse_observations_from_the_sfem_are_its_interpolated_fields(void)
     impinn_observations_destroy(&o);
 }
 
-static void inverse_sfem_fit_recovers_shifted_coefficients_from_its_own_observations(void)
+/* The fit (n, mesh_check, tol) of the shifted coefficients from observations at t = 20, 40,
+   60 made by the solver (truth_n, truth_dt): count points a time, with U, relative noise. */
+static void inv_fit(int truth_n, double truth_dt, size_t count, int with_U, double noise,
+                    int n, int mesh_check, double tol, impinn_scene *sc, impinn_scene *truth,
+                    impinn_fit_report *rep)
 {
     static const double times[3] = {20, 40, 60};
-    impinn_scene sc, truth;
     impinn_observations o;
     impinn_fit_config fc;
-    impinn_fit_report rep;
     impinn_error e;
-    int c;
-    inv_shifted(&sc, &truth);
-    inv_observe(&truth, 24, 1.0, times, 3, 400, 0, 0.0, &o);
+    inv_shifted(sc, truth);
+    inv_observe(truth, truth_n, truth_dt, times, 3, count, with_U, noise, &o);
     impinn_fit_config_init(&fc);
-    fc.sfem.n = 24;
-    fc.mesh_check = 0;
-    fc.tol = 1e-10;
-    CHECK(impinn_sfem_fit(&sc, &o, &fc, &rep, &e) == IMPINN_OK);
+    fc.sfem.n = n;
+    fc.mesh_check = mesh_check;
+    if (tol > 0) fc.tol = tol;
+    CHECK(impinn_sfem_fit(sc, &o, &fc, rep, &e) == IMPINN_OK);
+    impinn_observations_destroy(&o);
+}
+
+static void inverse_sfem_fit_recovers_shifted_coefficients_from_its_own_observations(void)
+{
+    impinn_scene sc, truth;
+    impinn_fit_report rep;
+    int c;
+    inv_fit(24, 1.0, 400, 0, 0.0, 24, 0, 1e-10, &sc, &truth, &rep);
     for (c = 0; c < 4; ++c) { /* the same solver made the data: the minimum is the truth */
         CHECK_REL(rep.estimate[c], impinn_scene_coef(&truth, c), 1e-3, 0);
         CHECK(rep.start[c] == impinn_scene_coef(&sc, c));
@@ -226,52 +236,33 @@ static void inverse_sfem_fit_recovers_shifted_coefficients_from_its_own_observat
     CHECK(rep.estimate[IMPINN_COEF_EPS] == sc.potential_eps && rep.spread[IMPINN_COEF_EPS] == 0);
     CHECK(rep.rms < 1e-5 && rep.iterations >= 1 && rep.n_history == rep.iterations + 1);
     CHECK(rep.solves >= rep.iterations * 5);
-    impinn_observations_destroy(&o);
 }
 
 static void inverse_sfem_fit_noise_spread_covers_the_error_of_noisy_observations(void)
 {
-    static const double times[3] = {20, 40, 60};
     impinn_scene sc, truth;
-    impinn_observations o;
-    impinn_fit_config fc;
     impinn_fit_report rep;
     int c;
-    inv_shifted(&sc, &truth);
-    inv_observe(&truth, 24, 1.0, times, 3, 300, 1, 0.02, &o);
-    impinn_fit_config_init(&fc);
-    fc.sfem.n = 24;
-    fc.mesh_check = 0;
-    CHECK(impinn_sfem_fit(&sc, &o, &fc, &rep, NULL) == IMPINN_OK);
+    inv_fit(24, 1.0, 300, 1, 0.02, 24, 0, 0.0, &sc, &truth, &rep);
     for (c = 0; c < 4; ++c) {
         double err = fabs(rep.estimate[c] - impinn_scene_coef(&truth, c));
         CHECK(rep.spread_noise[c] > 0 && rep.spread[c] == rep.spread_noise[c]);
         CHECK(err <= 3.0 * rep.spread[c]);
         CHECK(rep.spread[c] < 0.05 * rep.estimate[c]); /* and it is not vacuous */
     }
-    impinn_observations_destroy(&o);
 }
 
 static void inverse_sfem_fit_mesh_spread_covers_the_error_against_a_finer_solver(void)
 {
-    static const double times[3] = {20, 40, 60};
     impinn_scene sc, truth;
-    impinn_observations o;
-    impinn_fit_config fc;
     impinn_fit_report rep;
-    impinn_error e;
     int c;
-    inv_shifted(&sc, &truth);
-    inv_observe(&truth, 64, 0.25, times, 3, 400, 0, 0.0, &o);
-    impinn_fit_config_init(&fc);
-    fc.sfem.n = 32;
-    CHECK(impinn_sfem_fit(&sc, &o, &fc, &rep, &e) == IMPINN_OK);
+    inv_fit(64, 0.25, 400, 0, 0.0, 32, 1, 0.0, &sc, &truth, &rep);
     for (c = 0; c < 4; ++c) {
         double err = fabs(rep.estimate[c] - impinn_scene_coef(&truth, c));
         CHECK(rep.spread_mesh[c] > rep.spread_noise[c]);
         CHECK(err <= 3.0 * rep.spread[c]);
     }
-    impinn_observations_destroy(&o);
 }
 
 static void inverse_sfem_fit_refuses_what_it_cannot_fit(void)
@@ -309,15 +300,7 @@ static impinn_pinn *inv_pinn(int learn, int attach, impinn_observations *o)
     impinn_pinn *p = NULL;
     inv_shifted(&sc, &truth);
     inv_observe(&truth, 16, 0.5, times, 3, 40, 0, 0.0, o);
-    impinn_pinn_config_init(&c);
-    c.fourier_m = 8;
-    c.width = 8;
-    c.depth = 2;
-    c.n_pde = 64;
-    c.n_bc = 16;
-    c.mass_slices = 4;
-    c.march_pool = 256;
-    c.march_iters = 3;
+    march_small_config(&c); /* test_march.c */
     c.learn = learn;
     CHECK(impinn_pinn_create(&p, &sc, &c, NULL) == IMPINN_OK);
     if (p && attach) CHECK(impinn_pinn_set_observations(p, o, NULL) == IMPINN_OK);

@@ -1,6 +1,21 @@
 /* Time-marching (section 5, "Time-marching"): gradients of the window losses, the hard
    initial condition, grad-norm weights, window edges, checkpoints and resume. */
 
+/* The recipe at a size that trains in milliseconds: m 8, 2 x 8, 64 PDE and 16 boundary
+   points, a pool of 256, 3 iterations a window (test_march.c and test_inverse.c). */
+static void march_small_config(impinn_pinn_config *c)
+{
+    impinn_pinn_config_init(c);
+    c->fourier_m = 8;
+    c->width = 8;
+    c->depth = 2;
+    c->n_pde = 64;
+    c->n_bc = 16;
+    c->mass_slices = 4;
+    c->march_pool = 256;
+    c->march_iters = 3;
+}
+
 /* A small marching model on the default cloth (every effect on, mass loss included). */
 static impinn_pinn *march_model_focus(int hard_ic, double causal_eps, double focus)
 {
@@ -8,18 +23,10 @@ static impinn_pinn *march_model_focus(int hard_ic, double causal_eps, double foc
     impinn_pinn_config c;
     impinn_pinn *p = NULL;
     impinn_scene_init_cloth(&s, NULL);
-    impinn_pinn_config_init(&c);
-    c.fourier_m = 8;
-    c.width = 8;
-    c.depth = 2;
-    c.n_pde = 64;
-    c.n_bc = 16;
+    march_small_config(&c);
     c.n_ic = 16;
-    c.mass_slices = 4;
-    c.march_pool = 256;
     c.hard_ic = hard_ic;
     c.causal_eps = causal_eps;
-    c.march_iters = 3;
     c.gradnorm_every = 2;
     c.march_focus = focus;
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
