@@ -200,13 +200,15 @@ IMPINN_DEF uint32_t impinn_crc32(const void *data, size_t n);
    impinn_crc32_update(impinn_crc32(a, na), b, nb) is the CRC-32 of a followed by b. */
 IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n);
 
-/* Create a folder and its missing parents (mkdir -p), for output folders. POSIX builds only
-   (compile with _POSIX_C_SOURCE >= 200112L, as `cc` does by default); elsewhere it returns
-   IMPINN_ERR_IO unless the folder exists. Errors name the path. */
+/* Create a folder and its missing parents (mkdir -p), for output folders. On Linux, macOS and
+   other POSIX systems (any -std); elsewhere it returns IMPINN_ERR_IO unless the folder
+   exists. Errors name the path. */
 IMPINN_DEF impinn_result impinn_make_dirs(const char *path, impinn_error *err);
 
-/* Wall-clock seconds from an arbitrary origin (monotonic where POSIX clocks exist, else
-   processor time). For progress lines and benchmarks. Thread safe. */
+/* Wall-clock seconds from an arbitrary origin, for budgets, progress lines and benchmarks.
+   Monotonic with POSIX clocks (_POSIX_C_SOURCE set), gettimeofday on POSIX systems under
+   strict ISO C, timespec_get in C11 elsewhere; only a system with none of these falls back
+   to processor time (clock(), which counts every thread). Thread safe. */
 IMPINN_DEF double impinn_seconds(void);
 
 /* ==========================================================================================
@@ -1534,10 +1536,19 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 #include <string.h>
 #include <time.h>
 
-#if defined(_POSIX_C_SOURCE) && _POSIX_C_SOURCE >= 199309L
+/* POSIX systems get wall-clock time, durable saves and folders even under strict ISO C
+   (cc -std=c99 leaves _POSIX_C_SOURCE unset): glibc and macOS still declare gettimeofday,
+   mkdir and fsync then, and fileno, the one they hide, is declared here with its POSIX
+   signature. */
+#if defined(__unix__) || defined(__unix) || (defined(__APPLE__) && defined(__MACH__))
 #include <sys/stat.h>
+#include <sys/time.h>
+#include <sys/types.h>
 #include <unistd.h>
 #define IMPINN__POSIX 1
+#if !defined(__cplusplus) && !defined(_POSIX_C_SOURCE) && !defined(fileno)
+int fileno(FILE *stream);
+#endif
 #endif
 
 #if defined(IMPINN_MALLOC) && defined(IMPINN_FREE)
@@ -1722,6 +1733,14 @@ IMPINN_DEF double impinn_seconds(void)
 #if defined(IMPINN__POSIX) && defined(CLOCK_MONOTONIC)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+#elif defined(IMPINN__POSIX)
+    struct timeval tv; /* strict ISO C hides clock_gettime; gettimeofday is still wall time */
+    gettimeofday(&tv, NULL);
+    return (double)tv.tv_sec + 1e-6 * (double)tv.tv_usec;
+#elif defined(__STDC_VERSION__) && __STDC_VERSION__ >= 201112L && defined(TIME_UTC)
+    struct timespec ts;
+    timespec_get(&ts, TIME_UTC);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 #else
     return (double)clock() / (double)CLOCKS_PER_SEC;

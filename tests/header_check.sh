@@ -30,6 +30,30 @@ for v in "" "-DIMPINN_DOUBLE" "-DIMPINN_STATIC" "-DIMPINN_STATIC -DIMPINN_DOUBLE
 done
 check c99_posix $cc -std=c99 -pedantic -D_POSIX_C_SOURCE=200809L $W -c "$tmp/t.c" -o "$tmp/t.o"
 check c99_user_gemm $cc -std=c99 -pedantic $W -c "$tmp/u.c" -o "$tmp/u.o"
+# README's promise: `cc -O2 -std=c99 your.c -lm` and nothing else (no _POSIX_C_SOURCE) gives a
+# wall clock (a child's 1 s sleep is invisible to processor time), folders and atomic saves.
+cat >"$tmp/plain.c" <<'X'
+#define IMPINN_IMPLEMENTATION
+#include "impinn.h"
+int main(int argc, char **argv)
+{
+    char dir[512], png[600];
+    double px[4] = {0, 1, 2, 3};
+    double t0 = impinn_seconds(), slept;
+    impinn_error err;
+    if (argc < 2 || system("sleep 1") != 0) return 2;
+    slept = impinn_seconds() - t0;
+    if (slept < 0.9 || slept > 30) { printf("impinn_seconds saw %g s of a 1 s sleep\n", slept); return 1; }
+    snprintf(dir, sizeof dir, "%s/made/by/make_dirs", argv[1]);
+    snprintf(png, sizeof png, "%s/p.png", dir);
+    if (impinn_make_dirs(dir, &err) != IMPINN_OK ||
+        impinn_heatmap_write(png, px, 2, 2, 0, 3, "", &err) != IMPINN_OK) { puts(err.message); return 1; }
+    return fopen(png, "rb") ? 0 : 1;
+}
+X
+plain_c99() { $cc -O2 -std=c99 -Wall -Wextra -pedantic -Werror -I. "$tmp/plain.c" -o "$tmp/plain" -lm &&
+              "$tmp/plain" "$tmp"; }
+check plain_c99_wall_clock_folders_and_saves plain_c99
 # The hot elementwise loops (marked "must vectorize" in impinn.h) must stay vectorized: a float
 # select once stopped the tanh loops, and the jets ran 4x slower with no test failing. GCC's
 # -fopt-info names every loop it vectorized; checked at -O2 for SSE2 and for AVX2 + FMA.
