@@ -1390,7 +1390,7 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
 
 /* ==========================================================================================
    9. Output: pictures where people would rather look than read.
-     PNG      8-bit RGB, no dependency (stored deflate blocks: exact bytes, ~3 bytes a pixel)
+     PNG      8-bit RGB, no dependency (lossless deflate: LZ77 with the fixed Huffman codes)
      APNG     animated PNG of RGB frames or of heat maps on one colour scale (a field over time)
      heat map a scalar field over the parametric square in viridis, with a labelled colour bar
      SVG      line plots (loss histories, accuracy vs time) with linear or log axes
@@ -1403,7 +1403,9 @@ IMPINN_DEF impinn_result impinn_pattern_statistics(const double *V, const impinn
 
 /* Write an 8-bit RGB PNG. rgb holds width * height * 3 bytes: row-major, top row first, R G B
    per pixel (sRGB). width, height >= 1 and the image must fit one IDAT chunk (3 w h + h < 2^31,
-   about 700 megapixels). Uncompressed, so the file is ~3 w h bytes. Errors: IMPINN_ERR_ARGUMENT
+   about 700 megapixels). Deflated when that is smaller (heat maps: ~0.05 bytes a pixel), else
+   stored (random pixels: ~3 bytes a pixel); needs ~2 x 3 w h bytes of scratch memory, without
+   which the image is stored rather than failing. Errors: IMPINN_ERR_ARGUMENT
    (NULL, sizes), IMPINN_ERR_IO (cannot create or write the file). */
 IMPINN_DEF impinn_result impinn_png_write_rgb(const char *path, int width, int height,
                                               const unsigned char *rgb, impinn_error *err);
@@ -1437,8 +1439,8 @@ IMPINN_DEF impinn_result impinn_heatmap_write(const char *path, const double *fi
 /* An animated PNG (APNG, the PNG extension every current browser plays; other viewers show
    frame 0): `frames` >= 1 RGB images of width x height, rgb holding them one after another
    (each laid out as impinn_png_write_rgb's), each shown delay_ms milliseconds (0..65535),
-   looping forever. Stored deflate like the PNG writer (~3 bytes a pixel a frame); each frame
-   must fit one chunk. Errors: IMPINN_ERR_ARGUMENT (NULL, sizes, delay), IMPINN_ERR_IO. */
+   looping forever. Each frame is compressed like the PNG writer's image and must fit one
+   chunk. Errors: IMPINN_ERR_ARGUMENT (NULL, sizes, delay), IMPINN_ERR_IO. */
 IMPINN_DEF impinn_result impinn_apng_write_rgb(const char *path, int width, int height,
                                                int frames, const unsigned char *rgb,
                                                int delay_ms, impinn_error *err);
@@ -7113,86 +7115,104 @@ static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, const 
     return IMPINN_OK;
 }
 
+/* A checkpoint's header (everything before the weights), read from the whole file in b and
+   checked before anything is allocated for the model: magic, CRC, version, configuration,
+   counters, the scene text (parsed into h->scene, which the caller frees) and the payload size.
+   On success b->pos is at the payload and b->n excludes the CRC. Errors name `path`; on error
+   h->scene is NULL. The fuzz target tests/fuzz/fuzz_checkpoint_header.c calls it directly. */
+typedef struct impinn__ckpt_head {
+    uint32_t version;
+    impinn_pinn_config cfg;
+    int64_t iteration;
+    double lr_scale;
+    uint64_t rng[4], nparams;
+    impinn_scene *scene;
+} impinn__ckpt_head;
+
+IMPINN__PRIVATE impinn_result impinn__ckpt_head_read(impinn__bytes *b, const char *path,
+                                                     impinn__ckpt_head *h, impinn_error *err)
+{
+    impinn_result r;
+    uint32_t crc_file, text_len;
+    size_t i, m3;
+    char *text;
+    impinn_error cerr;
+    h->scene = NULL;
+    if (b->n < 8 + 4 + 4 || memcmp(b->p, IMPINN__CKPT_MAGIC, 8) != 0)
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: not an impinn checkpoint (bad magic)",
+                            path);
+    crc_file = (uint32_t)b->p[b->n - 4] | (uint32_t)b->p[b->n - 3] << 8 |
+               (uint32_t)b->p[b->n - 2] << 16 | (uint32_t)b->p[b->n - 1] << 24;
+    if (impinn_crc32(b->p, b->n - 4) != crc_file)
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: CRC mismatch (corrupt or truncated file)",
+                            path);
+    b->n -= 4;
+    b->pos = 8;
+    h->version = (uint32_t)impinn__get(b, 4);
+    if (h->version < 1 || h->version > IMPINN__CKPT_VERSION)
+        return impinn__fail(err, IMPINN_ERR_FORMAT,
+                            "%s: checkpoint version %u, this build reads 1 to %u", path,
+                            h->version, IMPINN__CKPT_VERSION);
+    impinn_pinn_config_init_paper(&h->cfg); /* fields a version lacks keep the paper's values */
+    impinn__ckpt_config_read(b, &h->cfg, h->version);
+    h->iteration = (int64_t)impinn__get(b, 8);
+    h->lr_scale = impinn__get_f64(b);
+    for (i = 0; i < 4; ++i) h->rng[i] = impinn__get(b, 8);
+    h->nparams = impinn__get(b, 8);
+    text_len = (uint32_t)impinn__get(b, 4);
+    if (b->bad || text_len > b->n - b->pos)
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: truncated header", path);
+    if (impinn__check_config(&h->cfg, &cerr) != IMPINN_OK) /* own record: no overlap */
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: bad configuration: %s", path,
+                            cerr.message);
+    /* lr_scale only ever halves from 1; 2^53 iterations keep iteration + 1 exact and finite */
+    if (h->nparams != impinn_pinn_param_count(&h->cfg) || h->iteration < 0 ||
+        h->iteration > ((int64_t)1 << 53) || !(h->lr_scale >= 0.0 && h->lr_scale <= 1.0))
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: inconsistent sizes or state", path);
+    text = IMPINN__CAST(char *, impinn__alloc((size_t)text_len + 1));
+    h->scene = IMPINN__CAST(impinn_scene *, impinn__alloc(sizeof *h->scene));
+    if (!text || !h->scene) {
+        r = impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
+        goto fail;
+    }
+    memcpy(text, b->p + b->pos, text_len);
+    text[text_len] = 0;
+    b->pos += text_len;
+    impinn_scene_init_flat(h->scene);
+    if ((r = impinn_scene_parse(h->scene, text, path, err)) != IMPINN_OK) goto fail;
+    IMPINN_FREE(text);
+    m3 = (size_t)h->cfg.fourier_m * 3;
+    if (b->n - b->pos < 8 * (m3 + 3 * (size_t)h->nparams) ||
+        (!h->cfg.march && b->n - b->pos != 8 * (m3 + 3 * (size_t)h->nparams))) {
+        IMPINN_FREE(h->scene);
+        h->scene = NULL;
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: payload size does not match the header",
+                            path);
+    }
+    return IMPINN_OK;
+fail:
+    IMPINN_FREE(text);
+    IMPINN_FREE(h->scene);
+    h->scene = NULL;
+    return r;
+}
+
 IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, impinn_error *err)
 {
     impinn__bytes b;
-    impinn_pinn_config cfg;
-    impinn_scene *scene = NULL;
+    impinn__ckpt_head h;
     impinn_pinn *p = NULL;
     impinn_result r;
-    uint32_t version, crc_file, text_len;
-    uint64_t nparams, rng[4];
-    int64_t iteration;
-    double lr_scale;
     size_t i, m3;
-    char *text = NULL;
-    impinn_error cerr;
     int finite = 1;
     if (out) *out = NULL;
     if (!out) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_load: out is NULL");
     memset(&b, 0, sizeof b);
+    h.scene = NULL;
     if ((r = impinn__read_file(path, (size_t)1 << 31, &b.p, &b.n, err)) != IMPINN_OK) return r;
-    if (b.n < 8 + 4 + 4 || memcmp(b.p, IMPINN__CKPT_MAGIC, 8) != 0) {
-        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: not an impinn checkpoint (bad magic)", path);
-        goto done;
-    }
-    crc_file = (uint32_t)b.p[b.n - 4] | (uint32_t)b.p[b.n - 3] << 8 |
-               (uint32_t)b.p[b.n - 2] << 16 | (uint32_t)b.p[b.n - 1] << 24;
-    if (impinn_crc32(b.p, b.n - 4) != crc_file) {
-        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: CRC mismatch (corrupt or truncated file)",
-                         path);
-        goto done;
-    }
-    b.n -= 4;
-    b.pos = 8;
-    version = (uint32_t)impinn__get(&b, 4);
-    if (version < 1 || version > IMPINN__CKPT_VERSION) {
-        r = impinn__fail(err, IMPINN_ERR_FORMAT,
-                         "%s: checkpoint version %u, this build reads 1 to %u", path, version,
-                         IMPINN__CKPT_VERSION);
-        goto done;
-    }
-    impinn_pinn_config_init_paper(&cfg); /* fields a version lacks keep the paper's values */
-    impinn__ckpt_config_read(&b, &cfg, version);
-    iteration = (int64_t)impinn__get(&b, 8);
-    lr_scale = impinn__get_f64(&b);
-    for (i = 0; i < 4; ++i) rng[i] = impinn__get(&b, 8);
-    nparams = impinn__get(&b, 8);
-    text_len = (uint32_t)impinn__get(&b, 4);
-    if (b.bad || text_len > b.n - b.pos) {
-        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: truncated header", path);
-        goto done;
-    }
-    if (impinn__check_config(&cfg, &cerr) != IMPINN_OK) { /* own record: no overlap */
-        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: bad configuration: %s", path,
-                         cerr.message);
-        goto done;
-    }
-    /* lr_scale only ever halves from 1; 2^53 iterations keep iteration + 1 exact and finite */
-    if (nparams != impinn_pinn_param_count(&cfg) || iteration < 0 ||
-        iteration > ((int64_t)1 << 53) || !(lr_scale >= 0.0 && lr_scale <= 1.0)) {
-        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: inconsistent sizes or state", path);
-        goto done;
-    }
-    text = IMPINN__CAST(char *, impinn__alloc((size_t)text_len + 1));
-    scene = IMPINN__CAST(impinn_scene *, impinn__alloc(sizeof *scene));
-    if (!text || !scene) {
-        r = impinn__fail(err, IMPINN_ERR_NOMEM, "%s: out of memory", path);
-        goto done;
-    }
-    memcpy(text, b.p + b.pos, text_len);
-    text[text_len] = 0;
-    b.pos += text_len;
-    impinn_scene_init_flat(scene);
-    if ((r = impinn_scene_parse(scene, text, path, err)) != IMPINN_OK) goto done;
-    m3 = (size_t)cfg.fourier_m * 3;
-    if (b.n - b.pos < 8 * (m3 + 3 * (size_t)nparams) ||
-        (!cfg.march && b.n - b.pos != 8 * (m3 + 3 * (size_t)nparams))) {
-        r = impinn__fail(err, IMPINN_ERR_FORMAT, "%s: payload size does not match the header",
-                         path);
-        goto done;
-    }
-    if ((r = impinn_pinn_create(&p, scene, &cfg, err)) != IMPINN_OK) goto done;
+    if ((r = impinn__ckpt_head_read(&b, path, &h, err)) != IMPINN_OK) goto done;
+    if ((r = impinn_pinn_create(&p, h.scene, &h.cfg, err)) != IMPINN_OK) goto done;
+    m3 = (size_t)h.cfg.fourier_m * 3;
     for (i = 0; i < m3; ++i) p->B[i] = impinn__get_f64(&b);
     impinn__fourier_derive(p);
     for (i = 0; i < p->n_params; ++i) p->params[i] = (impinn_real)impinn__get_f64(&b);
@@ -7208,10 +7228,10 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
                          "moment is negative)", path);
         goto done;
     }
-    if (cfg.march && (r = impinn__ckpt_march(p, &b, path, err)) != IMPINN_OK) goto done;
-    p->iteration = iteration;
-    p->lr_scale = lr_scale;
-    for (i = 0; i < 4; ++i) p->rng.s[i] = rng[i];
+    if (h.cfg.march && (r = impinn__ckpt_march(p, &b, path, err)) != IMPINN_OK) goto done;
+    p->iteration = h.iteration;
+    p->lr_scale = h.lr_scale;
+    for (i = 0; i < 4; ++i) p->rng.s[i] = h.rng[i];
     impinn__snapshot(p, 0);
     *out = p;
     p = NULL;
@@ -7219,8 +7239,7 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     r = IMPINN_OK;
 done:
     impinn_pinn_destroy(p);
-    IMPINN_FREE(scene);
-    IMPINN_FREE(text);
+    IMPINN_FREE(h.scene);
     IMPINN_FREE(b.p);
     return r;
 }
@@ -9991,7 +10010,7 @@ IMPINN__PRIVATE uint32_t impinn__adler32(uint32_t adler, const void *data, size_
     return (b << 16) | a;
 }
 
-/* ---- PNG (ISO/IEC 15948) with a zlib stream (RFC 1950) of stored deflate blocks (RFC 1951) */
+/* ---- PNG (ISO/IEC 15948) with a zlib stream (RFC 1950) of deflate data (RFC 1951) */
 
 static void impinn__be32(unsigned char *p, uint32_t v)
 {
@@ -10052,9 +10071,9 @@ static void impinn__zstored_put(impinn__zstored *z, const unsigned char *p, size
     }
 }
 
-/* Bytes of the zlib stream of a w x h RGB image: each row is a filter-type byte (0: none) and
-   3 w bytes; the stream is a 2-byte header, 5 bytes per stored block, the raw bytes and the
-   4-byte Adler-32. */
+/* Bytes of the zlib stream of a w x h RGB image in stored blocks, the most a stream takes: each
+   row is a filter-type byte (0: none) and 3 w bytes; the stream is a 2-byte header, 5 bytes per
+   stored block, the raw bytes and the 4-byte Adler-32. */
 static uint64_t impinn__png_zlen(int w, int h)
 {
     const uint64_t raw = (uint64_t)h * (1u + 3u * (uint64_t)w);
@@ -10094,27 +10113,206 @@ static void impinn__png_head(impinn__sink *s, int w, int h)
     impinn__png_chunk_end(s);
 }
 
-/* The zlib stream of an image inside the current chunk: header 0x78 0x01 (deflate, 32 KiB
-   window, no dictionary; 0x7801 % 31 == 0), the rows in stored blocks, the Adler-32. */
-static void impinn__png_zlib(impinn__sink *s, const unsigned char *rgb, int w, int h)
+/* ---- Deflate: one block with the fixed Huffman codes (RFC 1951 3.2.6) and greedy LZ77
+   matches found through hash chains over a 32 KiB window. Heat maps are cells of repeated
+   colour, so this is ~30x smaller than stored blocks (a 41-frame n = 200 movie: 18.7 MB ->
+   about 1 MB); dynamic codes or lazy matching would gain little more on such pictures. */
+
+#define IMPINN__LZ_WINDOW 32768 /* the largest distance deflate can code */
+#define IMPINN__LZ_HASH_BITS 15
+#define IMPINN__LZ_CHAIN 32 /* candidates tried per position: speed against ratio */
+
+typedef struct impinn__bitout {
+    unsigned char *p;
+    size_t n, cap; /* n may pass cap: the stream did not fit */
+    uint32_t acc;  /* bits not yet written, the first one in bit 0 */
+    int bits;
+} impinn__bitout;
+
+/* n <= 16 bits of v, least significant first (RFC 1951 3.1.1: data elements pack from the
+   least significant bit of each byte). */
+static void impinn__bit_put(impinn__bitout *b, uint32_t v, int n)
+{
+    b->acc |= v << b->bits;
+    b->bits += n;
+    while (b->bits >= 8) {
+        if (b->n < b->cap) b->p[b->n] = (unsigned char)(b->acc & 255u);
+        ++b->n;
+        b->acc >>= 8;
+        b->bits -= 8;
+    }
+}
+
+/* A Huffman code of len bits goes out most significant bit first, hence the reversal. */
+static void impinn__bit_code(impinn__bitout *b, unsigned code, int len)
+{
+    unsigned r = 0;
+    int i;
+    for (i = 0; i < len; ++i) r |= ((code >> i) & 1u) << (len - 1 - i);
+    impinn__bit_put(b, r, len);
+}
+
+/* The fixed literal/length code: 0-143 in 8 bits from 0x30, 144-255 in 9 from 0x190,
+   256-279 in 7 from 0, 280-287 in 8 from 0xC0. */
+static void impinn__deflate_symbol(impinn__bitout *b, unsigned sym)
+{
+    if (sym < 144) impinn__bit_code(b, 0x30 + sym, 8);
+    else if (sym < 256) impinn__bit_code(b, 0x190 + (sym - 144), 9);
+    else if (sym < 280) impinn__bit_code(b, sym - 256, 7);
+    else impinn__bit_code(b, 0xC0 + (sym - 280), 8);
+}
+
+/* A match of len (3..258) bytes dist (1..32768) back: length code 257 + i and its extra bits,
+   then distance code d in 5 fixed bits and its extra bits (the tables of RFC 1951 3.2.5). */
+static void impinn__deflate_match(impinn__bitout *b, unsigned len, unsigned dist)
+{
+    static const unsigned short len_base[29] = {3,  4,  5,  6,   7,   8,   9,   10,  11, 13,
+                                                15, 17, 19, 23,  27,  31,  35,  43,  51, 59,
+                                                67, 83, 99, 115, 131, 163, 195, 227, 258};
+    static const unsigned char len_extra[29] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2,
+                                                2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
+    static const unsigned short dist_base[30] = {
+        1,   2,   3,   4,   5,   7,    9,    13,   17,   25,   33,   49,   65,    97,    129,
+        193, 257, 385, 513, 769, 1025, 1537, 2049, 3073, 4097, 6145, 8193, 12289, 16385, 24577};
+    int i = 28, d = 29;
+    while (len_base[i] > len) --i;
+    impinn__deflate_symbol(b, 257u + (unsigned)i);
+    impinn__bit_put(b, len - len_base[i], len_extra[i]);
+    while (dist_base[d] > dist) --d;
+    impinn__bit_code(b, (unsigned)d, 5);
+    impinn__bit_put(b, dist - dist_base[d], d < 4 ? 0 : d / 2 - 1);
+}
+
+static unsigned impinn__lz_hash(const unsigned char *p)
+{
+    uint32_t x = ((uint32_t)p[0] << 16) | ((uint32_t)p[1] << 8) | p[2];
+    return (unsigned)((x * 2654435761u) >> (32 - IMPINN__LZ_HASH_BITS)); /* Knuth's multiplier */
+}
+
+/* Deflate n bytes into out (cap bytes) as one final fixed-code block. head (2^15 entries) and
+   prev (32768) are scratch. Returns the bytes written, or 0 when they would not fit in cap. */
+static size_t impinn__deflate(const unsigned char *in, size_t n, unsigned char *out, size_t cap,
+                              long *head, long *prev)
+{
+    impinn__bitout b;
+    size_t i = 0, k;
+    b.p = out, b.n = 0, b.cap = cap, b.acc = 0, b.bits = 0;
+    for (k = 0; k < (size_t)1 << IMPINN__LZ_HASH_BITS; ++k) head[k] = -1;
+    impinn__bit_put(&b, 1, 1); /* BFINAL */
+    impinn__bit_put(&b, 1, 2); /* BTYPE 01: fixed codes */
+    while (i < n && b.n <= cap) {
+        size_t best = 0, dist = 0, step, max = n - i < 258 ? n - i : 258;
+        if (max >= 3) {
+            long cand = head[impinn__lz_hash(in + i)];
+            int tries = IMPINN__LZ_CHAIN;
+            while (cand >= 0 && i - (size_t)cand <= IMPINN__LZ_WINDOW && tries-- > 0) {
+                const unsigned char *p = in + cand, *q = in + i;
+                if (p[best] == q[best]) { /* cannot beat best otherwise */
+                    size_t l = 0;
+                    while (l < max && p[l] == q[l]) ++l;
+                    if (l > best) {
+                        best = l, dist = i - (size_t)cand;
+                        if (l == max) break;
+                    }
+                }
+                cand = prev[cand & (IMPINN__LZ_WINDOW - 1)];
+            }
+        }
+        if (best >= 3) {
+            impinn__deflate_match(&b, (unsigned)best, (unsigned)dist);
+            step = best;
+        } else {
+            impinn__deflate_symbol(&b, in[i]);
+            step = 1;
+        }
+        for (; step > 0; --step, ++i) /* every position enters the chains, matched or not */
+            if (i + 3 <= n) {
+                unsigned h = impinn__lz_hash(in + i);
+                prev[i & (IMPINN__LZ_WINDOW - 1)] = head[h];
+                head[h] = (long)i;
+            }
+    }
+    impinn__deflate_symbol(&b, 256); /* end of block */
+    if (b.bits > 0) impinn__bit_put(&b, 0, 8 - b.bits);
+    return b.n <= cap ? b.n : 0;
+}
+
+/* The zlib stream of one image, made before its chunk is begun because a chunk states its
+   length first: the rows, each after a filter-type byte 0 (none: the cells repeat exactly, so
+   LZ77 does better on the bytes themselves), deflated when that fits in less than stored
+   blocks take and memory allows, else stored (random pixels, or no memory: never an error). */
+typedef struct impinn__zimage {
+    unsigned char *raw;     /* the filtered rows, h (1 + 3 w) bytes; NULL: stream them stored */
+    unsigned char *deflate; /* compressed data, deflate_len bytes; NULL: stored */
+    size_t raw_len, deflate_len;
+    uint32_t adler;
+} impinn__zimage;
+
+static void impinn__zimage_make(impinn__zimage *z, const unsigned char *rgb, int w, int h)
 {
     const size_t row = 3 * (size_t)w;
-    unsigned char b[4];
-    impinn__zstored z;
+    long *chains;
     int y;
+    memset(z, 0, sizeof *z);
+    z->raw_len = (size_t)h * (1 + row);
+    z->raw = IMPINN__CAST(unsigned char *, IMPINN_MALLOC(z->raw_len));
+    z->deflate = IMPINN__CAST(unsigned char *, IMPINN_MALLOC(z->raw_len));
+    chains = IMPINN__CAST(long *, IMPINN_MALLOC(sizeof(long) * (((size_t)1 << IMPINN__LZ_HASH_BITS) +
+                                                              IMPINN__LZ_WINDOW)));
+    if (z->raw) {
+        for (y = 0; y < h; ++y) {
+            z->raw[(size_t)y * (1 + row)] = 0;
+            memcpy(z->raw + (size_t)y * (1 + row) + 1, rgb + (size_t)y * row, row);
+        }
+        z->adler = impinn__adler32(1, z->raw, z->raw_len);
+    }
+    if (z->raw && z->deflate && chains)
+        z->deflate_len = impinn__deflate(z->raw, z->raw_len, z->deflate, z->raw_len, chains,
+                                         chains + ((size_t)1 << IMPINN__LZ_HASH_BITS));
+    IMPINN_FREE(chains);
+    if (z->deflate_len == 0) IMPINN_FREE(z->deflate), z->deflate = NULL;
+}
+
+static void impinn__zimage_free(impinn__zimage *z)
+{
+    IMPINN_FREE(z->raw);
+    IMPINN_FREE(z->deflate);
+    z->raw = z->deflate = NULL;
+}
+
+/* Bytes of the zlib stream impinn__zimage_put writes. */
+static uint32_t impinn__zimage_len(const impinn__zimage *z, int w, int h)
+{
+    return z->deflate ? (uint32_t)(2 + z->deflate_len + 4) : (uint32_t)impinn__png_zlen(w, h);
+}
+
+/* The zlib stream inside the current chunk: header 0x78 0x01 (deflate, 32 KiB window, no
+   dictionary; 0x7801 % 31 == 0), the deflate data, the Adler-32 of the filtered rows. */
+static void impinn__zimage_put(impinn__sink *s, const impinn__zimage *z, const unsigned char *rgb,
+                               int w, int h)
+{
+    unsigned char b[4];
     b[0] = 0x78;
     b[1] = 0x01;
     impinn__sink_put(s, b, 2);
-    z.s = s;
-    z.adler = 1;
-    z.left = (size_t)h * (1 + row);
-    z.block_left = 0;
-    for (y = 0; y < h && !s->failed; ++y) {
-        static const unsigned char filter_none = 0;
-        impinn__zstored_put(&z, &filter_none, 1);
-        impinn__zstored_put(&z, rgb + (size_t)y * row, row);
+    if (z->deflate) {
+        impinn__sink_put(s, z->deflate, z->deflate_len);
+        impinn__be32(b, z->adler);
+    } else {
+        const size_t row = 3 * (size_t)w;
+        impinn__zstored st;
+        int y;
+        st.s = s;
+        st.adler = 1;
+        st.left = (size_t)h * (1 + row);
+        st.block_left = 0;
+        for (y = 0; y < h && !s->failed; ++y) {
+            static const unsigned char filter_none = 0;
+            impinn__zstored_put(&st, &filter_none, 1);
+            impinn__zstored_put(&st, rgb + (size_t)y * row, row);
+        }
+        impinn__be32(b, st.adler);
     }
-    impinn__be32(b, z.adler);
     impinn__sink_put(s, b, 4);
 }
 
@@ -10129,14 +10327,17 @@ static impinn_result impinn__png_write(const char *path, int w, int h, const uns
                                        size_t budget, impinn_error *err)
 {
     impinn__sink s;
+    impinn__zimage z;
     impinn_result r;
     if ((r = impinn__png_check(path, w, h, rgb, 0, err)) != IMPINN_OK) return r;
     if ((r = impinn__sink_open(&s, path, budget, err)) != IMPINN_OK) return r;
+    impinn__zimage_make(&z, rgb, w, h);
     impinn__png_head(&s, w, h);
-    impinn__png_chunk_begin(&s, "IDAT", (uint32_t)impinn__png_zlen(w, h));
-    impinn__png_zlib(&s, rgb, w, h);
+    impinn__png_chunk_begin(&s, "IDAT", impinn__zimage_len(&z, w, h));
+    impinn__zimage_put(&s, &z, rgb, w, h);
     impinn__png_chunk_end(&s);
     impinn__png_end(&s);
+    impinn__zimage_free(&z);
     return impinn__sink_close(&s, err);
 }
 
@@ -10149,7 +10350,6 @@ static impinn_result impinn__apng_write(const char *path, int w, int h, int fram
                                         const unsigned char *(*frame)(void *user, int k),
                                         void *user, impinn_error *err)
 {
-    const uint32_t zlen = (uint32_t)impinn__png_zlen(w, h);
     unsigned char b[26];
     uint32_t seq = 0;
     impinn__sink s;
@@ -10176,14 +10376,20 @@ static impinn_result impinn__apng_write(const char *path, int w, int h, int fram
         impinn__png_chunk_begin(&s, "fcTL", 26);
         impinn__sink_put(&s, b, 26);
         impinn__png_chunk_end(&s);
-        if (k == 0) {
-            impinn__png_chunk_begin(&s, "IDAT", zlen);
-        } else {
-            impinn__png_chunk_begin(&s, "fdAT", 4 + zlen);
-            impinn__be32(b, seq++);
-            impinn__sink_put(&s, b, 4);
+        {
+            const unsigned char *rgb = frame(user, k);
+            impinn__zimage z;
+            impinn__zimage_make(&z, rgb, w, h);
+            if (k == 0) {
+                impinn__png_chunk_begin(&s, "IDAT", impinn__zimage_len(&z, w, h));
+            } else {
+                impinn__png_chunk_begin(&s, "fdAT", 4 + impinn__zimage_len(&z, w, h));
+                impinn__be32(b, seq++);
+                impinn__sink_put(&s, b, 4);
+            }
+            impinn__zimage_put(&s, &z, rgb, w, h);
+            impinn__zimage_free(&z);
         }
-        impinn__png_zlib(&s, frame(user, k), w, h);
         impinn__png_chunk_end(&s);
     }
     impinn__png_end(&s);

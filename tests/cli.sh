@@ -415,6 +415,33 @@ if have sfem; then
     else
         fail sfem_movie_writes_an_apng_of_41_frames "$(tail -c 300 "$tmp/stderr")"
     fi
+    # issue 20's movie: at most 4 MB, every chunk's CRC and every frame read by Python's zlib
+    if ! command -v python3 >/dev/null 2>&1; then
+        skip sfem_movie_n200_is_small_and_decodes_with_zlib
+    elif (cd "$work" && "$B/sfem" --n 200 --T 500 --out "$tmp/sfem_big" \
+            --movie "$tmp/sfem_big.png") >"$tmp/stdout" 2>"$tmp/stderr" &&
+        [ "$(wc -c <"$tmp/sfem_big.png")" -le 4000000 ] &&
+        python3 - "$tmp/sfem_big.png" >"$tmp/zlib.txt" 2>&1 <<'PY'
+import struct, sys, zlib
+d = open(sys.argv[1], 'rb').read()
+p, frames, w, h = 8, 0, 0, 0
+while p < len(d):
+    n, = struct.unpack('>I', d[p:p + 4])
+    kind, body = d[p + 4:p + 8], d[p + 8:p + 8 + n]
+    assert zlib.crc32(kind + body) == struct.unpack('>I', d[p + 8 + n:p + 12 + n])[0]
+    if kind == b'IHDR': w, h = struct.unpack('>II', body[:8])
+    if kind in (b'IDAT', b'fdAT'):
+        raw = zlib.decompress(body if kind == b'IDAT' else body[4:])
+        assert len(raw) == h * (1 + 3 * w) and all(raw[y * (1 + 3 * w)] == 0 for y in range(h))
+        frames += 1
+    p += 12 + n
+assert frames == 41, frames
+PY
+    then
+        ok sfem_movie_n200_is_small_and_decodes_with_zlib
+    else
+        fail sfem_movie_n200_is_small_and_decodes_with_zlib "$(ls -l "$tmp/sfem_big.png"; tail -c 300 "$tmp/zlib.txt")"
+    fi
     expect sfem_unknown_option 2 "bad option or value at '--bogus'" sfem --out "$o" --bogus
     expect sfem_too_many_steps 2 "steps is too many" sfem --out "$o" --dt 1e-9
     expect sfem_two_scenes 2 "more than one scene" sfem --out "$o" "$tmp/small.txt" "$tmp/small.txt"

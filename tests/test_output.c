@@ -1,6 +1,7 @@
 /* Output: CRC-32, Adler-32, PNG, colormap, heat maps, SVG plots, VTK, atomic failures.
    Files go to build/tests/out_* (the Makefile creates build/tests). The PNG checks decode with
-   their own chunk walker, bitwise CRC and stored-block inflater, independent of the writer. */
+   their own chunk walker, bitwise CRC and an inflater written from RFC 1951, independent of the
+   writer; tests/cli.sh also decodes a movie with Python's zlib where Python exists. */
 
 /* ---- helpers */
 
@@ -69,17 +70,169 @@ static uint32_t out_be32(const unsigned char *p)
     return ((uint32_t)p[0] << 24) | ((uint32_t)p[1] << 16) | ((uint32_t)p[2] << 8) | p[3];
 }
 
+/* ---- An inflater written from RFC 1951 alone (stored, fixed and dynamic blocks), to check
+   the writer's deflate independently of it. */
+
+typedef struct out_bits {
+    const unsigned char *p;
+    size_t n, pos; /* pos counts bits */
+    int bad;       /* read past the end */
+} out_bits;
+
+static unsigned out_getbits(out_bits *b, int k)
+{
+    unsigned v = 0;
+    int i;
+    for (i = 0; i < k; ++i, ++b->pos) {
+        if (b->pos / 8 >= b->n) {
+            b->bad = 1;
+            return 0;
+        }
+        v |= (unsigned)((b->p[b->pos / 8] >> (b->pos % 8)) & 1u) << i;
+    }
+    return v;
+}
+
+/* A canonical Huffman code from code lengths (RFC 1951 3.2.2), decoded bit by bit. */
+typedef struct out_huff {
+    int count[16];   /* codes of each length */
+    int symbol[320]; /* symbols in canonical order */
+} out_huff;
+
+static void out_huff_make(out_huff *h, const int *len, int n)
+{
+    int offs[16], i;
+    memset(h->count, 0, sizeof h->count);
+    for (i = 0; i < n; ++i) h->count[len[i]]++;
+    h->count[0] = 0;
+    offs[1] = 0;
+    for (i = 1; i < 15; ++i) offs[i + 1] = offs[i] + h->count[i];
+    for (i = 0; i < n; ++i)
+        if (len[i]) h->symbol[offs[len[i]]++] = i;
+}
+
+static int out_huff_decode(out_bits *b, const out_huff *h)
+{
+    int code = 0, first = 0, index = 0, l;
+    for (l = 1; l < 16; ++l) {
+        code |= (int)out_getbits(b, 1);
+        if (b->bad) return -1;
+        if (code - first < h->count[l]) return h->symbol[index + code - first];
+        index += h->count[l];
+        first = (first + h->count[l]) << 1;
+        code <<= 1;
+    }
+    return -1;
+}
+
+/* Inflate the zlib stream z[0..n) into raw (cap bytes), check its header and Adler-32; returns
+   the bytes out, or (size_t)-1 when the stream is bad. blocks[BTYPE] counts the blocks. */
+static size_t out_inflate_zlib(const unsigned char *z, size_t n, unsigned char *raw, size_t cap,
+                               int blocks[4])
+{
+    static const int lbase[29] = {3,  4,  5,  6,  7,  8,  9,  10, 11,  13,  15,  17,  19,  23, 27,
+                                  31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258};
+    static const int lext[29] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2,
+                                 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
+    static const int dbase[30] = {1,    2,    3,    4,    5,    7,     9,     13,    17,  25,
+                                  33,   49,   65,   97,   129,  193,   257,   385,   513, 769,
+                                  1025, 1537, 2049, 3073, 4097, 6145, 8193, 12289, 16385, 24577};
+    static const int dext[30] = {0, 0, 0, 0, 1, 1, 2, 2,  3,  3,  4,  4,  5,  5,  6,
+                                 6, 7, 7, 8, 8, 9, 9, 10, 10, 11, 11, 12, 12, 13, 13};
+    static const int order[19] = {16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 13, 2, 14, 1, 15};
+    out_bits b;
+    size_t got = 0;
+    int last = 0;
+    if (n < 6 || (z[0] & 15) != 8 || (z[0] >> 4) > 7 || ((unsigned)z[0] * 256u + z[1]) % 31u != 0 ||
+        (z[1] & 32))
+        return (size_t)-1;
+    b.p = z + 2, b.n = n - 6, b.pos = 0, b.bad = 0;
+    while (!last) {
+        int type, lens[320], i;
+        out_huff lit, dist;
+        last = (int)out_getbits(&b, 1);
+        type = (int)out_getbits(&b, 2);
+        blocks[type]++;
+        if (type == 0) {
+            size_t at = (b.pos + 7) / 8, len;
+            if (at + 4 > b.n) return (size_t)-1;
+            len = b.p[at] | (size_t)b.p[at + 1] << 8;
+            if ((b.p[at + 2] | (size_t)b.p[at + 3] << 8) != (~len & 0xFFFFu) ||
+                at + 4 + len > b.n || got + len > cap)
+                return (size_t)-1;
+            memcpy(raw + got, b.p + at + 4, len);
+            got += len;
+            b.pos = 8 * (at + 4 + len);
+            continue;
+        }
+        if (type == 1) {
+            for (i = 0; i < 288; ++i) lens[i] = i < 144 ? 8 : i < 256 ? 9 : i < 280 ? 7 : 8;
+            out_huff_make(&lit, lens, 288);
+            for (i = 0; i < 30; ++i) lens[i] = 5;
+            out_huff_make(&dist, lens, 30);
+        } else if (type == 2) {
+            int nlen = (int)out_getbits(&b, 5) + 257, ndist = (int)out_getbits(&b, 5) + 1;
+            int ncode = (int)out_getbits(&b, 4) + 4, cl[19] = {0};
+            out_huff clh;
+            for (i = 0; i < ncode; ++i) cl[order[i]] = (int)out_getbits(&b, 3);
+            out_huff_make(&clh, cl, 19);
+            for (i = 0; i < nlen + ndist;) {
+                int sym = out_huff_decode(&b, &clh), rep = 0, val = 0;
+                if (sym < 0) return (size_t)-1;
+                if (sym < 16) {
+                    lens[i++] = sym;
+                    continue;
+                }
+                if (sym == 16) {
+                    if (i == 0) return (size_t)-1;
+                    val = lens[i - 1], rep = 3 + (int)out_getbits(&b, 2);
+                } else if (sym == 17) {
+                    rep = 3 + (int)out_getbits(&b, 3);
+                } else {
+                    rep = 11 + (int)out_getbits(&b, 7);
+                }
+                if (i + rep > nlen + ndist) return (size_t)-1;
+                while (rep-- > 0) lens[i++] = val;
+            }
+            out_huff_make(&lit, lens, nlen);
+            out_huff_make(&dist, lens + nlen, ndist);
+        } else {
+            return (size_t)-1;
+        }
+        for (;;) {
+            int sym = out_huff_decode(&b, &lit), len, d;
+            size_t back;
+            if (sym < 0 || b.bad) return (size_t)-1;
+            if (sym < 256) {
+                if (got >= cap) return (size_t)-1;
+                raw[got++] = (unsigned char)sym;
+                continue;
+            }
+            if (sym == 256) break;
+            if (sym > 285) return (size_t)-1;
+            len = lbase[sym - 257] + (int)out_getbits(&b, lext[sym - 257]);
+            d = out_huff_decode(&b, &dist);
+            if (d < 0 || d > 29) return (size_t)-1;
+            back = (size_t)dbase[d] + out_getbits(&b, dext[d]);
+            if (back > got || got + (size_t)len > cap) return (size_t)-1;
+            for (; len > 0; --len, ++got) raw[got] = raw[got - back];
+        }
+    }
+    if (b.bad || (b.pos + 7) / 8 != b.n) return (size_t)-1;
+    return out_be32(z + n - 4) == out_adler_naive(raw, got) ? got : (size_t)-1;
+}
+
 /* What a PNG file decoded to; every flag must end up 1. */
 typedef struct out_png {
     int w, h, signature_ok, crcs_ok, ihdr_ok, iend_ok, zlib_ok, adler_ok, filters_ok;
-    int n_blocks;
+    int blocks[4];      /* deflate blocks of each BTYPE: 0 stored, 1 fixed, 2 dynamic codes */
     unsigned char *rgb; /* w * h * 3, malloc'ed */
 } out_png;
 
 static void out_png_decode(const char *path, out_png *png)
 {
     static const unsigned char sig[8] = {137, 80, 78, 71, 13, 10, 26, 10};
-    size_t len, pos = 8, idat_len = 0, zpos, raw_len = 0, row, i;
+    size_t len, pos = 8, idat_len = 0, raw_len, row, i;
     unsigned char *file = out_read_file(path, &len), *idat = NULL, *raw = NULL;
     memset(png, 0, sizeof *png);
     if (!file || len < 8) goto done;
@@ -108,36 +261,11 @@ static void out_png_decode(const char *path, out_png *png)
     }
     if (!png->ihdr_ok || png->w < 1 || png->h < 1 || idat_len < 6) goto done;
     /* zlib: CMF = deflate with window <= 32 KiB, (CMF * 256 + FLG) % 31 == 0, no dictionary. */
-    png->zlib_ok = (idat[0] & 15) == 8 && (idat[0] >> 4) <= 7 &&
-                   ((unsigned)idat[0] * 256u + idat[1]) % 31u == 0 && !(idat[1] & 32);
     row = 1 + 3 * (size_t)png->w;
-    raw = (unsigned char *)malloc(row * (size_t)png->h + 65536);
-    zpos = 2;
-    for (;;) { /* stored blocks only: header byte (BFINAL, BTYPE = 00), LEN, NLEN */
-        unsigned hdr, blen, nlen;
-        if (zpos + 5 > idat_len) {
-            png->zlib_ok = 0;
-            break;
-        }
-        hdr = idat[zpos];
-        blen = idat[zpos + 1] | (unsigned)idat[zpos + 2] << 8;
-        nlen = idat[zpos + 3] | (unsigned)idat[zpos + 4] << 8;
-        if (((hdr >> 1) & 3) != 0 || nlen != (~blen & 0xFFFFu) || zpos + 5 + blen > idat_len ||
-            raw_len + blen > row * (size_t)png->h) {
-            png->zlib_ok = 0;
-            break;
-        }
-        memcpy(raw + raw_len, idat + zpos + 5, blen);
-        raw_len += blen;
-        zpos += 5 + blen;
-        png->n_blocks++;
-        if (hdr & 1) break;
-    }
-    if (!png->zlib_ok || raw_len != row * (size_t)png->h || zpos + 4 != idat_len) {
-        png->zlib_ok = 0;
-        goto done;
-    }
-    png->adler_ok = out_be32(idat + zpos) == out_adler_naive(raw, raw_len);
+    raw = (unsigned char *)malloc(row * (size_t)png->h + 1);
+    raw_len = out_inflate_zlib(idat, idat_len, raw, row * (size_t)png->h, png->blocks);
+    png->zlib_ok = png->adler_ok = raw_len == row * (size_t)png->h;
+    if (!png->zlib_ok) goto done;
     png->rgb = (unsigned char *)malloc(3 * (size_t)png->w * png->h);
     png->filters_ok = 1;
     for (i = 0; i < (size_t)png->h; ++i) {
@@ -219,7 +347,8 @@ static void crc32_and_adler32_match_published_check_values(void)
 
 static void png_writes_valid_chunks_that_decode_to_the_exact_pixels(void)
 {
-    /* 37 x 23 fits one stored block; 200 x 150 (90150 raw bytes) needs two. */
+    /* Random pixels do not compress, so they are stored: 37 x 23 fits one stored block,
+       200 x 150 (90150 raw bytes) needs two. */
     static const int sizes[2][2] = {{37, 23}, {200, 150}};
     int s;
     for (s = 0; s < 2; ++s) {
@@ -241,11 +370,87 @@ static void png_writes_valid_chunks_that_decode_to_the_exact_pixels(void)
         CHECK(out_png_all_ok(&png));
         CHECK(png.signature_ok && png.crcs_ok && png.adler_ok);
         CHECK(png.w == w && png.h == h);
-        CHECK(png.n_blocks == (s == 0 ? 1 : 2));
+        CHECK(png.blocks[0] == (s == 0 ? 1 : 2) && png.blocks[1] == 0);
         CHECK(png.rgb && memcmp(png.rgb, rgb, n) == 0);
         free(png.rgb);
         free(rgb);
     }
+}
+
+/* impinn__deflate against the independent inflater on inputs that reach every length and
+   distance code: runs, repeats just inside the 32 KiB window, random bytes (9-bit literals). */
+static void deflate_round_trips_every_length_and_distance_code(void)
+{
+    enum { N = 200000 };
+    unsigned char *in = (unsigned char *)malloc(N), *z = (unsigned char *)malloc(N + 6);
+    unsigned char *back = (unsigned char *)malloc(N);
+    long *chains = (long *)malloc(sizeof(long) * (32768 + 32768));
+    uint32_t x = 12345u;
+    size_t i = 0, zn, got;
+    int blocks[4] = {0, 0, 0, 0}, len = 3;
+    while (i < N) { /* random stretches, then a copy of len bytes from d back, len = 3..300 */
+        size_t k, d = (x >> 8) % (i < 32768 ? (i ? i : 1) : 32768) + 1;
+        for (k = 0; k < 40 && i < N; ++k, ++i) {
+            x = x * 1664525u + 1013904223u;
+            in[i] = (unsigned char)(x >> 24);
+        }
+        for (k = 0; k < (size_t)len && i < N; ++k, ++i) in[i] = d <= i ? in[i - d] : 0;
+        len = len == 300 ? 3 : len + 1;
+    }
+    memset(in + N - 70000, 7, 60000); /* a long run: 258-byte matches at distance 1 */
+    z[0] = 0x78, z[1] = 0x01;
+    zn = impinn__deflate(in, N, z + 2, N, chains, chains + 32768);
+    CHECK(zn > 0 && zn < N / 2);
+    if (zn > 0) {
+        impinn__be32(z + 2 + zn, impinn__adler32(1, in, N));
+        got = out_inflate_zlib(z, zn + 6, back, N, blocks);
+        CHECK(got == N && memcmp(back, in, N) == 0);
+        CHECK(blocks[1] == 1 && blocks[0] == 0 && blocks[2] == 0);
+    }
+    /* random bytes do not fit in as many bytes: 0, so the caller stores them */
+    for (i = 0; i < 5000; ++i) {
+        x = x * 1664525u + 1013904223u;
+        in[i] = (unsigned char)(x >> 24);
+    }
+    CHECK(impinn__deflate(in, 5000, z, 5000, chains, chains + 32768) == 0);
+    free(in), free(z), free(back), free(chains);
+}
+
+/* A picture of repeated cells, as heat maps are, is written with fixed-code deflate, decodes to
+   the exact pixels and takes a small fraction of the stored size; a 1 x 1 image, which deflate
+   cannot shrink, is stored. */
+static void png_of_repeated_cells_is_deflated_and_decodes_to_the_exact_pixels(void)
+{
+    enum { W = 300, H = 200 };
+    static unsigned char rgb[W * H * 3];
+    const char *path = "build/tests/out_png_cells.png";
+    uint32_t x = 7u;
+    size_t len;
+    unsigned char *file;
+    out_png png;
+    impinn_error err;
+    int i, j, c;
+    for (j = 0; j < H; ++j)
+        for (i = 0; i < W; ++i)
+            for (c = 0; c < 3; ++c) {
+                uint32_t cell = (uint32_t)((j / 8) * 64 + (i / 8) * 3 + c) * 2654435761u;
+                x = x * 1664525u + 1013904223u;
+                rgb[3 * (j * W + i) + c] = (unsigned char)(j < 190 ? cell >> 24 : x >> 24);
+            }
+    CHECK(impinn_png_write_rgb(path, W, H, rgb, &err) == IMPINN_OK);
+    out_png_decode(path, &png);
+    CHECK(out_png_all_ok(&png));
+    CHECK(png.blocks[1] == 1 && png.blocks[0] == 0);
+    CHECK(png.rgb && memcmp(png.rgb, rgb, sizeof rgb) == 0);
+    free(png.rgb);
+    file = out_read_file(path, &len);
+    CHECK(file && len < (size_t)(W * H * 3) / 5); /* 10 random rows bound it */
+    free(file);
+    CHECK(impinn_png_write_rgb(path, 1, 1, rgb, &err) == IMPINN_OK);
+    out_png_decode(path, &png);
+    CHECK(out_png_all_ok(&png) && png.blocks[0] == 1 && png.blocks[1] == 0);
+    CHECK(png.rgb && memcmp(png.rgb, rgb, 3) == 0);
+    free(png.rgb);
 }
 
 static void png_rejects_bad_arguments_without_leaving_a_file(void)
@@ -729,37 +934,13 @@ static void font_has_distinct_glyphs_for_upper_and_lower_case(void)
 }
 
 /* An APNG decoded chunk by chunk: every CRC, acTL's frame count, fcTL/fdAT sequence numbers
-   0, 1, 2, ... in file order, and each frame's zlib stream (stored blocks, Adler-32) with its
+   0, 1, 2, ... in file order, and each frame's zlib stream (inflated, Adler-32) with its
    pixels. */
 typedef struct out_apng {
     int w, h, frames, plays, seq_ok, crcs_ok, fctl_ok, zlib_ok, iend_ok, n_fctl, n_data;
-    int delay_num, delay_den;
+    int delay_num, delay_den, blocks[4];
     unsigned char *rgb; /* n_data frames of w * h * 3, malloc'ed */
 } out_apng;
-
-/* The raw bytes of a zlib stream of stored blocks, checked against its Adler-32; 0 when it is
-   not one or its size is not `expect`. */
-static int out_zlib_stored(const unsigned char *z, size_t n, unsigned char *raw, size_t expect)
-{
-    size_t pos = 2, got = 0;
-    if (n < 6 || (z[0] & 15) != 8 || ((unsigned)z[0] * 256u + z[1]) % 31u != 0 || (z[1] & 32))
-        return 0;
-    for (;;) {
-        unsigned hdr, blen, nlen;
-        if (pos + 5 > n) return 0;
-        hdr = z[pos];
-        blen = z[pos + 1] | (unsigned)z[pos + 2] << 8;
-        nlen = z[pos + 3] | (unsigned)z[pos + 4] << 8;
-        if (((hdr >> 1) & 3) != 0 || nlen != (~blen & 0xFFFFu) || pos + 5 + blen > n ||
-            got + blen > expect)
-            return 0;
-        memcpy(raw + got, z + pos + 5, blen);
-        got += blen;
-        pos += 5 + blen;
-        if (hdr & 1) break;
-    }
-    return got == expect && pos + 4 == n && out_be32(z + pos) == out_adler_naive(raw, got);
-}
 
 static void out_apng_decode(const char *path, out_apng *a)
 {
@@ -800,7 +981,9 @@ static void out_apng_decode(const char *path, out_apng *a)
             int fd = type[0] == 'f';
             if (fd) a->seq_ok &= n >= 4 && out_be32(data) == seq++;
             a->seq_ok &= a->n_data == (fd ? a->n_fctl - 1 : 0) && a->n_fctl == a->n_data + 1;
-            if (!out_zlib_stored(data + 4 * fd, n - 4 * fd, raw, row * (size_t)a->h)) a->zlib_ok = 0;
+            if (out_inflate_zlib(data + 4 * fd, n - 4 * fd, raw, row * (size_t)a->h,
+                                 a->blocks) != row * (size_t)a->h)
+                a->zlib_ok = 0;
             else
                 for (i = 0; i < (size_t)a->h; ++i)
                     memcpy(a->rgb + 3 * (size_t)a->w * a->h * a->n_data + i * (row - 1),
@@ -885,6 +1068,8 @@ static void suite_output(void)
 {
     RUN(crc32_and_adler32_match_published_check_values);
     RUN(png_writes_valid_chunks_that_decode_to_the_exact_pixels);
+    RUN(deflate_round_trips_every_length_and_distance_code);
+    RUN(png_of_repeated_cells_is_deflated_and_decodes_to_the_exact_pixels);
     RUN(png_rejects_bad_arguments_without_leaving_a_file);
     RUN(apng_frames_decode_with_count_sequence_and_pixels);
     RUN(colormap_is_viridis_with_increasing_luminance);
