@@ -113,19 +113,22 @@ FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 30
 FUZZ_FLAGS = -std=c99 -D_POSIX_C_SOURCE=200809L $(WARN) -g -O1 \
              -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
-FUZZERS = build/fuzz/fuzz_scene build/fuzz/fuzz_checkpoint build/fuzz/fuzz_observations
+# Parse-only targets (scene_text, checkpoint_header, observations: 10k+ inputs a second) and
+# full-pipeline ones (scene, checkpoint: ~1k); each pair shares its seed corpus.
+FUZZ_NAMES = scene_text checkpoint_header observations scene checkpoint
+FUZZERS = $(patsubst %,build/fuzz/fuzz_%,$(FUZZ_NAMES))
 
 build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(HEADER)
 	@mkdir -p build/fuzz
 	$(FUZZ_CC) $(FUZZ_FLAGS) -o $@ $< $(LDLIBS)
 
 fuzz: $(FUZZERS)
-	@for f in scene checkpoint observations; do \
+	@for f in $(FUZZ_NAMES); do \
 	    rm -rf build/fuzz/new_$$f && mkdir -p build/fuzz/new_$$f build/fuzz/crashes && \
 	    echo "== fuzz_$$f, $(FUZZ_SECONDS) s" && \
 	    if build/fuzz/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -max_len=8192 -timeout=10 \
 	        -rss_limit_mb=2048 -artifact_prefix=build/fuzz/crashes/$$f- -print_final_stats=1 \
-	        build/fuzz/new_$$f tests/fuzz/corpus_$$f >build/fuzz/fuzz_$$f.log 2>&1; then \
+	        build/fuzz/new_$$f tests/fuzz/corpus_$${f%_*} >build/fuzz/fuzz_$$f.log 2>&1; then \
 	        grep -E '^Done|exec_per_sec' build/fuzz/fuzz_$$f.log; \
 	    else tail -n 40 build/fuzz/fuzz_$$f.log; exit 1; fi; \
 	done

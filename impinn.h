@@ -256,7 +256,7 @@ IMPINN_DEF const char *impinn_gemm_backend(void);
      potential potential_eps 0, potential_freq 2 2
      initial   ic = seeds | noise, ic_amplitude 0.01, ic_count 8, ic_radius 0.06, ic_seed 7
      mass      mass_weight 0 (lambda_mass max), mass_warmup 5000 (iterations of the ramp)
-   Formulas (see README "Scene formulas"):
+   Formulas:
      z = sum_k A_k sin(2 pi wu_k u + phase_k) cos(2 pi wv_k v) + grf_sigma G(u,v)
          - sag sin(pi u) sin(pi v)
      G = sqrt(2/M) sum_j cos(2 pi kappa_j . (u,v) + theta_j), kappa_j ~ N(0, (2 pi l)^-2 I),
@@ -345,8 +345,9 @@ typedef struct impinn_scene {
    seeds initial condition) and prepare it. Never fails. */
 IMPINN_DEF void impinn_scene_init_flat(impinn_scene *scene);
 /* The embedded default cloth: wrinkles + GRF + sag + potential, statistics near the paper's
-   Table 2 (README "Scenes"). *scene may be uninitialised; its counters pointer is set to NULL.
-   Returns IMPINN_OK (the embedded text is tested). */
+   Table 2 (its text: impinn_scene_cloth_text, tests/scenes/cloth.txt). *scene may be
+   uninitialised; its counters pointer is set to NULL. Returns IMPINN_OK (the embedded text is
+   tested). */
 IMPINN_DEF impinn_result impinn_scene_init_cloth(impinn_scene *scene, impinn_error *err);
 /* The embedded default scene as text (static storage). */
 IMPINN_DEF const char *impinn_scene_cloth_text(void);
@@ -606,11 +607,11 @@ typedef struct impinn_pinn impinn_pinn;
 /* The paper's configuration: m 128, sigma 10, 4 x 128, 8192 / 2048 / 2048 points, Adam 1e-3,
    one network over [0, T] with input t / T and a soft initial condition (march = 0). */
 IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *config);
-/* The recipe that learns the pattern (README "What accuracy costs"): time-marching windows
+/* The recipe that learns the pattern (bench/README "PINN accuracy"): time-marching windows
    with local time, residuals scaled to O(1), a hard initial condition (grad-norm weights
-   off: measured to cost accuracy here, see README) and a smaller network: m 128, sigma 3,
-   sigma_t 1, 3 x 64, 512 PDE / 128 boundary points, Adam 3e-3 with a 200-iteration warm-up
-   and halving every 500 iterations, both per window. */
+   off: measured to cost accuracy here, bench/README "Ablation") and a smaller network:
+   m 128, sigma 3, sigma_t 1, 3 x 64, 512 PDE / 128 boundary points, Adam 3e-3 with a
+   200-iteration warm-up and halving every 500 iterations, both per window. */
 IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *config);
 /* Set the numeric field `name` of a configuration ("width", "hard_ic", "causal_eps", ...:
    every int and double field by its C name; integer fields take value rounded toward zero).
@@ -709,7 +710,9 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *pinn, int64_t iterations
    causal terms, whose time slices lie inside blocks, average the same way. Every rank then
    holds the same gradient, takes the same divergence decision and applies the same Adam
    update: the replicas stay identical without broadcasting weights. Causal weights run over
-   the slices of each block (so both layouts weight alike). Only causal_min stays per rank.
+   the slices of each block (so both layouts weight alike). causal_min and the marching
+   halves pde_u and pde_v stay per rank (progress figures; the summed total already holds
+   them).
    With a hook, impinn_pinn_evaluate and impinn_pinn_step are collective: every rank calls
    them in the same order. Cost per iteration: the local work of b points plus one allreduce
    of 8 (n_params + 7) bytes (0.66 MB at the paper size). Checkpoints: write from one rank
@@ -814,9 +817,56 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
                                              int derivatives, impinn_prediction *out,
                                              impinn_error *err);
 
-/* Checkpoints (format in README "Checkpoint format"): scene text, configuration, B, weights,
-   Adam moments, iteration, learning-rate scale and RNG state, little-endian with a CRC-32.
-   Saving is atomic (temporary file, fsync, rename). */
+/* Checkpoints: scene text, configuration, B, weights, Adam moments, iteration, learning-rate
+   scale and RNG state, little-endian with a CRC-32. Saving is atomic (temporary file, fsync,
+   rename). A reader checks the magic, the version, the CRC and every size before it touches a
+   model; impinn_pinn_restore into an existing model also checks the architecture.
+   The byte layout of version 5 (size in bytes, field):
+     8       magic IMPINNCK
+     4       u32 format version (5)
+     84      21 x i32: fourier_m, depth, width, n_pde, n_bc, n_ic, mass_slices, sampler,
+             warmup_iters, decay_steps, log_every, max_rollbacks, sample_blocks, data_ranks,
+             max_total_rollbacks, march, march_iters, hard_ic, march_pool, gradnorm_every, learn
+     168     21 x f64: fourier_sigma, w_pde, w_bc, w_ic, lr, beta1, beta2, adam_eps, decay_rate,
+             clip_norm, t_start, t_end, causal_eps, march_first, march_growth, march_max,
+             fourier_sigma_t, gradnorm_momentum, march_focus, w_data, coef_lr
+     8       u64 seed
+     8       i64 iteration
+     8       f64 learning-rate scale (halved by each rollback)
+     32      4 x u64 RNG state (xoshiro256**)
+     8       u64 parameter count P
+     4       u32 scene text length L
+     L       scene text (impinn_scene_to_text, parses back to the same scene)
+     24m     3m x f64 Fourier matrix B (row-major m x 3)
+     8P      P x f64 parameters (per layer: W row-major out x in, then b)
+     8P      P x f64 Adam first moments
+     8P      P x f64 square roots of the Adam second moments (RMS: v itself overflows float)
+     4       marching only (march = 1): u32 current window k
+     8       marching only: i64 iterations done in window k
+     32      marching only: 4 x f64 grad-norm weights (PDE U, PDE V, Neumann, IC)
+     8kP     marching only: k x P x f64, the frozen weights of windows 0 ... k-1
+     120     learned coefficients only (learn != 0): 5 x (f64 coordinate, f64 Adam m, f64 Adam v),
+             in the order F0, k, Du, Dv, eps
+     8       learned coefficients only: i64 Adam steps of the coefficients
+     4       learned coefficients only: u32 CRC-32 of the observations trained on
+     40(k+1) learned coefficients only: (k + 1) x 5 x f64, the coefficients at the start of windows
+             0 ... k
+     4       u32 CRC-32 (IEEE) of every byte before it
+   A marching model's U_k at the pools and its window scales are not stored: loading replays the
+   frozen windows over the pools with the operations of training, in the same order, so a resumed
+   run is bit-identical to an uninterrupted one (tested).
+   With learned coefficients the scene text holds their starting values, and the replay sets each
+   window's coefficients before its scales, as training did. The observations are not stored:
+   attach the same ones with impinn_pinn_set_observations after loading (other ones are refused by
+   their CRC).
+   Values are stored as f64 whatever impinn_real is, so float and double builds read each other's
+   checkpoints (float -> f64 -> float is exact). Version 4 files (v0.5) load without learned
+   coefficients. Version 3 files (v0.3-v0.4, 18 x f64) load with march_focus = 0 (uniform sampling,
+   as they were trained). Version 2 files (v0.2, 15 x i32 and 13 x f64, without the marching
+   fields) load as the paper's formulation (march = 0); version 1 files (v0.1, 12 x i32, without
+   sample_blocks, data_ranks and max_total_rollbacks) still load, as one block on one rank with
+   max_total_rollbacks = 20. The rank of a data-parallel replica and its allreduce hook belong to
+   the run, not to the file: set them again with impinn_pinn_set_parallel after loading. */
 IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *pinn, const char *path,
                                           impinn_error *err);
 /* Create a model from a checkpoint (its own scene and configuration). On error *out = NULL. */
@@ -914,6 +964,11 @@ typedef enum impinn_sfem_scheme {
     IMPINN_SFEM_CNAB2 = 3       /* second order: Crank-Nicolson diffusion, Adams-Bashforth 2
                                    reaction */
 } impinn_sfem_scheme;
+#define IMPINN_SFEM_SCHEME_COUNT 4
+
+/* The scheme's name as programs spell it: "imex", "linearized", "sbdf2", "cnab2"; NULL for a
+   value outside the enum. Static storage, thread safe. */
+IMPINN_DEF const char *impinn_sfem_scheme_name(int scheme);
 
 struct impinn_sfem;
 /* A source added to the reaction terms: fill SU[i], SV[i] (1/time) for every vertex i
@@ -2068,12 +2123,19 @@ IMPINN_DEF uint32_t impinn_crc32_update(uint32_t crc, const void *data, size_t n
 {
     const unsigned char *p = IMPINN__CAST(const unsigned char *, data);
     size_t i;
+#define IMPINN__CRC_BYTE(b)                                                                    \
+    crc ^= (b);                                                                                \
+    crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];                                          \
+    crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
     crc = ~crc; /* the register holds the complement between calls (zlib convention) */
-    for (i = 0; i < n; ++i) {
-        crc ^= p[i];
-        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
-        crc = (crc >> 4) ^ impinn__crc_nibble[crc & 15u];
+    for (i = 0; i + 4 <= n; i += 4) { /* 4 bytes a turn: a quarter of the loop tests */
+        IMPINN__CRC_BYTE(p[i]) IMPINN__CRC_BYTE(p[i + 1]) IMPINN__CRC_BYTE(p[i + 2])
+        IMPINN__CRC_BYTE(p[i + 3])
     }
+    for (; i < n; ++i) {
+        IMPINN__CRC_BYTE(p[i])
+    }
+#undef IMPINN__CRC_BYTE
     return ~crc;
 }
 
@@ -2731,6 +2793,19 @@ IMPINN_DEF const char *impinn_gemm_backend(void) { return IMPINN__GEMM_NAME; }
    3. Scene
    ------------------------------------------------------------------------------------------ */
 
+/* The Gray-Scott rates, the one place the reaction is written (the model of section 3):
+     f_U = dU - U V^2 + F (1 - U),   f_V = dV + U V^2 - (F + k) V,
+   with the diffusion terms dU = Du Delta_M U and dV = Dv Delta_M V passed in (0 for the
+   reaction alone). The PINN residuals, its window scales, the SFEM and the mass balance call
+   it, all in this order of operations. */
+static void impinn__gs_rates(double dU, double dV, double U, double V, double F, double k,
+                             double *fU, double *fV)
+{
+    const double uvv = U * V * V;
+    *fU = dU - uvv + F * (1.0 - U);
+    *fV = dV + uvv - (F + k) * V;
+}
+
 /* Every scene key, one line each, in the order impinn_scene_to_text writes them and
    impinn_scene_prepare checks them: X(kind, field, default, lo, hi, why). kind REAL (double),
    INT (int) or SEED (uint64_t, no range) keys set the field of their name; WRINKLE (the
@@ -2811,13 +2886,10 @@ static impinn_result impinn__check_wrinkles(const impinn_scene *s, impinn_error 
     return r;
 }
 
-IMPINN_DEF impinn_result impinn_scene_prepare(impinn_scene *s, impinn_error *err)
+/* Every key in its range (the one set of limits; messages say "key 'X': ..."). */
+static impinn_result impinn__scene_check(const impinn_scene *s, impinn_error *err)
 {
-    impinn_rng rng;
-    int i, j;
-    impinn_result r = IMPINN_OK;
-    unsigned effects = 0;
-    if (!s) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_prepare: scene is NULL");
+    impinn_result r;
 #define IMPINN__CHK_WRINKLE(f, lo, hi, why) if ((r = impinn__check_wrinkles(s, err))) return r;
 #define IMPINN__CHK_REAL(f, lo, hi, why)                                                       \
     if ((r = impinn__check_range(err, #f, s->f, lo, hi, why))) return r;
@@ -2837,16 +2909,30 @@ IMPINN_DEF impinn_result impinn_scene_prepare(impinn_scene *s, impinn_error *err
 #undef IMPINN__CHK_SEED
 #undef IMPINN__CHK_FREQ
 #undef IMPINN__CHK_IC
+    return IMPINN_OK;
+}
 
-    /* GRF modes: kappa ~ N(0, (2 pi l)^-2 I), theta ~ U[0, 2 pi). */
+IMPINN_DEF impinn_result impinn_scene_prepare(impinn_scene *s, impinn_error *err)
+{
+    impinn_rng rng;
+    int i, j;
+    impinn_result r;
+    unsigned effects = 0;
+    if (!s) return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_scene_prepare: scene is NULL");
+    if ((r = impinn__scene_check(s, err)) != IMPINN_OK) return r;
+
+    /* GRF modes: kappa ~ N(0, (2 pi l)^-2 I), theta ~ U[0, 2 pi); drawn only when the field
+       is there (sigma != 0), since the draws are most of a parse. */
     impinn_rng_seed(&rng, s->grf_seed);
-    for (j = 0; j < s->grf_modes; ++j) {
+    for (j = 0; j < (s->grf_sigma != 0.0 ? s->grf_modes : 0); ++j) {
         double sd = 1.0 / (2.0 * IMPINN__PI * s->grf_length);
         s->grf_kx[j] = sd * impinn_rng_normal(&rng);
         s->grf_ky[j] = sd * impinn_rng_normal(&rng);
         s->grf_theta[j] = 2.0 * IMPINN__PI * impinn_rng_uniform(&rng);
     }
-    for (; j < IMPINN_MAX_GRF_MODES; ++j) s->grf_kx[j] = s->grf_ky[j] = s->grf_theta[j] = 0.0;
+    memset(s->grf_kx + j, 0, sizeof(double) * (size_t)(IMPINN_MAX_GRF_MODES - j));
+    memset(s->grf_ky + j, 0, sizeof(double) * (size_t)(IMPINN_MAX_GRF_MODES - j));
+    memset(s->grf_theta + j, 0, sizeof(double) * (size_t)(IMPINN_MAX_GRF_MODES - j));
 
     /* Seed centres keep a radius away from the edges. */
     impinn_rng_seed(&rng, s->ic_seed);
@@ -3337,7 +3423,7 @@ static int impinn__scene_range_line(impinn__scene_parser *ps, int ki)
     if (impinn__scene_keys[ki].kind != IMPINN__SK_WRINKLE) return ps->key_line[ki];
     for (i = 0; i < keep && !line; ++i) {
         s->n_wrinkles = i + 1;
-        if (impinn_scene_prepare(s, &e) != IMPINN_OK && impinn__scene_message_key(e.message) == ki)
+        if (impinn__scene_check(s, &e) != IMPINN_OK && impinn__scene_message_key(e.message) == ki)
             line = ps->wrinkle_line[i];
     }
     s->n_wrinkles = keep;
@@ -3345,9 +3431,11 @@ static int impinn__scene_range_line(impinn__scene_parser *ps, int ki)
 }
 
 /* Parses len bytes (a NUL among them is an error). keep_counters: keep scene->counters
-   (impinn_scene_parse), or set it to NULL (impinn_scene_init_cloth: *scene may be garbage). */
+   (impinn_scene_parse), or set it to NULL (impinn_scene_init_cloth: *scene may be garbage).
+   draw = 0 checks the ranges but leaves the random draws of impinn_scene_prepare undone:
+   only tests/fuzz/fuzz_scene_text.c does that, to fuzz the parser alone at full speed. */
 static impinn_result impinn__scene_parse_n(impinn_scene *scene, const char *text, size_t len,
-                                           const char *source, int keep_counters,
+                                           const char *source, int keep_counters, int draw,
                                            impinn_error *err)
 {
     impinn__scene_parser ps;
@@ -3379,7 +3467,8 @@ static impinn_result impinn__scene_parse_n(impinn_scene *scene, const char *text
         at.line++;
         r = impinn__scene_line(&ps, &at, line, n);
     }
-    if (r == IMPINN_OK && impinn_scene_prepare(ps.s, &perr) != IMPINN_OK) {
+    if (r == IMPINN_OK && (draw ? impinn_scene_prepare(ps.s, &perr)
+                                : impinn__scene_check(ps.s, &perr)) != IMPINN_OK) {
         int ki = impinn__scene_message_key(perr.message);
         int line = ki >= 0 ? impinn__scene_range_line(&ps, ki) : 0;
         r = perr.code;
@@ -3403,13 +3492,13 @@ IMPINN_DEF const char *impinn_scene_cloth_text(void) { return impinn__default_sc
 IMPINN_DEF impinn_result impinn_scene_init_cloth(impinn_scene *scene, impinn_error *err)
 {
     return impinn__scene_parse_n(scene, impinn__default_scene_text,
-                                 sizeof impinn__default_scene_text - 1, "<default>", 0, err);
+                                 sizeof impinn__default_scene_text - 1, "<default>", 0, 1, err);
 }
 
 IMPINN_DEF impinn_result impinn_scene_parse(impinn_scene *scene, const char *text,
                                             const char *source, impinn_error *err)
 {
-    return impinn__scene_parse_n(scene, text, text ? strlen(text) : 0, source, 1, err);
+    return impinn__scene_parse_n(scene, text, text ? strlen(text) : 0, source, 1, 1, err);
 }
 
 IMPINN_DEF impinn_result impinn_scene_load(impinn_scene *scene, const char *path,
@@ -3423,7 +3512,7 @@ IMPINN_DEF impinn_result impinn_scene_load(impinn_scene *scene, const char *path
                             scene ? "path" : "scene");
     r = impinn__read_file(path, IMPINN__SCENE_FILE_MAX, &buf, &len, err);
     if (r != IMPINN_OK) return r;
-    r = impinn__scene_parse_n(scene, (const char *)buf, len, path, 1, err);
+    r = impinn__scene_parse_n(scene, (const char *)buf, len, path, 1, 1, err);
     IMPINN_FREE(buf);
     return r;
 }
@@ -4013,7 +4102,7 @@ IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *c)
 {
     impinn_pinn_config_init_paper(c);
     c->fourier_m = 128;
-    c->fourier_sigma = 3.0; /* measured: 12 -> 8 -> 6 -> 5 -> 4 -> 3 each better (README) */
+    c->fourier_sigma = 3.0; /* measured: 12 -> 8 -> 6 -> 5 -> 4 -> 3 each better (bench/README) */
     c->lr = 3e-3;
     c->warmup_iters = 200; /* per window: a warm start hit by the full rate forgets itself */
     c->decay_rate = 0.5;   /* per window: lr 3e-3 * min(1, (it + 1) / 200) * 0.5^(it / 500) */
@@ -4027,7 +4116,7 @@ IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *c)
     c->mass_slices = 16;
     c->march = 1;
     c->hard_ic = 1;
-    c->gradnorm_every = 0; /* measured: grad-norm weights cost accuracy here (README) */
+    c->gradnorm_every = 0; /* measured: grad-norm weights cost accuracy here (bench/README) */
 }
 
 IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const char *name,
@@ -5117,6 +5206,14 @@ static void impinn__gemm(impinn__work *wk, int ta, int tb, int M, int N, int K,
 /* Output channel c of point i, species s (0 = U, 1 = V), in a set's Y or Ybar. */
 #define IMPINN__OUT(ps, arr, c, i, s) ((ps)->arr[((size_t)(c) * (ps)->n + (i)) * 2 + (s)])
 
+/* Delta_M of network output sp at point i from its jets (section 5): channel 4 holds
+   g^ij d_ij N, so Delta_M N = Y4 - (c_u N_u + c_v N_v). The one place this is written. */
+static double impinn__out_lap(const impinn__pointset *ps, int i, int sp)
+{
+    return IMPINN__OUT(ps, Y, 4, i, sp) -
+           (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, sp) + ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, sp));
+}
+
 /* Network forward over all channels of a chunk: one GEMM per layer over nch * n rows; the
    outputs go to the set's Y. Activations stay in wk for impinn__backward. */
 static void impinn__forward(const impinn_pinn *p, impinn__work *wk, const impinn__chunk *ch)
@@ -5340,18 +5437,16 @@ static double impinn__march_residuals(impinn_pinn *p, int i0, int i1)
     for (i = i0; i < i1; ++i) {
         const double *b = p->base + p->pidx[i], sv = ps->tau[i];
         const double psi = hard ? sv : 1.0, dpsi = hard ? 1.0 : 0.0, F = ps->F[i];
-        double X[2], Xs[2], lap[2], uvv, rU, rV;
+        double X[2], Xs[2], lap[2], fU, fV, rU, rV;
         for (sp = 0; sp < 2; ++sp) {
-            double N = IMPINN__OUT(ps, Y, 0, i, sp), Nu = IMPINN__OUT(ps, Y, 1, i, sp);
-            double Nv = IMPINN__OUT(ps, Y, 2, i, sp);
-            double lapN = IMPINN__OUT(ps, Y, 4, i, sp) - (ps->cu[i] * Nu + ps->cv[i] * Nv);
+            double N = IMPINN__OUT(ps, Y, 0, i, sp), lapN = impinn__out_lap(ps, i, sp);
             X[sp] = h * b[4 * sp * np] + psi * A[sp] * N;
             Xs[sp] = A[sp] * (dpsi * N + psi * IMPINN__OUT(ps, Y, 3, i, sp));
             lap[sp] = h * b[(4 * sp + 3) * np] + psi * A[sp] * lapN;
         }
-        uvv = X[0] * X[1] * X[1];
-        rU = (Xs[0] - D * (s->Du * lap[0] - uvv + F * (1.0 - X[0]))) / (D * meta[2]);
-        rV = (Xs[1] - D * (s->Dv * lap[1] + uvv - (F + s->k) * X[1])) / (D * meta[3]);
+        impinn__gs_rates(s->Du * lap[0], s->Dv * lap[1], X[0], X[1], F, s->k, &fU, &fV);
+        rU = (Xs[0] - D * fU) / (D * meta[2]);
+        rV = (Xs[1] - D * fV) / (D * meta[3]);
         if (p->psw) { /* importance weight: the mean of w r^2 is the pool's mean of r^2 */
             rU *= p->psw[p->pidx[i]];
             rV *= p->psw[p->pidx[i]];
@@ -5395,10 +5490,7 @@ static void impinn__march_adjoints(impinn_pinn *p, int i, double gU, double gV)
         const size_t n = (size_t)p->cfg.n_pde;
         double lap[2], dF;
         for (sp = 0; sp < 2; ++sp)
-            lap[sp] = h * b[(4 * sp + 3) * np] +
-                      psi * A[sp] * (IMPINN__OUT(ps, Y, 4, i, sp) -
-                                     (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, sp) +
-                                      ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, sp)));
+            lap[sp] = h * b[(4 * sp + 3) * np] + psi * A[sp] * impinn__out_lap(ps, i, sp);
         dF = D * (eV * X[1] - eU * (1.0 - X[0]));
         p->cgrad[IMPINN_COEF_F0 * n + i] = dF * (1.0 + s->potential_eps * p->pphi[p->pidx[i]]);
         p->cgrad[IMPINN_COEF_K * n + i] = D * eV * X[1];
@@ -5447,13 +5539,11 @@ static double impinn__loss_pde(impinn_pinn *p, int i0, int i1, int s0, int s1, i
     if (march) sum = impinn__march_residuals(p, i0, i1);
     for (i = i0; i < i1 && !march; ++i) {
         double U = IMPINN__OUT(ps, Y, 0, i, 0), V = IMPINN__OUT(ps, Y, 0, i, 1);
-        double lapU = IMPINN__OUT(ps, Y, 4, i, 0) - (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, 0) +
-                                                     ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, 0));
-        double lapV = IMPINN__OUT(ps, Y, 4, i, 1) - (ps->cu[i] * IMPINN__OUT(ps, Y, 1, i, 1) +
-                                                     ps->cv[i] * IMPINN__OUT(ps, Y, 2, i, 1));
-        double uvv = U * V * V, F = ps->F[i];
-        double rU = IMPINN__OUT(ps, Y, 3, i, 0) * invT - s->Du * lapU + uvv - F * (1.0 - U);
-        double rV = IMPINN__OUT(ps, Y, 3, i, 1) * invT - s->Dv * lapV - uvv + (F + s->k) * V;
+        double lapU = impinn__out_lap(ps, i, 0), lapV = impinn__out_lap(ps, i, 1);
+        double fU, fV, rU, rV;
+        impinn__gs_rates(s->Du * lapU, s->Dv * lapV, U, V, ps->F[i], s->k, &fU, &fV);
+        rU = IMPINN__OUT(ps, Y, 3, i, 0) * invT - fU;
+        rV = IMPINN__OUT(ps, Y, 3, i, 1) * invT - fV;
         sum += rU * rU + rV * rV;
         ps->res[i] = rU;
         ps->b[i] = rV;
@@ -5716,7 +5806,7 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
     impinn_losses L;
     impinn__causal_sums acc;
     double lambda = impinn__mass_weight_at(p, p->iteration), norm = 0.0, rows = 0, cum = 0, t0;
-    double sums[4] = {0, 0, 0, 0};
+    double sums[4] = {0, 0, 0, 0}, pde_term, w_bc = 1.0, w_ic = 1.0; /* w: grad-norm weights */
     int nt = 0, npde = 0, first = 0, gb[G + 1], k, g, nth = 1;
     size_t i;
     memset(&L, 0, sizeof L);
@@ -5799,7 +5889,7 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
             p->coef_g[cc] = cc == IMPINN_COEF_EPS ? g : g * impinn__coef_value(p, cc);
         }
     }
-    L.total = c->w_pde * L.pde_weighted + c->w_bc * L.bc + c->w_ic * L.ic + lambda * L.mass;
+    pde_term = L.pde_weighted;
     if (c->march && npde > 0) { /* the U and V halves, each with its grad-norm weight */
         double half[2] = {0, 0}, wh[2] = {0, 0};
         int lo = 0, hi, sl;
@@ -5821,9 +5911,11 @@ IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losse
         }
         L.pde_u = half[0];
         L.pde_v = half[1];
-        L.total = c->w_pde * (p->gn_w[0] * wh[0] + p->gn_w[1] * wh[1]) +
-                  c->w_bc * p->gn_w[2] * L.bc + c->w_ic * p->gn_w[3] * L.ic + lambda * L.mass;
+        pde_term = p->gn_w[0] * wh[0] + p->gn_w[1] * wh[1];
+        w_bc = p->gn_w[2];
+        w_ic = p->gn_w[3];
     }
+    L.total = c->w_pde * pde_term + c->w_bc * w_bc * L.bc + c->w_ic * w_ic * L.ic + lambda * L.mass;
     L.total += c->w_data * L.data;
     p->timing.optimizer += impinn_seconds() - t0;
     p->comm_status = IMPINN_OK;
@@ -6275,9 +6367,9 @@ static void impinn__march_scales(impinn_pinn *p, int k)
     double su = 0.0, sv = 0.0, *meta = p->wmeta + 4 * (size_t)k;
     int i;
     for (i = 0; i < n; ++i) {
-        double U = b[i], V = b[4 * (size_t)n + i], F = p->pool.F[i], uvv = U * V * V;
-        double fu = s->Du * b[3 * (size_t)n + i] - uvv + F * (1.0 - U);
-        double fv = s->Dv * b[7 * (size_t)n + i] + uvv - (F + s->k) * V;
+        double fu, fv;
+        impinn__gs_rates(s->Du * b[3 * (size_t)n + i], s->Dv * b[7 * (size_t)n + i], b[i],
+                         b[4 * (size_t)n + i], p->pool.F[i], s->k, &fu, &fv);
         su += fu * fu;
         sv += fv * fv;
         if (p->pcdf) { /* |rates| for front sampling, scaled below */
@@ -6356,8 +6448,7 @@ static void impinn__march_advance_base(impinn_pinn *p, int k, impinn_real *wts)
                     if (!set)
                         bs[3 * (size_t)n + q] =
                             h * bs[3 * (size_t)n + q] +
-                            A[sp] * (IMPINN__OUT(inf, Y, 4, i, sp) -
-                                     (inf->cu[i] * Nu + inf->cv[i] * Nv));
+                            A[sp] * impinn__out_lap(inf, i, sp);
                 }
             }
         }
@@ -6807,7 +6898,7 @@ static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int 
                 X[sp] = h * b[0] + psi * A[sp] * N;
                 if (derivatives) {
                     double Nu = IMPINN__OUT(ps, Y, 1, i, sp), Nv = IMPINN__OUT(ps, Y, 2, i, sp);
-                    double lapN = IMPINN__OUT(ps, Y, 4, i, sp) - (ps->cu[i] * Nu + ps->cv[i] * Nv);
+                    double lapN = impinn__out_lap(ps, i, sp);
                     Xs[sp] = A[sp] * (dpsi * N + psi * IMPINN__OUT(ps, Y, 3, i, sp)) / D;
                     lap[sp] = h * b[3] + psi * A[sp] * lapN;
                     if (k > j) {
@@ -6893,10 +6984,8 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *p, size_t n, const dou
             if (derivatives) {
                 o->U_t = IMPINN__OUT(ps, Y, 3, k, 0) / s->T;
                 o->V_t = IMPINN__OUT(ps, Y, 3, k, 1) / s->T;
-                o->lap_U = IMPINN__OUT(ps, Y, 4, k, 0) - (ps->cu[k] * IMPINN__OUT(ps, Y, 1, k, 0) +
-                                                          ps->cv[k] * IMPINN__OUT(ps, Y, 2, k, 0));
-                o->lap_V = IMPINN__OUT(ps, Y, 4, k, 1) - (ps->cu[k] * IMPINN__OUT(ps, Y, 1, k, 1) +
-                                                          ps->cv[k] * IMPINN__OUT(ps, Y, 2, k, 1));
+                o->lap_U = impinn__out_lap(ps, k, 0);
+                o->lap_V = impinn__out_lap(ps, k, 1);
             }
         }
     }
@@ -8486,6 +8575,13 @@ typedef struct impinn__sfem_coef {
     int two;
 } impinn__sfem_coef;
 
+IMPINN_DEF const char *impinn_sfem_scheme_name(int scheme)
+{
+    static const char *const names[IMPINN_SFEM_SCHEME_COUNT] = {"imex", "linearized", "sbdf2",
+                                                                "cnab2"};
+    return scheme >= 0 && scheme < IMPINN_SFEM_SCHEME_COUNT ? names[scheme] : NULL;
+}
+
 static int impinn__sfem_two_step(const impinn_sfem *s)
 {
     return s->cfg.scheme == IMPINN_SFEM_SBDF2 || s->cfg.scheme == IMPINN_SFEM_CNAB2;
@@ -8566,17 +8662,21 @@ static void impinn__sfem_k_setup(impinn_sfem *s, void *ctx, int b, int lo, int h
     (void)b;
     for (i = lo; i < hi; ++i) {
         const double u = s->U[i], v = s->V[i], f = s->F[i], mi = s->mass[i];
-        const double uvv = u * v * v;
         const double su = cx->S0[0] ? cx->S0[0][i] : 0.0, sv = cx->S0[1] ? cx->S0[1][i] : 0.0;
         double x0, x1, rd0 = 0.0, rd1 = 0.0, mu0 = u, mu1 = v, g0, g1;
         if (!lin) {
-            double ru = -uvv + f * (1.0 - u) + su, rv = uvv - (f + k) * v + sv;
+            double ru, rv;
+            impinn__gs_rates(0.0, 0.0, u, v, f, k, &ru, &rv);
+            ru += su;
+            rv += sv;
             if (c->two) {
-                const double u1 = U1[i], v1 = V1[i], q1 = u1 * v1 * v1;
+                const double u1 = U1[i], v1 = V1[i];
                 const double su1 = cx->S1[0] ? cx->S1[0][i] : 0.0;
                 const double sv1 = cx->S1[1] ? cx->S1[1][i] : 0.0;
-                ru = c->be0 * ru + c->be1 * (-q1 + f * (1.0 - u1) + su1);
-                rv = c->be0 * rv + c->be1 * (q1 - (f + k) * v1 + sv1);
+                double ru1, rv1;
+                impinn__gs_rates(0.0, 0.0, u1, v1, f, k, &ru1, &rv1);
+                ru = c->be0 * ru + c->be1 * (ru1 + su1);
+                rv = c->be0 * rv + c->be1 * (rv1 + sv1);
                 mu0 = c->al0 * u + c->al1 * u1;
                 mu1 = c->al0 * v + c->al1 * v1;
             }
@@ -8586,7 +8686,7 @@ static void impinn__sfem_k_setup(impinn_sfem *s, void *ctx, int b, int lo, int h
             sum[3] += mi * fabs(ru);
         } else {
             x0 = mi * dt * (f + su);
-            x1 = mi * dt * (uvv + sv);
+            x1 = mi * dt * (u * v * v + sv); /* U V^2 explicit, -(F + k) V implicit */
             rd0 = mi * dt * (v * v + f);
             rd1 = mi * dt * (f + k);
         }
@@ -9794,7 +9894,8 @@ IMPINN_DEF impinn_result impinn_mass_balance_add(impinn_mass_balance *mb,
                             mb->t);
     np = (size_t)g->n * (size_t)g->n;
     for (p = 0; p < np; ++p) {
-        double u = U[p], v = V[p], Ru = -u * v * v + g->F[p] * (1.0 - u);
+        double u = U[p], Ru, Rv;
+        impinn__gs_rates(0.0, 0.0, u, V[p], g->F[p], 0.0, &Ru, &Rv);
         mass += g->w[p] * u;
         R += g->w[p] * Ru;
         A += g->w[p] * fabs(Ru);

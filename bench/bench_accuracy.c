@@ -156,8 +156,6 @@ static int evaluate_to(bench *b, const char *solver, const char *config, fields_
     return 1;
 }
 
-static const char *scheme_names[4] = {"imex", "linearized", "sbdf2", "cnab2"};
-
 /* An SFEM row: scheme, fixed dt or (tol > 0) adaptive from dt, evaluated to tmax. */
 static int run_sfem_to(bench *b, int n, double dt, int scheme, double tol, int truth, double tmax)
 {
@@ -171,9 +169,11 @@ static int run_sfem_to(bench *b, int n, double dt, int scheme, double tol, int t
     o.n = n, o.dt = dt, o.scheme = (impinn_sfem_scheme)scheme, o.tol = tol, o.threads = 1;
     if (impinn_sfem_create(&r.s, &b->sc, &o, &err) != IMPINN_OK) return fail(err.message);
     r.sec = impinn_seconds() - t0;
-    if (tol > 0) snprintf(cfg, sizeof cfg, "%s n=%d tol=%g", scheme_names[scheme], n, tol);
-    else if (scheme) snprintf(cfg, sizeof cfg, "%s n=%d dt=%g%s", scheme_names[scheme], n, dt,
-                              truth ? " (truth)" : "");
+    if (tol > 0)
+        snprintf(cfg, sizeof cfg, "%s n=%d tol=%g", impinn_sfem_scheme_name(scheme), n, tol);
+    else if (scheme)
+        snprintf(cfg, sizeof cfg, "%s n=%d dt=%g%s", impinn_sfem_scheme_name(scheme), n, dt,
+                 truth ? " (truth)" : "");
     else snprintf(cfg, sizeof cfg, "n=%d dt=%g%s", n, dt, truth ? " (truth)" : "");
     if (truth) b->truth_n = n, b->truth_dt = dt;
     ok = evaluate_to(b, "SFEM", cfg, sfem_fields, &r, truth, tmax);
@@ -241,7 +241,7 @@ static int write_sfem(const bench *b, const char *dir, const char *mach, double 
                "per scheme (rows no cheaper row beats), U at t=500: seconds -> error\n\n");
     for (sc = 0; sc < 4; ++sc) {
         double best = HUGE_VAL;
-        fprintf(f, "- %s:", scheme_names[sc]);
+        fprintf(f, "- %s:", impinn_sfem_scheme_name(sc));
         for (;;) { /* the cheapest row not yet listed that improves on the best so far */
             int pick = -1;
             for (i = b->first_scheme_row; i < b->nrows; ++i) {

@@ -56,9 +56,9 @@ static int row(const impinn_scene *scene, int n, int delaunay, int extrapolate, 
     qsort(times, (size_t)steps, sizeof(double), cmp_double);
     *median = times[steps / 2];
     if (threads > 0) { /* the scheme table */
-        static const char *names[4] = {"imex", "linearized", "sbdf2", "cnab2"};
-        printf("%-11s %7d %9.3f %9.3f %8.2f", names[scheme], threads, 1e3 * times[steps / 2],
-               1e3 * times[steps / 10], (double)(s.total_iters - it0) / (2.0 * steps));
+        printf("%-11s %7d %9.3f %9.3f %8.2f", impinn_sfem_scheme_name(scheme), threads,
+               1e3 * times[steps / 2], 1e3 * times[steps / 10],
+               (double)(s.total_iters - it0) / (2.0 * steps));
         impinn_sfem_destroy(&s);
         return 1;
     }

@@ -50,6 +50,54 @@ static void error_strings_are_distinct_and_version_matches(void)
     CHECK(IMPINN_VERSION_MAJOR == 0 && IMPINN_VERSION_MINOR == 6);
 }
 
+/* The checkpoint layout in the manual (impinn.h, beside impinn_pinn_save) names the
+   configuration fields in the order the file holds them: the field table's slots. */
+static const char *core_layout_list(const char *text, const char *start, const char *end,
+                                    char *out, size_t cap)
+{
+    const char *a = strstr(text, start), *b = a ? strstr(a, end) : NULL;
+    size_t n = 0;
+    if (!a || !b) return NULL;
+    for (a += strlen(start); a < b && n + 1 < cap; ++a) { /* lines joined by single spaces */
+        const int blank = *a == ' ' || *a == '\n';
+        if (blank && (n == 0 || out[n - 1] == ' ')) continue;
+        out[n++] = blank ? ' ' : *a;
+    }
+    while (n > 0 && out[n - 1] == ' ') --n;
+    out[n] = '\0';
+    return out;
+}
+
+static void checkpoint_layout_in_the_manual_lists_the_fields_in_file_order(void)
+{
+    const char *ints[IMPINN__PINN_INTS] = {0}, *reals[IMPINN__PINN_REALS] = {0};
+    char want[2048], got[2048];
+    size_t len, i, n;
+    unsigned char *text = NULL;
+    impinn_error e;
+    CHECK(impinn__read_file("impinn.h", (size_t)1 << 24, &text, &len, &e) == IMPINN_OK);
+    if (!text) return;
+#define CORE_I(f, slot) ints[slot] = #f;
+#define CORE_E(f, slot) ints[slot] = #f;
+#define CORE_D(f, slot) reals[slot] = #f;
+#define CORE_FIELD(kind, f, lo, hi, paper, slot, since) CORE_##kind(f, slot)
+    IMPINN__PINN_FIELDS(CORE_FIELD)
+#undef CORE_FIELD
+#undef CORE_I
+#undef CORE_E
+#undef CORE_D
+    for (n = 0, i = 0; i < IMPINN__PINN_INTS; ++i)
+        n += (size_t)snprintf(want + n, sizeof want - n, "%s%s", i ? ", " : "", ints[i]);
+    CHECK(core_layout_list((const char *)text, "21 x i32: ", "\n     168", got, sizeof got));
+    CHECK(IMPINN__PINN_INTS == 21 && strcmp(got, want) == 0);
+    for (n = 0, i = 0; i < IMPINN__PINN_REALS; ++i)
+        n += (size_t)snprintf(want + n, sizeof want - n, "%s%s", i ? ", " : "", reals[i]);
+    CHECK(core_layout_list((const char *)text, "21 x f64: ", "\n     8       u64 seed", got,
+                           sizeof got));
+    CHECK(IMPINN__PINN_REALS == 21 && strcmp(got, want) == 0);
+    free(text);
+}
+
 static void make_dirs_creates_nested_folders_and_reports_failures(void)
 {
     impinn_error e;
@@ -68,6 +116,7 @@ static void make_dirs_creates_nested_folders_and_reports_failures(void)
 static void suite_core(void)
 {
     RUN(make_dirs_creates_nested_folders_and_reports_failures);
+    RUN(checkpoint_layout_in_the_manual_lists_the_fields_in_file_order);
     RUN(rng_same_seed_gives_same_stream_and_known_first_values);
     RUN(rng_uniform_and_normal_have_right_moments);
     RUN(rng_streams_differ);

@@ -581,6 +581,51 @@ static void sfem_initial_condition_is_the_scene_function_and_advance_lands_on_ti
     impinn_sfem_destroy(&s);
 }
 
+/* A host's frame loop (examples/embed.c): impinn_sfem_advance_to the time of each frame, frame
+   after frame, takes the very steps of one run that only counts them (impinn_sfem_step from
+   t = 0): a frame's span is cut into equal steps of dt, so the two agree to the last bit, in
+   the fields and in a read at a point that moves with the frames. SBDF2, whose step ratio
+   enters every step, would show a frame cut any other way (a shortened or an extra step). */
+static void sfem_advanced_frame_by_frame_equals_one_counted_run(void)
+{
+    impinn_scene sc;
+    impinn_sfem host, ref;
+    impinn_sfem_config o = sfem_opts(40, 0.5, 1);
+    const double frame_dt = 2.5; /* 5 steps of dt a frame */
+    double diff = 0.0, moved = 0.0, a[2], b[2];
+    int f, i;
+    memset(&host, 0, sizeof host);
+    memset(&ref, 0, sizeof ref);
+    o.scheme = IMPINN_SFEM_SBDF2;
+    CHECK(impinn_scene_init_cloth(&sc, NULL) == IMPINN_OK);
+    if (impinn_sfem_create(&host, &sc, &o, NULL) != IMPINN_OK ||
+        impinn_sfem_create(&ref, &sc, &o, NULL) != IMPINN_OK) {
+        CHECK(!"impinn_sfem_create");
+        impinn_sfem_destroy(&host);
+        return;
+    }
+    for (f = 1; f <= 12; ++f) {
+        const double u = 0.5 + 0.3 * cos(0.2 * f), v = 0.5 + 0.3 * sin(0.2 * f);
+        CHECK(impinn_sfem_advance_to(&host, f * frame_dt, NULL) == IMPINN_OK);
+        CHECK(impinn_sfem_step(&ref, 5, NULL) == IMPINN_OK);
+        impinn_sfem_eval(&host, u, v, &a[0], &a[1]);
+        impinn_sfem_eval(&ref, u, v, &b[0], &b[1]);
+        diff = fmax(diff, fmax(fabs(a[0] - b[0]), fabs(a[1] - b[1])));
+        for (i = 0; i < host.nv; ++i)
+            diff = fmax(diff, fmax(fabs(host.U[i] - ref.U[i]), fabs(host.V[i] - ref.V[i])));
+    }
+    for (i = 0; i < host.nv; ++i) { /* the pattern did evolve: a 0 above is not 0 - 0 */
+        double U0, V0;
+        impinn_initial_condition(&sc, (i % 40) / 39.0, (i / 40) / 39.0, &U0, &V0);
+        moved = fmax(moved, fabs(host.V[i] - V0));
+    }
+    CHECK_NEAR(diff, 0.0, 0.0);
+    CHECK(moved > 1e-2);
+    CHECK(host.steps == 60 && ref.steps == 60 && host.t == 30.0 && ref.t == 30.0);
+    impinn_sfem_destroy(&host);
+    impinn_sfem_destroy(&ref);
+}
+
 static void sfem_metric_grid_weights_and_relative_l2(void)
 {
     impinn_scene sc;
@@ -688,6 +733,17 @@ static void sfem_sfem_on_the_metric_grid_balances_to_discretization_accuracy(voi
     free(V);
     impinn_metric_grid_destroy(&g);
     impinn_sfem_destroy(&s);
+}
+
+/* The one name table programs spell schemes with, in enum order; NULL outside it. */
+static void sfem_scheme_names_follow_the_enum(void)
+{
+    CHECK(strcmp(impinn_sfem_scheme_name(IMPINN_SFEM_IMEX), "imex") == 0);
+    CHECK(strcmp(impinn_sfem_scheme_name(IMPINN_SFEM_LINEARIZED), "linearized") == 0);
+    CHECK(strcmp(impinn_sfem_scheme_name(IMPINN_SFEM_SBDF2), "sbdf2") == 0);
+    CHECK(strcmp(impinn_sfem_scheme_name(IMPINN_SFEM_CNAB2), "cnab2") == 0);
+    CHECK(impinn_sfem_scheme_name(-1) == NULL);
+    CHECK(impinn_sfem_scheme_name(IMPINN_SFEM_SCHEME_COUNT) == NULL);
 }
 
 static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
@@ -1125,6 +1181,7 @@ static void suite_sfem(void)
     RUN(sfem_extreme_slopes_give_finite_matrices_and_steps);
     RUN(sfem_interpolation_reproduces_linear_fields);
     RUN(sfem_initial_condition_is_the_scene_function_and_advance_lands_on_time);
+    RUN(sfem_advanced_frame_by_frame_equals_one_counted_run);
     RUN(sfem_metric_grid_weights_and_relative_l2);
     RUN(sfem_mass_balance_accumulator_converges_on_an_exact_solution);
     RUN(sfem_sfem_on_the_metric_grid_balances_to_discretization_accuracy);
@@ -1135,4 +1192,5 @@ static void suite_sfem(void)
     RUN(sfem_threads_give_bit_identical_steps);
     RUN(sfem_adaptive_steps_follow_the_tolerance);
     RUN(sfem_vtk_holds_the_lifted_grid_and_the_fields);
+    RUN(sfem_scheme_names_follow_the_enum);
 }

@@ -7,7 +7,7 @@
    predictions run, that saves and loads again with the same bytes.
    One limit: a checkpoint stores the batch sizes, and a model allocates its training workspace
    when it is created, so a few hundred bytes can ask for gigabytes. Inputs whose header asks
-   for more than FUZZ_MAX_WORKSPACE bytes are skipped (see tests/STABILITY.md).
+   for more than FUZZ_MAX_WORKSPACE bytes are skipped (tests/README.md, "Limits found").
    Seeds: tests/fuzz/corpus_checkpoint/ (made by tests/fuzz/make_seeds.c). */
 #define IMPINN_IMPLEMENTATION
 #include "../../impinn.h"

@@ -1,0 +1,79 @@
+/* libFuzzer harness for the checkpoint header reader alone (make fuzz): magic, CRC, version,
+   configuration, counters, scene text and payload size, from memory, with no model made, so it
+   runs at thousands of inputs a second where tests/fuzz/fuzz_checkpoint.c (file, model,
+   predictions, save and load again) runs at hundreds. Each input is read as is and, when long
+   enough, once more with its last 4 bytes replaced by the CRC-32 of the rest, so that the
+   checks behind the CRC are reached. Besides crashes, leaks and undefined behaviour, it stops
+   (abort) on a broken contract:
+     - a failure must name the source in a non-empty message and hand back no scene;
+     - a success must give a configuration that passes the library's check, as many parameters
+       as that configuration has, a payload inside the file, and a scene that round-trips.
+   Seeds: tests/fuzz/corpus_checkpoint/ (shared with fuzz_checkpoint). */
+#define IMPINN_IMPLEMENTATION
+#include "../../impinn.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+static void fuzz_fail(const char *what, const char *detail)
+{
+    fprintf(stderr, "fuzz_checkpoint_header: contract broken: %s (%s)\n", what,
+            detail ? detail : "");
+    abort();
+}
+
+static void fuzz_head(const uint8_t *data, size_t size)
+{
+    impinn__bytes b;
+    impinn__ckpt_head h;
+    impinn_error e;
+    impinn_result r;
+    b.p = (unsigned char *)malloc(size ? size : 1);
+    if (!b.p) abort();
+    memcpy(b.p, data, size);
+    b.n = size, b.pos = 0, b.bad = 0;
+    r = impinn__ckpt_head_read(&b, "fuzz", &h, &e);
+    if (r != IMPINN_OK) {
+        if (e.code != r || strncmp(e.message, "fuzz", 4) != 0)
+            fuzz_fail("bad error record", e.message);
+        if (h.scene) fuzz_fail("a failed read handed back a scene", e.message);
+    } else {
+        size_t n = impinn_scene_to_text(h.scene, NULL, 0);
+        char *text = (char *)malloc(n + 1);
+        impinn_scene *again = (impinn_scene *)malloc(sizeof *again);
+        if (!text || !again) abort();
+        if (impinn__check_config(&h.cfg, &e) != IMPINN_OK) fuzz_fail("configuration", e.message);
+        if (h.nparams != impinn_pinn_param_count(&h.cfg) || b.pos > b.n || b.bad)
+            fuzz_fail("sizes", NULL);
+        impinn_scene_to_text(h.scene, text, n + 1);
+        impinn_scene_init_flat(again);
+        if (impinn_scene_parse(again, text, "<round trip>", &e) != IMPINN_OK)
+            fuzz_fail("the scene does not round-trip", e.message);
+        free(text);
+        free(again);
+        free(h.scene);
+    }
+    free(b.p);
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    fuzz_head(data, size);
+    if (size >= 16) {
+        uint8_t *fixed = (uint8_t *)malloc(size);
+        uint32_t crc;
+        if (!fixed) abort();
+        memcpy(fixed, data, size);
+        crc = impinn_crc32(fixed, size - 4);
+        fixed[size - 4] = (uint8_t)crc;
+        fixed[size - 3] = (uint8_t)(crc >> 8);
+        fixed[size - 2] = (uint8_t)(crc >> 16);
+        fixed[size - 1] = (uint8_t)(crc >> 24);
+        if (memcmp(fixed, data, size) != 0) fuzz_head(fixed, size);
+        free(fixed);
+    }
+    return 0;
+}
