@@ -886,6 +886,7 @@ static void failed_write_leaves_an_existing_file_untouched(void)
     int tri[3] = {0, 0, 5};
     unsigned char *back;
     size_t len, budget;
+    uint32_t x = 5u;
     impinn_error err;
     out_png png;
     FILE *f = fopen(path, "wb");
@@ -893,7 +894,10 @@ static void failed_write_leaves_an_existing_file_untouched(void)
     if (!f) return;
     fputs(old, f);
     fclose(f);
-    memset(rgb, 7, sizeof rgb);
+    for (len = 0; len < sizeof rgb; ++len) { /* random: stored, so the file passes 12 KB */
+        x = x * 1664525u + 1013904223u;
+        rgb[len] = (unsigned char)(x >> 24);
+    }
     /* The disk "fills" part-way (a simulated write error after `budget` bytes): the partial
        temporary is removed and the old file stays. */
     for (budget = 0; budget < 12000; budget += 997) {
