@@ -428,8 +428,9 @@ static double stab_metric_error(const double h[6], int *finite)
 }
 
 /* g g^-1 = I and det g, W finite and consistent at slopes up to 1e3 (det g 1e6) with second
-   derivatives up to 1e6, and at the steepest points of the extreme cloth. Today the error of
-   g g^-1 grows like 1e-16 slope^2 (2e-10 at slope 1e3): see the regression test below. */
+   derivatives up to 1e6, and at the steepest points of the extreme cloth. The error of
+   g g^-1 grows like 1e-16 slope^2 (2e-10 at slope 1e3); g^-1 itself is exact (the regression
+   test below). */
 static void stab_metric_inverse_is_exact_at_steep_points(void)
 {
     static const double slope[] = {0, 1e-9, 0.3, 1, 7, 30, 100, 1e3};
@@ -1186,8 +1187,8 @@ static void stab_sfem_slivers_are_repaired_or_rejected(void)
 }
 
 /* --- regressions: bugs the stability work found, fixed in the library ------------------------ */
-/* The float fast tanh must propagate NaN: today tanh_fast(NaN) = 1, so a NaN weight gives a
-   finite U, V in value-only predictions of the float build. */
+/* The float fast tanh must propagate NaN. It once gave tanh_fast(NaN) = 1, so a NaN weight
+   gave a finite U, V in value-only predictions of the float build. */
 static void stab_fixed_fast_tanh_propagates_nan(void)
 {
     impinn_scene s;
@@ -1287,8 +1288,8 @@ static void stab_fixed_checkpoint_rejects_impossible_state(void)
     memcpy(b, orig, n);
     stab_put_f64(b + L.params + 8 * (2 * P + 1), -1.0); /* a second moment */
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT);
-    /* the message of a bad configuration keeps the reason (today vsnprintf reads the message
-       it is overwriting: the reason is lost, and it is undefined behaviour) */
+    /* the message of a bad configuration keeps the reason (vsnprintf once read the message
+       it was overwriting: the reason was lost, and it was undefined behaviour) */
     memcpy(b, orig, n);
     stab_put(b + STAB_CK_INTS, 0, 4);
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT);
@@ -1301,8 +1302,8 @@ static void stab_fixed_checkpoint_rejects_impossible_state(void)
 }
 
 /* Adam's second moment v = b2 v + (1 - b2) g^2 overflows float once a gradient component
-   passes sqrt(FLT_MAX / (1 - b2)) = 5.8e20 (edge scenes, or lr 10): v = inf, and the weight
-   never moves again (m / inf = 0), silently. */
+   passes sqrt(FLT_MAX / (1 - b2)) = 5.8e20 (edge scenes, or lr 10): stored as v it became
+   inf and the weight never moved again (m / inf = 0), silently; sqrt(v) is stored instead. */
 static void stab_fixed_adam_second_moment_stays_finite(void)
 {
     impinn_scene s;
@@ -1330,10 +1331,10 @@ static void stab_fixed_adam_second_moment_stays_finite(void)
     impinn_pinn_destroy(p);
 }
 
-/* Intrinsic Delaunay on steep folds: today impinn__itri_flip tangles the twin links when the
+/* Intrinsic Delaunay on steep folds: impinn__itri_flip once tangled the twin links when the
    two triangles of an edge share a second edge (k = l around a vertex of degree 2), so later
-   flips meet zero-area triangles: init fails with "stiffness or mass not finite" already at
-   slope 35 (A 1, 5.6 cycles, n 32), or leaves negative weights (13 at A 0.1, 18.5 cycles,
+   flips met zero-area triangles: init failed with "stiffness or mass not finite" already at
+   slope 35 (A 1, 5.6 cycles, n 32), or left negative weights (13 at A 0.1, 18.5 cycles,
    n 64). Every fold must build, with no negative weight and non-negative fields. */
 static void stab_fixed_sfem_folds_build_delaunay(void)
 {
