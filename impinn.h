@@ -903,7 +903,7 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *pinn, const char *path
      Lumped (barycentric) mass m_i = sum over triangles at i of A_t / 3. Consistent mass
      (option): M_ij = sum A_t / 12 (i != j), M_ii = sum A_t / 6; its row sums are m_i.
    Time stepping (Neumann natural; R_U = -U V^2 + F (1 - U), R_V = U V^2 - (F + k) V, F =
-     impinn_feed_rate at the vertices, plus opt.source when set). The reaction always uses the
+     impinn_feed_rate at the vertices, plus cfg.source when set). The reaction always uses the
      lumped mass m (diagonal), the time derivative M (lumped m or consistent). First order:
        IMEX        (M + dt Du K) U' = M U + dt m R_U(U, V)        (reaction explicit)
                    (M + dt Dv K) V' = M V + dt m R_V(U, V)
@@ -925,7 +925,7 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *pinn, const char *path
      zero-stable below 1 + sqrt 2), and advance_to reaches its time in equal steps. Neither
      second-order scheme keeps U, V >= 0 by construction (al1 < 0, be1 < 0, and CN's explicit
      half of K); measured limits are in bench/README.md.
-   Adaptive steps (opt.tol > 0). Milne's device: the solution X' is compared with the
+   Adaptive steps (cfg.tol > 0). Milne's device: the solution X' is compared with the
      extrapolation of the history of the scheme's own order (linear for first order,
      quadratic for second), est = max over U, V of |X' - pred|_dM / |X'|_dM; a step with
      est > tol is rejected and retried shorter (factor max(0.2, 0.9 (tol/est)^(1/(p+1)))).
@@ -938,7 +938,7 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *pinn, const char *path
      (bench/README.md): tol is a knob for the error per step, not a bound.
    Solver. The two systems are solved together by Jacobi-preconditioned CG (SPD,
      mass-dominated: condition about 1 + 8 dt D / h^2), started from the Lagrange
-     extrapolation of the last opt.extrapolate + 1 solutions to t + dt (error O(dt^(p+1)): at
+     extrapolation of the last cfg.extrapolate + 1 solutions to t + dt (error O(dt^(p+1)): at
      the paper's parameters 3 to 6 iterations a solve instead of 15 from X^n). The matrix is
      applied as a symmetric 4-offset stencil (offsets 1, n-1, n, n+1 of the vertex index,
      which hold every lifted edge and most flipped ones) plus a short list of longer
@@ -1054,7 +1054,7 @@ typedef struct impinn_sfem {
     /* time-step statistics (also with fixed dt): accepted steps are `steps` */
     long rejected;      /* adaptive steps rejected by the error test and retried */
     double dt_min_used, dt_max_used; /* smallest and largest accepted step */
-    double dt_next;     /* the step the controller proposes next (fixed: opt.dt) */
+    double dt_next;     /* the step the controller proposes next (fixed: cfg.dt) */
     double last_error;  /* error estimate of the last step / tol (adaptive; 0 before one) */
     /* mass balance of the scheme (U): see the section comment */
     double mass0;       /* m^T U at t = 0 (or at impinn_sfem_set_state) */
@@ -1101,6 +1101,13 @@ typedef struct impinn_cg_info {
    cg_tol = 1e-10, cg_max_iter = 1000, mass_fix = 1, extrapolate = 4, tol = 0 (fixed dt),
    dt_min = 1e-6, dt_max = 50, threads = 0, no source. */
 IMPINN_DEF void impinn_sfem_config_init(impinn_sfem_config *config);
+/* Set the numeric field `name` of an SFEM configuration ("n", "dt", "scheme", "tol",
+   "threads", ...: every field above but source and source_user, by its C name), checking the
+   range impinn_sfem_create checks, so a command line can name the bad option at once.
+   Integer fields need an integral value. Errors: ARGUMENT (NULL, unknown name), RANGE
+   ("sfem.tol = 2 (need 0 <= tol < 1; 0 is fixed dt)"); on error *config is unchanged. */
+IMPINN_DEF impinn_result impinn_sfem_config_set(impinn_sfem_config *config, const char *name,
+                                                double value, impinn_error *err);
 
 /* Build the mesh, its quality report, K and M, F at the vertices and the scene's initial
    condition (impinn_initial_condition) at the vertices; t = 0. `config` comes from
@@ -1116,7 +1123,7 @@ IMPINN_DEF impinn_result impinn_sfem_create(impinn_sfem *s, const impinn_scene *
 /* Release everything; *s is zeroed. NULL or a zeroed struct is fine. */
 IMPINN_DEF void impinn_sfem_destroy(impinn_sfem *s);
 
-/* Take `steps` time steps: of opt.dt (two-step schemes: at most 2x the previous step), or,
+/* Take `steps` time steps: of cfg.dt (two-step schemes: at most 2x the previous step), or,
    adaptive, `steps` accepted steps of the controller's length. No allocation. Errors:
    ARGUMENT (steps < 0); NUMERIC when a field turns NaN/Inf with fixed dt, or when an adaptive
    step would need dt < dt_min (the state is then the one before the failing step). CG
@@ -1146,7 +1153,7 @@ IMPINN_DEF double impinn_sfem_interpolate(const impinn_sfem *s, const double *f,
 IMPINN_DEF void impinn_sfem_apply(const impinn_sfem *s, double a, double b, const double *x,
                                   double *y);
 /* Solve (a M + b K) x = rhs by Jacobi-PCG with x as the initial guess (a > 0, b >= 0), to
-   opt.cg_tol within opt.cg_max_iter. Uses s's workspace (not during a step). Errors:
+   cfg.cg_tol within cfg.cg_max_iter. Uses s's workspace (not during a step). Errors:
    ARGUMENT (a <= 0, b < 0, NaN, NULL), NUMERIC (breakdown). */
 IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, const double *rhs,
                                            double *x, impinn_cg_info *info, impinn_error *err);
@@ -4155,12 +4162,26 @@ IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
     return m2 * w + w + (size_t)(c->depth - 1) * (w * w + w) + 2 * w + 2;
 }
 
+/* A range rule as the user reads it: "1 <= mass_slices <= c->n_pde" -> "... <= n_pde". */
+static const char *impinn__field_names(const char *rule, char *buf, size_t cap)
+{
+    size_t n = 0;
+    while (*rule && n + 1 < cap) {
+        if (strncmp(rule, "c->", 3) == 0) rule += 3;
+        else buf[n++] = *rule++;
+    }
+    buf[n] = '\0';
+    return buf;
+}
+
 static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_error *err)
 {
     impinn_result r;
+    char why[96];
 #define IMPINN__RULE(kind, field, lo, hi, paper, slot, since)                                 \
     if ((r = impinn__check_range(err, "pinn." #field, (double)c->field, lo, hi,                \
-                                 #lo " <= " #field " <= " #hi)) != IMPINN_OK)                 \
+                                 impinn__field_names(#lo " <= " #field " <= " #hi, why,        \
+                                                     sizeof why))) != IMPINN_OK)               \
         return r;
     IMPINN__PINN_FIELDS(IMPINN__RULE)
 #undef IMPINN__RULE
@@ -7979,6 +8000,37 @@ static impinn_result impinn__sfem_bad(impinn_error *err, const char *name, const
                         value, need);
 }
 
+#define IMPINN__SFEM_INTEGRAL_I 1
+#define IMPINN__SFEM_INTEGRAL_E 1
+#define IMPINN__SFEM_INTEGRAL_D 0
+#define IMPINN__SFEM_STORE_I(f) c->f = (int)value;
+#define IMPINN__SFEM_STORE_E(f) c->f = (impinn_sfem_scheme)(int)value;
+#define IMPINN__SFEM_STORE_D(f) c->f = value;
+#define IMPINN__SFEM_SET(kind, f, lo, hi, def, need)                                           \
+    if (strcmp(name, #f) == 0) {                                                               \
+        if (!(value >= (lo) && value <= (hi)) ||                                               \
+            (IMPINN__SFEM_INTEGRAL_##kind && value != floor(value)))                           \
+            return impinn__fail(err, IMPINN_ERR_RANGE, "sfem.%s = %g (need %s)", #f, value,    \
+                                need);                                                         \
+        IMPINN__SFEM_STORE_##kind(f) impinn__ok(err);                                          \
+        return IMPINN_OK;                                                                      \
+    }
+IMPINN_DEF impinn_result impinn_sfem_config_set(impinn_sfem_config *c, const char *name,
+                                                double value, impinn_error *err)
+{
+    if (!c || !name)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_config_set: NULL argument");
+    IMPINN__SFEM_FIELDS(IMPINN__SFEM_SET) /* one test per field, the table's ranges */
+    return impinn__fail(err, IMPINN_ERR_ARGUMENT, "sfem.%s: no such numeric field", name);
+}
+#undef IMPINN__SFEM_SET
+#undef IMPINN__SFEM_STORE_I
+#undef IMPINN__SFEM_STORE_E
+#undef IMPINN__SFEM_STORE_D
+#undef IMPINN__SFEM_INTEGRAL_I
+#undef IMPINN__SFEM_INTEGRAL_E
+#undef IMPINN__SFEM_INTEGRAL_D
+
 static impinn_result impinn__sfem_check_options(const impinn_sfem_config *o, impinn_error *err)
 {
     IMPINN__SFEM_FIELDS(IMPINN__SFEM_CHK) /* also catches NaN: every comparison fails */
@@ -8091,7 +8143,7 @@ static impinn_result impinn__sfem_build(impinn_sfem *s, const impinn_scene *scen
             r = impinn__fail(err, IMPINN_ERR_NUMERIC,
                              "impinn_sfem_create: triangle %d at (u,v) = (%g, %g) is degenerate "
                              "(edge lengths %.17g, %.17g, %.17g); enable mollification "
-                             "(opt.mollify > 0) or use a smoother surface", t, (a % n) * h,
+                             "(config mollify > 0) or use a smoother surface", t, (a % n) * h,
                              (a / n) * h, l[0], l[1], l[2]);
             goto done;
         }

@@ -598,6 +598,8 @@ static void pinn_bad_config_is_rejected_with_named_field(void)
     c = pinn_small_config();
     c.mass_slices = c.n_pde + 1;
     CHECK(impinn_pinn_create(&p, &s, &c, &e) == IMPINN_ERR_RANGE);
+    /* the rule in the user's field names, not the C expression */
+    CHECK(strstr(e.message, "1 <= mass_slices <= n_pde") != NULL && !strstr(e.message, "c->"));
 }
 
 static void pinn_fast_tanh_is_accurate_to_float_precision_everywhere(void)

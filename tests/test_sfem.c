@@ -746,6 +746,35 @@ static void sfem_scheme_names_follow_the_enum(void)
     CHECK(impinn_sfem_scheme_name(IMPINN_SFEM_SCHEME_COUNT) == NULL);
 }
 
+/* impinn_sfem_config_set: by name, with the ranges of impinn_sfem_create, nothing changed on
+   error. */
+static void sfem_config_set_takes_names_and_checks_the_create_ranges(void)
+{
+    impinn_sfem_config c, keep;
+    impinn_sfem s;
+    impinn_scene sc;
+    impinn_error e;
+    impinn_sfem_config_init(&c);
+    CHECK(impinn_sfem_config_set(&c, "tol", 0.7, &e) == IMPINN_OK && c.tol == 0.7);
+    CHECK(impinn_sfem_config_set(&c, "scheme", 2, &e) == IMPINN_OK &&
+          c.scheme == IMPINN_SFEM_SBDF2);
+    CHECK(impinn_sfem_config_set(&c, "n", 30, &e) == IMPINN_OK && c.n == 30);
+    keep = c;
+    CHECK(impinn_sfem_config_set(&c, "tol", 1.0, &e) == IMPINN_ERR_RANGE);
+    CHECK(strstr(e.message, "sfem.tol = 1 (need 0 <= tol < 1") != NULL);
+    CHECK(impinn_sfem_config_set(&c, "n", 30.5, &e) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_config_set(&c, "dt", NAN, &e) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_config_set(&c, "scheme", 4, &e) == IMPINN_ERR_RANGE);
+    CHECK(impinn_sfem_config_set(&c, "bogus", 1, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(e.message, "sfem.bogus") != NULL);
+    CHECK(memcmp(&c, &keep, sizeof c) == 0);
+    /* what it accepts, impinn_sfem_create accepts */
+    impinn_scene_init_flat(&sc);
+    CHECK(impinn_sfem_config_set(&c, "tol", 0.999, &e) == IMPINN_OK);
+    CHECK(impinn_sfem_create(&s, &sc, &c, &e) == IMPINN_OK);
+    impinn_sfem_destroy(&s);
+}
+
 static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
 {
     impinn_scene sc;
@@ -1193,4 +1222,5 @@ static void suite_sfem(void)
     RUN(sfem_adaptive_steps_follow_the_tolerance);
     RUN(sfem_vtk_holds_the_lifted_grid_and_the_fields);
     RUN(sfem_scheme_names_follow_the_enum);
+    RUN(sfem_config_set_takes_names_and_checks_the_create_ranges);
 }
