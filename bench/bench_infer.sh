@@ -6,7 +6,7 @@
 # 0.04, 0.06, 2e-5, 1e-5), V only at t = 100, 200, 300, 400, 500, made on a finer mesh and
 # step (n = 300, dt = 0.25, SBDF2) than the fit's (n = 200, dt = 1, SBDF2). Rows: 100, 1000
 # and 10000 points per time x noise 0, 1% and 5% with --method sfem; --pinn M adds the PINN
-# on 1000 points and 1% noise with --minutes M (the issue's command has M = 30). Prints a
+# on 1000 points and 1% noise with --minutes M (the target command has M = 30). Prints a
 # markdown table: each estimate's relative error and, in brackets, the error over its
 # reported spread (<= 3 is honest), then seconds. --quick: 100 points and 1% noise only.
 cd "$(dirname "$0")/.." || exit 1
