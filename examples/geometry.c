@@ -23,12 +23,77 @@ static void usage(FILE *f)
                "(default out/geometry)\n");
 }
 
+/* The command line: which scene, how fine a statistics grid, where the maps go. */
+typedef struct options {
+    const char *scene_path, *out;
+    long n;
+} options;
+
+/* Reads the flags into *o; returns -1 to go on, else the exit status (0 after --help). */
+static int parse_options(int argc, char **argv, options *o)
+{
+    int i;
+    o->scene_path = NULL, o->out = "out/geometry", o->n = 1000;
+    for (i = 1; i < argc; ++i) {
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            usage(stdout);
+            return 0;
+        } else if (!strcmp(argv[i], "--n")) {
+            char *end;
+            if (i + 1 >= argc) {
+                fprintf(stderr, "geometry: --n needs a value\n");
+                return 2;
+            }
+            errno = 0;
+            o->n = strtol(argv[++i], &end, 10);
+            if (errno || end == argv[i] || *end || o->n < 2 || o->n > 100000) {
+                fprintf(stderr, "geometry: --n '%s': need an integer in 2..100000\n", argv[i]);
+                return 2;
+            }
+        } else if (!strcmp(argv[i], "--out")) {
+            if (i + 1 >= argc || !argv[i + 1][0]) {
+                fprintf(stderr, "geometry: --out needs a directory\n");
+                return 2;
+            }
+            o->out = argv[++i];
+        } else if (argv[i][0] == '-' && argv[i][1]) {
+            fprintf(stderr, "geometry: unknown option '%s' (try --help)\n", argv[i]);
+            return 2;
+        } else if (o->scene_path) {
+            fprintf(stderr, "geometry: more than one scene file ('%s', '%s')\n", o->scene_path,
+                    argv[i]);
+            return 2;
+        } else {
+            o->scene_path = argv[i];
+        }
+    }
+    return -1;
+}
 
 /* One Table-2 row: ours, the paper's, and our std over the paper's. */
 static void row(const char *name, impinn_field_stats s, const double paper[4])
 {
     printf("%-6s %10.4g %10.4g %10.4g %10.4g | %9.6g %9.6g %9.6g %9.6g | %6.2f\n", name, s.mean,
            s.std, s.min, s.max, paper[0], paper[1], paper[2], paper[3], s.std / paper[1]);
+}
+
+/* Our statistics beside the paper's Table 2, row by row. */
+static void print_table(const impinn_geometry_stats *st)
+{
+    /* The paper's Table 2: mean, std, min, max of z, K, H, det g; surface area. */
+    static const double pz[4] = {0.003, 0.038, -0.114, 0.117};
+    static const double pk[4] = {-3.75, 447.77, -2489.06, 3580.99};
+    static const double ph[4] = {0.16, 14.45, -59.93, 58.20};
+    static const double pd[4] = {2.62, 1.29, 1.00, 8.50};
+    const double parea = 1.62;
+    printf("%-6s %10s %10s %10s %10s | %9s %9s %9s %9s | %6s\n", "", "mean", "std", "min",
+           "max", "paper", "std", "min", "max", "std/p");
+    row("z", st->z, pz);
+    row("K", st->K, pk);
+    row("H", st->H, ph);
+    row("det g", st->det_g, pd);
+    printf("%-6s %10.4g %32s | %9.6g %29s | %6.2f\n\n", "area", st->area, "", parea, "",
+           st->area / parea);
 }
 
 /* Heat maps of z, K, det g and phi on a px x px grid of cell centres. K is dominated by a few
@@ -84,83 +149,36 @@ static int write_maps(const impinn_scene *scene, const char *dir, int px)
 
 int main(int argc, char **argv)
 {
-    /* The paper's Table 2: mean, std, min, max of z, K, H, det g; surface area. */
-    static const double pz[4] = {0.003, 0.038, -0.114, 0.117};
-    static const double pk[4] = {-3.75, 447.77, -2489.06, 3580.99};
-    static const double ph[4] = {0.16, 14.45, -59.93, 58.20};
-    static const double pd[4] = {2.62, 1.29, 1.00, 8.50};
-    const double parea = 1.62;
-    const char *scene_path = NULL, *out = "out/geometry";
-    long n = 1000;
-    int i;
+    options o;
     impinn_scene scene;
     impinn_error err;
     impinn_geometry_stats st;
     char fx[128];
     double t0;
-
-    for (i = 1; i < argc; ++i) {
-        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
-            usage(stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "--n")) {
-            char *end;
-            if (i + 1 >= argc) {
-                fprintf(stderr, "geometry: --n needs a value\n");
-                return 2;
-            }
-            errno = 0;
-            n = strtol(argv[++i], &end, 10);
-            if (errno || end == argv[i] || *end || n < 2 || n > 100000) {
-                fprintf(stderr, "geometry: --n '%s': need an integer in 2..100000\n", argv[i]);
-                return 2;
-            }
-        } else if (!strcmp(argv[i], "--out")) {
-            if (i + 1 >= argc || !argv[i + 1][0]) {
-                fprintf(stderr, "geometry: --out needs a directory\n");
-                return 2;
-            }
-            out = argv[++i];
-        } else if (argv[i][0] == '-' && argv[i][1]) {
-            fprintf(stderr, "geometry: unknown option '%s' (try --help)\n", argv[i]);
-            return 2;
-        } else if (scene_path) {
-            fprintf(stderr, "geometry: more than one scene file ('%s', '%s')\n", scene_path,
-                    argv[i]);
-            return 2;
-        } else {
-            scene_path = argv[i];
-        }
-    }
+    int rc = parse_options(argc, argv, &o);
+    if (rc >= 0) return rc;
 
     impinn_scene_init_flat(&scene); /* a defined scene even if loading fails (and for gcc) */
-    if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                    : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK) {
+    if ((o.scene_path ? impinn_scene_load(&scene, o.scene_path, &err)
+                      : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK) {
         fprintf(stderr, "geometry: %s\n", err.message);
         return 1;
     }
     printf("geometry: scene %s, effects %s, grid %ld x %ld\n",
-           scene_path ? scene_path : "<default cloth>",
-           impinn_scene_effects_string(&scene, fx, sizeof fx), n, n);
+           o.scene_path ? o.scene_path : "<default cloth>",
+           impinn_scene_effects_string(&scene, fx, sizeof fx), o.n, o.n);
 
     t0 = impinn_seconds();
-    if (impinn_geometry_statistics(&scene, (int)n, &st, &err) != IMPINN_OK) {
+    if (impinn_geometry_statistics(&scene, (int)o.n, &st, &err) != IMPINN_OK) {
         fprintf(stderr, "geometry: %s\n", err.message);
         return 1;
     }
     printf("statistics in %.2f s (cell centres, population std)\n\n", impinn_seconds() - t0);
-    printf("%-6s %10s %10s %10s %10s | %9s %9s %9s %9s | %6s\n", "", "mean", "std", "min",
-           "max", "paper", "std", "min", "max", "std/p");
-    row("z", st.z, pz);
-    row("K", st.K, pk);
-    row("H", st.H, ph);
-    row("det g", st.det_g, pd);
-    printf("%-6s %10.4g %32s | %9.6g %29s | %6.2f\n\n", "area", st.area, "", parea, "",
-           st.area / parea);
+    print_table(&st);
 
-    if (impinn_make_dirs(out, NULL) != IMPINN_OK) {
-        fprintf(stderr, "geometry: cannot create directory '%s'\n", out);
+    if (impinn_make_dirs(o.out, NULL) != IMPINN_OK) {
+        fprintf(stderr, "geometry: cannot create directory '%s'\n", o.out);
         return 1;
     }
-    return write_maps(&scene, out, 512);
+    return write_maps(&scene, o.out, 512);
 }

@@ -8,12 +8,12 @@
 #include "impinn.h"
 #include "common.h"
 
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 #include <sys/stat.h>
 
 #define M 256 /* render mesh: M x M vertices over the parametric square */
+
+/* Per vertex of the render mesh: (u, v), V, the pixel (sx, sy) and depth sd, the shade. */
+static double mu[M * M], mv[M * M], V[M * M], sx[M * M], sy[M * M], sd[M * M], shade[M * M];
 
 static double num(const char *flag, const char *v, double lo, double hi)
 {
@@ -46,75 +46,48 @@ static void normalize(double *a)
     a[0] /= l, a[1] /= l, a[2] /= l;
 }
 
-int main(int argc, char **argv)
+/* V at time *t on the render mesh, of the PINN or the SFEM, and its scene; 1 on failure. */
+static int compute_v(const char *ckpt, const char *scene, int n, double *t, impinn_scene *sc)
 {
-    const char *ckpt = NULL, *scene_path = NULL, *out = "out/render.png";
-    double t = -1, az = -60, el = 35, zs = 1, lo, hi, rlo = 0, rhi = 0;
-    double cam[3], fw[3], rt[3], up[3], light[3];
-    double *V = (double *)malloc(sizeof(double) * M * M), *sx, *sy, *sd, *shade, *zb, focal;
-    int n = 200, W = 900, H, SW, SH, i, j, k;
-    unsigned char *img, *big;
-    impinn_scene sc;
     impinn_error err;
-    for (i = 1; i < argc; ++i) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) return usage(), 0;
-        else if (!strcmp(a, "--t")) t = num(a, v, 0, 1e9), ++i;
-        else if (!strcmp(a, "--n")) n = (int)num(a, v, 8, 800), ++i;
-        else if (!strcmp(a, "--size")) W = (int)num(a, v, 64, 4096), ++i;
-        else if (!strcmp(a, "--az")) az = num(a, v, -360, 360), ++i;
-        else if (!strcmp(a, "--el")) el = num(a, v, 5, 90), ++i;
-        else if (!strcmp(a, "--zscale")) zs = num(a, v, 0, 20), ++i;
-        else if (!strcmp(a, "--range") && i + 2 < argc)
-            rlo = num(a, argv[i + 1], -1e9, 1e9), rhi = num(a, argv[i + 2], rlo, 1e9), i += 2;
-        else if ((!strcmp(a, "--out") || !strcmp(a, "--scene")) && v && *v)
-            *(a[2] == 'o' ? &out : &scene_path) = v, ++i;
-        else if (a[0] == '-' || ckpt) return fprintf(stderr, "render: bad argument '%s'\n", a), 2;
-        else ckpt = a;
-    }
-    if (!strcmp(out, "out/render.png")) mkdir("out", 0777);
-    if (ckpt && scene_path) return fprintf(stderr, "render: give a checkpoint or --scene\n"), 2;
-    if (!V) return 1;
+    int i;
+    for (i = 0; i < M * M; ++i) mu[i] = (i % M) / (M - 1.0), mv[i] = (i / M) / (M - 1.0);
     if (ckpt) { /* the PINN's V on the render mesh */
         impinn_pinn *p;
-        impinn_metric_grid mesh; /* the render mesh's vertices, filled by hand */
-        double *uv = (double *)malloc(sizeof(double) * 2 * M * M);
-        if (!uv || impinn_pinn_load(&p, ckpt, &err) != IMPINN_OK)
-            return fprintf(stderr, "render: %s\n", uv ? err.message : "no memory"), 1;
+        impinn_metric_grid mesh = {.n = M, .u = mu, .v = mv}; /* the render mesh's vertices */
         impinn_window_info w;
         double tmax;
-        sc = *impinn_pinn_scene(p);
-        tmax = impinn_pinn_window(p, &w, NULL) == IMPINN_OK ? w.horizon : sc.T; /* marching */
-        if (t < 0 || t > tmax) t = tmax;
-        memset(&mesh, 0, sizeof mesh);
-        mesh.n = M, mesh.u = uv, mesh.v = uv + M * M;
-        for (i = 0; i < M * M; ++i)
-            mesh.u[i] = (i % M) / (M - 1.0), mesh.v[i] = (i / M) / (M - 1.0);
-        if (impinn_pinn_eval_grid(p, &mesh, t, NULL, V, &err) != IMPINN_OK)
-            return fprintf(stderr, "render: %s\n", err.message), 1;
-        impinn_pinn_destroy(p), free(uv);
+        if (impinn_pinn_load(&p, ckpt, &err) != IMPINN_OK) return ex_fail("render", &err);
+        *sc = *impinn_pinn_scene(p);
+        tmax = impinn_pinn_window(p, &w, NULL) == IMPINN_OK ? w.horizon : sc->T; /* marching */
+        if (*t < 0 || *t > tmax) *t = tmax;
+        if (impinn_pinn_eval_grid(p, &mesh, *t, NULL, V, &err)) return ex_fail("render", &err);
+        impinn_pinn_destroy(p);
     } else { /* the SFEM's V, interpolated onto the render mesh */
         impinn_sfem s;
         impinn_sfem_config o;
-        impinn_scene_init_flat(&sc);
-        if (scene_path ? impinn_scene_load(&sc, scene_path, &err)
-                       : impinn_scene_init_cloth(&sc, &err))
-            return fprintf(stderr, "render: %s\n", err.message), 1;
-        if (t < 0) t = sc.T;
+        impinn_scene_init_flat(sc);
+        if (scene ? impinn_scene_load(sc, scene, &err) : impinn_scene_init_cloth(sc, &err))
+            return ex_fail("render", &err);
+        if (*t < 0) *t = sc->T;
         impinn_sfem_config_init(&o);
         o.n = n;
-        if (impinn_sfem_create(&s, &sc, &o, &err) || impinn_sfem_advance_to(&s, t, &err))
-            return fprintf(stderr, "render: %s\n", err.message), 1;
-        for (i = 0; i < M * M; ++i)
-            V[i] = impinn_sfem_interpolate(&s, s.V, (i % M) / (M - 1.0), (i / M) / (M - 1.0));
+        if (impinn_sfem_create(&s, sc, &o, &err) || impinn_sfem_advance_to(&s, *t, &err))
+            return ex_fail("render", &err);
+        for (i = 0; i < M * M; ++i) V[i] = impinn_sfem_interpolate(&s, s.V, mu[i], mv[i]);
         impinn_sfem_destroy(&s);
     }
-    impinn_field_range(V, M * M, &lo, &hi);
-    printf("render: V at t = %g in [%.4g, %.4g]\n", t, lo, hi);
-    if (rhi > rlo) lo = rlo, hi = rhi;
-    if (hi <= lo) hi = lo + 1;
+    return 0;
+}
+
+/* The cloth seen by the camera onto the white SW x SH canvas big, z-buffered in zb, coloured
+   by V on [lo, hi] and shaded. */
+static void draw(const impinn_scene *sc, double az, double el, double zs, double lo, double hi,
+                 int SW, int SH, double *zb, unsigned char *big)
+{
+    double cam[3], fw[3], rt[3], up[3], light[3], focal;
+    int i, j, k;
     /* Camera on a sphere around the cloth's centre, looking at it; light from above-left. */
-    H = W * 3 / 4, SW = 2 * W, SH = 2 * H;
     az *= IMPINN__PI / 180, el *= IMPINN__PI / 180;
     cam[0] = 0.5 + 2.3 * cos(el) * cos(az), cam[1] = 0.5 + 2.3 * cos(el) * sin(az);
     cam[2] = 2.3 * sin(el);
@@ -125,16 +98,11 @@ int main(int argc, char **argv)
     for (k = 0; k < 3; ++k) light[k] = 0.5 * up[k] - 0.6 * rt[k] - 0.6 * fw[k];
     normalize(light);
     focal = 0.5 * SW / tan(20.0 * IMPINN__PI / 180); /* 40 degrees across */
-    sx = (double *)malloc(sizeof(double) * M * M * 4), sy = sx + M * M, sd = sy + M * M;
-    shade = sd + M * M, zb = (double *)malloc(sizeof(double) * SW * SH);
-    big = (unsigned char *)malloc((size_t)SW * SH * 3);
-    img = (unsigned char *)malloc((size_t)W * H * 3);
-    if (!sx || !zb || !big || !img) return fprintf(stderr, "render: out of memory\n"), 1;
     for (i = 0; i < M * M; ++i) { /* project every vertex; Lambert shade from the true normal */
         impinn_geom g;
-        double u = (i % M) / (M - 1.0), v = (i / M) / (M - 1.0), p[3], nr[3];
-        impinn_geometry(&sc, u, v, &g);
-        p[0] = u - cam[0], p[1] = v - cam[1], p[2] = zs * g.z - cam[2];
+        double p[3], nr[3];
+        impinn_geometry(sc, mu[i], mv[i], &g);
+        p[0] = mu[i] - cam[0], p[1] = mv[i] - cam[1], p[2] = zs * g.z - cam[2];
         nr[0] = -zs * g.zu, nr[1] = -zs * g.zv, nr[2] = 1, normalize(nr);
         sd[i] = dot(p, fw);
         sx[i] = 0.5 * SW + focal * dot(p, rt) / sd[i];
@@ -146,11 +114,10 @@ int main(int argc, char **argv)
     for (j = 0; j < M - 1; ++j)
         for (i = 0; i < M - 1; ++i)
             for (k = 0; k < 2; ++k) { /* two triangles a cell, scanned over their bounding box */
-                int a = j * M + i, t3[3], x, y, x0, x1, y0, y1;
-                double area;
-                t3[0] = a, t3[1] = k ? a + M + 1 : a + 1, t3[2] = k ? a + M : a + M + 1;
-                area = (sx[t3[1]] - sx[t3[0]]) * (sy[t3[2]] - sy[t3[0]]) -
-                       (sx[t3[2]] - sx[t3[0]]) * (sy[t3[1]] - sy[t3[0]]);
+                const int a = j * M + i, t3[3] = {a, k ? a + M + 1 : a + 1, k ? a + M : a + M + 1};
+                const double area = (sx[t3[1]] - sx[t3[0]]) * (sy[t3[2]] - sy[t3[0]]) -
+                                    (sx[t3[2]] - sx[t3[0]]) * (sy[t3[1]] - sy[t3[0]]);
+                int x, y, x0, x1, y0, y1;
                 if (fabs(area) < 1e-12) continue;
                 x0 = (int)floor(fmin(sx[t3[0]], fmin(sx[t3[1]], sx[t3[2]])));
                 y0 = (int)floor(fmin(sy[t3[0]], fmin(sy[t3[1]], sy[t3[2]])));
@@ -177,6 +144,45 @@ int main(int argc, char **argv)
                             big[3 * (y * SW + x) + q] = (unsigned char)(rgb[q] * sh);
                     }
             }
+}
+
+int main(int argc, char **argv)
+{
+    const char *ckpt = NULL, *scene_path = NULL, *out = "out/render.png";
+    double t = -1, az = -60, el = 35, zs = 1, lo, hi, rlo = 0, rhi = 0, *zb;
+    int n = 200, W = 900, H, SW, SH, i, j, k;
+    unsigned char *img, *big;
+    impinn_scene sc;
+    impinn_error err;
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) return usage(), 0;
+        else if (!strcmp(a, "--t")) t = num(a, v, 0, 1e9), ++i;
+        else if (!strcmp(a, "--n")) n = (int)num(a, v, 8, 800), ++i;
+        else if (!strcmp(a, "--size")) W = (int)num(a, v, 64, 4096), ++i;
+        else if (!strcmp(a, "--az")) az = num(a, v, -360, 360), ++i;
+        else if (!strcmp(a, "--el")) el = num(a, v, 5, 90), ++i;
+        else if (!strcmp(a, "--zscale")) zs = num(a, v, 0, 20), ++i;
+        else if (!strcmp(a, "--range") && i + 2 < argc)
+            rlo = num(a, argv[i + 1], -1e9, 1e9), rhi = num(a, argv[i + 2], rlo, 1e9), i += 2;
+        else if ((!strcmp(a, "--out") || !strcmp(a, "--scene")) && v && *v)
+            *(a[2] == 'o' ? &out : &scene_path) = v, ++i;
+        else if (a[0] == '-' || ckpt) return fprintf(stderr, "render: bad argument '%s'\n", a), 2;
+        else ckpt = a;
+    }
+    if (!strcmp(out, "out/render.png")) mkdir("out", 0777);
+    if (ckpt && scene_path) return fprintf(stderr, "render: give a checkpoint or --scene\n"), 2;
+    if (compute_v(ckpt, scene_path, n, &t, &sc)) return 1;
+    impinn_field_range(V, M * M, &lo, &hi);
+    printf("render: V at t = %g in [%.4g, %.4g]\n", t, lo, hi);
+    if (rhi > rlo) lo = rlo, hi = rhi;
+    if (hi <= lo) hi = lo + 1;
+    H = W * 3 / 4, SW = 2 * W, SH = 2 * H; /* drawn at twice the size, then filtered */
+    zb = (double *)malloc(sizeof(double) * SW * SH);
+    big = (unsigned char *)malloc((size_t)SW * SH * 3);
+    img = (unsigned char *)malloc((size_t)W * H * 3);
+    if (!zb || !big || !img) return fprintf(stderr, "render: out of memory\n"), 1;
+    draw(&sc, az, el, zs, lo, hi, SW, SH, zb, big);
     for (j = 0; j < H; ++j) /* 2 x 2 box filter */
         for (i = 0; i < W; ++i)
             for (k = 0; k < 3; ++k) {
@@ -184,11 +190,10 @@ int main(int argc, char **argv)
                 img[3 * (j * W + i) + k] =
                     (unsigned char)((s0[0] + s0[3] + s0[3 * SW] + s0[3 * SW + 3] + 2) / 4);
             }
-    if (impinn_png_write_rgb(out, W, H, img, &err) != IMPINN_OK)
-        return fprintf(stderr, "render: %s\n", err.message), 1;
+    if (impinn_png_write_rgb(out, W, H, img, &err) != IMPINN_OK) return ex_fail("render", &err);
     printf("render: %s (%s), colours [%.4g, %.4g], zscale %g -> %s (%d x %d)\n",
            ckpt ? ckpt : scene_path ? scene_path : "default cloth", ckpt ? "PINN" : "SFEM", lo,
            hi, zs, out, W, H);
-    free(V), free(sx), free(zb), free(big), free(img);
+    free(zb), free(big), free(img);
     return 0;
 }

@@ -12,6 +12,7 @@
    below and above by the maximum principle, given U in [0, 1]) with the smallest V. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -55,24 +56,22 @@ static void print_stat(double model, double truth)
            truth != 0.0 ? 100.0 * (model - truth) / truth : 0.0);
 }
 
-int main(int argc, char **argv)
+/* The command line: the checkpoint, the truth's resolution and the times to score. */
+typedef struct options {
+    const char *ckpt;
+    double times[64], dt;
+    int nt, n, G;
+} options;
+
+/* Reads the flags into *o; returns -1 to go on, else the exit status (0 after --help). */
+static int parse_options(int argc, char **argv, options *o)
 {
-    double times[64] = {0, 25, 100, 250, 500, 2000}, dt = 0.5, horizon, outside[64];
-    int done[64] = {0};
-    impinn_pattern_stats model[64], truth[64];
-    int nt = 6, n = 200, G = 128, i, k, user_times = 0;
-    impinn_pinn *p = NULL;
-    impinn_error err;
-    impinn_sfem s;
-    impinn_sfem_config opt;
-    impinn_metric_grid g;
-    impinn_window_info w;
-    double *buf, *U0, *V0, *SU, *SV, *PU, *PV, *uvt, *tmp;
-    impinn_prediction *out;
+    int i, user_times = 0;
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 0;
     }
+    o->ckpt = argv[1];
     for (i = 2; i < argc; ++i) {
         char *end;
         double x;
@@ -82,91 +81,118 @@ int main(int argc, char **argv)
                 fprintf(stderr, "score: %s needs a positive number\n", argv[i]);
                 return 2;
             }
-            if (!strcmp(argv[i], "--dt")) dt = x;
-            else if (!strcmp(argv[i], "--n")) n = (int)x;
-            else G = (int)x;
+            if (!strcmp(argv[i], "--dt")) o->dt = x;
+            else if (!strcmp(argv[i], "--n")) o->n = (int)x;
+            else o->G = (int)x;
             ++i;
             continue;
         }
         x = strtod(argv[i], &end);
-        if (*end || !(x >= 0) || nt >= 64) {
+        if (*end || !(x >= 0) || o->nt >= 64) {
             fprintf(stderr, "score: '%s' is not a time >= 0 (at most 58 times)\n", argv[i]);
             return 2;
         }
-        if (!user_times) nt = 0;
+        if (!user_times) o->nt = 0;
         user_times = 1;
-        times[nt++] = x;
+        o->times[o->nt++] = x;
     }
-    if (impinn_pinn_load(&p, argv[1], &err) != IMPINN_OK) {
-        fprintf(stderr, "score: %s\n", err.message);
-        return 1;
+    return -1;
+}
+
+/* The grid's fields: the start, the truth and the model at one time, a scratch field, the
+   query points (u, v, t) and the answers; fields_alloc puts the doubles in one block, U0's. */
+typedef struct fields {
+    double *U0, *V0, *SU, *SV, *PU, *PV, *tmp, *uvt;
+    impinn_prediction *out;
+} fields;
+
+static int fields_alloc(fields *f, int G)
+{
+    f->U0 = (double *)malloc(sizeof(double) * (size_t)G * G * 10);
+    f->out = (impinn_prediction *)malloc(sizeof *f->out * (size_t)G * G);
+    if (!f->U0 || !f->out) return 0;
+    f->V0 = f->U0 + G * G, f->SU = f->V0 + G * G, f->SV = f->SU + G * G, f->PU = f->SV + G * G;
+    f->PV = f->PU + G * G, f->tmp = f->PV + G * G, f->uvt = f->tmp + G * G;
+    return 1;
+}
+
+/* One row of the L2 table at time t, and the patterns of the model and the truth there. */
+static int score_time(impinn_pinn *p, impinn_sfem *s, const impinn_metric_grid *g, double t,
+                      const fields *f, impinn_pattern_stats *model, impinn_pattern_stats *truth,
+                      impinn_error *err)
+{
+    int i, n = g->n * g->n;
+    if (impinn_sfem_advance_to(s, t, err) != IMPINN_OK) return 0;
+    impinn_sfem_eval_grid(s, g, f->SU, f->SV);
+    for (i = 0; i < n; ++i) {
+        f->uvt[3 * i] = g->u[i];
+        f->uvt[3 * i + 1] = g->v[i];
+        f->uvt[3 * i + 2] = t;
     }
+    if (impinn_pinn_predict(p, (size_t)n, f->uvt, 0, f->out, err) != IMPINN_OK) return 0;
+    for (i = 0; i < n; ++i) {
+        f->PU[i] = f->out[i].U;
+        f->PV[i] = f->out[i].V;
+    }
+    printf("%6g   %.4f  %.4f | %.4f  %.4f | %.4f  %.4f\n", t, impinn_rel_l2(f->PU, f->SU, g),
+           impinn_rel_l2(f->PV, f->SV, g), impinn_rel_l2(f->U0, f->SU, g),
+           impinn_rel_l2(f->V0, f->SV, g), best_constant(f->SU, g, f->tmp),
+           best_constant(f->SV, g, f->tmp));
+    return impinn_pattern_statistics(f->PV, g, 0.1, model, err) == IMPINN_OK &&
+           impinn_pattern_statistics(f->SV, g, 0.1, truth, err) == IMPINN_OK;
+}
+
+int main(int argc, char **argv)
+{
+    options o = {NULL, {0, 25, 100, 250, 500, 2000}, 0.5, 6, 200, 128};
+    fields f;
+    double horizon, outside[64];
+    int done[64] = {0};
+    impinn_pattern_stats model[64], truth[64];
+    int k, rc = parse_options(argc, argv, &o);
+    impinn_pinn *p = NULL;
+    impinn_error err;
+    impinn_sfem s;
+    impinn_sfem_config opt;
+    impinn_metric_grid g;
+    impinn_window_info w;
+    if (rc >= 0) return rc;
+    if (impinn_pinn_load(&p, o.ckpt, &err) != IMPINN_OK) return ex_fail("score", &err);
     horizon = impinn_pinn_window(p, &w, NULL) == IMPINN_OK ? w.horizon : impinn_pinn_scene(p)->T;
     impinn_sfem_config_init(&opt);
-    opt.n = n;
-    opt.dt = dt;
+    opt.n = o.n;
+    opt.dt = o.dt;
     opt.scheme = IMPINN_SFEM_SBDF2; /* time error 3e-6 at dt 0.125, n = 400 (bench/README.md) */
     if (impinn_sfem_create(&s, impinn_pinn_scene(p), &opt, &err) != IMPINN_OK ||
-        impinn_metric_grid_create(&g, impinn_pinn_scene(p), G, &err) != IMPINN_OK) {
-        fprintf(stderr, "score: %s\n", err.message);
-        return 1;
-    }
-    buf = (double *)malloc(sizeof(double) * (size_t)G * G * 10);
-    out = (impinn_prediction *)malloc(sizeof *out * (size_t)G * G);
-    if (!buf || !out) return 1;
-    U0 = buf, V0 = U0 + G * G, SU = V0 + G * G, SV = SU + G * G, PU = SV + G * G;
-    PV = PU + G * G, tmp = PV + G * G, uvt = tmp + G * G;
-    impinn_sfem_eval_grid(&s, &g, U0, V0);
-    printf("score: truth SFEM n = %d, dt = %g; grid %d^2; model answers t <= %g\n", n, dt, G,
-           horizon);
+        impinn_metric_grid_create(&g, impinn_pinn_scene(p), o.G, &err) != IMPINN_OK)
+        return ex_fail("score", &err);
+    if (!fields_alloc(&f, o.G)) return 1;
+    impinn_sfem_eval_grid(&s, &g, f.U0, f.V0);
+    printf("score: truth SFEM n = %d, dt = %g; grid %d^2; model answers t <= %g\n", o.n, o.dt,
+           o.G, horizon);
     printf("     t   U pinn  V pinn | U held  V held | U const V const\n");
-    for (k = 0; k < nt; ++k) {
-        const double t = times[k];
-        if (t > horizon || t < s.t) continue;
-        if (impinn_sfem_advance_to(&s, t, &err) != IMPINN_OK) {
-            fprintf(stderr, "score: %s\n", err.message);
-            return 1;
-        }
-        impinn_sfem_eval_grid(&s, &g, SU, SV);
-        for (i = 0; i < G * G; ++i) {
-            uvt[3 * i] = g.u[i];
-            uvt[3 * i + 1] = g.v[i];
-            uvt[3 * i + 2] = t;
-        }
-        if (impinn_pinn_predict(p, (size_t)G * G, uvt, 0, out, &err) != IMPINN_OK) {
-            fprintf(stderr, "score: %s\n", err.message);
-            return 1;
-        }
-        for (i = 0; i < G * G; ++i) {
-            PU[i] = out[i].U;
-            PV[i] = out[i].V;
-        }
-        printf("%6g   %.4f  %.4f | %.4f  %.4f | %.4f  %.4f\n", t, impinn_rel_l2(PU, SU, &g),
-               impinn_rel_l2(PV, SV, &g), impinn_rel_l2(U0, SU, &g), impinn_rel_l2(V0, SV, &g),
-               best_constant(SU, &g, tmp), best_constant(SV, &g, tmp));
-        if (impinn_pattern_statistics(PV, &g, 0.1, &model[k], &err) != IMPINN_OK ||
-            impinn_pattern_statistics(SV, &g, 0.1, &truth[k], &err) != IMPINN_OK) {
-            fprintf(stderr, "score: %s\n", err.message);
-            return 1;
-        }
-        outside[k] = outside_fraction(PV, &g);
+    for (k = 0; k < o.nt; ++k) {
+        if (o.times[k] > horizon || o.times[k] < s.t) continue;
+        if (!score_time(p, &s, &g, o.times[k], &f, &model[k], &truth[k], &err))
+            return ex_fail("score", &err);
+        outside[k] = outside_fraction(f.PV, &g);
         done[k] = 1;
     }
     printf("V patterns, model/truth and difference; 'outside': area where V < -0.001 or "
            "V > 1.001\n"
            "     t   mean                 std                  area V > 0.1         "
            "wavelength           outside  min V\n");
-    for (k = 0; k < nt; ++k) {
+    for (k = 0; k < o.nt; ++k) {
         if (!done[k]) continue;
-        printf("%6g ", times[k]);
+        printf("%6g ", o.times[k]);
         print_stat(model[k].mean, truth[k].mean);
         print_stat(model[k].std, truth[k].std);
         print_stat(model[k].area_fraction, truth[k].area_fraction);
         print_stat(model[k].wavelength, truth[k].wavelength);
         printf("  %6.4f  %+.4f\n", outside[k], model[k].min);
     }
-    free(buf);
-    free(out);
+    free(f.U0);
+    free(f.out);
     impinn_metric_grid_destroy(&g);
     impinn_sfem_destroy(&s);
     impinn_pinn_destroy(p);
