@@ -382,10 +382,29 @@ fi
 # --- embed: the host frame loop --------------------------------------------------------------
 if have embed; then
     help embed_help embed
-    expect embed_frames_match_a_counted_step_run 0 "verify ok: max |difference| 0" embed \
-        --frames 6 --iters 10 --verify
+    # init, frames 0..4, cleanup: a CSV line per marker (3) and frame, the PINN's columns at
+    # least at t = 0 (its exact initial condition; later frames depend on the wall budget),
+    # the host's log on stderr, nothing left behind; the SFEM's columns are the same with no
+    # PINN at all (training inside the frames leaves the host's solver alone)
+    if (cd "$work" && "$B/embed" --frames 4 --iters 5 --budget 10) >"$tmp/emb1" 2>"$tmp/stderr" &&
+        (cd "$work" && "$B/embed" --frames 4 --iters 0) >"$tmp/emb0" 2>/dev/null &&
+        [ "$(head -n 1 "$tmp/emb1")" = "frame,t,marker,u,v,U_sfem,V_sfem,U_pinn,V_pinn" ] &&
+        [ "$(wc -l <"$tmp/emb1")" -eq 16 ] &&
+        awk -F, 'NR > 1 && NF != 9 { bad = 1 } NR > 1 && $1 == 0 && $8 != "" && $9 != "" { n++ }
+                 END { exit !(n == 3 && !bad) }' "$tmp/emb1" &&
+        [ "$(cut -d, -f1-7 "$tmp/emb1")" = "$(cut -d, -f1-7 "$tmp/emb0")" ] &&
+        grep -q '^embed \[frame 4\] PINN: [0-9]* steps in 4 frames of 10 ms' "$tmp/stderr" &&
+        [ -z "$(ls -A "$work")" ]; then
+        ok embed_runs_its_frames_and_logs_through_the_host
+    else
+        fail embed_runs_its_frames_and_logs_through_the_host "$(tail -c 300 "$tmp/stderr")"
+    fi
+    # the frame loop's check moved to tests/test_sfem.c
+    # (sfem_advanced_frame_by_frame_equals_one_counted_run)
+    expect embed_verify_is_an_unknown_option 2 "unknown option '--verify'" embed --verify
     expect embed_frame_dt_not_a_step_multiple 2 "--frame-dt 0.3: need a multiple of 0.5" embed \
         --frame-dt 0.3
+    expect embed_budget_negative 2 "--budget '-1': expected a number" embed --budget -1
     expect embed_past_T 2 "is past T" embed --frames 100000 --iters 0
 fi
 
@@ -542,6 +561,66 @@ if [ "$(wc -l <"$tmp/readme_lines")" -ge 20 ] && [ -z "$missing" ]; then
     ok readme_quickstart_is_the_code_of_hello_c
 else
     fail readme_quickstart_is_the_code_of_hello_c "not in examples/hello.c: $missing"
+fi
+
+# --- the one-concept examples: each runs in a second or two and says what it shows ------------
+if have scene_string; then
+    help scene_string_help scene_string
+    if (cd "$work" && "$B/scene_string") >"$tmp/stdout" 2>"$tmp/stderr" &&
+        grep -q '^scene_string: parsed <built-in>: effects wrinkles+sag' "$tmp/stdout" &&
+        grep -qF "a bad line is refused: <typo>:3: key 'kill': unknown key" "$tmp/stdout"; then
+        ok scene_string_parses_its_text_and_shows_the_error_of_a_typo
+    else
+        fail scene_string_parses_its_text_and_shows_the_error_of_a_typo \
+            "$(tail -c 300 "$tmp/stdout")"
+    fi
+    expect scene_string_refuses_a_bad_argument 1 "<argument>:1: key 'Dx': unknown key" \
+        scene_string 'Dx = 1'
+fi
+if have own_surface; then
+    help own_surface_help own_surface
+    # the bump's top against the closed forms K = a^2/s^4 = 100, H = -a/s^2 = -10; and
+    # Gauss-Bonnet: int K dM over the square is 0 to quadrature accuracy
+    if (cd "$work" && "$B/own_surface") >"$tmp/stdout" 2>"$tmp/stderr" &&
+        grep -qF "at the top K = 100 (a^2/s^4 = 100), H = -10 (-a/s^2 = -10)" "$tmp/stdout" &&
+        awk '/total curvature/ { v = $0; sub(/.*int K dM = /, "", v); sub(/ .*/, "", v)
+                                 v += 0; found = 1; if (v < 0) v = -v; bad = v > 1e-6 }
+             END { exit !(found && !bad) }' "$tmp/stdout"; then
+        ok own_surface_curvature_matches_the_closed_form_and_gauss_bonnet
+    else
+        fail own_surface_curvature_matches_the_closed_form_and_gauss_bonnet \
+            "$(tail -c 300 "$tmp/stdout")"
+    fi
+    expect own_surface_width_out_of_range 2 "--width '0.5': expected a number" own_surface \
+        --width 0.5
+fi
+if have resume; then
+    help resume_help resume
+    if (cd "$work" && "$B/resume" "$tmp/resume.ckpt") >"$tmp/stdout" 2>"$tmp/stderr" &&
+        grep -q 'continue exactly (largest loss difference 0)' "$tmp/stdout" &&
+        [ "$(grep -c '^  2[1-5] ' "$tmp/stdout")" -eq 5 ] && [ -s "$tmp/resume.ckpt" ] &&
+        [ -z "$(ls -A "$work")" ]; then
+        ok resume_loaded_and_restored_models_continue_exactly
+    else
+        fail resume_loaded_and_restored_models_continue_exactly \
+            "$(tail -c 300 "$tmp/stdout") $(tail -c 200 "$tmp/stderr")"
+    fi
+    expect resume_unwritable_checkpoint 1 "$tmp/nope/r.ckpt" resume "$tmp/nope/r.ckpt"
+fi
+if have user_gemm; then
+    help user_gemm_help user_gemm
+    # every product went through the user's GEMM: its flop count is impinn.h's cost model
+    if (cd "$work" && "$B/user_gemm" 3) >"$tmp/stdout" 2>"$tmp/stderr" &&
+        grep -q '^user_gemm: backend user, forwarding to ' "$tmp/stdout" &&
+        awk '/GFLOP an iteration/ { a = $0; b = $0; sub(/.*calls \([0-9]* an iteration\), /, "", a)
+                                    sub(/ GFLOP.*/, "", a); sub(/.*cost model: /, "", b)
+                                    sub(/\).*/, "", b); found = a > 0 && a == b }
+             END { exit !found }' "$tmp/stdout"; then
+        ok user_gemm_counts_the_flops_of_the_cost_model
+    else
+        fail user_gemm_counts_the_flops_of_the_cost_model "$(tail -c 300 "$tmp/stdout")"
+    fi
+    expect user_gemm_bad_iterations 2 "ITERATIONS '3x': expected an integer" user_gemm 3x
 fi
 
 echo "$passed passed, $failed failed"
