@@ -2863,14 +2863,27 @@ IMPINN_DEF void impinn_scene_init_flat(impinn_scene *scene)
 }
 
 /* Checks one scalar: finite and inside [lo, hi]; names the key on failure. */
+/* A range rule as the user reads it: "1 <= mass_slices <= c->n_pde" -> "... <= n_pde". */
+static const char *impinn__field_names(const char *rule, char *buf, size_t cap)
+{
+    size_t n = 0;
+    while (*rule && n + 1 < cap) {
+        if (strncmp(rule, "c->", 3) == 0) rule += 3;
+        else buf[n++] = *rule++;
+    }
+    buf[n] = '\0';
+    return buf;
+}
+
 static impinn_result impinn__check_range(impinn_error *err, const char *key, double x, double lo,
                                          double hi, const char *why)
 {
+    char rule[128];
     if (!impinn__finite(x))
         return impinn__fail(err, IMPINN_ERR_RANGE, "key '%s': value is not finite", key);
     if (x < lo || x > hi)
         return impinn__fail(err, IMPINN_ERR_RANGE, "key '%s': %.17g is out of range (%s)", key, x,
-                            why);
+                            impinn__field_names(why, rule, sizeof rule));
     return IMPINN_OK;
 }
 
@@ -4162,26 +4175,12 @@ IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
     return m2 * w + w + (size_t)(c->depth - 1) * (w * w + w) + 2 * w + 2;
 }
 
-/* A range rule as the user reads it: "1 <= mass_slices <= c->n_pde" -> "... <= n_pde". */
-static const char *impinn__field_names(const char *rule, char *buf, size_t cap)
-{
-    size_t n = 0;
-    while (*rule && n + 1 < cap) {
-        if (strncmp(rule, "c->", 3) == 0) rule += 3;
-        else buf[n++] = *rule++;
-    }
-    buf[n] = '\0';
-    return buf;
-}
-
 static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_error *err)
 {
     impinn_result r;
-    char why[96];
 #define IMPINN__RULE(kind, field, lo, hi, paper, slot, since)                                 \
     if ((r = impinn__check_range(err, "pinn." #field, (double)c->field, lo, hi,                \
-                                 impinn__field_names(#lo " <= " #field " <= " #hi, why,        \
-                                                     sizeof why))) != IMPINN_OK)               \
+                                 #lo " <= " #field " <= " #hi)) != IMPINN_OK)                 \
         return r;
     IMPINN__PINN_FIELDS(IMPINN__RULE)
 #undef IMPINN__RULE

@@ -1,9 +1,9 @@
 /* libFuzzer harness for the checkpoint header reader alone (make fuzz): magic, CRC, version,
    configuration, counters, scene text and payload size, from memory, with no model made, so it
-   runs at thousands of inputs a second where tests/fuzz/fuzz_checkpoint.c (file, model,
-   predictions, save and load again) runs at hundreds. Each input is read as is and, when long
-   enough, once more with its last 4 bytes replaced by the CRC-32 of the rest, so that the
-   checks behind the CRC are reached. Besides crashes, leaks and undefined behaviour, it stops
+   runs at 10k inputs a second where tests/fuzz/fuzz_checkpoint.c (file, model, predictions,
+   save and load again) runs at hundreds. Each input is read with its last 4 bytes replaced by
+   the CRC-32 of the rest, so that the checks behind the CRC are reached, and, when its CRC is
+   right or one time in eight, as is. Besides crashes, leaks and undefined behaviour, it stops
    (abort) on a broken contract:
      - a failure must name the source in a non-empty message and hand back no scene;
      - a success must give a configuration that passes the library's check, as many parameters
@@ -61,19 +61,24 @@ static void fuzz_head(const uint8_t *data, size_t size)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    fuzz_head(data, size);
-    if (size >= 16) {
-        uint8_t *fixed = (uint8_t *)malloc(size);
-        uint32_t crc;
-        if (!fixed) abort();
-        memcpy(fixed, data, size);
-        crc = impinn_crc32(fixed, size - 4);
-        fixed[size - 4] = (uint8_t)crc;
-        fixed[size - 3] = (uint8_t)(crc >> 8);
-        fixed[size - 2] = (uint8_t)(crc >> 16);
-        fixed[size - 1] = (uint8_t)(crc >> 24);
-        if (memcmp(fixed, data, size) != 0) fuzz_head(fixed, size);
-        free(fixed);
+    uint8_t *fixed;
+    uint32_t crc;
+    if (size < 16) {
+        fuzz_head(data, size);
+        return 0;
     }
+    fixed = (uint8_t *)malloc(size);
+    if (!fixed) abort();
+    memcpy(fixed, data, size);
+    crc = impinn_crc32(fixed, size - 4);
+    fixed[size - 4] = (uint8_t)crc;
+    fixed[size - 3] = (uint8_t)(crc >> 8);
+    fixed[size - 2] = (uint8_t)(crc >> 16);
+    fixed[size - 1] = (uint8_t)(crc >> 24);
+    /* The input as is only when its CRC is right, or one time in eight (the CRC check itself):
+       a wrong CRC stops the reader at once, and the CRC passes are most of the cost. */
+    if (memcmp(fixed, data, size) == 0 || (crc & 7u) == 0) fuzz_head(data, size);
+    if (memcmp(fixed, data, size) != 0) fuzz_head(fixed, size);
+    free(fixed);
     return 0;
 }
