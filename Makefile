@@ -86,13 +86,13 @@ MPI_B = $(B)_mpi
 MPI_BINS = $(MPI_B)/train_mpi $(MPI_B)/ensemble $(MPI_B)/bench_allreduce_mpi \
            $(MPI_B)/test_mpi $(MPI_B)/test_mpi_double
 mpi: $(MPI_BINS)
-$(MPI_B)/train_mpi: examples/train_mpi.c examples/common.h $(HEADER) $(B)/flags
+$(MPI_B)/train_mpi: examples/train_mpi.c $(wildcard examples/*.h) $(HEADER) $(B)/flags
 	@mkdir -p $(MPI_B)
 	$(MPICC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
 $(MPI_B)/bench_allreduce_mpi: bench/bench_allreduce_mpi.c
 	@mkdir -p $(MPI_B)
 	$(MPICC) $(CFLAGS) -o $@ $<
-$(MPI_B)/ensemble: examples/ensemble.c examples/common.h $(HEADER) $(B)/flags
+$(MPI_B)/ensemble: examples/ensemble.c $(wildcard examples/*.h) $(HEADER) $(B)/flags
 	@mkdir -p $(MPI_B)
 	$(MPICC) $(CFLAGS) -DWITH_MPI -I. -o $@ $< $(LDLIBS)
 $(MPI_B)/test_mpi: tests/mpi/test_mpi.c tests/harness.h tests/parallel_common.h $(HEADER) $(B)/flags

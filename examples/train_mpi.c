@@ -16,6 +16,7 @@
 #include "impinn.h"
 #include "common.h"
 #include <mpi.h>
+#include "train_common.h"
 
 #define PROG "train_mpi"
 
@@ -29,7 +30,7 @@ typedef struct run {
     MPI_Comm comm;
     int rank, save_every, drifted;
     impinn_pinn *model;
-    const char *ckpt;
+    char ckpt[1200];
     ex_history loss; /* rank 0's */
 } run;
 
@@ -92,117 +93,84 @@ static void usage(void)
            "  --save-every N checkpoint every N iterations (default 100; 0: only at the end)\n");
 }
 
-/* Parse, build or load the model; returns 0 when the run can start, else an exit code
-   (-1: --help was printed). */
-static int setup(int argc, char **argv, int P, run *r, const char **out, long *iters,
-                 double *until, double *minutes)
+/* Parse; the model (tc_model), replica r->rank of P; 0 to go on, else the exit (-1: --help). */
+static int setup(int argc, char **argv, int P, run *r, tc_options *o)
 {
-    const char *scene_path = NULL, *resume = NULL;
-    long batch = 0, seed = 1, every = 100;
-    int paper = 0;
-    impinn_scene scene;
-    impinn_pinn_config cfg;
+    long every = 100;
     impinn_error err;
-    impinn_result res;
-    int i;
+    int i, code;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         int ok = 1, takes_value = a[0] == '-' && strcmp(a, "--paper") != 0;
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            if (r->rank == 0) usage();
-            return -1;
-        }
-        if (!strcmp(a, "--paper")) paper = 1;
-        else if (!strcmp(a, "--iters")) ok = ex_integer(PROG, a, v, 1, 100000000L, iters);
-        else if (!strcmp(a, "--until")) ok = ex_number(PROG, a, v, 1e-9, 1e9, until);
-        else if (!strcmp(a, "--minutes")) ok = ex_number(PROG, a, v, 1e-9, 1e9, minutes);
-        else if (!strcmp(a, "--batch")) ok = ex_integer(PROG, a, v, 4, 4194304L, &batch);
-        else if (!strcmp(a, "--seed")) ok = ex_integer(PROG, a, v, 0, 2147483647L, &seed);
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) return -1;
+        if (tc_option(o, a, v, &ok)) {} /* --paper, --iters, --batch, --seed */
+        else if (!strcmp(a, "--until")) ok = ex_number(PROG, a, v, 1e-9, 1e9, &o->until);
+        else if (!strcmp(a, "--minutes")) ok = ex_number(PROG, a, v, 1e-9, 1e9, &o->minutes);
         else if (!strcmp(a, "--save-every")) ok = ex_integer(PROG, a, v, 0, 100000000L, &every);
-        else if (!strcmp(a, "--out") && v) *out = v;
-        else if (!strcmp(a, "--resume") && v) resume = v;
-        else if (!takes_value && !scene_path) scene_path = a;
+        else if (!strcmp(a, "--out") && v) o->out = v;
+        else if (!strcmp(a, "--resume") && v) o->resume = v;
+        else if (!takes_value && !o->scene_path) o->scene_path = a;
         else ok = (fprintf(stderr, "train_mpi: bad argument '%s' (see --help)\n", a), 0);
         if (!ok) return 2;
         i += takes_value;
     }
     r->save_every = (int)every;
-    if (resume && scene_path)
+    if (o->resume && o->scene_path)
         return fprintf(stderr, "train_mpi: --resume takes the checkpoint's scene; drop '%s'\n",
-                       scene_path), 2;
-    if (resume) {
-        res = impinn_pinn_load(&r->model, resume, &err);
-        if (res == IMPINN_OK && (i = impinn_pinn_get_config(r->model)->data_ranks) != P) {
-            fprintf(stderr, "train_mpi: %s was trained on %d ranks; resume with mpirun -np %d\n",
-                    resume, i, i);
-            return 2;
-        }
-    } else {
-        res = scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                         : impinn_scene_init_cloth(&scene, &err);
-        if (paper) impinn_pinn_config_init_paper(&cfg);
-        else impinn_pinn_config_init(&cfg);
-        cfg.n_pde = batch > 0 ? (int)batch : paper ? 2048 : cfg.n_pde;
-        cfg.n_bc = cfg.n_pde / 4;
-        if (paper) cfg.n_ic = cfg.n_pde / 4;
-        cfg.march_iters = 0; /* impinn_pinn_march moves the windows on */
-        if (cfg.mass_slices > cfg.n_pde) cfg.mass_slices = cfg.n_pde;
-        cfg.seed = (uint64_t)seed;
-        cfg.data_ranks = P;
-        if (res == IMPINN_OK) res = impinn_pinn_create(&r->model, &scene, &cfg, &err);
+                       o->scene_path), 2;
+    code = tc_model(&r->model, o, P, 0, &err); /* no --set here: 0 or 1 */
+    if (!code && o->resume && (i = impinn_pinn_get_config(r->model)->data_ranks) != P) {
+        fprintf(stderr, "train_mpi: %s was trained on %d ranks; resume with mpirun -np %d\n",
+                o->resume, i, i);
+        return 2;
     }
-    if (res == IMPINN_OK)
-        res = impinn_pinn_set_parallel(r->model, r->rank, mpi_sum, (void *)&r->comm, &err);
-    if (res == IMPINN_OK) return 0;
+    if (!code) code = impinn_pinn_set_parallel(r->model, r->rank, mpi_sum, &r->comm, &err);
+    if (!code) return 0;
     fprintf(stderr, "train_mpi: rank %d: %s\n", r->rank, err.message);
     return 1;
 }
 
 int main(int argc, char **argv)
 {
-    const char *out = "out/train_mpi";
-    long iters = 0;
-    double until = 100.0, minutes = 0.0;
+    tc_options o = {.prog = PROG, .out = "out/train_mpi", .seed = 1, .until = 100.0};
     int P, code, march;
     run r;
     impinn_error err;
     impinn_result res = IMPINN_OK;
     impinn_pinn_timings tm;
-    char ckpt[1200];
     double t0, sec;
-    MPI_Init(&argc, &argv);
     memset(&r, 0, sizeof r);
+    tc_mpi_start(&argc, &argv, &r.rank, &P);
     r.comm = MPI_COMM_WORLD;
-    MPI_Comm_size(r.comm, &P);
-    MPI_Comm_rank(r.comm, &r.rank);
-    code = setup(argc, argv, P, &r, &out, &iters, &until, &minutes);
-    MPI_Allreduce(MPI_IN_PLACE, &code, 1, MPI_INT, MPI_MAX, r.comm); /* any rank's failure */
+    code = setup(argc, argv, P, &r, &o);
+    if (code < 0 && r.rank == 0) usage();
+    code = tc_mpi_agree(code); /* any rank's failure stops all */
     if (code != 0) {
         impinn_pinn_destroy(r.model);
         MPI_Finalize();
         return code < 0 ? 0 : code;
     }
-    snprintf(ckpt, sizeof ckpt, "%s/model.ckpt", out);
-    r.ckpt = ckpt;
+    snprintf(r.ckpt, sizeof r.ckpt, "%s/model.ckpt", o.out);
     march = impinn_pinn_get_config(r.model)->march;
-    if (until > impinn_pinn_scene(r.model)->T) until = impinn_pinn_scene(r.model)->T;
-    if (iters == 0 && (!march || minutes <= 0)) iters = 1000;
+    if (o.iters == 0 && (!march || o.minutes <= 0)) o.iters = 1000;
     if (r.rank == 0) {
-        if (!ex_make_dirs(PROG, out) || !ex_history_init(&r.loss)) MPI_Abort(r.comm, 1);
+        if (!ex_make_dirs(PROG, o.out) || !ex_history_init(&r.loss)) MPI_Abort(r.comm, 1);
         const impinn_pinn_config *c = impinn_pinn_get_config(r.model);
         printf("train_mpi: %d ranks x batch %d (global %d) | %zu parameters | ", P, c->n_pde,
                P * c->n_pde, impinn_pinn_param_count(c));
-        if (!march) printf("paper, to iteration %ld\n", iters);
-        else if (iters > 0) printf("marching to t = %g, %ld iterations a window\n", until, iters);
-        else printf("marching to t = %g in %g minutes\n", until, minutes);
+        if (!march) printf("paper, to iteration %ld\n", o.iters);
+        else if (o.iters > 0)
+            printf("marching to t = %g, %ld iterations a window\n", o.until, o.iters);
+        else printf("marching to t = %g in %g minutes\n", o.until, o.minutes);
     }
     ex_catch_stop();
     MPI_Barrier(r.comm);
     t0 = impinn_seconds();
     if (march)
-        res = impinn_pinn_march(r.model, until, minutes * 60.0, iters, after_iteration, &r, &err);
-    else if (impinn_pinn_iteration(r.model) < iters)
-        res = impinn_pinn_train(r.model, iters, after_iteration, &r, &err);
+        res = impinn_pinn_march(r.model, o.until, o.minutes * 60.0, o.iters, after_iteration, &r,
+                                &err);
+    else if (impinn_pinn_iteration(r.model) < o.iters)
+        res = impinn_pinn_train(r.model, o.iters, after_iteration, &r, &err);
     sec = impinn_seconds() - t0;
     if (r.drifted && r.rank == 0)
         fprintf(stderr, "train_mpi: the replicas' weights differ at iteration %lld (the MPI sum "
@@ -212,15 +180,15 @@ int main(int argc, char **argv)
         fprintf(stderr, "train_mpi: rank %d: %s\n", r.rank, err.message);
     impinn_pinn_get_timings(r.model, &tm);
     if (r.rank == 0 && !r.drifted) { /* the checkpoint, then the loss history */
-        if (impinn_pinn_save(r.model, ckpt, &err) != IMPINN_OK ||
-            !ex_history_write(&r.loss, out, NULL, &err)) {
+        if (impinn_pinn_save(r.model, r.ckpt, &err) != IMPINN_OK ||
+            !ex_history_write(&r.loss, o.out, NULL, &err)) {
             ex_fail(PROG, &err);
             res = IMPINN_ERR_IO;
         }
         if (tm.steps > 0)
             printf("train_mpi: %lld iterations in %.2f s: %.4f s/iteration, allreduce %.4f s "
                    "(%.1f%%); checkpoint %s\n", (long long)tm.steps, sec, tm.total / tm.steps,
-                   tm.communication / tm.steps, 100.0 * tm.communication / tm.total, ckpt);
+                   tm.communication / tm.steps, 100.0 * tm.communication / tm.total, r.ckpt);
     }
     free(r.loss.col[0]);
     impinn_pinn_destroy(r.model);

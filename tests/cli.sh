@@ -413,14 +413,14 @@ if have sfem; then
     o=$tmp/sfem_out
     help sfem_help sfem
     expect sfem_n_missing 2 "--n needs a value" sfem --out "$o" --n
-    expect sfem_n_too_small 2 "--n '1': expected an integer in [2, 4096]" sfem --out "$o" --n 1
+    expect sfem_n_too_small 2 "--n '1': sfem.n = 1 (need 2..4096" sfem --out "$o" --n 1
     expect sfem_n_fraction 2 "--n '20.5'" sfem --out "$o" --n 20.5
     expect sfem_dt_zero 2 "--dt '0'" sfem --out "$o" --dt 0
     expect sfem_dt_not_a_number 2 "--dt 'nan'" sfem --out "$o" --dt nan
     expect sfem_T_negative 2 "--T '-5'" sfem --out "$o" --T -5
     expect sfem_delaunay_out_of_range 2 "--delaunay '3'" sfem --out "$o" --delaunay 3
     expect sfem_scheme_unknown 2 "--scheme 'rk4': need imex" sfem --out "$o" --scheme rk4
-    expect sfem_tol_out_of_range 2 "--tol '2': expected a number in [0, 0.5]" sfem --out "$o" --tol 2
+    expect sfem_tol_out_of_range 2 "--tol '2': sfem.tol = 2 (need 0 <= tol < 1" sfem --out "$o" --tol 2
     expect sfem_threads_not_integral 2 "--threads '1.5'" sfem --out "$o" --threads 1.5
     expect sfem_out_empty 2 "bad option or value at '--out'" sfem --out ""
     # --movie: V over time as an APNG of 41 frames; adaptive steps land on T
