@@ -110,9 +110,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 6
+#define IMPINN_VERSION_MINOR 7
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.6.0"
+#define IMPINN_VERSION_STRING "0.7.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -10403,14 +10403,14 @@ typedef struct impinn__zimage {
 static void impinn__zimage_make(impinn__zimage *z, const unsigned char *rgb, int w, int h)
 {
     const size_t row = 3 * (size_t)w;
+    const size_t heads = (size_t)1 << IMPINN__LZ_HASH_BITS;
     long *chains;
     int y;
     memset(z, 0, sizeof *z);
     z->raw_len = (size_t)h * (1 + row);
     z->raw = IMPINN__CAST(unsigned char *, IMPINN_MALLOC(z->raw_len));
     z->deflate = IMPINN__CAST(unsigned char *, IMPINN_MALLOC(z->raw_len));
-    chains = IMPINN__CAST(long *, IMPINN_MALLOC(sizeof(long) * (((size_t)1 << IMPINN__LZ_HASH_BITS) +
-                                                              IMPINN__LZ_WINDOW)));
+    chains = IMPINN__CAST(long *, IMPINN_MALLOC(sizeof(long) * (heads + IMPINN__LZ_WINDOW)));
     if (z->raw) {
         for (y = 0; y < h; ++y) {
             z->raw[(size_t)y * (1 + row)] = 0;
@@ -10420,7 +10420,7 @@ static void impinn__zimage_make(impinn__zimage *z, const unsigned char *rgb, int
     }
     if (z->raw && z->deflate && chains)
         z->deflate_len = impinn__deflate(z->raw, z->raw_len, z->deflate, z->raw_len, chains,
-                                         chains + ((size_t)1 << IMPINN__LZ_HASH_BITS));
+                                         chains + heads);
     IMPINN_FREE(chains);
     if (z->deflate_len == 0) IMPINN_FREE(z->deflate), z->deflate = NULL;
 }
@@ -11588,6 +11588,12 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.7.0 (2026-12-17) House in order. impinn_sfem_config_set and impinn_sfem_scheme_name;
+           PNG and APNG deflated (LZ77, fixed Huffman codes; stored when that is smaller);
+           impinn_seconds is wall time, saves fsync and folders are made under strict
+           -std=c99 on POSIX systems; the checkpoint layout documented beside
+           impinn_pinn_save; range messages name fields as users write them. Numerics and the
+           checkpoint format (v5) unchanged.
      0.6.0 (2026-12-17) Inverse problems (section 7): observations (impinn_observations_load,
            file:line:column errors), the learnable coefficients F0, k, Du, Dv, eps
            (impinn_learn_parse, impinn_scene_set_coef), impinn_sfem_fit (Levenberg-Marquardt

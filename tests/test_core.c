@@ -47,7 +47,7 @@ static void error_strings_are_distinct_and_version_matches(void)
     CHECK(strcmp(impinn_error_string(IMPINN_OK), "ok") == 0);
     CHECK(strcmp(impinn_error_string(IMPINN_ERR_NOMEM), impinn_error_string(IMPINN_ERR_IO)) != 0);
     CHECK(strcmp(impinn_version(), IMPINN_VERSION_STRING) == 0);
-    CHECK(IMPINN_VERSION_MAJOR == 0 && IMPINN_VERSION_MINOR == 6);
+    CHECK(IMPINN_VERSION_MAJOR == 0 && IMPINN_VERSION_MINOR == 7);
 }
 
 /* The checkpoint layout in the manual (impinn.h, beside impinn_pinn_save) names the
