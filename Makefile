@@ -118,7 +118,7 @@ FUZZ_FLAGS = -std=c99 -D_POSIX_C_SOURCE=200809L $(WARN) -g -O1 \
 FUZZ_NAMES = scene_text checkpoint_header observations scene checkpoint
 FUZZERS = $(patsubst %,build/fuzz/fuzz_%,$(FUZZ_NAMES))
 
-build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(HEADER)
+build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c tests/fuzz/fuzz_common.h $(HEADER)
 	@mkdir -p build/fuzz
 	$(FUZZ_CC) $(FUZZ_FLAGS) -o $@ $< $(LDLIBS)
 

@@ -11,6 +11,8 @@
    Seeds: tests/fuzz/corpus_checkpoint/ (made by tests/fuzz/make_seeds.c). */
 #define IMPINN_IMPLEMENTATION
 #include "../../impinn.h"
+#define FUZZ_NAME "fuzz_checkpoint"
+#include "fuzz_common.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -21,11 +23,6 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-static void fuzz_fail(const char *what, const char *detail)
-{
-    fprintf(stderr, "fuzz_checkpoint: contract broken: %s (%s)\n", what, detail ? detail : "");
-    abort();
-}
 
 static int32_t fuzz_i32(const uint8_t *p)
 {
@@ -129,7 +126,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static char path[64], saved[64];
     uint8_t *fixed;
-    uint32_t crc;
     if (!path[0]) {
         snprintf(path, sizeof path, "/tmp/impinn_fuzz_ckpt_%ld.bin", (long)getpid());
         snprintf(saved, sizeof saved, "/tmp/impinn_fuzz_ckpt_%ld.out", (long)getpid());
@@ -137,14 +133,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (fuzz_workspace(data, size) > FUZZ_MAX_WORKSPACE) return 0;
     fuzz_load(path, data, size, saved);
     if (size >= 16) {
-        fixed = (uint8_t *)malloc(size);
-        if (!fixed) abort();
-        memcpy(fixed, data, size);
-        crc = impinn_crc32(fixed, size - 4);
-        fixed[size - 4] = (uint8_t)crc;
-        fixed[size - 3] = (uint8_t)(crc >> 8);
-        fixed[size - 2] = (uint8_t)(crc >> 16);
-        fixed[size - 1] = (uint8_t)(crc >> 24);
+        fixed = fuzz_with_crc(data, size);
         if (memcmp(fixed, data, size) != 0) fuzz_load(path, fixed, size, saved);
         free(fixed);
     }

@@ -11,6 +11,8 @@
    Seeds: tests/fuzz/corpus_checkpoint/ (shared with fuzz_checkpoint). */
 #define IMPINN_IMPLEMENTATION
 #include "../../impinn.h"
+#define FUZZ_NAME "fuzz_checkpoint_header"
+#include "fuzz_common.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -18,12 +20,6 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-static void fuzz_fail(const char *what, const char *detail)
-{
-    fprintf(stderr, "fuzz_checkpoint_header: contract broken: %s (%s)\n", what,
-            detail ? detail : "");
-    abort();
-}
 
 static void fuzz_head(const uint8_t *data, size_t size)
 {
@@ -67,14 +63,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fuzz_head(data, size);
         return 0;
     }
-    fixed = (uint8_t *)malloc(size);
-    if (!fixed) abort();
-    memcpy(fixed, data, size);
-    crc = impinn_crc32(fixed, size - 4);
-    fixed[size - 4] = (uint8_t)crc;
-    fixed[size - 3] = (uint8_t)(crc >> 8);
-    fixed[size - 2] = (uint8_t)(crc >> 16);
-    fixed[size - 1] = (uint8_t)(crc >> 24);
+    fixed = fuzz_with_crc(data, size);
+    crc = (uint32_t)fixed[size - 4] | (uint32_t)fixed[size - 3] << 8; /* its low bits */
     /* The input as is only when its CRC is right, or one time in eight (the CRC check itself):
        a wrong CRC stops the reader at once, and the CRC passes are most of the cost. */
     if (memcmp(fixed, data, size) == 0 || (crc & 7u) == 0) fuzz_head(data, size);

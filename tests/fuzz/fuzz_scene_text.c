@@ -9,6 +9,8 @@
    Seeds: tests/fuzz/corpus_scene/ (shared with fuzz_scene). */
 #define IMPINN_IMPLEMENTATION
 #include "../../impinn.h"
+#define FUZZ_NAME "fuzz_scene_text"
+#include "fuzz_common.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,22 +18,6 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-static void fuzz_fail(const char *what, const char *detail)
-{
-    fprintf(stderr, "fuzz_scene_text: contract broken: %s (%s)\n", what, detail ? detail : "");
-    abort();
-}
-
-/* The scene as text in a fresh heap buffer (the caller frees it). */
-static char *fuzz_text(const impinn_scene *s)
-{
-    size_t n = impinn_scene_to_text(s, NULL, 0);
-    char *buf = (char *)malloc(n + 1);
-    if (!buf) abort();
-    if (impinn_scene_to_text(s, buf, n + 1) != n || strlen(buf) != n)
-        fuzz_fail("impinn_scene_to_text length", NULL);
-    return buf;
-}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
