@@ -3902,10 +3902,9 @@ IMPINN_DEF impinn_result impinn_geometry_statistics(const impinn_scene *s, int n
    5. IM-PINN
    ------------------------------------------------------------------------------------------ */
 
-/* Jet channels, in this order, as row blocks of every activation matrix: row c*n + i holds
-   channel c of point i (n points in the chunk). PDE sets carry 5, boundary sets 3, initial
-   sets 1. */
-enum { IMPINN__CH_VAL = 0, IMPINN__CH_U = 1, IMPINN__CH_V = 2, IMPINN__CH_T = 3, IMPINN__CH_L = 4 };
+/* Jet channels, as row blocks of every activation matrix: row c*n + i holds channel c of
+   point i (n points in the chunk), c = 0 value, 1 d/du, 2 d/dv, 3 d/dt, 4 Delta_M. PDE sets
+   carry all 5, boundary sets the first 3, initial sets the value. */
 
 /* Points pass the network in chunks of at most this many points (a PDE set with mass or
    causal slices in chunks of whole slices). The activations of a chunk live in one workspace
@@ -3952,6 +3951,12 @@ typedef struct impinn__pointset {
     impinn_real *Y, *Ybar;      /* softplus outputs (U, V) with their jets and their adjoints:
                                    row c n + i, 2 columns */
 } impinn__pointset;
+
+/* A marching window k: its span [e, e + D] (time units) and the residual scales sigma_U,k and
+   sigma_V,k (per time unit) measured at its start. */
+typedef struct impinn__span {
+    double e, D, sigma[2];
+} impinn__span;
 
 /* The activations of one chunk: rows = channels x points, at most 5 x p->chunk. */
 typedef struct impinn__work {
@@ -4013,7 +4018,7 @@ struct impinn_pinn {
     /* time-marching (cfg.march): window k = win, its iterations, the frozen windows */
     int win, nwin;            /* current window, windows covering [0, T] */
     int64_t win_iter;
-    double *wmeta;            /* [nwin * 4]: e_k, D_k, sigma_U, sigma_V */
+    impinn__span *wins;     /* [nwin]: each window's span and residual scales */
     impinn_real *wstore;      /* [nwin * n_params]: each window's weights (filled when done) */
     impinn__pointset pool, bpool; /* fixed PDE and boundary pools with their geometry */
     double *base, *bbase;     /* U_k jets at the pools: [8][pool] U, U_u, U_v, lap U, then V;
@@ -4319,7 +4324,7 @@ IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
     IMPINN_FREE(p->pcdf);
     IMPINN_FREE(p->psw);
     IMPINN_FREE(p->bidx);
-    IMPINN_FREE(p->wmeta);
+    IMPINN_FREE(p->wins);
     IMPINN_FREE(p->wstore);
     IMPINN_FREE(p->pscr);
     IMPINN_FREE(p->pwin);
@@ -5448,7 +5453,8 @@ static double impinn__march_residuals(impinn_pinn *p, int i0, int i1)
 {
     impinn__pointset *ps = &p->pde;
     const impinn_scene *s = &p->scene;
-    const double *meta = p->wmeta + 4 * (size_t)p->win, D = meta[1];
+    const impinn__span *span = &p->wins[p->win];
+    const double D = span->D;
     const size_t np = (size_t)p->pool.n;
     const int hard = p->cfg.hard_ic;
     double h, A[2], sum = 0.0;
@@ -5465,8 +5471,8 @@ static double impinn__march_residuals(impinn_pinn *p, int i0, int i1)
             lap[sp] = h * b[(4 * sp + 3) * np] + psi * A[sp] * lapN;
         }
         impinn__gs_rates(s->Du * lap[0], s->Dv * lap[1], X[0], X[1], F, s->k, &fU, &fV);
-        rU = (Xs[0] - D * fU) / (D * meta[2]);
-        rV = (Xs[1] - D * fV) / (D * meta[3]);
+        rU = (Xs[0] - D * fU) / (D * span->sigma[0]);
+        rV = (Xs[1] - D * fV) / (D * span->sigma[1]);
         if (p->psw) { /* importance weight: the mean of w r^2 is the pool's mean of r^2 */
             rU *= p->psw[p->pidx[i]];
             rV *= p->psw[p->pidx[i]];
@@ -5484,7 +5490,8 @@ static void impinn__march_adjoints(impinn_pinn *p, int i, double gU, double gV)
 {
     impinn__pointset *ps = &p->pde;
     const impinn_scene *s = &p->scene;
-    const double *meta = p->wmeta + 4 * (size_t)p->win, D = meta[1];
+    const impinn__span *span = &p->wins[p->win];
+    const double D = span->D;
     const size_t np = (size_t)p->pool.n;
     const double *b = p->base + p->pidx[i];
     const int hard = p->cfg.hard_ic;
@@ -5494,8 +5501,8 @@ static void impinn__march_adjoints(impinn_pinn *p, int i, double gU, double gV)
     impinn__march_factors(p, p->win, &h, &A[0], &A[1]);
     for (sp = 0; sp < 2; ++sp)
         X[sp] = h * b[4 * sp * np] + psi * A[sp] * IMPINN__OUT(ps, Y, 0, i, sp);
-    eU = gU / (D * meta[2]);
-    eV = gV / (D * meta[3]);
+    eU = gU / (D * span->sigma[0]);
+    eV = gV / (D * span->sigma[1]);
     if (p->psw) { /* the residuals carry sqrt(w) (impinn__march_residuals) */
         eU *= p->psw[p->pidx[i]];
         eV *= p->psw[p->pidx[i]];
@@ -5668,7 +5675,8 @@ static double impinn__loss_ic(impinn_pinn *p, int i0, int i1, int want_grad)
 static double impinn__loss_data(impinn_pinn *p, int i0, int i1, int want_grad)
 {
     impinn__pointset *ps = &p->dat;
-    const double *meta = p->wmeta + 4 * (size_t)p->win, D = meta[1];
+    const impinn__span *span = &p->wins[p->win];
+    const double D = span->D;
     const double m = (double)ps->n * (p->obs_U ? 2 : 1), w = p->cfg.w_data;
     double h, A[2], sum = 0.0;
     int i, sp;
@@ -5676,7 +5684,7 @@ static double impinn__loss_data(impinn_pinn *p, int i0, int i1, int want_grad)
     for (i = i0; i < i1; ++i) {
         const double psi = p->cfg.hard_ic ? ps->tau[i] : 1.0;
         for (sp = 0; sp < 2; ++sp) {
-            const double target = sp ? ps->b[i] : ps->a[i], scale = D * meta[2 + sp];
+            const double target = sp ? ps->b[i] : ps->a[i], scale = D * span->sigma[sp];
             const double X = h * p->dbase[(size_t)sp * ps->cap + i] +
                              psi * A[sp] * IMPINN__OUT(ps, Y, 0, i, sp);
             const double e = target == target ? (X - target) / scale : 0.0; /* NaN: not seen */
@@ -6155,7 +6163,7 @@ static void impinn__progress_line(const impinn_pinn *p, const impinn_progress *p
     const impinn_losses *L = &pr->losses;
     double eta = rate > 0 ? (double)(pr->target - pr->iteration) / rate : 0.0;
     if (p->cfg.march) { /* a target past 2^40 means "until stopped": no ETA */
-        const double *meta = p->wmeta + 4 * (size_t)p->win;
+        const impinn__span *span = &p->wins[p->win];
         char etas[32] = "", target[32] = "";
         if (pr->target < ((int64_t)1 << 40)) {
             snprintf(etas, sizeof etas, "  ETA %d:%02d", (int)(eta / 60), (int)eta % 60);
@@ -6173,8 +6181,8 @@ static void impinn__progress_line(const impinn_pinn *p, const impinn_progress *p
                 "impinn: it %lld%s  window %d/%d [%g, %g] it %lld  loss %.3e  pde U %.3e  "
                 "V %.3e  bc %.3e  ic %.3e  w %.3g %.3g %.3g  causal min %.3f  lr %.2e  "
                 "%.1f it/s%s%s",
-                (long long)pr->iteration, target, p->win + 1, p->nwin, meta[0],
-                meta[0] + meta[1], (long long)p->win_iter, L->total, L->pde_u, L->pde_v, L->bc,
+                (long long)pr->iteration, target, p->win + 1, p->nwin, span->e,
+                span->e + span->D, (long long)p->win_iter, L->total, L->pde_u, L->pde_v, L->bc,
                 L->ic, p->gn_w[0], p->gn_w[1], p->gn_w[2], L->causal_min, L->lr, rate, etas,
                 coefs);
         return;
@@ -6384,7 +6392,8 @@ static void impinn__march_scales(impinn_pinn *p, int k)
     const impinn_scene *s = &p->scene;
     const int n = p->pool.n;
     const double *b = p->base;
-    double su = 0.0, sv = 0.0, *meta = p->wmeta + 4 * (size_t)k;
+    double su = 0.0, sv = 0.0;
+    impinn__span *span = &p->wins[k];
     int i;
     for (i = 0; i < n; ++i) {
         double fu, fv;
@@ -6399,15 +6408,15 @@ static void impinn__march_scales(impinn_pinn *p, int k)
     }
     su = sqrt(su / n);
     sv = sqrt(sv / n);
-    meta[0] = impinn_march_edge(&p->cfg, s->T, k);
-    meta[1] = impinn_march_edge(&p->cfg, s->T, k + 1) - meta[0];
-    meta[2] = su > 1e-4 ? su : 1e-4;
-    meta[3] = sv > 1e-4 ? sv : 1e-4;
+    span->e = impinn_march_edge(&p->cfg, s->T, k);
+    span->D = impinn_march_edge(&p->cfg, s->T, k + 1) - span->e;
+    span->sigma[0] = su > 1e-4 ? su : 1e-4;
+    span->sigma[1] = sv > 1e-4 ? sv : 1e-4;
     if (p->pcdf) { /* front sampling: rho_i = |rate_U| / sigma_U + |rate_V| / sigma_V */
         const double f = p->cfg.march_focus;
         double total = 0.0, run = 0.0;
         for (i = 0; i < n; ++i) {
-            p->psw[i] = p->psw[i] / meta[2] + p->pcdf[i] / meta[3];
+            p->psw[i] = p->psw[i] / span->sigma[0] + p->pcdf[i] / span->sigma[1];
             total += p->psw[i];
         }
         for (i = 0; i < n; ++i) { /* P_i = (1 - f) / n + f rho_i / sum rho; w_i = 1 / (n P_i) */
@@ -6424,10 +6433,10 @@ static void impinn__march_scales(impinn_pinn *p, int k)
 /* The factors of window k's ansatz U = h U_k + psi(s) A N: h, A_U, A_V (psi = s when hard). */
 static void impinn__march_factors(const impinn_pinn *p, int k, double *h, double *AU, double *AV)
 {
-    const double *meta = p->wmeta + 4 * (size_t)k;
+    const impinn__span *span = &p->wins[k];
     *h = p->cfg.hard_ic ? 1.0 : 0.0;
-    *AU = p->cfg.hard_ic ? meta[1] * meta[2] : 1.0;
-    *AV = p->cfg.hard_ic ? meta[1] * meta[3] : 1.0;
+    *AU = p->cfg.hard_ic ? span->D * span->sigma[0] : 1.0;
+    *AV = p->cfg.hard_ic ? span->D * span->sigma[1] : 1.0;
 }
 
 /* U_k+1 = window k at s = 1 with the weights wts, at both pools: base (in place) from the
@@ -6521,7 +6530,7 @@ static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
     p->bbase = IMPINN__CAST(double *, impinn__calloc((size_t)nb * 6, sizeof(double)));
     p->pidx = IMPINN__CAST(int *, impinn__calloc((size_t)c->n_pde + 1, sizeof(int)));
     p->bidx = IMPINN__CAST(int *, impinn__calloc((size_t)c->n_bc + 1, sizeof(int)));
-    p->wmeta = IMPINN__CAST(double *, impinn__calloc((size_t)p->nwin * 4, sizeof(double)));
+    p->wins = IMPINN__CAST(impinn__span *, impinn__calloc((size_t)p->nwin, sizeof *p->wins));
     p->wstore = IMPINN__CAST(impinn_real *,
                              impinn__calloc((size_t)p->nwin * p->n_params, sizeof(impinn_real)));
     p->pscr = IMPINN__CAST(double *, impinn__calloc((size_t)p->chunk * 9, sizeof(double)));
@@ -6537,7 +6546,7 @@ static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err)
         p->cgrad = IMPINN__CAST(double *, impinn__calloc((size_t)c->n_pde * IMPINN_COEF_COUNT,
                                                          sizeof(double)));
     }
-    if (!ok || !p->base || !p->bbase || !p->pidx || !p->bidx || !p->wmeta || !p->wstore ||
+    if (!ok || !p->base || !p->bbase || !p->pidx || !p->bidx || !p->wins || !p->wstore ||
         !p->pscr || !p->pwin || (c->march_focus > 0.0 && (!p->pcdf || !p->psw)) ||
         (c->learn && (!p->coef_at || !p->pphi || !p->cgrad)))
         return impinn__fail(err, IMPINN_ERR_NOMEM,
@@ -6590,7 +6599,8 @@ static int impinn__in_window(double t, int k, double e0, double e1)
 static void impinn__data_window(impinn_pinn *p)
 {
     impinn__pointset *ps = &p->dat;
-    const double *meta = p->wmeta + 4 * (size_t)p->win, e0 = meta[0], e1 = meta[0] + meta[1];
+    const impinn__span *span = &p->wins[p->win];
+    const double e0 = span->e, e1 = span->e + span->D;
     double uvt[3 * 64];
     impinn_prediction pr[64];
     const int lim = p->chunk < 64 ? p->chunk : 64;
@@ -6603,7 +6613,7 @@ static void impinn__data_window(impinn_pinn *p)
         if (ps->n == ps->cap) break; /* cannot happen: cap is the largest window's count */
         ps->u[ps->n] = o->u;
         ps->v[ps->n] = o->v;
-        ps->tau[ps->n] = (o->t - e0) / meta[1];
+        ps->tau[ps->n] = (o->t - e0) / span->D;
         ps->a[ps->n] = o->U;
         ps->b[ps->n] = o->V;
         ps->n++;
@@ -6703,7 +6713,7 @@ IMPINN_DEF void impinn_pinn_coefficients(const impinn_pinn *p, impinn_fit_report
         out->start[c] = p->coef_at ? p->coef_at[c] : out->estimate[c];
     }
     for (k = 0; k <= p->win && p->coef_at; ++k) { /* windows with data: their end values */
-        const double e0 = p->wmeta[4 * (size_t)k], e1 = e0 + p->wmeta[4 * (size_t)k + 1];
+        const double e0 = p->wins[k].e, e1 = e0 + p->wins[k].D;
         const double *end = k < p->win ? p->coef_at + (size_t)(k + 1) * IMPINN_COEF_COUNT
                                        : out->estimate;
         size_t r;
@@ -6819,12 +6829,12 @@ IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, doubl
             if (seconds > 0)
                 impinn__log(p->cfg.log_fn, p->cfg.log_user,
                             "impinn: window %d/%d done (t = %g), ETA %d:%02d", p->win,
-                        last + 1, p->wmeta[4 * (size_t)p->win], (int)(left / 60),
+                        last + 1, p->wins[p->win].e, (int)(left / 60),
                         (int)left % 60);
             else
                 impinn__log(p->cfg.log_fn, p->cfg.log_user,
                             "impinn: window %d/%d done (t = %g)", p->win, last + 1,
-                        p->wmeta[4 * (size_t)p->win]);
+                        p->wins[p->win].e);
         }
     }
     impinn__ok(err);
@@ -6834,26 +6844,26 @@ IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, doubl
 /* t up to which the model answers: the end of the current window once it has trained. */
 static double impinn__march_horizon(const impinn_pinn *p)
 {
-    const double *meta = p->wmeta + 4 * (size_t)p->win;
-    return p->win_iter > 0 ? meta[0] + meta[1] : meta[0];
+    const impinn__span *span = &p->wins[p->win];
+    return p->win_iter > 0 ? span->e + span->D : span->e;
 }
 
 IMPINN_DEF impinn_result impinn_pinn_window(const impinn_pinn *p, impinn_window_info *out,
                                             impinn_error *err)
 {
-    const double *meta;
+    const impinn__span *span;
     int k;
     if (!p || !out || !p->cfg.march)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_window: %s",
                             p && out ? "the model is not marching (march = 0)" : "NULL argument");
-    meta = p->wmeta + 4 * (size_t)p->win;
+    span = &p->wins[p->win];
     out->index = p->win;
     out->count = p->nwin;
-    out->t_start = meta[0];
-    out->t_end = meta[0] + meta[1];
+    out->t_start = span->e;
+    out->t_end = span->e + span->D;
     out->iterations = p->win_iter;
-    out->scale_U = meta[2];
-    out->scale_V = meta[3];
+    out->scale_U = span->sigma[0];
+    out->scale_V = span->sigma[1];
     for (k = 0; k < 4; ++k) out->weights[k] = p->gn_w[k];
     out->horizon = impinn__march_horizon(p);
     impinn__ok(err);
@@ -6877,9 +6887,9 @@ static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int 
         int k = 0;
         ps->u[i] = uvt[3 * i];
         ps->v[i] = uvt[3 * i + 1];
-        while (k + 1 <= p->win && t >= p->wmeta[4 * (size_t)(k + 1)]) ++k;
+        while (k + 1 <= p->win && t >= p->wins[k + 1].e) ++k;
         p->pwin[i] = k;
-        sl[i] = (t - p->wmeta[4 * (size_t)k]) / p->wmeta[4 * (size_t)k + 1];
+        sl[i] = (t - p->wins[k].e) / p->wins[k].D;
         if (k > kmax) kmax = k;
     }
     if (derivatives) impinn__pointset_geometry(p, ps);
@@ -6901,7 +6911,7 @@ static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int 
     ch.n = n;
     ch.nch = ps->nch;
     for (j = 0; j <= kmax; ++j) {
-        const double D = p->wmeta[4 * (size_t)j + 1];
+        const double D = p->wins[j].D;
         double h, A[2];
         impinn__march_factors(p, j, &h, &A[0], &A[1]);
         for (i = 0; i < n; ++i) ps->tau[i] = p->pwin[i] == j ? sl[i] : 1.0;
@@ -7411,7 +7421,7 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
         }
         memcpy(p->base, q->base, (size_t)p->pool.n * 8 * sizeof(double));
         memcpy(p->bbase, q->bbase, (size_t)p->bpool.n * 6 * sizeof(double));
-        memcpy(p->wmeta, q->wmeta, (size_t)p->nwin * 4 * sizeof(double));
+        memcpy(p->wins, q->wins, (size_t)p->nwin * sizeof *p->wins);
         memcpy(p->wstore, q->wstore, (size_t)p->nwin * p->n_params * sizeof(impinn_real));
         memcpy(p->gn_w, q->gn_w, sizeof p->gn_w);
         p->win = q->win;
