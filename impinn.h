@@ -90,8 +90,14 @@
      impinn_<noun>_destroy(x) releases it (impinn_pinn, impinn_sfem, impinn_metric_grid).
      "sample" means drawing random points (impinn_pinn_sample, impinn_sampler,
      sample_blocks); a model's values at given points are a prediction (impinn_pinn_predict,
-     impinn_prediction) and on a metric grid an evaluation (impinn_pinn_eval_grid,
-     impinn_sfem_eval_grid).
+     impinn_prediction), the SFEM's its state at a point (impinn_sfem_state_at), and on a
+     metric grid either's is an evaluation (impinn_pinn_eval_grid, impinn_sfem_eval_grid);
+     the training objective on a batch is the losses (impinn_pinn_losses, impinn_losses).
+     Getters are the noun they return (impinn_pinn_scene, _params, _grad, _iteration, _rank,
+     _window, _coefficients), with get_ only where that noun is already a type's name
+     (impinn_pinn_get_config, impinn_pinn_get_timings: C gives a type and a function one
+     namespace). The names impinn_pinn_evaluate and impinn_sfem_eval (before v0.8) remain as
+     macros for the new ones until v1.0.
 
    CONTENTS (the file reads in the order data flows)
      1. Basics: version, reals, results and errors, log lines, RNG, CRC-32, folders, clock
@@ -130,6 +136,10 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* The names before v0.8, kept until v1.0 (see CONVENTIONS, "Names"). */
+#define impinn_pinn_evaluate impinn_pinn_losses
+#define impinn_sfem_eval impinn_sfem_state_at
 
 /* ==========================================================================================
    1. Basics
@@ -646,14 +656,14 @@ IMPINN_DEF const impinn_scene *impinn_pinn_scene(const impinn_pinn *pinn);
 IMPINN_DEF const impinn_pinn_config *impinn_pinn_get_config(const impinn_pinn *pinn);
 /* Parameters (count in *n): writable, e.g. for tests or for loading weights yourself. */
 IMPINN_DEF impinn_real *impinn_pinn_params(impinn_pinn *pinn, size_t *n);
-/* Gradient of the last impinn_pinn_evaluate (count in *n). */
+/* Gradient of the last impinn_pinn_losses (count in *n). */
 IMPINN_DEF const impinn_real *impinn_pinn_grad(const impinn_pinn *pinn, size_t *n);
 /* Iterations done. */
 IMPINN_DEF int64_t impinn_pinn_iteration(const impinn_pinn *pinn);
 
 /* Where the time goes: wall seconds accumulated inside the model since it was created or
    last reset (a few clock reads per layer and chunk; negligible). Elementwise work is
-   features + jets + loss. The parts count every call (impinn_pinn_sample, _evaluate, _step,
+   features + jets + loss. The parts count every call (impinn_pinn_sample, _losses, _step,
    _predict); total and steps count impinn_pinn_step only, so total - (sum of the parts) is
    the rest of a step (gradient zeroing, bookkeeping). With OpenMP the times are wall times
    of the calling thread (parallel loops included). */
@@ -682,8 +692,8 @@ IMPINN_DEF void impinn_pinn_sample(impinn_pinn *pinn);
    (impinn_pinn_grad). Uses lambda_mass of the current iteration. Deterministic. With a
    data-parallel hook (impinn_pinn_set_parallel) the results are the means over all ranks and
    the call is collective. */
-IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *pinn, int want_grad, impinn_losses *out);
-/* One training iteration: sample, evaluate, guard, clip, Adam. When the loss or gradient is not
+IMPINN_DEF void impinn_pinn_losses(impinn_pinn *pinn, int want_grad, impinn_losses *out);
+/* One training iteration: sample, losses and gradient, guard, clip, Adam. When the loss or gradient is not
    finite, the update is not applied: the state rolls back to the last good snapshot, the
    learning rate is halved, and IMPINN_ERR_NUMERIC is returned (the caller may go on); after
    config.max_rollbacks consecutive rollbacks, or config.max_total_rollbacks in all, it
@@ -713,7 +723,7 @@ IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *pinn, int64_t iterations
    the slices of each block (so both layouts weight alike). causal_min and the marching
    halves pde_u and pde_v stay per rank (progress figures; the summed total already holds
    them).
-   With a hook, impinn_pinn_evaluate and impinn_pinn_step are collective: every rank calls
+   With a hook, impinn_pinn_losses and impinn_pinn_step are collective: every rank calls
    them in the same order. Cost per iteration: the local work of b points plus one allreduce
    of 8 (n_params + 7) bytes (0.66 MB at the paper size). Checkpoints: write from one rank
    (all hold the same state), restore on every rank with the same P.
@@ -1144,7 +1154,7 @@ IMPINN_DEF impinn_sfem_balance impinn_sfem_mass_balance(const impinn_sfem *s);
 /* Values of the P1 fields at (u,v) (clamped into [0,1]^2) by barycentric interpolation in
    the parametric triangle of the lifted grid (also with flips: the intrinsic triangulation
    shares the vertices and nodal values). U or V may be NULL. */
-IMPINN_DEF void impinn_sfem_eval(const impinn_sfem *s, double u, double v, double *U, double *V);
+IMPINN_DEF void impinn_sfem_state_at(const impinn_sfem *s, double u, double v, double *U, double *V);
 /* The same for any nodal field f[nv]. */
 IMPINN_DEF double impinn_sfem_interpolate(const impinn_sfem *s, const double *f, double u,
                                           double v);
@@ -5825,7 +5835,7 @@ static void impinn__allreduce(impinn_pinn *p, int want_grad, impinn_losses *L)
     for (i = 0; i < E; ++i) *(i < IMPINN_COEF_COUNT ? &p->coef_g[i] : &L->data) = extra[i] * inv;
 }
 
-IMPINN_DEF void impinn_pinn_evaluate(impinn_pinn *p, int want_grad, impinn_losses *out)
+IMPINN_DEF void impinn_pinn_losses(impinn_pinn *p, int want_grad, impinn_losses *out)
 {
     enum { G = IMPINN_PINN_GROUPS };
     const impinn_pinn_config *c = &p->cfg;
@@ -6059,7 +6069,7 @@ static void impinn__gradnorm(impinn_pinn *p)
         impinn_losses L;
         if (!active[t]) continue;
         p->term_mask = 1 << t;
-        impinn_pinn_evaluate(p, 1, &L);
+        impinn_pinn_losses(p, 1, &L);
         norm[t] = L.grad_norm;
         if (impinn__finite(norm[t]) && norm[t] > 0.0) {
             sum += norm[t];
@@ -6099,7 +6109,7 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
     impinn_pinn_sample(p);
     if (p->cfg.march && p->cfg.gradnorm_every > 0 && p->win_iter % p->cfg.gradnorm_every == 0)
         impinn__gradnorm(p);
-    impinn_pinn_evaluate(p, 1, &L);
+    impinn_pinn_losses(p, 1, &L);
     if (p->comm_status != IMPINN_OK) { /* nothing updated; every rank sees its own failure */
         if (out) *out = L;
         return impinn__fail(err, p->comm_status, "iteration %lld: %s", (long long)it,
@@ -9141,7 +9151,7 @@ IMPINN_DEF double impinn_sfem_interpolate(const impinn_sfem *s, const double *f,
     return (1.0 - y) * fa + (y - x) * f[a + n] + x * fc;
 }
 
-IMPINN_DEF void impinn_sfem_eval(const impinn_sfem *s, double u, double v, double *U, double *V)
+IMPINN_DEF void impinn_sfem_state_at(const impinn_sfem *s, double u, double v, double *U, double *V)
 {
     if (U) *U = impinn_sfem_interpolate(s, s->U, u, v);
     if (V) *V = impinn_sfem_interpolate(s, s->V, u, v);
@@ -9531,7 +9541,7 @@ IMPINN_DEF impinn_result impinn_observations_add_sfem(impinn_observations *obs,
         o->u = impinn_rng_uniform(rng);
         o->v = impinn_rng_uniform(rng);
         o->t = s->t;
-        impinn_sfem_eval(s, o->u, o->v, &o->U, &o->V);
+        impinn_sfem_state_at(s, o->u, o->v, &o->U, &o->V);
         o->V *= 1.0 + noise * impinn_rng_normal(rng);
         o->U = with_U ? o->U * (1.0 + noise * impinn_rng_normal(rng)) : NAN;
     }
@@ -9586,7 +9596,7 @@ static double impinn__fit_run(impinn__fit *f, const double *x, double *r)
         for (i = f->obs->first[j]; i < f->obs->first[j + 1] && ok; ++i) {
             const impinn_observation *o = f->obs->rows + i;
             double U, V;
-            impinn_sfem_eval(&s, o->u, o->v, &U, &V);
+            impinn_sfem_state_at(&s, o->u, o->v, &U, &V);
             r[q++] = V - o->V;
             if (f->obs->has_U) r[q++] = U - o->U;
         }

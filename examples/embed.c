@@ -145,7 +145,7 @@ static int embed_frame(host *h, int f, impinn_error *err)
     if (pinn && impinn_pinn_predict(h->pinn, MARKERS, uvt, 0, at, err) != IMPINN_OK) return 0;
     if (f == 0) printf("frame,t,marker,u,v,U_sfem,V_sfem,U_pinn,V_pinn\n");
     for (k = 0; k < MARKERS; ++k) {
-        impinn_sfem_eval(&h->sfem, uvt[3 * k], uvt[3 * k + 1], &U, &V);
+        impinn_sfem_state_at(&h->sfem, uvt[3 * k], uvt[3 * k + 1], &U, &V);
         printf("%d,%g,%d,%.6f,%.6f,%.9f,%.9f", f, t, k, uvt[3 * k], uvt[3 * k + 1], U, V);
         if (pinn) printf(",%.6f,%.6f\n", at[k].U, at[k].V);
         else printf(",,\n");

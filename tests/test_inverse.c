@@ -194,7 +194,7 @@ static void inverse_observations_from_the_sfem_are_its_interpolated_fields(void)
     CHECK(o.n == 50 && o.n_times == 1 && o.times[0] == 3 && o.has_U);
     for (i = 0; i < o.n; ++i) {
         double U, V;
-        impinn_sfem_eval(&s, o.rows[i].u, o.rows[i].v, &U, &V);
+        impinn_sfem_state_at(&s, o.rows[i].u, o.rows[i].v, &U, &V);
         CHECK(U == o.rows[i].U && V == o.rows[i].V);
     }
     CHECK(impinn_observations_add_sfem(&o, &s, 5, 0, 0.0, &rng, &e) == IMPINN_ERR_ARGUMENT);
@@ -321,7 +321,7 @@ static void inverse_pinn_coefficient_and_data_gradients_match_finite_differences
     w = impinn_pinn_params(p, &n);
     for (i = 0; i < n; ++i) w[i] += (impinn_real)(0.05 * sin(1.0 + (double)i)); /* a live head */
     impinn_pinn_sample(p);
-    impinn_pinn_evaluate(p, 1, &L);
+    impinn_pinn_losses(p, 1, &L);
     CHECK(p->dat.n == 80 && L.data > 0); /* window 0, [0, 2], holds t = 1 and 2 */
     memcpy(g0, p->coef_g, sizeof g0);
     for (c = 0; c < IMPINN_COEF_COUNT; ++c) { /* dL/dx, x = log c (eps: c), network fixed */
@@ -332,7 +332,7 @@ static void inverse_pinn_coefficient_and_data_gradients_match_finite_differences
             p->coef_x[c] = keep + (k ? -h : h);
             impinn__coef_apply(p);
             for (i = 0; i < (size_t)p->pde.n; ++i) p->pde.F[i] = p->pool.F[p->pidx[i]];
-            impinn_pinn_evaluate(p, 0, &L);
+            impinn_pinn_losses(p, 0, &L);
             if (k) lm = L.total;
             else lp = L.total;
         }
@@ -343,19 +343,19 @@ static void inverse_pinn_coefficient_and_data_gradients_match_finite_differences
         CHECK(g != 0.0);
     }
     /* the weights' gradient, data term included */
-    impinn_pinn_evaluate(p, 1, &L);
+    impinn_pinn_losses(p, 1, &L);
     for (i = 0; i < n; i += 7) {
         const impinn_real keep = w[i];
         const double gi = impinn_pinn_grad(p, NULL)[i], h = 1e-6;
         double lp, lm;
         w[i] = keep + (impinn_real)h;
-        impinn_pinn_evaluate(p, 0, &L);
+        impinn_pinn_losses(p, 0, &L);
         lp = L.total;
         w[i] = keep - (impinn_real)h;
-        impinn_pinn_evaluate(p, 0, &L);
+        impinn_pinn_losses(p, 0, &L);
         lm = L.total;
         w[i] = keep;
-        impinn_pinn_evaluate(p, 1, &L);
+        impinn_pinn_losses(p, 1, &L);
         if (fabs((lp - lm) / (2 * h) - gi) > gap) gap = fabs((lp - lm) / (2 * h) - gi);
         if (fabs(gi) > gmax) gmax = fabs(gi);
     }

@@ -57,20 +57,20 @@ static double march_gradient_gap(impinn_pinn *p)
     impinn_losses L;
     double gap = 0.0, gmax = 0.0;
     impinn_pinn_sample(p);
-    impinn_pinn_evaluate(p, 1, &L);
+    impinn_pinn_losses(p, 1, &L);
     g = impinn_pinn_grad(p, NULL);
     for (i = 0; i < n; i += 5) {
         const impinn_real keep = w[i];
         const double h = 1e-6, gi = g[i];
         double lp, lm;
         w[i] = keep + (impinn_real)h;
-        impinn_pinn_evaluate(p, 0, &L);
+        impinn_pinn_losses(p, 0, &L);
         lp = L.total;
         w[i] = keep - (impinn_real)h;
-        impinn_pinn_evaluate(p, 0, &L);
+        impinn_pinn_losses(p, 0, &L);
         lm = L.total;
         w[i] = keep;
-        impinn_pinn_evaluate(p, 1, &L); /* the gradient array again */
+        impinn_pinn_losses(p, 1, &L); /* the gradient array again */
         g = impinn_pinn_grad(p, NULL);
         if (fabs((lp - lm) / (2 * h) - gi) > gap) gap = fabs((lp - lm) / (2 * h) - gi);
         if (fabs(gi) > gmax) gmax = fabs(gi);
@@ -134,10 +134,10 @@ static void march_front_sampling_is_unbiased_and_concentrates_on_fast_points(voi
     for (it = 0; it < 300; ++it) {
         impinn_losses L;
         impinn_pinn_sample(uni);
-        impinn_pinn_evaluate(uni, 0, &L);
+        impinn_pinn_losses(uni, 0, &L);
         mu += L.pde / 300;
         impinn_pinn_sample(foc);
-        impinn_pinn_evaluate(foc, 0, &L);
+        impinn_pinn_losses(foc, 0, &L);
         mf += L.pde / 300;
         for (i = 0; i < foc->pde.n; ++i, ++draws) {
             int q = foc->pidx[i];
@@ -287,7 +287,7 @@ static void march_gradnorm_weights_match_hand_computation(void)
         double q = 0.0;
         impinn_losses L;
         p->term_mask = 1 << t;
-        impinn_pinn_evaluate(p, 1, &L);
+        impinn_pinn_losses(p, 1, &L);
         g = impinn_pinn_grad(p, &n);
         for (i = 0; i < n; ++i) q += (double)g[i] * g[i];
         norm[t] = sqrt(q);

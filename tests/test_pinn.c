@@ -180,14 +180,14 @@ static void pinn_gradient_check(double w_pde, double w_bc, double w_ic, double m
     if (!p) return;
     impinn_pinn_sample(p);
     if (pinn_causal) {
-        impinn_pinn_evaluate(p, 0, &L);
+        impinn_pinn_losses(p, 0, &L);
         CHECK(p->pde.tau[0] >= 0.4 - 1e-12 && p->pde.tau[p->pde.n - 1] <= 0.9 + 1e-12);
         CHECK(p->pde.tau[0] <= p->pde.tau[p->pde.n - 1]);
         CHECK(p->ic.tau[0] == 0.4 * s.T / s.T && p->ic.a[0] < 0.91);
         CHECK(L.causal_min < 1.0 && (L.causal_min > 0.0 || pinn_big)); /* big: underflows */
         CHECK(L.pde_weighted < L.pde);
     }
-    impinn_pinn_evaluate(p, 1, &L);
+    impinn_pinn_losses(p, 1, &L);
     CHECK(L.total > 0);
     theta = impinn_pinn_params(p, &n);
     CHECK(n <= 2000);
@@ -198,9 +198,9 @@ static void pinn_gradient_check(double w_pde, double w_bc, double w_ic, double m
         double save = theta[i], lp, lm, fd;
         impinn_losses a, b;
         theta[i] = (impinn_real)(save + h);
-        impinn_pinn_evaluate(p, 0, &a);
+        impinn_pinn_losses(p, 0, &a);
         theta[i] = (impinn_real)(save - h);
-        impinn_pinn_evaluate(p, 0, &b);
+        impinn_pinn_losses(p, 0, &b);
         theta[i] = (impinn_real)save;
         lp = a.total;
         lm = b.total;
@@ -287,7 +287,7 @@ static void pinn_chunk_size_changes_results_only_by_round_off(void)
         if (r) p[r]->chunk = 100; /* within the workspace and the task list; PDE chunks:
                                      one slice each, boundary and initial: 100, 100, 100 */
         impinn_pinn_sample(p[r]);
-        impinn_pinn_evaluate(p[r], 1, &L[r]);
+        impinn_pinn_losses(p[r], 1, &L[r]);
     }
     CHECK(L[0].causal_min < 0.5 && L[0].causal_min > 1e-6);
     CHECK_REL(L[1].total, L[0].total, tol, 0.0);
@@ -404,7 +404,7 @@ static void pinn_training_is_bit_identical_run_to_run_and_across_threads(void)
         CHECK(impinn_pinn_create(&p[r], &s, &c, NULL) == IMPINN_OK);
         if (!p[r]) return;
         CHECK(impinn_pinn_train(p[r], 3, NULL, NULL, NULL) == IMPINN_OK);
-        impinn_pinn_evaluate(p[r], 1, &L[r]);
+        impinn_pinn_losses(p[r], 1, &L[r]);
     }
 #ifdef _OPENMP
     omp_set_num_threads(keep);
@@ -568,9 +568,9 @@ static void pinn_short_training_lowers_every_loss_term(void)
     CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
     if (!p) return;
     impinn_pinn_sample(p);
-    impinn_pinn_evaluate(p, 0, &a);
+    impinn_pinn_losses(p, 0, &a);
     CHECK(impinn_pinn_train(p, 300, NULL, NULL, NULL) == IMPINN_OK);
-    impinn_pinn_evaluate(p, 0, &b); /* the batch of the last step */
+    impinn_pinn_losses(p, 0, &b); /* the batch of the last step */
     CHECK(impinn_pinn_iteration(p) == 300);
     CHECK(b.total < 0.5 * a.total);
     CHECK(b.pde < a.pde);

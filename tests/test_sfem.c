@@ -557,7 +557,10 @@ static void sfem_interpolation_reproduces_linear_fields(void)
         if (fabs(d) > worst) worst = fabs(d);
     }
     CHECK(worst < 1e-14);
-    impinn_sfem_eval(&s, 0.3, 0.6, &Uv, NULL); /* vertex (3, 6) */
+    impinn_sfem_state_at(&s, 0.3, 0.6, &Uv, NULL); /* vertex (3, 6) */
+    CHECK_NEAR(Uv, s.U[6 * 11 + 3], 1e-15);
+    Uv = -1.0;
+    impinn_sfem_eval(&s, 0.3, 0.6, &Uv, NULL); /* the name before v0.8 still answers */
     CHECK_NEAR(Uv, s.U[6 * 11 + 3], 1e-15);
     CHECK_NEAR(impinn_sfem_interpolate(&s, f, -1.0, 2.0), f[10 * 11], 1e-15); /* clamped */
     free(f);
@@ -608,8 +611,8 @@ static void sfem_advanced_frame_by_frame_equals_one_counted_run(void)
         const double u = 0.5 + 0.3 * cos(0.2 * f), v = 0.5 + 0.3 * sin(0.2 * f);
         CHECK(impinn_sfem_advance_to(&host, f * frame_dt, NULL) == IMPINN_OK);
         CHECK(impinn_sfem_step(&ref, 5, NULL) == IMPINN_OK);
-        impinn_sfem_eval(&host, u, v, &a[0], &a[1]);
-        impinn_sfem_eval(&ref, u, v, &b[0], &b[1]);
+        impinn_sfem_state_at(&host, u, v, &a[0], &a[1]);
+        impinn_sfem_state_at(&ref, u, v, &b[0], &b[1]);
         diff = fmax(diff, fmax(fabs(a[0] - b[0]), fabs(a[1] - b[1])));
         for (i = 0; i < host.nv; ++i)
             diff = fmax(diff, fmax(fabs(host.U[i] - ref.U[i]), fabs(host.V[i] - ref.V[i])));

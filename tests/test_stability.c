@@ -302,8 +302,8 @@ static void stab_near_flat_scene_keeps_precision_and_trains_like_flat(void)
     if (!a || !b) return;
     CHECK(impinn_pinn_train(a, 5, NULL, NULL, NULL) == IMPINN_OK);
     CHECK(impinn_pinn_train(b, 5, NULL, NULL, NULL) == IMPINN_OK);
-    impinn_pinn_evaluate(a, 1, &la);
-    impinn_pinn_evaluate(b, 1, &lb);
+    impinn_pinn_losses(a, 1, &la);
+    impinn_pinn_losses(b, 1, &lb);
     CHECK_REL(la.total, lb.total, sizeof(impinn_real) == 4 ? 1e-4 : 1e-7, 0);
     CHECK_REL(la.pde, lb.pde, sizeof(impinn_real) == 4 ? 1e-4 : 1e-7, 0);
     CHECK_REL(la.bc, lb.bc, sizeof(impinn_real) == 4 ? 1e-3 : 1e-6, 1e-12);
