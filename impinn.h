@@ -88,6 +88,14 @@
      it first, then edit fields; a zeroed or uninitialised struct is not a valid one.
      impinn_<noun>_create(&x, ...) makes an object that holds memory and
      impinn_<noun>_destroy(x) releases it (impinn_pinn, impinn_sfem, impinn_metric_grid).
+     A failed create leaves x empty (a NULL handle, a zeroed struct), and destroy accepts an
+     empty x, so one cleanup path serves success and failure alike.
+     Ownership. An object whose results users read in bulk is a transparent struct in the
+     caller's memory (impinn_sfem: U, V, z, the mesh; impinn_metric_grid: points and weights):
+     read its documented members freely, write none, and leave the members under "private"
+     (their names end in _) alone. The model is an opaque handle (impinn_pinn *): its state is
+     workspace whose layout changes between versions, and everything a user needs from it
+     has a function (predict, eval_grid, params, window, save).
      "sample" means drawing random points (impinn_pinn_sample, impinn_sampler,
      sample_blocks); a model's values at given points are a prediction (impinn_pinn_predict,
      impinn_prediction), the SFEM's its state at a point (impinn_sfem_state_at), and on a
@@ -1122,7 +1130,7 @@ IMPINN_DEF impinn_result impinn_sfem_config_set(impinn_sfem_config *config, cons
 /* Build the mesh, its quality report, K and M, F at the vertices and the scene's initial
    condition (impinn_initial_condition) at the vertices; t = 0. `config` comes from
    impinn_sfem_config_init, then edited.
-   Errors (*s is then untouched): ARGUMENT for NULL pointers; RANGE for n outside 2..4096,
+   Errors (*s is then zeroed, which impinn_sfem_destroy accepts): ARGUMENT for NULL pointers; RANGE for n outside 2..4096,
    dt <= 0 or not finite, NaN or out-of-range options, a scene with negative or non-finite
    Du, Dv, F0, k or T <= 0; NUMERIC when a height is not finite or a triangle is degenerate
    with mollification off; NOMEM. The scene is read, not kept. Cost: O(n^2) time plus n^2
@@ -1545,14 +1553,15 @@ typedef struct impinn_plot {
     int log_x, log_y;     /* nonzero: logarithmic axis, ticks at decades */
     double x_min, x_max;  /* axis range; x_min == x_max (e.g. both 0): from the data */
     double y_min, y_max;  /* likewise; a given range clips what lies outside it */
-    int width, height;    /* picture size in pixels, 160..16384; 0: 640 and 400 */
+    int width, height;    /* picture size in pixels, 160..16384; init: 640 and 400 */
     int legend;           /* 0: upper right, 1: upper left, 2: lower left, 3: lower right,
                              -1: no legend */
     int n_series;         /* 0..IMPINN_PLOT_MAX_SERIES */
     impinn_plot_series series[IMPINN_PLOT_MAX_SERIES];
 } impinn_plot;
 
-/* Zero *plot (every default) and set its title and axis labels (each may be NULL). */
+/* Fill *plot with the defaults (640 x 400 pixels, linear axes whose ranges follow the data,
+   legend upper right, no series) and set its title and axis labels (each may be NULL). */
 IMPINN_DEF void impinn_plot_init(impinn_plot *plot, const char *title, const char *xlabel,
                                  const char *ylabel);
 /* Append a series of n points (x may be NULL: x_i = i); other fields of the series stay zero,
@@ -8213,8 +8222,19 @@ done:
     return r;
 }
 
+static impinn_result impinn__sfem_create(impinn_sfem *out, const impinn_scene *scene,
+                                         const impinn_sfem_config *config, impinn_error *err);
+
 IMPINN_DEF impinn_result impinn_sfem_create(impinn_sfem *out, const impinn_scene *scene,
                                             const impinn_sfem_config *config, impinn_error *err)
+{
+    impinn_result r = impinn__sfem_create(out, scene, config, err);
+    if (r != IMPINN_OK && out) memset(out, 0, sizeof *out); /* empty: destroy accepts it */
+    return r;
+}
+
+static impinn_result impinn__sfem_create(impinn_sfem *out, const impinn_scene *scene,
+                                         const impinn_sfem_config *config, impinn_error *err)
 {
     impinn_sfem_config o;
     impinn_sfem tmp, *s = &tmp;
@@ -10966,6 +10986,8 @@ IMPINN_DEF void impinn_plot_init(impinn_plot *plot, const char *title, const cha
                                  const char *ylabel)
 {
     memset(plot, 0, sizeof *plot);
+    plot->width = 640;
+    plot->height = 400;
     plot->title = title;
     plot->xlabel = xlabel;
     plot->ylabel = ylabel;
@@ -11169,10 +11191,10 @@ static impinn_result impinn__plot_check(const char *path, const impinn_plot *p,
             return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: series %d has n = %d and y = %s",
                                 path, s, ser->n, ser->y ? "data" : "NULL");
     }
-    if ((p->width != 0 && (p->width < 160 || p->width > 16384)) ||
-        (p->height != 0 && (p->height < 160 || p->height > 16384)))
-        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: size %d x %d (160..16384 or 0)", path,
-                            p->width, p->height);
+    if (p->width < 160 || p->width > 16384 || p->height < 160 || p->height > 16384)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                            "%s: plot size %d x %d (need 160..16384 each; impinn_plot_init sets "
+                            "640 x 400)", path, p->width, p->height);
     if (p->legend < -1 || p->legend > 3)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: legend = %d (-1..3)", path,
                             p->legend);
@@ -11222,8 +11244,8 @@ typedef struct impinn__svg_layout {
 /* The layout for a plot whose y tick labels are at most `widest` pixels wide. */
 static void impinn__svg_layout_make(const impinn_plot *p, double widest, impinn__svg_layout *L)
 {
-    L->width = p->width ? p->width : 640;
-    L->height = p->height ? p->height : 400;
+    L->width = p->width;
+    L->height = p->height;
     L->left = 16.0 + widest + (p->ylabel ? 22.0 : 0.0);
     L->right = L->width - 16.0;
     L->top = p->title ? 36.0 : 14.0;

@@ -764,8 +764,14 @@ static void svg_plot_rejects_bad_arguments(void)
     CHECK(impinn_plot_write_svg(path, &plot, &err) == IMPINN_ERR_ARGUMENT);
     CHECK(impinn_plot_write_svg(path, NULL, &err) == IMPINN_ERR_ARGUMENT);
     CHECK(!out_exists(path));
-    /* An empty, zero-filled plot is valid. */
+    /* A zero-filled plot is not one (init it): the message says what init sets. */
     memset(&plot, 0, sizeof plot);
+    CHECK(impinn_plot_write_svg(path, &plot, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(err.message, "plot size 0 x 0") && strstr(err.message, "640 x 400"));
+    CHECK(!out_exists(path));
+    /* An empty initialised plot is valid, 640 x 400. */
+    impinn_plot_init(&plot, NULL, NULL, NULL);
+    CHECK(plot.width == 640 && plot.height == 400);
     CHECK(impinn_plot_write_svg(path, &plot, &err) == IMPINN_OK);
     CHECK(out_exists(path));
     while (plot.n_series < IMPINN_PLOT_MAX_SERIES) impinn_plot_add(&plot, "s", 2, NULL, y);
@@ -870,7 +876,7 @@ static void writers_in_a_missing_directory_fail_with_io_naming_the_path(void)
     CHECK(!out_exists(png) && !out_tmp_exists(png));
     CHECK(impinn_heatmap_write(heat, f, 1, 1, 0, 0, NULL, &err) == IMPINN_ERR_IO);
     CHECK(strstr(err.message, heat) != NULL && !out_exists(heat));
-    memset(&plot, 0, sizeof plot);
+    impinn_plot_init(&plot, NULL, NULL, NULL);
     CHECK(impinn_plot_write_svg(svg, &plot, &err) == IMPINN_ERR_IO);
     CHECK(strstr(err.message, svg) != NULL && !out_exists(svg));
     CHECK(impinn_vtk_write(vtk, 1, xyz, 0, NULL, 0, NULL, NULL, &err) == IMPINN_ERR_IO);

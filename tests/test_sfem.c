@@ -778,7 +778,7 @@ static void sfem_config_set_takes_names_and_checks_the_create_ranges(void)
     impinn_sfem_destroy(&s);
 }
 
-static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
+static void sfem_bad_arguments_get_clear_errors_and_leave_an_empty_solver(void)
 {
     impinn_scene sc;
     impinn_sfem s, copy;
@@ -787,8 +787,8 @@ static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
     double *U0;
     int i;
     sfem_steep_cloth(&sc);
-    memset(&s, 0xA5, sizeof s);
-    copy = s;
+    memset(&s, 0xA5, sizeof s); /* garbage in: a failed create must still leave s empty */
+    memset(&copy, 0, sizeof copy);
     o = sfem_opts(1, 1.0, 1);
     CHECK(impinn_sfem_create(&s, &sc, &o, &err) == IMPINN_ERR_RANGE);
     CHECK(strstr(err.message, "n = 1") != NULL);
@@ -835,7 +835,8 @@ static void sfem_bad_arguments_get_clear_errors_and_change_nothing(void)
     CHECK(impinn_sfem_create(NULL, &sc, &o, &err) == IMPINN_ERR_ARGUMENT);
     CHECK(impinn_sfem_create(&s, NULL, &o, &err) == IMPINN_ERR_ARGUMENT);
     CHECK(impinn_sfem_create(&s, &sc, NULL, &err) == IMPINN_ERR_ARGUMENT); /* init it first */
-    CHECK(memcmp(&s, &copy, sizeof s) == 0); /* untouched by every failure */
+    CHECK(memcmp(&s, &copy, sizeof s) == 0); /* every failure leaves it zeroed ... */
+    impinn_sfem_destroy(&s);                  /* ... which destroy accepts */
     /* a working solver: bad step arguments leave the state as it was */
     CHECK(impinn_sfem_create(&s, &sc, &o, NULL) == IMPINN_OK);
     CHECK(impinn_sfem_step(&s, 2, NULL) == IMPINN_OK);
@@ -1217,7 +1218,7 @@ static void suite_sfem(void)
     RUN(sfem_metric_grid_weights_and_relative_l2);
     RUN(sfem_mass_balance_accumulator_converges_on_an_exact_solution);
     RUN(sfem_sfem_on_the_metric_grid_balances_to_discretization_accuracy);
-    RUN(sfem_bad_arguments_get_clear_errors_and_change_nothing);
+    RUN(sfem_bad_arguments_get_clear_errors_and_leave_an_empty_solver);
     RUN(sfem_time_order_self_convergence_is_one_or_two);
     RUN(sfem_manufactured_solution_gives_time_order_one_or_two);
     RUN(sfem_two_step_schemes_balance_mass_exactly);

@@ -1148,7 +1148,7 @@ static void stab_scene_fold(impinn_scene *s, const double fold[3])
 /* A steep fold: the wrinkle scene at |A| 10 or ~1000 cycles makes lifted triangles with angles
    of 0.005 to 180 degrees and thousands of negative cotangent weights. init either repairs it
    (mollified lengths, flips: finite K, positive masses) and then steps with finite fields, or
-   rejects it with IMPINN_ERR_NUMERIC and a message, leaving *s untouched; never a NaN. */
+   rejects it with IMPINN_ERR_NUMERIC and a message, leaving *s empty (zeroed); never a NaN. */
 static void stab_sfem_slivers_are_repaired_or_rejected(void)
 {
     static const double fold[][3] = {{1, 5.61, 32}, {10, 5.61, 16}, {10, 665.3, 64},
@@ -1170,10 +1170,10 @@ static void stab_sfem_slivers_are_repaired_or_rejected(void)
             r = impinn_sfem_create(&f, &s, &o, &e);
             CHECK(r == IMPINN_OK || r == IMPINN_ERR_NUMERIC);
             if (r != IMPINN_OK) {
-                unsigned char mark[sizeof f];
-                memset(mark, 0x5a, sizeof mark);
+                unsigned char zero[sizeof f];
+                memset(zero, 0, sizeof zero);
                 CHECK(strncmp(e.message, "impinn_sfem_create: ", 18) == 0);
-                CHECK(memcmp(&f, mark, sizeof f) == 0);
+                CHECK(memcmp(&f, zero, sizeof f) == 0);
                 continue;
             }
             for (i = 0; i < f.nv; ++i)
