@@ -521,28 +521,34 @@ typedef enum impinn_sampler {
 typedef void (*impinn_ic_fn)(void *user, double u, double v, double *U, double *V);
 
 typedef struct impinn_pinn_config {
+    /* The number after ';' in each comment is the default of impinn_pinn_config_init (the
+       recipe), with the paper's value (impinn_pinn_config_init_paper) beside it where the
+       two differ. */
     /* network */
     int fourier_m;        /* m, number of frequencies (features 2m); 128 */
-    double fourier_sigma; /* sigma of B; 10 */
-    int depth;            /* hidden tanh layers; 4 */
-    int width;            /* units per hidden layer; 128 */
+    double fourier_sigma; /* sigma of B; 3 (paper 10) */
+    int depth;            /* hidden tanh layers; 3 (paper 4) */
+    int width;            /* units per hidden layer; 64 (paper 128) */
     /* batches, drawn fresh every iteration */
-    int n_pde;       /* collocation points in [0,1]^2 x [0,T]; 8192 */
-    int n_bc;        /* boundary points; 2048 */
-    int n_ic;        /* initial points; 2048 */
-    int mass_slices; /* S time slices of the mass loss; 32 */
-    impinn_sampler sampler;
-    /* loss weights (the mass weight and its ramp come from the scene) */
+    int n_pde;       /* collocation points in [0,1]^2 x [0,T]; 512 (paper 8192) */
+    int n_bc;        /* boundary points; 128 (paper 2048) */
+    int n_ic;        /* initial points; 0 (paper 2048: the soft initial condition) */
+    int mass_slices; /* S time slices of the mass loss; 16 (paper 32) */
+    impinn_sampler sampler; /* IMPINN_SAMPLER_STRATIFIED */
+    /* loss weights (the mass weight and its ramp come from the scene); 1, 1, 1 */
     double w_pde, w_bc, w_ic;
     /* Adam and the learning-rate schedule:
-       lr(it) = lr * min(1, (it + 1) / warmup_iters) * decay_rate^(it / decay_steps) */
+       lr(it) = lr * min(1, (it + 1) / warmup_iters) * decay_rate^(it / decay_steps)
+       lr 3e-3 (paper 1e-3), beta1 0.9, beta2 0.999, adam_eps 1e-8; warmup_iters 200 (paper 0),
+       decay_rate 0.5 (paper 1: constant), decay_steps 500 (paper 1000); when marching, it
+       counts the iterations of the current window */
     double lr, beta1, beta2, adam_eps;
     int warmup_iters;
     double decay_rate;
     int decay_steps;
     double clip_norm; /* clip the gradient's 2-norm to this; 0 = off */
     /* trainer */
-    uint64_t seed;     /* B, initial weights and every batch derive from it */
+    uint64_t seed;     /* B, initial weights and every batch derive from it; 1 */
     int log_every;     /* a progress line every N iterations (to log_fn); 0 = none */
     impinn_log_fn log_fn; /* receives every line the library prints; NULL: stderr. Not saved
                              in checkpoints (code, not data): a loaded model logs to stderr */
@@ -554,7 +560,8 @@ typedef struct impinn_pinn_config {
        time; t_end <= 0 means T) and initial points at t_start, with targets from ic_fn (NULL:
        the scene's initial condition; then t_start should be 0). causal_eps > 0 weights the
        residual of time slice s by w_s = exp(-causal_eps sum_{k<s} L_k), L_k the slice's mean
-       squared residual, held constant in the gradient (Wang, Sankaran, Perdikaris 2022). */
+       squared residual, held constant in the gradient (Wang, Sankaran, Perdikaris 2022).
+       Defaults 0, 0 (all of [0, T]) and 0 (no causal weights). */
     double t_start, t_end;
     double causal_eps;
     impinn_ic_fn ic_fn;
@@ -570,20 +577,24 @@ typedef struct impinn_pinn_config {
     /* Time-marching (section "Time-marching" below; march = 0 is the paper's formulation and
        every field below is then unused). Windows [e_k, e_k+1] of lengths
        D_k = min(march_max, march_first * march_growth^k), the last one cut at T. */
-    int march;              /* 1: one network per window, local time s in [0, 1] as input */
+    int march;              /* 1: one network per window, local time s in [0, 1] as input;
+                               1 (paper 0) */
     double march_first;     /* D_0, time units; 2 */
     double march_growth;    /* D_k+1 / D_k, >= 1; 1.5 */
     double march_max;       /* longest window, time units; 10 */
     int march_iters;        /* impinn_pinn_train advances to the next window after this many
-                               iterations in a window; 0: only impinn_pinn_next_window does */
-    int hard_ic;            /* 1: U = U_k + s D_k sigma_U N (the IC holds exactly); 0: IC loss */
+                               iterations in a window; 0: only impinn_pinn_next_window does;
+                               1000 */
+    int hard_ic;            /* 1: U = U_k + s D_k sigma_U N (the IC holds exactly); 0: IC
+                               loss; 1 */
     int march_pool;         /* fixed spatial collocation points per model (PDE batches are
                                drawn from them; boundary pool: a quarter as many); 16384 */
-    double fourier_sigma_t; /* sigma of the time column of B; 0: fourier_sigma */
-    int gradnorm_every;     /* grad-norm weights every N iterations; 0: off (weights 1) */
+    double fourier_sigma_t; /* sigma of the time column of B, 0: fourier_sigma; 1 (paper 0) */
+    int gradnorm_every;     /* grad-norm weights every N iterations; 0: off (weights 1); 0 */
     double gradnorm_momentum; /* w <- m w + (1 - m) w_new; 0.9 */
     double march_focus;     /* f in [0, 1): the share of PDE draws that follow the rate at the
-                               window's start (the fronts), importance-weighted; 0: uniform */
+                               window's start (the fronts), importance-weighted; 0: uniform;
+                               0 */
     int learn;              /* IMPINN_LEARN bits of the coefficients trained beside the network
                                (section 7, "The PINN method"; marching only); 0: none */
     double w_data;          /* weight of the data loss (impinn_pinn_set_observations); 1 */
@@ -801,6 +812,13 @@ typedef struct impinn_window_info {
 /* The marching state now. Errors: ARGUMENT (NULL, or a model with march = 0). */
 IMPINN_DEF impinn_result impinn_pinn_window(const impinn_pinn *pinn, impinn_window_info *out,
                                             impinn_error *err);
+/* The marching model's PDE collocation pool: *u and *v point at its march_pool parametric
+   points (owned by the model, valid until it is destroyed; read only). Returns the count; 0
+   (and NULL pointers) for NULL arguments or a model with march = 0. A diagnostic: the pool is
+   fixed for the whole run, so the residual at these points, against the residual between
+   them, shows how far the chained windows fit the pool rather than the surface
+   (bench/march_diagnose.c). */
+IMPINN_DEF int impinn_pinn_pool(const impinn_pinn *pinn, const double **u, const double **v);
 /* End window k: its network is frozen, U_k+1 = window k at s = 1 is computed at the pool
    points with its jets, the residual scales of window k+1 are measured there, and training
    continues (warm start) in window k+1. Errors: ARGUMENT (march = 0), RANGE (k is the last
@@ -4068,63 +4086,65 @@ struct impinn_pinn {
 };
 
 /* The numeric fields of impinn_pinn_config, one line each, in the order their ranges are
-   checked: X(kind, field, lo, hi, paper, slot, since). kind I (int), D (double) or E (enum:
-   range checked, not settable by name); [lo, hi] the allowed range (a bound may name another
-   field through c); paper the value of impinn_pinn_config_init_paper; slot the field's place
+   checked: X(kind, field, default, paper, lo, hi, slot, since), the shape of the scene's and
+   the SFEM's tables (kind, field, default, range, then the table's own columns). kind I (int),
+   D (double) or E (enum: range checked, not settable by name); default the value of
+   impinn_pinn_config_init (the recipe), paper that of impinn_pinn_config_init_paper; [lo, hi]
+   the allowed range (a bound may name another field through c); slot the field's place
    among the int32 (I, E) or float64 (D) records of a checkpoint, present in files of version
    >= since. This one list makes the defaults, impinn__check_config, impinn_pinn_config_set's
    names and the checkpoint's order and size. A new field is one line: the next free slot of
    its kind, since = the new IMPINN__CKPT_VERSION (older files then keep the paper value). */
 #define IMPINN__PINN_FIELDS(X) \
-    X(I, fourier_m, 1, 4096, 128, 0, 1) \
-    X(D, fourier_sigma, 0, 1e4, 10.0, 0, 1) \
-    X(I, depth, 1, 64, 4, 1, 1) \
-    X(I, width, 1, 4096, 128, 2, 1) \
-    X(I, n_pde, 1, 4194304, 8192, 3, 1) \
-    X(I, n_bc, 0, 4194304, 2048, 4, 1) \
-    X(I, n_ic, 0, 4194304, 2048, 5, 1) \
-    X(I, mass_slices, 1, c->n_pde, 32, 6, 1) \
-    X(E, sampler, 0, 1, IMPINN_SAMPLER_STRATIFIED, 7, 1) \
-    X(D, w_pde, 0, 1e12, 1.0, 1, 1) \
-    X(D, w_bc, 0, 1e12, 1.0, 2, 1) \
-    X(D, w_ic, 0, 1e12, 1.0, 3, 1) \
-    X(D, lr, 1e-12, 10, 1e-3, 4, 1) \
-    X(D, beta1, 0, 0.999999, 0.9, 5, 1) \
-    X(D, beta2, 0, 0.99999999, 0.999, 6, 1) \
-    X(D, adam_eps, 1e-30, 1, 1e-8, 7, 1) \
-    X(I, warmup_iters, 0, 1e9, 0, 8, 1) \
-    X(D, decay_rate, 1e-6, 1, 1.0, 8, 1) \
-    X(I, decay_steps, 1, 1e9, 1000, 9, 1) \
-    X(D, clip_norm, 0, 1e12, 0.0, 9, 1) \
-    X(I, log_every, 0, 1e9, 0, 10, 1) \
-    X(I, max_rollbacks, 0, 1000, 5, 11, 1) \
-    X(I, max_total_rollbacks, 0, 1000, 20, 14, 2) \
-    X(D, t_start, 0, 1e9, 0.0, 10, 1) \
-    X(D, t_end, 0, 1e9, 0.0, 11, 1) \
-    X(D, causal_eps, 0, 1e12, 0.0, 12, 1) \
-    X(I, sample_blocks, 1, c->n_pde, 1, 12, 2) \
-    X(I, data_ranks, 1, 1048576, 1, 13, 2) \
-    X(I, march, 0, 1, 0, 15, 3) \
-    X(D, march_first, 1e-9, 1e9, 2.0, 13, 3) \
-    X(D, march_growth, 1, 100, 1.5, 14, 3) \
-    X(D, march_max, 1e-9, 1e9, 10.0, 15, 3) \
-    X(I, march_iters, 0, 1e9, 1000, 16, 3) \
-    X(I, hard_ic, 0, 1, 1, 17, 3) \
-    X(I, march_pool, 16, 262144, 16384, 18, 3) \
-    X(D, fourier_sigma_t, 0, 1e4, 0.0, 16, 3) \
-    X(I, gradnorm_every, 0, 1e9, 0, 19, 3) \
-    X(D, gradnorm_momentum, 0, 0.999999, 0.9, 17, 3) \
-    X(D, march_focus, 0, 0.99, 0.0, 18, 4) \
-    X(I, learn, 0, IMPINN_LEARN_ALL, 0, 20, 5) \
-    X(D, w_data, 0, 1e12, 1.0, 19, 5) \
-    X(D, coef_lr, 0, 1, 1e-3, 20, 5)
+    X(I, fourier_m, 128, 128, 1, 4096, 0, 1) \
+    X(D, fourier_sigma, 3.0, 10.0, 0, 1e4, 0, 1) /* measured: 12 -> 8 -> 6 -> 5 -> 4 -> 3 each better (bench/README) */ \
+    X(I, depth, 3, 4, 1, 64, 1, 1) \
+    X(I, width, 64, 128, 1, 4096, 2, 1) \
+    X(I, n_pde, 512, 8192, 1, 4194304, 3, 1) /* measured: at equal wall time 2048 -> 1024 -> 512 each better, 256 worse */ \
+    X(I, n_bc, 128, 2048, 0, 4194304, 4, 1) \
+    X(I, n_ic, 0, 2048, 0, 4194304, 5, 1) \
+    X(I, mass_slices, 16, 32, 1, c->n_pde, 6, 1) \
+    X(E, sampler, IMPINN_SAMPLER_STRATIFIED, IMPINN_SAMPLER_STRATIFIED, 0, 1, 7, 1) \
+    X(D, w_pde, 1.0, 1.0, 0, 1e12, 1, 1) \
+    X(D, w_bc, 1.0, 1.0, 0, 1e12, 2, 1) \
+    X(D, w_ic, 1.0, 1.0, 0, 1e12, 3, 1) \
+    X(D, lr, 3e-3, 1e-3, 1e-12, 10, 4, 1) \
+    X(D, beta1, 0.9, 0.9, 0, 0.999999, 5, 1) \
+    X(D, beta2, 0.999, 0.999, 0, 0.99999999, 6, 1) \
+    X(D, adam_eps, 1e-8, 1e-8, 1e-30, 1, 7, 1) \
+    X(I, warmup_iters, 200, 0, 0, 1e9, 8, 1) /* per window: a warm start hit by the full rate forgets itself */ \
+    X(D, decay_rate, 0.5, 1.0, 1e-6, 1, 8, 1) /* per window: lr 3e-3 * min(1, (it + 1) / 200) * 0.5^(it / 500) */ \
+    X(I, decay_steps, 500, 1000, 1, 1e9, 9, 1) \
+    X(D, clip_norm, 0.0, 0.0, 0, 1e12, 9, 1) \
+    X(I, log_every, 0, 0, 0, 1e9, 10, 1) \
+    X(I, max_rollbacks, 5, 5, 0, 1000, 11, 1) \
+    X(I, max_total_rollbacks, 20, 20, 0, 1000, 14, 2) \
+    X(D, t_start, 0.0, 0.0, 0, 1e9, 10, 1) \
+    X(D, t_end, 0.0, 0.0, 0, 1e9, 11, 1) \
+    X(D, causal_eps, 0.0, 0.0, 0, 1e12, 12, 1) \
+    X(I, sample_blocks, 1, 1, 1, c->n_pde, 12, 2) \
+    X(I, data_ranks, 1, 1, 1, 1048576, 13, 2) \
+    X(I, march, 1, 0, 0, 1, 15, 3) \
+    X(D, march_first, 2.0, 2.0, 1e-9, 1e9, 13, 3) \
+    X(D, march_growth, 1.5, 1.5, 1, 100, 14, 3) \
+    X(D, march_max, 10.0, 10.0, 1e-9, 1e9, 15, 3) \
+    X(I, march_iters, 1000, 1000, 0, 1e9, 16, 3) \
+    X(I, hard_ic, 1, 1, 0, 1, 17, 3) \
+    X(I, march_pool, 16384, 16384, 16, 262144, 18, 3) \
+    X(D, fourier_sigma_t, 1.0, 0.0, 0, 1e4, 16, 3) \
+    X(I, gradnorm_every, 0, 0, 0, 1e9, 19, 3) /* measured: grad-norm weights cost accuracy here (bench/README) */ \
+    X(D, gradnorm_momentum, 0.9, 0.9, 0, 0.999999, 17, 3) \
+    X(D, march_focus, 0.0, 0.0, 0, 0.99, 18, 4) \
+    X(I, learn, 0, 0, 0, IMPINN_LEARN_ALL, 20, 5) \
+    X(D, w_data, 1.0, 1.0, 0, 1e12, 19, 5) \
+    X(D, coef_lr, 1e-3, 1e-3, 0, 1, 20, 5)
 
 /* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
 #define IMPINN__COUNT_I(f) +1
 #define IMPINN__COUNT_E(f) +1
 #define IMPINN__COUNT_D(f)
-#define IMPINN__COUNT_INT(kind, f, lo, hi, paper, slot, since) IMPINN__COUNT_##kind(f)
-#define IMPINN__COUNT_REAL(kind, f, lo, hi, paper, slot, since) IMPINN__COUNT_##kind##R(f)
+#define IMPINN__COUNT_INT(kind, f, def, paper, lo, hi, slot, since) IMPINN__COUNT_##kind(f)
+#define IMPINN__COUNT_REAL(kind, f, def, paper, lo, hi, slot, since) IMPINN__COUNT_##kind##R(f)
 #define IMPINN__COUNT_IR(f)
 #define IMPINN__COUNT_ER(f)
 #define IMPINN__COUNT_DR(f) +1
@@ -4136,7 +4156,7 @@ enum {
 IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *c)
 {
     memset(c, 0, sizeof *c); /* ic_fn, ic_user, log_fn, log_user: NULL */
-#define IMPINN__PAPER(kind, f, lo, hi, paper, slot, since) c->f = paper;
+#define IMPINN__PAPER(kind, f, def, paper, lo, hi, slot, since) c->f = paper;
     IMPINN__PINN_FIELDS(IMPINN__PAPER)
 #undef IMPINN__PAPER
     c->seed = 1;
@@ -4144,23 +4164,11 @@ IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *c)
 
 IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *c)
 {
-    impinn_pinn_config_init_paper(c);
-    c->fourier_m = 128;
-    c->fourier_sigma = 3.0; /* measured: 12 -> 8 -> 6 -> 5 -> 4 -> 3 each better (bench/README) */
-    c->lr = 3e-3;
-    c->warmup_iters = 200; /* per window: a warm start hit by the full rate forgets itself */
-    c->decay_rate = 0.5;   /* per window: lr 3e-3 * min(1, (it + 1) / 200) * 0.5^(it / 500) */
-    c->decay_steps = 500;
-    c->fourier_sigma_t = 1.0;
-    c->depth = 3;
-    c->width = 64;
-    c->n_pde = 512; /* measured: at equal wall time 2048 -> 1024 -> 512 each better, 256 worse */
-    c->n_bc = 128;
-    c->n_ic = 0;
-    c->mass_slices = 16;
-    c->march = 1;
-    c->hard_ic = 1;
-    c->gradnorm_every = 0; /* measured: grad-norm weights cost accuracy here (bench/README) */
+    memset(c, 0, sizeof *c); /* ic_fn, ic_user, log_fn, log_user: NULL */
+#define IMPINN__RECIPE(kind, f, def, paper, lo, hi, slot, since) c->f = def;
+    IMPINN__PINN_FIELDS(IMPINN__RECIPE)
+#undef IMPINN__RECIPE
+    c->seed = 1;
 }
 
 IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const char *name,
@@ -4169,7 +4177,7 @@ IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const cha
 #define IMPINN__SET_I(f) {#f, NULL, &c->f},
 #define IMPINN__SET_D(f) {#f, &c->f, NULL},
 #define IMPINN__SET_E(f)
-#define IMPINN__SET(kind, f, lo, hi, paper, slot, since) IMPINN__SET_##kind(f)
+#define IMPINN__SET(kind, f, def, paper, lo, hi, slot, since) IMPINN__SET_##kind(f)
     const struct { const char *name; double *d; int *i; } fields[] = {
         IMPINN__PINN_FIELDS(IMPINN__SET)};
 #undef IMPINN__SET
@@ -4202,7 +4210,7 @@ IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
 static impinn_result impinn__check_config(const impinn_pinn_config *c, impinn_error *err)
 {
     impinn_result r;
-#define IMPINN__RULE(kind, field, lo, hi, paper, slot, since)                                 \
+#define IMPINN__RULE(kind, field, def, paper, lo, hi, slot, since)                     \
     if ((r = impinn__check_range(err, "pinn." #field, (double)c->field, lo, hi,                \
                                  #lo " <= " #field " <= " #hi)) != IMPINN_OK)                 \
         return r;
@@ -6889,6 +6897,14 @@ IMPINN_DEF impinn_result impinn_pinn_window(const impinn_pinn *p, impinn_window_
     return IMPINN_OK;
 }
 
+IMPINN_DEF int impinn_pinn_pool(const impinn_pinn *p, const double **u, const double **v)
+{
+    const int ok = p && u && v && p->cfg.march;
+    if (u) *u = ok ? p->pool.u : NULL;
+    if (v) *v = ok ? p->pool.v : NULL;
+    return ok ? p->pool.n : 0;
+}
+
 /* Marching inference for n <= chunk points (t checked against the horizon): U_0 from the
    closed-form jets, then windows 0, 1, ... in turn: a point whose window is later takes
    U_j+1 = window j at s = 1, a point in window j takes its value at its own s. */
@@ -7091,7 +7107,7 @@ static void impinn__ckpt_slots(impinn_pinn_config *c, uint32_t version,
 #define IMPINN__CK_I(f, slot, since) ints[slot] = &c->f, *nints += (uint32_t)(since) <= version;
 #define IMPINN__CK_E(f, slot, since) ints[slot] = NULL, *nints += (uint32_t)(since) <= version;
 #define IMPINN__CK_D(f, slot, since) reals[slot] = &c->f, *nreals += (uint32_t)(since) <= version;
-#define IMPINN__CK(kind, f, lo, hi, paper, slot, since) IMPINN__CK_##kind(f, slot, since)
+#define IMPINN__CK(kind, f, def, paper, lo, hi, slot, since) IMPINN__CK_##kind(f, slot, since)
     IMPINN__PINN_FIELDS(IMPINN__CK)
 #undef IMPINN__CK
 #undef IMPINN__CK_I
@@ -7484,26 +7500,26 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
    6. SFEM reference
    ------------------------------------------------------------------------------------------ */
 
-/* Every numeric field of impinn_sfem_config: X(kind, name, lo, hi, default, need). kind I is
+/* Every numeric field of impinn_sfem_config: X(kind, name, default, lo, hi, need). kind I is
    int, D double, E the scheme enum; a value must be finite and in [lo, hi], and `need` says so
    in the error message. This one list makes the defaults and the range checks. */
 #define IMPINN__SFEM_FIELDS(X) \
-    X(I, n, 2, 4096, 200, "2..4096 vertices per side") \
-    X(D, dt, 1e-300, 1e300, 1.0, "a finite time step > 0") \
-    X(I, delaunay, 0, 2, 1, "0..2") \
-    X(I, consistent_mass, 0, 1, 0, "0 or 1") \
-    X(E, scheme, 0, 3, IMPINN_SFEM_IMEX, "0..3: IMEX, LINEARIZED, SBDF2, CNAB2") \
-    X(D, mollify, -1e300, 0.1, 1e-6, "finite, <= 0.1; <= 0 is off") \
-    X(D, cg_tol, 1e-300, 0.999999, 1e-10, "0 < cg_tol < 1") \
-    X(I, cg_max_iter, 1, 1e9, 1000, "1..1e9") \
-    X(I, mass_fix, 0, 1, 1, "0 or 1") \
-    X(I, extrapolate, 0, IMPINN__SFEM_HIST, 4, "0..5") \
-    X(D, tol, 0, 0.999999, 0.0, "0 <= tol < 1; 0 is fixed dt") \
-    X(D, dt_min, 1e-300, 1e300, 1e-6, "finite, > 0") \
-    X(D, dt_max, 1e-300, 1e300, 50.0, "finite, > 0") \
-    X(I, threads, 0, 1024, 0, "0..1024")
+    X(I, n, 200, 2, 4096, "2..4096 vertices per side") \
+    X(D, dt, 1.0, 1e-300, 1e300, "a finite time step > 0") \
+    X(I, delaunay, 1, 0, 2, "0..2") \
+    X(I, consistent_mass, 0, 0, 1, "0 or 1") \
+    X(E, scheme, IMPINN_SFEM_IMEX, 0, 3, "0..3: IMEX, LINEARIZED, SBDF2, CNAB2") \
+    X(D, mollify, 1e-6, -1e300, 0.1, "finite, <= 0.1; <= 0 is off") \
+    X(D, cg_tol, 1e-10, 1e-300, 0.999999, "0 < cg_tol < 1") \
+    X(I, cg_max_iter, 1000, 1, 1e9, "1..1e9") \
+    X(I, mass_fix, 1, 0, 1, "0 or 1") \
+    X(I, extrapolate, 4, 0, IMPINN__SFEM_HIST, "0..5") \
+    X(D, tol, 0.0, 0, 0.999999, "0 <= tol < 1; 0 is fixed dt") \
+    X(D, dt_min, 1e-6, 1e-300, 1e300, "finite, > 0") \
+    X(D, dt_max, 50.0, 1e-300, 1e300, "finite, > 0") \
+    X(I, threads, 0, 0, 1024, "0..1024")
 
-#define IMPINN__SFEM_DEF(kind, f, lo, hi, def, need) c->f = def;
+#define IMPINN__SFEM_DEF(kind, f, def, lo, hi, need) c->f = def;
 IMPINN_DEF void impinn_sfem_config_init(impinn_sfem_config *c)
 {
     memset(c, 0, sizeof *c); /* source = source_user = NULL */
@@ -8011,7 +8027,7 @@ static impinn_result impinn__sfem_split(impinn_sfem *s, impinn_error *err)
 #define IMPINN__SFEM_VALUE_I(f) "%d", o->f
 #define IMPINN__SFEM_VALUE_E(f) "%d", (int)o->f
 #define IMPINN__SFEM_VALUE_D(f) "%g", o->f
-#define IMPINN__SFEM_CHK(kind, f, lo, hi, def, need) \
+#define IMPINN__SFEM_CHK(kind, f, def, lo, hi, need) \
     if (!((double)o->f >= (lo) && (double)o->f <= (hi))) \
         return impinn__sfem_bad(err, #f, need, IMPINN__SFEM_VALUE_##kind(f));
 
@@ -8034,7 +8050,7 @@ static impinn_result impinn__sfem_bad(impinn_error *err, const char *name, const
 #define IMPINN__SFEM_STORE_I(f) c->f = (int)value;
 #define IMPINN__SFEM_STORE_E(f) c->f = (impinn_sfem_scheme)(int)value;
 #define IMPINN__SFEM_STORE_D(f) c->f = value;
-#define IMPINN__SFEM_SET(kind, f, lo, hi, def, need)                                           \
+#define IMPINN__SFEM_SET(kind, f, def, lo, hi, need)                                           \
     if (strcmp(name, #f) == 0) {                                                               \
         if (!(value >= (lo) && value <= (hi)) ||                                               \
             (IMPINN__SFEM_INTEGRAL_##kind && value != floor(value)))                           \

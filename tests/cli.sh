@@ -261,6 +261,24 @@ if have train && have probe; then
         fail score_pattern_statistics_of_the_exact_initial_condition_match_the_truth \
             "$(tail -n 4 "$tmp/score.out")"
     fi
+    # march_diagnose: at the unmoved pool points at s = 0 the RMS of the PDE rate of the model's
+    # state (from predictions) is the window's scale (from the library's pool jets)
+    if have march_diagnose; then
+        help march_diagnose_help march_diagnose
+        expect march_diagnose_missing_checkpoint 1 "$tmp/nope.ckpt" march_diagnose "$tmp/nope.ckpt"
+        if "$B/march_diagnose" "$tmp/m_straight/model.ckpt" --n 40 --grid 32 1 4 \
+            >"$tmp/diag.out" 2>&1 &&
+            awk 'NR == 1 { for (i = 1; i < NF; ++i) if ($i == "scales") { su = $(i + 1); sv = $(i + 2) } }
+                 $1 == "1" || $1 == "4" { rows++ }
+                 $1 == "0e+00" && $2 == "0.00" { fu = $7; fv = $8 }
+                 END { exit !(rows == 2 && su > 0 && fu > 0 && (fu - su) / su < 0.01 &&
+                              (su - fu) / su < 0.01 && (fv - sv) / sv < 0.01 &&
+                              (sv - fv) / sv < 0.01) }' "$tmp/diag.out"; then
+            ok march_diagnose_rate_at_the_pool_is_the_window_scale
+        else
+            fail march_diagnose_rate_at_the_pool_is_the_window_scale "$(head -c 600 "$tmp/diag.out")"
+        fi
+    fi
     # probe refuses times past the trained windows (t = 5 lies in window [2, 5])
     printf 'u,v,t\n0.5,0.5,4.9\n0.5,0.5,5.1\n' >"$tmp/m_pts.csv"
     expect probe_refuses_t_past_the_trained_windows 1 "outside [0,1]^2 x [0,5]" \

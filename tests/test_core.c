@@ -80,7 +80,7 @@ static void checkpoint_layout_in_the_manual_lists_the_fields_in_file_order(void)
 #define CORE_I(f, slot) ints[slot] = #f;
 #define CORE_E(f, slot) ints[slot] = #f;
 #define CORE_D(f, slot) reals[slot] = #f;
-#define CORE_FIELD(kind, f, lo, hi, paper, slot, since) CORE_##kind(f, slot)
+#define CORE_FIELD(kind, f, def, paper, lo, hi, slot, since) CORE_##kind(f, slot)
     IMPINN__PINN_FIELDS(CORE_FIELD)
 #undef CORE_FIELD
 #undef CORE_I

@@ -1,0 +1,176 @@
+/* march_diagnose: where a marching model's PDE residual lives, against an SFEM truth.
+     build/march_diagnose CKPT [--n N] [--dt DT] [--grid G] [t1 t2 ...]
+   Table 1, at each time (default 25 100 250 500 1000 2000, those the model answers), on a
+   G x G metric grid (manifold-weighted RMS, per time unit):
+     dU/dt     the model's time derivative (impinn_pinn_predict with derivatives)
+     f(U)      the rate the PDE asks of the model's own state, Du Delta_M U + R_U(U, V)
+     resid     dU/dt - f(U), the PDE residual off the collocation points
+     truth     the SFEM's dU/dt (SBDF2, central difference over +-DT)
+   and the same for V. A model that follows the truth has dU/dt ~ truth and resid << f(U).
+   Table 2, the current window at s = 0, 0.5, 1: the scaled residual mean r^2 (1 = the do-
+   nothing level of the window's scales, as in the training loss) at the model's own pool
+   points and at the pool points moved by a random offset of up to 0.001, 0.003 and 0.01 in u
+   and v (the pool spacing is 1 / sqrt(march_pool)), with the RMS of f there. Equal numbers
+   across the rows mean the state is as smooth between pool points as at them. At d = 0 and
+   s = 0 the RMS of f is the window's own scale (printed in the first line), measured by the
+   library from its pool jets: tests/cli.sh checks that the two agree. */
+#define IMPINN_IMPLEMENTATION
+#include "impinn.h"
+#include "bench_common.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct rates {
+    double dt[2], f[2], r[2]; /* dU/dt, f(U), residual; [0] U, [1] V */
+} rates;
+
+/* dt, f and r at n points from predictions; w: weights (NULL: equal). RMS over the points. */
+static rates rates_of(const impinn_scene *s, int n, const double *uvt, const impinn_prediction *p,
+                      const double *w, const double *scale)
+{
+    rates q;
+    double sw = 0.0;
+    int i, c;
+    memset(&q, 0, sizeof q);
+    for (i = 0; i < n; ++i) {
+        const double wi = w ? w[i] : 1.0, U = p[i].U, V = p[i].V;
+        const double F = impinn_feed_rate(s, uvt[3 * i], uvt[3 * i + 1]);
+        const double f[2] = {s->Du * p[i].lap_U - U * V * V + F * (1.0 - U),
+                             s->Dv * p[i].lap_V + U * V * V - (F + s->k) * V};
+        const double d[2] = {p[i].U_t, p[i].V_t};
+        for (c = 0; c < 2; ++c) {
+            const double r = (d[c] - f[c]) / (scale ? scale[c] : 1.0);
+            q.dt[c] += wi * d[c] * d[c];
+            q.f[c] += wi * f[c] * f[c];
+            q.r[c] += wi * r * r;
+        }
+        sw += wi;
+    }
+    for (c = 0; c < 2; ++c) {
+        q.dt[c] = sqrt(q.dt[c] / sw);
+        q.f[c] = sqrt(q.f[c] / sw);
+        q.r[c] = scale ? q.r[c] / sw : sqrt(q.r[c] / sw); /* scaled: mean r^2, as the loss */
+    }
+    return q;
+}
+
+static double weighted_rms(const double *f, const impinn_metric_grid *g)
+{
+    double s = 0.0;
+    int i;
+    for (i = 0; i < g->n * g->n; ++i) s += g->w[i] * f[i] * f[i];
+    return sqrt(s / g->area);
+}
+
+static double reflect01(double x) { return x < 0.0 ? -x : x > 1.0 ? 2.0 - x : x; }
+
+int main(int argc, char **argv)
+{
+    static const double defaults[] = {25, 100, 250, 500, 1000, 2000};
+    static const double jitter[] = {0.0, 1e-3, 3e-3, 1e-2}, sfrac[] = {0.0, 0.5, 1.0};
+    const char *ckpt = NULL;
+    double times[64], dt = 0.5, *uvt = NULL, *buf = NULL;
+    int nt = 0, n = 200, G = 128, i, a, j, N, np;
+    impinn_pinn *pinn = NULL;
+    impinn_error err;
+    impinn_window_info wi;
+    impinn_metric_grid g;
+    impinn_sfem sfem;
+    impinn_sfem_config so;
+    impinn_prediction *pr = NULL;
+    const impinn_scene *s;
+    const double *pu, *pv;
+    for (i = 1; i < argc; ++i) {
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            printf("usage: march_diagnose CKPT [--n N] [--dt DT] [--grid G] [t1 t2 ...]\n"
+                   "  --n N     SFEM vertices per side of the truth (default 200)\n"
+                   "  --dt DT   SFEM step (SBDF2) and half the difference of dU/dt (0.5)\n"
+                   "  --grid G  metric grid cells per side (default 128)\n"
+                   "  t1 ...    times (default 25 100 250 500 1000 2000, those answered)\n");
+            return 0;
+        } else if ((!strcmp(argv[i], "--n") || !strcmp(argv[i], "--dt") ||
+                    !strcmp(argv[i], "--grid")) && i + 1 < argc) {
+            const double x = atof(argv[i + 1]);
+            if (!(x > 0)) return fprintf(stderr, "march_diagnose: bad %s\n", argv[i]), 2;
+            if (argv[i][2] == 'n') n = (int)x;
+            else if (argv[i][2] == 'd') dt = x;
+            else G = (int)x;
+            ++i;
+        } else if (!ckpt) {
+            ckpt = argv[i];
+        } else if (nt < 64) {
+            times[nt++] = atof(argv[i]);
+        }
+    }
+    if (!ckpt) return fprintf(stderr, "usage: march_diagnose CKPT [...] (--help)\n"), 2;
+    if (impinn_pinn_load(&pinn, ckpt, &err) != IMPINN_OK ||
+        impinn_pinn_window(pinn, &wi, &err) != IMPINN_OK) {
+        fprintf(stderr, "march_diagnose: %s\n", err.message);
+        impinn_pinn_destroy(pinn);
+        return 1;
+    }
+    if (!nt)
+        for (a = 0; a < 6; ++a)
+            if (defaults[a] <= wi.horizon) times[nt++] = defaults[a];
+    s = impinn_pinn_scene(pinn);
+    impinn_sfem_config_init(&so);
+    so.n = n, so.dt = dt, so.scheme = IMPINN_SFEM_SBDF2;
+    np = impinn_pinn_pool(pinn, &pu, &pv);
+    N = G * G > np ? G * G : np;
+    uvt = (double *)malloc(sizeof(double) * 3 * (size_t)N);
+    buf = (double *)malloc(sizeof(double) * 4 * (size_t)N);
+    pr = (impinn_prediction *)malloc(sizeof *pr * (size_t)N);
+    if (!uvt || !buf || !pr || impinn_metric_grid_create(&g, s, G, &err) != IMPINN_OK ||
+        impinn_sfem_create(&sfem, s, &so, &err) != IMPINN_OK) {
+        fprintf(stderr, "march_diagnose: %s\n", uvt && buf && pr ? err.message : "out of memory");
+        return 1;
+    }
+    printf("march_diagnose: %s, window %d/%d [%g, %g], %lld iterations in it, scales %.4e "
+           "%.4e; truth SFEM n = %d, dt = %g; grid %d^2\n", ckpt, wi.index + 1, wi.count,
+           wi.t_start, wi.t_end, (long long)wi.iterations, wi.scale_U, wi.scale_V, n, dt, G);
+    printf("     t | U: dU/dt    f(U)      resid     truth     | V: dV/dt    f(V)      resid"
+           "     truth\n");
+    for (a = 0; a < nt; ++a) {
+        const double t = times[a];
+        double *U1 = buf, *V1 = buf + N, *U2 = buf + 2 * N, *V2 = buf + 3 * N, tr[2];
+        rates q;
+        if (t < dt || t > wi.horizon || t < sfem.t) continue; /* the truth only moves forward */
+        for (i = 0; i < G * G; ++i) uvt[3 * i] = g.u[i], uvt[3 * i + 1] = g.v[i], uvt[3 * i + 2] = t;
+        if (impinn_pinn_predict(pinn, (size_t)(G * G), uvt, 1, pr, &err) != IMPINN_OK ||
+            impinn_sfem_advance_to(&sfem, t - dt, &err) != IMPINN_OK) break;
+        impinn_sfem_eval_grid(&sfem, &g, U1, V1);
+        if (impinn_sfem_advance_to(&sfem, t + dt, &err) != IMPINN_OK) break;
+        impinn_sfem_eval_grid(&sfem, &g, U2, V2);
+        for (i = 0; i < G * G; ++i) U1[i] = (U2[i] - U1[i]) / (2 * dt), V1[i] = (V2[i] - V1[i]) / (2 * dt);
+        tr[0] = weighted_rms(U1, &g), tr[1] = weighted_rms(V1, &g);
+        q = rates_of(s, G * G, uvt, pr, g.w, NULL);
+        printf("%6g | %.3e %.3e %.3e %.3e | %.3e %.3e %.3e %.3e\n", t, q.dt[0], q.f[0], q.r[0],
+               tr[0], q.dt[1], q.f[1], q.r[1], tr[1]);
+    }
+    printf("window %d: scaled residual mean r^2 (1: doing nothing) at the %d pool points, moved by "
+           "up to d\n      d     s | r^2 U   r^2 V | RMS f(U)  RMS f(V)\n", wi.index + 1, np);
+    for (j = 0; j < 4; ++j)
+        for (a = 0; a < 3; ++a) {
+            const double scale[2] = {wi.scale_U, wi.scale_V};
+            impinn_rng rng;
+            rates q;
+            impinn_rng_seed(&rng, 5);
+            for (i = 0; i < np; ++i) {
+                uvt[3 * i] = reflect01(pu[i] + jitter[j] * (2 * impinn_rng_uniform(&rng) - 1));
+                uvt[3 * i + 1] = reflect01(pv[i] + jitter[j] * (2 * impinn_rng_uniform(&rng) - 1));
+                uvt[3 * i + 2] = wi.t_start + sfrac[a] * (wi.t_end - wi.t_start);
+            }
+            if (impinn_pinn_predict(pinn, (size_t)np, uvt, 1, pr, &err) != IMPINN_OK) break;
+            q = rates_of(s, np, uvt, pr, NULL, scale);
+            printf("  %.0e  %4.2f | %.3f   %.3f   | %.3e %.3e\n", jitter[j], sfrac[a], q.r[0],
+                   q.r[1], q.f[0], q.f[1]);
+        }
+    if (err.code != IMPINN_OK) fprintf(stderr, "march_diagnose: %s\n", err.message);
+    free(uvt), free(buf), free(pr);
+    impinn_metric_grid_destroy(&g);
+    impinn_sfem_destroy(&sfem);
+    impinn_pinn_destroy(pinn);
+    return err.code != IMPINN_OK;
+}
