@@ -22,28 +22,29 @@
          impinn_scene scene;
          impinn_pinn_config cfg;
          impinn_pinn *pinn = NULL;
-         impinn_sfem sfem;
+         impinn_sfem sfem = {0};                                 // empty until created
          impinn_sfem_config opt;
-         impinn_metric_grid grid;
+         impinn_metric_grid grid = {0};
          impinn_error err;
-         impinn_scene_init_cloth(&scene, &err);                  // the embedded cloth
+         int ok = impinn_scene_init_cloth(&scene, &err) == IMPINN_OK; // the embedded cloth
          impinn_pinn_config_init(&cfg);                          // the time-marching recipe
          cfg.n_pde = 256, cfg.n_bc = 64, cfg.march_pool = 1024;  // small batches: a second
-         if (impinn_pinn_create(&pinn, &scene, &cfg, &err) ||
-             impinn_pinn_march(pinn, t, 0.0, 300, NULL, NULL, &err)) // 300 iterations to t
-             return fprintf(stderr, "hello: %s\n", err.message), 1;
+         ok = ok && impinn_pinn_create(&pinn, &scene, &cfg, &err) == IMPINN_OK &&
+              impinn_pinn_march(pinn, t, 0.0, 300, NULL, NULL, &err) == IMPINN_OK; // 300 its
          impinn_sfem_config_init(&opt);                          // the reference solver
          opt.n = 100;
-         if (impinn_sfem_create(&sfem, &scene, &opt, &err) ||
-             impinn_sfem_advance_to(&sfem, t, &err))
-             return fprintf(stderr, "hello: %s\n", err.message), 1;
-         ok = impinn_metric_grid_create(&grid, &scene, N, &err) == IMPINN_OK && // one quadrature
+         ok = ok && impinn_sfem_create(&sfem, &scene, &opt, &err) == IMPINN_OK &&
+              impinn_sfem_advance_to(&sfem, t, &err) == IMPINN_OK;
+         ok = ok && impinn_metric_grid_create(&grid, &scene, N, &err) == IMPINN_OK && // quadrature
               impinn_pinn_eval_grid(pinn, &grid, t, PU, PV, &err) == IMPINN_OK;
-         impinn_sfem_eval_grid(&sfem, &grid, SU, SV);
-         printf("hello: t = %g, relative L2 of PINN vs SFEM: U %.3g, V %.3g\n", t,
-                impinn_rel_l2(PU, SU, &grid), impinn_rel_l2(PV, SV, &grid));   // the metric
-         ok = impinn_heatmap_write(picture, PV, N, N, 0, 0, "PINN V AT T = 2", &err) == IMPINN_OK;
-         impinn_metric_grid_destroy(&grid);
+         if (ok) {
+             impinn_sfem_eval_grid(&sfem, &grid, SU, SV);
+             printf("hello: t = %g, relative L2 of PINN vs SFEM: U %.3g, V %.3g\n", t,
+                    impinn_rel_l2(PU, SU, &grid), impinn_rel_l2(PV, SV, &grid));   // the metric
+             ok = impinn_heatmap_write(picture, PV, N, N, 0, 0, "PINN V AT T = 2", &err) ==
+                  IMPINN_OK;
+         }
+         impinn_metric_grid_destroy(&grid);                      // every path: release all
          impinn_sfem_destroy(&sfem);
          impinn_pinn_destroy(pinn);
 
@@ -712,11 +713,11 @@ IMPINN_DEF void impinn_pinn_sample(impinn_pinn *pinn);
    data-parallel hook (impinn_pinn_set_parallel) the results are the means over all ranks and
    the call is collective. */
 IMPINN_DEF void impinn_pinn_losses(impinn_pinn *pinn, int want_grad, impinn_losses *out);
-/* One training iteration: sample, losses and gradient, guard, clip, Adam. When the loss or gradient is not
-   finite, the update is not applied: the state rolls back to the last good snapshot, the
-   learning rate is halved, and IMPINN_ERR_NUMERIC is returned (the caller may go on); after
-   config.max_rollbacks consecutive rollbacks, or config.max_total_rollbacks in all, it
-   returns IMPINN_ERR_DIVERGED. */
+/* One training iteration: sample, losses and gradient, guard, clip, Adam. When the loss or
+   gradient is not finite, the update is not applied: the state rolls back to the last good
+   snapshot, the learning rate is halved, and IMPINN_ERR_NUMERIC is returned (the caller may
+   go on); after config.max_rollbacks consecutive rollbacks, or config.max_total_rollbacks in
+   all, it returns IMPINN_ERR_DIVERGED. */
 IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *pinn, impinn_losses *out,
                                           impinn_error *err);
 /* Train until impinn_pinn_iteration() == iterations (an absolute count, so a resumed run
@@ -1148,12 +1149,12 @@ IMPINN_DEF impinn_result impinn_sfem_config_set(impinn_sfem_config *config, cons
 /* Build the mesh, its quality report, K and M, F at the vertices and the scene's initial
    condition (impinn_initial_condition) at the vertices; t = 0. `config` comes from
    impinn_sfem_config_init, then edited.
-   Errors (*s is then zeroed, which impinn_sfem_destroy accepts): ARGUMENT for NULL pointers; RANGE for n outside 2..4096,
-   dt <= 0 or not finite, NaN or out-of-range options, a scene with negative or non-finite
-   Du, Dv, F0, k or T <= 0; NUMERIC when a height is not finite or a triangle is degenerate
-   with mollification off; NOMEM. The scene is read, not kept. Cost: O(n^2) time plus n^2
-   height evaluations; memory about 55 n^2 doubles kept, 85 n^2 at the peak of the build
-   (n = 1000: 0.7 GB). Release with impinn_sfem_destroy. */
+   Errors (*s is then zeroed, which impinn_sfem_destroy accepts): ARGUMENT for NULL pointers;
+   RANGE for n outside 2..4096, dt <= 0 or not finite, NaN or out-of-range options, a scene
+   with negative or non-finite Du, Dv, F0, k or T <= 0; NUMERIC when a height is not finite
+   or a triangle is degenerate with mollification off; NOMEM. The scene is read, not kept.
+   Cost: O(n^2) time plus n^2 height evaluations; memory about 55 n^2 doubles kept, 85 n^2 at
+   the peak of the build (n = 1000: 0.7 GB). Release with impinn_sfem_destroy. */
 IMPINN_DEF impinn_result impinn_sfem_create(impinn_sfem *s, const impinn_scene *scene,
                                             const impinn_sfem_config *config, impinn_error *err);
 /* Release everything; *s is zeroed. NULL or a zeroed struct is fine. */
@@ -1180,7 +1181,8 @@ IMPINN_DEF impinn_sfem_balance impinn_sfem_mass_balance(const impinn_sfem *s);
 /* Values of the P1 fields at (u,v) (clamped into [0,1]^2) by barycentric interpolation in
    the parametric triangle of the lifted grid (also with flips: the intrinsic triangulation
    shares the vertices and nodal values). U or V may be NULL. */
-IMPINN_DEF void impinn_sfem_state_at(const impinn_sfem *s, double u, double v, double *U, double *V);
+IMPINN_DEF void impinn_sfem_state_at(const impinn_sfem *s, double u, double v, double *U,
+                                     double *V);
 /* The same for any nodal field f[nv]. */
 IMPINN_DEF double impinn_sfem_interpolate(const impinn_sfem *s, const double *f, double u,
                                           double v);
@@ -4097,10 +4099,12 @@ struct impinn_pinn {
    its kind, since = the new IMPINN__CKPT_VERSION (older files then keep the paper value). */
 #define IMPINN__PINN_FIELDS(X) \
     X(I, fourier_m, 128, 128, 1, 4096, 0, 1) \
-    X(D, fourier_sigma, 3.0, 10.0, 0, 1e4, 0, 1) /* measured: 12 -> 8 -> 6 -> 5 -> 4 -> 3 each better (bench/README) */ \
+    /* sigma: measured 12 -> 8 -> 6 -> 5 -> 4 -> 3 each better (bench/README) */ \
+    X(D, fourier_sigma, 3.0, 10.0, 0, 1e4, 0, 1) \
     X(I, depth, 3, 4, 1, 64, 1, 1) \
     X(I, width, 64, 128, 1, 4096, 2, 1) \
-    X(I, n_pde, 512, 8192, 1, 4194304, 3, 1) /* measured: at equal wall time 2048 -> 1024 -> 512 each better, 256 worse */ \
+    /* n_pde: measured at equal wall time 2048 -> 1024 -> 512 each better, 256 worse */ \
+    X(I, n_pde, 512, 8192, 1, 4194304, 3, 1) \
     X(I, n_bc, 128, 2048, 0, 4194304, 4, 1) \
     X(I, n_ic, 0, 2048, 0, 4194304, 5, 1) \
     X(I, mass_slices, 16, 32, 1, c->n_pde, 6, 1) \
@@ -4112,8 +4116,10 @@ struct impinn_pinn {
     X(D, beta1, 0.9, 0.9, 0, 0.999999, 5, 1) \
     X(D, beta2, 0.999, 0.999, 0, 0.99999999, 6, 1) \
     X(D, adam_eps, 1e-8, 1e-8, 1e-30, 1, 7, 1) \
-    X(I, warmup_iters, 200, 0, 0, 1e9, 8, 1) /* per window: a warm start hit by the full rate forgets itself */ \
-    X(D, decay_rate, 0.5, 1.0, 1e-6, 1, 8, 1) /* per window: lr 3e-3 * min(1, (it + 1) / 200) * 0.5^(it / 500) */ \
+    /* warm-up per window: a warm start hit by the full rate forgets itself */ \
+    X(I, warmup_iters, 200, 0, 0, 1e9, 8, 1) \
+    /* per window: lr 3e-3 * min(1, (it + 1) / 200) * 0.5^(it / 500) */ \
+    X(D, decay_rate, 0.5, 1.0, 1e-6, 1, 8, 1) \
     X(I, decay_steps, 500, 1000, 1, 1e9, 9, 1) \
     X(D, clip_norm, 0.0, 0.0, 0, 1e12, 9, 1) \
     X(I, log_every, 0, 0, 0, 1e9, 10, 1) \
@@ -4132,7 +4138,8 @@ struct impinn_pinn {
     X(I, hard_ic, 1, 1, 0, 1, 17, 3) \
     X(I, march_pool, 16384, 16384, 16, 262144, 18, 3) \
     X(D, fourier_sigma_t, 1.0, 0.0, 0, 1e4, 16, 3) \
-    X(I, gradnorm_every, 0, 0, 0, 1e9, 19, 3) /* measured: grad-norm weights cost accuracy here (bench/README) */ \
+    /* grad-norm weights: measured to cost accuracy here (bench/README) */ \
+    X(I, gradnorm_every, 0, 0, 0, 1e9, 19, 3) \
     X(D, gradnorm_momentum, 0.9, 0.9, 0, 0.999999, 17, 3) \
     X(D, march_focus, 0.0, 0.0, 0, 0.99, 18, 4) \
     X(I, learn, 0, 0, 0, IMPINN_LEARN_ALL, 20, 5) \
@@ -9187,7 +9194,8 @@ IMPINN_DEF double impinn_sfem_interpolate(const impinn_sfem *s, const double *f,
     return (1.0 - y) * fa + (y - x) * f[a + n] + x * fc;
 }
 
-IMPINN_DEF void impinn_sfem_state_at(const impinn_sfem *s, double u, double v, double *U, double *V)
+IMPINN_DEF void impinn_sfem_state_at(const impinn_sfem *s, double u, double v, double *U,
+                                     double *V)
 {
     if (U) *U = impinn_sfem_interpolate(s, s->U, u, v);
     if (V) *V = impinn_sfem_interpolate(s, s->V, u, v);
