@@ -1,9 +1,12 @@
 #!/bin/sh
 # What the time-marching recipe buys: train + score for each row, one at a time (a row owns
 # the core it runs on; run two rows side by side only on an idle machine with >= 2 cores).
-#   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation
-# Each row writes bench/results/march/<name>.txt (the train summary and the score table).
-# Budgets are wall-clock, so numbers depend on the machine; the table in README says which.
+#   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation screen300
+# Each row writes bench/results/march/<name>.txt (the train summary and the score table);
+# screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
+# numbers depend on the machine; the table in README says which. screen300 is equal work
+# instead (400 iterations a window to t = 300, one thread a run), so its errors do not depend
+# on the machine or its load; it also diagnoses two of its models (build/march_diagnose).
 set -u
 B=${IMPINN_BIN:-build}
 R=bench/results/march
@@ -20,6 +23,21 @@ row() { # NAME UNTIL MINUTES [train flags...]
     } >"$R/$name.txt" 2>&1
     tail -n 8 "$R/$name.txt"
 }
+work_row() { # NAME [train flags...]: t <= 300 at 400 iterations a window, one thread
+    name=$1
+    shift
+    OMP_NUM_THREADS=1 "$B/train" --until 300 --iters 400 --out "$W/$name" "$@" \
+        >"$W/$name.log" 2>&1
+    {
+        echo "# OMP_NUM_THREADS=1 build/train --until 300 --iters 400 $*"
+        grep '^train:' "$W/$name.log" | grep -v 'window .* done'
+        OMP_NUM_THREADS=1 "$B/score" "$W/$name/model.ckpt" 100 200 300
+    } >"bench/results/long_horizon/s300_$name.txt" 2>&1
+    tail -n 4 "bench/results/long_horizon/s300_$name.txt"
+}
+diagnose() { # NAME: where the residual of screen300's model NAME lives
+    "$B/march_diagnose" "$W/$1/model.ckpt" 100 300 >"bench/results/long_horizon/s300_$1_diagnose.txt" 2>&1
+}
 for r in "$@"; do
     case $r in
     run) row run 100 4 ;;                       # make run's budget
@@ -34,6 +52,16 @@ for r in "$@"; do
         row abl_no_warmup 100 4 --set warmup_iters=0
         row abl_causal_1 100 4 --set causal_eps=1
         row abl_paper 100 4 --paper ;;
+    screen300)                                  # equal work, one change each
+        mkdir -p bench/results/long_horizon
+        work_row base
+        work_row pool64k --set march_pool=65536
+        work_row pool64k_sigma5 --set march_pool=65536 --set fourier_sigma=5
+        work_row lr1e2 --set lr=1e-2
+        work_row no_decay --set decay_rate=1
+        work_row beta2_099 --set beta2=0.99
+        diagnose base
+        diagnose pool64k ;;
     *) echo "bench_march: unknown row '$r'" >&2; exit 2 ;;
     esac
 done
