@@ -3,8 +3,8 @@
    embed_frame does one frame, embed_cleanup releases everything. A frame advances the SFEM to
    the frame's time (no files) and reads the fields at markers that move over the cloth, then
    trains the PINN with impinn_pinn_step for the frame's time budget, so training never stalls
-   the animation. The PINN lags behind (a time window takes many frames); the markers read it
-   where its trained windows reach. The host's logger takes the library's lines too
+   the animation. The PINN lags behind (a time window takes many frames), so the markers read
+   it at the newest time it answers, t_pinn = min(t, end of its trained windows). The host's logger takes the library's lines too
    (cfg.log_fn). Prints one CSV line per marker and frame; --movie writes the SFEM's V of
    every frame as an APNG. Siblings: hello.c (the same pieces once, in a row), train.c
    (training to a checkpoint), resume.c (checkpoints), sfem.c (the reference alone);
@@ -29,8 +29,8 @@ static void usage(FILE *f)
                " [--movie PATH]\n"
                "  --frames N     frames after t = 0 (default 40)\n"
                "  --frame-dt DT  simulated time a frame, a multiple of %g (default 2.5)\n"
-               "  --budget MS    PINN training time a frame (default 25 ms)\n"
-               "  --iters N      PINN iterations a time window, 0: no PINN (default 100)\n"
+               "  --budget MS    PINN training time a frame (default 50 ms)\n"
+               "  --iters N      PINN iterations a time window, 0: no PINN (default 40)\n"
                "  --movie PATH   V of every frame as an animated PNG\n",
                SFEM_DT);
 }
@@ -131,8 +131,7 @@ static int write_movie(host *h, impinn_error *err)
 
 static int embed_frame(host *h, int f, impinn_error *err)
 {
-    const double t = f * h->frame_dt;
-    const int pinn = h->pinn && t <= h->trained_to;
+    const double t = f * h->frame_dt, tp = t < h->trained_to ? t : h->trained_to;
     double uvt[3 * MARKERS], U, V;
     impinn_prediction at[MARKERS];
     int k;
@@ -140,15 +139,15 @@ static int embed_frame(host *h, int f, impinn_error *err)
     if (impinn_sfem_advance_to(&h->sfem, t, err) != IMPINN_OK) return 0;
     for (k = 0; k < MARKERS; ++k) {
         marker_at(k, t, &uvt[3 * k], &uvt[3 * k + 1]);
-        uvt[3 * k + 2] = t;
+        uvt[3 * k + 2] = tp; /* where the PINN's windows reach */
     }
-    if (pinn && impinn_pinn_predict(h->pinn, MARKERS, uvt, 0, at, err) != IMPINN_OK) return 0;
-    if (f == 0) printf("frame,t,marker,u,v,U_sfem,V_sfem,U_pinn,V_pinn\n");
+    if (h->pinn && impinn_pinn_predict(h->pinn, MARKERS, uvt, 0, at, err) != IMPINN_OK) return 0;
+    if (f == 0) printf("frame,t,marker,u,v,U_sfem,V_sfem,t_pinn,U_pinn,V_pinn\n");
     for (k = 0; k < MARKERS; ++k) {
         impinn_sfem_state_at(&h->sfem, uvt[3 * k], uvt[3 * k + 1], &U, &V);
         printf("%d,%g,%d,%.6f,%.6f,%.9f,%.9f", f, t, k, uvt[3 * k], uvt[3 * k + 1], U, V);
-        if (pinn) printf(",%.6f,%.6f\n", at[k].U, at[k].V);
-        else printf(",,\n");
+        if (h->pinn) printf(",%g,%.6f,%.6f\n", tp, at[k].U, at[k].V);
+        else printf(",,,\n");
     }
     if (h->movie)
         impinn_sfem_eval_grid(&h->sfem, &h->grid, NULL, h->movie_v + (size_t)MOVIE * MOVIE * f);
@@ -173,7 +172,7 @@ int main(int argc, char **argv)
     impinn_error err;
     int i, f, ok = 1;
     memset(&h, 0, sizeof h);
-    h.frames = 40, h.iters = 100, h.frame_dt = 2.5, h.budget = 25; /* ms */
+    h.frames = 40, h.iters = 40, h.frame_dt = 2.5, h.budget = 50; /* ms: a few windows */
     for (i = 1; ok && i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[++i] : NULL;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) return usage(stdout), 0;

@@ -400,15 +400,17 @@ fi
 # --- embed: the host frame loop --------------------------------------------------------------
 if have embed; then
     help embed_help embed
-    # init, frames 0..4, cleanup: a CSV line per marker (3) and frame, the PINN's columns at
-    # least at t = 0 (its exact initial condition; later frames depend on the wall budget),
-    # the host's log on stderr, nothing left behind; the SFEM's columns are the same with no
-    # PINN at all (training inside the frames leaves the host's solver alone)
+    # init, frames 0..4, cleanup: a CSV line per marker (3) and frame, the PINN's columns in
+    # every line at the newest time it answers (t_pinn: 0 until a window has trained, never
+    # past the frame's t), the host's log on stderr, nothing left behind; the SFEM's columns
+    # are the same with no PINN at all (training inside the frames leaves the host's solver
+    # alone)
     if (cd "$work" && "$B/embed" --frames 4 --iters 5 --budget 10) >"$tmp/emb1" 2>"$tmp/stderr" &&
         (cd "$work" && "$B/embed" --frames 4 --iters 0) >"$tmp/emb0" 2>/dev/null &&
-        [ "$(head -n 1 "$tmp/emb1")" = "frame,t,marker,u,v,U_sfem,V_sfem,U_pinn,V_pinn" ] &&
+        [ "$(head -n 1 "$tmp/emb1")" = "frame,t,marker,u,v,U_sfem,V_sfem,t_pinn,U_pinn,V_pinn" ] &&
         [ "$(wc -l <"$tmp/emb1")" -eq 16 ] &&
-        awk -F, 'NR > 1 && NF != 9 { bad = 1 } NR > 1 && $1 == 0 && $8 != "" && $9 != "" { n++ }
+        awk -F, 'NR > 1 && (NF != 10 || $8 == "" || $8 > $2 || $9 == "" || $10 == "") { bad = 1 }
+                 NR > 1 && $1 == 0 && $8 == 0 { n++ }
                  END { exit !(n == 3 && !bad) }' "$tmp/emb1" &&
         [ "$(cut -d, -f1-7 "$tmp/emb1")" = "$(cut -d, -f1-7 "$tmp/emb0")" ] &&
         grep -q '^embed \[frame 4\] PINN: [0-9]* steps in 4 frames of 10 ms' "$tmp/stderr" &&
