@@ -1,4 +1,4 @@
-/* impinn.h - v0.6.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.8.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -125,9 +125,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 7
+#define IMPINN_VERSION_MINOR 8
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.7.0"
+#define IMPINN_VERSION_STRING "0.8.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -11654,6 +11654,13 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.8.0 (2026-12-17) One shape, one rule. impinn_pinn_losses and impinn_sfem_state_at are
+           the names of impinn_pinn_evaluate and impinn_sfem_eval (kept as macros until 1.0);
+           a failed impinn_sfem_create leaves *s zeroed, and every destroy accepts an empty
+           object; impinn_plot_init sets 640 x 400 and a zeroed plot is refused; the field
+           tables share one shape, the recipe's defaults being a column; impinn_pinn_pool
+           (the marching model's collocation points, for diagnostics such as
+           bench/march_diagnose). Numerics and the checkpoint format (v5) unchanged.
      0.7.0 (2026-12-17) House in order. impinn_sfem_config_set and impinn_sfem_scheme_name;
            PNG and APNG deflated (LZ77, fixed Huffman codes; stored when that is smaller);
            impinn_seconds is wall time, saves fsync and folders are made under strict

@@ -60,6 +60,7 @@ for r in "$@"; do
         work_row lr1e2 --set lr=1e-2
         work_row no_decay --set decay_rate=1
         work_row beta2_099 --set beta2=0.99
+        work_row width128 --set width=128
         diagnose base
         diagnose pool64k ;;
     *) echo "bench_march: unknown row '$r'" >&2; exit 2 ;;

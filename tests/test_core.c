@@ -47,7 +47,26 @@ static void error_strings_are_distinct_and_version_matches(void)
     CHECK(strcmp(impinn_error_string(IMPINN_OK), "ok") == 0);
     CHECK(strcmp(impinn_error_string(IMPINN_ERR_NOMEM), impinn_error_string(IMPINN_ERR_IO)) != 0);
     CHECK(strcmp(impinn_version(), IMPINN_VERSION_STRING) == 0);
-    CHECK(IMPINN_VERSION_MAJOR == 0 && IMPINN_VERSION_MINOR == 7);
+}
+
+/* The version is one fact: the string is made of the three numbers, and the header's first
+   line and the newest entry of its history name it. */
+static void version_string_top_line_and_history_agree(void)
+{
+    char want[32], line[96];
+    unsigned char *text = NULL;
+    size_t len;
+    impinn_error e;
+    snprintf(want, sizeof want, "%d.%d.%d", IMPINN_VERSION_MAJOR, IMPINN_VERSION_MINOR,
+             IMPINN_VERSION_PATCH);
+    CHECK(strcmp(want, IMPINN_VERSION_STRING) == 0);
+    CHECK(impinn__read_file("impinn.h", (size_t)1 << 24, &text, &len, &e) == IMPINN_OK);
+    if (!text) return;
+    snprintf(line, sizeof line, "/* impinn.h - v%s - ", want);
+    CHECK(strncmp((const char *)text, line, strlen(line)) == 0);
+    snprintf(line, sizeof line, "VERSION HISTORY\n     %s (", want);
+    CHECK(strstr((const char *)text, line) != NULL);
+    free(text);
 }
 
 /* The checkpoint layout in the manual (impinn.h, beside impinn_pinn_save) names the
@@ -117,6 +136,7 @@ static void suite_core(void)
 {
     RUN(make_dirs_creates_nested_folders_and_reports_failures);
     RUN(checkpoint_layout_in_the_manual_lists_the_fields_in_file_order);
+    RUN(version_string_top_line_and_history_agree);
     RUN(rng_same_seed_gives_same_stream_and_known_first_values);
     RUN(rng_uniform_and_normal_have_right_moments);
     RUN(rng_streams_differ);
