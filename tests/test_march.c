@@ -237,6 +237,58 @@ static void march_hard_ic_reproduces_the_initial_state_at_s_0(void)
     impinn_pinn_destroy(p);
 }
 
+/* impinn_pinn_pool lists the points where the window scales are measured: at s = 0 the RMS
+   over them of the PDE rate of the initial state, Du Delta_M U_0 + R_U (from predictions), is
+   sigma_U of window 0; the paper's formulation has no pool. */
+static void march_pool_holds_the_points_of_the_window_scales(void)
+{
+    impinn_pinn *p = march_model(1, 0.0), *q = NULL;
+    impinn_pinn_config c;
+    impinn_scene s;
+    impinn_window_info w;
+    impinn_prediction *out;
+    const double *u = NULL, *v = NULL;
+    double *uvt, su = 0.0, sv = 0.0;
+    int n, i;
+    if (!p) return;
+    n = impinn_pinn_pool(p, &u, &v);
+    CHECK(n == 256 && u && v);
+    uvt = (double *)calloc(3 * (size_t)n, sizeof(double));
+    out = (impinn_prediction *)calloc((size_t)n, sizeof *out);
+    if (!uvt || !out) {
+        CHECK(!"out of memory");
+        free(uvt), free(out), impinn_pinn_destroy(p);
+        return;
+    }
+    for (i = 0; i < n; ++i) {
+        CHECK(u[i] >= 0 && u[i] <= 1 && v[i] >= 0 && v[i] <= 1);
+        uvt[3 * i] = u[i], uvt[3 * i + 1] = v[i], uvt[3 * i + 2] = 0.0;
+    }
+    CHECK(impinn_pinn_predict(p, (size_t)n, uvt, 1, out, NULL) == IMPINN_OK);
+    for (i = 0; i < n; ++i) {
+        const impinn_scene *sc = impinn_pinn_scene(p);
+        const double F = impinn_feed_rate(sc, u[i], v[i]), U = out[i].U, V = out[i].V;
+        const double fu = sc->Du * out[i].lap_U - U * V * V + F * (1 - U);
+        const double fv = sc->Dv * out[i].lap_V + U * V * V - (F + sc->k) * V;
+        su += fu * fu, sv += fv * fv;
+    }
+    CHECK(impinn_pinn_window(p, &w, NULL) == IMPINN_OK);
+    CHECK(w.scale_U > 1e-4 && w.scale_V > 1e-4); /* above the floor: measured, not clamped */
+    CHECK_REL(sqrt(su / n), w.scale_U, 1e-9, 0.0);
+    CHECK_REL(sqrt(sv / n), w.scale_V, 1e-9, 0.0);
+    impinn_scene_init_cloth(&s, NULL);
+    impinn_pinn_config_init_paper(&c);
+    c.fourier_m = 4, c.width = 4, c.depth = 1, c.n_pde = 16, c.n_bc = 4, c.n_ic = 4;
+    c.mass_slices = 4;
+    CHECK(impinn_pinn_create(&q, &s, &c, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_pool(q, &u, &v) == 0 && !u && !v);
+    CHECK(impinn_pinn_pool(NULL, &u, &v) == 0 && !u && !v);
+    free(uvt);
+    free(out);
+    impinn_pinn_destroy(q);
+    impinn_pinn_destroy(p);
+}
+
 /* U is continuous across a window edge: window k at s = 1 is window k+1's U_k+1, also in its
    jets, and the time derivative is finite on both sides. */
 static void march_predict_is_continuous_across_a_window_edge(void)
@@ -483,6 +535,7 @@ static void suite_march(void)
     RUN(march_window_loss_gradients_match_finite_differences);
     RUN(march_initial_condition_jets_match_finite_differences);
     RUN(march_hard_ic_reproduces_the_initial_state_at_s_0);
+    RUN(march_pool_holds_the_points_of_the_window_scales);
     RUN(march_predict_is_continuous_across_a_window_edge);
     RUN(march_gradnorm_weights_match_hand_computation);
     RUN(march_checkpoint_round_trip_and_mid_march_resume_are_bit_exact);
