@@ -5,7 +5,7 @@
 # Each row writes bench/results/march/<name>.txt (the train summary and the score table);
 # screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
 # numbers depend on the machine; the table in README says which. screen300 is equal work
-# instead (400 iterations a window to t = 300, one thread a run), so its errors do not depend
+# instead (400 iterations a window to t = 300, or as many per time unit, one thread a run), so its errors do not depend
 # on the machine or its load; it also diagnoses two of its models (build/march_diagnose).
 set -u
 B=${IMPINN_BIN:-build}
@@ -23,13 +23,13 @@ row() { # NAME UNTIL MINUTES [train flags...]
     } >"$R/$name.txt" 2>&1
     tail -n 8 "$R/$name.txt"
 }
-work_row() { # NAME [train flags...]: t <= 300 at 400 iterations a window, one thread
-    name=$1
-    shift
-    OMP_NUM_THREADS=1 "$B/train" --until 300 --iters 400 --out "$W/$name" "$@" \
+work_row() { # NAME ITERS [train flags...]: t <= 300 at ITERS iterations a window, one thread
+    name=$1 iters=$2
+    shift 2
+    OMP_NUM_THREADS=1 "$B/train" --until 300 --iters "$iters" --out "$W/$name" "$@" \
         >"$W/$name.log" 2>&1
     {
-        echo "# OMP_NUM_THREADS=1 build/train --until 300 --iters 400 $*"
+        echo "# OMP_NUM_THREADS=1 build/train --until 300 --iters $iters $*"
         grep '^train:' "$W/$name.log" | grep -v 'window .* done'
         OMP_NUM_THREADS=1 "$B/score" "$W/$name/model.ckpt" 100 200 300
     } >"bench/results/long_horizon/s300_$name.txt" 2>&1
@@ -54,13 +54,15 @@ for r in "$@"; do
         row abl_paper 100 4 --paper ;;
     screen300)                                  # equal work, one change each
         mkdir -p bench/results/long_horizon
-        work_row base
-        work_row pool64k --set march_pool=65536
-        work_row pool64k_sigma5 --set march_pool=65536 --set fourier_sigma=5
-        work_row lr1e2 --set lr=1e-2
-        work_row no_decay --set decay_rate=1
-        work_row beta2_099 --set beta2=0.99
-        work_row width128 --set width=128
+        work_row base 400
+        work_row pool64k 400 --set march_pool=65536
+        work_row pool64k_sigma5 400 --set march_pool=65536 --set fourier_sigma=5
+        work_row lr1e2 400 --set lr=1e-2
+        work_row no_decay 400 --set decay_rate=1
+        work_row beta2_099 400 --set beta2=0.99
+        work_row width128 400 --set width=128
+        work_row max5 200 --set march_max=5     # windows of 5: half the steps each
+        work_row max20 800 --set march_max=20   # windows of 20: twice the steps each
         diagnose base
         diagnose pool64k ;;
     *) echo "bench_march: unknown row '$r'" >&2; exit 2 ;;
