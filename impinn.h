@@ -400,6 +400,12 @@ IMPINN_DEF const char *impinn_scene_effects_string(const impinn_scene *scene, ch
 IMPINN_DEF double impinn_feed_rate(const impinn_scene *scene, double u, double v);
 /* The potential phi(u,v) = cos(2 pi p u) sin(2 pi q v), dimensionless. */
 IMPINN_DEF double impinn_potential(const impinn_scene *scene, double u, double v);
+/* The rates the PDE asks of a state at (u,v), per time unit:
+     f_U = Du lap_U - U V^2 + F(u,v) (1 - U),   f_V = Dv lap_V + U V^2 - (F(u,v) + k) V
+   with lap_U, lap_V = Delta_M U, Delta_M V (an impinn_prediction's, for instance). A state
+   that follows the PDE has dU/dt = f_U: the difference is the PDE residual. */
+IMPINN_DEF void impinn_pde_rates(const impinn_scene *scene, double u, double v, double U,
+                                 double V, double lap_U, double lap_V, double *f_U, double *f_V);
 
 /* The initial condition, a C-infinity function of (u,v), the same for the PINN and the SFEM.
    Smooth noise n_c(u,v) = sum_j c_j cos(pi a_j u) cos(pi b_j v) (Neumann-compatible, random
@@ -2842,8 +2848,8 @@ IMPINN_DEF const char *impinn_gemm_backend(void) { return IMPINN__GEMM_NAME; }
 /* The Gray-Scott rates, the one place the reaction is written (the model of section 3):
      f_U = dU - U V^2 + F (1 - U),   f_V = dV + U V^2 - (F + k) V,
    with the diffusion terms dU = Du Delta_M U and dV = Dv Delta_M V passed in (0 for the
-   reaction alone). The PINN residuals, its window scales, the SFEM and the mass balance call
-   it, all in this order of operations. */
+   reaction alone). The PINN residuals, its window scales, the SFEM, the mass balance and
+   impinn_pde_rates call it, all in this order of operations. */
 static void impinn__gs_rates(double dU, double dV, double U, double V, double F, double k,
                              double *fU, double *fV)
 {
@@ -3842,6 +3848,13 @@ IMPINN_DEF double impinn_feed_rate(const impinn_scene *s, double u, double v)
     return F;
 }
 
+IMPINN_DEF void impinn_pde_rates(const impinn_scene *s, double u, double v, double U,
+                                 double V, double lap_U, double lap_V, double *f_U, double *f_V)
+{
+    impinn__gs_rates(s->Du * lap_U, s->Dv * lap_V, U, V, impinn_feed_rate(s, u, v), s->k, f_U,
+                     f_V);
+}
+
 IMPINN_DEF void impinn_geometry(const impinn_scene *s, double u, double v, impinn_geom *g)
 {
     double h[6];
@@ -4160,22 +4173,24 @@ enum {
     IMPINN__PINN_REALS = 0 IMPINN__PINN_FIELDS(IMPINN__COUNT_REAL)
 };
 
-IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *c)
+/* The table's default column (recipe != 0) or its paper column into a zeroed *c. */
+static void impinn__pinn_config_fill(impinn_pinn_config *c, int recipe)
 {
     memset(c, 0, sizeof *c); /* ic_fn, ic_user, log_fn, log_user: NULL */
-#define IMPINN__PAPER(kind, f, def, paper, lo, hi, slot, since) c->f = paper;
-    IMPINN__PINN_FIELDS(IMPINN__PAPER)
-#undef IMPINN__PAPER
+#define IMPINN__FILL(kind, f, def, paper, lo, hi, slot, since) c->f = recipe ? def : paper;
+    IMPINN__PINN_FIELDS(IMPINN__FILL)
+#undef IMPINN__FILL
     c->seed = 1;
+}
+
+IMPINN_DEF void impinn_pinn_config_init_paper(impinn_pinn_config *c)
+{
+    impinn__pinn_config_fill(c, 0);
 }
 
 IMPINN_DEF void impinn_pinn_config_init(impinn_pinn_config *c)
 {
-    memset(c, 0, sizeof *c); /* ic_fn, ic_user, log_fn, log_user: NULL */
-#define IMPINN__RECIPE(kind, f, def, paper, lo, hi, slot, since) c->f = def;
-    IMPINN__PINN_FIELDS(IMPINN__RECIPE)
-#undef IMPINN__RECIPE
-    c->seed = 1;
+    impinn__pinn_config_fill(c, 1);
 }
 
 IMPINN_DEF impinn_result impinn_pinn_config_set(impinn_pinn_config *c, const char *name,
@@ -11659,8 +11674,9 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
            a failed impinn_sfem_create leaves *s zeroed, and every destroy accepts an empty
            object; impinn_plot_init sets 640 x 400 and a zeroed plot is refused; the field
            tables share one shape, the recipe's defaults being a column; impinn_pinn_pool
-           (the marching model's collocation points, for diagnostics such as
-           bench/march_diagnose). Numerics and the checkpoint format (v5) unchanged.
+           (the marching model's collocation points) and impinn_pde_rates (the PDE's
+           right-hand side at a state), for diagnostics such as bench/march_diagnose.
+           Numerics and the checkpoint format (v5) unchanged.
      0.7.0 (2026-12-17) House in order. impinn_sfem_config_set and impinn_sfem_scheme_name;
            PNG and APNG deflated (LZ77, fixed Huffman codes; stored when that is smaller);
            impinn_seconds is wall time, saves fsync and folders are made under strict

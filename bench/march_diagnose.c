@@ -1,6 +1,6 @@
 /* march_diagnose: where a marching model's PDE residual lives, against an SFEM truth.
      build/march_diagnose CKPT [--n N] [--dt DT] [--grid G] [t1 t2 ...]
-   Table 1, at each time (default 25 100 250 500 1000 2000, those the model answers), on a
+   Table 1, at each time (increasing; default 25 100 250 500 1000 2000, those answered), on a
    G x G metric grid (manifold-weighted RMS, per time unit):
      dU/dt     the model's time derivative (impinn_pinn_predict with derivatives)
      f(U)      the rate the PDE asks of the model's own state, Du Delta_M U + R_U(U, V)
@@ -35,11 +35,10 @@ static rates rates_of(const impinn_scene *s, int n, const double *uvt, const imp
     int i, c;
     memset(&q, 0, sizeof q);
     for (i = 0; i < n; ++i) {
-        const double wi = w ? w[i] : 1.0, U = p[i].U, V = p[i].V;
-        const double F = impinn_feed_rate(s, uvt[3 * i], uvt[3 * i + 1]);
-        const double f[2] = {s->Du * p[i].lap_U - U * V * V + F * (1.0 - U),
-                             s->Dv * p[i].lap_V + U * V * V - (F + s->k) * V};
-        const double d[2] = {p[i].U_t, p[i].V_t};
+        const double wi = w ? w[i] : 1.0, d[2] = {p[i].U_t, p[i].V_t};
+        double f[2];
+        impinn_pde_rates(s, uvt[3 * i], uvt[3 * i + 1], p[i].U, p[i].V, p[i].lap_U, p[i].lap_V,
+                         &f[0], &f[1]);
         for (c = 0; c < 2; ++c) {
             const double r = (d[c] - f[c]) / (scale ? scale[c] : 1.0);
             q.dt[c] += wi * d[c] * d[c];
@@ -88,7 +87,8 @@ int main(int argc, char **argv)
                    "  --n N     SFEM vertices per side of the truth (default 200)\n"
                    "  --dt DT   SFEM step (SBDF2) and half the difference of dU/dt (0.5)\n"
                    "  --grid G  metric grid cells per side (default 128)\n"
-                   "  t1 ...    times (default 25 100 250 500 1000 2000, those answered)\n");
+                   "  t1 ...    times, increasing (default 25 100 250 500 1000 2000, those\n"
+                   "            answered)\n");
             return 0;
         } else if ((!strcmp(argv[i], "--n") || !strcmp(argv[i], "--dt") ||
                     !strcmp(argv[i], "--grid")) && i + 1 < argc) {
@@ -136,7 +136,7 @@ int main(int argc, char **argv)
         const double t = times[a];
         double *U1 = buf, *V1 = buf + N, *U2 = buf + 2 * N, *V2 = buf + 3 * N, tr[2];
         rates q;
-        if (t < dt || t > wi.horizon || t < sfem.t) continue; /* the truth only moves forward */
+        if (t - dt < sfem.t || t > wi.horizon) continue; /* the truth only moves forward */
         for (i = 0; i < G * G; ++i) uvt[3 * i] = g.u[i], uvt[3 * i + 1] = g.v[i], uvt[3 * i + 2] = t;
         if (impinn_pinn_predict(pinn, (size_t)(G * G), uvt, 1, pr, &err) != IMPINN_OK ||
             impinn_sfem_advance_to(&sfem, t - dt, &err) != IMPINN_OK) break;

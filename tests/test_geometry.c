@@ -539,9 +539,26 @@ static void effect_counters_show_absent_effects_are_never_evaluated(void)
     CHECK(c.potential == 1);
 }
 
+/* impinn_pde_rates is the Gray-Scott right-hand side with the scene's F(u,v), Du, Dv, k. */
+static void pde_rates_are_the_gray_scott_right_hand_side(void)
+{
+    impinn_scene s;
+    const double u = 0.1, v = 0.2, U = 0.7, V = 0.25, lu = -3.0, lv = 5.0;
+    double F, fu, fv;
+    impinn_scene_init_flat(&s);
+    s.potential_eps = 0.5;
+    s.Du = 3e-5, s.Dv = 2e-5, s.k = 0.055;
+    CHECK(impinn_scene_prepare(&s, NULL) == IMPINN_OK);
+    F = s.F0 * (1 + 0.5 * cos(4 * IMPINN__PI * u) * sin(4 * IMPINN__PI * v));
+    impinn_pde_rates(&s, u, v, U, V, lu, lv, &fu, &fv);
+    CHECK_NEAR(fu, 3e-5 * lu - U * V * V + F * (1 - U), 1e-15);
+    CHECK_NEAR(fv, 2e-5 * lv + U * V * V - (F + 0.055) * V, 1e-15);
+}
+
 static void suite_geometry(void)
 {
     RUN(height_derivatives_match_finite_differences_wrinkles_only);
+    RUN(pde_rates_are_the_gray_scott_right_hand_side);
     RUN(height_derivatives_match_finite_differences_grf_only);
     RUN(height_derivatives_match_finite_differences_sag_only);
     RUN(height_derivatives_match_finite_differences_combined);
