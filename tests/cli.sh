@@ -454,7 +454,7 @@ if have sfem; then
     else
         fail sfem_movie_writes_an_apng_of_41_frames "$(tail -c 300 "$tmp/stderr")"
     fi
-    # issue 20's movie: at most 4 MB, every chunk's CRC and every frame read by Python's zlib
+    # the n = 200 movie: at most 4 MB, every chunk's CRC and every frame read by Python's zlib
     if ! command -v python3 >/dev/null 2>&1; then
         skip sfem_movie_n200_is_small_and_decodes_with_zlib
     elif (cd "$work" && "$B/sfem" --n 200 --T 500 --out "$tmp/sfem_big" \
