@@ -2873,6 +2873,15 @@ static void impinn__gs_rates(double dU, double dV, double U, double V, double F,
     *fV = dV + uvv - (F + k) * V;
 }
 
+/* The reaction's part of the residuals r = rate_t - (rates) backwards: from gU = dL/dr_U and
+   gV = dL/dr_V to dL/dU and dL/dV (r_U carries U V^2 - F (1 - U), r_V -U V^2 + (F + k) V). */
+static void impinn__gs_adjoint(double gU, double gV, double U, double V, double F, double k,
+                               double *dU, double *dV)
+{
+    *dU = gU * (V * V + F) - gV * V * V;
+    *dV = gU * 2.0 * U * V + gV * (F + k - 2.0 * U * V);
+}
+
 /* Every scene key, one line each, in the order impinn_scene_to_text writes them and
    impinn_scene_prepare checks them: X(kind, field, default, lo, hi, why). kind REAL (double),
    INT (int) or SEED (uint64_t, no range) keys set the field of their name; WRINKLE (the
@@ -4091,12 +4100,13 @@ struct impinn_pinn {
     impinn__span *wins;     /* [nwin]: each window's span and residual scales */
     impinn_real *wstore;      /* [nwin * n_params]: each window's weights (filled when done) */
     impinn__pointset pool, bpool; /* fixed PDE and boundary pools with their geometry */
-    double *base, *bbase;     /* U_k jets at the pools: [8][pool] U, U_u, U_v, lap U, then V;
-                                 [6][bpool] U, U_u, U_v, V, V_u, V_v */
+    double *base, *bbase;     /* U_k jets at the pools (impinn__pool_chain): [8][pool] U, U_u,
+                                 U_v, lap U, then V; [6][bpool] U, U_u, U_v, V, V_u, V_v */
     int *pidx, *bidx;         /* pool index of each PDE and boundary batch point */
     double *pcdf, *psw;       /* march_focus > 0: the pool's sampling CDF in window k and the
                                  square roots of the importance weights (impinn__march_scales) */
-    double *pscr;             /* predict: [chunk * 9] U_k jets (8) and local time per point */
+    double *pscr;             /* predict: [chunk * 9] the chain of U_k jets (8 a point) and
+                                 each point's local time */
     int *pwin;                /* predict: [chunk] window of each point */
     double gn_w[4];           /* grad-norm weights: pde U, pde V, bc, ic */
     int term_mask;            /* terms whose adjoints are set (bits as gn_w); -1: all */
@@ -4114,7 +4124,7 @@ struct impinn_pinn {
     uint32_t obs_crc;         /* CRC-32 of their bytes (0: none attached yet) */
     impinn__pointset dat;     /* the current window's observations: local time in tau, the
                                  observed U (NaN: not observed) in a, V in b */
-    double *dbase;            /* [2 * dat.cap]: U_k and V_k at them */
+    double *dbase;            /* [2 * dat.cap]: U_k and V_k at them (a chain of values) */
     int data_chunks;          /* chunks of dat counted in max_tasks */
 };
 
@@ -4802,7 +4812,38 @@ static void impinn__sample_block(impinn_pinn *p, impinn_rng *rng, int blk, doubl
 
 static void impinn__gather(impinn__pointset *dst, const impinn__pointset *src, const int *idx,
                            int i0, int n);
-static void impinn__march_factors(const impinn_pinn *p, int k, double *h, double *AU, double *AV);
+
+/* U_k's jets at n points, in the one layout the pools, predict's chain and the observations
+   share: component c (0 value, 1 d_u, 2 d_v, 3 Delta_M; the first nc of them) of species sp
+   (0 U, 1 V) at point q is at[(sp * nc + c) * n + q]. */
+typedef struct impinn__chain {
+    double *at;
+    size_t n;
+    int nc;
+} impinn__chain;
+
+static impinn__chain impinn__chain_of(double *at, size_t n, int nc)
+{
+    impinn__chain c;
+    c.at = at;
+    c.n = n;
+    c.nc = nc;
+    return c;
+}
+
+/* The pools' chains: set 0 the PDE pool (all four components), 1 the boundary pool (no
+   Delta_M: the flux needs only the gradient). */
+static impinn__chain impinn__pool_chain(impinn_pinn *p, int set)
+{
+    return set ? impinn__chain_of(p->bbase, (size_t)p->bpool.n, 3)
+               : impinn__chain_of(p->base, (size_t)p->pool.n, 4);
+}
+
+/* Component c of species sp at point q (0 where the chain does not hold it). */
+static double impinn__chain_get(const impinn__chain *c, int sp, int comp, size_t q)
+{
+    return comp < c->nc ? c->at[((size_t)sp * c->nc + comp) * c->n + q] : 0.0;
+}
 
 /* The state-input channels of point i of a set from U_k's value, gradient and Delta_M
    (lap) for species sp: the L channel is g^ij d_ij = Delta_M + c (z_u d_u + z_v d_v). */
@@ -4817,19 +4858,24 @@ static void impinn__state_put(impinn__pointset *ps, int i, int sp, double f, dou
     x[4] = lap + ps->cu[i] * fu + ps->cv[i] * fv;
 }
 
-/* State inputs of points [0, dst->n) from a pool's U_k jets base (stride arrays per species:
-   value, d_u, d_v[, Delta_M]), point i at idx[i] (NULL: i0 + i). */
-static void impinn__state_gather(impinn__pointset *dst, const double *base, int np, int stride,
-                                 const int *idx, int i0)
+/* The state inputs of a set that is read by value only (soft-IC and observation sets). */
+static void impinn__state_values(impinn__pointset *ps, int i, double U, double V)
+{
+    ps->sx[10 * (size_t)i] = U;
+    ps->sx[10 * (size_t)i + 5] = V;
+}
+
+/* State inputs of points [0, dst->n) from chain c, point i at idx[i] (NULL: i0 + i). */
+static void impinn__state_gather(impinn__pointset *dst, const impinn__chain *c, const int *idx,
+                                 size_t i0)
 {
     int i, sp;
     for (i = 0; i < dst->n; ++i) {
-        const size_t q = (size_t)(idx ? idx[i] : i0 + i);
-        for (sp = 0; sp < 2; ++sp) {
-            const double *b = base + (size_t)sp * stride * np + q;
-            impinn__state_put(dst, i, sp, b[0], b[np], b[2 * (size_t)np],
-                              stride > 3 ? b[3 * (size_t)np] : 0.0);
-        }
+        const size_t q = idx ? (size_t)idx[i] : i0 + (size_t)i;
+        for (sp = 0; sp < 2; ++sp)
+            impinn__state_put(dst, i, sp, impinn__chain_get(c, sp, 0, q),
+                              impinn__chain_get(c, sp, 1, q), impinn__chain_get(c, sp, 2, q),
+                              impinn__chain_get(c, sp, 3, q));
     }
 }
 
@@ -4838,6 +4884,7 @@ static void impinn__state_gather(impinn__pointset *dst, const double *base, int 
 static void impinn__march_sample(impinn_pinn *p)
 {
     const int np = p->pool.n, nb = p->bpool.n;
+    const impinn__chain pool = impinn__pool_chain(p, 0), bpool = impinn__pool_chain(p, 1);
     int i;
     for (i = 0; i < p->pde.n; ++i) {
         int q = (int)(p->pde.u[i] * np);
@@ -4860,8 +4907,8 @@ static void impinn__march_sample(impinn_pinn *p)
     }
     if (p->bc.n > 0) impinn__gather(&p->bc, &p->bpool, p->bidx, 0, p->bc.n);
     if (p->pde.sx) {
-        impinn__state_gather(&p->pde, p->base, np, 4, p->pidx, 0);
-        impinn__state_gather(&p->bc, p->bbase, nb, 3, p->bidx, 0);
+        impinn__state_gather(&p->pde, &pool, p->pidx, 0);
+        impinn__state_gather(&p->bc, &bpool, p->bidx, 0);
     }
     p->ic.n = p->cfg.hard_ic ? 0 : p->cfg.n_ic;
     for (i = 0; i < p->ic.n; ++i) { /* soft condition: targets U_k, V_k at pool points */
@@ -4870,12 +4917,9 @@ static void impinn__march_sample(impinn_pinn *p)
         p->ic.u[i] = p->pool.u[q];
         p->ic.v[i] = p->pool.v[q];
         p->ic.tau[i] = 0.0;
-        p->ic.a[i] = p->base[q];
-        p->ic.b[i] = p->base[4 * (size_t)np + q];
-        if (p->ic.sx) { /* one channel: values only */
-            p->ic.sx[10 * (size_t)i] = p->ic.a[i];
-            p->ic.sx[10 * (size_t)i + 5] = p->ic.b[i];
-        }
+        p->ic.a[i] = impinn__chain_get(&pool, 0, 0, (size_t)q);
+        p->ic.b[i] = impinn__chain_get(&pool, 1, 0, (size_t)q);
+        if (p->ic.sx) impinn__state_values(&p->ic, i, p->ic.a[i], p->ic.b[i]);
     }
     p->ic.curved = 0;
 }
@@ -5582,9 +5626,65 @@ static int impinn__slice_end(const impinn_pinn *p, int slice)
     return (int)(((int64_t)slice + 1) * p->pde.n / S);
 }
 
-/* Marching residuals of PDE points [i0, i1) (section 5, "Time-marching"): with the pool's
-   U_k jets b and the window's factors, U = h b + psi A N, U_s = A (psi' N + psi N_s),
-   Delta_M U = h Delta_M b + psi A (L N - cu N_u - cv N_v),
+/* The factors of window k's ansatz U = h U_k + psi(s) A N (section 5, "Time-marching"):
+   hard IC h = 1, psi = s, A = D sigma (per species); soft IC h = 0, psi = 1, A = 1. */
+typedef struct impinn__factors {
+    double h, dpsi, A[2]; /* dpsi = psi'(s) */
+} impinn__factors;
+
+static impinn__factors impinn__march_factors(const impinn_pinn *p, int k)
+{
+    const impinn__span *span = &p->wins[k];
+    impinn__factors fa;
+    fa.h = p->cfg.hard_ic ? 1.0 : 0.0;
+    fa.dpsi = p->cfg.hard_ic ? 1.0 : 0.0;
+    fa.A[0] = p->cfg.hard_ic ? span->D * span->sigma[0] : 1.0;
+    fa.A[1] = p->cfg.hard_ic ? span->D * span->sigma[1] : 1.0;
+    return fa;
+}
+
+/* psi(s) at local time s: s with the hard condition (U = U_k at s = 0), else 1. */
+static double impinn__march_psi(const impinn_pinn *p, double s)
+{
+    return p->cfg.hard_ic ? s : 1.0;
+}
+
+/* What impinn__ansatz computes beside the value. */
+enum { IMPINN__ANSATZ_GRAD = 1, IMPINN__ANSATZ_RATE = 2 };
+
+/* One species' field with its jets at a point: value, d_u, d_v, d_s (per unit of window
+   time) and Delta_M. */
+typedef struct impinn__fjet {
+    double f, u, v, s, lap;
+} impinn__fjet;
+
+/* The marching ansatz at point i of set ps for species sp, from N's output channels there and
+   U_k's jets at column q of chain c, with psi = psi(s):
+     U = h U_k + psi A N,  U_u = h U_k,u + psi A N_u (and v)          (parts & GRAD)
+     U_s = A (psi' N + psi N_s),  Delta_M U = h Delta_M U_k + psi A Delta_M N   (parts & RATE)
+   Each part needs its channels of N in ps (GRAD: 3, RATE: 5) and of U_k in c. The other
+   fields are 0. */
+static impinn__fjet impinn__ansatz(const impinn__pointset *ps, int i, int sp,
+                                   const impinn__chain *c, size_t q, const impinn__factors *fa,
+                                   double psi, int parts)
+{
+    const double a = psi * fa->A[sp], N = IMPINN__OUT(ps, Y, 0, i, sp);
+    impinn__fjet r;
+    memset(&r, 0, sizeof r);
+    r.f = fa->h * impinn__chain_get(c, sp, 0, q) + a * N;
+    if (parts & IMPINN__ANSATZ_GRAD) {
+        r.u = fa->h * impinn__chain_get(c, sp, 1, q) + a * IMPINN__OUT(ps, Y, 1, i, sp);
+        r.v = fa->h * impinn__chain_get(c, sp, 2, q) + a * IMPINN__OUT(ps, Y, 2, i, sp);
+    }
+    if (parts & IMPINN__ANSATZ_RATE) {
+        r.s = fa->A[sp] * (fa->dpsi * N + psi * IMPINN__OUT(ps, Y, 3, i, sp));
+        r.lap = fa->h * impinn__chain_get(c, sp, 3, q) + a * impinn__out_lap(ps, i, sp);
+    }
+    return r;
+}
+
+/* Marching residuals of PDE points [i0, i1) (section 5, "Time-marching"): with the ansatz
+   at the pool's U_k jets (impinn__ansatz),
    r_U = (U_s - D (Du Delta_M U + R_U)) / (D sigma_U); likewise V. Fills res (r_U) and b (r_V);
    returns the sum of r_U^2 + r_V^2. */
 static double impinn__march_residuals(impinn_pinn *p, int i0, int i1)
@@ -5593,24 +5693,21 @@ static double impinn__march_residuals(impinn_pinn *p, int i0, int i1)
     const impinn_scene *s = &p->scene;
     const impinn__span *span = &p->wins[p->win];
     const double D = span->D;
-    const size_t np = (size_t)p->pool.n;
-    const int hard = p->cfg.hard_ic;
-    double h, A[2], sum = 0.0;
+    const impinn__factors fa = impinn__march_factors(p, p->win);
+    const impinn__chain pool = impinn__pool_chain(p, 0);
+    double sum = 0.0;
     int i, sp;
-    impinn__march_factors(p, p->win, &h, &A[0], &A[1]);
     for (i = i0; i < i1; ++i) {
-        const double *b = p->base + p->pidx[i], sv = ps->tau[i];
-        const double psi = hard ? sv : 1.0, dpsi = hard ? 1.0 : 0.0, F = ps->F[i];
-        double X[2], Xs[2], lap[2], fU, fV, rU, rV;
-        for (sp = 0; sp < 2; ++sp) {
-            double N = IMPINN__OUT(ps, Y, 0, i, sp), lapN = impinn__out_lap(ps, i, sp);
-            X[sp] = h * b[4 * sp * np] + psi * A[sp] * N;
-            Xs[sp] = A[sp] * (dpsi * N + psi * IMPINN__OUT(ps, Y, 3, i, sp));
-            lap[sp] = h * b[(4 * sp + 3) * np] + psi * A[sp] * lapN;
-        }
-        impinn__gs_rates(s->Du * lap[0], s->Dv * lap[1], X[0], X[1], F, s->k, &fU, &fV);
-        rU = (Xs[0] - D * fU) / (D * span->sigma[0]);
-        rV = (Xs[1] - D * fV) / (D * span->sigma[1]);
+        const double psi = impinn__march_psi(p, ps->tau[i]);
+        impinn__fjet X[2];
+        double fU, fV, rU, rV;
+        for (sp = 0; sp < 2; ++sp)
+            X[sp] = impinn__ansatz(ps, i, sp, &pool, (size_t)p->pidx[i], &fa, psi,
+                                   IMPINN__ANSATZ_RATE);
+        impinn__gs_rates(s->Du * X[0].lap, s->Dv * X[1].lap, X[0].f, X[1].f, ps->F[i], s->k,
+                         &fU, &fV);
+        rU = (X[0].s - D * fU) / (D * span->sigma[0]);
+        rV = (X[1].s - D * fV) / (D * span->sigma[1]);
         if (p->psw) { /* importance weight: the mean of w r^2 is the pool's mean of r^2 */
             rU *= p->psw[p->pidx[i]];
             rV *= p->psw[p->pidx[i]];
@@ -5630,15 +5727,15 @@ static void impinn__march_adjoints(impinn_pinn *p, int i, double gU, double gV)
     const impinn_scene *s = &p->scene;
     const impinn__span *span = &p->wins[p->win];
     const double D = span->D;
-    const size_t np = (size_t)p->pool.n;
-    const double *b = p->base + p->pidx[i];
-    const int hard = p->cfg.hard_ic;
-    const double psi = hard ? ps->tau[i] : 1.0, dpsi = hard ? 1.0 : 0.0, F = ps->F[i];
-    double h, A[2], X[2], eU, eV, dX[2], dXs[2], dlap[2];
+    const impinn__factors fa = impinn__march_factors(p, p->win);
+    const impinn__chain pool = impinn__pool_chain(p, 0);
+    const double psi = impinn__march_psi(p, ps->tau[i]), F = ps->F[i];
+    impinn__fjet X[2];
+    double eU, eV, dX[2], dXs[2], dlap[2];
     int sp;
-    impinn__march_factors(p, p->win, &h, &A[0], &A[1]);
     for (sp = 0; sp < 2; ++sp)
-        X[sp] = h * b[4 * sp * np] + psi * A[sp] * IMPINN__OUT(ps, Y, 0, i, sp);
+        X[sp] = impinn__ansatz(ps, i, sp, &pool, (size_t)p->pidx[i], &fa, psi,
+                               p->cgrad ? IMPINN__ANSATZ_RATE : 0);
     eU = gU / (D * span->sigma[0]);
     eV = gV / (D * span->sigma[1]);
     if (p->psw) { /* the residuals carry sqrt(w) (impinn__march_residuals) */
@@ -5649,23 +5746,22 @@ static void impinn__march_adjoints(impinn_pinn *p, int i, double gU, double gV)
     dXs[1] = eV;
     dlap[0] = -eU * D * s->Du;
     dlap[1] = -eV * D * s->Dv;
-    dX[0] = D * (eU * (X[1] * X[1] + F) - eV * X[1] * X[1]);
-    dX[1] = D * (eU * 2.0 * X[0] * X[1] + eV * (F + s->k - 2.0 * X[0] * X[1]));
+    impinn__gs_adjoint(eU, eV, X[0].f, X[1].f, F, s->k, &dX[0], &dX[1]);
+    dX[0] *= D;
+    dX[1] *= D;
     if (p->cgrad) { /* dL/dc: the residuals are linear in Du, Dv, F and k */
         const size_t n = (size_t)p->cfg.n_pde;
-        double lap[2], dF;
-        for (sp = 0; sp < 2; ++sp)
-            lap[sp] = h * b[(4 * sp + 3) * np] + psi * A[sp] * impinn__out_lap(ps, i, sp);
-        dF = D * (eV * X[1] - eU * (1.0 - X[0]));
+        const double dF = D * (eV * X[1].f - eU * (1.0 - X[0].f));
         p->cgrad[IMPINN_COEF_F0 * n + i] = dF * (1.0 + s->potential_eps * p->pphi[p->pidx[i]]);
-        p->cgrad[IMPINN_COEF_K * n + i] = D * eV * X[1];
-        p->cgrad[IMPINN_COEF_DU * n + i] = -D * eU * lap[0];
-        p->cgrad[IMPINN_COEF_DV * n + i] = -D * eV * lap[1];
+        p->cgrad[IMPINN_COEF_K * n + i] = D * eV * X[1].f;
+        p->cgrad[IMPINN_COEF_DU * n + i] = -D * eU * X[0].lap;
+        p->cgrad[IMPINN_COEF_DV * n + i] = -D * eV * X[1].lap;
         p->cgrad[IMPINN_COEF_EPS * n + i] = dF * s->F0 * p->pphi[p->pidx[i]];
     }
-    for (sp = 0; sp < 2; ++sp) {
-        const double a = psi * A[sp];
-        IMPINN__OUT(ps, Ybar, 0, i, sp) = (impinn_real)(a * dX[sp] + dpsi * A[sp] * dXs[sp]);
+    for (sp = 0; sp < 2; ++sp) { /* the ansatz transposed */
+        const double a = psi * fa.A[sp];
+        IMPINN__OUT(ps, Ybar, 0, i, sp) =
+            (impinn_real)(a * dX[sp] + fa.dpsi * fa.A[sp] * dXs[sp]);
         IMPINN__OUT(ps, Ybar, 1, i, sp) = (impinn_real)(-a * ps->cu[i] * dlap[sp]);
         IMPINN__OUT(ps, Ybar, 2, i, sp) = (impinn_real)(-a * ps->cv[i] * dlap[sp]);
         IMPINN__OUT(ps, Ybar, 3, i, sp) = (impinn_real)(a * dXs[sp]);
@@ -5737,6 +5833,7 @@ static double impinn__loss_pde(impinn_pinn *p, int i0, int i1, int s0, int s1, i
         hi = sliced ? impinn__slice_end(p, slice) : i1;
         for (i = lo; i < hi; ++i) {
             double U = IMPINN__OUT(ps, Y, 0, i, 0), V = IMPINN__OUT(ps, Y, 0, i, 1), F = ps->F[i];
+            double dU, dV;
             double scale = eps > 0.0 ? wp * ps->w[slice] * 2.0 / ((double)(hi - lo) * S)
                                      : wp * 2.0 / n;
             double gU = scale * wU * ps->res[i], gV = scale * wV * ps->b[i];
@@ -5746,10 +5843,10 @@ static double impinn__loss_pde(impinn_pinn *p, int i0, int i1, int s0, int s1, i
                 impinn__march_adjoints(p, i, gU, gV);
                 continue;
             }
-            /* d r_U: U_tau/T, -Du L U, +Du (cu U_u + cv U_v), U (V^2 + F), V 2UV; likewise r_V */
-            IMPINN__OUT(ps, Ybar, 0, i, 0) = (impinn_real)(gU * (V * V + F) - gV * V * V);
-            IMPINN__OUT(ps, Ybar, 0, i, 1) =
-                (impinn_real)(gU * 2.0 * U * V + gV * (F + s->k - 2.0 * U * V));
+            /* d r_U: U_tau/T, -Du L U, +Du (cu U_u + cv U_v), the reaction; likewise r_V */
+            impinn__gs_adjoint(gU, gV, U, V, F, s->k, &dU, &dV);
+            IMPINN__OUT(ps, Ybar, 0, i, 0) = (impinn_real)dU;
+            IMPINN__OUT(ps, Ybar, 0, i, 1) = (impinn_real)dV;
             IMPINN__OUT(ps, Ybar, 1, i, 0) = (impinn_real)(s->Du * ps->cu[i] * gU);
             IMPINN__OUT(ps, Ybar, 1, i, 1) = (impinn_real)(s->Dv * ps->cu[i] * gV);
             IMPINN__OUT(ps, Ybar, 2, i, 0) = (impinn_real)(s->Du * ps->cv[i] * gU);
@@ -5816,20 +5913,20 @@ static double impinn__loss_data(impinn_pinn *p, int i0, int i1, int want_grad)
     const impinn__span *span = &p->wins[p->win];
     const double D = span->D;
     const double m = (double)ps->n * (p->obs_U ? 2 : 1), w = p->cfg.w_data;
-    double h, A[2], sum = 0.0;
+    const impinn__factors fa = impinn__march_factors(p, p->win);
+    const impinn__chain at = impinn__chain_of(p->dbase, (size_t)ps->cap, 1);
+    double sum = 0.0;
     int i, sp;
-    impinn__march_factors(p, p->win, &h, &A[0], &A[1]);
     for (i = i0; i < i1; ++i) {
-        const double psi = p->cfg.hard_ic ? ps->tau[i] : 1.0;
+        const double psi = impinn__march_psi(p, ps->tau[i]);
         for (sp = 0; sp < 2; ++sp) {
             const double target = sp ? ps->b[i] : ps->a[i], scale = D * span->sigma[sp];
-            const double X = h * p->dbase[(size_t)sp * ps->cap + i] +
-                             psi * A[sp] * IMPINN__OUT(ps, Y, 0, i, sp);
+            const double X = impinn__ansatz(ps, i, sp, &at, (size_t)i, &fa, psi, 0).f;
             const double e = target == target ? (X - target) / scale : 0.0; /* NaN: not seen */
             sum += e * e;
             if (want_grad)
                 IMPINN__OUT(ps, Ybar, 0, i, sp) =
-                    (impinn_real)(w * 2.0 * e * psi * A[sp] / (scale * m));
+                    (impinn_real)(w * 2.0 * e * psi * fa.A[sp] / (scale * m));
         }
     }
     return sum;
@@ -6529,14 +6626,17 @@ static void impinn__march_scales(impinn_pinn *p, int k)
 {
     const impinn_scene *s = &p->scene;
     const int n = p->pool.n;
-    const double *b = p->base;
+    const impinn__chain pool = impinn__pool_chain(p, 0);
     double su = 0.0, sv = 0.0;
     impinn__span *span = &p->wins[k];
     int i;
     for (i = 0; i < n; ++i) {
+        const size_t q = (size_t)i;
         double fu, fv;
-        impinn__gs_rates(s->Du * b[3 * (size_t)n + i], s->Dv * b[7 * (size_t)n + i], b[i],
-                         b[4 * (size_t)n + i], p->pool.F[i], s->k, &fu, &fv);
+        const double U = impinn__chain_get(&pool, 0, 0, q), V = impinn__chain_get(&pool, 1, 0, q);
+        impinn__gs_rates(s->Du * impinn__chain_get(&pool, 0, 3, q),
+                         s->Dv * impinn__chain_get(&pool, 1, 3, q), U, V, p->pool.F[i], s->k,
+                         &fu, &fv);
         su += fu * fu;
         sv += fv * fv;
         if (p->pcdf) { /* |rates| for front sampling, scaled below */
@@ -6568,84 +6668,92 @@ static void impinn__march_scales(impinn_pinn *p, int k)
 }
 
 
-/* The factors of window k's ansatz U = h U_k + psi(s) A N: h, A_U, A_V (psi = s when hard). */
-static void impinn__march_factors(const impinn_pinn *p, int k, double *h, double *AU, double *AV)
+/* Window j's network with the weights wts at the ps->n points of ps (their local times in
+   ps->tau, their geometry for ps->nch channels), fed U_j from chain c (point i at column
+   q0 + i); then U_j+1 = the ansatz at s = 1 into the chain, for every point when pwin is NULL,
+   else for the points past window j (pwin[i] > j). N stays in ps's outputs. The one place a
+   frozen window's weights are run. */
+static void impinn__chain_window(impinn_pinn *p, impinn__pointset *ps, impinn__chain *c,
+                                 size_t q0, int j, impinn_real *wts, const int *pwin)
 {
-    const impinn__span *span = &p->wins[k];
-    *h = p->cfg.hard_ic ? 1.0 : 0.0;
-    *AU = p->cfg.hard_ic ? span->D * span->sigma[0] : 1.0;
-    *AV = p->cfg.hard_ic ? span->D * span->sigma[1] : 1.0;
+    impinn_real *keep = p->params;
+    const impinn__factors fa = impinn__march_factors(p, j);
+    const int parts =
+        (c->nc > 1 ? IMPINN__ANSATZ_GRAD : 0) | (c->nc > 3 ? IMPINN__ANSATZ_RATE : 0);
+    impinn__chunk ch;
+    int i, sp;
+    if (ps->sx) impinn__state_gather(ps, c, NULL, q0);
+    ch.ps = ps;
+    ch.i0 = 0;
+    ch.n = ps->n;
+    ch.nch = ps->nch;
+    p->params = wts;
+    impinn__forward(p, &p->work[0], &ch);
+    p->params = keep;
+    for (i = 0; i < ps->n; ++i) {
+        const size_t q = q0 + (size_t)i;
+        if (pwin && pwin[i] <= j) continue;
+        for (sp = 0; sp < 2; ++sp) {
+            const impinn__fjet X = impinn__ansatz(ps, i, sp, c, q, &fa, 1.0, parts);
+            const double val[4] = {X.f, X.u, X.v, X.lap};
+            int comp;
+            for (comp = 0; comp < c->nc; ++comp)
+                c->at[((size_t)sp * c->nc + comp) * c->n + q] = val[comp];
+        }
+    }
 }
 
-/* U_k+1 = window k at s = 1 with the weights wts, at both pools: base (in place) from the
-   jets of N_k. Chunks of p->chunk points through p->inf, in pool order (deterministic). */
+/* U_k+1 = window k at s = 1 with the weights wts, at both pools (in place), in chunks of
+   p->chunk points through p->inf, in pool order (deterministic). */
 static void impinn__march_advance_base(impinn_pinn *p, int k, impinn_real *wts)
 {
     impinn__pointset *inf = &p->inf;
-    impinn_real *keep = p->params;
-    double h, A[2];
     int set;
-    impinn__march_factors(p, k, &h, &A[0], &A[1]);
-    p->params = wts;
     for (set = 0; set < 2; ++set) {
         impinn__pointset *pool = set ? &p->bpool : &p->pool;
-        double *b = set ? p->bbase : p->base;
-        const int n = pool->n, nch = set ? 3 : 5, stride = set ? 3 : 4;
-        int i0, i, sp;
+        impinn__chain c = impinn__pool_chain(p, set);
+        const int n = pool->n, nch = set ? 3 : 5;
+        int i0, i;
         for (i0 = 0; i0 < n; i0 += p->chunk) {
-            impinn__chunk ch;
             int cnt = n - i0 < p->chunk ? n - i0 : p->chunk;
             impinn__gather(inf, pool, NULL, i0, cnt);
             for (i = 0; i < cnt; ++i) inf->tau[i] = 1.0;
             inf->n = cnt;
             inf->nch = nch;
-            if (inf->sx) impinn__state_gather(inf, b, n, stride, NULL, i0);
-            ch.ps = inf;
-            ch.i0 = 0;
-            ch.n = cnt;
-            ch.nch = nch;
-            impinn__forward(p, &p->work[0], &ch);
-            for (sp = 0; sp < 2; ++sp) {
-                double *bs = b + (size_t)sp * stride * n;
-                for (i = 0; i < cnt; ++i) {
-                    const int q = i0 + i;
-                    double Nu = IMPINN__OUT(inf, Y, 1, i, sp), Nv = IMPINN__OUT(inf, Y, 2, i, sp);
-                    bs[q] = h * bs[q] + A[sp] * IMPINN__OUT(inf, Y, 0, i, sp);
-                    bs[n + q] = h * bs[n + q] + A[sp] * Nu;
-                    bs[2 * (size_t)n + q] = h * bs[2 * (size_t)n + q] + A[sp] * Nv;
-                    if (!set)
-                        bs[3 * (size_t)n + q] =
-                            h * bs[3 * (size_t)n + q] +
-                            A[sp] * impinn__out_lap(inf, i, sp);
-                }
-            }
+            impinn__chain_window(p, inf, &c, (size_t)i0, k, wts, NULL);
         }
     }
-    p->params = keep;
     inf->nch = 5;
     impinn__merge_timings(p);
 }
 
-/* U_0 (the scene's initial condition) with its jets at both pools. */
-static void impinn__march_ic_base(impinn_pinn *p)
+/* U_0 (the scene's initial condition) with its jets into chain c at the points [0, c->n) of
+   ps (Delta_M from ps's geometry when c holds it). */
+static void impinn__chain_ic(const impinn_scene *s, const impinn__pointset *ps, impinn__chain *c)
 {
-    int set, i, sp;
-    for (set = 0; set < 2; ++set) {
-        const impinn__pointset *pool = set ? &p->bpool : &p->pool;
-        double *b = set ? p->bbase : p->base;
-        const int n = pool->n, stride = set ? 3 : 4;
-        for (i = 0; i < n; ++i) {
-            impinn__jet f[2];
-            impinn__ic_jets(&p->scene, pool->u[i], pool->v[i], f);
-            for (sp = 0; sp < 2; ++sp) {
-                double *bs = b + (size_t)sp * stride * n;
-                bs[i] = f[sp].f;
-                bs[n + i] = f[sp].u;
-                bs[2 * (size_t)n + i] = f[sp].v;
-                if (!set) bs[3 * (size_t)n + i] = impinn__jet_lap(&f[sp], pool, i);
+    size_t i;
+    int sp;
+    for (i = 0; i < c->n; ++i) {
+        impinn__jet f[2];
+        impinn__ic_jets(s, ps->u[i], ps->v[i], f);
+        for (sp = 0; sp < 2; ++sp) {
+            double *b = c->at + (size_t)sp * c->nc * c->n + i;
+            b[0] = f[sp].f;
+            if (c->nc > 1) {
+                b[c->n] = f[sp].u;
+                b[2 * c->n] = f[sp].v;
             }
+            if (c->nc > 3) b[3 * c->n] = impinn__jet_lap(&f[sp], ps, (int)i);
         }
     }
+}
+
+/* U_0 with its jets at both pools. */
+static void impinn__march_ic_base(impinn_pinn *p)
+{
+    impinn__chain pool = impinn__pool_chain(p, 0), bpool = impinn__pool_chain(p, 1);
+    impinn__chain_ic(&p->scene, &p->pool, &pool);
+    impinn__chain_ic(&p->scene, &p->bpool, &bpool);
 }
 
 /* Pools, window table and U_0: called by impinn_pinn_create for march = 1. The pools come
@@ -6767,12 +6875,9 @@ static void impinn__data_window(impinn_pinn *p)
         }
         impinn__march_predict(p, cnt, uvt, 0, pr);
         for (j = 0; j < cnt; ++j) {
-            p->dbase[i + j] = pr[j].U;
+            p->dbase[i + j] = pr[j].U; /* a chain of values (impinn__loss_data) */
             p->dbase[(size_t)ps->cap + i + j] = pr[j].V;
-            if (ps->sx) { /* one channel: values only */
-                ps->sx[10 * (size_t)(i + j)] = pr[j].U;
-                ps->sx[10 * (size_t)(i + j) + 5] = pr[j].V;
-            }
+            if (ps->sx) impinn__state_values(ps, i + j, pr[j].U, pr[j].V);
         }
     }
 }
@@ -7029,10 +7134,10 @@ static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int 
                                   impinn_prediction *out)
 {
     impinn__pointset *ps = &p->inf;
-    impinn_real *keep = p->params;
-    double *bs = p->pscr, *sl = p->pscr + 8 * (size_t)n;
-    int i, j, sp, kmax = 0;
-    impinn__chunk ch;
+    double *sl = p->pscr + 8 * (size_t)n;
+    impinn__chain c = impinn__chain_of(p->pscr, (size_t)n, derivatives ? 4 : 1);
+    const int parts = derivatives ? IMPINN__ANSATZ_RATE : 0;
+    int i, j, kmax = 0;
     ps->n = n;
     for (i = 0; i < n; ++i) {
         const double t = uvt[3 * i + 2];
@@ -7046,70 +7151,29 @@ static void impinn__march_predict(impinn_pinn *p, int n, const double *uvt, int 
     }
     if (derivatives) impinn__pointset_geometry(p, ps);
     else ps->curved = 0;
-    for (i = 0; i < n; ++i) {
-        impinn__jet f[2];
-        impinn__ic_jets(&p->scene, ps->u[i], ps->v[i], f);
-        for (sp = 0; sp < 2; ++sp) {
-            double *b = bs + 8 * (size_t)i + 4 * sp;
-            b[0] = f[sp].f;
-            b[1] = f[sp].u;
-            b[2] = f[sp].v;
-            b[3] = derivatives ? impinn__jet_lap(&f[sp], ps, i) : 0.0;
-        }
-    }
+    impinn__chain_ic(&p->scene, ps, &c);
     ps->nch = derivatives ? 5 : 1;
-    ch.ps = ps;
-    ch.i0 = 0;
-    ch.n = n;
-    ch.nch = ps->nch;
     for (j = 0; j <= kmax; ++j) {
-        const double D = p->wins[j].D;
-        double h, A[2];
-        impinn__march_factors(p, j, &h, &A[0], &A[1]);
+        const impinn__factors fa = impinn__march_factors(p, j);
         for (i = 0; i < n; ++i) ps->tau[i] = p->pwin[i] == j ? sl[i] : 1.0;
-        if (ps->sx) /* window j's inputs: U_j (values only without derivatives) */
-            for (i = 0; i < n; ++i)
-                for (sp = 0; sp < 2; ++sp) {
-                    const double *b = bs + 8 * (size_t)i + 4 * sp, d = derivatives ? 1.0 : 0.0;
-                    impinn__state_put(ps, i, sp, b[0], d * b[1], d * b[2], d * b[3]);
-                }
-        p->params = j == p->win ? keep : p->wstore + (size_t)j * p->n_params;
-        impinn__forward(p, &p->work[0], &ch);
-        for (i = 0; i < n; ++i) {
-            const int k = p->pwin[i];
-            const double s = ps->tau[i], psi = p->cfg.hard_ic && k == j ? s : 1.0;
-            const double dpsi = p->cfg.hard_ic ? 1.0 : 0.0;
-            double X[2], Xs[2] = {0, 0}, lap[2] = {0, 0};
-            if (k < j) continue;
-            for (sp = 0; sp < 2; ++sp) {
-                double *b = bs + 8 * (size_t)i + 4 * sp, N = IMPINN__OUT(ps, Y, 0, i, sp);
-                X[sp] = h * b[0] + psi * A[sp] * N;
-                if (derivatives) {
-                    double Nu = IMPINN__OUT(ps, Y, 1, i, sp), Nv = IMPINN__OUT(ps, Y, 2, i, sp);
-                    double lapN = impinn__out_lap(ps, i, sp);
-                    Xs[sp] = A[sp] * (dpsi * N + psi * IMPINN__OUT(ps, Y, 3, i, sp)) / D;
-                    lap[sp] = h * b[3] + psi * A[sp] * lapN;
-                    if (k > j) {
-                        b[1] = h * b[1] + A[sp] * Nu;
-                        b[2] = h * b[2] + A[sp] * Nv;
-                    }
-                }
-                if (k > j) {
-                    b[0] = X[sp];
-                    b[3] = lap[sp];
-                }
-            }
-            if (k == j) {
-                out[i].U = X[0];
-                out[i].V = X[1];
-                out[i].U_t = Xs[0];
-                out[i].V_t = Xs[1];
-                out[i].lap_U = lap[0];
-                out[i].lap_V = lap[1];
-            }
+        impinn__chain_window(p, ps, &c, 0, j,
+                             j == p->win ? p->params : p->wstore + (size_t)j * p->n_params,
+                             p->pwin);
+        for (i = 0; i < n; ++i) { /* window j's own points (their U_j is left in the chain) */
+            const double psi = impinn__march_psi(p, sl[i]), D = p->wins[j].D;
+            impinn__fjet X[2];
+            int sp;
+            if (p->pwin[i] != j) continue;
+            for (sp = 0; sp < 2; ++sp)
+                X[sp] = impinn__ansatz(ps, i, sp, &c, (size_t)i, &fa, psi, parts);
+            out[i].U = X[0].f;
+            out[i].V = X[1].f;
+            out[i].U_t = X[0].s / D;
+            out[i].V_t = X[1].s / D;
+            out[i].lap_U = X[0].lap;
+            out[i].lap_V = X[1].lap;
         }
     }
-    p->params = keep;
     ps->nch = 5;
     impinn__merge_timings(p);
 }
