@@ -727,12 +727,15 @@ IMPINN_DEF void impinn_pinn_losses(impinn_pinn *pinn, int want_grad, impinn_loss
    gradient is not finite, the update is not applied: the state rolls back to the last good
    snapshot, the learning rate is halved, and IMPINN_ERR_NUMERIC is returned (the caller may
    go on); after config.max_rollbacks consecutive rollbacks, or config.max_total_rollbacks in
-   all, it returns IMPINN_ERR_DIVERGED. */
+   all, it returns IMPINN_ERR_DIVERGED. With config.log_every > 0 it writes to config.log_fn
+   (NULL: stderr) the progress line of every log_every-th iteration (iteration, each loss
+   term, iterations/s since the previous line) and the message of every rollback, so a host
+   that steps the model itself reads the same lines as impinn_pinn_train's. */
 IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *pinn, impinn_losses *out,
                                           impinn_error *err);
 /* Train until impinn_pinn_iteration() == iterations (an absolute count, so a resumed run
-   continues to the same end). Writes a progress line to config.log_fn (NULL: stderr) every
-   config.log_every iterations (iteration, each loss term, iterations/s, ETA). callback may be NULL. */
+   continues to the same end) by impinn_pinn_step, whose progress lines then also give the
+   target and an ETA (and the last iteration gets one too). callback may be NULL. */
 IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *pinn, int64_t iterations,
                                            impinn_progress_fn callback, void *user,
                                            impinn_error *err);
@@ -4074,6 +4077,10 @@ struct impinn_pinn {
     int64_t iteration;
     double lr_scale; /* halved on every rollback */
     int consecutive_rollbacks;
+    /* progress lines (log_every > 0): the target of the running impinn_pinn_train (0: none),
+       the iteration and time of the last line (the rate is measured between lines) */
+    int64_t log_target, log_it0;
+    double log_t0;
     int64_t test_nan_at; /* test hook (tests set it; no public way): poison the gradient
                             once at this iteration; -1 = never */
     int nan_injected; /* the test hook fires once */
@@ -6313,11 +6320,59 @@ static void impinn__gradnorm(impinn_pinn *p)
         }
 }
 
+/* The progress line at the current iteration: iterations a second since the last line, and
+   the target and ETA while impinn_pinn_train runs to one (a target past 2^40 means "until
+   stopped": none). */
+static void impinn__progress_line(impinn_pinn *p, const impinn_losses *L)
+{
+    const double now = impinn_seconds();
+    const int64_t it = p->iteration, target = p->log_target;
+    const double rate = now > p->log_t0 ? (double)(it - p->log_it0) / (now - p->log_t0) : 0.0;
+    char etas[32] = "", goal[32] = "";
+    if (target > 0 && target < ((int64_t)1 << 40)) {
+        const double eta = rate > 0 && target > it ? (double)(target - it) / rate : 0.0;
+        snprintf(etas, sizeof etas, "  ETA %d:%02d", (int)(eta / 60), (int)eta % 60);
+        snprintf(goal, sizeof goal, "/%lld", (long long)target);
+    }
+    p->log_t0 = now;
+    p->log_it0 = it;
+    if (p->cfg.march) {
+        const impinn__span *span = &p->wins[p->win];
+        char coefs[160] = "";
+        int c, n = 0;
+        for (c = 0; c < IMPINN_COEF_COUNT && p->cfg.learn; ++c) /* the estimates, when learned */
+            if ((p->cfg.learn & IMPINN_LEARN(c)) && n >= 0 && n < (int)sizeof coefs)
+                n += snprintf(coefs + n, sizeof coefs - (size_t)n, "%s%s %.5g", n ? " " : "  ",
+                              impinn__coef_names[c], impinn_scene_coef(&p->scene, c));
+        if (p->n_obs && n >= 0 && n < (int)sizeof coefs)
+            snprintf(coefs + n, sizeof coefs - (size_t)n, "  data %.3e (%d)", L->data, p->dat.n);
+        impinn__log(p->cfg.log_fn, p->cfg.log_user,
+                "impinn: it %lld%s  window %d/%d [%g, %g] it %lld  loss %.3e  pde U %.3e  "
+                "V %.3e  bc %.3e  ic %.3e  w %.3g %.3g %.3g  causal min %.3f  lr %.2e  "
+                "%.1f it/s%s%s",
+                (long long)it, goal, p->win + 1, p->nwin, span->e, span->e + span->D,
+                (long long)p->win_iter, L->total, L->pde_u, L->pde_v, L->bc, L->ic, p->gn_w[0],
+                p->gn_w[1], p->gn_w[2], L->causal_min, L->lr, rate, etas, coefs);
+        return;
+    }
+    impinn__log(p->cfg.log_fn, p->cfg.log_user,
+            "impinn: it %lld%s  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e (x%.3g)  "
+            "lr %.2e  %.2f it/s%s",
+            (long long)it, goal, L->total, L->pde, L->bc, L->ic, L->mass, L->mass_weight, L->lr,
+            rate, etas);
+}
+
 IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, impinn_error *err)
 {
     impinn_losses L;
+    impinn_error local; /* the rollback's message for the log when the caller passes no err */
     double scale = 1.0, t0 = impinn_seconds(), t1;
     int64_t it = p->iteration;
+    if (!err) err = &local;
+    if (p->log_t0 == 0.0) { /* the first step: the progress rate counts from here */
+        p->log_t0 = t0;
+        p->log_it0 = it;
+    }
     if (p->cfg.data_ranks > 1 && !p->allreduce)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
                             "impinn_pinn_step: data_ranks = %d but no allreduce hook is set "
@@ -6373,10 +6428,15 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
                                 "rollbacks in all (last at iteration %lld); the learning rate "
                                 "is down to %g of its schedule",
                                 p->cfg.max_total_rollbacks, (long long)it, p->lr_scale);
-        return impinn__fail(err, IMPINN_ERR_NUMERIC,
-                            "iteration %lld: non-finite loss or gradient; rolled back to "
-                            "iteration %lld, learning rate scaled to %g",
-                            (long long)it, (long long)back, p->lr_scale);
+        impinn__fail(err, IMPINN_ERR_NUMERIC,
+                     "iteration %lld: non-finite loss or gradient; rolled back to iteration "
+                     "%lld, learning rate scaled to %g",
+                     (long long)it, (long long)back, p->lr_scale);
+        if (p->cfg.log_every > 0) impinn__log(p->cfg.log_fn, p->cfg.log_user, "impinn: %s",
+                                              err->message);
+        p->log_t0 = impinn_seconds(); /* the next line's rate from the rolled-back state */
+        p->log_it0 = p->iteration;
+        return IMPINN_ERR_NUMERIC;
     }
     p->consecutive_rollbacks = 0;
     impinn__snapshot(p, 0);
@@ -6389,79 +6449,43 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
     p->timing.optimizer += impinn_seconds() - t1;
     p->timing.total += impinn_seconds() - t0;
     p->timing.steps++;
+    if (p->cfg.log_every > 0 && p->iteration % p->cfg.log_every == 0)
+        impinn__progress_line(p, &L);
     impinn__ok(err);
     return IMPINN_OK;
-}
-
-static void impinn__progress_line(const impinn_pinn *p, const impinn_progress *pr, double rate)
-{
-    const impinn_losses *L = &pr->losses;
-    double eta = rate > 0 ? (double)(pr->target - pr->iteration) / rate : 0.0;
-    if (p->cfg.march) { /* a target past 2^40 means "until stopped": no ETA */
-        const impinn__span *span = &p->wins[p->win];
-        char etas[32] = "", target[32] = "";
-        if (pr->target < ((int64_t)1 << 40)) {
-            snprintf(etas, sizeof etas, "  ETA %d:%02d", (int)(eta / 60), (int)eta % 60);
-            snprintf(target, sizeof target, "/%lld", (long long)pr->target);
-        }
-        char coefs[160] = "";
-        int c, n = 0;
-        for (c = 0; c < IMPINN_COEF_COUNT && p->cfg.learn; ++c) /* the estimates, when learned */
-            if ((p->cfg.learn & IMPINN_LEARN(c)) && n >= 0 && n < (int)sizeof coefs)
-                n += snprintf(coefs + n, sizeof coefs - (size_t)n, "%s%s %.5g", n ? " " : "  ",
-                              impinn__coef_names[c], impinn_scene_coef(&p->scene, c));
-        if (p->n_obs && n >= 0 && n < (int)sizeof coefs)
-            snprintf(coefs + n, sizeof coefs - (size_t)n, "  data %.3e (%d)", L->data, p->dat.n);
-        impinn__log(p->cfg.log_fn, p->cfg.log_user,
-                "impinn: it %lld%s  window %d/%d [%g, %g] it %lld  loss %.3e  pde U %.3e  "
-                "V %.3e  bc %.3e  ic %.3e  w %.3g %.3g %.3g  causal min %.3f  lr %.2e  "
-                "%.1f it/s%s%s",
-                (long long)pr->iteration, target, p->win + 1, p->nwin, span->e,
-                span->e + span->D, (long long)p->win_iter, L->total, L->pde_u, L->pde_v, L->bc,
-                L->ic, p->gn_w[0], p->gn_w[1], p->gn_w[2], L->causal_min, L->lr, rate, etas,
-                coefs);
-        return;
-    }
-    impinn__log(p->cfg.log_fn, p->cfg.log_user,
-            "impinn: it %lld/%lld  loss %.3e  pde %.3e  bc %.3e  ic %.3e  mass %.3e (x%.3g)  "
-            "lr %.2e  %.2f it/s  ETA %d:%02d",
-            (long long)pr->iteration, (long long)pr->target, L->total, L->pde, L->bc, L->ic,
-            L->mass, L->mass_weight, L->lr, rate, (int)(eta / 60), (int)eta % 60);
 }
 
 IMPINN_DEF impinn_result impinn_pinn_train(impinn_pinn *p, int64_t iterations,
                                            impinn_progress_fn callback, void *user,
                                            impinn_error *err)
 {
-    double t0 = impinn_seconds();
-    int64_t start = p->iteration;
-    impinn_error local; /* the rollback message for the log when the caller passes no err */
-    if (!err) err = &local;
+    const double t0 = impinn_seconds();
+    const int every = p->cfg.log_every;
+    impinn_result r = IMPINN_OK;
     if (iterations < 0)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_train: iterations < 0");
+    p->log_target = iterations;
     while (p->iteration < iterations) {
         impinn_progress pr;
-        impinn_result r = impinn_pinn_step(p, &pr.losses, err);
-        if (r != IMPINN_OK && r != IMPINN_ERR_NUMERIC) return r; /* NUMERIC: rolled back */
+        r = impinn_pinn_step(p, &pr.losses, err); /* it logs its lines and rollbacks */
+        if (r != IMPINN_OK && r != IMPINN_ERR_NUMERIC) break; /* NUMERIC: rolled back */
         pr.iteration = p->iteration;
         pr.target = iterations;
         pr.seconds = impinn_seconds() - t0;
         pr.rolled_back = r != IMPINN_OK;
-        if (p->cfg.log_every > 0) {
-            if (pr.rolled_back)
-                impinn__log(p->cfg.log_fn, p->cfg.log_user, "impinn: %s", err->message);
-            if (p->iteration % p->cfg.log_every == 0 || p->iteration == iterations) {
-                double done = (double)(p->iteration - start);
-                impinn__progress_line(p, &pr, pr.seconds > 0 ? done / pr.seconds : 0.0);
-            }
+        if (every > 0 && p->iteration == iterations && iterations % every != 0)
+            impinn__progress_line(p, &pr.losses); /* the last one, off the log_every grid */
+        r = IMPINN_OK;
+        if (callback && callback(&pr, user)) {
+            r = impinn__fail(err, IMPINN_ERR_INTERRUPTED,
+                             "training stopped by the callback at iteration %lld",
+                             (long long)p->iteration);
+            break;
         }
-        if (callback && callback(&pr, user))
-            return impinn__fail(err, IMPINN_ERR_INTERRUPTED,
-                                "training stopped by the callback at iteration %lld",
-                                (long long)p->iteration);
     }
-    impinn__ok(err);
-    return IMPINN_OK;
+    p->log_target = 0;
+    if (r == IMPINN_OK) impinn__ok(err);
+    return r;
 }
 
 
@@ -10639,47 +10663,55 @@ static size_t impinn__deflate(const unsigned char *in, size_t n, unsigned char *
    blocks take and memory allows, else stored (random pixels, or no memory: never an error). */
 typedef struct impinn__zimage {
     unsigned char *raw;     /* the filtered rows, h (1 + 3 w) bytes; NULL: stream them stored */
-    unsigned char *deflate; /* compressed data, deflate_len bytes; NULL: stored */
-    size_t raw_len, deflate_len;
+    unsigned char *deflate; /* compressed data, deflate_len bytes (0: stored) */
+    long *chains;           /* the LZ77 hash heads and chains */
+    size_t raw_len, deflate_len, cap; /* cap: the bytes raw and deflate hold */
     uint32_t adler;
 } impinn__zimage;
 
+/* z's stream for the image rgb (w x h). z starts zeroed and keeps its scratch from one image
+   to the next of the same size (a movie's frames: one allocation per movie), until
+   impinn__zimage_free. */
 static void impinn__zimage_make(impinn__zimage *z, const unsigned char *rgb, int w, int h)
 {
     const size_t row = 3 * (size_t)w;
     const size_t heads = (size_t)1 << IMPINN__LZ_HASH_BITS;
-    long *chains;
     int y;
-    memset(z, 0, sizeof *z);
     z->raw_len = (size_t)h * (1 + row);
-    z->raw = IMPINN__CAST(unsigned char *, IMPINN_MALLOC(z->raw_len));
-    z->deflate = IMPINN__CAST(unsigned char *, IMPINN_MALLOC(z->raw_len));
-    chains = IMPINN__CAST(long *, IMPINN_MALLOC(sizeof(long) * (heads + IMPINN__LZ_WINDOW)));
-    if (z->raw) {
+    z->deflate_len = 0;
+    if (z->cap < z->raw_len) {
+        IMPINN_FREE(z->raw);
+        IMPINN_FREE(z->deflate);
+        z->raw = IMPINN__CAST(unsigned char *, IMPINN_MALLOC(z->raw_len));
+        z->deflate = IMPINN__CAST(unsigned char *, IMPINN_MALLOC(z->raw_len));
+        z->cap = z->raw && z->deflate ? z->raw_len : 0;
+    }
+    if (!z->chains)
+        z->chains = IMPINN__CAST(long *, IMPINN_MALLOC(sizeof(long) * (heads + IMPINN__LZ_WINDOW)));
+    if (z->raw && z->cap >= z->raw_len) {
         for (y = 0; y < h; ++y) {
             z->raw[(size_t)y * (1 + row)] = 0;
             memcpy(z->raw + (size_t)y * (1 + row) + 1, rgb + (size_t)y * row, row);
         }
         z->adler = impinn__adler32(1, z->raw, z->raw_len);
+        if (z->chains)
+            z->deflate_len = impinn__deflate(z->raw, z->raw_len, z->deflate, z->raw_len,
+                                             z->chains, z->chains + heads);
     }
-    if (z->raw && z->deflate && chains)
-        z->deflate_len = impinn__deflate(z->raw, z->raw_len, z->deflate, z->raw_len, chains,
-                                         chains + heads);
-    IMPINN_FREE(chains);
-    if (z->deflate_len == 0) IMPINN_FREE(z->deflate), z->deflate = NULL;
 }
 
 static void impinn__zimage_free(impinn__zimage *z)
 {
     IMPINN_FREE(z->raw);
     IMPINN_FREE(z->deflate);
-    z->raw = z->deflate = NULL;
+    IMPINN_FREE(z->chains);
+    memset(z, 0, sizeof *z);
 }
 
 /* Bytes of the zlib stream impinn__zimage_put writes. */
 static uint32_t impinn__zimage_len(const impinn__zimage *z, int w, int h)
 {
-    return z->deflate ? (uint32_t)(2 + z->deflate_len + 4) : (uint32_t)impinn__png_zlen(w, h);
+    return z->deflate_len ? (uint32_t)(2 + z->deflate_len + 4) : (uint32_t)impinn__png_zlen(w, h);
 }
 
 /* The zlib stream inside the current chunk: header 0x78 0x01 (deflate, 32 KiB window, no
@@ -10691,7 +10723,7 @@ static void impinn__zimage_put(impinn__sink *s, const impinn__zimage *z, const u
     b[0] = 0x78;
     b[1] = 0x01;
     impinn__sink_put(s, b, 2);
-    if (z->deflate) {
+    if (z->deflate_len) {
         impinn__sink_put(s, z->deflate, z->deflate_len);
         impinn__be32(b, z->adler);
     } else {
@@ -10727,6 +10759,7 @@ static impinn_result impinn__png_write(const char *path, int w, int h, const uns
     impinn_result r;
     if ((r = impinn__png_check(path, w, h, rgb, 0, err)) != IMPINN_OK) return r;
     if ((r = impinn__sink_open(&s, path, budget, err)) != IMPINN_OK) return r;
+    memset(&z, 0, sizeof z);
     impinn__zimage_make(&z, rgb, w, h);
     impinn__png_head(&s, w, h);
     impinn__png_chunk_begin(&s, "IDAT", impinn__zimage_len(&z, w, h));
@@ -10749,9 +10782,11 @@ static impinn_result impinn__apng_write(const char *path, int w, int h, int fram
     unsigned char b[26];
     uint32_t seq = 0;
     impinn__sink s;
+    impinn__zimage z; /* its scratch serves every frame */
     impinn_result r;
     int k;
     if ((r = impinn__sink_open(&s, path, IMPINN__NO_BUDGET, err)) != IMPINN_OK) return r;
+    memset(&z, 0, sizeof z);
     impinn__png_head(&s, w, h);
     impinn__be32(b, (uint32_t)frames);
     impinn__be32(b + 4, 0);
@@ -10774,7 +10809,6 @@ static impinn_result impinn__apng_write(const char *path, int w, int h, int fram
         impinn__png_chunk_end(&s);
         {
             const unsigned char *rgb = frame(user, k);
-            impinn__zimage z;
             impinn__zimage_make(&z, rgb, w, h);
             if (k == 0) {
                 impinn__png_chunk_begin(&s, "IDAT", impinn__zimage_len(&z, w, h));
@@ -10784,10 +10818,10 @@ static impinn_result impinn__apng_write(const char *path, int w, int h, int fram
                 impinn__sink_put(&s, b, 4);
             }
             impinn__zimage_put(&s, &z, rgb, w, h);
-            impinn__zimage_free(&z);
         }
         impinn__png_chunk_end(&s);
     }
+    impinn__zimage_free(&z);
     impinn__png_end(&s);
     return impinn__sink_close(&s, err);
 }

@@ -81,7 +81,8 @@ static int embed_init(host *h, impinn_error *err)
     impinn_pinn_config_init(&cfg);
     cfg.n_pde = 256, cfg.n_bc = 64, cfg.march_pool = 1024; /* small batches: short steps */
     cfg.march_iters = 0;   /* the host ends each window (train_until), not impinn_pinn_step */
-    cfg.log_fn = host_log, cfg.log_user = h; /* the library's lines go to the host's log */
+    cfg.log_fn = host_log, cfg.log_user = h; /* the library's lines go to the host's log: */
+    cfg.log_every = 10;                       /* progress every 10 steps, and rollbacks */
     if (h->iters > 0 && impinn_pinn_create(&h->pinn, &h->scene, &cfg, err) != IMPINN_OK) return 0;
     if (!h->movie) return 1;
     h->movie_v = (double *)malloc(sizeof(double) * MOVIE * MOVIE * ((size_t)h->frames + 1));
@@ -106,9 +107,8 @@ static int train_until(host *h, double deadline, impinn_error *err)
                 return 0;
             continue;
         }
-        r = impinn_pinn_step(h->pinn, NULL, err); /* it returns its news instead of printing */
-        if (r == IMPINN_ERR_NUMERIC) host_log(h, err->message); /* rolled back: go on */
-        else if (r != IMPINN_OK) return 0;
+        r = impinn_pinn_step(h->pinn, NULL, err); /* its lines reach host_log (log_every) */
+        if (r != IMPINN_OK && r != IMPINN_ERR_NUMERIC) return 0; /* NUMERIC: rolled back, go on */
         h->steps++;
     }
     return 1;

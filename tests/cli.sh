@@ -419,6 +419,13 @@ if have embed; then
     else
         fail embed_runs_its_frames_and_logs_through_the_host "$(tail -c 300 "$tmp/stderr")"
     fi
+    # the library's progress lines (impinn_pinn_step, log_every 10) reach the host's logger
+    if (cd "$work" && "$B/embed" --frames 4 --iters 20 --budget 100) >/dev/null 2>"$tmp/stderr" &&
+        grep -q '^embed \[frame [0-9]*\] impinn: it 10  window 1/[0-9]* .* it/s' "$tmp/stderr"; then
+        ok embed_library_progress_lines_reach_the_host_log
+    else
+        fail embed_library_progress_lines_reach_the_host_log "$(tail -c 300 "$tmp/stderr")"
+    fi
     # the frame loop's check moved to tests/test_sfem.c
     # (sfem_advanced_frame_by_frame_equals_one_counted_run)
     expect embed_verify_is_an_unknown_option 2 "unknown option '--verify'" embed --verify

@@ -781,21 +781,55 @@ static long pinn_stderr_bytes_of_training(impinn_log_fn fn, void *user)
 #endif
 }
 
+/* A host that steps the model itself (impinn_pinn_step, no impinn_pinn_train) gets the same
+   progress and rollback lines, without a target or an ETA; a train call's last iteration off
+   the log_every grid gets its own line. */
+static void pinn_step_alone_logs_progress_and_rollbacks_through_log_fn(void)
+{
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    pinn_log_capture cap;
+    int i, numeric = 0;
+    memset(&cap, 0, sizeof cap);
+    impinn_scene_init_flat(&s);
+    c.log_every = 2;
+    c.log_fn = pinn_log_capture_fn;
+    c.log_user = &cap;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    p->test_nan_at = 3;
+    for (i = 0; i < 8; ++i) numeric += impinn_pinn_step(p, NULL, NULL) == IMPINN_ERR_NUMERIC;
+    CHECK(numeric == 1);
+    CHECK(impinn_pinn_iteration(p) == 6); /* 8 steps, one rolled back from 3 to 2 */
+    CHECK(cap.lines == 4);                /* it 2, the rollback, it 4, it 6 */
+    CHECK(strncmp(cap.line[0], "impinn: it 2  loss ", 19) == 0);
+    CHECK(strncmp(cap.line[1], "impinn: iteration 3: non-finite loss or gradient; rolled back", 61) ==
+          0);
+    CHECK(strncmp(cap.line[2], "impinn: it 4  loss ", 19) == 0);
+    CHECK(strncmp(cap.line[3], "impinn: it 6  loss ", 19) == 0);
+    CHECK(strstr(cap.line[3], " it/s") != NULL && strstr(cap.line[3], "ETA") == NULL);
+    CHECK(impinn_pinn_train(p, 7, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(cap.lines == 5);
+    CHECK(strncmp(cap.line[4], "impinn: it 7/7  loss ", 21) == 0);
+    impinn_pinn_destroy(p);
+}
+
 static void pinn_log_callback_receives_every_line_and_a_silent_one_silences(void)
 {
     pinn_log_capture cap;
     long quiet, loud;
     memset(&cap, 0, sizeof cap);
     quiet = pinn_stderr_bytes_of_training(pinn_log_capture_fn, &cap);
-    /* iteration 2; the poisoned step rolls back to 2: its line, and 2 again; then 4 and 6 */
-    CHECK(cap.lines == 5);
+    /* iteration 2; the poisoned step rolls back to 2 (its line); then 4 and 6 */
+    CHECK(cap.lines == 4);
     CHECK(strncmp(cap.line[0], "impinn: it 2/6  loss ", 21) == 0);
     CHECK(strncmp(cap.line[1], "impinn: iteration 3: non-finite loss or gradient; rolled back", 61) ==
           0);
-    CHECK(strncmp(cap.line[2], "impinn: it 2/6  loss ", 21) == 0);
-    CHECK(strncmp(cap.line[3], "impinn: it 4/6  loss ", 21) == 0);
-    CHECK(strncmp(cap.line[4], "impinn: it 6/6  loss ", 21) == 0);
-    CHECK(strchr(cap.line[4], '\n') == NULL);
+    CHECK(strncmp(cap.line[2], "impinn: it 4/6  loss ", 21) == 0);
+    CHECK(strncmp(cap.line[3], "impinn: it 6/6  loss ", 21) == 0);
+    CHECK(strstr(cap.line[3], "ETA 0:00") != NULL);
+    CHECK(strchr(cap.line[3], '\n') == NULL);
     if (quiet < 0) return; /* no POSIX descriptors: the rest needs them */
     CHECK(quiet == 0);
     CHECK(pinn_stderr_bytes_of_training(pinn_log_silent_fn, NULL) == 0);
@@ -866,6 +900,7 @@ static void suite_pinn(void)
     RUN(pinn_flat_scene_step_evaluates_no_geometry);
     RUN(pinn_nan_gradient_rolls_back_and_halves_learning_rate);
     RUN(pinn_log_callback_receives_every_line_and_a_silent_one_silences);
+    RUN(pinn_step_alone_logs_progress_and_rollbacks_through_log_fn);
     RUN(pinn_eval_grid_equals_predict_point_by_point);
     RUN(pinn_short_training_lowers_every_loss_term);
     RUN(pinn_bad_config_is_rejected_with_named_field);
