@@ -112,13 +112,14 @@ clean:
 FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 30
 FUZZ_FLAGS = -std=c99 -D_POSIX_C_SOURCE=200809L $(WARN) -g -O1 \
-             -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
+             -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+             -fsanitize-coverage-ignorelist=tests/fuzz/coverage_ignore.txt
 # Parse-only targets (scene_text, checkpoint_header, observations: 10k+ inputs a second) and
 # full-pipeline ones (scene, checkpoint: ~1k); each pair shares its seed corpus.
 FUZZ_NAMES = scene_text checkpoint_header observations scene checkpoint
 FUZZERS = $(patsubst %,build/fuzz/fuzz_%,$(FUZZ_NAMES))
 
-build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c tests/fuzz/fuzz_common.h $(HEADER)
+build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c tests/fuzz/fuzz_common.h tests/fuzz/coverage_ignore.txt $(HEADER)
 	@mkdir -p build/fuzz
 	$(FUZZ_CC) $(FUZZ_FLAGS) -o $@ $< $(LDLIBS)
 
