@@ -1,4 +1,4 @@
-/* impinn.h - v0.9.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.9.1 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -126,8 +126,8 @@
 
 #define IMPINN_VERSION_MAJOR 0
 #define IMPINN_VERSION_MINOR 9
-#define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.9.0"
+#define IMPINN_VERSION_PATCH 1
+#define IMPINN_VERSION_STRING "0.9.1"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -162,7 +162,7 @@ typedef double impinn_real;
 typedef float impinn_real;
 #endif
 
-/* The version string, IMPINN_VERSION_STRING ("0.4.0"). Thread safe. */
+/* The version string, IMPINN_VERSION_STRING ("major.minor.patch"). Thread safe. */
 IMPINN_DEF const char *impinn_version(void);
 
 typedef enum impinn_result {
@@ -11868,6 +11868,12 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.9.1 (2026-12-17) impinn_pinn_step writes the progress and rollback lines (log_every),
+           so a host that steps the model itself reads impinn_pinn_train's lines (which add
+           the target and the ETA). Inside: the marching ansatz and the reaction's adjoint
+           written once, U_k's jets in one layout for pools, predict and observations; one
+           deflate scratch per APNG movie. Numerics, checkpoints (v6) and speed unchanged
+           (bench/bitwise/same.sh).
      0.9.0 (2026-12-17) State inputs: each marching window's network can also read its
            initial state U_k, V_k (march_state = 1, state_scale 16), so one smooth map of the
            local state serves every front. At equal work to t = 300 V's error falls from
