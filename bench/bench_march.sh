@@ -77,7 +77,9 @@ for r in "$@"; do
         work_row state16_seed2 400 --set march_state=1 --set state_scale=16 --seed 2
         work_row base800 800                    # twice the steps a window, without and with
         work_row state16_800 800 --set march_state=1
-        work1000_row state16 400 --set march_state=1 --set state_scale=16 ;;
+        work1000_row state16 400 --set march_state=1 --set state_scale=16
+        work1000_row state16_sigma6 400 --set march_state=1 --set fourier_sigma=6
+        work1000_row state16_sigma10 400 --set march_state=1 --set fourier_sigma=10 ;;
     *) echo "bench_march: unknown row '$r'" >&2; exit 2 ;;
     esac
 done
