@@ -79,7 +79,12 @@ for r in "$@"; do
         work_row state16_800 800 --set march_state=1
         work1000_row state16 400 --set march_state=1 --set state_scale=16
         work1000_row state16_sigma6 400 --set march_state=1 --set fourier_sigma=6
-        work1000_row state16_sigma10 400 --set march_state=1 --set fourier_sigma=10 ;;
+        work1000_row state16_sigma10 400 --set march_state=1 --set fourier_sigma=10
+        work_row state16_pool64k 400 --set march_state=1 --set march_pool=65536
+        work_row state16_focus05 400 --set march_state=1 --set march_focus=0.5
+        work_row state16_focus05_seed2 400 --set march_state=1 --set march_focus=0.5 --seed 2
+        work_row focus05 400 --set march_focus=0.5
+        work1000_row state16_focus05 400 --set march_state=1 --set march_focus=0.5 ;;
     *) echo "bench_march: unknown row '$r'" >&2; exit 2 ;;
     esac
 done
