@@ -184,6 +184,48 @@ static inline int ex_history_write(const ex_history *h, const char *dir, const c
     return impinn_plot_write_svg(path, &plot, err) == IMPINN_OK;
 }
 
+/* "F0=0.042" (--set): the scene's coefficient NAME (F0, k, Du, Dv or eps) set to VALUE; else
+   "<prog>: --set '<kv>': <why>" on stderr and 0. */
+static inline int ex_set_coef(const char *prog, impinn_scene *s, const char *kv)
+{
+    char name[32], *end;
+    const char *eq = strchr(kv, '=');
+    int mask, c;
+    impinn_error err;
+    if (!eq || (size_t)(eq - kv) >= sizeof name)
+        return fprintf(stderr, "%s: --set '%s': expected NAME=NUMBER\n", prog, kv), 0;
+    memcpy(name, kv, (size_t)(eq - kv));
+    name[eq - kv] = 0;
+    if (impinn_learn_parse(name, &mask, &err) != IMPINN_OK)
+        return fprintf(stderr, "%s: --set '%s': %s\n", prog, kv, err.message), 0;
+    for (c = 0; !(mask & IMPINN_LEARN(c)); ++c) {}
+    if (impinn_scene_set_coef(s, c, strtod(eq + 1, &end), &err) != IMPINN_OK || *end)
+        return fprintf(stderr, "%s: --set '%s': %s\n", prog, kv,
+                       *end ? "not a number" : err.message),
+               0;
+    return 1;
+}
+
+/* "100,200,500" (--times) into times[] (at most max), ascending and >= 0: the count, or 0
+   with "<prog>: --times '<list>': expected ascending times >= 0" on stderr. */
+static inline int ex_times(const char *prog, const char *list, double *times, int max)
+{
+    int n = 0;
+    const char *p = list;
+    while (p && *p && n < max) {
+        char *end;
+        times[n] = strtod(p, &end);
+        if (end == p || (*end && *end != ',') || !(times[n] >= 0) ||
+            (n && times[n] <= times[n - 1]))
+            return fprintf(stderr, "%s: --times '%s': expected ascending times >= 0\n", prog,
+                           list),
+                   0;
+        ++n;
+        p = *end ? end + 1 : end;
+    }
+    return n;
+}
+
 /* A training run's stop request: ex_catch_stop makes SIGINT (Ctrl-C) and SIGTERM set ex_stop
    instead of killing the program, so that the progress callback can stop training at the end
    of an iteration and the program saves its checkpoint before it exits. */

@@ -27,43 +27,6 @@ static void usage(void)
            "  --seed S     seed of the points and the noise (default 1)\n");
 }
 
-/* "F0=0.042": the coefficient NAME of the scene set to VALUE. */
-static int set_coef(impinn_scene *s, const char *kv)
-{
-    char name[32], *end;
-    const char *eq = strchr(kv, '=');
-    int mask, c;
-    impinn_error err;
-    if (!eq || (size_t)(eq - kv) >= sizeof name)
-        return fprintf(stderr, PROG ": --set '%s': expected NAME=NUMBER\n", kv), 0;
-    memcpy(name, kv, (size_t)(eq - kv));
-    name[eq - kv] = 0;
-    if (impinn_learn_parse(name, &mask, &err) != IMPINN_OK)
-        return fprintf(stderr, PROG ": --set '%s': %s\n", kv, err.message), 0;
-    for (c = 0; !(mask & IMPINN_LEARN(c)); ++c) {}
-    if (impinn_scene_set_coef(s, c, strtod(eq + 1, &end), &err) != IMPINN_OK || *end)
-        return fprintf(stderr, PROG ": --set '%s': %s\n", kv, *end ? "not a number" : err.message),
-               0;
-    return 1;
-}
-
-/* "100,200,500" into times[], ascending; the count, or 0 with a message. */
-static int parse_times(const char *list, double *times)
-{
-    int n = 0;
-    const char *p = list;
-    while (p && *p && n < MAX_TIMES) {
-        char *end;
-        times[n] = strtod(p, &end);
-        if (end == p || (*end && *end != ',') || !(times[n] >= 0) ||
-            (n && times[n] <= times[n - 1]))
-            return fprintf(stderr, PROG ": --times '%s': expected ascending times >= 0\n", list), 0;
-        ++n;
-        p = *end ? end + 1 : end;
-    }
-    return n;
-}
-
 int main(int argc, char **argv)
 {
     const char *out = NULL, *scene_path = NULL, *sets[8], *tlist = "100,200,300,400,500";
@@ -96,12 +59,12 @@ int main(int argc, char **argv)
         i += takes;
     }
     if (!out) return usage(), 2;
-    if (!(nt = parse_times(tlist, times))) return 2;
+    if (!(nt = ex_times(PROG, tlist, times, MAX_TIMES))) return 2;
     if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
                     : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK)
         return ex_fail(PROG, &err);
     for (i = 0; i < nsets; ++i)
-        if (!set_coef(&scene, sets[i])) return 2;
+        if (!ex_set_coef(PROG, &scene, sets[i])) return 2;
     impinn_sfem_config_init(&opt);
     opt.n = (int)n;
     opt.dt = dt;

@@ -566,6 +566,35 @@ if have infer && have observe; then
         fail infer_pinn_writes_estimates_checkpoint_and_pictures "$(tail -c 300 "$tmp/stderr")"
     fi
 fi
+# fd_truth: the independent finite-volume solver refuses an unstable step and a bad --set, agrees
+# with the SFEM to 0.033 in V at t = 30 (n 97 against 96; without the metric's cross terms 0.055,
+# without sqrt(g) in the u-fluxes 0.064), and its observations give infer --method sfem back k
+if have fd_truth; then
+    help fd_truth_help fd_truth
+    expect fd_truth_refuses_a_step_above_the_diffusion_limit 2 "above RK4's diffusion limit" \
+        fd_truth --n 257 --dt 5
+    expect fd_truth_refuses_an_unknown_coefficient 2 "--set 'Q=1': 'Q' is not a coefficient" \
+        fd_truth --set Q=1
+    if "$B/fd_truth" --n 97 --dt 0.5 --times 10,30 --compare 96 >"$tmp/fd.out" 2>&1 &&
+        awk '/SFEM n 96 vs this/ { rows++; for (i = 1; i < NF; ++i) if ($i == "V") v = $(i + 1) }
+             END { exit !(rows == 2 && v > 0 && v < 0.045) }' "$tmp/fd.out"; then
+        ok fd_truth_and_the_sfem_agree_to_t_30
+    else
+        fail fd_truth_and_the_sfem_agree_to_t_30 "$(tail -c 300 "$tmp/fd.out")"
+    fi
+    if have infer &&
+        "$B/fd_truth" --set k=0.062 --n 49 --dt 0.5 --times 5,10 --points 300 --obs "$tmp/fd.csv" \
+            >"$tmp/stdout" 2>"$tmp/stderr" &&
+        [ "$(head -n 1 "$tmp/fd.csv")" = "u,v,t,V" ] && [ "$(wc -l <"$tmp/fd.csv")" -eq 601 ] &&
+        "$B/infer" "$tmp/fd.csv" --method sfem --learn k --n 48 --dt 0.5 --out "$tmp/fdinf" \
+            >"$tmp/stdout" 2>"$tmp/stderr" &&
+        awk -F, 'NR == 2 && $1 == "k" { e = $2 / 0.062 - 1; if (e < 0) e = -e; ok = e < 0.01 }
+                 END { exit !(ok && NR == 2) }' "$tmp/fdinf/params.csv"; then
+        ok fd_truth_observations_give_infer_sfem_back_k
+    else
+        fail fd_truth_observations_give_infer_sfem_back_k "$(tail -c 300 "$tmp/stderr") $(cat "$tmp/fdinf/params.csv" 2>/dev/null)"
+    fi
+fi
 # every line of the quickstart block in impinn.h's top comment is a line of examples/hello.c
 sed 's/^ *//' examples/hello.c >"$tmp/hello_lines"
 awk '/^     The quickstart, examples\/hello.c/ { on = 1; next }
