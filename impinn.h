@@ -818,8 +818,9 @@ IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
        P_i = (1 - f) / n + f rho_i / sum_j rho_j,  rho_i = |rate_U,i| / sigma_U + |rate_V,i| / sigma_V
    (the physical rates at e_k, where the fronts are) and its residuals carry sqrt(w_i),
    w_i = 1 / (n P_i), so the batch mean of w r^2 estimates the pool's mean of r^2 (unbiased;
-   w <= 1 / (1 - f)); the mass term then weights by sqrt(w) too. Measured neutral here
-   (bench/README), so the default is 0.
+   w <= 1 / (1 - f)); the mass term then weights by sqrt(w) too. Measured: a gain at a few
+   hundred iterations a window (to t = 300), none in the 30-minute runs from t = 500 on and a
+   loss at t = 500 with ~3,600 a window (bench/README), so the default is 0.
    The learning-rate schedule runs on the iterations of the current window (warm start: the
    weights and Adam moments carry over to the next window). */
 typedef struct impinn_window_info {
@@ -4189,6 +4190,9 @@ struct impinn_pinn {
     /* grad-norm weights: measured to cost accuracy here (bench/README) */ \
     X(I, gradnorm_every, 0, 0, 0, 1e9, 19, 3) \
     X(D, gradnorm_momentum, 0.9, 0.9, 0, 0.999999, 17, 3) \
+    /* front sampling: at equal work to t = 300 V 0.50 -> 0.40 with state inputs, but in the
+       30-minute runs the same from t = 500 on (to 2000) and worse at t = 500 (0.46 against
+       0.37, to 500), so off by default (bench/README "Front sampling ... at 30 minutes") */ \
     X(D, march_focus, 0.0, 0.0, 0, 0.99, 18, 4) \
     X(I, learn, 0, 0, 0, IMPINN_LEARN_ALL, 20, 5) \
     X(D, w_data, 1.0, 1.0, 0, 1e12, 19, 5) \
