@@ -1,7 +1,7 @@
 #!/bin/sh
 # The inverse problem (impinn.h section 7): how well each method recovers the coefficients
 # of a pattern, against the number of observations per time and their noise, with seconds.
-#   sh bench/bench_infer.sh [--quick] [--pinn MINUTES] [--out DIR]
+#   sh bench/bench_infer.sh [--quick] [--pinn MINUTES] [--independent] [--out DIR]
 # Observations: build/observe at F0 0.042, k 0.0615, Du 2.3e-5, Dv 0.9e-5 (the cloth's are
 # 0.04, 0.06, 2e-5, 1e-5), V only at t = 100, 200, 300, 400, 500, made on a finer mesh and
 # step (n = 300, dt = 0.25, SBDF2) than the fit's (n = 200, dt = 1, SBDF2). Rows: 100, 1000
@@ -9,17 +9,22 @@
 # on 1000 points and 1% noise with --minutes M (the target command has M = 30). Prints a
 # markdown table: each estimate's relative error and, in brackets, the error over its
 # reported spread (<= 3 is honest), then seconds. --quick: 100 points and 1% noise only.
+# --independent: the observations come from build/fd_truth (finite volumes and RK4, n = 257,
+# dt = 0.1: a solver that is not the project's) instead of build/observe.
 cd "$(dirname "$0")/.." || exit 1
 B=${IMPINN_BIN:-build}
 out=bench/results/infer
 quick=0
 pinn=0
+independent=0
 while [ $# -gt 0 ]; do
     case $1 in
     --quick) quick=1 ;;
     --pinn) pinn=$2; shift ;;
+    --independent) independent=1 ;;
     --out) out=$2; shift ;;
-    *) echo "usage: sh bench/bench_infer.sh [--quick] [--pinn MINUTES] [--out DIR]" >&2; exit 2 ;;
+    *) echo "usage: sh bench/bench_infer.sh [--quick] [--pinn MINUTES] [--independent] [--out DIR]" >&2
+       exit 2 ;;
     esac
     shift
 done
@@ -28,6 +33,14 @@ truth="--set F0=0.042 --set k=0.0615 --set Du=2.3e-5 --set Dv=0.9e-5"
 counts="100 1000 10000"
 noises="0 0.01 0.05"
 [ "$quick" = 1 ] && counts=100 && noises=0.01
+# observe FILE POINTS NOISE: the observations, by the project's SFEM or (--independent) by fd_truth
+observe() {
+    if [ "$independent" = 1 ]; then
+        "$B/fd_truth" $truth --n 257 --dt 0.1 --obs "$1" --points "$2" --noise "$3" --seed 7
+    else
+        "$B/observe" "$1" $truth --points "$2" --noise "$3" --n 300 --dt 0.25 --seed 7
+    fi
+}
 # row METHOD POINTS NOISE DIR SECONDS: one markdown line from DIR/params.csv
 row() {
     awk -F, -v m="$1" -v p="$2" -v z="$3" -v s="$5" '
@@ -41,8 +54,7 @@ echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
 for n in $counts; do
     for z in $noises; do
         obs=$out/obs_${n}_$z.csv
-        "$B/observe" "$obs" $truth --points "$n" --noise "$z" --n 300 --dt 0.25 --seed 7 \
-            >/dev/null || exit 1
+        observe "$obs" "$n" "$z" >/dev/null || exit 1
         t0=$(date +%s)
         "$B/infer" "$obs" --method sfem --out "$out/sfem_${n}_$z" >"$out/sfem_${n}_$z.log" 2>&1 ||
             { echo "infer failed: $out/sfem_${n}_$z.log" >&2; exit 1; }
@@ -51,8 +63,7 @@ for n in $counts; do
 done
 if [ "$pinn" != 0 ]; then
     obs=$out/obs_1000_0.01.csv
-    [ -f "$obs" ] || "$B/observe" "$obs" $truth --points 1000 --noise 0.01 --n 300 --dt 0.25 \
-        --seed 7 >/dev/null || exit 1
+    [ -f "$obs" ] || observe "$obs" 1000 0.01 >/dev/null || exit 1
     t0=$(date +%s)
     "$B/infer" "$obs" --minutes "$pinn" --out "$out/pinn_$pinn" >"$out/pinn_$pinn.log" 2>&1 ||
         { echo "infer failed: $out/pinn_$pinn.log" >&2; exit 1; }

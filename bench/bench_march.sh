@@ -2,6 +2,7 @@
 # What the time-marching recipe buys: train + score for each row, one at a time (a row owns
 # the core it runs on; run two rows side by side only on an idle machine with >= 2 cores).
 #   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation screen300 state
+#                                       focus30 flat
 # Each row writes bench/results/march/<name>.txt (the train summary and the score table);
 # screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
 # numbers depend on the machine; the table in README says which. screen300 is equal work
@@ -85,6 +86,15 @@ for r in "$@"; do
         work_row state16_focus05_seed2 400 --set march_state=1 --set march_focus=0.5 --seed 2
         work_row focus05 400 --set march_focus=0.5
         work1000_row state16_focus05 400 --set march_state=1 --set march_focus=0.5 ;;
+    focus30)                                    # the two 30-minute commands with both (2 threads)
+        R=bench/results/long_horizon
+        row long30_state_focus05 2000 30 --set march_state=1 --set march_focus=0.5
+        row recipe30_state_focus05 500 30 --set march_state=1 --set march_focus=0.5
+        R=bench/results/march ;;
+    flat)                                       # the recipe's lag without geometry, equal work
+        mkdir -p bench/results/long_horizon/flat
+        equal_row 300 bench/results/long_horizon/flat/s300_flat_base.txt "100 200 300" flat_base \
+            400 bench/results/long_horizon/flat/flat_scene.txt ;;
     *) echo "bench_march: unknown row '$r'" >&2; exit 2 ;;
     esac
 done
