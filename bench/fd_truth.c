@@ -9,8 +9,8 @@
                         sqrt(g) g^ij d_j f . n_i |edge|     (metric at the edge's midpoint),
    zero flux through the square's sides (the Neumann condition), half and quarter cells on
    the sides and corners, and classical RK4 in time (explicit: dt below the diffusion limit,
-   which it checks). The SFEM is P1 on a Delaunay triangulation of the lifted surface with
-   SBDF2 in time, so the two agree only as far as both have converged.
+   which it checks). The SFEM is P1 finite elements on a triangle mesh of the lifted surface
+   with SBDF2 in time, so the two agree only as far as both have converged.
    --obs writes V at P uniform random points at each time (bilinear in the grid), each value
    times 1 + X N(0, 1), as the CSV build/infer reads. --compare N runs the SFEM (n = N, SBDF2,
    dt 0.25) beside it and prints both fields' relative L2 difference at each time. */
@@ -49,7 +49,8 @@ static void usage(void)
 
 static double side(int i, int n) { return i == 0 || i == n - 1 ? 0.5 : 1.0; }
 
-static void fd_setup(fd_grid *G, const impinn_scene *s, int n)
+/* The grid's cells and edges (1), or 0 when out of memory. */
+static int fd_setup(fd_grid *G, const impinn_scene *s, int n)
 {
     const size_t nn = (size_t)n * n;
     int i, j;
@@ -65,6 +66,7 @@ static void fd_setup(fd_grid *G, const impinn_scene *s, int n)
     G->Du = s->Du;
     G->Dv = s->Dv;
     G->k = s->k;
+    if (!G->vol || !G->F || !G->eu11 || !G->eu12 || !G->ev22 || !G->ev12) return 0;
     for (j = 0; j < n; ++j)
         for (i = 0; i < n; ++i) {
             const size_t q = (size_t)j * n + i;
@@ -83,15 +85,28 @@ static void fd_setup(fd_grid *G, const impinn_scene *s, int n)
                 G->ev12[q] = g.sqrt_g * g.gi12 * side(i, n) * G->h;
             }
         }
+    return 1;
+}
+
+static void fd_free(fd_grid *G)
+{
+    free(G->vol);
+    free(G->F);
+    free(G->eu11);
+    free(G->eu12);
+    free(G->ev22);
+    free(G->ev12);
 }
 
 /* d/dv of f at (i + 1/2, j): the mean of the two columns' differences, one-sided on a side. */
 static double dv_at_uedge(const double *f, int n, int i, int j, double h)
 {
     const int a = j > 0 ? j - 1 : j, b = j < n - 1 ? j + 1 : j;
-    return (f[b * n + i] + f[b * n + i + 1] - f[a * n + i] - f[a * n + i + 1]) / (2.0 * (b - a) * h);
+    return (f[b * n + i] + f[b * n + i + 1] - f[a * n + i] - f[a * n + i + 1]) /
+           (2.0 * (b - a) * h);
 }
 
+/* d/du of f at (i, j + 1/2), likewise. */
 static double du_at_vedge(const double *f, int n, int i, int j, double h)
 {
     const int a = i > 0 ? i - 1 : i, b = i < n - 1 ? i + 1 : i;
@@ -223,7 +238,8 @@ int main(int argc, char **argv)
         return ex_fail(PROG, &err);
     for (i = 0; i < nsets; ++i)
         if (!ex_set_coef(PROG, &scene, sets[i])) return 2;
-    fd_setup(&G, &scene, (int)n);
+    if (!fd_setup(&G, &scene, (int)n))
+        return fprintf(stderr, PROG ": out of memory at n = %ld\n", n), 1;
     /* RK4's real-axis limit is 2.78: with the largest diffusion eigenvalue below
        8 D max(g^ii) / h^2 <= 8 D / h^2 (g^ii <= 1 on a graph), dt stays inside it */
     limit = 2.78 * G.h * G.h / (8.0 * (scene.Du > scene.Dv ? scene.Du : scene.Dv));
@@ -233,6 +249,8 @@ int main(int argc, char **argv)
                2;
     y = (double *)calloc((size_t)2 * n * n, sizeof(double));
     scratch = (double *)calloc((size_t)12 * n * n, sizeof(double));
+    if (!y || !scratch)
+        return fprintf(stderr, PROG ": out of memory at n = %ld\n", n), 1;
     for (j = 0; j < n; ++j)
         for (i = 0; i < n; ++i)
             impinn_initial_condition(&scene, i * G.h, j * G.h, &y[j * n + i],
@@ -286,5 +304,6 @@ int main(int argc, char **argv)
     if (compare) impinn_sfem_destroy(&sf);
     free(y);
     free(scratch);
+    fd_free(&G);
     return 0;
 }
