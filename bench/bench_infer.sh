@@ -17,11 +17,12 @@ out=bench/results/infer
 quick=0
 pinn=0
 independent=0
+src=obs # observation files: obs_*.csv, or fd_*.csv from fd_truth, so neither reuses the other's
 while [ $# -gt 0 ]; do
     case $1 in
     --quick) quick=1 ;;
     --pinn) pinn=$2; shift ;;
-    --independent) independent=1 ;;
+    --independent) independent=1; src=fd ;;
     --out) out=$2; shift ;;
     *) echo "usage: sh bench/bench_infer.sh [--quick] [--pinn MINUTES] [--independent] [--out DIR]" >&2
        exit 2 ;;
@@ -53,7 +54,7 @@ echo "| method | points per time | noise | F0 | k | Du | Dv | seconds |"
 echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
 for n in $counts; do
     for z in $noises; do
-        obs=$out/obs_${n}_$z.csv
+        obs=$out/${src}_${n}_$z.csv
         observe "$obs" "$n" "$z" >/dev/null || exit 1
         t0=$(date +%s)
         "$B/infer" "$obs" --method sfem --out "$out/sfem_${n}_$z" >"$out/sfem_${n}_$z.log" 2>&1 ||
@@ -62,7 +63,7 @@ for n in $counts; do
     done
 done
 if [ "$pinn" != 0 ]; then
-    obs=$out/obs_1000_0.01.csv
+    obs=$out/${src}_1000_0.01.csv
     [ -f "$obs" ] || observe "$obs" 1000 0.01 >/dev/null || exit 1
     t0=$(date +%s)
     "$B/infer" "$obs" --minutes "$pinn" --out "$out/pinn_$pinn" >"$out/pinn_$pinn.log" 2>&1 ||

@@ -2,7 +2,7 @@
 # What the time-marching recipe buys: train + score for each row, one at a time (a row owns
 # the core it runs on; run two rows side by side only on an idle machine with >= 2 cores).
 #   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation screen300 state
-#                                       focus30 flat
+#                                       focus30 flat rings
 # Each row writes bench/results/march/<name>.txt (the train summary and the score table);
 # screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
 # numbers depend on the machine; the table in README says which. screen300 is equal work
@@ -95,6 +95,18 @@ for r in "$@"; do
         mkdir -p bench/results/long_horizon/flat
         equal_row 300 bench/results/long_horizon/flat/s300_flat_base.txt "100 200 300" flat_base \
             400 bench/results/long_horizon/flat/flat_scene.txt ;;
+    rings)                                      # the truth's V at t = 500 on four surfaces
+        F=bench/results/long_horizon/flat
+        for sc in cloth flat_scene cloth_no_ic_noise cloth_no_grf; do
+            file=$F/$sc.txt
+            [ "$sc" = cloth ] && file=
+            "$B/sfem" $file --n 200 --dt 0.5 --T 500 --scheme sbdf2 --out "$W/rings_$sc" \
+                >"$W/rings_$sc.log" 2>&1 || { echo "bench_march: sfem failed ($sc)" >&2; exit 1; }
+        done
+        cp "$W/rings_cloth/V_t000500.png" bench/results/long_horizon/sfem_V_t500.png
+        cp "$W/rings_flat_scene/V_t000500.png" "$F/sfem_flat_V_t500.png"
+        cp "$W/rings_cloth_no_ic_noise/V_t000500.png" "$F/sfem_no_ic_noise_V_t500.png"
+        cp "$W/rings_cloth_no_grf/V_t000500.png" "$F/sfem_no_grf_V_t500.png" ;;
     *) echo "bench_march: unknown row '$r'" >&2; exit 2 ;;
     esac
 done

@@ -205,7 +205,7 @@ int main(int argc, char **argv)
     const char *scene_path = NULL, *obs_path = NULL, *sets[8], *tlist = "100,200,300,400,500";
     long n = 257, points = 1000, seed = 7, compare = 0;
     double times[MAX_TIMES], dt = 0.1, noise = 0.0, t = 0.0, limit, t0 = impinn_seconds();
-    int i, j, nt, nsets = 0;
+    int i, j, nt, nsets = 0, rc;
     static impinn_scene scene;
     fd_grid G;
     impinn_sfem sf;
@@ -233,11 +233,7 @@ int main(int argc, char **argv)
         i += takes;
     }
     if (!(nt = ex_times(PROG, tlist, times, MAX_TIMES))) return 2;
-    if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                    : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK)
-        return ex_fail(PROG, &err);
-    for (i = 0; i < nsets; ++i)
-        if (!ex_set_coef(PROG, &scene, sets[i])) return 2;
+    if ((rc = ex_scene(PROG, scene_path, sets, nsets, &scene)) != 0) return rc;
     if (!fd_setup(&G, &scene, (int)n))
         return fprintf(stderr, PROG ": out of memory at n = %ld\n", n), 1;
     /* RK4's real-axis limit is 2.78: with the largest diffusion eigenvalue below

@@ -206,6 +206,22 @@ static inline int ex_set_coef(const char *prog, impinn_scene *s, const char *kv)
     return 1;
 }
 
+/* The scene of a program's command line: the file at path (NULL: the embedded cloth), then
+   each "NAME=VALUE" of sets[0..nsets) (ex_set_coef). 0 on success, else the exit status after
+   the message: 1 for a scene that does not load, 2 for a bad --set. */
+static inline int ex_scene(const char *prog, const char *path, const char *const *sets,
+                           int nsets, impinn_scene *s)
+{
+    impinn_error err;
+    int i;
+    if ((path ? impinn_scene_load(s, path, &err) : impinn_scene_init_cloth(s, &err)) !=
+        IMPINN_OK)
+        return ex_fail(prog, &err);
+    for (i = 0; i < nsets; ++i)
+        if (!ex_set_coef(prog, s, sets[i])) return 2;
+    return 0;
+}
+
 /* "100,200,500" (--times) into times[] (at most max), ascending and >= 0: the count, or 0
    with "<prog>: --times '<list>': expected ascending times >= 0" on stderr. */
 static inline int ex_times(const char *prog, const char *list, double *times, int max)

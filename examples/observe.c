@@ -32,7 +32,7 @@ int main(int argc, char **argv)
     const char *out = NULL, *scene_path = NULL, *sets[8], *tlist = "100,200,300,400,500";
     long points = 1000, n = 200, seed = 1;
     double times[MAX_TIMES], noise = 0.0, dt = 0.25;
-    int i, j, nt, nsets = 0, with_U = 0;
+    int i, j, nt, nsets = 0, with_U = 0, rc;
     static impinn_scene scene;
     impinn_sfem_config opt;
     impinn_sfem s;
@@ -60,11 +60,7 @@ int main(int argc, char **argv)
     }
     if (!out) return usage(), 2;
     if (!(nt = ex_times(PROG, tlist, times, MAX_TIMES))) return 2;
-    if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                    : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK)
-        return ex_fail(PROG, &err);
-    for (i = 0; i < nsets; ++i)
-        if (!ex_set_coef(PROG, &scene, sets[i])) return 2;
+    if ((rc = ex_scene(PROG, scene_path, sets, nsets, &scene)) != 0) return rc;
     impinn_sfem_config_init(&opt);
     opt.n = (int)n;
     opt.dt = dt;
