@@ -820,7 +820,7 @@ IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
    w_i = 1 / (n P_i), so the batch mean of w r^2 estimates the pool's mean of r^2 (unbiased;
    w <= 1 / (1 - f)); the mass term then weights by sqrt(w) too. Measured: a gain at a few
    hundred iterations a window (to t = 300), none in the 30-minute runs from t = 500 on and a
-   loss at t = 500 with ~3,600 a window (bench/README), so the default is 0.
+   loss at t = 500 with ~3,500 a window (bench/README), so the default is 0.
    The learning-rate schedule runs on the iterations of the current window (warm start: the
    weights and Adam moments carry over to the next window). */
 typedef struct impinn_window_info {
