@@ -2,7 +2,7 @@
 # What the time-marching recipe buys: train + score for each row, one at a time (a row owns
 # the core it runs on; run two rows side by side only on an idle machine with >= 2 cores).
 #   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation screen300 state
-#                                       focus30 flat rings
+#                                       focus30 flat flat2 rings
 # Each row writes bench/results/march/<name>.txt (the train summary and the score table);
 # screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
 # numbers depend on the machine; the table in README says which. screen300 is equal work
@@ -95,6 +95,14 @@ for r in "$@"; do
         mkdir -p bench/results/long_horizon/flat
         equal_row 300 bench/results/long_horizon/flat/s300_flat_base.txt "100 200 300" flat_base \
             400 bench/results/long_horizon/flat/flat_scene.txt ;;
+    flat2)                                      # flat: spread, a smoother basis, no IC noise
+        F=bench/results/long_horizon/flat
+        equal_row 300 $F/s300_flat_base_seed2.txt "100 200 300" flat_seed2 400 $F/flat_scene.txt \
+            --seed 2
+        equal_row 300 $F/s300_flat_sigma2.txt "100 200 300" flat_sigma2 400 $F/flat_scene.txt \
+            --set fourier_sigma=2
+        equal_row 300 $F/s300_flat_noiseless.txt "100 200 300" flat_noiseless 400 \
+            $F/flat_noiseless_scene.txt ;;
     rings)                                      # the truth's V at t = 500 on four surfaces
         F=bench/results/long_horizon/flat
         for sc in cloth flat_scene cloth_no_ic_noise cloth_no_grf; do
