@@ -1,4 +1,4 @@
-/* impinn.h - v0.9.1 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.10.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -125,9 +125,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 9
-#define IMPINN_VERSION_PATCH 1
-#define IMPINN_VERSION_STRING "0.9.1"
+#define IMPINN_VERSION_MINOR 10
+#define IMPINN_VERSION_PATCH 0
+#define IMPINN_VERSION_STRING "0.10.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -554,6 +554,18 @@ typedef struct impinn_pinn_config {
     double decay_rate;
     int decay_steps;
     double clip_norm; /* clip the gradient's 2-norm to this; 0 = off */
+    /* SOAP (soap_every = N > 0; 0, the default: Adam alone). For each weight matrix W (out o x
+       in i) with gradient G: factors L = b L + (1 - b) G G^T and R = b R + (1 - b) G^T G
+       (b = soap_beta, 0.95), whose eigenbases QL, QR are refreshed every N iterations by one
+       power step Q <- orth((L + delta I) Q) (warm-started from the previous basis, delta
+       1e-5 of L's largest diagonal entry); Adam then runs on G' = QL^T G QR, its second
+       moment kept in that basis and its first moment rotated from W's, and the step is
+       QL (m' / (sqrt(v') + eps)) QR^T. Biases keep Adam. A rollback (non-finite loss)
+       restores the weights and moments, not the factors and bases. Adam in a basis where
+       the curvature is nearly diagonal: measured to fit a marching window in fewer
+       iterations (bench/README "SOAP"). */
+    int soap_every;
+    double soap_beta;
     /* trainer */
     uint64_t seed;     /* B, initial weights and every batch derive from it; 1 */
     int log_every;     /* a progress line every N iterations (to log_fn); 0 = none */
@@ -881,16 +893,17 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    scale and RNG state, little-endian with a CRC-32. Saving is atomic (temporary file, fsync,
    rename). A reader checks the magic, the version, the CRC and every size before it touches a
    model; impinn_pinn_restore into an existing model also checks the architecture.
-   The byte layout of version 6 (size in bytes, field):
+   The byte layout of version 7 (size in bytes, field):
      8       magic IMPINNCK
-     4       u32 format version (6)
-     88      22 x i32: fourier_m, depth, width, n_pde, n_bc, n_ic, mass_slices, sampler,
+     4       u32 format version (7)
+     92      23 x i32: fourier_m, depth, width, n_pde, n_bc, n_ic, mass_slices, sampler,
              warmup_iters, decay_steps, log_every, max_rollbacks, sample_blocks, data_ranks,
              max_total_rollbacks, march, march_iters, hard_ic, march_pool, gradnorm_every, learn,
-             march_state
-     176     22 x f64: fourier_sigma, w_pde, w_bc, w_ic, lr, beta1, beta2, adam_eps, decay_rate,
+             march_state, soap_every
+     184     23 x f64: fourier_sigma, w_pde, w_bc, w_ic, lr, beta1, beta2, adam_eps, decay_rate,
              clip_norm, t_start, t_end, causal_eps, march_first, march_growth, march_max,
-             fourier_sigma_t, gradnorm_momentum, march_focus, w_data, coef_lr, state_scale
+             fourier_sigma_t, gradnorm_momentum, march_focus, w_data, coef_lr, state_scale,
+             soap_beta
      8       u64 seed
      8       i64 iteration
      8       f64 learning-rate scale (halved by each rollback)
@@ -901,7 +914,11 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
      24m     3m x f64 Fourier matrix B (row-major m x 3)
      8P      P x f64 parameters (per layer: W row-major out x in, then b)
      8P      P x f64 Adam first moments
-     8P      P x f64 square roots of the Adam second moments (RMS: v itself overflows float)
+     8P      P x f64 square roots of the Adam second moments (RMS: v itself overflows float;
+             with SOAP, a weight matrix's are those of its rotated gradient)
+     8S      SOAP only (soap_every > 0): per weight matrix (out o x in i, layers in order) its
+             factors L (o x o) and R (i x i), then its bases QL and QR, row-major f64;
+             S = sum 2 (o^2 + i^2)
      4       marching only (march = 1): u32 current window k
      8       marching only: i64 iterations done in window k
      32      marching only: 4 x f64 grad-norm weights (PDE U, PDE V, Neumann, IC)
@@ -921,7 +938,8 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    attach the same ones with impinn_pinn_set_observations after loading (other ones are refused by
    their CRC).
    Values are stored as f64 whatever impinn_real is, so float and double builds read each other's
-   checkpoints (float -> f64 -> float is exact). Version 5 files (v0.6-v0.8) load without state
+   checkpoints (float -> f64 -> float is exact). Version 6 files (v0.9) load with Adam
+   (soap_every = 0, as they were trained). Version 5 files (v0.6-v0.8) load without state
    inputs (march_state = 0, as they were trained). Version 4 files (v0.5) load without learned
    coefficients. Version 3 files (v0.3-v0.4, 18 x f64) load with march_focus = 0 (uniform sampling,
    as they were trained). Version 2 files (v0.2, 15 x i32 and 13 x f64, without the marching
@@ -4073,6 +4091,11 @@ struct impinn_pinn {
                            bu^2, 2 bu bv, bv^2 (the metric form of feature j) */
     impinn_real *params, *grad, *adam_m; /* adam_m: Adam's first moment m */
     impinn_real *adam_sqrt_v; /* sqrt of Adam's second moment v (v overflows float) */
+    impinn_real *soap;        /* soap_every > 0: per weight matrix l (out o x in i) its
+                                 factors L (o x o), R (i x i), then bases QL, QR; soap_n reals */
+    impinn_real *soap_tmp;    /* 4 x soap_big reals of scratch: T, G, G', m' */
+    double *soap_orth;        /* soap_big doubles: one basis while it is orthonormalised */
+    size_t soap_n, soap_big;
     impinn_real *snap_params, *snap_m, *snap_sqrt_v; /* last good state (divergence guard) */
     int64_t snap_iteration, snap_win_iter;
     int64_t iteration;
@@ -4201,7 +4224,9 @@ struct impinn_pinn {
        0.75 at 60), but in the 30-minute runs no better from t = 500 on (to 2000) and a little
        worse at t = 500 (to 500), so off by default (bench/README "State inputs") */ \
     X(I, march_state, 0, 0, 0, 1, 21, 6) \
-    X(D, state_scale, 16.0, 16.0, 0, 1e3, 21, 6)
+    X(D, state_scale, 16.0, 16.0, 0, 1e3, 21, 6) \
+    X(I, soap_every, 0, 0, 0, 1e9, 22, 7) \
+    X(D, soap_beta, 0.95, 0.95, 0, 0.999999, 22, 7)
 
 /* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
 #define IMPINN__COUNT_I(f) +1
@@ -4274,6 +4299,31 @@ static int impinn__state_on(const impinn_pinn_config *c) { return c->march && c-
 static size_t impinn__in0(const impinn_pinn_config *c)
 {
     return 2 * (size_t)c->fourier_m + (impinn__state_on(c) ? 2 : 0);
+}
+
+/* Weight matrix l's shape: out o x in i (l = depth is the head). */
+static void impinn__layer_shape(const impinn_pinn_config *c, int l, int *o, int *i)
+{
+    *o = l == c->depth ? 2 : c->width;
+    *i = l == 0 ? (int)impinn__in0(c) : c->width;
+}
+
+/* SOAP's state size, 2 (o^2 + i^2) reals per weight matrix (0 with soap_every = 0), and in
+   *big the largest max(o, i)^2, the size of one scratch matrix. */
+static size_t impinn__soap_count(const impinn_pinn_config *c, size_t *big)
+{
+    size_t n = 0;
+    int l, o, i;
+    *big = 0;
+    if (c->soap_every <= 0) return 0;
+    for (l = 0; l <= c->depth; ++l) {
+        size_t m;
+        impinn__layer_shape(c, l, &o, &i);
+        n += 2 * ((size_t)o * o + (size_t)i * i);
+        m = (size_t)(o > i ? o : i);
+        if (m * m > *big) *big = m * m;
+    }
+    return n;
 }
 
 IMPINN_DEF size_t impinn_pinn_param_count(const impinn_pinn_config *c)
@@ -4424,6 +4474,9 @@ IMPINN_DEF void impinn_pinn_destroy(impinn_pinn *p)
     IMPINN_FREE(p->snap_params);
     IMPINN_FREE(p->snap_m);
     IMPINN_FREE(p->snap_sqrt_v);
+    IMPINN_FREE(p->soap);
+    IMPINN_FREE(p->soap_tmp);
+    IMPINN_FREE(p->soap_orth);
     IMPINN_FREE(p->perm);
     IMPINN_FREE(p->reduce_buf);
     impinn__pointset_free(&p->pool);
@@ -4465,6 +4518,7 @@ static void impinn__fourier_derive(impinn_pinn *p)
 }
 
 static impinn_result impinn__march_init(impinn_pinn *p, impinn_error *err);
+static void impinn__soap_reset(impinn_pinn *p);
 
 IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scene *scene,
                                             const impinn_pinn_config *config, impinn_error *err)
@@ -4505,6 +4559,13 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     p->snap_params = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->snap_m = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
     p->snap_sqrt_v = IMPINN__CAST(impinn_real *, impinn__calloc(P, sizeof(impinn_real)));
+    p->soap_n = impinn__soap_count(c, &p->soap_big);
+    if (p->soap_n) {
+        p->soap = IMPINN__CAST(impinn_real *, impinn__calloc(p->soap_n, sizeof(impinn_real)));
+        p->soap_tmp =
+            IMPINN__CAST(impinn_real *, impinn__calloc(4 * p->soap_big, sizeof(impinn_real)));
+        p->soap_orth = IMPINN__CAST(double *, impinn__calloc(p->soap_big, sizeof(double)));
+    }
     maxn = c->n_pde;
     if (c->n_bc > maxn) maxn = c->n_bc;
     if (c->n_ic > maxn) maxn = c->n_ic;
@@ -4535,7 +4596,8 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
         double *, impinn__calloc(P + IMPINN__REDUCE_TERMS + IMPINN__REDUCE_COEF, sizeof(double)));
     ok = p->offset && p->B && p->Bf && p->params && p->grad && p->adam_m && p->adam_sqrt_v &&
          p->snap_params && p->snap_m && p->snap_sqrt_v && p->perm && p->work && p->ggrad &&
-         p->tasks && p->task_sum && p->reduce_buf;
+         p->tasks && p->task_sum && p->reduce_buf &&
+         (!p->soap_n || (p->soap && p->soap_tmp && p->soap_orth));
     ok = ok && impinn__pointset_alloc(&p->pde, c->n_pde, 5);
     ok = ok && impinn__pointset_alloc(&p->bc, c->n_bc > 0 ? c->n_bc : 1, 3);
     ok = ok && impinn__pointset_alloc(&p->ic, c->n_ic > 0 ? c->n_ic : 1, 1);
@@ -4570,6 +4632,7 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
         off += in * outn + outn;
     }
     IMPINN_ASSERT(off == P);
+    impinn__soap_reset(p);
     p->lr_scale = 1.0;
     p->test_nan_at = -1;
     p->term_mask = -1;
@@ -6215,6 +6278,139 @@ static double impinn__lr_at(const impinn_pinn *p, int64_t it)
     return c->lr * warm * pow(c->decay_rate, (double)it / (double)c->decay_steps) * p->lr_scale;
 }
 
+/* SOAP's factors to zero and its bases to the identity (no-op without SOAP). */
+static void impinn__soap_reset(impinn_pinn *p)
+{
+    impinn_real *at = p->soap;
+    int l, o, i, k;
+    if (!p->soap) return;
+    memset(p->soap, 0, p->soap_n * sizeof(impinn_real));
+    for (l = 0; l <= p->cfg.depth; ++l) {
+        impinn__layer_shape(&p->cfg, l, &o, &i);
+        at += (size_t)o * o + (size_t)i * i; /* past L and R */
+        for (k = 0; k < o; ++k) at[(size_t)k * o + k] = 1;
+        at += (size_t)o * o;
+        for (k = 0; k < i; ++k) at[(size_t)k * i + k] = 1;
+        at += (size_t)i * i;
+    }
+}
+
+/* One power step towards the eigenbasis of the symmetric n x n factor A: Q <- orth(P),
+   P = (A + delta I) Q, delta = 1e-5 max_i A_ii, by block classical Gram-Schmidt with
+   reorthogonalisation (CGS2): each block of 32 columns of P is projected off the finished
+   columns twice through IMPINN_GEMM, then made orthonormal within itself in double (each
+   column projected out twice). The shift has A's eigenvectors and keeps the old basis
+   vectors where A is (nearly) singular, so no column of P vanishes unless A = 0; one that
+   does is replaced by the old basis vector, or a unit vector, made orthogonal to every
+   column before it. P, Q0, B: n^2 reals of scratch; c: n^2 doubles. */
+static void impinn__soap_orth(int n, const impinn_real *A, impinn_real *Q, impinn_real *P,
+                              impinn_real *Q0, impinn_real *B, double *c)
+{
+    enum { NB = 32 };
+    int a0, a, b, k, cand, pass;
+    double scale = 0.0, delta = 0.0;
+    for (k = 0; k < n; ++k)
+        if (A[(size_t)k * n + k] > delta) delta = A[(size_t)k * n + k];
+    delta *= 1e-5;
+    memcpy(Q0, Q, (size_t)n * n * sizeof(impinn_real));
+    for (k = 0; k < n * n; ++k) P[k] = (impinn_real)(delta * Q[k]);
+    IMPINN_GEMM(0, 0, n, n, n, (impinn_real)1, A, n, Q, n, (impinn_real)1, P, n);
+    for (k = 0; k < n * n; ++k)
+        if (fabs(P[k]) > scale) scale = fabs(P[k]);
+    for (a0 = 0; a0 < n; a0 += NB) {
+        const int nb = n - a0 < NB ? n - a0 : NB;
+        for (pass = 0; pass < 2 && a0 > 0; ++pass) { /* P_blk -= Q_done (Q_done^T P_blk) */
+            IMPINN_GEMM(1, 0, a0, nb, n, (impinn_real)1, Q, n, P + a0, n, (impinn_real)0, B, nb);
+            IMPINN_GEMM(0, 0, n, nb, a0, (impinn_real)-1, Q, n, B, nb, (impinn_real)1, P + a0, n);
+        }
+        for (a = a0; a < a0 + nb; ++a) {
+            double *ca = c + (size_t)a * n;
+            for (cand = 0; cand <= n + 1; ++cand) {
+                double nr = 0.0, floor_ = cand == 0 ? 1e-7 * scale : 1e-3;
+                const int lo = cand == 0 ? a0 : 0; /* a candidate: against every earlier one */
+                for (k = 0; k < n; ++k)
+                    ca[k] = cand == 0 ? P[(size_t)k * n + a]
+                            : cand == 1 ? Q0[(size_t)k * n + a]
+                                        : (double)(k == cand - 2);
+                for (pass = 0; pass < 2; ++pass)
+                    for (b = lo; b < a; ++b) {
+                        const double *cb = c + (size_t)b * n;
+                        double d = 0.0;
+                        for (k = 0; k < n; ++k) d += ca[k] * cb[k];
+                        for (k = 0; k < n; ++k) ca[k] -= d * cb[k];
+                    }
+                for (k = 0; k < n; ++k) nr += ca[k] * ca[k];
+                nr = sqrt(nr);
+                if (nr > floor_ && nr > 0.0) {
+                    for (k = 0; k < n; ++k) ca[k] /= nr;
+                    break;
+                }
+            }
+            for (k = 0; k < n; ++k) Q[(size_t)k * n + a] = (impinn_real)ca[k];
+        }
+    }
+}
+
+/* SOAP (impinn_pinn_config, "SOAP"): per weight matrix, the factors, every soap_every
+   iterations the bases, then Adam in the rotated basis; biases by Adam. gscale multiplies
+   the gradient (clipping). Deterministic: fixed-order GEMMs and loops. */
+static void impinn__soap(impinn_pinn *p, double lr, double gscale)
+{
+    const impinn_pinn_config *c = &p->cfg;
+    const double t = (double)(p->iteration + 1);
+    const double bc1 = 1.0 - pow(c->beta1, t), bc2 = 1.0 - pow(c->beta2, t);
+    const double b1 = c->beta1, b2 = c->beta2, eps = c->adam_eps;
+    const impinn_real bs = (impinn_real)c->soap_beta, ob = (impinn_real)(1.0 - c->soap_beta);
+    const int refresh = p->iteration % c->soap_every == 0;
+    impinn_real *at = p->soap, *T = p->soap_tmp, *Gs = T + p->soap_big;
+    impinn_real *Gp = Gs + p->soap_big, *Mp = Gp + p->soap_big;
+    int l, o, in;
+    size_t k;
+    for (l = 0; l <= c->depth; ++l) {
+        const size_t off = p->offset[l];
+        impinn_real *L, *R, *QL, *QR, *M = p->adam_m + off, *S = p->adam_sqrt_v + off;
+        size_t nw, j;
+        impinn__layer_shape(c, l, &o, &in);
+        nw = (size_t)o * in;
+        L = at;
+        R = L + (size_t)o * o;
+        QL = R + (size_t)in * in;
+        QR = QL + (size_t)o * o;
+        at = QR + (size_t)in * in;
+        for (k = 0; k < nw; ++k) Gs[k] = (impinn_real)(p->grad[off + k] * gscale);
+        IMPINN_GEMM(0, 1, o, o, in, ob, Gs, in, Gs, in, bs, L, o);  /* L = b L + (1-b) G G^T */
+        IMPINN_GEMM(1, 0, in, in, o, ob, Gs, in, Gs, in, bs, R, in); /* R = b R + (1-b) G^T G */
+        if (refresh) { /* Gp, Mp are free until the rotations below */
+            impinn__soap_orth(o, L, QL, T, Gp, Mp, p->soap_orth);
+            impinn__soap_orth(in, R, QR, T, Gp, Mp, p->soap_orth);
+        }
+        for (k = 0; k < nw; ++k) M[k] = (impinn_real)(b1 * M[k] + (1.0 - b1) * Gs[k]);
+        /* G' = QL^T G QR and m' = QL^T M QR */
+        IMPINN_GEMM(1, 0, o, in, o, (impinn_real)1, QL, o, Gs, in, (impinn_real)0, T, in);
+        IMPINN_GEMM(0, 0, o, in, in, (impinn_real)1, T, in, QR, in, (impinn_real)0, Gp, in);
+        IMPINN_GEMM(1, 0, o, in, o, (impinn_real)1, QL, o, M, in, (impinn_real)0, T, in);
+        IMPINN_GEMM(0, 0, o, in, in, (impinn_real)1, T, in, QR, in, (impinn_real)0, Mp, in);
+        for (k = 0; k < nw; ++k) { /* Adam's step in the rotated basis, into Mp */
+            double g = Gp[k], r = S[k];
+            double v = b2 * r * r + (1.0 - b2) * g * g;
+            S[k] = (impinn_real)sqrt(v);
+            Mp[k] = (impinn_real)((Mp[k] / bc1) / (sqrt(v / bc2) + eps));
+        }
+        /* the step QL m'' QR^T, into Gp */
+        IMPINN_GEMM(0, 0, o, in, o, (impinn_real)1, QL, o, Mp, in, (impinn_real)0, T, in);
+        IMPINN_GEMM(0, 1, o, in, in, (impinn_real)1, T, in, QR, in, (impinn_real)0, Gp, in);
+        for (k = 0; k < nw; ++k) p->params[off + k] -= (impinn_real)(lr * Gp[k]);
+        for (j = off + nw; j < off + nw + (size_t)o; ++j) { /* the bias: Adam */
+            double g = p->grad[j] * gscale, r = p->adam_sqrt_v[j];
+            double m = b1 * p->adam_m[j] + (1.0 - b1) * g;
+            double v = b2 * r * r + (1.0 - b2) * g * g;
+            p->adam_m[j] = (impinn_real)m;
+            p->adam_sqrt_v[j] = (impinn_real)sqrt(v);
+            p->params[j] -= (impinn_real)(lr * (m / bc1) / (sqrt(v / bc2) + eps));
+        }
+    }
+}
+
 /* Adam with bias correction: m = b1 m + (1 - b1) g, v = b2 v + (1 - b2) g^2,
    theta -= lr (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps), t = iteration + 1. */
 static void impinn__adam(impinn_pinn *p, double lr, double gscale)
@@ -6446,7 +6642,8 @@ IMPINN_DEF impinn_result impinn_pinn_step(impinn_pinn *p, impinn_losses *out, im
     impinn__snapshot(p, 0);
     if (p->cfg.clip_norm > 0.0 && L.grad_norm > p->cfg.clip_norm)
         scale = p->cfg.clip_norm / L.grad_norm;
-    impinn__adam(p, L.lr, scale);
+    if (p->soap) impinn__soap(p, L.lr, scale);
+    else impinn__adam(p, L.lr, scale);
     impinn__coef_adam(p);
     p->iteration++;
     p->win_iter++;
@@ -7303,7 +7500,7 @@ static double impinn__get_f64(impinn__bytes *b)
 }
 
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
-#define IMPINN__CKPT_VERSION 6u
+#define IMPINN__CKPT_VERSION 7u
 
 /* The configuration records of a version-`version` file: the int32 records by slot (I and E
    fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
@@ -7396,6 +7593,7 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
     for (i = 0; i < p->n_params; ++i) impinn__sink_f64(&s, p->params[i]);
     for (i = 0; i < p->n_params; ++i) impinn__sink_f64(&s, p->adam_m[i]);
     for (i = 0; i < p->n_params; ++i) impinn__sink_f64(&s, p->adam_sqrt_v[i]);
+    for (i = 0; i < p->soap_n; ++i) impinn__sink_f64(&s, p->soap[i]); /* v7, soap_every > 0 */
     if (p->cfg.march) { /* marching state: the current window, its weights, the frozen ones */
         impinn__sink_le(&s, (uint32_t)p->win, 4);
         impinn__sink_le(&s, (uint64_t)p->win_iter, 8);
@@ -7503,7 +7701,7 @@ IMPINN__PRIVATE impinn_result impinn__ckpt_head_read(impinn__bytes *b, const cha
 {
     impinn_result r;
     uint32_t crc_file, text_len;
-    size_t i, m3;
+    size_t i, m3, big;
     char *text;
     impinn_error cerr;
     h->scene = NULL;
@@ -7550,7 +7748,7 @@ IMPINN__PRIVATE impinn_result impinn__ckpt_head_read(impinn__bytes *b, const cha
     impinn_scene_init_flat(h->scene);
     if ((r = impinn_scene_parse(h->scene, text, path, err)) != IMPINN_OK) goto fail;
     IMPINN_FREE(text);
-    m3 = (size_t)h->cfg.fourier_m * 3;
+    m3 = (size_t)h->cfg.fourier_m * 3 + impinn__soap_count(&h->cfg, &big); /* B and SOAP */
     if (b->n - b->pos < 8 * (m3 + 3 * (size_t)h->nparams) ||
         (!h->cfg.march && b->n - b->pos != 8 * (m3 + 3 * (size_t)h->nparams))) {
         IMPINN_FREE(h->scene);
@@ -7587,14 +7785,18 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
     for (i = 0; i < p->n_params; ++i) p->params[i] = (impinn_real)impinn__get_f64(&b);
     for (i = 0; i < p->n_params; ++i) p->adam_m[i] = (impinn_real)impinn__get_f64(&b);
     for (i = 0; i < p->n_params; ++i) p->adam_sqrt_v[i] = (impinn_real)impinn__get_f64(&b);
+    for (i = 0; i < p->soap_n; ++i) {
+        p->soap[i] = (impinn_real)impinn__get_f64(&b);
+        finite &= impinn__finite(p->soap[i]);
+    }
     for (i = 0; i < m3; ++i) finite &= impinn__finite(p->B[i]);
     for (i = 0; i < p->n_params; ++i)
         finite &= impinn__finite(p->params[i]) && impinn__finite(p->adam_m[i]) &&
                   impinn__finite(p->adam_sqrt_v[i]) && p->adam_sqrt_v[i] >= 0;
     if (!finite) {
         r = impinn__fail(err, IMPINN_ERR_FORMAT,
-                         "%s: a Fourier entry, weight or Adam moment is not finite (or a second "
-                         "moment is negative)", path);
+                         "%s: a Fourier entry, weight, Adam moment or SOAP factor is not finite "
+                         "(or a second moment is negative)", path);
         goto done;
     }
     if (h.cfg.march && (r = impinn__ckpt_march(p, &b, path, err)) != IMPINN_OK) goto done;
@@ -7701,6 +7903,9 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
     memcpy(p->params, q->params, bytes);
     memcpy(p->adam_m, q->adam_m, bytes);
     memcpy(p->adam_sqrt_v, q->adam_sqrt_v, bytes);
+    if (p->soap && q->soap_n == p->soap_n) /* the same shapes: SOAP's state too */
+        memcpy(p->soap, q->soap, p->soap_n * sizeof(impinn_real));
+    else impinn__soap_reset(p); /* Adam's file into a SOAP model: bases start over */
     p->iteration = q->iteration;
     p->lr_scale = q->lr_scale;
     p->rng = q->rng;
@@ -11872,6 +12077,14 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.10.0 (2026-12-17) SOAP: soap_every = N > 0 trains with Adam in the eigenbases of
+           each weight matrix's gradient factors (refreshed every N iterations), for 13%
+           more time an iteration (N = 10, one thread). On the flat square at equal work
+           (400 iterations a window to t = 300) V's error falls from 0.56 to 0.29 at
+           t = 300, and one window's loss falls as far in 4,000 iterations as Adam's in
+           ~10,000 (bench/README "SOAP"). Off by default: the 30-minute commands with it are
+           not yet measured at full speed. Checkpoint v7 (adds soap_every, soap_beta and
+           SOAP's state; v6 files load with Adam). Numerics of the defaults unchanged.
      0.9.1 (2026-12-17) impinn_pinn_step writes the progress and rollback lines (log_every),
            so a host that steps the model itself reads impinn_pinn_train's lines (which add
            the target and the ETA). Inside: the marching ansatz and the reaction's adjoint

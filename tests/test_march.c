@@ -656,6 +656,30 @@ static void march_state_checkpoint_resumes_bit_exactly_and_adds_two_inputs(void)
     }
 }
 
+/* A version 6 file (v0.9, written by that release's build/train: a small marching model on the
+   flat square) loads with Adam (soap_every = 0, as it was trained), trains on, and saves and
+   loads again as version 7. */
+static void march_version_6_checkpoint_loads_with_adam_and_trains_on(void)
+{
+    const char *path = "build/tests/march_v6_to_v7.ckpt";
+    impinn_pinn *p = NULL, *q = NULL;
+    CHECK(impinn_pinn_load(&p, "tests/fuzz/corpus_checkpoint/v6_march_flat_small.ckpt", NULL) ==
+          IMPINN_OK);
+    if (!p) return;
+    CHECK(p->cfg.soap_every == 0 && p->soap == NULL && p->cfg.march == 1 && p->cfg.width == 4);
+    CHECK(impinn_pinn_iteration(p) == 3);
+    CHECK(impinn_pinn_train(p, 5, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_save(p, path, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_load(&q, path, NULL) == IMPINN_OK);
+    if (q) {
+        CHECK(impinn_pinn_iteration(q) == 5 && q->soap == NULL);
+        CHECK(memcmp(p->params, q->params, p->n_params * sizeof(impinn_real)) == 0);
+        impinn_pinn_destroy(q);
+    }
+    impinn_pinn_destroy(p);
+    remove(path);
+}
+
 static void suite_march(void)
 {
     RUN(march_window_loss_gradients_match_finite_differences);
@@ -667,6 +691,7 @@ static void suite_march(void)
     RUN(march_checkpoint_round_trip_and_mid_march_resume_are_bit_exact);
     RUN(march_window_api_refuses_bad_requests_with_named_errors);
     RUN(march_version_1_and_2_checkpoints_load_as_the_paper_formulation);
+    RUN(march_version_6_checkpoint_loads_with_adam_and_trains_on);
     RUN(march_paper_configuration_still_gives_the_v0_2_numbers);
     RUN(march_config_set_names_fields_and_refuses_unknown_ones);
     RUN(march_budgeted_loop_trains_each_window_to_its_budget);

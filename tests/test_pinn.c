@@ -877,6 +877,194 @@ static void pinn_eval_grid_equals_predict_point_by_point(void)
     impinn_metric_grid_destroy(&g);
 }
 
+#ifdef IMPINN_DOUBLE
+/* SOAP's state of weight matrix l: its factors and bases (impinn__soap's layout). */
+static void pinn_soap_layer(impinn_pinn *p, int l, impinn_real **L, impinn_real **R,
+                            impinn_real **QL, impinn_real **QR)
+{
+    impinn_real *at = p->soap;
+    int k, o, i;
+    for (k = 0;; ++k) {
+        impinn__layer_shape(&p->cfg, k, &o, &i);
+        if (k == l) break;
+        at += 2 * ((size_t)o * o + (size_t)i * i);
+    }
+    *L = at;
+    *R = *L + (size_t)o * o;
+    *QL = *R + (size_t)i * i;
+    *QR = *QL + (size_t)o * o;
+}
+#endif
+
+/* max |Q^T Q - I| of an n x n basis. */
+static double pinn_orthonormality_gap(int n, const impinn_real *Q)
+{
+    double gap = 0.0;
+    int a, b, k;
+    for (a = 0; a < n; ++a)
+        for (b = 0; b < n; ++b) {
+            double d = 0.0;
+            for (k = 0; k < n; ++k) d += (double)Q[k * n + a] * Q[k * n + b];
+            d -= a == b;
+            if (fabs(d) > gap) gap = fabs(d);
+        }
+    return gap;
+}
+
+/* SOAP's power steps: on a fixed symmetric matrix with known eigenvalues 1, 1/2, 1/4, ...
+   (A = V diag V^T, V a product of plane rotations) the basis stays orthonormal and turns into
+   A's eigenbasis (Q^T A Q diagonal); on a rank-2 matrix it stays orthonormal (the null space's
+   columns are replaced, not left at zero). */
+static void pinn_soap_power_steps_find_the_eigenbasis_and_stay_orthonormal(void)
+{
+    enum { N = 6 };
+    impinn_real A[N * N], Q[N * N], T[N * N], T2[N * N], T3[N * N];
+    double V[N * N], c[N * N], off = 0.0, diag = 0.0;
+    int a, b, k, it;
+    for (a = 0; a < N * N; ++a) V[a] = a % (N + 1) == 0;
+    for (a = 0; a + 1 < N; ++a) /* V = product of rotations by 0.3 + 0.2 a in planes (a, a+1) */
+        for (k = 0; k < N; ++k) {
+            double th = 0.3 + 0.2 * a, x = V[k * N + a], y = V[k * N + a + 1];
+            V[k * N + a] = cos(th) * x - sin(th) * y;
+            V[k * N + a + 1] = sin(th) * x + cos(th) * y;
+        }
+    for (a = 0; a < N; ++a)
+        for (b = 0; b < N; ++b) {
+            double d = 0.0;
+            for (k = 0; k < N; ++k) d += V[a * N + k] * ldexp(1.0, -k) * V[b * N + k];
+            A[a * N + b] = (impinn_real)d;
+        }
+    for (a = 0; a < N * N; ++a) Q[a] = (impinn_real)(a % (N + 1) == 0);
+    for (it = 0; it < 200; ++it) impinn__soap_orth(N, A, Q, T, T2, T3, c);
+    CHECK_NEAR(pinn_orthonormality_gap(N, Q), 0.0, sizeof(impinn_real) == 4 ? 1e-6 : 1e-12);
+    for (a = 0; a < N; ++a) /* Q^T A Q */
+        for (b = 0; b < N; ++b) {
+            double d = 0.0;
+            int i, j;
+            for (i = 0; i < N; ++i)
+                for (j = 0; j < N; ++j) d += (double)Q[i * N + a] * A[i * N + j] * Q[j * N + b];
+            if (a == b) diag += fabs(d);
+            else if (fabs(d) > off) off = fabs(d);
+        }
+    CHECK(off < (sizeof(impinn_real) == 4 ? 1e-5 : 1e-9) * diag);
+    for (a = 0; a < N; ++a) /* rank 2: A = x x^T + y y^T */
+        for (b = 0; b < N; ++b)
+            A[a * N + b] = (impinn_real)((1.0 + a) * (1.0 + b) + sin(1.0 + a) * sin(1.0 + b));
+    for (it = 0; it < 3; ++it) impinn__soap_orth(N, A, Q, T, T2, T3, c);
+    CHECK_NEAR(pinn_orthonormality_gap(N, Q), 0.0, sizeof(impinn_real) == 4 ? 1e-6 : 1e-12);
+}
+
+/* A SOAP step is Adam in the rotated basis: with the model's own bases QL, QR after a step
+   (soap_every = 1 refreshes them before they are used), its weights, first moment and rotated
+   second moment equal a naive double-precision evaluation of
+     M = b1 M0 + (1 - b1) G,  G' = QL^T G QR,  S = sqrt(b2 S0^2 + (1 - b2) G'^2),
+     W = W0 - lr QL [(QL^T M QR) / bc1 / (S / sqrt(bc2) + eps)] QR^T
+   (the library's GEMMs against plain loops), on every layer, at the third step. */
+static void pinn_soap_step_is_adam_in_the_rotated_basis(void)
+{
+#ifdef IMPINN_DOUBLE
+    impinn_scene s;
+    impinn_pinn *p = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    static double W0[4000], M0[4000], S0[4000], M[2000], Gp[2000], Mp[2000], D[2000];
+    double worst = 0.0, scale = 0.0;
+    size_t n;
+    int l;
+    pinn_curved_scene(&s);
+    c.soap_every = 1;
+    c.lr = 1e-2;
+    CHECK(impinn_pinn_create(&p, &s, &c, NULL) == IMPINN_OK);
+    if (!p) return;
+    CHECK(impinn_pinn_train(p, 2, NULL, NULL, NULL) == IMPINN_OK);
+    n = p->n_params;
+    CHECK(n <= 4000);
+    if (n > 4000) return;
+    memcpy(W0, p->params, n * sizeof(double));
+    memcpy(M0, p->adam_m, n * sizeof(double));
+    memcpy(S0, p->adam_sqrt_v, n * sizeof(double));
+    CHECK(impinn_pinn_step(p, NULL, NULL) == IMPINN_OK);
+    for (l = 0; l <= c.depth; ++l) {
+        const double t = 3.0, bc1 = 1 - pow(c.beta1, t), bc2 = 1 - pow(c.beta2, t);
+        const double *G = p->grad + p->offset[l];
+        const size_t off = p->offset[l];
+        impinn_real *L, *R, *QL, *QR;
+        double smax = 0.0, mmax = 0.0, sgap = 0.0, mgap = 0.0;
+        int o, in, a, b, i, j;
+        impinn__layer_shape(&c, l, &o, &in);
+        pinn_soap_layer(p, l, &L, &R, &QL, &QR);
+        CHECK(pinn_orthonormality_gap(o, QL) < 1e-12 && pinn_orthonormality_gap(in, QR) < 1e-12);
+        for (a = 0; a < o * in; ++a) M[a] = c.beta1 * M0[off + a] + (1 - c.beta1) * G[a];
+        for (a = 0; a < o; ++a) /* G' and m' */
+            for (b = 0; b < in; ++b) {
+                double g = 0.0, m = 0.0;
+                for (i = 0; i < o; ++i)
+                    for (j = 0; j < in; ++j) {
+                        g += QL[i * o + a] * G[i * in + j] * QR[j * in + b];
+                        m += QL[i * o + a] * M[i * in + j] * QR[j * in + b];
+                    }
+                Gp[a * in + b] = g;
+                Mp[a * in + b] = m;
+            }
+        for (a = 0; a < o * in; ++a) { /* moments to 1e-12 of the layer's largest */
+            double S = sqrt(c.beta2 * S0[off + a] * S0[off + a] + (1 - c.beta2) * Gp[a] * Gp[a]);
+            if (S > smax) smax = S;
+            if (fabs(M[a]) > mmax) mmax = fabs(M[a]);
+            if (fabs(p->adam_sqrt_v[off + a] - S) > sgap) sgap = fabs(p->adam_sqrt_v[off + a] - S);
+            if (fabs(p->adam_m[off + a] - M[a]) > mgap) mgap = fabs(p->adam_m[off + a] - M[a]);
+            Mp[a] = Mp[a] / bc1 / (S / sqrt(bc2) + c.adam_eps);
+        }
+        CHECK(sgap <= 1e-12 * smax && mgap <= 1e-12 * mmax);
+        for (a = 0; a < o; ++a) /* the step back in W's basis */
+            for (b = 0; b < in; ++b) {
+                double d = 0.0;
+                for (i = 0; i < o; ++i)
+                    for (j = 0; j < in; ++j) d += QL[a * o + i] * Mp[i * in + j] * QR[b * in + j];
+                D[a * in + b] = W0[off + a * in + b] - c.lr * d;
+            }
+        for (a = 0; a < o * in; ++a) {
+            double e = fabs(p->params[off + a] - D[a]);
+            if (e > worst) worst = e;
+            if (fabs(W0[off + a] - D[a]) > scale) scale = fabs(W0[off + a] - D[a]);
+        }
+    }
+    CHECK(scale > 1e-4); /* the step moved the weights */
+    /* directions where G' is at rounding level divide two rounding-level numbers (over eps):
+       1e-7 of the step, where a wrong rotation or moment would be of its order */
+    CHECK_NEAR(worst, 0.0, 1e-6 * scale);
+    impinn_pinn_destroy(p);
+#endif
+}
+
+/* A SOAP model saves its factors and bases: a resumed run equals the uninterrupted one bit
+   for bit. */
+static void pinn_soap_checkpoint_resumes_bit_exactly(void)
+{
+    const char *path = "build/tests/pinn_soap.bin";
+    impinn_scene s;
+    impinn_pinn *a = NULL, *b = NULL, *r = NULL;
+    impinn_pinn_config c = pinn_small_config();
+    pinn_curved_scene(&s);
+    c.soap_every = 3;
+    c.soap_beta = 0.9;
+    CHECK(impinn_pinn_create(&a, &s, &c, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_create(&b, &s, &c, NULL) == IMPINN_OK);
+    if (!a || !b) return;
+    CHECK(impinn_pinn_train(a, 20, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_train(b, 10, NULL, NULL, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_save(b, path, NULL) == IMPINN_OK);
+    impinn_pinn_destroy(b);
+    CHECK(impinn_pinn_load(&r, path, NULL) == IMPINN_OK);
+    if (r) {
+        CHECK(r->cfg.soap_every == 3 && r->cfg.soap_beta == 0.9 && r->soap_n == a->soap_n);
+        CHECK(impinn_pinn_train(r, 20, NULL, NULL, NULL) == IMPINN_OK);
+        CHECK(pinn_same_state(a, r));
+        CHECK(memcmp(a->soap, r->soap, a->soap_n * sizeof(impinn_real)) == 0);
+        impinn_pinn_destroy(r);
+    }
+    impinn_pinn_destroy(a);
+    remove(path);
+}
+
 static void suite_pinn(void)
 {
     RUN(pinn_fast_tanh_is_accurate_to_float_precision_everywhere);
@@ -906,4 +1094,7 @@ static void suite_pinn(void)
     RUN(pinn_bad_config_is_rejected_with_named_field);
     RUN(pinn_checkpoint_round_trip_is_bit_exact_and_bad_files_are_rejected);
     RUN(pinn_resume_from_checkpoint_equals_uninterrupted_run);
+    RUN(pinn_soap_power_steps_find_the_eigenbasis_and_stay_orthonormal);
+    RUN(pinn_soap_step_is_adam_in_the_rotated_basis);
+    RUN(pinn_soap_checkpoint_resumes_bit_exactly);
 }

@@ -869,8 +869,8 @@ static void stab_checkpoint_fields_behind_the_crc_are_validated(void)
     STAB_FRESH();
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_OK); /* the harness itself is sound */
     STAB_FRESH();
-    stab_put(b + STAB_CK_VERSION, 7, 4); /* the first version this build does not know */
-    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 7"));
+    stab_put(b + STAB_CK_VERSION, 8, 4); /* the first version this build does not know */
+    CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 8"));
     STAB_FRESH();
     stab_put(b + STAB_CK_VERSION, 0, 4);
     CHECK(stab_load_fixed(bad, b, n, &e) == IMPINN_ERR_FORMAT && strstr(e.message, "version 0"));
