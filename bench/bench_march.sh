@@ -2,7 +2,7 @@
 # What the time-marching recipe buys: train + score for each row, one at a time (a row owns
 # the core it runs on; run two rows side by side only on an idle machine with >= 2 cores).
 #   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation screen300 state
-#                                       focus30 flat flat2 rings
+#                                       focus30 flat flat2 soap soap30 rings
 # Each row writes bench/results/march/<name>.txt (the train summary and the score table);
 # screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
 # numbers depend on the machine; the table in README says which. screen300 is equal work
@@ -103,6 +103,15 @@ for r in "$@"; do
             --set fourier_sigma=2
         equal_row 300 $F/s300_flat_noiseless.txt "100 200 300" flat_noiseless 400 \
             $F/flat_noiseless_scene.txt ;;
+    soap)                                       # SOAP at equal work: flat square, then cloth
+        F=bench/results/long_horizon/flat
+        equal_row 300 $F/s300_flat_soap.txt "100 200 300" flat_soap 400 $F/flat_scene.txt \
+            --set soap_every=10
+        work_row soap10 400 --set soap_every=10 ;;
+    soap30)                                     # the 30-minute t <= 2000 command with SOAP
+        R=bench/results/long_horizon
+        row long30_soap10 2000 30 --set soap_every=10
+        R=bench/results/march ;;
     rings)                                      # the truth's V at t = 500 on four surfaces
         F=bench/results/long_horizon/flat
         for sc in cloth flat_scene cloth_no_ic_noise cloth_no_grf; do
