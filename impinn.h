@@ -4623,9 +4623,13 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     impinn__fourier_derive(p);
     off = 0;
     for (l = 0; l <= c->depth; ++l) {
-        size_t in = l == 0 ? impinn__in0(c) : (size_t)c->width;
-        size_t outn = l == c->depth ? 2 : (size_t)c->width;
-        double a = sqrt(6.0 / (double)(in + outn));
+        int o, i_;
+        size_t in, outn;
+        double a;
+        impinn__layer_shape(c, l, &o, &i_);
+        in = (size_t)i_;
+        outn = (size_t)o;
+        a = sqrt(6.0 / (double)(in + outn));
         p->offset[l] = off;
         for (i = 0; i < in * outn; ++i)
             p->params[off + i] = (impinn_real)(a * (2.0 * impinn_rng_uniform(&p->rng) - 1.0));
@@ -6278,6 +6282,31 @@ static double impinn__lr_at(const impinn_pinn *p, int64_t it)
     return c->lr * warm * pow(c->decay_rate, (double)it / (double)c->decay_steps) * p->lr_scale;
 }
 
+/* Adam with bias correction: m = b1 m + (1 - b1) g, v = b2 v + (1 - b2) g^2,
+   theta -= lr (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps), t = iteration + 1, for the
+   parameters [i0, i1). */
+static void impinn__adam_range(impinn_pinn *p, double lr, double gscale, size_t i0, size_t i1)
+{
+    const impinn_pinn_config *c = &p->cfg;
+    const double t = (double)(p->iteration + 1);
+    const double bc1 = 1.0 - pow(c->beta1, t), bc2 = 1.0 - pow(c->beta2, t);
+    const double b1 = c->beta1, b2 = c->beta2, eps = c->adam_eps;
+    size_t i;
+    for (i = i0; i < i1; ++i) {
+        double g = p->grad[i] * gscale, r = p->adam_sqrt_v[i];
+        double m = b1 * p->adam_m[i] + (1.0 - b1) * g;
+        double v = b2 * r * r + (1.0 - b2) * g * g;
+        p->adam_m[i] = (impinn_real)m;
+        p->adam_sqrt_v[i] = (impinn_real)sqrt(v); /* sqrt(v): v overflows float once |g| > 5.8e20 */
+        p->params[i] -= (impinn_real)(lr * (m / bc1) / (sqrt(v / bc2) + eps));
+    }
+}
+
+static void impinn__adam(impinn_pinn *p, double lr, double gscale)
+{
+    impinn__adam_range(p, lr, gscale, 0, p->n_params);
+}
+
 /* SOAP's factors to zero and its bases to the identity (no-op without SOAP). */
 static void impinn__soap_reset(impinn_pinn *p)
 {
@@ -6369,7 +6398,7 @@ static void impinn__soap(impinn_pinn *p, double lr, double gscale)
     for (l = 0; l <= c->depth; ++l) {
         const size_t off = p->offset[l];
         impinn_real *L, *R, *QL, *QR, *M = p->adam_m + off, *S = p->adam_sqrt_v + off;
-        size_t nw, j;
+        size_t nw;
         impinn__layer_shape(c, l, &o, &in);
         nw = (size_t)o * in;
         L = at;
@@ -6400,35 +6429,10 @@ static void impinn__soap(impinn_pinn *p, double lr, double gscale)
         IMPINN_GEMM(0, 0, o, in, o, (impinn_real)1, QL, o, Mp, in, (impinn_real)0, T, in);
         IMPINN_GEMM(0, 1, o, in, in, (impinn_real)1, T, in, QR, in, (impinn_real)0, Gp, in);
         for (k = 0; k < nw; ++k) p->params[off + k] -= (impinn_real)(lr * Gp[k]);
-        for (j = off + nw; j < off + nw + (size_t)o; ++j) { /* the bias: Adam */
-            double g = p->grad[j] * gscale, r = p->adam_sqrt_v[j];
-            double m = b1 * p->adam_m[j] + (1.0 - b1) * g;
-            double v = b2 * r * r + (1.0 - b2) * g * g;
-            p->adam_m[j] = (impinn_real)m;
-            p->adam_sqrt_v[j] = (impinn_real)sqrt(v);
-            p->params[j] -= (impinn_real)(lr * (m / bc1) / (sqrt(v / bc2) + eps));
-        }
+        impinn__adam_range(p, lr, gscale, off + nw, off + nw + (size_t)o); /* the bias */
     }
 }
 
-/* Adam with bias correction: m = b1 m + (1 - b1) g, v = b2 v + (1 - b2) g^2,
-   theta -= lr (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps), t = iteration + 1. */
-static void impinn__adam(impinn_pinn *p, double lr, double gscale)
-{
-    const impinn_pinn_config *c = &p->cfg;
-    const double t = (double)(p->iteration + 1);
-    const double bc1 = 1.0 - pow(c->beta1, t), bc2 = 1.0 - pow(c->beta2, t);
-    const double b1 = c->beta1, b2 = c->beta2, eps = c->adam_eps;
-    size_t i;
-    for (i = 0; i < p->n_params; ++i) {
-        double g = p->grad[i] * gscale, r = p->adam_sqrt_v[i];
-        double m = b1 * p->adam_m[i] + (1.0 - b1) * g;
-        double v = b2 * r * r + (1.0 - b2) * g * g;
-        p->adam_m[i] = (impinn_real)m;
-        p->adam_sqrt_v[i] = (impinn_real)sqrt(v); /* sqrt(v): v overflows float once |g| > 5.8e20 */
-        p->params[i] -= (impinn_real)(lr * (m / bc1) / (sqrt(v / bc2) + eps));
-    }
-}
 
 static void impinn__snapshot(impinn_pinn *p, int restore)
 {
@@ -7701,7 +7705,7 @@ IMPINN__PRIVATE impinn_result impinn__ckpt_head_read(impinn__bytes *b, const cha
 {
     impinn_result r;
     uint32_t crc_file, text_len;
-    size_t i, m3, big;
+    size_t i, fixed, big;
     char *text;
     impinn_error cerr;
     h->scene = NULL;
@@ -7748,9 +7752,9 @@ IMPINN__PRIVATE impinn_result impinn__ckpt_head_read(impinn__bytes *b, const cha
     impinn_scene_init_flat(h->scene);
     if ((r = impinn_scene_parse(h->scene, text, path, err)) != IMPINN_OK) goto fail;
     IMPINN_FREE(text);
-    m3 = (size_t)h->cfg.fourier_m * 3 + impinn__soap_count(&h->cfg, &big); /* B and SOAP */
-    if (b->n - b->pos < 8 * (m3 + 3 * (size_t)h->nparams) ||
-        (!h->cfg.march && b->n - b->pos != 8 * (m3 + 3 * (size_t)h->nparams))) {
+    fixed = (size_t)h->cfg.fourier_m * 3 + impinn__soap_count(&h->cfg, &big); /* B, SOAP */
+    if (b->n - b->pos < 8 * (fixed + 3 * (size_t)h->nparams) ||
+        (!h->cfg.march && b->n - b->pos != 8 * (fixed + 3 * (size_t)h->nparams))) {
         IMPINN_FREE(h->scene);
         h->scene = NULL;
         return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: payload size does not match the header",
