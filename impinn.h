@@ -1,4 +1,4 @@
-/* impinn.h - v0.11.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.12.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -125,9 +125,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 11
+#define IMPINN_VERSION_MINOR 12
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.11.0"
+#define IMPINN_VERSION_STRING "0.12.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -612,7 +612,9 @@ typedef struct impinn_pinn_config {
     int hard_ic;            /* 1: U = U_k + s D_k sigma_U N (the IC holds exactly); 0: IC
                                loss; 1 */
     int march_pool;         /* fixed spatial collocation points per model (PDE batches are
-                               drawn from them; boundary pool: a quarter as many); 16384 */
+                               drawn from them; boundary pool: a quarter as many); 262144
+                               (v0.11: 16384). ~300 bytes a point; each window's end costs a
+                               forward pass over them */
     double fourier_sigma_t; /* sigma of the time column of B, 0: fourier_sigma; 1 (paper 0) */
     int gradnorm_every;     /* grad-norm weights every N iterations; 0: off (weights 1); 0 */
     double gradnorm_momentum; /* w <- m w + (1 - m) w_new; 0.9 */
@@ -832,7 +834,13 @@ IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
    constraint has a tiny gradient, and an unclamped weight then grows without bound and
    takes the gradient), smoothed by gradnorm_momentum.
    The PDE points of a batch are drawn from a fixed pool of march_pool spatial points (so U_k
-   and its jets are computed once per window, not per iteration) with fresh local times.
+   and its jets are computed once per window, not per iteration) with fresh local times. The
+   pool must be large against the network: the same points serve every window, and a pool the
+   network can fit point by point (16384, two residuals each, against 24,898 weights, each point
+   drawn ~90 times a window at 3000 iterations) leaves small wiggles between its points whose
+   Laplacian the next windows cannot follow, so the state grows rough and the late windows fit
+   nothing (measured: the rate the state asks 38x the truth's at t = 2000). 262144 points cost
+   one forward pass over them at each window's end (~1 s on one core).
    Front sampling (march_focus = f > 0): pool point i is drawn with probability
        P_i = (1 - f) / n + f rho_i / sum_j rho_j,  rho_i = |rate_U,i| / sigma_U + |rate_V,i| / sigma_V
    (the physical rates at e_k, where the fronts are) and its residuals carry sqrt(w_i),
@@ -913,9 +921,9 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    scale and RNG state, little-endian with a CRC-32. Saving is atomic (temporary file, fsync,
    rename). A reader checks the magic, the version, the CRC and every size before it touches a
    model; impinn_pinn_restore into an existing model also checks the architecture.
-   The byte layout of version 8 (size in bytes, field):
+   The byte layout of version 9 (size in bytes, field):
      8       magic IMPINNCK
-     4       u32 format version (8)
+     4       u32 format version (9)
      92      23 x i32: fourier_m, depth, width, n_pde, n_bc, n_ic, mass_slices, sampler,
              warmup_iters, decay_steps, log_every, max_rollbacks, sample_blocks, data_ranks,
              max_total_rollbacks, march, march_iters, hard_ic, march_pool, gradnorm_every, learn,
@@ -943,6 +951,7 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
      8       marching only: i64 iterations done in window k
      32      marching only: 4 x f64 grad-norm weights (PDE U, PDE V, Neumann, IC)
      8kP     marching only: k x P x f64, the frozen weights of windows 0 ... k-1
+     16(k+1) marching only: (k + 1) x 2 x f64, the scales sigma_U, sigma_V of windows 0 ... k
      120     learned coefficients only (learn != 0): 5 x (f64 coordinate, f64 Adam m, f64 Adam v),
              in the order F0, k, Du, Dv, eps
      8       learned coefficients only: i64 Adam steps of the coefficients
@@ -950,15 +959,19 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
      40(k+1) learned coefficients only: (k + 1) x 5 x f64, the coefficients at the start of windows
              0 ... k
      4       u32 CRC-32 (IEEE) of every byte before it
-   A marching model's U_k at the pools and its window scales are not stored: loading replays the
-   frozen windows over the pools with the operations of training, in the same order, so a resumed
-   run is bit-identical to an uninterrupted one (tested).
+   A marching model's U_k at the pools is not stored: the first call that trains on (sample,
+   losses, step, train, next_window, restore) replays the frozen windows over the pools with
+   the operations of training, in the same order, so a resumed run is bit-identical to an
+   uninterrupted one (tested), and a model loaded to predict never pays for it (one forward
+   pass over the pools a frozen window: ~1 s a window on one core at march_pool 262144).
+   Version 8 files and older, which lack the scales, replay at loading.
    With learned coefficients the scene text holds their starting values, and the replay sets each
    window's coefficients before its scales, as training did. The observations are not stored:
    attach the same ones with impinn_pinn_set_observations after loading (other ones are refused by
    their CRC).
    Values are stored as f64 whatever impinn_real is, so float and double builds read each other's
-   checkpoints (float -> f64 -> float is exact). Version 7 files (v0.10) load without the
+   checkpoints (float -> f64 -> float is exact). Version 8 files (v0.11) load with their own
+   march_pool (16384, the default then). Version 7 files (v0.10) load without the
    pseudo-time term (pseudo_tau = 0, as they were trained). Version 6 files (v0.9) load with Adam
    (soap_every = 0, as they were trained). Version 5 files (v0.6-v0.8) load without state
    inputs (march_state = 0, as they were trained). Version 4 files (v0.5) load without learned
@@ -4156,6 +4169,8 @@ struct impinn_pinn {
     impinn__pointset pool, bpool; /* fixed PDE and boundary pools with their geometry */
     double *base, *bbase;     /* U_k jets at the pools (impinn__pool_chain): [8][pool] U, U_u,
                                  U_v, lap U, then V; [6][bpool] U, U_u, U_v, V, V_u, V_v */
+    int pool_stale;           /* loaded with stored scales: base and bbase still hold U_0 until
+                                 impinn__pool_ready replays the frozen windows over them */
     int *pidx, *bidx;         /* pool index of each PDE and boundary batch point */
     double *pcdf, *psw;       /* march_focus > 0: the pool's sampling CDF in window k and the
                                  square roots of the importance weights (impinn__march_scales) */
@@ -4231,7 +4246,10 @@ struct impinn_pinn {
     X(D, march_max, 10.0, 10.0, 1e-9, 1e9, 15, 3) \
     X(I, march_iters, 1000, 1000, 0, 1e9, 16, 3) \
     X(I, hard_ic, 1, 1, 0, 1, 17, 3) \
-    X(I, march_pool, 16384, 16384, 16, 262144, 18, 3) \
+    /* pool: at the 30-minute runs' work (3000 iterations a window to t = 500) V's error at
+       t = 500 0.30 (16384) -> 0.20 (65536) -> 0.16 (262144); a small pool is overfitted, the
+       state rough between its points (bench/README "The collocation pool") */ \
+    X(I, march_pool, 262144, 262144, 16, 4194304, 18, 3) \
     X(D, fourier_sigma_t, 1.0, 0.0, 0, 1e4, 16, 3) \
     /* grad-norm weights: measured to cost accuracy here (bench/README) */ \
     X(I, gradnorm_every, 0, 0, 0, 1e9, 19, 3) \
@@ -5030,13 +5048,18 @@ static void impinn__march_sample(impinn_pinn *p)
     p->ic.curved = 0;
 }
 
+static void impinn__pool_ready(impinn_pinn *p);
+
 IMPINN_DEF void impinn_pinn_sample(impinn_pinn *p)
 {
     impinn__pointset *ps;
     const int nb = p->cfg.sample_blocks;
-    double lo, hi, t0 = impinn_seconds(), geo0 = p->timing.geometry;
-    uint64_t key = impinn_rng_next(&p->rng); /* one draw per batch, the same on every rank */
+    double lo, hi, t0, geo0 = p->timing.geometry;
+    uint64_t key;
     int i, j;
+    if (p->cfg.march) impinn__pool_ready(p);
+    t0 = impinn_seconds();
+    key = impinn_rng_next(&p->rng); /* one draw per batch, the same on every rank */
     impinn__window(p, &lo, &hi);
     if (p->cfg.march) { /* local time s in [0, 1] */
         lo = 0.0;
@@ -6182,6 +6205,7 @@ IMPINN_DEF void impinn_pinn_losses(impinn_pinn *p, int want_grad, impinn_losses 
     double sums[4] = {0, 0, 0, 0}, pde_term, w_bc = 1.0, w_ic = 1.0; /* w: grad-norm weights */
     int nt = 0, npde = 0, first = 0, gb[G + 1], k, g, nth = 1;
     size_t i;
+    if (c->march) impinn__pool_ready(p); /* the batch's U_k comes from the pools */
     memset(&L, 0, sizeof L);
     memset(&acc, 0, sizeof acc);
     acc.min_w = 1.0;
@@ -7019,6 +7043,25 @@ static void impinn__march_ic_base(impinn_pinn *p)
     impinn__chain_ic(&p->scene, &p->bpool, &bpool);
 }
 
+/* U_k at the pools of a model loaded from a file with stored window scales (version 9): the
+   frozen windows replayed over the pools with the operations of training, in the same order
+   (each window's coefficients before its scales), so a resumed run is bit-identical. Deferred
+   from loading to the first use of the pools (sampling, losses, the next window, a restore),
+   which is why a loaded model predicts at once: a replay costs a forward pass over the pools
+   per frozen window. */
+static void impinn__pool_ready(impinn_pinn *p)
+{
+    int j;
+    if (!p->pool_stale) return;
+    p->pool_stale = 0;
+    for (j = 0; j < p->win; ++j) {
+        impinn__march_advance_base(p, j, p->wstore + (size_t)j * p->n_params);
+        if (p->cfg.learn) impinn__coef_set(p, p->coef_at + (size_t)(j + 1) * IMPINN_COEF_COUNT);
+        impinn__march_scales(p, j + 1);
+    }
+    if (p->cfg.learn) impinn__coef_apply(p); /* the current estimates */
+}
+
 /* Pools, window table and U_0: called by impinn_pinn_create for march = 1. The pools come
    from their own stream of the seed (Latin hypercube in (u, v); boundary points in turn on
    the four sides), so the model's RNG stream is the same as without marching. */
@@ -7269,6 +7312,7 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *p, impinn_error *e
         if (!impinn__finite(p->params[i]))
             return impinn__fail(err, IMPINN_ERR_NUMERIC,
                                 "impinn_pinn_next_window: weight %zu is not finite", i);
+    impinn__pool_ready(p);
     bytes = p->n_params * sizeof(impinn_real);
     memcpy(p->wstore + (size_t)p->win * p->n_params, p->params, bytes);
     impinn__march_advance_base(p, p->win, p->params);
@@ -7538,7 +7582,7 @@ static double impinn__get_f64(impinn__bytes *b)
 }
 
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
-#define IMPINN__CKPT_VERSION 8u
+#define IMPINN__CKPT_VERSION 9u
 
 /* The configuration records of a version-`version` file: the int32 records by slot (I and E
    fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
@@ -7637,6 +7681,10 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
         impinn__sink_le(&s, (uint64_t)p->win_iter, 8);
         for (i = 0; i < 4; ++i) impinn__sink_f64(&s, p->gn_w[i]);
         for (i = 0; i < (size_t)p->win * p->n_params; ++i) impinn__sink_f64(&s, p->wstore[i]);
+        for (i = 0; i <= (size_t)p->win; ++i) { /* v9: the scales, so loading replays nothing */
+            impinn__sink_f64(&s, p->wins[i].sigma[0]);
+            impinn__sink_f64(&s, p->wins[i].sigma[1]);
+        }
         if (p->cfg.learn) { /* v5: the estimates, their Adam state and history, the data CRC */
             for (i = 0; i < IMPINN_COEF_COUNT; ++i) {
                 impinn__sink_f64(&s, p->coef_x[i]);
@@ -7654,13 +7702,13 @@ IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *p, const char *path
 }
 
 /* The marching part of a checkpoint into a fresh model: window, its iteration count, the
-   grad-norm weights and the frozen windows' weights, from which U_k at the pools and the
-   window scales are rebuilt by the same operations, in the same order, as during training
-   (so a resumed run is bit-identical). */
+   grad-norm weights, the frozen windows' weights and (version 9) the window scales. U_k at the
+   pools is rebuilt from the weights by impinn__pool_ready: at the first use of the pools, or
+   here for older files, whose scales come from the same replay. */
 #define IMPINN__CKPT_LEARN_BYTES(win) \
     (8 * 3 * (size_t)IMPINN_COEF_COUNT + 8 + 4 + 8 * ((size_t)(win) + 1) * IMPINN_COEF_COUNT)
-static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, const char *path,
-                                        impinn_error *err)
+static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, uint32_t version,
+                                        const char *path, impinn_error *err)
 {
     const size_t P = p->n_params;
     uint32_t win;
@@ -7676,7 +7724,8 @@ static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, const 
         ok &= impinn__finite(p->gn_w[i]) && p->gn_w[i] > 0.0;
     }
     if (!ok || win >= (uint32_t)p->nwin || win_iter < 0 || win_iter > ((int64_t)1 << 53) ||
-        b->n - b->pos != 8 * (size_t)win * P + (p->cfg.learn ? IMPINN__CKPT_LEARN_BYTES(win) : 0))
+        b->n - b->pos != 8 * (size_t)win * P + (version >= 9 ? 16 * ((size_t)win + 1) : 0) +
+                             (p->cfg.learn ? IMPINN__CKPT_LEARN_BYTES(win) : 0))
         return impinn__fail(err, IMPINN_ERR_FORMAT,
                             "%s: marching state (window %u of %d) does not match the payload",
                             path, win, p->nwin);
@@ -7687,6 +7736,18 @@ static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, const 
     if (!ok)
         return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: a frozen window weight is not finite",
                             path);
+    for (j = 0; version >= 9 && j <= (int)win; ++j) { /* the scales (floored at 1e-4) */
+        impinn__span *span = &p->wins[j];
+        span->e = impinn_march_edge(&p->cfg, p->scene.T, j);
+        span->D = impinn_march_edge(&p->cfg, p->scene.T, j + 1) - span->e;
+        for (i = 0; i < 2; ++i) {
+            span->sigma[i] = impinn__get_f64(b);
+            ok &= impinn__finite(span->sigma[i]) && span->sigma[i] >= 1e-4;
+        }
+    }
+    if (!ok)
+        return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: a window scale is not finite or is "
+                            "below its floor 1e-4", path);
     if (p->cfg.learn) {
         for (i = 0; i < IMPINN_COEF_COUNT; ++i) {
             p->coef_x[i] = impinn__get_f64(b);
@@ -7709,14 +7770,11 @@ static impinn_result impinn__ckpt_march(impinn_pinn *p, impinn__bytes *b, const 
             return impinn__fail(err, IMPINN_ERR_FORMAT, "%s: a learned coefficient's state is "
                                 "not finite, outside its range, or not the scene's start", path);
     }
-    for (j = 0; j < (int)win; ++j) { /* replayed with each window's coefficients */
-        impinn__march_advance_base(p, j, p->wstore + (size_t)j * P);
-        if (p->cfg.learn) impinn__coef_set(p, p->coef_at + (size_t)(j + 1) * IMPINN_COEF_COUNT);
-        impinn__march_scales(p, j + 1);
-    }
     p->win = (int)win;
     p->win_iter = win_iter;
-    if (p->cfg.learn) impinn__coef_apply(p); /* the current estimates */
+    p->pool_stale = 1;
+    if (version < 9) impinn__pool_ready(p); /* the scales come from the replay */
+    else if (p->cfg.learn) impinn__coef_apply(p); /* the current estimates */
     return IMPINN_OK;
 }
 
@@ -7837,7 +7895,8 @@ IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, i
                          "(or a second moment is negative)", path);
         goto done;
     }
-    if (h.cfg.march && (r = impinn__ckpt_march(p, &b, path, err)) != IMPINN_OK) goto done;
+    if (h.cfg.march && (r = impinn__ckpt_march(p, &b, h.version, path, err)) != IMPINN_OK)
+        goto done;
     p->iteration = h.iteration;
     p->lr_scale = h.lr_scale;
     for (i = 0; i < 4; ++i) p->rng.s[i] = h.rng[i];
@@ -7909,6 +7968,7 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
             impinn_pinn_destroy(q);
             return r;
         }
+        impinn__pool_ready(q);
         memcpy(p->base, q->base, (size_t)p->pool.n * 8 * sizeof(double));
         memcpy(p->bbase, q->bbase, (size_t)p->bpool.n * 6 * sizeof(double));
         memcpy(p->wins, q->wins, (size_t)p->nwin * sizeof *p->wins);
@@ -12115,6 +12175,13 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.12.0 (2026-12-18) The marching pool is 16 times larger (march_pool 262144): a pool of
+           16384 points was overfitted at the 30-minute runs' work (the chained windows fit
+           its points and grow rough between them, the rate the state asks 3x the truth's
+           at t = 500), and at 3000 iterations a window to t = 500 V's error at t = 500 falls
+           from 0.30 to 0.16 (bench/README "The collocation pool"). Checkpoint v9 stores the
+           window scales, so loading replays nothing until training goes on: a model loads
+           to predict in the time it takes to read it.
      0.11.0 (2026-12-17) The recipe trains with SOAP (soap_every 10) and a pseudo-time term
            (pseudo_tau 0.3, new): the training gradient of each PDE residual also pushes the
            network straight against it, at no cost, the losses unchanged. At equal work (400

@@ -2,7 +2,7 @@
 # What the time-marching recipe buys: train + score for each row, one at a time (a row owns
 # the core it runs on; run two rows side by side only on an idle machine with >= 2 cores).
 #   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation screen300 state
-#                                       focus30 flat flat2 soap soap30 pseudo rings
+#                                       focus30 flat flat2 soap soap30 pseudo pool rings
 # Each row writes bench/results/march/<name>.txt (the train summary and the score table);
 # screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
 # numbers depend on the machine; the table in README says which. screen300 is equal work
@@ -135,6 +135,16 @@ for r in "$@"; do
         row recipe30_soap10 500 30 --set soap_every=10
         row long30_soap10 2000 30 --set soap_every=10
         R=bench/results/march ;;
+    pool)                                       # the collocation pool's size at the work of the
+        P=bench/results/long_horizon/pool       # 30-minute runs: 3000 iterations a window to
+        mkdir -p $P                             # t = 500, one thread (~12 minutes a row)
+        for n in 16384 65536 262144; do
+            equal_row 500 $P/pool$n.txt "100 250 500" pool$n 3000 --set march_pool=$n
+            "$B/march_diagnose" "$W/pool$n/model.ckpt" 100 250 500 | head -n 5 >>$P/pool$n.txt
+        done
+        equal_row 500 $P/pool16384_tau0.txt "100 250 500" tau0 3000 --set march_pool=16384 \
+            --set pseudo_tau=0
+        "$B/march_diagnose" "$W/tau0/model.ckpt" 100 250 500 | head -n 5 >>$P/pool16384_tau0.txt ;;
     rings)                                      # the truth's V at t = 500 on four surfaces
         F=bench/results/long_horizon/flat
         for sc in cloth flat_scene cloth_no_ic_noise cloth_no_grf; do

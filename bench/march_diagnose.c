@@ -9,11 +9,15 @@
    and the same for V. A model that follows the truth has dU/dt ~ truth and resid << f(U).
    Table 2, the current window at s = 0, 0.5, 1: the scaled residual mean r^2 (1 = the do-
    nothing level of the window's scales, as in the training loss) at the model's own pool
-   points and at the pool points moved by a random offset of up to 0.001, 0.003 and 0.01 in u
-   and v (the pool spacing is 1 / sqrt(march_pool)), with the RMS of f there. Equal numbers
-   across the rows mean the state is as smooth between pool points as at them. At d = 0 and
-   s = 0 the RMS of f is the window's own scale (printed in the first line), measured by the
-   library from its pool jets: tests/cli.sh checks that the two agree. */
+   points (the first 16384 of a larger pool, a random sample: the pool's order is random)
+   and at those points moved by a random offset of up to 0.001, 0.003 and 0.01 in u and v (the
+   pool spacing is 1 / sqrt(march_pool)), with the RMS of f there. Equal numbers across the
+   rows mean the state is as smooth between pool points as at them. At d = 0 and s = 0 the RMS
+   of f over the whole pool is the window's own scale (printed in the first line), measured by
+   the library from its pool jets: tests/cli.sh checks that the two agree.
+   Table 3, the edges: at each time of table 1, V's mean over the four edges at distance d
+   from them (256 points an edge), the model's against the truth's. A model that fits the
+   Neumann condition but not the PDE near the edges shows a strip that does not move. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "bench_common.h"
@@ -65,12 +69,44 @@ static double weighted_rms(const double *f, const impinn_metric_grid *g)
 
 static double reflect01(double x) { return x < 0.0 ? -x : x > 1.0 ? 2.0 - x : x; }
 
+enum { EDGE_N = 256, EDGE_D = 6 };
+static const double edge_d[EDGE_D] = {0.0, 0.005, 0.01, 0.02, 0.04, 0.08};
+
+/* The 4 x EDGE_N points at distance d from the edges, at time t, into uvt. */
+static void edge_points(double d, double t, double *uvt)
+{
+    int e, i;
+    for (e = 0; e < 4; ++e)
+        for (i = 0; i < EDGE_N; ++i) {
+            const double q = (i + 0.5) / EDGE_N;
+            double *x = uvt + 3 * (e * EDGE_N + i);
+            x[0] = e == 0 ? d : e == 1 ? 1.0 - d : q;
+            x[1] = e == 2 ? d : e == 3 ? 1.0 - d : q;
+            x[2] = t;
+        }
+}
+
+/* The truth's mean V at the edge points of distance edge_d[j], added with weight w. */
+static void edge_truth(const impinn_sfem *sfem, double *uvt, double w, double *mean)
+{
+    int j, i;
+    for (j = 0; j < EDGE_D; ++j) {
+        edge_points(edge_d[j], 0.0, uvt);
+        for (i = 0; i < 4 * EDGE_N; ++i) {
+            double U, V;
+            impinn_sfem_state_at(sfem, uvt[3 * i], uvt[3 * i + 1], &U, &V);
+            mean[j] += w * V / (4 * EDGE_N);
+        }
+    }
+}
+
 int main(int argc, char **argv)
 {
     static const double defaults[] = {25, 100, 250, 500, 1000, 2000};
     static const double jitter[] = {0.0, 1e-3, 3e-3, 1e-2}, sfrac[] = {0.0, 0.5, 1.0};
     const char *ckpt = NULL;
-    double times[64], dt = 0.5, *uvt = NULL, *buf = NULL;
+    double times[64], dt = 0.5, *uvt = NULL, *buf = NULL, edge[64][2][EDGE_D];
+    int shown[64] = {0};
     int nt = 0, n = 200, G = 128, i, a, j, N, np;
     impinn_pinn *pinn = NULL;
     impinn_error err;
@@ -118,7 +154,10 @@ int main(int argc, char **argv)
     impinn_sfem_config_init(&so);
     so.n = n, so.dt = dt, so.scheme = IMPINN_SFEM_SBDF2;
     np = impinn_pinn_pool(pinn, &pu, &pv);
+    if (np > 16384) np = 16384; /* table 2 on the first 16384 (the pool's order is random) */
     N = G * G > np ? G * G : np;
+    if (N < 4 * EDGE_N) N = 4 * EDGE_N;
+    memset(edge, 0, sizeof edge);
     uvt = (double *)malloc(sizeof(double) * 3 * (size_t)N);
     buf = (double *)malloc(sizeof(double) * 4 * (size_t)N);
     pr = (impinn_prediction *)malloc(sizeof *pr * (size_t)N);
@@ -140,14 +179,33 @@ int main(int argc, char **argv)
         for (i = 0; i < G * G; ++i) uvt[3 * i] = g.u[i], uvt[3 * i + 1] = g.v[i], uvt[3 * i + 2] = t;
         if (impinn_pinn_predict(pinn, (size_t)(G * G), uvt, 1, pr, &err) != IMPINN_OK ||
             impinn_sfem_advance_to(&sfem, t - dt, &err) != IMPINN_OK) break;
+        q = rates_of(s, G * G, uvt, pr, g.w, NULL);
         impinn_sfem_eval_grid(&sfem, &g, U1, V1);
+        edge_truth(&sfem, uvt, 0.5, edge[a][1]); /* the truth at t: the mean of t -+ dt */
         if (impinn_sfem_advance_to(&sfem, t + dt, &err) != IMPINN_OK) break;
         impinn_sfem_eval_grid(&sfem, &g, U2, V2);
+        edge_truth(&sfem, uvt, 0.5, edge[a][1]);
+        for (j = 0; j < EDGE_D; ++j) {
+            edge_points(edge_d[j], t, uvt);
+            if (impinn_pinn_predict(pinn, 4 * EDGE_N, uvt, 0, pr, &err) != IMPINN_OK) break;
+            for (i = 0; i < 4 * EDGE_N; ++i) edge[a][0][j] += pr[i].V / (4 * EDGE_N);
+        }
+        if (err.code != IMPINN_OK) break;
+        shown[a] = 1;
         for (i = 0; i < G * G; ++i) U1[i] = (U2[i] - U1[i]) / (2 * dt), V1[i] = (V2[i] - V1[i]) / (2 * dt);
         tr[0] = weighted_rms(U1, &g), tr[1] = weighted_rms(V1, &g);
-        q = rates_of(s, G * G, uvt, pr, g.w, NULL);
         printf("%6g | %.3e %.3e %.3e %.3e | %.3e %.3e %.3e %.3e\n", t, q.dt[0], q.f[0], q.r[0],
                tr[0], q.dt[1], q.f[1], q.r[1], tr[1]);
+    }
+    printf("V along the edges: mean over the four edges at distance d, model/truth\n"
+           "     t |");
+    for (j = 0; j < EDGE_D; ++j) printf(" d %-13g", edge_d[j]);
+    printf("\n");
+    for (a = 0; a < nt && err.code == IMPINN_OK; ++a) {
+        if (!shown[a]) continue;
+        printf("  t %g |", times[a]);
+        for (j = 0; j < EDGE_D; ++j) printf(" %.4f/%.4f", edge[a][0][j], edge[a][1][j]);
+        printf("\n");
     }
     printf("window %d: scaled residual mean r^2 (1: doing nothing) at the %d pool points, moved by "
            "up to d\n      d     s | r^2 U   r^2 V | RMS f(U)  RMS f(V)\n", wi.index + 1, np);

@@ -227,12 +227,13 @@ fi
 
 # --- train: time-marching windows, resume mid-march, the wall budget -------------------------
 if have train && have probe; then
-    # windows [0, 2] and [2, 5] at 20 iterations each, straight or resumed after the first
-    (cd "$work" && "$B/train" --batch 64 --until 5 --iters 20 --out "$tmp/m_straight") \
-        >"$tmp/m1.out" 2>&1
+    # windows [0, 2] and [2, 5] at 20 iterations each, straight or resumed after the first;
+    # a pool of 16384, all of which march_diagnose's table 2 covers
+    (cd "$work" && "$B/train" --batch 64 --until 5 --iters 20 --set march_pool=16384 \
+        --out "$tmp/m_straight") >"$tmp/m1.out" 2>&1
     rc1=$?
-    (cd "$work" && "$B/train" --batch 64 --until 2 --iters 20 --out "$tmp/m_half") \
-        >"$tmp/m2.out" 2>&1
+    (cd "$work" && "$B/train" --batch 64 --until 2 --iters 20 --set march_pool=16384 \
+        --out "$tmp/m_half") >"$tmp/m2.out" 2>&1
     rc2=$?
     (cd "$work" && "$B/train" --resume "$tmp/m_half/model.ckpt" --until 5 --iters 20 \
         --out "$tmp/m_resumed") >"$tmp/m3.out" 2>&1

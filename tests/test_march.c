@@ -156,8 +156,9 @@ done:
     impinn_pinn_destroy(foc);
 }
 
-/* The sampling CDF is rebuilt from the pool's state at every window edge and on load, so a
-   focused model resumes bit for bit (nothing about it is stored). */
+/* The sampling CDF is rebuilt from the pool's state at every window edge and when a loaded
+   model's pools are replayed, so a focused model resumes bit for bit (nothing about it is
+   stored). */
 static void march_focused_model_resumes_bit_exactly(void)
 {
     const char *path = "build/tests/march_focus.ckpt";
@@ -170,6 +171,7 @@ static void march_focused_model_resumes_bit_exactly(void)
     CHECK(impinn_pinn_load(&b, path, NULL) == IMPINN_OK);
     if (b) {
         CHECK(impinn_pinn_get_config(b)->march_focus == 0.5);
+        impinn__pool_ready(b); /* what the first training call does */
         CHECK(memcmp(a->pcdf, b->pcdf, sizeof(double) * (size_t)a->pool.n) == 0);
         CHECK(impinn_pinn_train(a, 12, NULL, NULL, NULL) == IMPINN_OK);
         CHECK(impinn_pinn_train(b, 12, NULL, NULL, NULL) == IMPINN_OK);
@@ -764,11 +766,11 @@ static void march_pseudo_time_term_adds_the_residual_weighted_network_gradient(v
 
 /* A version 7 file (v0.10, written by that release's build/train: a small marching model on
    the flat square, trained with SOAP) loads without the pseudo-time term (pseudo_tau = 0, as
-   it was trained) and with its SOAP state, trains on, and saves and loads again as version 8
-   bit for bit. */
+   it was trained) and with its SOAP state, trains on, and saves and loads again (as the
+   current version) bit for bit. */
 static void march_version_7_checkpoint_loads_without_the_pseudo_term_and_trains_on(void)
 {
-    const char *path = "build/tests/march_v7_to_v8.ckpt";
+    const char *path = "build/tests/march_v7_to_current.ckpt";
     impinn_pinn *p = NULL, *q = NULL;
     CHECK(impinn_pinn_load(&p, "tests/fuzz/corpus_checkpoint/v7_march_flat_soap_small.ckpt",
                            NULL) == IMPINN_OK);
@@ -789,6 +791,46 @@ static void march_version_7_checkpoint_loads_without_the_pseudo_term_and_trains_
     remove(path);
 }
 
+/* Version 9 stores the window scales, so loading replays nothing: a version 8 file (v0.11,
+   written by that release's build/train: a small model on the flat square after one window)
+   replays at loading; saved as version 9 and loaded again it has the same scales and
+   predictions before any replay, its pools are rebuilt at the first training call, and both
+   train on to the same weights, bit for bit. */
+static void march_version_9_stores_the_scales_and_replays_the_pools_when_training_goes_on(void)
+{
+    const char *path = "build/tests/march_v8_to_v9.ckpt";
+    const double uvt[9] = {0.2, 0.7, 1.0, 0.5, 0.5, 3.5, 0.9, 0.1, 5.0};
+    impinn_prediction a[3], b[3];
+    impinn_pinn *p = NULL, *q = NULL;
+    int i;
+    CHECK(impinn_pinn_load(&p, "tests/fuzz/corpus_checkpoint/v8_march_flat_soap_two_windows.ckpt",
+                           NULL) == IMPINN_OK);
+    if (!p) return;
+    CHECK(p->cfg.march_pool == 64 && p->win == 1 && p->pool_stale == 0 && p->cfg.soap_every == 2);
+    p->cfg.log_every = 0; /* build/train's progress lines stay out of the test log */
+    CHECK(impinn_pinn_save(p, path, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_load(&q, path, NULL) == IMPINN_OK);
+    if (q) {
+        q->cfg.log_every = 0;
+        CHECK(q->pool_stale == 1 && q->win == 1);
+        CHECK(memcmp(p->wins, q->wins, 2 * sizeof *p->wins) == 0);
+        CHECK(memcmp(p->base, q->base, (size_t)p->pool.n * 8 * sizeof(double)) != 0);
+        CHECK(impinn_pinn_predict(p, 3, uvt, 1, a, NULL) == IMPINN_OK);
+        CHECK(impinn_pinn_predict(q, 3, uvt, 1, b, NULL) == IMPINN_OK);
+        CHECK(memcmp(a, b, sizeof a) == 0 && q->pool_stale == 1);
+        CHECK(impinn_pinn_train(p, 8, NULL, NULL, NULL) == IMPINN_OK);
+        CHECK(impinn_pinn_train(q, 8, NULL, NULL, NULL) == IMPINN_OK);
+        CHECK(q->pool_stale == 0);
+        CHECK(memcmp(p->base, q->base, (size_t)p->pool.n * 8 * sizeof(double)) == 0);
+        CHECK(memcmp(p->bbase, q->bbase, (size_t)p->bpool.n * 6 * sizeof(double)) == 0);
+        CHECK(memcmp(p->params, q->params, p->n_params * sizeof(impinn_real)) == 0);
+        for (i = 0; i < 2; ++i) CHECK(p->wins[1].sigma[i] == q->wins[1].sigma[i]);
+        impinn_pinn_destroy(q);
+    }
+    impinn_pinn_destroy(p);
+    remove(path);
+}
+
 static void suite_march(void)
 {
     RUN(march_window_loss_gradients_match_finite_differences);
@@ -802,6 +844,7 @@ static void suite_march(void)
     RUN(march_version_1_and_2_checkpoints_load_as_the_paper_formulation);
     RUN(march_version_6_checkpoint_loads_with_adam_and_trains_on);
     RUN(march_version_7_checkpoint_loads_without_the_pseudo_term_and_trains_on);
+    RUN(march_version_9_stores_the_scales_and_replays_the_pools_when_training_goes_on);
     RUN(march_pseudo_time_term_adds_the_residual_weighted_network_gradient);
     RUN(march_paper_configuration_still_gives_the_v0_2_numbers);
     RUN(march_config_set_names_fields_and_refuses_unknown_ones);
