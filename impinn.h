@@ -983,7 +983,9 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    the run, not to the file: set them again with impinn_pinn_set_parallel after loading. */
 IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *pinn, const char *path,
                                           impinn_error *err);
-/* Create a model from a checkpoint (its own scene and configuration). On error *out = NULL. */
+/* Create a model from a checkpoint (its own scene and configuration). On error *out = NULL.
+   A marching model (version 9) is ready to predict at once; the first call that trains on
+   first rebuilds U_k at its pools (one forward pass over them a frozen window). */
 IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, impinn_error *err);
 /* Restore a checkpoint into an existing model of the same architecture (resume). A truncated,
    corrupt or mismatched file fails and leaves *pinn untouched. */
@@ -7974,6 +7976,7 @@ IMPINN_DEF impinn_result impinn_pinn_restore(impinn_pinn *p, const char *path, i
         memcpy(p->wins, q->wins, (size_t)p->nwin * sizeof *p->wins);
         memcpy(p->wstore, q->wstore, (size_t)p->nwin * p->n_params * sizeof(impinn_real));
         memcpy(p->gn_w, q->gn_w, sizeof p->gn_w);
+        p->pool_stale = 0; /* the pools are q's, replayed */
         p->win = q->win;
         p->win_iter = q->win_iter;
         if (p->cfg.learn) {

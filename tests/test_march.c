@@ -795,7 +795,8 @@ static void march_version_7_checkpoint_loads_without_the_pseudo_term_and_trains_
    written by that release's build/train: a small model on the flat square after one window)
    replays at loading; saved as version 9 and loaded again it has the same scales and
    predictions before any replay, its pools are rebuilt at the first training call, and both
-   train on to the same weights, bit for bit. */
+   train on to the same weights and the same next window, bit for bit; so does a copy restored
+   into a loaded model that had not replayed yet. */
 static void march_version_9_stores_the_scales_and_replays_the_pools_when_training_goes_on(void)
 {
     const char *path = "build/tests/march_v8_to_v9.ckpt";
@@ -824,7 +825,21 @@ static void march_version_9_stores_the_scales_and_replays_the_pools_when_trainin
         CHECK(memcmp(p->base, q->base, (size_t)p->pool.n * 8 * sizeof(double)) == 0);
         CHECK(memcmp(p->bbase, q->bbase, (size_t)p->bpool.n * 6 * sizeof(double)) == 0);
         CHECK(memcmp(p->params, q->params, p->n_params * sizeof(impinn_real)) == 0);
-        for (i = 0; i < 2; ++i) CHECK(p->wins[1].sigma[i] == q->wins[1].sigma[i]);
+        CHECK(impinn_pinn_next_window(p, NULL) == IMPINN_OK);
+        CHECK(impinn_pinn_next_window(q, NULL) == IMPINN_OK);
+        CHECK(memcmp(p->base, q->base, (size_t)p->pool.n * 8 * sizeof(double)) == 0);
+        for (i = 0; i < 2; ++i) CHECK(p->wins[2].sigma[i] == q->wins[2].sigma[i]);
+        impinn_pinn_destroy(q);
+    }
+    /* restored into a model whose own pools wait for a replay: the restored pools are final */
+    q = NULL;
+    CHECK(impinn_pinn_load(&q, path, NULL) == IMPINN_OK);
+    if (q) {
+        q->cfg.log_every = 0;
+        CHECK(impinn_pinn_restore(q, path, NULL) == IMPINN_OK && q->pool_stale == 0);
+        CHECK(impinn_pinn_train(q, 8, NULL, NULL, NULL) == IMPINN_OK);
+        CHECK(impinn_pinn_next_window(q, NULL) == IMPINN_OK);
+        CHECK(memcmp(p->base, q->base, (size_t)p->pool.n * 8 * sizeof(double)) == 0);
         impinn_pinn_destroy(q);
     }
     impinn_pinn_destroy(p);

@@ -32,11 +32,14 @@ static int32_t fuzz_i32(const uint8_t *p)
 
 /* Rough bytes impinn_pinn_create allocates for the header's sizes (0 when they are invalid,
    which the loader rejects before allocating). Header: magic 8, version 4, then int32
-   fourier_m, depth, width, n_pde, n_bc, n_ic. */
+   fourier_m, depth, width, n_pde, n_bc, n_ic, ... and from version 3 march_pool (the 19th,
+   ~300 bytes a point and its geometry computed at creation). */
 static double fuzz_workspace(const uint8_t *d, size_t n)
 {
-    double m, depth, w, pde, bc, ic, rows, cols, params;
+    double m, depth, w, pde, bc, ic, rows, cols, params, pool = 0.0;
     if (n < 12 + 6 * 4) return 0.0;
+    if (n >= 12 + 19 * 4 && fuzz_i32(d + 8) >= 3 && fuzz_i32(d + 12 + 18 * 4) > 0)
+        pool = 400.0 * fuzz_i32(d + 12 + 18 * 4);
     m = fuzz_i32(d + 12);
     depth = fuzz_i32(d + 16);
     w = fuzz_i32(d + 20);
@@ -49,7 +52,7 @@ static double fuzz_workspace(const uint8_t *d, size_t n)
     params = 2 * m * w + w + (depth - 1) * (w * w + w) + 2 * w + 2;
     return rows * (2 * m + 2 * depth * w + 6) * sizeof(impinn_real) +
            2 * rows * cols * sizeof(impinn_real) + 13 * 8 * (pde + bc + ic + 512) +
-           7 * params * sizeof(impinn_real) + 3 * pde * sizeof(int);
+           7 * params * sizeof(impinn_real) + 3 * pde * sizeof(int) + pool;
 }
 
 static unsigned char *fuzz_read(const char *path, size_t *n)
