@@ -1,4 +1,4 @@
-/* impinn.h - v0.12.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.13.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -125,9 +125,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 12
+#define IMPINN_VERSION_MINOR 13
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.12.0"
+#define IMPINN_VERSION_STRING "0.13.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -545,14 +545,20 @@ typedef struct impinn_pinn_config {
     /* loss weights (the mass weight and its ramp come from the scene); 1, 1, 1 */
     double w_pde, w_bc, w_ic;
     /* Adam and the learning-rate schedule:
-       lr(it) = lr * min(1, (it + 1) / warmup_iters) * decay_rate^(it / decay_steps)
+       lr(it) = lr * min(1, (it + 1) / warmup_iters) * decay_rate^(it / (decay_steps * x))
        lr 3e-3 (paper 1e-3), beta1 0.9, beta2 0.999, adam_eps 1e-8; warmup_iters 200 (paper 0),
        decay_rate 0.5 (paper 1: constant), decay_steps 500 (paper 1000); when marching, it
-       counts the iterations of the current window */
+       counts the iterations of the current window. x = 1, except in impinn_pinn_march with
+       decay_budget > 0: a window that has B > decay_budget iterations to run (its
+       iters_per_window or march_iters, the smaller, or under a wall budget its share at the
+       rate of its iterations 2-101 if that is less) decays x = B / decay_budget times slower,
+       so that it ends at the learning rate a window of decay_budget iterations ends at.
+       decay_budget 0 (off; paper 0). */
     double lr, beta1, beta2, adam_eps;
     int warmup_iters;
     double decay_rate;
     int decay_steps;
+    int decay_budget;
     double clip_norm; /* clip the gradient's 2-norm to this; 0 = off */
     /* SOAP (soap_every = N > 0; 10, paper 0 = Adam alone). For each weight matrix W (out o x
        in i) with gradient G: factors L = b L + (1 - b) G G^T and R = b R + (1 - b) G^T G
@@ -891,14 +897,17 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *pinn, impinn_error
 /* Train the windows up to the one that holds t_until (0 < t_until <= T), each for an even
    share of the wall seconds left (seconds > 0) and at most iters_per_window iterations of it
    (> 0); at least one of the two budgets must be set. A resumed model continues from its
-   window and iteration count. Between windows impinn_pinn_next_window runs, and with
-   config.log_every > 0 a line "impinn: window k/K done (t = e), ETA" goes to log_fn. callback
-   is impinn_pinn_train's (return non-zero to stop: IMPINN_ERR_INTERRUPTED). Data-parallel (a
-   hook set, data_ranks > 1): call it on every rank with the same arguments; a wall budget
-   then runs on rank 0's clock (the hook sums one "window over" flag after every iteration),
-   so every rank moves on at the same iteration; a callback that stops must agree over the
-   ranks too (examples/train_mpi.c). Errors: ARGUMENT (march = 0, no budget, t_until outside
-   (0, T]) and those of impinn_pinn_train and impinn_pinn_next_window. */
+   window and iteration count. With config.decay_budget > 0 each window's learning rate decays
+   over its budget (the schedule's x, impinn_pinn_config); under a wall budget that depends on
+   the machine's speed, so only iteration budgets repeat bit for bit. Between windows
+   impinn_pinn_next_window runs, and with config.log_every > 0 a line "impinn: window k/K done
+   (t = e), ETA" goes to log_fn. callback is impinn_pinn_train's (return non-zero to stop:
+   IMPINN_ERR_INTERRUPTED). Data-parallel (a hook set, data_ranks > 1): call it on every rank
+   with the same arguments; a wall budget then runs on rank 0's clock (the hook sums one
+   "window over" flag after every iteration, and once a window its budget), so every rank
+   moves on at the same iteration with the same schedule; a callback that stops must agree
+   over the ranks too (examples/train_mpi.c). Errors: ARGUMENT (march = 0, no budget, t_until
+   outside (0, T]) and those of impinn_pinn_train and impinn_pinn_next_window. */
 IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *pinn, double t_until, double seconds,
                                            int64_t iters_per_window, impinn_progress_fn callback,
                                            void *user, impinn_error *err);
@@ -921,13 +930,13 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    scale and RNG state, little-endian with a CRC-32. Saving is atomic (temporary file, fsync,
    rename). A reader checks the magic, the version, the CRC and every size before it touches a
    model; impinn_pinn_restore into an existing model also checks the architecture.
-   The byte layout of version 9 (size in bytes, field):
+   The byte layout of version 10 (size in bytes, field):
      8       magic IMPINNCK
-     4       u32 format version (9)
-     92      23 x i32: fourier_m, depth, width, n_pde, n_bc, n_ic, mass_slices, sampler,
+     4       u32 format version (10)
+     96      24 x i32: fourier_m, depth, width, n_pde, n_bc, n_ic, mass_slices, sampler,
              warmup_iters, decay_steps, log_every, max_rollbacks, sample_blocks, data_ranks,
              max_total_rollbacks, march, march_iters, hard_ic, march_pool, gradnorm_every, learn,
-             march_state, soap_every
+             march_state, soap_every, decay_budget
      192     24 x f64: fourier_sigma, w_pde, w_bc, w_ic, lr, beta1, beta2, adam_eps, decay_rate,
              clip_norm, t_start, t_end, causal_eps, march_first, march_growth, march_max,
              fourier_sigma_t, gradnorm_momentum, march_focus, w_data, coef_lr, state_scale,
@@ -970,8 +979,9 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    attach the same ones with impinn_pinn_set_observations after loading (other ones are refused by
    their CRC).
    Values are stored as f64 whatever impinn_real is, so float and double builds read each other's
-   checkpoints (float -> f64 -> float is exact). Version 8 files (v0.11) load with their own
-   march_pool (16384, the default then). Version 7 files (v0.10) load without the
+   checkpoints (float -> f64 -> float is exact). Version 9 files (v0.12) load with
+   decay_budget = 0 (the schedule they were trained with). Version 8 files (v0.11) load with
+   their own march_pool (16384, the default then). Version 7 files (v0.10) load without the
    pseudo-time term (pseudo_tau = 0, as they were trained). Version 6 files (v0.9) load with Adam
    (soap_every = 0, as they were trained). Version 5 files (v0.6-v0.8) load without state
    inputs (march_state = 0, as they were trained). Version 4 files (v0.5) load without learned
@@ -984,8 +994,8 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
 IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *pinn, const char *path,
                                           impinn_error *err);
 /* Create a model from a checkpoint (its own scene and configuration). On error *out = NULL.
-   A marching model (version 9) is ready to predict at once; the first call that trains on
-   first rebuilds U_k at its pools (one forward pass over them a frozen window). */
+   A marching model (version 9 or later) is ready to predict at once; the first call that
+   trains on first rebuilds U_k at its pools (one forward pass over them a frozen window). */
 IMPINN_DEF impinn_result impinn_pinn_load(impinn_pinn **out, const char *path, impinn_error *err);
 /* Restore a checkpoint into an existing model of the same architecture (resume). A truncated,
    corrupt or mismatched file fails and leaves *pinn untouched. */
@@ -4137,6 +4147,7 @@ struct impinn_pinn {
     int64_t snap_iteration, snap_win_iter;
     int64_t iteration;
     double lr_scale; /* halved on every rollback */
+    double decay_stretch; /* x of the schedule (>= 1): set by impinn_pinn_march, else 1 */
     double pseudo_inv; /* 1 / pseudo_tau while impinn_pinn_step takes its gradient, else 0 */
     int consecutive_rollbacks;
     /* progress lines (log_every > 0): the target of the running impinn_pinn_train (0: none),
@@ -4274,7 +4285,13 @@ struct impinn_pinn {
     X(D, soap_beta, 0.95, 0.95, 0, 0.999999, 22, 7) \
     /* pseudo-time term: at equal work V's error at t = 300 0.32 -> 0.19 (flat, SOAP; tau
        0.03 0.35, 0.1 0.23, 0.3 0.19, 1 0.20) and 0.43 -> 0.29 on the cloth */ \
-    X(D, pseudo_tau, 0.3, 0.0, 0, 1e6, 23, 8)
+    X(D, pseudo_tau, 0.3, 0.0, 0, 1e6, 23, 8) \
+    /* decay over the window's budget: at 11,000 iterations a window V's error at t = 25 /
+       100 / 250 0.036 / 0.076 / 0.118 (decay_steps 500) -> 0.029 / 0.070 / 0.113 (2000, about
+       decay_budget 3000's stretch), but in the 30-minute t <= 500 command with 3000 V at
+       t = 500 0.146 -> 0.154, so off by default (bench/README "The learning rate over a
+       window's budget") */ \
+    X(I, decay_budget, 0, 0, 0, 1e9, 23, 10)
 
 /* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
 #define IMPINN__COUNT_I(f) +1
@@ -4686,6 +4703,7 @@ IMPINN_DEF impinn_result impinn_pinn_create(impinn_pinn **out, const impinn_scen
     IMPINN_ASSERT(off == P);
     impinn__soap_reset(p);
     p->lr_scale = 1.0;
+    p->decay_stretch = 1.0;
     p->test_nan_at = -1;
     p->term_mask = -1;
     for (k = 0; k < 4; ++k) p->gn_w[k] = 1.0;
@@ -6337,7 +6355,9 @@ static double impinn__lr_at(const impinn_pinn *p, int64_t it)
     double warm = c->warmup_iters > 0 && it < c->warmup_iters
                       ? (double)(it + 1) / (double)c->warmup_iters
                       : 1.0;
-    return c->lr * warm * pow(c->decay_rate, (double)it / (double)c->decay_steps) * p->lr_scale;
+    return c->lr * warm *
+           pow(c->decay_rate, (double)it / ((double)c->decay_steps * p->decay_stretch)) *
+           p->lr_scale;
 }
 
 /* Adam with bias correction: m = b1 m + (1 - b1) g, v = b2 v + (1 - b2) g^2,
@@ -7335,20 +7355,52 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *p, impinn_error *e
     return IMPINN_OK;
 }
 
+/* The schedule's stretch for a window of `budget` iterations (config decay_budget). */
+static void impinn__set_decay_stretch(impinn_pinn *p, double budget)
+{
+    const int ref = p->cfg.decay_budget;
+    p->decay_stretch = ref > 0 && budget > ref ? budget / ref : 1.0;
+}
+
 /* impinn_pinn_march's callback around the user's: it also stops a window at its deadline. */
 typedef struct impinn__march_stop {
     impinn_pinn *p;
     impinn_progress_fn fn;
     void *user;
     double deadline; /* impinn_seconds() at which the window ends; 0: none */
-    int timed_out, user_stopped;
+    double start;    /* impinn_seconds() after the window's first iteration in this call */
+    int64_t done;    /* the window's iterations before this call */
+    int64_t iters;   /* the iteration budget of a window (iters_per_window, march_iters); 0 */
+    int win, timed_out, user_stopped;
 } impinn__march_stop;
+
+/* Iterations of a window whose rate sets its budget under a wall deadline. */
+#define IMPINN__RATE_ITERS 100
 
 static int impinn__march_check(const impinn_progress *pr, void *u)
 {
     impinn__march_stop *m = (impinn__march_stop *)u;
     impinn_pinn *p = m->p;
+    const int64_t n = p->win_iter - m->done; /* iterations of this window in this call */
     if (m->fn && m->fn(pr, m->user)) m->user_stopped = 1;
+    /* timed from the first iteration on: a loaded model's first one also replays its pools */
+    if (m->deadline > 0 && p->win == m->win && n == 1) m->start = impinn_seconds();
+    if (m->deadline > 0 && p->win == m->win && n == 1 + IMPINN__RATE_ITERS) {
+        /* the window's budget at its own rate so far; rank 0's for every rank, which reach
+           this iteration together (the learning rate must agree over the replicas) */
+        const double now = impinn_seconds();
+        double budget = (double)p->win_iter + IMPINN__RATE_ITERS * (m->deadline - now) /
+                                                  (now > m->start ? now - m->start : 1e-9);
+        if (m->iters > 0 && budget > (double)m->iters) budget = (double)m->iters;
+        if (p->allreduce && p->cfg.data_ranks > 1) {
+            if (p->rank != 0) budget = 0.0;
+            if (p->allreduce(p->allreduce_user, &budget, 1) != 0) { /* as a late window */
+                budget = 0.0;
+                m->timed_out = 1;
+            }
+        }
+        impinn__set_decay_stretch(p, budget);
+    }
     if (m->deadline > 0) {
         double late = impinn_seconds() >= m->deadline;
         if (p->allreduce && p->cfg.data_ranks > 1) { /* rank 0's clock, for every rank */
@@ -7366,6 +7418,7 @@ IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, doubl
 {
     double end;
     int last = 0;
+    impinn_result r = IMPINN_OK;
     if (!p || !p->cfg.march || !(seconds > 0 || iters > 0) || !(t_until > 0) ||
         t_until > p->scene.T)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT,
@@ -7375,20 +7428,27 @@ IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, doubl
     while (impinn_march_edge(&p->cfg, p->scene.T, last + 1) < t_until * (1 - 1e-12)) ++last;
     while (p->win <= last) {
         impinn__march_stop m;
-        impinn_result r;
         const int64_t done = p->win_iter;
         m.p = p;
         m.fn = callback;
         m.user = user;
         m.timed_out = m.user_stopped = 0;
-        m.deadline = seconds > 0 ? impinn_seconds() + (end - impinn_seconds()) / (last - p->win + 1)
-                                 : 0.0;
+        m.start = impinn_seconds();
+        m.done = done;
+        m.win = p->win;
+        m.iters = iters > 0 ? iters : 0;
+        if (p->cfg.march_iters > 0 && (m.iters == 0 || p->cfg.march_iters < m.iters))
+            m.iters = p->cfg.march_iters; /* impinn_pinn_step moves on after march_iters */
+        m.deadline = seconds > 0 ? m.start + (end - m.start) / (last - p->win + 1) : 0.0;
+        /* an iteration budget sets the stretch now; a wall one after the first iterations
+           (until then the previous window's or 1: the warm-up, where it hardly matters) */
+        if (m.iters > 0) impinn__set_decay_stretch(p, (double)m.iters);
         r = impinn_pinn_train(p, p->iteration + (iters <= 0 ? (int64_t)1 << 40
                                                  : iters > done ? iters - done : 0),
                               impinn__march_check, &m, err);
         if (r == IMPINN_ERR_INTERRUPTED && m.timed_out && !m.user_stopped) r = IMPINN_OK;
-        if (r != IMPINN_OK || p->win == last) return r;
-        if ((r = impinn_pinn_next_window(p, err)) != IMPINN_OK) return r;
+        if (r != IMPINN_OK || p->win == last) break;
+        if ((r = impinn_pinn_next_window(p, err)) != IMPINN_OK) break;
         if (p->cfg.log_every > 0) {
             double left = end - impinn_seconds();
             left = left > 0 ? left : 0; /* an overrun shows as 0:00, not as a negative time */
@@ -7402,8 +7462,9 @@ IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, doubl
                         p->wins[p->win].e);
         }
     }
-    impinn__ok(err);
-    return IMPINN_OK;
+    p->decay_stretch = 1.0; /* impinn_pinn_train alone keeps the plain schedule */
+    if (r == IMPINN_OK) impinn__ok(err);
+    return r;
 }
 
 /* t up to which the model answers: the end of the current window once it has trained. */
@@ -7591,7 +7652,7 @@ static double impinn__get_f64(impinn__bytes *b)
 }
 
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
-#define IMPINN__CKPT_VERSION 9u
+#define IMPINN__CKPT_VERSION 10u
 
 /* The configuration records of a version-`version` file: the int32 records by slot (I and E
    fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
@@ -12183,6 +12244,19 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.13.0 (2026-12-18) decay_budget (new, off by default): impinn_pinn_march can stretch
+           decay_steps by B / decay_budget for a window of B > decay_budget iterations (its
+           iteration budget, or its wall share at the rate of its first iterations), so that
+           a fast machine's extra iterations train instead of running at a learning rate
+           below 1e-6. At 11,000 iterations a window, decay_steps 2000 against 500 (about
+           decay_budget 3000's stretch) lowers V's error at t = 25 / 100 / 250 from 0.036 /
+           0.076 / 0.118 to 0.029 / 0.070 / 0.113 and the area where V undershoots below 0 to
+           a third; in the 30-minute t <= 500 command decay_budget 3000 gives V 0.071 / 0.113
+           / 0.154 at t = 100 / 250 / 500 against 0.082 / 0.123 / 0.146, better early, worse
+           at t = 500 (bench/README "The learning rate over a window's budget").
+           march_diagnose table 4: the coefficients a model's own rates ask for (and, for a
+           learned model, the estimates each window ended with). Checkpoint v10 (adds
+           decay_budget; v9 files load with it 0, as they were trained).
      0.12.0 (2026-12-18) The marching pool is 16 times larger (march_pool 262144): a pool of
            16384 points was overfitted at the 30-minute runs' work (the chained windows fit
            its points and grow rough between them, the rate the state asks 3x the truth's

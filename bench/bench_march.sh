@@ -2,7 +2,7 @@
 # What the time-marching recipe buys: train + score for each row, one at a time (a row owns
 # the core it runs on; run two rows side by side only on an idle machine with >= 2 cores).
 #   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation screen300 state
-#                                       focus30 flat flat2 soap soap30 pseudo pool rings
+#                                       focus30 flat flat2 soap soap30 pseudo pool decay rings
 # Each row writes bench/results/march/<name>.txt (the train summary and the score table);
 # screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
 # numbers depend on the machine; the table in README says which. screen300 is equal work
@@ -145,6 +145,18 @@ for r in "$@"; do
         equal_row 500 $P/pool16384_tau0.txt "100 250 500" tau0 3000 --set march_pool=16384 \
             --set pseudo_tau=0
         "$B/march_diagnose" "$W/tau0/model.ckpt" 100 250 500 | head -n 5 >>$P/pool16384_tau0.txt ;;
+    decay)                                      # the schedule over a window's budget, one
+        P=bench/results/long_horizon/decay      # thread: 11,000 iterations a window (the
+        mkdir -p $P                             # t <= 500 30-minute run's) to t = 250 (~30
+        for d in 500 2000; do                   # min a row), decay_budget 0: as written
+            equal_row 250 $P/d$d.txt "25 100 250" d$d 11000 --set decay_budget=0 \
+                --set decay_steps=$d
+        done                                    # 6,000 a window (make run's) to t = 100:
+        equal_row 100 $P/run_budget0.txt "25 100" run_budget0 6000 --set decay_budget=0
+        equal_row 100 $P/run_budget3000.txt "25 100" run_budget3000 6000 --set decay_budget=3000
+        R=bench/results/long_horizon/avx512     # the 30-minute t <= 500 command (2 threads)
+        row recipe30_budget3000 500 30 --set decay_budget=3000
+        R=bench/results/march ;;
     rings)                                      # the truth's V at t = 500 on four surfaces
         F=bench/results/long_horizon/flat
         for sc in cloth flat_scene cloth_no_ic_noise cloth_no_grf; do

@@ -17,7 +17,15 @@
    the library from its pool jets: tests/cli.sh checks that the two agree.
    Table 3, the edges: at each time of table 1, V's mean over the four edges at distance d
    from them (256 points an edge), the model's against the truth's. A model that fits the
-   Neumann condition but not the PDE near the edges shows a strip that does not move. */
+   Neumann condition but not the PDE near the edges shows a strip that does not move.
+   Table 4, at each time of table 1: the coefficients F0, k, Du, Dv that the model's own rates
+   ask for. The rates are linear in them (impinn_pde_rates), so they follow from least squares
+   of (dU/dt, dV/dt) against f over the grid, with table 1's weights, each equation scaled by
+   the RMS of its f at the scene's coefficients; r^2 is that scaled misfit, the mean of the two
+   equations' (resid / f)^2, at the scene's coefficients (table 1's, squared) and at the fit.
+   A model trained at the scene's coefficients whose rates follow the PDE gives them back; for
+   a model with learned coefficients (build/infer) a second line gives the estimates its window
+   ended with, the ones its network was trained to satisfy. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "bench_common.h"
@@ -56,6 +64,89 @@ static rates rates_of(const impinn_scene *s, int n, const double *uvt, const imp
         q.f[c] = sqrt(q.f[c] / sw);
         q.r[c] = scale ? q.r[c] / sw : sqrt(q.r[c] / sw); /* scaled: mean r^2, as the loss */
     }
+    return q;
+}
+
+enum { NC = 4 }; /* F0, k, Du, Dv */
+
+typedef struct coef_fit {
+    double x[NC], r2_scene, r2_fit; /* x: NaN where the fit is singular */
+} coef_fit;
+
+/* The rates' design at one point: f_c = sum_j row[c][j] theta_j + y0[c], theta = F0, k, Du,
+   Dv; phi = F(u,v) / F0, the potential's factor (impinn_pde_rates). */
+static void design(const impinn_prediction *p, double phi, double row[2][NC], double y0[2])
+{
+    const double uvv = p->U * p->V * p->V;
+    row[0][0] = phi * (1 - p->U), row[0][1] = 0, row[0][2] = p->lap_U, row[0][3] = 0;
+    row[1][0] = -phi * p->V, row[1][1] = -p->V, row[1][2] = 0, row[1][3] = p->lap_V;
+    y0[0] = -uvv, y0[1] = uvv;
+}
+
+/* Half the sum over the two equations of sum_i w_i (dX/dt - f_X(theta))^2 / sum_i w_i f_X^2,
+   f_X at the scene's coefficients (the `scale`): table 1's (resid / f)^2, averaged. Also the
+   normal equations of that misfit in z = theta / theta_scene (columns of like size) when A. */
+static double misfit(const impinn_scene *s, int n, const double *uvt, const impinn_prediction *p,
+                     const double *w, const double scale[2], const double *theta,
+                     double A[NC][NC + 1])
+{
+    const double ts[NC] = {s->F0, s->k, s->Du, s->Dv};
+    double r2 = 0.0;
+    int i, c, j, l;
+    if (A) memset(A, 0, sizeof(double) * NC * (NC + 1));
+    for (i = 0; i < n; ++i) {
+        const double phi = s->F0 > 0 ? impinn_feed_rate(s, uvt[3 * i], uvt[3 * i + 1]) / s->F0 : 1;
+        const double d[2] = {p[i].U_t, p[i].V_t};
+        double row[2][NC], y0[2];
+        design(&p[i], phi, row, y0);
+        for (c = 0; c < 2; ++c) {
+            const double wc = scale[c] > 0 ? w[i] / scale[c] : 0.0, y = d[c] - y0[c];
+            double f = 0;
+            for (j = 0; j < NC; ++j) f += row[c][j] * theta[j];
+            r2 += wc * (y - f) * (y - f);
+            for (j = 0; A && j < NC; ++j) {
+                const double a = row[c][j] * (ts[j] != 0 ? ts[j] : 1.0);
+                A[j][NC] += wc * a * y;
+                for (l = 0; l < NC; ++l)
+                    A[j][l] += wc * a * row[c][l] * (ts[l] != 0 ? ts[l] : 1.0);
+            }
+        }
+    }
+    return r2 / 2;
+}
+
+/* Least squares of the model's rates against f (table 4) at n grid points of weights w. */
+static coef_fit fit_coefficients(const impinn_scene *s, int n, const double *uvt,
+                                 const impinn_prediction *p, const double *w)
+{
+    const double ts[NC] = {s->F0, s->k, s->Du, s->Dv};
+    double scale[2] = {0, 0}, M[NC][NC + 1];
+    coef_fit q;
+    int i, c, j, l;
+    for (i = 0; i < n; ++i) {
+        double f[2];
+        impinn_pde_rates(s, uvt[3 * i], uvt[3 * i + 1], p[i].U, p[i].V, p[i].lap_U, p[i].lap_V,
+                         &f[0], &f[1]);
+        for (c = 0; c < 2; ++c) scale[c] += w[i] * f[c] * f[c];
+    }
+    q.r2_scene = misfit(s, n, uvt, p, w, scale, ts, M);
+    for (c = 0; c < NC; ++c) { /* Gauss-Jordan with partial pivoting on [A | b] */
+        int piv = c;
+        for (j = c + 1; j < NC; ++j)
+            if (fabs(M[j][c]) > fabs(M[piv][c])) piv = j;
+        for (l = 0; l <= NC; ++l) {
+            const double t = M[c][l];
+            M[c][l] = M[piv][l], M[piv][l] = t;
+        }
+        for (j = 0; j < NC; ++j)
+            if (j != c && M[c][c] != 0) {
+                const double r = M[j][c] / M[c][c];
+                for (l = 0; l <= NC; ++l) M[j][l] -= r * M[c][l];
+            }
+    }
+    for (j = 0; j < NC; ++j)
+        q.x[j] = M[j][j] != 0 ? M[j][NC] / M[j][j] * (ts[j] != 0 ? ts[j] : 1.0) : NAN;
+    q.r2_fit = misfit(s, n, uvt, p, w, scale, q.x, NULL);
     return q;
 }
 
@@ -106,6 +197,8 @@ int main(int argc, char **argv)
     static const double jitter[] = {0.0, 1e-3, 3e-3, 1e-2}, sfrac[] = {0.0, 0.5, 1.0};
     const char *ckpt = NULL;
     double times[64], dt = 0.5, *uvt = NULL, *buf = NULL, edge[64][2][EDGE_D];
+    coef_fit fits[64];
+    static impinn_fit_report history; /* a learned model's estimates at its window edges */
     int shown[64] = {0};
     int nt = 0, n = 200, G = 128, i, a, j, N, np;
     impinn_pinn *pinn = NULL;
@@ -180,6 +273,7 @@ int main(int argc, char **argv)
         if (impinn_pinn_predict(pinn, (size_t)(G * G), uvt, 1, pr, &err) != IMPINN_OK ||
             impinn_sfem_advance_to(&sfem, t - dt, &err) != IMPINN_OK) break;
         q = rates_of(s, G * G, uvt, pr, g.w, NULL);
+        fits[a] = fit_coefficients(s, G * G, uvt, pr, g.w);
         impinn_sfem_eval_grid(&sfem, &g, U1, V1);
         edge_truth(&sfem, uvt, 0.5, edge[a][1]); /* the truth at t: the mean of t -+ dt */
         if (impinn_sfem_advance_to(&sfem, t + dt, &err) != IMPINN_OK) break;
@@ -206,6 +300,31 @@ int main(int argc, char **argv)
         printf("  t %g |", times[a]);
         for (j = 0; j < EDGE_D; ++j) printf(" %.4f/%.4f", edge[a][0][j], edge[a][1][j]);
         printf("\n");
+    }
+    printf("the coefficients the model's rates ask for (least squares), relative to the scene's "
+           "(F0 %g, k %g, Du %g, Dv %g)\n     t |", s->F0, s->k, s->Du, s->Dv);
+    for (j = 0; j < NC; ++j) printf(" %-15s", impinn_coef_name(j));
+    printf(" | r^2 scene  r^2 fit\n");
+    impinn_pinn_coefficients(pinn, &history);
+    for (a = 0; a < nt && err.code == IMPINN_OK; ++a) {
+        const double theta[NC] = {s->F0, s->k, s->Du, s->Dv};
+        int k = 0, end;
+        if (!shown[a]) continue;
+        printf("%6g |", times[a]);
+        for (j = 0; j < NC; ++j)
+            printf(" %.3e %+4.0f%%", fits[a].x[j], 100 * (fits[a].x[j] / theta[j] - 1));
+        printf(" | %.4f   %.4f\n", fits[a].r2_scene, fits[a].r2_fit);
+        if (!impinn_pinn_get_config(pinn)->learn) continue;
+        /* the window of t (the later one at an edge, as predictions) ended with history[k + 1],
+           the current window with the last entry (now) */
+        while (k < wi.index &&
+               times[a] >= impinn_march_edge(impinn_pinn_get_config(pinn), s->T, k + 1))
+            ++k;
+        end = k == wi.index ? history.n_history - 1 : k + 1 < history.n_history - 1 ? k + 1 : -1;
+        if (end < 0) continue;
+        printf("       |");
+        for (j = 0; j < NC; ++j) printf(" %.3e      ", history.history[end][j]);
+        printf(" | the estimates window %d ended with\n", k + 1);
     }
     printf("window %d: scaled residual mean r^2 (1: doing nothing) at the %d pool points, moved by "
            "up to d\n      d     s | r^2 U   r^2 V | RMS f(U)  RMS f(V)\n", wi.index + 1, np);

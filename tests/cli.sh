@@ -263,18 +263,25 @@ if have train && have probe; then
             "$(tail -n 4 "$tmp/score.out")"
     fi
     # march_diagnose: at the unmoved pool points at s = 0 the RMS of the PDE rate of the model's
-    # state (from predictions) is the window's scale (from the library's pool jets)
+    # state (from predictions) is the window's scale (from the library's pool jets); table 4's
+    # misfit at the scene's coefficients is table 1's mean (resid / f)^2, and its least-squares
+    # coefficients fit the model's rates no worse than the scene's do
     if have march_diagnose; then
         help march_diagnose_help march_diagnose
         expect march_diagnose_missing_checkpoint 1 "$tmp/nope.ckpt" march_diagnose "$tmp/nope.ckpt"
         if "$B/march_diagnose" "$tmp/m_straight/model.ckpt" --n 40 --grid 32 1 4 \
             >"$tmp/diag.out" 2>&1 &&
             awk 'NR == 1 { for (i = 1; i < NF; ++i) if ($i == "scales") { su = $(i + 1); sv = $(i + 2) } }
-                 $1 == "1" || $1 == "4" { rows++ }
+                 /^V along the edges/ { table = 3 } /^the coefficients/ { table = 4 }
+                 ($1 == "1" || $1 == "4") && !table { rows++
+                     m[$1] = (($5 / $4) ^ 2 + ($10 / $9) ^ 2) / 2 }
+                 ($1 == "1" || $1 == "4") && table == 4 { fits++; d = $(NF - 1) - m[$1]
+                     if (!($(NF - 1) > 0 && $NF >= 0 && $NF <= $(NF - 1) * (1 + 1e-9) &&
+                           d < 0.01 * m[$1] + 1e-4 && -d < 0.01 * m[$1] + 1e-4)) bad = 1 }
                  $1 == "0e+00" && $2 == "0.00" { fu = $7; fv = $8 }
-                 END { exit !(rows == 2 && su > 0 && fu > 0 && (fu - su) / su < 0.01 &&
-                              (su - fu) / su < 0.01 && (fv - sv) / sv < 0.01 &&
-                              (sv - fv) / sv < 0.01) }' "$tmp/diag.out"; then
+                 END { exit !(rows == 2 && fits == 2 && !bad && su > 0 && fu > 0 &&
+                              (fu - su) / su < 0.01 && (su - fu) / su < 0.01 &&
+                              (fv - sv) / sv < 0.01 && (sv - fv) / sv < 0.01) }' "$tmp/diag.out"; then
             ok march_diagnose_rate_at_the_pool_is_the_window_scale
         else
             fail march_diagnose_rate_at_the_pool_is_the_window_scale "$(head -c 600 "$tmp/diag.out")"

@@ -535,6 +535,94 @@ static void march_budgeted_loop_trains_each_window_to_its_budget(void)
     impinn_pinn_destroy(p);
 }
 
+/* The learning rates of a march, one per iteration, with each one's window iteration. */
+typedef struct lr_log {
+    impinn_pinn *p;
+    int n;
+    double lr[64];
+    int64_t it[64];
+} lr_log;
+
+static int record_lr(const impinn_progress *pr, void *user)
+{
+    lr_log *l = (lr_log *)user;
+    if (l->n < 64) l->lr[l->n] = pr->losses.lr, l->it[l->n++] = l->p->win_iter - 1;
+    return 0;
+}
+
+/* lr 3e-3 min(1, (it + 1) / warmup) 0.5^(it / (decay_steps x)), the documented schedule. */
+static double schedule(const impinn_pinn_config *c, int64_t it, double x)
+{
+    const double warm = it < c->warmup_iters ? (double)(it + 1) / c->warmup_iters : 1.0;
+    return c->lr * warm * pow(c->decay_rate, (double)it / (c->decay_steps * x));
+}
+
+/* decay_budget: a march of B = 4 decay_budget iterations a window decays 4 times slower, one of
+   B <= decay_budget (or impinn_pinn_train alone) as written, and decay_budget = 0 never
+   stretches; checked against the schedule's closed form at every iteration. */
+static void march_decay_budget_stretches_the_schedule_over_the_window_budget(void)
+{
+    static const struct { int budget, iters; double x; } cases[] = {
+        {5, 20, 4.0}, {5, 5, 1.0}, {5, 3, 1.0}, {0, 20, 1.0}};
+    int k, i;
+    for (k = 0; k < 4; ++k) {
+        impinn_scene s;
+        impinn_pinn_config c;
+        lr_log l;
+        impinn_scene_init_flat(&s);
+        march_small_config(&c);
+        c.march_iters = 0;
+        c.warmup_iters = 2;
+        c.decay_steps = 3;
+        c.decay_budget = cases[k].budget;
+        l.p = NULL;
+        l.n = 0;
+        CHECK(impinn_pinn_create(&l.p, &s, &c, NULL) == IMPINN_OK);
+        if (!l.p) return;
+        CHECK(impinn_pinn_march(l.p, 5.0, 0.0, cases[k].iters, record_lr, &l, NULL) == IMPINN_OK);
+        CHECK(l.n == 2 * cases[k].iters || l.n == 64);
+        for (i = 0; i < l.n; ++i)
+            CHECK_NEAR(l.lr[i] / schedule(&c, l.it[i], cases[k].x), 1.0, 1e-12);
+        /* after the march, training goes on with the plain schedule */
+        CHECK(impinn_pinn_train(l.p, impinn_pinn_iteration(l.p) + 1, record_lr, &l, NULL) ==
+              IMPINN_OK);
+        if (l.n < 64) CHECK_NEAR(l.lr[l.n - 1] / schedule(&c, l.it[l.n - 1], 1.0), 1.0, 1e-12);
+        impinn_pinn_destroy(l.p);
+    }
+}
+
+/* A version 9 file (v0.12, written by that release's build/train: a small marching model on
+   the flat square, 3 iterations of window 0, SOAP) loads with decay_budget = 0, the schedule
+   it was trained with, and marches on with the plain schedule; saved as the current version
+   and loaded again it keeps decay_budget = 0 and its weights, bit for bit. */
+static void march_version_9_checkpoint_loads_without_the_decay_budget_and_trains_on(void)
+{
+    const char *path = "build/tests/march_v9_to_current.ckpt";
+    impinn_pinn *p = NULL, *q = NULL;
+    lr_log l;
+    int i;
+    CHECK(impinn_pinn_load(&p, "tests/fuzz/corpus_checkpoint/v9_march_flat_soap_small.ckpt",
+                           NULL) == IMPINN_OK);
+    if (!p) return;
+    CHECK(p->cfg.decay_budget == 0 && p->cfg.soap_every == 2 && p->cfg.march_pool == 64);
+    CHECK(p->cfg.width == 4 && impinn_pinn_iteration(p) == 3 && p->win == 0);
+    p->cfg.log_every = 0; /* build/train's progress lines stay out of the test log */
+    l.p = p;
+    l.n = 0;
+    CHECK(impinn_pinn_march(p, 2.0, 0.0, 40, record_lr, &l, NULL) == IMPINN_OK);
+    CHECK(l.n == 37 && l.it[0] == 3);
+    for (i = 0; i < l.n; ++i) CHECK_NEAR(l.lr[i] / schedule(&p->cfg, l.it[i], 1.0), 1.0, 1e-12);
+    CHECK(impinn_pinn_save(p, path, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_load(&q, path, NULL) == IMPINN_OK);
+    if (q) {
+        CHECK(q->cfg.decay_budget == 0 && impinn_pinn_iteration(q) == 40);
+        CHECK(memcmp(p->params, q->params, p->n_params * sizeof(impinn_real)) == 0);
+        impinn_pinn_destroy(q);
+    }
+    impinn_pinn_destroy(p);
+    remove(path);
+}
+
 /* A small model with the state inputs (march_state): N_k also reads U_k and V_k. */
 static impinn_pinn *march_state_model(void) { return march_model_with(1, 0.0, 0.0, 1); }
 
@@ -793,7 +881,7 @@ static void march_version_7_checkpoint_loads_without_the_pseudo_term_and_trains_
 
 /* Version 9 stores the window scales, so loading replays nothing: a version 8 file (v0.11,
    written by that release's build/train: a small model on the flat square after one window)
-   replays at loading; saved as version 9 and loaded again it has the same scales and
+   replays at loading; saved in the current version and loaded again it has the same scales and
    predictions before any replay, its pools are rebuilt at the first training call, and both
    train on to the same weights and the same next window, bit for bit; so does a copy restored
    into a loaded model that had not replayed yet. */
@@ -864,6 +952,8 @@ static void suite_march(void)
     RUN(march_paper_configuration_still_gives_the_v0_2_numbers);
     RUN(march_config_set_names_fields_and_refuses_unknown_ones);
     RUN(march_budgeted_loop_trains_each_window_to_its_budget);
+    RUN(march_decay_budget_stretches_the_schedule_over_the_window_budget);
+    RUN(march_version_9_checkpoint_loads_without_the_decay_budget_and_trains_on);
     RUN(march_focused_loss_gradients_match_finite_differences);
     RUN(march_front_sampling_is_unbiased_and_concentrates_on_fast_points);
     RUN(march_focused_model_resumes_bit_exactly);

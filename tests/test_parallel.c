@@ -181,6 +181,85 @@ static void par_marching_ranks_equal_one_process_across_window_edges(void)
     par_check("marching, two window edges", &s, par_march_config(), 2);
 }
 
+/* A wall-budget march over two ranks (threads): each window's budget, and so the stretch of
+   its learning-rate schedule (decay_budget), is rank 0's, so the replicas take the same rate
+   at every iteration and stay bit-identical; without the shared budget their two clocks
+   would give two schedules. */
+typedef struct par_wall {
+    par_rank *rank;
+    int n;
+    double lr[4096];
+    int64_t it[4096]; /* the window iteration of each */
+} par_wall;
+
+static int par_record_lr(const impinn_progress *pr, void *user)
+{
+    par_wall *w = (par_wall *)user;
+    if (w->n < 4096) w->lr[w->n] = pr->losses.lr, w->it[w->n++] = w->rank->model->win_iter - 1;
+    return 0;
+}
+
+static void *par_march_thread(void *arg)
+{
+    par_wall *w = (par_wall *)arg;
+    w->rank->result = impinn_pinn_march(w->rank->model, 5.0, 0.6, 0, par_record_lr, w, NULL);
+    return NULL;
+}
+
+static void par_wall_budget_march_gives_every_rank_rank_0s_schedule(void)
+{
+    static par_wall w[2];
+    par_shared sh;
+    par_rank rk[2];
+    pthread_t th[2];
+    impinn_scene s;
+    impinn_pinn_config c = par_march_config();
+    int r, i, ok = 1;
+    par_cloth(&s);
+    c.march_iters = 0;   /* the wall budget alone moves the windows on */
+    c.decay_budget = 1;  /* any window of more than one iteration is stretched */
+    c.decay_rate = 0.5, c.decay_steps = 50, c.warmup_iters = 0;
+    c.data_ranks = 2;
+    memset(&sh, 0, sizeof sh);
+    memset(rk, 0, sizeof rk);
+    pthread_mutex_init(&sh.mutex, NULL);
+    pthread_cond_init(&sh.cond, NULL);
+    sh.ranks = 2;
+    for (r = 0; r < 2; ++r) {
+        size_t n;
+        rk[r].shared = &sh;
+        rk[r].rank = r;
+        w[r].rank = &rk[r];
+        w[r].n = 0;
+        ok &= impinn_pinn_create(&rk[r].model, &s, &c, NULL) == IMPINN_OK;
+        if (!rk[r].model) break;
+        impinn_pinn_params(rk[r].model, &n);
+        rk[r].scratch = (double *)malloc((n + 7) * sizeof(double));
+        ok &= rk[r].scratch != NULL;
+        ok &= impinn_pinn_set_parallel(rk[r].model, r, par_allreduce, &rk[r], NULL) == IMPINN_OK;
+    }
+    CHECK(ok);
+    if (ok) {
+        for (r = 0; r < 2; ++r) pthread_create(&th[r], NULL, par_march_thread, &w[r]);
+        for (r = 0; r < 2; ++r) pthread_join(th[r], NULL);
+        CHECK(rk[0].result == IMPINN_OK && rk[1].result == IMPINN_OK);
+        CHECK(w[0].n == w[1].n && w[0].n > 0);
+        for (i = 0; i < w[0].n && i < w[1].n; ++i) {
+            const double plain = c.lr * pow(c.decay_rate, (double)w[0].it[i] / c.decay_steps);
+            CHECK(w[0].lr[i] == w[1].lr[i]);
+            /* past the iterations that time the rate (2-101): stretched */
+            if (w[0].it[i] >= 101) CHECK(w[0].lr[i] > 1.01 * plain);
+        }
+        CHECK(par_param_gap(rk[0].model, rk[1].model) == 0.0);
+    }
+    for (r = 0; r < 2; ++r) {
+        impinn_pinn_destroy(rk[r].model);
+        free(rk[r].scratch);
+    }
+    pthread_mutex_destroy(&sh.mutex);
+    pthread_cond_destroy(&sh.cond);
+}
+
 static int par_identity(void *user, double *data, size_t n)
 {
     (void)user;
@@ -281,16 +360,16 @@ static void par_checkpoint_keeps_the_layout_and_reads_version_1(void)
         impinn_pinn_destroy(q);
         q = NULL;
     }
-    /* version 1 from version 8: drop the float64 after the first thirteen (marching,
+    /* version 1 from version 10: drop the float64 after the first thirteen (marching,
        march_focus, learning, state inputs, SOAP and the pseudo-time term: the last eleven of
-       twenty-four, at 12 + 92 + 104) and the int32 after the first twelve (offset 12 + 48),
-       renumber, re-CRC */
+       twenty-four, at 12 + 96 + 104) and the int32 after the first twelve of twenty-four
+       (offset 12 + 48), renumber, re-CRC */
     CHECK(impinn__read_file(path, 1u << 30, &b, &n, NULL) == IMPINN_OK);
     if (b && n > 300) {
-        memmove(b + 208, b + 296, n - 296);
+        memmove(b + 212, b + 300, n - 300);
         n -= 88;
-        memmove(b + 60, b + 104, n - 104);
-        n -= 44;
+        memmove(b + 60, b + 108, n - 108);
+        n -= 48;
         b[8] = 1;
         crc = impinn_crc32(b, n - 4);
         b[n - 4] = (unsigned char)crc;
@@ -322,6 +401,7 @@ static void suite_parallel(void)
     RUN(par_causal_weights_run_per_block_in_both_layouts);
     RUN(par_uniform_sampler_without_slices_matches_too);
     RUN(par_marching_ranks_equal_one_process_across_window_edges);
+    RUN(par_wall_budget_march_gives_every_rank_rank_0s_schedule);
     RUN(par_bad_hooks_and_ranks_fail_without_changing_the_model);
     RUN(par_blocks_that_do_not_divide_the_batch_are_rejected);
     RUN(par_checkpoint_keeps_the_layout_and_reads_version_1);
