@@ -83,6 +83,16 @@ static void design(const impinn_prediction *p, double phi, double row[2][NC], do
     y0[0] = -uvv, y0[1] = uvv;
 }
 
+/* The scene's coefficients theta and the columns' scales (theta, 1 where it is 0). */
+static void scene_coefficients(const impinn_scene *s, double theta[NC], double col[NC])
+{
+    int j;
+    for (j = 0; j < NC; ++j) {
+        theta[j] = impinn_scene_coef(s, j);
+        col[j] = theta[j] != 0 ? theta[j] : 1.0;
+    }
+}
+
 /* Half the sum over the two equations of sum_i w_i (dX/dt - f_X(theta))^2 / sum_i w_i f_X^2,
    f_X at the scene's coefficients (the `scale`): table 1's (resid / f)^2, averaged. Also the
    normal equations of that misfit in z = theta / theta_scene (columns of like size) when A. */
@@ -90,9 +100,9 @@ static double misfit(const impinn_scene *s, int n, const double *uvt, const impi
                      const double *w, const double scale[2], const double *theta,
                      double A[NC][NC + 1])
 {
-    const double ts[NC] = {s->F0, s->k, s->Du, s->Dv};
-    double r2 = 0.0;
+    double ts[NC], col[NC], r2 = 0.0;
     int i, c, j, l;
+    scene_coefficients(s, ts, col);
     if (A) memset(A, 0, sizeof(double) * NC * (NC + 1));
     for (i = 0; i < n; ++i) {
         const double phi = s->F0 > 0 ? impinn_feed_rate(s, uvt[3 * i], uvt[3 * i + 1]) / s->F0 : 1;
@@ -105,10 +115,8 @@ static double misfit(const impinn_scene *s, int n, const double *uvt, const impi
             for (j = 0; j < NC; ++j) f += row[c][j] * theta[j];
             r2 += wc * (y - f) * (y - f);
             for (j = 0; A && j < NC; ++j) {
-                const double a = row[c][j] * (ts[j] != 0 ? ts[j] : 1.0);
-                A[j][NC] += wc * a * y;
-                for (l = 0; l < NC; ++l)
-                    A[j][l] += wc * a * row[c][l] * (ts[l] != 0 ? ts[l] : 1.0);
+                A[j][NC] += wc * row[c][j] * col[j] * y;
+                for (l = 0; l < NC; ++l) A[j][l] += wc * row[c][j] * col[j] * row[c][l] * col[l];
             }
         }
     }
@@ -119,10 +127,10 @@ static double misfit(const impinn_scene *s, int n, const double *uvt, const impi
 static coef_fit fit_coefficients(const impinn_scene *s, int n, const double *uvt,
                                  const impinn_prediction *p, const double *w)
 {
-    const double ts[NC] = {s->F0, s->k, s->Du, s->Dv};
-    double scale[2] = {0, 0}, M[NC][NC + 1];
+    double ts[NC], col[NC], scale[2] = {0, 0}, M[NC][NC + 1];
     coef_fit q;
     int i, c, j, l;
+    scene_coefficients(s, ts, col);
     for (i = 0; i < n; ++i) {
         double f[2];
         impinn_pde_rates(s, uvt[3 * i], uvt[3 * i + 1], p[i].U, p[i].V, p[i].lap_U, p[i].lap_V,
@@ -145,7 +153,7 @@ static coef_fit fit_coefficients(const impinn_scene *s, int n, const double *uvt
             }
     }
     for (j = 0; j < NC; ++j)
-        q.x[j] = M[j][j] != 0 ? M[j][NC] / M[j][j] * (ts[j] != 0 ? ts[j] : 1.0) : NAN;
+        q.x[j] = M[j][j] != 0 ? M[j][NC] / M[j][j] * col[j] : NAN;
     q.r2_fit = misfit(s, n, uvt, p, w, scale, q.x, NULL);
     return q;
 }
@@ -307,9 +315,10 @@ int main(int argc, char **argv)
     printf(" | r^2 scene  r^2 fit\n");
     impinn_pinn_coefficients(pinn, &history);
     for (a = 0; a < nt && err.code == IMPINN_OK; ++a) {
-        const double theta[NC] = {s->F0, s->k, s->Du, s->Dv};
+        double theta[NC], col[NC];
         int k = 0, end;
         if (!shown[a]) continue;
+        scene_coefficients(s, theta, col);
         printf("%6g |", times[a]);
         for (j = 0; j < NC; ++j)
             printf(" %.3e %+4.0f%%", fits[a].x[j], 100 * (fits[a].x[j] / theta[j] - 1));
