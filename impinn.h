@@ -1,4 +1,4 @@
-/* impinn.h - v0.13.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.14.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -117,7 +117,7 @@
         hook, time-marching windows, checkpoints
      6. SFEM reference: mesh, cotangent stiffness, lumped mass, first- and second-order IMEX
         steps, adaptive steps, threads
-     7. Inverse problems: observations, learnable coefficients, the SFEM fit
+     7. Inverse problems: observations, learnable coefficients, the SFEM fit, the PINN fit
      8. Metrics: manifold-weighted relative L2, mass balance, pattern statistics
      9. Output: PNG heat maps, APNG movies, colormap, SVG plots, VTK
 */
@@ -125,9 +125,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 13
+#define IMPINN_VERSION_MINOR 14
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.13.0"
+#define IMPINN_VERSION_STRING "0.14.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -1294,8 +1294,12 @@ IMPINN_DEF impinn_result impinn_sfem_solve(impinn_sfem *s, double a, double b, c
        impinn_sfem_fit    Levenberg-Marquardt through the reference solver: each trial runs
                           the SFEM from t = 0 to the last observation; sensitivities come
                           from finite differences (no derivatives of the solver are needed).
-       the PINN           impinn_pinn_config.learn: the coefficients are trained beside the
-                          marching network ("The PINN method" below).
+       impinn_pinn_fit    the same Gauss-Newton fit with marching PINNs as the forward
+                          model, sensitivities from warm-started marches ("The PINN fit"
+                          below): what build/infer's default method runs.
+       the PINN method    impinn_pinn_config.learn: the coefficients are trained beside the
+                          marching network ("The PINN method" below). It fails on sparse
+                          snapshots (bench/README), and impinn_pinn_fit replaces it there.
      Estimates live in log space for F0, k, Du, Dv (so they stay positive) and in linear
      space for eps; each is clamped to impinn_coef_range.
    ========================================================================================== */
@@ -1394,8 +1398,10 @@ typedef struct impinn_fit_report {
     double estimate[IMPINN_COEF_COUNT];
     double spread[IMPINN_COEF_COUNT];   /* sqrt(spread_noise^2 + spread_mesh^2) */
     double spread_noise[IMPINN_COEF_COUNT]; /* 1 sigma from the misfit's curvature and the
-                                               residuals (the sandwich covariance, HC1) */
-    double spread_mesh[IMPINN_COEF_COUNT];  /* |fine estimate - coarse estimate| */
+                                               residuals (the sandwich covariance: HC1;
+                                               impinn_pinn_fit: cluster-robust) */
+    double spread_mesh[IMPINN_COEF_COUNT];  /* |fine estimate - coarse estimate|
+                                               (impinn_pinn_fit: s_model) */
     double rms;               /* RMS of model - observation at the estimate */
     int iterations;           /* accepted Levenberg-Marquardt steps, both levels */
     int solves;               /* SFEM runs, both levels */
@@ -1453,6 +1459,82 @@ IMPINN_DEF impinn_result impinn_pinn_set_observations(impinn_pinn *pinn,
    seconds 0, and the history: the estimates at the start of each window so far (the first
    IMPINN_FIT_MAX_HISTORY - 1 of them), then now. Thread safe for distinct reports. */
 IMPINN_DEF void impinn_pinn_coefficients(const impinn_pinn *pinn, impinn_fit_report *out);
+
+/* --- The PINN fit (impinn_pinn_fit) --------------------------------------------------------
+   The method above lets each data window jump to its observation, and the estimates then
+   explain the jump instead of the dynamics (bench/README, "The inverse problem"). The
+   information in a snapshot is how the march since t = 0 depends on the coefficients, so
+   impinn_pinn_fit does what impinn_sfem_fit does, with marching PINNs as the forward model:
+   Gauss-Newton on S = sum_i (model_i - obs_i)^2,
+       (J^T J + lambda diag J^T J) d = -J^T r,  lambda = 1e-3,  |d_j| <= max_step,
+   in the estimate's space (log c; eps linear). Each trial is a march to the stage's horizon
+   warm-started window by window from the current model (window k starts from the current
+   model's window k, not from window k - 1), tune_iters iterations a window at the constant
+   rate tune_lr: the networks move only as far as the new coefficients move the state, so
+   the differences between such marches are sensitivities, not training noise. J's column j
+   is (r(x + h_j e_j) - r(x)) / h_j with fd_step h_j, both marches warm-started alike.
+     Stages (time continuation): the fit grows its horizon through `stages` observation
+   times (the first, the last and evenly between), with stage_iterations Gauss-Newton steps
+   at each, so a step is taken where the misfit is still nearly linear in the coefficients
+   (the pattern's sensitivity grows with t: bench/README). The first march, at the start
+   values, is the recipe's (march_iters a window); before each later stage the current model
+   marches on to the new horizon with its own settings, march_iters a window (after a step
+   those are the warm-started marches': its current window trains on to march_iters at the
+   constant tune_lr, then the new windows).
+     A step is accepted when its warm-started march lowers S below the reference march's
+   (the march at the current estimate, warm-started alike); otherwise the stage ends at the
+   current estimate, with the reference as the current model.
+     Spread: sqrt(s_noise^2 + s_model^2). s_noise is the cluster-robust sandwich covariance
+   of the last accepted step's Jacobian and residuals (one cluster per observation time and
+   4 x 4 cell of (u, v)): the residual at the estimate is mostly the forward model's own
+   error, smooth in space, and the per-residual sandwich of impinn_sfem_fit would count its
+   thousands of correlated values as independent. s_model = sqrt(s_later^2 + d^2): s_later =
+   |estimate - the first stage's estimate| (0 with one stage), what the observations after
+   the first horizon changed, as impinn_sfem_fit's mesh spread is what the fine level
+   changed; and d = |estimate - start|, deliberately pessimistic as in the PINN method above:
+   the forward model's own bias does not show in either other term, and without d Dv's
+   error was 14.8 spreads in one of three runs of the issue's 30-minute command
+   (bench/README "The PINN fit").
+     Cost: (learned + 2) warm-started marches a step (the reference at x, one per column,
+   the trial), each over the windows up to the horizon; with seconds > 0 the iteration
+   counts are scaled, after each warm-started march has measured the machine again, so that
+   the whole plan ends on time (the first march has the share its iterations ask for; a
+   window gets at least 10), and once a step has been accepted a step that would not fit at
+   10 iterations a window is not begun. Observations at t = 0 count in the misfit but set no
+   stage. */
+typedef struct impinn_pinn_fit_config {
+    int learn;                  /* IMPINN_LEARN bits (default F0, k, Du, Dv) */
+    impinn_pinn_config pinn;    /* the marching recipe (default impinn_pinn_config_init;
+                                   learn and march_iters are ignored) */
+    double seconds;             /* wall budget; 0 (default): the iteration counts as set */
+    int64_t march_iters;        /* a new window's iterations, the recipe's (default 3000) */
+    int64_t tune_iters;         /* a warm-started window's iterations (default 300) */
+    double tune_lr;             /* their constant learning rate (default 3e-4) */
+    double fd_step[IMPINN_COEF_COUNT]; /* default F0 0.03, k 0.01, Du 0.03, Dv 0.03, eps 0.05 */
+    double max_step;            /* largest change of a coordinate per step (default 0.2) */
+    int stages;                 /* horizons (default 3; at most the observation times) */
+    int stage_iterations;       /* Gauss-Newton steps a stage (default 2 on the first, then
+                                   1: 0 means that) */
+    impinn_log_fn log_fn;       /* one line per step when non-NULL (default NULL: silent) */
+    void *log_user;
+} impinn_pinn_fit_config;
+
+/* The defaults above. */
+IMPINN_DEF void impinn_pinn_fit_config_init(impinn_pinn_fit_config *config);
+/* Fit the learned coefficients of `scene` to `obs` through marching PINNs (above). On
+   success *out holds the report (solves = warm-started marches, iterations = accepted steps,
+   history: the start, then the estimate after each accepted step; rms over every
+   observation at the final model; spread_mesh = s_model) and, when model is not NULL,
+   *model the final model (trained at the estimates, up to the last observation time; the
+   caller destroys it). Errors: ARGUMENT (NULL, nothing learned, fewer observations than learned
+   coefficients, a start of 0 in log space, observations past the scene's T or all at
+   t = 0), RANGE (bad configuration values), NOMEM, NUMERIC (a march fails at the current
+   estimates), and those of impinn_pinn_create for cfg->pinn. Nothing is changed on error.
+   Thread safe for distinct arguments. */
+IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn_observations *obs,
+                                         const impinn_pinn_fit_config *config,
+                                         impinn_fit_report *out, impinn_pinn **model,
+                                         impinn_error *err);
 
 /* ==========================================================================================
    8. Metrics: one quadrature for every solver (the SFEM, the PINN, anything).
@@ -10269,36 +10351,137 @@ static void impinn__fit_record(impinn__fit *f, const double *x)
         memcpy(rep->history[rep->n_history++], rep->estimate, sizeof rep->estimate);
 }
 
+/* The learned indices of `learn` in f, their start coordinates in x, the residual count, and
+   rep zeroed with the scene's values; errors (ARGUMENT) name `fn`. */
+static impinn_result impinn__fit_begin(impinn__fit *f, impinn_fit_report *rep,
+                                       const impinn_scene *scene, const impinn_observations *obs,
+                                       int learn, double *x, const char *fn, impinn_error *err)
+{
+    int c;
+    memset(f, 0, sizeof *f);
+    memset(rep, 0, sizeof *rep);
+    rep->learn = learn & IMPINN_LEARN_ALL;
+    for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
+        rep->start[c] = rep->estimate[c] = impinn_scene_coef(scene, c);
+        if (!(rep->learn & IMPINN_LEARN(c))) continue;
+        if (c != IMPINN_COEF_EPS && !(rep->start[c] > 0.0))
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: cannot learn %s from the "
+                                "starting value %g (it must be > 0)", fn,
+                                impinn__coef_names[c], rep->start[c]);
+        x[f->p] = impinn__fit_clamp(c, impinn__fit_coord(c, rep->start[c]));
+        f->idx[f->p++] = c;
+    }
+    f->m = obs->n * (obs->has_U ? 2u : 1u);
+    if (!f->p || f->m < (size_t)f->p)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "%s: %s", fn, f->p ?
+                            "fewer observations than learned coefficients" :
+                            "no coefficient to learn (config.learn is 0)");
+    f->scene = scene;
+    f->obs = obs;
+    f->rep = rep;
+    return IMPINN_OK;
+}
+
+/* The normal equations over m residuals: A = J^T J (p x p) and g = J^T r. */
+static void impinn__fit_normal(int p, size_t m, const double *J, const double *r, double *A,
+                               double *g)
+{
+    int j, k;
+    size_t q;
+    for (j = 0; j < p; ++j) {
+        double s = 0.0;
+        for (q = 0; q < m; ++q) s += J[(size_t)j * m + q] * r[q];
+        g[j] = s;
+        for (k = 0; k <= j; ++k) {
+            double a = 0.0;
+            for (q = 0; q < m; ++q) a += J[(size_t)j * m + q] * J[(size_t)k * m + q];
+            A[j * p + k] = A[k * p + j] = a;
+        }
+    }
+}
+
+/* The Levenberg-Marquardt step d: (A + lambda diag A) d = -g; 0 when singular. */
+static int impinn__fit_step(int p, const double *A, const double *g, double lambda, double *d)
+{
+    double M[IMPINN_COEF_COUNT * IMPINN_COEF_COUNT], ng[IMPINN_COEF_COUNT];
+    int j;
+    memcpy(M, A, sizeof(double) * (size_t)(p * p));
+    for (j = 0; j < p; ++j) {
+        M[j * p + j] += lambda * (A[j * p + j] > 0.0 ? A[j * p + j] : 1.0);
+        ng[j] = -g[j];
+    }
+    return impinn__cholesky_solve(p, M, ng, d);
+}
+
+/* "  name value" for each learned coordinate of x, appended to line (n characters so far). */
+static void impinn__fit_append(const impinn__fit *f, const double *x, char *line, size_t cap,
+                               int n)
+{
+    int j;
+    for (j = 0; j < f->p && n > 0 && (size_t)n < cap; ++j)
+        n += snprintf(line + n, cap - (size_t)n, "  %s %.5g", impinn__coef_names[f->idx[j]],
+                      impinn__fit_value(f->idx[j], x[j]));
+}
+
 /* The noise spread at the Jacobian J (p columns of m) and residuals r, A = J^T J: the
    sandwich (heteroscedasticity-consistent, HC1) covariance
      C = m / (m - p) A^-1 (sum_i r_i^2 J_i J_i^T) A^-1,
    which holds when the noise is larger where V is (relative noise) and the plain
-   s^2 A^-1 would claim too much certainty; spread = sqrt(C_jj), times c in log space. */
-static void impinn__fit_spread(impinn__fit *f, const double *A, const double *J, const double *r)
+   s^2 A^-1 would claim too much certainty; spread = sqrt(C_jj), times c in log space.
+   With cluster (residual q in cluster[q] < G) the middle sum runs over clusters instead,
+   sum_g s_g s_g^T with s_g = sum_{q in g} r_q J_q, times G' / (G' - 1) (m - 1) / (m - p)
+   (G' the clusters that hold a residual)
+   (cluster-robust, CR1): residuals that are correlated inside a cluster, as a forward
+   model's smooth error is, then count as one sample each, not as independent ones. */
+static void impinn__fit_spread(impinn__fit *f, const double *A, const double *J, const double *r,
+                               const int *cluster, int G)
 {
     enum { C = IMPINN_COEF_COUNT };
     const int p = f->p;
     const size_t m = f->m;
-    double Ainv[C * C], B[C * C], e[C], col[C];
-    int j, k, a, b, ok = 1;
+    double Ainv[C * C], B[C * C], e[C], col[C], *sg = NULL, factor;
+    int j, k, a, b, g, ok = 1;
     size_t q;
     for (j = 0; j < p && ok; ++j) {
         for (k = 0; k < p; ++k) e[k] = k == j;
         ok = impinn__cholesky_solve(p, A, e, col);
         for (k = 0; k < p; ++k) Ainv[k * p + j] = col[k];
     }
-    for (j = 0; j < p; ++j)
-        for (k = 0; k < p; ++k) {
-            double sum = 0.0;
-            for (q = 0; q < m; ++q) sum += r[q] * r[q] * J[(size_t)j * m + q] * J[(size_t)k * m + q];
-            B[j * p + k] = sum;
+    if (cluster) {
+        int used = 0; /* clusters that hold a residual */
+        sg = IMPINN__CAST(double *, impinn__calloc((size_t)G * (size_t)(p + 1), sizeof(double)));
+        ok = ok && sg;
+        for (q = 0; q < m && ok; ++q) {
+            for (j = 0; j < p; ++j) sg[cluster[q] * p + j] += r[q] * J[(size_t)j * m + q];
+            if (!sg[(size_t)G * p + cluster[q]]) used++;
+            sg[(size_t)G * p + cluster[q]] = 1.0;
         }
+        ok = ok && used > 1;
+        for (j = 0; j < p && ok; ++j)
+            for (k = 0; k < p; ++k) {
+                double sum = 0.0;
+                for (g = 0; g < G; ++g) sum += sg[g * p + j] * sg[g * p + k];
+                B[j * p + k] = sum;
+            }
+        IMPINN_FREE(sg);
+        factor = used > 1 && m > (size_t)p ? (double)used / (used - 1) * (double)(m - 1) /
+                                                 (double)(m - (size_t)p) : 1.0;
+    } else {
+        for (j = 0; j < p; ++j)
+            for (k = 0; k < p; ++k) {
+                double sum = 0.0;
+                for (q = 0; q < m; ++q)
+                    sum += r[q] * r[q] * J[(size_t)j * m + q] * J[(size_t)k * m + q];
+                B[j * p + k] = sum;
+            }
+        factor = m > (size_t)p ? (double)m / (double)(m - (size_t)p) : 1.0;
+    }
     for (j = 0; j < p; ++j) {
         const int c = f->idx[j];
         double v = 0.0;
-        for (a = 0; a < p; ++a)
+        for (a = 0; a < p && ok; ++a)
             for (b = 0; b < p; ++b) v += Ainv[j * p + a] * B[a * p + b] * Ainv[b * p + j];
-        v *= m > (size_t)p ? (double)m / (double)(m - (size_t)p) : 1.0;
+        v *= factor;
         f->rep->spread_noise[c] =
             ok && v >= 0.0 ? sqrt(v) * (c == IMPINN_COEF_EPS ? 1.0 : f->rep->estimate[c])
                            : INFINITY;
@@ -10315,7 +10498,7 @@ static impinn_result impinn__fit_level(impinn__fit *f, const impinn_fit_config *
     double *r = buf, *rt = buf + m, *J = buf + 2 * m; /* J column j at J + j m */
     double A[IMPINN_COEF_COUNT * IMPINN_COEF_COUNT], g[IMPINN_COEF_COUNT], d[IMPINN_COEF_COUNT];
     double xt[IMPINN_COEF_COUNT], S, lambda = 1e-3, h = 1e-4;
-    int it, j, k, small;
+    int it, j, small;
     size_t q;
     S = impinn__fit_run(f, x, r);
     if (!impinn__finite(S))
@@ -10335,25 +10518,10 @@ static impinn_result impinn__fit_level(impinn__fit *f, const impinn_fit_config *
                                     impinn__fit_value(f->idx[j], x[j]));
             for (q = 0; q < m; ++q) J[(size_t)j * m + q] = (J[(size_t)j * m + q] - r[q]) / h;
         }
-        for (j = 0; j < p; ++j) {
-            double s = 0.0;
-            for (q = 0; q < m; ++q) s += J[(size_t)j * m + q] * r[q];
-            g[j] = s;
-            for (k = 0; k <= j; ++k) {
-                double a = 0.0;
-                for (q = 0; q < m; ++q) a += J[(size_t)j * m + q] * J[(size_t)k * m + q];
-                A[j * p + k] = A[k * p + j] = a;
-            }
-        }
-        impinn__fit_spread(f, A, J, r);
+        impinn__fit_normal(p, m, J, r, A, g);
+        impinn__fit_spread(f, A, J, r, NULL, 0);
         for (tries = 0; tries < 12 && !accepted; ++tries) {
-            double M[IMPINN_COEF_COUNT * IMPINN_COEF_COUNT], ng[IMPINN_COEF_COUNT];
-            memcpy(M, A, sizeof M);
-            for (j = 0; j < p; ++j) {
-                M[j * p + j] += lambda * (A[j * p + j] > 0.0 ? A[j * p + j] : 1.0);
-                ng[j] = -g[j];
-            }
-            if (impinn__cholesky_solve(p, M, ng, d)) {
+            if (impinn__fit_step(p, A, g, lambda, d)) {
                 for (j = 0; j < p; ++j) xt[j] = impinn__fit_clamp(f->idx[j], x[j] + d[j]);
                 St = impinn__fit_run(f, xt, rt);
                 accepted = impinn__finite(St) && St < S;
@@ -10368,11 +10536,10 @@ static impinn_result impinn__fit_level(impinn__fit *f, const impinn_fit_config *
         impinn__fit_record(f, x);
         if (cfg->log_fn) {
             char line[256];
-            int n = snprintf(line, sizeof line, "impinn_sfem_fit: %s level, iteration %d, rms %.4g",
-                             level, it + 1, sqrt(St / (double)m));
-            for (j = 0; j < p && n > 0 && (size_t)n < sizeof line; ++j)
-                n += snprintf(line + n, sizeof line - (size_t)n, "  %s %.5g",
-                              impinn__coef_names[f->idx[j]], f->rep->estimate[f->idx[j]]);
+            impinn__fit_append(f, x, line, sizeof line,
+                               snprintf(line, sizeof line, "impinn_sfem_fit: %s level, "
+                                        "iteration %d, rms %.4g", level, it + 1,
+                                        sqrt(St / (double)m)));
             cfg->log_fn(cfg->log_user, line);
         }
         small = S - St < cfg->tol * S;
@@ -10396,32 +10563,14 @@ IMPINN_DEF impinn_result impinn_sfem_fit(const impinn_scene *scene, const impinn
     if (!scene || !obs || !cfg || !out || !obs->n)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_fit: NULL argument or no "
                             "observations");
-    memset(&f, 0, sizeof f);
-    memset(&rep, 0, sizeof rep);
-    rep.learn = cfg->learn & IMPINN_LEARN_ALL;
-    for (c = 0; c < IMPINN_COEF_COUNT; ++c) {
-        rep.start[c] = rep.estimate[c] = impinn_scene_coef(scene, c);
-        if (!(rep.learn & IMPINN_LEARN(c))) continue;
-        if (c != IMPINN_COEF_EPS && !(rep.start[c] > 0.0))
-            return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_fit: cannot learn %s "
-                                "from the starting value %g (it must be > 0)",
-                                impinn__coef_names[c], rep.start[c]);
-        x[f.p] = impinn__fit_clamp(c, impinn__fit_coord(c, rep.start[c]));
-        f.idx[f.p++] = c;
-    }
-    f.m = obs->n * (obs->has_U ? 2u : 1u);
-    if (!f.p || f.m < (size_t)f.p)
-        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_sfem_fit: %s", f.p ?
-                            "fewer observations than learned coefficients" :
-                            "no coefficient to learn (config.learn is 0)");
+    if (impinn__fit_begin(&f, &rep, scene, obs, cfg->learn, x, "impinn_sfem_fit", err) !=
+        IMPINN_OK)
+        return IMPINN_ERR_ARGUMENT;
     if (cfg->max_iterations < 0 || !(cfg->tol >= 0.0))
         return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_sfem_fit: max_iterations >= 0 and "
                             "tol >= 0 are needed");
     buf = IMPINN__CAST(double *, impinn__calloc(f.m * (size_t)(f.p + 2), sizeof(double)));
     if (!buf) return impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_sfem_fit: out of memory");
-    f.scene = scene;
-    f.obs = obs;
-    f.rep = &rep;
     impinn__fit_record(&f, x);
     if (cfg->mesh_check) { /* the coarse level: half the vertices per side, twice the step */
         f.sfem = cfg->sfem;
@@ -10443,6 +10592,352 @@ IMPINN_DEF impinn_result impinn_sfem_fit(const impinn_scene *scene, const impinn
     }
     rep.seconds = impinn_seconds() - t0;
     *out = rep;
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* --- the PINN fit ------------------------------------------------------------------------- */
+
+IMPINN_DEF void impinn_pinn_fit_config_init(impinn_pinn_fit_config *c)
+{
+    static const double steps[IMPINN_COEF_COUNT] = {0.03, 0.01, 0.03, 0.03, 0.05};
+    memset(c, 0, sizeof *c);
+    c->learn = IMPINN_LEARN(IMPINN_COEF_F0) | IMPINN_LEARN(IMPINN_COEF_K) |
+               IMPINN_LEARN(IMPINN_COEF_DU) | IMPINN_LEARN(IMPINN_COEF_DV);
+    impinn_pinn_config_init(&c->pinn);
+    c->march_iters = 3000;
+    c->tune_iters = 300;
+    c->tune_lr = 3e-4;
+    memcpy(c->fd_step, steps, sizeof steps);
+    c->max_step = 0.2;
+    c->stages = 3;
+}
+
+/* The state of one impinn_pinn_fit call. */
+typedef struct impinn__pfit {
+    const impinn_pinn_fit_config *cfg;
+    impinn__fit f;            /* the learned indices, observations and report (as the SFEM's) */
+    impinn_pinn_config tune;  /* the warm-started marches' configuration */
+    double *uvt;              /* [3 n] the observations' points */
+    int *cluster;             /* [m] a residual's cluster: its time and 4 x 4 cell of (u, v) */
+    impinn_prediction *pred;  /* [n] */
+    double deadline;          /* impinn_seconds() at which the budget ends; 0: none */
+    double sec_iter, sec_window; /* measured: seconds an iteration, and a window's overhead */
+    double fresh_left, tune_left; /* windows of the plan still to train, each kind */
+    int64_t last_iters;       /* iterations a window of the last warm-started march */
+} impinn__pfit;
+
+/* The scene at coordinates x. */
+static impinn_result impinn__pfit_scene(const impinn__pfit *F, const double *x, impinn_scene *sc)
+{
+    int j;
+    *sc = *F->f.scene;
+    for (j = 0; j < F->f.p; ++j)
+        *impinn__coef_field(sc, F->f.idx[j]) = impinn__fit_value(F->f.idx[j], x[j]);
+    return impinn_scene_prepare(sc, NULL);
+}
+
+/* Iterations a window of the given kind gets now: as configured without a budget, else
+   scaled so that the plan's windows still to train end at the deadline. */
+static int64_t impinn__pfit_iters(const impinn__pfit *F, int64_t base)
+{
+    const impinn_pinn_fit_config *c = F->cfg;
+    double work, left, scale;
+    if (F->deadline <= 0.0 || F->sec_iter <= 0.0) return base;
+    work = F->fresh_left * (double)c->march_iters + F->tune_left * (double)c->tune_iters;
+    left = F->deadline - impinn_seconds() - F->sec_window * (F->fresh_left + F->tune_left);
+    scale = work > 0.0 ? left / (F->sec_iter * work) : 1.0;
+    return (int64_t)(scale * (double)base) > 10 ? (int64_t)(scale * (double)base) : 10;
+}
+
+/* r = model - observation over the first m residuals (the rows up to the stage's horizon);
+   returns the sum of squares, NaN when a prediction fails or is not finite. */
+static double impinn__pfit_resid(impinn__pfit *F, impinn_pinn *q, size_t rows, double *r)
+{
+    const impinn_observations *o = F->f.obs;
+    size_t i, k = 0;
+    double sum = 0.0;
+    if (impinn_pinn_predict(q, rows, F->uvt, 0, F->pred, NULL) != IMPINN_OK) return NAN;
+    for (i = 0; i < rows; ++i) {
+        r[k++] = F->pred[i].V - o->rows[i].V;
+        if (o->has_U) r[k++] = F->pred[i].U - o->rows[i].U;
+    }
+    for (i = 0; i < k; ++i) sum += r[i] * r[i];
+    return impinn__finite(sum) ? sum : NAN;
+}
+
+/* A march at coordinates x to window `last`, warm-started window by window from B (trained
+   at least that far), into *out; its residuals into r. Returns the misfit (NaN on failure,
+   *out then NULL). */
+static double impinn__pfit_retrain(impinn__pfit *F, const impinn_pinn *B, const double *x,
+                                   int last, size_t rows, double *r, impinn_pinn **out)
+{
+    impinn_scene *sc = IMPINN__CAST(impinn_scene *, impinn__calloc(1, sizeof *sc));
+    impinn_pinn *q = NULL;
+    const int64_t iters = impinn__pfit_iters(F, F->cfg->tune_iters);
+    const size_t bytes = B->n_params * sizeof(impinn_real);
+    double t0 = impinn_seconds(), t_train = 0.0, S = NAN;
+    int k, ok;
+    *out = NULL;
+    F->f.rep->solves++;
+    ok = sc && impinn__pfit_scene(F, x, sc) == IMPINN_OK &&
+         impinn_pinn_create(&q, sc, &F->tune, NULL) == IMPINN_OK;
+    IMPINN_FREE(sc);
+    for (k = 0; ok && k <= last; ++k) {
+        double t1 = impinn_seconds();
+        memcpy(q->params, k < B->win ? B->wstore + (size_t)k * B->n_params : B->params, bytes);
+        impinn__snapshot(q, 0); /* a rollback returns to these weights, not q's own */
+        ok = impinn_pinn_train(q, q->iteration + iters, NULL, NULL, NULL) == IMPINN_OK;
+        t_train += impinn_seconds() - t1;
+        ok = ok && (k == last || impinn_pinn_next_window(q, NULL) == IMPINN_OK);
+    }
+    if (ok) S = impinn__pfit_resid(F, q, rows, r);
+    if (!impinn__finite(S)) {
+        impinn_pinn_destroy(q);
+        return NAN;
+    }
+    F->tune_left -= last + 1;
+    F->last_iters = iters;
+    F->sec_iter = t_train / (double)(iters * (last + 1));
+    F->sec_window = (impinn_seconds() - t0 - t_train) / (double)(last + 1);
+    *out = q;
+    return S;
+}
+
+/* The last window of a march to t. */
+static int impinn__pfit_last(const impinn_pinn_config *c, double T, double t)
+{
+    int last = 0;
+    while (impinn_march_edge(c, T, last + 1) < t * (1 - 1e-12)) ++last;
+    return last;
+}
+
+IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn_observations *obs,
+                                         const impinn_pinn_fit_config *cfg,
+                                         impinn_fit_report *out, impinn_pinn **model,
+                                         impinn_error *err)
+{
+    enum { C = IMPINN_COEF_COUNT };
+    impinn__pfit F;
+    impinn_fit_report rep;
+    impinn_pinn *B = NULL, *q = NULL;
+    impinn_pinn_config first;
+    impinn_scene *sc = NULL;
+    double x[C], prev[C], kept[C], *r = NULL, *rt = NULL, *J = NULL;
+    double t0 = impinn_seconds();
+    double A[C * C], S = NAN;
+    int horizon[64], steps[64], last[64], stages, s, c, j, j0, it;
+    size_t i;
+    impinn_result res = IMPINN_OK;
+    if (!scene || !obs || !cfg || !out || !obs->n)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_fit: NULL argument or no "
+                            "observations");
+    memset(&F, 0, sizeof F);
+    if (impinn__fit_begin(&F.f, &rep, scene, obs, cfg->learn, x, "impinn_pinn_fit", err) !=
+        IMPINN_OK)
+        return IMPINN_ERR_ARGUMENT;
+    for (j = 0; j < F.f.p; ++j)
+        if (!(cfg->fd_step[F.f.idx[j]] > 0.0 && cfg->fd_step[F.f.idx[j]] <= 1.0))
+            return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_pinn_fit: fd_step[%s] = %g "
+                                "(need 0 < step <= 1)", impinn__coef_names[F.f.idx[j]],
+                                cfg->fd_step[F.f.idx[j]]);
+    if (!(cfg->seconds >= 0.0) || cfg->march_iters < 1 || cfg->tune_iters < 1 ||
+        !(cfg->tune_lr > 0.0 && cfg->tune_lr <= 10.0) ||
+        !(cfg->max_step > 0.0 && cfg->max_step <= 10.0) || cfg->stages < 1 ||
+        cfg->stage_iterations < 0)
+        return impinn__fail(err, IMPINN_ERR_RANGE, "impinn_pinn_fit: need seconds >= 0, "
+                            "march_iters, tune_iters, stages >= 1, stage_iterations >= 0, "
+                            "0 < tune_lr <= 10 and 0 < max_step <= 10");
+    if (obs->times[obs->n_times - 1] > scene->T)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_fit: observations at t = %g "
+                            "lie past the scene's T = %g", obs->times[obs->n_times - 1],
+                            scene->T);
+    first = cfg->pinn;
+    first.learn = 0;
+    first.march = 1;
+    first.march_iters = 0; /* the fit moves the windows on */
+    F.tune = first;
+    F.tune.lr = cfg->tune_lr;
+    F.tune.warmup_iters = 0;
+    F.tune.decay_rate = 1.0;
+    F.tune.log_every = 0;
+    F.cfg = cfg;
+    /* the stages: observation times from the first to the last, evenly by index */
+    for (j0 = 0; j0 < obs->n_times && !(obs->times[j0] > 0.0); ++j0) {}
+    if (j0 == obs->n_times)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_fit: every observation is "
+                            "at t = 0, where the initial condition is known");
+    stages = cfg->stages < obs->n_times - j0 ? cfg->stages : obs->n_times - j0;
+    stages = stages < 64 ? stages : 64;
+    for (s = 0; s < stages; ++s) {
+        horizon[s] = obs->n_times - 1 -
+                     (stages > 1 ? (stages - 1 - s) * (obs->n_times - 1 - j0) / (stages - 1) : 0);
+        steps[s] = cfg->stage_iterations ? cfg->stage_iterations : s == 0 ? 2 : 1;
+        last[s] = impinn__pfit_last(&first, scene->T, obs->times[horizon[s]]);
+        F.tune_left += (double)steps[s] * (F.f.p + 2) * (last[s] + 1);
+    }
+    F.fresh_left = last[stages - 1] + 1;
+    r = IMPINN__CAST(double *, impinn__calloc(F.f.m * (size_t)(F.f.p + 2), sizeof(double)));
+    F.uvt = IMPINN__CAST(double *, impinn__calloc(3 * obs->n, sizeof(double)));
+    F.pred = IMPINN__CAST(impinn_prediction *, impinn__calloc(obs->n, sizeof *F.pred));
+    F.cluster = IMPINN__CAST(int *, impinn__calloc(F.f.m, sizeof(int)));
+    sc = IMPINN__CAST(impinn_scene *, impinn__calloc(1, sizeof *sc));
+    if (!r || !F.uvt || !F.pred || !F.cluster || !sc) {
+        res = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_pinn_fit: out of memory");
+        goto done;
+    }
+    rt = r + F.f.m;
+    J = r + 2 * F.f.m; /* column j at J + j m */
+    for (j = 0, i = 0; i < obs->n; ++i) {
+        const impinn_observation *o = obs->rows + i;
+        const int cu = o->u < 1.0 ? (int)(4.0 * o->u) : 3, cv = o->v < 1.0 ? (int)(4.0 * o->v) : 3;
+        while (i >= obs->first[j + 1]) ++j; /* j: the row's time */
+        F.uvt[3 * i] = o->u;
+        F.uvt[3 * i + 1] = o->v;
+        F.uvt[3 * i + 2] = o->t;
+        F.cluster[obs->has_U ? 2 * i : i] = 16 * j + 4 * cv + cu;
+        if (obs->has_U) F.cluster[2 * i + 1] = 16 * j + 4 * cv + cu;
+    }
+    impinn__fit_record(&F.f, x);
+    memcpy(prev, x, sizeof x);
+    if ((res = impinn__pfit_scene(&F, x, sc)) != IMPINN_OK) {
+        impinn__fail(err, res, "impinn_pinn_fit: the scene at the start values is not valid");
+        goto done;
+    }
+    if ((res = impinn_pinn_create(&B, sc, &first, err)) != IMPINN_OK) goto done;
+    if (cfg->seconds > 0.0) {
+        const double work = F.fresh_left * (double)cfg->march_iters +
+                            F.tune_left * (double)cfg->tune_iters;
+        F.deadline = t0 + cfg->seconds;
+        res = impinn_pinn_march(B, obs->times[horizon[0]],
+                                cfg->seconds * (double)(last[0] + 1) *
+                                    (double)cfg->march_iters / work,
+                                0, NULL, NULL, err);
+        F.sec_iter = (impinn_seconds() - t0) / (double)(B->iteration > 0 ? B->iteration : 1);
+    } else {
+        res = impinn_pinn_march(B, obs->times[horizon[0]], 0, cfg->march_iters, NULL, NULL,
+                                err);
+    }
+    F.fresh_left -= last[0] + 1;
+    if (res != IMPINN_OK) goto done;
+    for (s = 0; s < stages; ++s) {
+        const size_t rows = obs->first[horizon[s] + 1];
+        const size_t m = rows * (obs->has_U ? 2u : 1u);
+        if (s == 1) memcpy(prev, x, sizeof x); /* the first stage's estimate */
+        if (s > 0) { /* march on to the new horizon, at the model's own settings */
+            const int64_t n = impinn__pfit_iters(&F, cfg->march_iters);
+            const int from = B->win;
+            if ((res = impinn_pinn_march(B, obs->times[horizon[s]], 0, n, NULL, NULL, err)) !=
+                IMPINN_OK)
+                goto done;
+            F.fresh_left -= B->win - from;
+        }
+        for (it = 0; it < steps[s] && m >= (size_t)F.f.p; ++it) {
+            double g[C], d[C], xt[C], big = 0.0, St;
+            impinn_pinn *Q0;
+            /* a step that no longer fits the budget at 10 iterations a window is not begun
+               (once one was accepted: something must be learned) */
+            if (F.deadline > 0.0 && rep.iterations > 0 &&
+                impinn_seconds() + (F.f.p + 2) * (last[s] + 1) *
+                                       (F.sec_window + 10.0 * F.sec_iter) > F.deadline)
+                break;
+            S = impinn__pfit_retrain(&F, B, x, last[s], rows, r, &Q0);
+            if (!impinn__finite(S)) {
+                res = impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_pinn_fit: the march at "
+                                   "the current estimates fails (stage %d, t = %g)", s + 1,
+                                   obs->times[horizon[s]]);
+                goto done;
+            }
+            /* Q0: the reference the columns are retrained alike to (from B) */
+            for (j = 0; j < F.f.p; ++j) {
+                const int cj = F.f.idx[j];
+                double h = cfg->fd_step[cj];
+                if (impinn__fit_clamp(cj, x[j] + h) != x[j] + h) h = -h; /* stay in range */
+                memcpy(xt, x, sizeof xt);
+                xt[j] += h;
+                if (!impinn__finite(impinn__pfit_retrain(&F, B, xt, last[s], rows, J + j * m,
+                                                         &q))) {
+                    impinn_pinn_destroy(Q0);
+                    res = impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_pinn_fit: the march "
+                                       "next to %s = %g fails", impinn__coef_names[F.f.idx[j]],
+                                       impinn__fit_value(F.f.idx[j], x[j]));
+                    goto done;
+                }
+                impinn_pinn_destroy(q);
+                q = NULL;
+                for (i = 0; i < m; ++i) J[j * m + i] = (J[j * m + i] - r[i]) / h;
+            }
+            impinn__fit_normal(F.f.p, m, J, r, A, g);
+            F.f.m = m; /* the spread over this stage's residuals (kept if the step is) */
+            memcpy(kept, rep.spread_noise, sizeof kept);
+            impinn__fit_spread(&F.f, A, J, r, F.cluster, 16 * (horizon[s] + 1));
+            if (!impinn__fit_step(F.f.p, A, g, 1e-3, d)) { /* Q0 is the model at x now */
+                impinn_pinn_destroy(B);
+                B = Q0;
+                break;
+            }
+            for (j = 0; j < F.f.p; ++j) big = fabs(d[j]) > big ? fabs(d[j]) : big;
+            for (j = 0; j < F.f.p; ++j) {
+                if (big > cfg->max_step) d[j] *= cfg->max_step / big;
+                xt[j] = impinn__fit_clamp(F.f.idx[j], x[j] + d[j]);
+            }
+            St = impinn__pfit_retrain(&F, B, xt, last[s], rows, rt, &q);
+            if (cfg->log_fn) {
+                char line[320];
+                impinn__fit_append(&F.f, xt, line, sizeof line,
+                                   snprintf(line, sizeof line, "impinn_pinn_fit: stage %d "
+                                            "(t <= %g), step %d (%lld iterations a window): "
+                                            "rms %.4g -> %.4g%s", s + 1, obs->times[horizon[s]],
+                                            it + 1, (long long)F.last_iters, sqrt(S / (double)m),
+                                            sqrt(St / (double)m), St < S ? "" : " (rejected)"));
+                cfg->log_fn(cfg->log_user, line);
+            }
+            impinn_pinn_destroy(B); /* Q0 or the trial is the current model now */
+            if (!(St < S)) { /* no better: the stage ends at the current estimate */
+                impinn_pinn_destroy(q);
+                q = NULL;
+                B = Q0;
+                if (rep.iterations > 0) memcpy(rep.spread_noise, kept, sizeof kept);
+                F.tune_left -= (double)(steps[s] - it - 1) * (F.f.p + 2) * (last[s] + 1);
+                break;
+            }
+            impinn_pinn_destroy(Q0);
+            B = q;
+            q = NULL;
+            S = St;
+            memcpy(x, xt, sizeof xt);
+            memcpy(r, rt, m * sizeof *r);
+            rep.iterations++;
+            impinn__fit_record(&F.f, x);
+        }
+    }
+    for (j = 0; j < F.f.p; ++j) {
+        c = F.f.idx[j];
+        rep.estimate[c] = impinn__fit_value(c, x[j]);
+        const double moved = fabs(rep.estimate[c] - rep.start[c]), /* deliberately pessimistic */
+            later = stages > 1 ? fabs(rep.estimate[c] - impinn__fit_value(c, prev[j])) : 0.0;
+        rep.spread_mesh[c] = sqrt(later * later + moved * moved);
+        rep.spread[c] = sqrt(rep.spread_noise[c] * rep.spread_noise[c] +
+                             rep.spread_mesh[c] * rep.spread_mesh[c]);
+    }
+    F.f.m = obs->n * (obs->has_U ? 2u : 1u);
+    S = impinn__pfit_resid(&F, B, obs->n, r); /* the final model over every observation */
+    rep.rms = sqrt(S / (double)F.f.m);
+    rep.seconds = impinn_seconds() - t0;
+done:
+    impinn_pinn_destroy(q);
+    IMPINN_FREE(r);
+    IMPINN_FREE(F.uvt);
+    IMPINN_FREE(F.pred);
+    IMPINN_FREE(F.cluster);
+    IMPINN_FREE(sc);
+    if (res != IMPINN_OK) {
+        impinn_pinn_destroy(B);
+        return res;
+    }
+    *out = rep;
+    if (model) *model = B;
+    else impinn_pinn_destroy(B);
     impinn__ok(err);
     return IMPINN_OK;
 }
@@ -12244,6 +12739,21 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.14.0 (2026-12-18) impinn_pinn_fit (new; build/infer's default method): the inverse
+           problem by Gauss-Newton with marching PINNs as the forward model. Each trial march
+           starts every window from the current model's same window (warm-started, a constant
+           small learning rate), so trials 1-3% apart differ by the state's response to the
+           coefficients, and the horizon grows through the observation times (time
+           continuation). The PINN method of v0.6 (coefficients trained beside the network)
+           stays, but build/infer no longer runs it: its data windows jump to the observation
+           and the estimates explain the jump. On an independent solver's observations (V at
+           t = 100-500, 1000 points each, 1% noise) `build/infer OBS --minutes 30` gives
+           F0 +0.5 / -1.7 / +0.1%, k -0.1 / -0.3 / -0.4%, Du -1.6 / -3.8 / -6.6%, Dv -3.5 /
+           -3.3 / -7.7% in three runs, against F0 27% and Du 95% off before. The spread is a
+           cluster-robust sandwich (the residual is mostly the forward model's smooth error),
+           the change since the first stage and the distance from the start. bench/inverse_bias: how strongly each coefficient
+           shows in V and the coefficient error a fit through a model would get from the
+           model's own error (bench/README "The PINN fit").
      0.13.0 (2026-12-18) decay_budget (new, off by default): impinn_pinn_march can stretch
            decay_steps by B / decay_budget for a window of B > decay_budget iterations (its
            iteration budget, or its wall share at the rate of its first iterations), so that

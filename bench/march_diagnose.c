@@ -24,8 +24,8 @@
    the RMS of its f at the scene's coefficients; r^2 is that scaled misfit, the mean of the two
    equations' (resid / f)^2, at the scene's coefficients (table 1's, squared) and at the fit.
    A model trained at the scene's coefficients whose rates follow the PDE gives them back; for
-   a model with learned coefficients (build/infer) a second line gives the estimates its window
-   ended with, the ones its network was trained to satisfy. */
+   a model with learned coefficients (impinn_pinn_config.learn) a second line gives the
+   estimates its window ended with, the ones its network was trained to satisfy. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "bench_common.h"

@@ -1,10 +1,10 @@
 /* infer: which coefficients made this pattern? Fits F0, k, Du, Dv (and eps) of a scene to
    observations of V (or U and V) at scattered points and times (impinn.h section 7). pinn
-   (default): the marching PINN to the last observation time, the coefficients trained beside
-   the network (impinn_pinn_set_observations); sfem: Levenberg-Marquardt through the SFEM
-   (impinn_sfem_fit). Writes DIR/params.csv (name,estimate,spread), DIR/estimates.svg and
-   DIR/V_t<time>.png (the model's V beside the observed values at each time); the PINN also
-   DIR/model.ckpt and DIR/loss.csv. Siblings: observe.c makes observations to try it on. */
+   (default): Gauss-Newton with marching PINNs as the forward model (impinn_pinn_fit); sfem:
+   Levenberg-Marquardt through the SFEM (impinn_sfem_fit). Writes DIR/params.csv
+   (name,estimate,spread), DIR/estimates.svg and DIR/V_t<time>.png (the model's V beside the
+   observed values at each time); the PINN also DIR/model.ckpt, its model at the estimates.
+   Siblings: observe.c makes observations to try it on. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "common.h"
@@ -63,7 +63,7 @@ static int report(const char *dir, const impinn_fit_report *rep, const impinn_ob
     int c, k, j, ok = 1;
     snprintf(path, sizeof path, "%s/params.csv", dir);
     if (!ex_csv_open(&csv, path, "name,estimate,spread")) return 0;
-    impinn_plot_init(&plot, "ESTIMATES OVER THEIR STARTING VALUES", pinn ? "WINDOW" : "STEP",
+    impinn_plot_init(&plot, "ESTIMATES OVER THEIR STARTING VALUES", "STEP",
                      "ESTIMATE / START");
     printf("%-4s %12s %12s %12s\n", "name", "start", "estimate", "spread");
     for (k = 0; k < rep->n_history; ++k) x[k] = k;
@@ -91,44 +91,25 @@ static int report(const char *dir, const impinn_fit_report *rep, const impinn_ob
     return ok;
 }
 
-/* Every 20 iterations a line of DIR/loss.csv: the losses and the estimates. */
-typedef struct pinn_log {
-    ex_csv csv;
-    const impinn_pinn *p;
-} pinn_log;
-
-static int log_row(const impinn_progress *pr, void *user)
+/* The fit's progress: one line a Gauss-Newton step. */
+static void log_line(void *user, const char *line)
 {
-    pinn_log *log = (pinn_log *)user;
-    int c;
-    if (pr->iteration % 20 == 0) {
-        ex_csv_row(&log->csv, "%lld,%.6g,%.6g,%.6g,%.1f", (long long)pr->iteration,
-                   pr->losses.total, pr->losses.pde, pr->losses.data, pr->seconds);
-        for (c = 0; c < IMPINN_COEF_COUNT; ++c)
-            ex_csv_row(&log->csv, c + 1 < IMPINN_COEF_COUNT ? ",%.9g" : ",%.9g\n",
-                       impinn_scene_coef(impinn_pinn_scene(log->p), c));
-    }
-    return ex_stop != 0;
+    (void)user;
+    printf("%s\n", line);
+    fflush(stdout);
 }
 
-/* The PINN method on model p (made with the observations): march to the last observation
-   time, the coefficients learned beside the network; DIR/loss.csv and DIR/model.ckpt. */
-static int fit_pinn(impinn_pinn *p, double t_end, double minutes, const char *dir,
-                    impinn_fit_report *rep, impinn_error *err)
+/* The PINN method: Gauss-Newton through marching PINNs (impinn_pinn_fit) in `minutes`;
+   DIR/model.ckpt is the final model, trained at the estimates. */
+static int fit_pinn(const impinn_scene *scene, const impinn_observations *obs,
+                    impinn_pinn_fit_config *pc, double minutes, const char *dir,
+                    impinn_fit_report *rep, impinn_pinn **p, impinn_error *err)
 {
-    pinn_log log;
     char path[1200];
-    snprintf(path, sizeof path, "%s/loss.csv", dir);
-    if (!ex_csv_open(&log.csv, path, "iteration,total,pde,data,seconds,F0,k,Du,Dv,eps"))
-        return snprintf(err->message, sizeof err->message, "%.400s: cannot write", path), 0;
-    log.p = p;
-    ex_catch_stop();
-    if (impinn_pinn_march(p, t_end, minutes * 60, 0, log_row, &log, err) != IMPINN_OK ||
-        !ex_csv_commit(&log.csv))
-        return ex_csv_abort(&log.csv), 0;
+    pc->seconds = minutes * 60, pc->log_fn = log_line;
+    if (impinn_pinn_fit(scene, obs, pc, rep, p, err) != IMPINN_OK) return 0;
     snprintf(path, sizeof path, "%s/model.ckpt", dir);
-    impinn_pinn_coefficients(p, rep);
-    return impinn_pinn_save(p, path, err) == IMPINN_OK;
+    return impinn_pinn_save(*p, path, err) == IMPINN_OK;
 }
 
 int main(int argc, char **argv)
@@ -136,7 +117,7 @@ int main(int argc, char **argv)
     const char *obs_path = NULL, *scene_path = NULL, *learn = "F0,k,Du,Dv", *method = "pinn";
     const char *out = "out/infer";
     long seed = 1, n = 200;
-    impinn_pinn_config cfg;
+    impinn_pinn_fit_config pc;
     double minutes = 30, dt = 1, t0;
     int i, ok = 1;
     static impinn_scene scene, fitted; /* large: not on the stack */
@@ -145,8 +126,7 @@ int main(int argc, char **argv)
     impinn_fit_config fc;
     impinn_pinn *p = NULL;
     impinn_error err;
-    impinn_pinn_config_init(&cfg); /* the recipe; windows end on the clock */
-    cfg.march_iters = 0, cfg.log_every = 200;
+    impinn_pinn_fit_config_init(&pc); /* --set edits its recipe, pc.pinn */
     for (i = 1; i < argc && ok; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) return usage(), 0;
@@ -158,7 +138,8 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--minutes")) ok = ex_number(PROG, a, v, 1e-3, 1e6, &minutes);
         else if (!strcmp(a, "--out")) ok = ex_text(PROG, a, v, &out);
         else if (!strcmp(a, "--seed")) ok = ex_integer(PROG, a, v, 0, 2147483647L, &seed);
-        else if (!strcmp(a, "--set")) ok = ex_present(PROG, a, v) && ex_set_field(PROG, &cfg, v);
+        else if (!strcmp(a, "--set"))
+            ok = ex_present(PROG, a, v) && ex_set_field(PROG, &pc.pinn, v);
         else if (!strcmp(a, "--n")) ok = ex_integer(PROG, a, v, 4, 4096, &n);
         else if (!strcmp(a, "--dt")) ok = ex_number(PROG, a, v, 1e-6, 100, &dt);
         else return fprintf(stderr, PROG ": unknown option '%s' (see --help)\n", a), 2;
@@ -174,26 +155,26 @@ int main(int argc, char **argv)
     if (impinn_learn_parse(learn, &fc.learn, &err) != IMPINN_OK)
         return impinn_observations_destroy(&obs),
                fprintf(stderr, PROG ": --learn '%s': %s\n", learn, err.message), 2;
-    cfg.learn = fc.learn, cfg.seed = (uint64_t)seed; /* a bad --set fails here, before DIR */
-    if (strcmp(method, "sfem") && (impinn_pinn_create(&p, &scene, &cfg, &err) != IMPINN_OK ||
-                                   impinn_pinn_set_observations(p, &obs, &err) != IMPINN_OK))
-        return impinn_pinn_destroy(p), impinn_observations_destroy(&obs), ex_fail(PROG, &err);
-    if (!ex_make_dirs(PROG, out))
-        return impinn_pinn_destroy(p), impinn_observations_destroy(&obs), 1;
+    pc.learn = fc.learn, pc.pinn.seed = (uint64_t)seed;
+    if (strcmp(method, "sfem") && impinn_pinn_create(&p, &scene, &pc.pinn, &err) != IMPINN_OK)
+        return impinn_observations_destroy(&obs), ex_fail(PROG, &err); /* a bad --set, before DIR */
+    impinn_pinn_destroy(p);
+    p = NULL;
+    if (!ex_make_dirs(PROG, out)) return impinn_observations_destroy(&obs), 1;
     printf(PROG ": %zu observations of %s at %d times up to t = %g; method %s\n", obs.n,
            obs.has_U ? "U and V" : "V", obs.n_times, obs.times[obs.n_times - 1], method);
     fc.sfem.n = (int)n, fc.sfem.dt = dt;
     fc.sfem.scheme = IMPINN_SFEM_SBDF2; /* second order in time too */
     t0 = impinn_seconds();
-    ok = p ? fit_pinn(p, obs.times[obs.n_times - 1], minutes, out, &rep, &err)
-             : impinn_sfem_fit(&scene, &obs, &fc, &rep, &err) == IMPINN_OK;
+    ok = strcmp(method, "sfem") ? fit_pinn(&scene, &obs, &pc, minutes, out, &rep, &p, &err)
+                                : impinn_sfem_fit(&scene, &obs, &fc, &rep, &err) == IMPINN_OK;
     fitted = scene; /* the SFEM's pictures run at the estimates */
     for (i = 0; i < IMPINN_COEF_COUNT && ok; ++i)
         if (fc.learn & IMPINN_LEARN(i))
             ok = impinn_scene_set_coef(&fitted, i, rep.estimate[i], &err) == IMPINN_OK;
     ok = ok && report(out, &rep, &obs, p, &fitted, &fc.sfem, &err);
     if (ok) printf(PROG ": %s fit in %.1f s; wrote %s/params.csv, estimates.svg, V_t*.png%s\n",
-                   method, impinn_seconds() - t0, out, p ? ", loss.csv, model.ckpt" : "");
+                   method, impinn_seconds() - t0, out, p ? ", model.ckpt" : "");
     impinn_pinn_destroy(p);
     impinn_observations_destroy(&obs);
     return ok ? 0 : ex_fail(PROG, &err);

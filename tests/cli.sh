@@ -287,6 +287,27 @@ if have train && have probe; then
             fail march_diagnose_rate_at_the_pool_is_the_window_scale "$(head -c 600 "$tmp/diag.out")"
         fi
     fi
+    # inverse_bias: the SFEM at k x 1.01 in the model's place gives back k +1% (log 1.01) and
+    # the other coefficients 0 through the central-difference sensitivities, at both snapshot
+    # sets; the model's rows are finite
+    if have inverse_bias; then
+        help inverse_bias_help inverse_bias
+        expect inverse_bias_refuses_decreasing_times 2 "bad value '5,2' for --times" \
+            inverse_bias --times 5,2
+        if "$B/inverse_bias" "$tmp/m_straight/model.ckpt" --n 40 --dt 0.5 --truth-n 40 \
+            --truth-dt 0.5 --times 2,5 --points 300 >"$tmp/ib.out" 2>&1 &&
+            awk 'function a(x) { sub(/%/, "", x); x += 0; return x < 0 ? -x : x }
+                 $1 == "check:" { rows++
+                     if (a($12) < 0.97 || a($12) > 1.02 || a($11) > 0.02 || a($13) > 0.02 ||
+                         a($14) > 0.02) bad = 1 }
+                 $1 ~ /model\.ckpt$/ { models++; if (!($5 >= 0 && $5 < 1e9)) bad = 1 }
+                 END { exit !(rows == 2 && models == 2 && !bad) }' "$tmp/ib.out"; then
+            ok inverse_bias_recovers_a_known_k_shift_through_the_sensitivities
+        else
+            fail inverse_bias_recovers_a_known_k_shift_through_the_sensitivities \
+                "$(tail -n 8 "$tmp/ib.out")"
+        fi
+    fi
     # probe refuses times past the trained windows (t = 5 lies in window [2, 5])
     printf 'u,v,t\n0.5,0.5,4.9\n0.5,0.5,5.1\n' >"$tmp/m_pts.csv"
     expect probe_refuses_t_past_the_trained_windows 1 "outside [0,1]^2 x [0,5]" \
@@ -566,7 +587,7 @@ if have infer && have observe; then
         fail observe_then_infer_sfem_recovers_k "$(tail -c 300 "$tmp/stderr") $(cat "$tmp/inf/params.csv" 2>/dev/null)"
     fi
     if "$B/observe" "$tmp/o2.csv" --times 1,2 --points 50 --n 16 --dt 0.5 >"$tmp/stdout" 2>"$tmp/stderr" &&
-        "$B/infer" "$tmp/o2.csv" --learn k,Dv --minutes 0.05 --out "$tmp/inf2" \
+        "$B/infer" "$tmp/o2.csv" --learn k,Dv --minutes 0.05 --set march_pool=4096 --out "$tmp/inf2" \
             >"$tmp/stdout" 2>"$tmp/stderr" &&
         [ "$(wc -l <"$tmp/inf2/params.csv")" -eq 3 ] && [ -s "$tmp/inf2/model.ckpt" ] &&
         grep -q '^Dv,' "$tmp/inf2/params.csv" && [ -s "$tmp/inf2/V_t2.png" ]

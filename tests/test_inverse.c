@@ -462,6 +462,125 @@ static void inverse_pinn_refuses_learning_without_marching_and_bad_starts(void)
     impinn_pinn_destroy(p);
 }
 
+/* impinn_pinn_fit's small setting: a small network on the cloth with iteration budgets (so
+   a run repeats), learning k, and observations of V at t = 20 and 40 (200 random points each)
+   made by a march of the same recipe at k x 0.97: the forward model's own error is then out
+   of the way, and what is tested is the fit through warm-started marches. */
+static void inv_pinn_fit_setup(impinn_observations *o, impinn_scene *sc, double *k_true,
+                               impinn_pinn_fit_config *c)
+{
+    static char csv[32 + 400 * 64];
+    impinn_scene truth;
+    impinn_pinn *p = NULL;
+    impinn_rng rng;
+    size_t len;
+    int i;
+    CHECK(impinn_scene_init_cloth(sc, NULL) == IMPINN_OK);
+    impinn_pinn_fit_config_init(c);
+    march_small_config(&c->pinn); /* test_march.c */
+    c->pinn.width = 24;
+    c->pinn.fourier_m = 16;
+    c->pinn.march_pool = 4096;
+    c->pinn.march_iters = 0;
+    c->learn = IMPINN_LEARN(IMPINN_COEF_K);
+    c->march_iters = 400;
+    c->tune_iters = 150;
+    truth = *sc;
+    truth.k *= 0.97;
+    *k_true = truth.k;
+    CHECK(impinn_scene_prepare(&truth, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_create(&p, &truth, &c->pinn, NULL) == IMPINN_OK);
+    CHECK(p && impinn_pinn_march(p, 40, 0, 400, NULL, NULL, NULL) == IMPINN_OK);
+    len = (size_t)snprintf(csv, sizeof csv, "u,v,t,V\n");
+    impinn_rng_seed(&rng, 5);
+    for (i = 0; p && i < 400; ++i) {
+        double uvt[3];
+        impinn_prediction y;
+        uvt[0] = impinn_rng_uniform(&rng);
+        uvt[1] = impinn_rng_uniform(&rng);
+        uvt[2] = i < 200 ? 20 : 40;
+        CHECK(impinn_pinn_predict(p, 1, uvt, 0, &y, NULL) == IMPINN_OK);
+        len += (size_t)snprintf(csv + len, sizeof csv - len, "%.9f,%.9f,%g,%.9g\n", uvt[0],
+                                uvt[1], uvt[2], y.V);
+    }
+    impinn_pinn_destroy(p);
+    memset(o, 0, sizeof *o);
+    CHECK(impinn_observations_parse(o, csv, len, "pinn", sc->T, NULL) == IMPINN_OK);
+}
+
+static void inverse_pinn_fit_recovers_k_from_observations_of_its_own_recipe(void)
+{
+    impinn_observations o;
+    impinn_scene sc;
+    impinn_pinn_fit_config c;
+    impinn_fit_report r, r2;
+    impinn_pinn *m = NULL;
+    impinn_window_info w;
+    impinn_error e;
+    double k_true;
+    inv_pinn_fit_setup(&o, &sc, &k_true, &c);
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_OK);
+    if (!m) {
+        impinn_observations_destroy(&o);
+        return;
+    }
+    /* the start is 3% off; the fit halves that at least (measured: 0.4%, float) */
+    CHECK(fabs(r.estimate[IMPINN_COEF_K] / k_true - 1) < 0.015);
+    CHECK(r.estimate[IMPINN_COEF_F0] == sc.F0 && r.spread[IMPINN_COEF_F0] == 0);
+    CHECK(r.spread[IMPINN_COEF_K] > 0 && impinn__finite(r.spread[IMPINN_COEF_K]));
+    CHECK(r.iterations >= 1 && r.n_history == r.iterations + 1 && r.rms > 0);
+    /* 2 stages, at most 2 + 1 steps (a rejected one ends its stage), 3 marches a step (the
+       reference, one column, the trial) */
+    CHECK(r.solves % 3 == 0 && r.solves >= 3 * r.iterations && r.solves <= 9);
+    CHECK(impinn_scene_coef(impinn_pinn_scene(m), IMPINN_COEF_K) == r.estimate[IMPINN_COEF_K]);
+    CHECK(impinn_pinn_window(m, &w, &e) == IMPINN_OK && w.horizon >= 40);
+    impinn_pinn_destroy(m);
+    /* iteration budgets repeat bit for bit */
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r2, NULL, &e) == IMPINN_OK);
+    CHECK(r2.estimate[IMPINN_COEF_K] == r.estimate[IMPINN_COEF_K] && r2.rms == r.rms);
+    impinn_observations_destroy(&o);
+}
+
+static void inverse_pinn_fit_refuses_what_it_cannot_fit(void)
+{
+    impinn_observations o;
+    impinn_scene sc;
+    impinn_pinn_fit_config c;
+    impinn_fit_report r;
+    impinn_pinn *m = NULL;
+    impinn_error e;
+    double k_true, T;
+    inv_pinn_fit_setup(&o, &sc, &k_true, &c);
+    T = sc.T;
+    memset(&r, 0x5a, sizeof r);
+    c.learn = 0;
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_ARGUMENT && m == NULL);
+    CHECK(strstr(e.message, "no coefficient to learn") != NULL);
+    c.learn = IMPINN_LEARN(IMPINN_COEF_K);
+    c.fd_step[IMPINN_COEF_K] = 0;
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_RANGE);
+    CHECK(strstr(e.message, "fd_step[k]") != NULL);
+    c.fd_step[IMPINN_COEF_K] = 0.01;
+    c.tune_iters = 0;
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_RANGE);
+    c.tune_iters = 150;
+    sc.T = 30; /* observations at t = 40 lie past it */
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(e.message, "past the scene's T") != NULL);
+    sc.T = T;
+    sc.k = 0;
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(e.message, "cannot learn k") != NULL);
+    sc.k = 0.06;
+    impinn_observations_destroy(&o);
+    CHECK(impinn_observations_parse(&o, "u,v,t,V\n0.5,0.5,0,0.2\n0.2,0.5,0,0.1\n", 36, "t0",
+                                    T, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(e.message, "every observation is at t = 0") != NULL);
+    CHECK(m == NULL && r.iterations == 0x5a5a5a5a); /* the report is untouched */
+    impinn_observations_destroy(&o);
+}
+
 static void suite_inverse(void)
 {
     RUN(inverse_observations_parse_sorts_by_time_and_saves_what_it_read);
@@ -477,4 +596,6 @@ static void suite_inverse(void)
     RUN(inverse_pinn_without_observations_learns_nothing_bit_for_bit);
     RUN(inverse_pinn_learns_in_data_windows_and_resumes_bit_for_bit);
     RUN(inverse_pinn_refuses_learning_without_marching_and_bad_starts);
+    RUN(inverse_pinn_fit_recovers_k_from_observations_of_its_own_recipe);
+    RUN(inverse_pinn_fit_refuses_what_it_cannot_fit);
 }
