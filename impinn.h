@@ -7494,12 +7494,20 @@ static int impinn__march_check(const impinn_progress *pr, void *u)
     return m->user_stopped || m->timed_out;
 }
 
+/* The last window of a march to t (the window that holds t). */
+static int impinn__march_last(const impinn_pinn_config *c, double T, double t)
+{
+    int last = 0;
+    while (impinn_march_edge(c, T, last + 1) < t * (1 - 1e-12)) ++last;
+    return last;
+}
+
 IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, double seconds,
                                            int64_t iters, impinn_progress_fn callback,
                                            void *user, impinn_error *err)
 {
     double end;
-    int last = 0;
+    int last;
     impinn_result r = IMPINN_OK;
     if (!p || !p->cfg.march || !(seconds > 0 || iters > 0) || !(t_until > 0) ||
         t_until > p->scene.T)
@@ -7507,7 +7515,7 @@ IMPINN_DEF impinn_result impinn_pinn_march(impinn_pinn *p, double t_until, doubl
                             "impinn_pinn_march: needs a marching model, a time or iteration "
                             "budget and 0 < t_until <= T (t_until = %g)", t_until);
     end = impinn_seconds() + (seconds > 0 ? seconds : 0.0);
-    while (impinn_march_edge(&p->cfg, p->scene.T, last + 1) < t_until * (1 - 1e-12)) ++last;
+    last = impinn__march_last(&p->cfg, p->scene.T, t_until);
     while (p->win <= last) {
         impinn__march_stop m;
         const int64_t done = p->win_iter;
@@ -10704,14 +10712,6 @@ static double impinn__pfit_retrain(impinn__pfit *F, const impinn_pinn *B, const 
     return S;
 }
 
-/* The last window of a march to t. */
-static int impinn__pfit_last(const impinn_pinn_config *c, double T, double t)
-{
-    int last = 0;
-    while (impinn_march_edge(c, T, last + 1) < t * (1 - 1e-12)) ++last;
-    return last;
-}
-
 IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn_observations *obs,
                                          const impinn_pinn_fit_config *cfg,
                                          impinn_fit_report *out, impinn_pinn **model,
@@ -10773,7 +10773,7 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
         horizon[s] = obs->n_times - 1 -
                      (stages > 1 ? (stages - 1 - s) * (obs->n_times - 1 - j0) / (stages - 1) : 0);
         steps[s] = cfg->stage_iterations ? cfg->stage_iterations : s == 0 ? 2 : 1;
-        last[s] = impinn__pfit_last(&first, scene->T, obs->times[horizon[s]]);
+        last[s] = impinn__march_last(&first, scene->T, obs->times[horizon[s]]);
         F.tune_left += (double)steps[s] * (F.f.p + 2) * (last[s] + 1);
     }
     F.fresh_left = last[stages - 1] + 1;
