@@ -48,7 +48,7 @@ $(B)/flags: FORCE | $(B)
 FORCE:
 $(B)/%: examples/%.c $(wildcard examples/*.h) $(HEADER) $(B)/flags | $(B)
 	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
-$(B)/%: bench/%.c $(HEADER) $(B)/flags | $(B)
+$(B)/%: bench/%.c bench/bench_common.h $(wildcard examples/*.h) $(HEADER) $(B)/flags | $(B)
 	$(CC) $(CFLAGS) -I. -o $@ $< $(LDLIBS)
 
 $(B)/tests/run_float: $(TEST_SRC) | $(B)/tests

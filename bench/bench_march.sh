@@ -3,6 +3,7 @@
 # the core it runs on; run two rows side by side only on an idle machine with >= 2 cores).
 #   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation screen300 state
 #                                       focus30 flat flat2 soap soap30 pseudo pool decay rings
+#                                       origin
 # Each row writes bench/results/march/<name>.txt (the train summary and the score table);
 # screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
 # numbers depend on the machine; the table in README says which. screen300 is equal work
@@ -157,6 +158,12 @@ for r in "$@"; do
         R=bench/results/long_horizon/avx512     # the 30-minute t <= 500 command (2 threads)
         row recipe30_budget3000 500 30 --set decay_budget=3000
         R=bench/results/march ;;
+    origin)                                     # where the t <= 2000 30-minute model's
+        mkdir -p bench/results/long_horizon/origin # error is made (run long30 first)
+        {
+            echo "# build/error_origin DIR/model.ckpt on the model of the long30 row"
+            "$B/error_origin" "$W/long30/model.ckpt" | sed "s|$W/long30|DIR|"
+        } >bench/results/long_horizon/origin/long30.txt ;;
     rings)                                      # the truth's V at t = 500 on four surfaces
         F=bench/results/long_horizon/flat
         for sc in cloth flat_scene cloth_no_ic_noise cloth_no_grf; do

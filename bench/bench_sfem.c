@@ -11,6 +11,7 @@
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "bench_common.h"
+#include "../examples/common.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -80,7 +81,6 @@ int main(int argc, char **argv)
     int count = 5, steps = 200, i, d, ok = 1, th, maxth = 1;
     double med, base = 0.0;
     impinn_scene scene;
-    impinn_error err;
     double *times;
     char fx[160];
     for (i = 1; i < argc; ++i) {
@@ -112,12 +112,7 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    impinn_scene_init_flat(&scene);
-    if ((scene_path ? impinn_scene_load(&scene, scene_path, &err)
-                    : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK) {
-        fprintf(stderr, "bench_sfem: %s\n", err.message);
-        return 1;
-    }
+    if ((i = ex_scene("bench_sfem", scene_path, NULL, 0, &scene)) != 0) return i;
     times = (double *)malloc(sizeof(double) * (size_t)steps);
     if (!times) return 1;
     printf("bench_sfem: scene %s (%s), dt 1, IMEX, lumped mass, Jacobi-PCG tol 1e-10, "

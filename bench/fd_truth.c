@@ -232,7 +232,7 @@ int main(int argc, char **argv)
         if (!ok) return 2;
         i += takes;
     }
-    if (!(nt = ex_times(PROG, tlist, times, MAX_TIMES))) return 2;
+    if (!(nt = ex_times(PROG, "--times", tlist, times, MAX_TIMES))) return 2;
     if ((rc = ex_scene(PROG, scene_path, sets, nsets, &scene)) != 0) return rc;
     if (!fd_setup(&G, &scene, (int)n))
         return fprintf(stderr, PROG ": out of memory at n = %ld\n", n), 1;

@@ -136,8 +136,8 @@ static int parse_times(const char *s, layout *L)
         const double t = strtod(s, &end);
         if (end == s || !(t > 0) || (L->nt && t <= L->times[L->nt - 1])) return 0;
         L->times[L->nt++] = t;
+        if ((*end && *end != ',') || (*end == ',' && !end[1])) return 0; /* "a,b," too */
         s = *end == ',' ? end + 1 : end;
-        if (*end && *end != ',') return 0;
     }
     return L->nt > 0 && !*s;
 }

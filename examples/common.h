@@ -244,23 +244,28 @@ static inline int ex_scene(const char *prog, const char *path, const char *const
     return 0;
 }
 
-/* "100,200,500" (--times) into times[] (at most max), ascending and >= 0: the count, or 0
-   with "<prog>: --times '<list>': expected ascending times >= 0" on stderr. */
-static inline int ex_times(const char *prog, const char *list, double *times, int max)
+/* "100,200,500" (the list of `flag`) into times[] (at most max), ascending and >= 0: the
+   count, or 0 with "<prog>: <flag> '<list>': expected at most <max> ascending times >= 0" on
+   stderr (also for an empty list, a trailing comma or more than max times). */
+static inline int ex_times(const char *prog, const char *flag, const char *list, double *times,
+                           int max)
 {
     int n = 0;
     const char *p = list;
-    while (p && *p && n < max) {
+    while (p && *p) {
         char *end;
-        times[n] = strtod(p, &end);
-        if (end == p || (*end && *end != ',') || !(times[n] >= 0) ||
-            (n && times[n] <= times[n - 1]))
-            return fprintf(stderr, "%s: --times '%s': expected ascending times >= 0\n", prog,
-                           list),
-                   0;
-        ++n;
+        double t = n < max ? strtod(p, &end) : -1.0;
+        if (n >= max || end == p || (*end && *end != ',') || (*end == ',' && !end[1]) ||
+            !(t >= 0) || (n && t <= times[n - 1])) {
+            n = 0;
+            break;
+        }
+        times[n++] = t;
         p = *end ? end + 1 : end;
     }
+    if (!n)
+        fprintf(stderr, "%s: %s '%s': expected at most %d ascending times >= 0\n", prog, flag,
+                list ? list : "", max);
     return n;
 }
 

@@ -7,6 +7,7 @@
      --out DIR   where the PNGs go (default out/geometry; created if missing) */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
+#include "common.h"
 
 #include <errno.h>
 #include <math.h>
@@ -158,12 +159,7 @@ int main(int argc, char **argv)
     int rc = parse_options(argc, argv, &o);
     if (rc >= 0) return rc;
 
-    impinn_scene_init_flat(&scene); /* a defined scene even if loading fails (and for gcc) */
-    if ((o.scene_path ? impinn_scene_load(&scene, o.scene_path, &err)
-                      : impinn_scene_init_cloth(&scene, &err)) != IMPINN_OK) {
-        fprintf(stderr, "geometry: %s\n", err.message);
-        return 1;
-    }
+    if ((rc = ex_scene("geometry", o.scene_path, NULL, 0, &scene)) != 0) return rc;
     printf("geometry: scene %s, effects %s, grid %ld x %ld\n",
            o.scene_path ? o.scene_path : "<default cloth>",
            impinn_scene_effects_string(&scene, fx, sizeof fx), o.n, o.n);

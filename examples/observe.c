@@ -59,7 +59,7 @@ int main(int argc, char **argv)
         i += takes;
     }
     if (!out) return usage(), 2;
-    if (!(nt = ex_times(PROG, tlist, times, MAX_TIMES))) return 2;
+    if (!(nt = ex_times(PROG, "--times", tlist, times, MAX_TIMES))) return 2;
     if ((rc = ex_scene(PROG, scene_path, sets, nsets, &scene)) != 0) return rc;
     impinn_sfem_config_init(&opt);
     opt.n = (int)n;

@@ -66,9 +66,7 @@ static int compute_v(const char *ckpt, const char *scene, int n, double *t, impi
     } else { /* the SFEM's V, interpolated onto the render mesh */
         impinn_sfem s;
         impinn_sfem_config o;
-        impinn_scene_init_flat(sc);
-        if (scene ? impinn_scene_load(sc, scene, &err) : impinn_scene_init_cloth(sc, &err))
-            return ex_fail("render", &err);
+        if ((i = ex_scene("render", scene, NULL, 0, sc)) != 0) return i;
         if (*t < 0) *t = sc->T;
         impinn_sfem_config_init(&o);
         o.n = n;

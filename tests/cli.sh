@@ -287,6 +287,35 @@ if have train && have probe; then
             fail march_diagnose_rate_at_the_pool_is_the_window_scale "$(head -c 600 "$tmp/diag.out")"
         fi
     fi
+    # error_origin: the SFEM restarted from the model at t0 = 0 is the truth itself (the hard
+    # initial condition is the scene's, vertex for vertex), and restarted at t0 = t it has the
+    # model's own error at t up to the mesh's interpolation of the model (within 10% at n = 120)
+    if have error_origin; then
+        help error_origin_help error_origin
+        expect error_origin_refuses_decreasing_restarts 2 "--from '5,2': expected at most 32 ascending" \
+            error_origin "$tmp/m_straight/model.ckpt" --from 5,2
+        expect error_origin_refuses_a_trailing_comma_in_restarts 2 "--from '1,': expected" \
+            error_origin "$tmp/m_straight/model.ckpt" --from 1,
+        expect error_origin_refuses_an_unknown_option 2 "unknown option '--grd'" \
+            error_origin "$tmp/m_straight/model.ckpt" --grd 8
+        expect error_origin_refuses_a_restart_past_the_horizon 2 "t0 = 7 is past the model's horizon 5" \
+            error_origin "$tmp/m_straight/model.ckpt" --from 0,7
+        expect error_origin_refuses_times_past_the_scene_end 2 "past the scene's T = 2000" \
+            error_origin "$tmp/m_straight/model.ckpt" 2500
+        if "$B/error_origin" "$tmp/m_straight/model.ckpt" --n 120 --grid 32 --from 0,2,5 2 5 \
+            >"$tmp/origin.out" 2>&1 &&
+            awk '$1 == "0" && $2 == "|" { zero = ($3 < 1e-4 && $5 < 1e-4 && $6 < 1e-4 && $8 < 1e-4) }
+                 $1 == "2" && $2 == "|" { at2 = $5 }
+                 $1 == "5" && $2 == "|" { at5 = $6 }
+                 $1 == "model" { m2 = $5; m5 = $8 }
+                 function near(a, b) { return a > 0 && b > 0 && a < 1.1 * b && b < 1.1 * a }
+                 END { exit !(zero && near(at2, m2) && near(at5, m5)) }' "$tmp/origin.out"; then
+            ok error_origin_restart_at_zero_is_the_truth_and_at_t_the_model
+        else
+            fail error_origin_restart_at_zero_is_the_truth_and_at_t_the_model \
+                "$(head -c 600 "$tmp/origin.out")"
+        fi
+    fi
     # inverse_bias: the SFEM at k x 1.01 in the model's place gives back k +1% (log 1.01) and
     # the other coefficients 0 through the central-difference sensitivities, at both snapshot
     # sets; the model's rows are finite
@@ -294,6 +323,8 @@ if have train && have probe; then
         help inverse_bias_help inverse_bias
         expect inverse_bias_refuses_decreasing_times 2 "bad value '5,2' for --times" \
             inverse_bias --times 5,2
+        expect inverse_bias_refuses_a_trailing_comma_in_times 2 "bad value '2,5,' for --times" \
+            inverse_bias --times 2,5,
         if "$B/inverse_bias" "$tmp/m_straight/model.ckpt" --n 40 --dt 0.5 --truth-n 40 \
             --truth-dt 0.5 --times 2,5 --points 300 >"$tmp/ib.out" 2>&1 &&
             awk 'function a(x) { sub(/%/, "", x); x += 0; return x < 0 ? -x : x }
@@ -572,6 +603,7 @@ if have infer && have observe; then
     expect infer_set_reaches_the_training_configuration 1 "key 'pinn.soap_every': -1 is out of range" infer "$tmp/obs_ok.csv" --set soap_every=-1
     expect infer_refuses_an_unknown_training_field 2 "--set: pinn.widht: no such numeric field" infer "$tmp/obs_ok.csv" --set widht=64
     expect observe_refuses_an_unknown_coefficient 2 "--set 'Q=1': 'Q' is not a coefficient" observe "$tmp/o.csv" --set Q=1
+    expect observe_refuses_a_trailing_comma_in_times 2 "--times '5,10,': expected" observe "$tmp/o.csv" --times 5,10,
     gone infer_bad_file_makes_no_folder "$work/out"
     if "$B/observe" "$tmp/o.csv" --set k=0.062 --times 5,10 --points 300 --n 24 --dt 0.5 \
         >"$tmp/stdout" 2>"$tmp/stderr" &&
