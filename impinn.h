@@ -10290,19 +10290,27 @@ typedef struct impinn__fit {
     impinn_fit_report *rep;
 } impinn__fit;
 
+/* The scene at coordinates x: the fit's scene with the learned coefficients replaced. */
+static impinn_result impinn__fit_scene(const impinn__fit *f, const double *x, impinn_scene *sc)
+{
+    int j;
+    *sc = *f->scene;
+    for (j = 0; j < f->p; ++j)
+        *impinn__coef_field(sc, f->idx[j]) = impinn__fit_value(f->idx[j], x[j]);
+    return impinn_scene_prepare(sc, NULL);
+}
+
 /* r = model - observation for the coordinates x; returns the sum of squares, or NaN when the
    solver fails (a trial the step control then rejects). */
 static double impinn__fit_run(impinn__fit *f, const double *x, double *r)
 {
-    impinn_scene sc = *f->scene;
+    impinn_scene sc;
     impinn_sfem s;
     double sum = 0.0;
     size_t q = 0, i;
     int j, ok = 1;
-    for (j = 0; j < f->p; ++j)
-        *impinn__coef_field(&sc, f->idx[j]) = impinn__fit_value(f->idx[j], x[j]);
     f->rep->solves++;
-    if (impinn_scene_prepare(&sc, NULL) != IMPINN_OK ||
+    if (impinn__fit_scene(f, x, &sc) != IMPINN_OK ||
         impinn_sfem_create(&s, &sc, &f->sfem, NULL) != IMPINN_OK)
         return NAN;
     for (j = 0; j < f->obs->n_times && ok; ++j) {
@@ -10441,12 +10449,11 @@ static void impinn__fit_append(const impinn__fit *f, const double *x, char *line
    (G' the clusters that hold a residual)
    (cluster-robust, CR1): residuals that are correlated inside a cluster, as a forward
    model's smooth error is, then count as one sample each, not as independent ones. */
-static void impinn__fit_spread(impinn__fit *f, const double *A, const double *J, const double *r,
-                               const int *cluster, int G)
+static void impinn__fit_spread(impinn__fit *f, size_t m, const double *A, const double *J,
+                               const double *r, const int *cluster, int G)
 {
     enum { C = IMPINN_COEF_COUNT };
     const int p = f->p;
-    const size_t m = f->m;
     double Ainv[C * C], B[C * C], e[C], col[C], *sg = NULL, factor;
     int j, k, a, b, g, ok = 1;
     size_t q;
@@ -10527,7 +10534,7 @@ static impinn_result impinn__fit_level(impinn__fit *f, const impinn_fit_config *
             for (q = 0; q < m; ++q) J[(size_t)j * m + q] = (J[(size_t)j * m + q] - r[q]) / h;
         }
         impinn__fit_normal(p, m, J, r, A, g);
-        impinn__fit_spread(f, A, J, r, NULL, 0);
+        impinn__fit_spread(f, m, A, J, r, NULL, 0);
         for (tries = 0; tries < 12 && !accepted; ++tries) {
             if (impinn__fit_step(p, A, g, lambda, d)) {
                 for (j = 0; j < p; ++j) xt[j] = impinn__fit_clamp(f->idx[j], x[j] + d[j]);
@@ -10633,17 +10640,8 @@ typedef struct impinn__pfit {
     double sec_iter, sec_window; /* measured: seconds an iteration, and a window's overhead */
     double fresh_left, tune_left; /* windows of the plan still to train, each kind */
     int64_t last_iters;       /* iterations a window of the last warm-started march */
+    impinn_scene *sc;         /* a trial's scene (large: one buffer for every march) */
 } impinn__pfit;
-
-/* The scene at coordinates x. */
-static impinn_result impinn__pfit_scene(const impinn__pfit *F, const double *x, impinn_scene *sc)
-{
-    int j;
-    *sc = *F->f.scene;
-    for (j = 0; j < F->f.p; ++j)
-        *impinn__coef_field(sc, F->f.idx[j]) = impinn__fit_value(F->f.idx[j], x[j]);
-    return impinn_scene_prepare(sc, NULL);
-}
 
 /* Iterations a window of the given kind gets now: as configured without a budget, else
    scaled so that the plan's windows still to train end at the deadline. */
@@ -10680,7 +10678,6 @@ static double impinn__pfit_resid(impinn__pfit *F, impinn_pinn *q, size_t rows, d
 static double impinn__pfit_retrain(impinn__pfit *F, const impinn_pinn *B, const double *x,
                                    int last, size_t rows, double *r, impinn_pinn **out)
 {
-    impinn_scene *sc = IMPINN__CAST(impinn_scene *, impinn__calloc(1, sizeof *sc));
     impinn_pinn *q = NULL;
     const int64_t iters = impinn__pfit_iters(F, F->cfg->tune_iters);
     const size_t bytes = B->n_params * sizeof(impinn_real);
@@ -10688,9 +10685,8 @@ static double impinn__pfit_retrain(impinn__pfit *F, const impinn_pinn *B, const 
     int k, ok;
     *out = NULL;
     F->f.rep->solves++;
-    ok = sc && impinn__pfit_scene(F, x, sc) == IMPINN_OK &&
-         impinn_pinn_create(&q, sc, &F->tune, NULL) == IMPINN_OK;
-    IMPINN_FREE(sc);
+    ok = impinn__fit_scene(&F->f, x, F->sc) == IMPINN_OK &&
+         impinn_pinn_create(&q, F->sc, &F->tune, NULL) == IMPINN_OK;
     for (k = 0; ok && k <= last; ++k) {
         double t1 = impinn_seconds();
         memcpy(q->params, k < B->win ? B->wstore + (size_t)k * B->n_params : B->params, bytes);
@@ -10727,7 +10723,7 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
     double t0 = impinn_seconds();
     double A[C * C], S = NAN;
     int horizon[64], steps[64], last[64], stages, s, c, j, j0, it;
-    size_t i;
+    size_t i, k;
     impinn_result res = IMPINN_OK;
     if (!scene || !obs || !cfg || !out || !obs->n)
         return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_fit: NULL argument or no "
@@ -10782,25 +10778,25 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
     F.pred = IMPINN__CAST(impinn_prediction *, impinn__calloc(obs->n, sizeof *F.pred));
     F.cluster = IMPINN__CAST(int *, impinn__calloc(F.f.m, sizeof(int)));
     sc = IMPINN__CAST(impinn_scene *, impinn__calloc(1, sizeof *sc));
+    F.sc = sc;
     if (!r || !F.uvt || !F.pred || !F.cluster || !sc) {
         res = impinn__fail(err, IMPINN_ERR_NOMEM, "impinn_pinn_fit: out of memory");
         goto done;
     }
     rt = r + F.f.m;
     J = r + 2 * F.f.m; /* column j at J + j m */
-    for (j = 0, i = 0; i < obs->n; ++i) {
+    for (j = 0, i = 0, k = 0; i < obs->n; ++i) {
         const impinn_observation *o = obs->rows + i;
         const int cu = o->u < 1.0 ? (int)(4.0 * o->u) : 3, cv = o->v < 1.0 ? (int)(4.0 * o->v) : 3;
         while (i >= obs->first[j + 1]) ++j; /* j: the row's time */
         F.uvt[3 * i] = o->u;
         F.uvt[3 * i + 1] = o->v;
         F.uvt[3 * i + 2] = o->t;
-        F.cluster[obs->has_U ? 2 * i : i] = 16 * j + 4 * cv + cu;
-        if (obs->has_U) F.cluster[2 * i + 1] = 16 * j + 4 * cv + cu;
+        F.cluster[k++] = 16 * j + 4 * cv + cu; /* V's residual, then U's (impinn__pfit_resid) */
+        if (obs->has_U) F.cluster[k++] = 16 * j + 4 * cv + cu;
     }
     impinn__fit_record(&F.f, x);
-    memcpy(prev, x, sizeof x);
-    if ((res = impinn__pfit_scene(&F, x, sc)) != IMPINN_OK) {
+    if ((res = impinn__fit_scene(&F.f, x, sc)) != IMPINN_OK) {
         impinn__fail(err, res, "impinn_pinn_fit: the scene at the start values is not valid");
         goto done;
     }
@@ -10868,9 +10864,8 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
                 for (i = 0; i < m; ++i) J[j * m + i] = (J[j * m + i] - r[i]) / h;
             }
             impinn__fit_normal(F.f.p, m, J, r, A, g);
-            F.f.m = m; /* the spread over this stage's residuals (kept if the step is) */
-            memcpy(kept, rep.spread_noise, sizeof kept);
-            impinn__fit_spread(&F.f, A, J, r, F.cluster, 16 * (horizon[s] + 1));
+            memcpy(kept, rep.spread_noise, sizeof kept); /* restored if the step is not kept */
+            impinn__fit_spread(&F.f, m, A, J, r, F.cluster, 16 * (horizon[s] + 1));
             if (!impinn__fit_step(F.f.p, A, g, 1e-3, d)) { /* Q0 is the model at x now */
                 impinn_pinn_destroy(B);
                 B = Q0;
@@ -10920,7 +10915,6 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
         rep.spread[c] = sqrt(rep.spread_noise[c] * rep.spread_noise[c] +
                              rep.spread_mesh[c] * rep.spread_mesh[c]);
     }
-    F.f.m = obs->n * (obs->has_U ? 2u : 1u);
     S = impinn__pfit_resid(&F, B, obs->n, r); /* the final model over every observation */
     rep.rms = sqrt(S / (double)F.f.m);
     rep.seconds = impinn_seconds() - t0;
