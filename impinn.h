@@ -1,4 +1,4 @@
-/* impinn.h - v0.14.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.15.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -125,9 +125,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 14
+#define IMPINN_VERSION_MINOR 15
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.14.0"
+#define IMPINN_VERSION_STRING "0.15.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -1517,6 +1517,9 @@ typedef struct impinn_pinn_fit_config {
                                    1: 0 means that) */
     impinn_log_fn log_fn;       /* one line per step when non-NULL (default NULL: silent) */
     void *log_user;
+    impinn_progress_fn callback; /* after every training iteration of every march when
+                                    non-NULL; non-zero stops the fit (below) */
+    void *callback_user;
 } impinn_pinn_fit_config;
 
 /* The defaults above. */
@@ -1530,7 +1533,12 @@ IMPINN_DEF void impinn_pinn_fit_config_init(impinn_pinn_fit_config *config);
    coefficients, a start of 0 in log space, observations past the scene's T or all at
    t = 0), RANGE (bad configuration values), NOMEM, NUMERIC (a march fails at the current
    estimates), and those of impinn_pinn_create for cfg->pinn. Nothing is changed on error.
-   Thread safe for distinct arguments. */
+   INTERRUPTED (the callback stopped it) is the one exception: the fit ends where it is, as if
+   its budget had run out, and *out and *model are filled as on success with the last accepted
+   estimate and its model (the march at that estimate; a march cut short covers fewer windows,
+   and rms is NaN when it does not reach every observation). A spread the fit has not measured
+   yet (stopped before its first Jacobian) is NaN, never 0. Thread safe for distinct
+   arguments. */
 IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn_observations *obs,
                                          const impinn_pinn_fit_config *config,
                                          impinn_fit_report *out, impinn_pinn **model,
@@ -10641,6 +10649,7 @@ typedef struct impinn__pfit {
     double fresh_left, tune_left; /* windows of the plan still to train, each kind */
     int64_t last_iters;       /* iterations a window of the last warm-started march */
     impinn_scene *sc;         /* a trial's scene (large: one buffer for every march) */
+    int stopped;              /* the callback stopped a march */
 } impinn__pfit;
 
 /* Iterations a window of the given kind gets now: as configured without a budget, else
@@ -10674,7 +10683,7 @@ static double impinn__pfit_resid(impinn__pfit *F, impinn_pinn *q, size_t rows, d
 
 /* A march at coordinates x to window `last`, warm-started window by window from B (trained
    at least that far), into *out; its residuals into r. Returns the misfit (NaN on failure,
-   *out then NULL). */
+   *out then NULL; F->stopped set when the callback stopped it). */
 static double impinn__pfit_retrain(impinn__pfit *F, const impinn_pinn *B, const double *x,
                                    int last, size_t rows, double *r, impinn_pinn **out)
 {
@@ -10689,9 +10698,13 @@ static double impinn__pfit_retrain(impinn__pfit *F, const impinn_pinn *B, const 
          impinn_pinn_create(&q, F->sc, &F->tune, NULL) == IMPINN_OK;
     for (k = 0; ok && k <= last; ++k) {
         double t1 = impinn_seconds();
+        impinn_result res;
         memcpy(q->params, k < B->win ? B->wstore + (size_t)k * B->n_params : B->params, bytes);
         impinn__snapshot(q, 0); /* a rollback returns to these weights, not q's own */
-        ok = impinn_pinn_train(q, q->iteration + iters, NULL, NULL, NULL) == IMPINN_OK;
+        res = impinn_pinn_train(q, q->iteration + iters, F->cfg->callback, F->cfg->callback_user,
+                                NULL);
+        F->stopped |= res == IMPINN_ERR_INTERRUPTED;
+        ok = res == IMPINN_OK;
         t_train += impinn_seconds() - t1;
         ok = ok && (k == last || impinn_pinn_next_window(q, NULL) == IMPINN_OK);
     }
@@ -10723,6 +10736,7 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
     double t0 = impinn_seconds();
     double A[C * C], S = NAN;
     int horizon[64], steps[64], last[64], stages, s, c, j, j0, it;
+    int have_prev = 0, have_spread = 0; /* the first stage's estimate; a Jacobian's spread */
     size_t i, k;
     impinn_result res = IMPINN_OK;
     if (!scene || !obs || !cfg || !out || !obs->n)
@@ -10801,6 +10815,7 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
         goto done;
     }
     if ((res = impinn_pinn_create(&B, sc, &first, err)) != IMPINN_OK) goto done;
+    s = 0; /* the first march is the first stage's */
     if (cfg->seconds > 0.0) {
         const double work = F.fresh_left * (double)cfg->march_iters +
                             F.tune_left * (double)cfg->tune_iters;
@@ -10808,24 +10823,28 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
         res = impinn_pinn_march(B, obs->times[horizon[0]],
                                 cfg->seconds * (double)(last[0] + 1) *
                                     (double)cfg->march_iters / work,
-                                0, NULL, NULL, err);
+                                0, cfg->callback, cfg->callback_user, err);
         F.sec_iter = (impinn_seconds() - t0) / (double)(B->iteration > 0 ? B->iteration : 1);
     } else {
-        res = impinn_pinn_march(B, obs->times[horizon[0]], 0, cfg->march_iters, NULL, NULL,
-                                err);
+        res = impinn_pinn_march(B, obs->times[horizon[0]], 0, cfg->march_iters, cfg->callback,
+                                cfg->callback_user, err);
     }
     F.fresh_left -= last[0] + 1;
+    F.stopped = res == IMPINN_ERR_INTERRUPTED;
+    if (F.stopped) goto finish;
     if (res != IMPINN_OK) goto done;
     for (s = 0; s < stages; ++s) {
         const size_t rows = obs->first[horizon[s] + 1];
         const size_t m = rows * (obs->has_U ? 2u : 1u);
-        if (s == 1) memcpy(prev, x, sizeof x); /* the first stage's estimate */
+        if (s == 1) memcpy(prev, x, sizeof x), have_prev = 1; /* the first stage's estimate */
         if (s > 0) { /* march on to the new horizon, at the model's own settings */
             const int64_t n = impinn__pfit_iters(&F, cfg->march_iters);
             const int from = B->win;
-            if ((res = impinn_pinn_march(B, obs->times[horizon[s]], 0, n, NULL, NULL, err)) !=
-                IMPINN_OK)
-                goto done;
+            res = impinn_pinn_march(B, obs->times[horizon[s]], 0, n, cfg->callback,
+                                    cfg->callback_user, err);
+            F.stopped = res == IMPINN_ERR_INTERRUPTED;
+            if (F.stopped) goto finish;
+            if (res != IMPINN_OK) goto done;
             F.fresh_left -= B->win - from;
         }
         for (it = 0; it < steps[s] && m >= (size_t)F.f.p; ++it) {
@@ -10838,6 +10857,7 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
                                        (F.sec_window + 10.0 * F.sec_iter) > F.deadline)
                 break;
             S = impinn__pfit_retrain(&F, B, x, last[s], rows, r, &Q0);
+            if (F.stopped) goto finish;
             if (!impinn__finite(S)) {
                 res = impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_pinn_fit: the march at "
                                    "the current estimates fails (stage %d, t = %g)", s + 1,
@@ -10854,6 +10874,7 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
                 if (!impinn__finite(impinn__pfit_retrain(&F, B, xt, last[s], rows, J + j * m,
                                                          &q))) {
                     impinn_pinn_destroy(Q0);
+                    if (F.stopped) goto finish;
                     res = impinn__fail(err, IMPINN_ERR_NUMERIC, "impinn_pinn_fit: the march "
                                        "next to %s = %g fails", impinn__coef_names[F.f.idx[j]],
                                        impinn__fit_value(F.f.idx[j], x[j]));
@@ -10866,6 +10887,7 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
             impinn__fit_normal(F.f.p, m, J, r, A, g);
             memcpy(kept, rep.spread_noise, sizeof kept); /* restored if the step is not kept */
             impinn__fit_spread(&F.f, m, A, J, r, F.cluster, 16 * (horizon[s] + 1));
+            have_spread = 1;
             if (!impinn__fit_step(F.f.p, A, g, 1e-3, d)) { /* Q0 is the model at x now */
                 impinn_pinn_destroy(B);
                 B = Q0;
@@ -10877,6 +10899,11 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
                 xt[j] = impinn__fit_clamp(F.f.idx[j], x[j] + d[j]);
             }
             St = impinn__pfit_retrain(&F, B, xt, last[s], rows, rt, &q);
+            if (F.stopped) { /* as a rejected step: B stays the model at x */
+                impinn_pinn_destroy(Q0);
+                if (rep.iterations > 0) memcpy(rep.spread_noise, kept, sizeof kept);
+                goto finish;
+            }
             if (cfg->log_fn) {
                 char line[320];
                 impinn__fit_append(&F.f, xt, line, sizeof line,
@@ -10906,11 +10933,13 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
             impinn__fit_record(&F.f, x);
         }
     }
+finish:
     for (j = 0; j < F.f.p; ++j) {
         c = F.f.idx[j];
         rep.estimate[c] = impinn__fit_value(c, x[j]);
         const double moved = fabs(rep.estimate[c] - rep.start[c]), /* deliberately pessimistic */
-            later = stages > 1 ? fabs(rep.estimate[c] - impinn__fit_value(c, prev[j])) : 0.0;
+            later = have_prev ? fabs(rep.estimate[c] - impinn__fit_value(c, prev[j])) : 0.0;
+        if (!have_spread) rep.spread_noise[c] = NAN; /* stopped before the first Jacobian */
         rep.spread_mesh[c] = sqrt(later * later + moved * moved);
         rep.spread[c] = sqrt(rep.spread_noise[c] * rep.spread_noise[c] +
                              rep.spread_mesh[c] * rep.spread_mesh[c]);
@@ -10918,6 +10947,10 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
     S = impinn__pfit_resid(&F, B, obs->n, r); /* the final model over every observation */
     rep.rms = sqrt(S / (double)F.f.m);
     rep.seconds = impinn_seconds() - t0;
+    if (F.stopped)
+        res = impinn__fail(err, IMPINN_ERR_INTERRUPTED, "impinn_pinn_fit: stopped by the "
+                           "callback in stage %d of %d after %d accepted steps (the report "
+                           "holds the estimate so far)", s + 1, stages, rep.iterations);
 done:
     impinn_pinn_destroy(q);
     IMPINN_FREE(r);
@@ -10925,15 +10958,15 @@ done:
     IMPINN_FREE(F.pred);
     IMPINN_FREE(F.cluster);
     IMPINN_FREE(sc);
-    if (res != IMPINN_OK) {
+    if (res != IMPINN_OK && res != IMPINN_ERR_INTERRUPTED) {
         impinn_pinn_destroy(B);
         return res;
     }
     *out = rep;
     if (model) *model = B;
     else impinn_pinn_destroy(B);
-    impinn__ok(err);
-    return IMPINN_OK;
+    if (res == IMPINN_OK) impinn__ok(err);
+    return res;
 }
 
 /* ------------------------------------------------------------------------------------------
@@ -12733,6 +12766,11 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.15.0 (2026-12-18) impinn_pinn_fit_config.callback: called after every training
+           iteration of the fit's marches; non-zero stops the fit with IMPINN_ERR_INTERRUPTED
+           and the last accepted estimate and its model in the report (a spread not yet
+           measured is NaN). build/infer stops so on Ctrl-C / SIGTERM, writes its files for the
+           estimates so far and exits 130. Numbers unchanged.
      0.14.0 (2026-12-18) impinn_pinn_fit (new; build/infer's default method): the inverse
            problem by Gauss-Newton with marching PINNs as the forward model. Each trial march
            starts every window from the current model's same window (warm-started, a constant

@@ -4,7 +4,8 @@
    Levenberg-Marquardt through the SFEM (impinn_sfem_fit). Writes DIR/params.csv
    (name,estimate,spread), DIR/estimates.svg and DIR/V_t<time>.png (the model's V beside the
    observed values at each time); the PINN also DIR/model.ckpt, its model at the estimates.
-   Siblings: observe.c makes observations to try it on. */
+   Ctrl-C (or SIGTERM) stops the PINN fit at its next iteration: infer then writes the same
+   files for the estimates so far and exits 130. Siblings: observe.c makes observations. */
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "common.h"
@@ -60,7 +61,10 @@ static int report(const char *dir, const impinn_fit_report *rep, const impinn_ob
     impinn_metric_grid g;
     impinn_sfem s;
     ex_csv csv;
+    impinn_window_info w;
     int c, k, j, ok = 1;
+    w.horizon = o->times[o->n_times - 1]; /* a stopped fit's model may end before the last time */
+    if (pinn && impinn_pinn_window(pinn, &w, err) != IMPINN_OK) return 0;
     snprintf(path, sizeof path, "%s/params.csv", dir);
     if (!ex_csv_open(&csv, path, "name,estimate,spread")) return 0;
     impinn_plot_init(&plot, "ESTIMATES OVER THEIR STARTING VALUES", "STEP",
@@ -80,7 +84,7 @@ static int report(const char *dir, const impinn_fit_report *rep, const impinn_ob
         impinn_metric_grid_create(&g, scene, N, err) != IMPINN_OK)
         return 0;
     if (!pinn) ok = impinn_sfem_create(&s, scene, opt, err) == IMPINN_OK;
-    for (j = 0; j < o->n_times && ok; ++j) {
+    for (j = 0; j < o->n_times && o->times[j] <= w.horizon && ok; ++j) {
         if (pinn) ok = impinn_pinn_eval_grid(pinn, &g, o->times[j], NULL, V, err) == IMPINN_OK;
         else if ((ok = impinn_sfem_advance_to(&s, o->times[j], err) == IMPINN_OK))
             impinn_sfem_eval_grid(&s, &g, NULL, V);
@@ -99,17 +103,29 @@ static void log_line(void *user, const char *line)
     fflush(stdout);
 }
 
+/* After every training iteration of the fit: stop on a signal. */
+static int stop_requested(const impinn_progress *progress, void *user)
+{
+    (void)progress, (void)user;
+    return ex_stop != 0;
+}
+
 /* The PINN method: Gauss-Newton through marching PINNs (impinn_pinn_fit) in `minutes`;
-   DIR/model.ckpt is the final model, trained at the estimates. */
+   DIR/model.ckpt is the final model, trained at the estimates. Returns 1 on success, 130
+   when a signal stopped the fit (*rep and *p then hold the estimate so far), 0 on error. */
 static int fit_pinn(const impinn_scene *scene, const impinn_observations *obs,
                     impinn_pinn_fit_config *pc, double minutes, const char *dir,
                     impinn_fit_report *rep, impinn_pinn **p, impinn_error *err)
 {
     char path[1200];
-    pc->seconds = minutes * 60, pc->log_fn = log_line;
-    if (impinn_pinn_fit(scene, obs, pc, rep, p, err) != IMPINN_OK) return 0;
+    impinn_result r;
+    pc->seconds = minutes * 60, pc->log_fn = log_line, pc->callback = stop_requested;
+    ex_catch_stop();
+    r = impinn_pinn_fit(scene, obs, pc, rep, p, err);
+    if (r != IMPINN_OK && r != IMPINN_ERR_INTERRUPTED) return 0;
+    if (r == IMPINN_ERR_INTERRUPTED) fprintf(stderr, PROG ": %s\n", err->message);
     snprintf(path, sizeof path, "%s/model.ckpt", dir);
-    return impinn_pinn_save(*p, path, err) == IMPINN_OK;
+    return impinn_pinn_save(*p, path, err) == IMPINN_OK ? (r == IMPINN_OK ? 1 : 130) : 0;
 }
 
 int main(int argc, char **argv)
@@ -119,7 +135,7 @@ int main(int argc, char **argv)
     long seed = 1, n = 200;
     impinn_pinn_fit_config pc;
     double minutes = 30, dt = 1, t0;
-    int i, ok = 1;
+    int i, ok = 1, stopped;
     static impinn_scene scene, fitted; /* large: not on the stack */
     static impinn_fit_report rep;
     impinn_observations obs;
@@ -168,14 +184,16 @@ int main(int argc, char **argv)
     t0 = impinn_seconds();
     ok = strcmp(method, "sfem") ? fit_pinn(&scene, &obs, &pc, minutes, out, &rep, &p, &err)
                                 : impinn_sfem_fit(&scene, &obs, &fc, &rep, &err) == IMPINN_OK;
+    stopped = ok == 130;
     fitted = scene; /* the SFEM's pictures run at the estimates */
     for (i = 0; i < IMPINN_COEF_COUNT && ok; ++i)
         if (fc.learn & IMPINN_LEARN(i))
             ok = impinn_scene_set_coef(&fitted, i, rep.estimate[i], &err) == IMPINN_OK;
     ok = ok && report(out, &rep, &obs, p, &fitted, &fc.sfem, &err);
-    if (ok) printf(PROG ": %s fit in %.1f s; wrote %s/params.csv, estimates.svg, V_t*.png%s\n",
-                   method, impinn_seconds() - t0, out, p ? ", model.ckpt" : "");
+    if (ok) printf(PROG ": %s fit in %.1f s%s; wrote %s/params.csv, estimates.svg, V_t*.png%s\n",
+                   method, impinn_seconds() - t0, stopped ? " (stopped)" : "", out,
+                   p ? ", model.ckpt" : "");
     impinn_pinn_destroy(p);
     impinn_observations_destroy(&obs);
-    return ok ? 0 : ex_fail(PROG, &err);
+    return ok ? (stopped ? 130 : 0) : ex_fail(PROG, &err);
 }

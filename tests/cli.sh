@@ -628,6 +628,23 @@ if have infer && have observe; then
     else
         fail infer_pinn_writes_estimates_checkpoint_and_pictures "$(tail -c 300 "$tmp/stderr")"
     fi
+    # Ctrl-C stops the PINN fit: the estimates so far are written, exit 130
+    (cd "$work" && exec "$B/infer" "$tmp/o2.csv" --learn k,Dv --minutes 60 --set march_pool=4096 \
+        --out "$tmp/inf3") >"$tmp/stdout" 2>"$tmp/stderr" &
+    pid=$!
+    sleep 3
+    kill -INT "$pid"
+    wait "$pid"
+    rc=$?
+    if [ "$rc" -eq 130 ] && grep -q "stopped by the callback" "$tmp/stderr" &&
+        [ "$(wc -l <"$tmp/inf3/params.csv")" -eq 3 ] && grep -q '^k,' "$tmp/inf3/params.csv" &&
+        [ -s "$tmp/inf3/model.ckpt" ] && [ -s "$tmp/inf3/estimates.svg" ] &&
+        [ -z "$(find "$tmp/inf3" -name '*.tmp')" ]
+    then
+        ok infer_sigint_writes_the_estimates_so_far_and_exits_130
+    else
+        fail infer_sigint_writes_the_estimates_so_far_and_exits_130 "exit $rc; $(tail -c 300 "$tmp/stderr")"
+    fi
 fi
 # fd_truth: the independent finite-volume solver refuses an unstable step and a bad --set, agrees
 # with the SFEM to 0.033 in V at t = 30 (n 97 against 96; without the metric's cross terms 0.055,

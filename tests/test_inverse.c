@@ -541,6 +541,74 @@ static void inverse_pinn_fit_recovers_k_from_observations_of_its_own_recipe(void
     impinn_observations_destroy(&o);
 }
 
+/* A stop request: after `after` callback calls, or (after < 0) at the first iteration after
+   the first step's log line. */
+typedef struct inv_stop {
+    long calls, after;
+    int logged, accepted;
+} inv_stop;
+
+static int inv_stop_callback(const impinn_progress *pr, void *user)
+{
+    inv_stop *s = (inv_stop *)user;
+    (void)pr;
+    return s->after >= 0 ? ++s->calls > s->after : s->logged;
+}
+
+static void inv_stop_log(void *user, const char *line)
+{
+    inv_stop *s = (inv_stop *)user;
+    if (!s->logged) s->accepted = strstr(line, "(rejected)") == NULL;
+    s->logged = 1;
+}
+
+static void inverse_pinn_fit_stopped_by_its_callback_returns_the_estimate_so_far(void)
+{
+    impinn_observations o;
+    impinn_scene sc;
+    impinn_pinn_fit_config c;
+    impinn_fit_report r, full;
+    impinn_pinn *m = NULL;
+    impinn_window_info w;
+    impinn_prediction y;
+    impinn_error e;
+    inv_stop st;
+    double k_true, uvt[3] = {0.5, 0.5, 0};
+    const int K = IMPINN_COEF_K;
+    memset(&w, 0, sizeof w);
+    inv_pinn_fit_setup(&o, &sc, &k_true, &c);
+    /* stopped in the first march: the start, no spread measured (NaN, not 0), a model */
+    memset(&st, 0, sizeof st);
+    st.after = 10;
+    c.callback = inv_stop_callback, c.callback_user = &st;
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_INTERRUPTED);
+    CHECK(strstr(e.message, "stopped by the callback in stage 1") != NULL);
+    CHECK(m != NULL && r.iterations == 0 && r.n_history == 1 && r.solves == 0);
+    CHECK(r.estimate[K] == sc.k && r.spread[K] != r.spread[K] && r.spread[IMPINN_COEF_F0] == 0);
+    CHECK(m && impinn_pinn_iteration(m) == 11); /* the 11th call stops after its iteration */
+    CHECK(m && impinn_pinn_window(m, &w, &e) == IMPINN_OK && w.index == 0 && w.horizon > 0);
+    uvt[2] = 0.5 * w.horizon;
+    CHECK(m && impinn_pinn_predict(m, 1, uvt, 0, &y, NULL) == IMPINN_OK && impinn__finite(y.V));
+    impinn_pinn_destroy(m);
+    m = NULL;
+    /* stopped after the first step: that step's estimate, bit for bit the uninterrupted
+       fit's, with a measured spread */
+    memset(&st, 0, sizeof st);
+    st.after = -1;
+    c.callback = NULL, c.log_fn = inv_stop_log, c.log_user = &st;
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &full, NULL, &e) == IMPINN_OK && st.logged);
+    st.logged = 0;
+    c.callback = inv_stop_callback, c.callback_user = &st;
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_INTERRUPTED && m != NULL);
+    CHECK(r.iterations == st.accepted && r.n_history == 1 + st.accepted);
+    CHECK(r.estimate[K] == full.history[st.accepted][K]);
+    CHECK(st.accepted ? r.spread[K] > 0 && impinn__finite(r.spread[K]) : 1);
+    CHECK(m && impinn_pinn_window(m, &w, &e) == IMPINN_OK && w.horizon >= 20);
+    CHECK(m && impinn_scene_coef(impinn_pinn_scene(m), K) == r.estimate[K]);
+    impinn_pinn_destroy(m);
+    impinn_observations_destroy(&o);
+}
+
 static void inverse_pinn_fit_refuses_what_it_cannot_fit(void)
 {
     impinn_observations o;
@@ -598,4 +666,5 @@ static void suite_inverse(void)
     RUN(inverse_pinn_refuses_learning_without_marching_and_bad_starts);
     RUN(inverse_pinn_fit_recovers_k_from_observations_of_its_own_recipe);
     RUN(inverse_pinn_fit_refuses_what_it_cannot_fit);
+    RUN(inverse_pinn_fit_stopped_by_its_callback_returns_the_estimate_so_far);
 }
