@@ -580,8 +580,9 @@ if have hello; then
     fi
 fi
 # infer / observe: every kind of bad observation file is refused with file, line and column,
-# a non-zero exit and no output folder; observe then infer --method sfem recovers k
-if have infer && have observe; then
+# a non-zero exit and no output folder; observe then infer --method sfem recovers k; Ctrl-C
+# during the PINN fit writes the estimates so far and exits 130
+if have infer && have observe && have probe; then
     help infer_help infer
     help observe_help observe
     printf 'u,v,t,V\n0.5,0.5,10,nan\n' >"$tmp/obs_nan.csv"
@@ -638,7 +639,7 @@ if have infer && have observe; then
     rc=$?
     if [ "$rc" -eq 130 ] && grep -q "stopped by the callback" "$tmp/stderr" &&
         [ "$(wc -l <"$tmp/inf3/params.csv")" -eq 3 ] && grep -q '^k,' "$tmp/inf3/params.csv" &&
-        [ -s "$tmp/inf3/model.ckpt" ] && [ -s "$tmp/inf3/estimates.svg" ] &&
+        "$B/probe" "$tmp/inf3/model.ckpt" >/dev/null 2>&1 && [ -s "$tmp/inf3/estimates.svg" ] &&
         [ -z "$(find "$tmp/inf3" -name '*.tmp')" ]
     then
         ok infer_sigint_writes_the_estimates_so_far_and_exits_130

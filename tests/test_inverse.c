@@ -609,6 +609,42 @@ static void inverse_pinn_fit_stopped_by_its_callback_returns_the_estimate_so_far
     impinn_observations_destroy(&o);
 }
 
+/* The smallest of the log's "step S (N iterations a window)". */
+static void inv_min_iters_log(void *user, const char *line)
+{
+    long *least = (long *)user, n;
+    const char *at = strstr(line, "), step ");
+    if (at && sscanf(at, "), step %*d (%ld iterations", &n) == 1 && (*least < 0 || n < *least))
+        *least = n;
+}
+
+static void inverse_pinn_fit_under_a_wall_budget_scales_its_marches_and_reports_alike(void)
+{
+    impinn_observations o;
+    impinn_scene sc;
+    impinn_pinn_fit_config c;
+    impinn_fit_report r;
+    impinn_pinn *m = NULL;
+    impinn_window_info w;
+    impinn_error e;
+    double k_true;
+    long least = -1;
+    inv_pinn_fit_setup(&o, &sc, &k_true, &c);
+    memset(&w, 0, sizeof w);
+    c.seconds = 2; /* the iteration counts are then scaled to the machine, at least 10 */
+    c.log_fn = inv_min_iters_log, c.log_user = &least;
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_OK && m != NULL);
+    CHECK(least >= 10);
+    CHECK(r.solves % 3 == 0 && r.solves >= 3 && r.n_history == r.iterations + 1);
+    CHECK(impinn__finite(r.estimate[IMPINN_COEF_K]) && r.estimate[IMPINN_COEF_K] > 0);
+    CHECK(r.spread[IMPINN_COEF_K] > 0 && impinn__finite(r.spread[IMPINN_COEF_K]));
+    CHECK(r.seconds > 0 && impinn__finite(r.rms));
+    CHECK(m && impinn_pinn_window(m, &w, &e) == IMPINN_OK && w.horizon >= 40);
+    CHECK(m && impinn_scene_coef(impinn_pinn_scene(m), IMPINN_COEF_K) == r.estimate[IMPINN_COEF_K]);
+    impinn_pinn_destroy(m);
+    impinn_observations_destroy(&o);
+}
+
 static void inverse_pinn_fit_refuses_what_it_cannot_fit(void)
 {
     impinn_observations o;
@@ -667,4 +703,5 @@ static void suite_inverse(void)
     RUN(inverse_pinn_fit_recovers_k_from_observations_of_its_own_recipe);
     RUN(inverse_pinn_fit_refuses_what_it_cannot_fit);
     RUN(inverse_pinn_fit_stopped_by_its_callback_returns_the_estimate_so_far);
+    RUN(inverse_pinn_fit_under_a_wall_budget_scales_its_marches_and_reports_alike);
 }
