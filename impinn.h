@@ -10849,17 +10849,16 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
         const size_t rows = obs->first[horizon[s] + 1];
         const size_t m = rows * (obs->has_U ? 2u : 1u);
         if (s == 1) memcpy(prev, x, sizeof x), have_prev = 1; /* the first stage's estimate */
-        if (s > 0) { /* march on to the new horizon */
+        if (s > 0 && B->win < last[s]) { /* march on to the new horizon: B's windows stay as
+                                            they are, the new ones train as the first march's
+                                            (B, a warm-started march, has tune's constant rate) */
             const int64_t n = impinn__pfit_iters(&F, cfg->march_iters);
             const int from = B->win;
-            if (from < last[s]) { /* new windows: at the recipe's schedule, as the first
-                                     march's (a warm-started model has tune's constant rate) */
-                if ((res = impinn_pinn_next_window(B, err)) != IMPINN_OK) goto done;
-                B->cfg.lr = first.lr;
-                B->cfg.warmup_iters = first.warmup_iters;
-                B->cfg.decay_rate = first.decay_rate;
-                B->cfg.log_every = first.log_every; /* F.tune's four changes undone */
-            }
+            if ((res = impinn_pinn_next_window(B, err)) != IMPINN_OK) goto done;
+            B->cfg.lr = first.lr;
+            B->cfg.warmup_iters = first.warmup_iters;
+            B->cfg.decay_rate = first.decay_rate;
+            B->cfg.log_every = first.log_every; /* F.tune's four changes undone */
             res = impinn_pinn_march(B, obs->times[horizon[s]], 0, n, cfg->callback,
                                     cfg->callback_user, err);
             F.stopped = res == IMPINN_ERR_INTERRUPTED;
@@ -10919,7 +10918,7 @@ IMPINN_DEF impinn_result impinn_pinn_fit(const impinn_scene *scene, const impinn
                 xt[j] = impinn__fit_clamp(F.f.idx[j], x[j] + d[j]);
             }
             St = impinn__pfit_retrain(&F, B, xt, last[s], rows, rt, &q);
-            if (F.stopped) { /* as a rejected step: B stays the model at x */
+            if (F.stopped) { /* the step is dropped: B, the model it started from, stays */
                 impinn_pinn_destroy(Q0);
                 if (rep.iterations > 0) memcpy(rep.spread_noise, kept, sizeof kept);
                 goto finish;

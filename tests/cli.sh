@@ -582,7 +582,7 @@ fi
 # infer / observe: every kind of bad observation file is refused with file, line and column,
 # a non-zero exit and no output folder; observe then infer --method sfem recovers k; Ctrl-C
 # during the PINN fit writes the estimates so far and exits 130
-if have infer && have observe && have probe; then
+if have infer && have observe; then
     help infer_help infer
     help observe_help observe
     printf 'u,v,t,V\n0.5,0.5,10,nan\n' >"$tmp/obs_nan.csv"
@@ -629,15 +629,17 @@ if have infer && have observe && have probe; then
     else
         fail infer_pinn_writes_estimates_checkpoint_and_pictures "$(tail -c 300 "$tmp/stderr")"
     fi
-    # Ctrl-C stops the PINN fit: the estimates so far are written, exit 130
-    (cd "$work" && exec "$B/infer" "$tmp/o2.csv" --learn k,Dv --minutes 60 --set march_pool=4096 \
+    # Ctrl-C stops the PINN fit: the estimates so far are written, exit 130. A background job
+    # starts with SIGINT ignored until infer installs its handler, so the signal is repeated
+    # (an exited infer stays a zombie until the wait: a bounded loop).
+    (cd "$work" && exec "$B/infer" "$tmp/o2.csv" --learn k,Dv --minutes 2 --set march_pool=4096 \
         --out "$tmp/inf3") >"$tmp/stdout" 2>"$tmp/stderr" &
     pid=$!
-    sleep 3
-    kill -INT "$pid"
+    sleep 2
+    for i in 1 2 3 4 5; do kill -INT "$pid" 2>/dev/null || break; sleep 1; done
     wait "$pid"
     rc=$?
-    if [ "$rc" -eq 130 ] && grep -q "stopped by the callback" "$tmp/stderr" &&
+    if [ "$rc" -eq 130 ] && have probe && grep -q "stopped by the callback" "$tmp/stderr" &&
         [ "$(wc -l <"$tmp/inf3/params.csv")" -eq 3 ] && grep -q '^k,' "$tmp/inf3/params.csv" &&
         "$B/probe" "$tmp/inf3/model.ckpt" >/dev/null 2>&1 && [ -s "$tmp/inf3/estimates.svg" ] &&
         [ -z "$(find "$tmp/inf3" -name '*.tmp')" ]

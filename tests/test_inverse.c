@@ -541,28 +541,39 @@ static void inverse_pinn_fit_recovers_k_from_observations_of_its_own_recipe(void
     impinn_observations_destroy(&o);
 }
 
-/* A stop request: after `after` callback calls, or (after < 0) at the first iteration after
-   the first step's log line. */
+/* A stop request: after `after` callback calls (after >= 0), at the first iteration after the
+   first step's log line (-1), or never (-2: only counting). The log notes whether that step
+   was accepted and the calls made by then; after it, iterations at a rate other than tune_lr
+   are counted (the later stages' new windows, at the recipe's schedule). */
 typedef struct inv_stop {
-    long calls, after;
+    long calls, after, calls_at_log, recipe_iters;
     int logged, accepted;
+    double tune_lr, max_lr;
 } inv_stop;
 
 static int inv_stop_callback(const impinn_progress *pr, void *user)
 {
     inv_stop *s = (inv_stop *)user;
-    (void)pr;
-    return s->after >= 0 ? ++s->calls > s->after : s->logged;
+    ++s->calls;
+    if (s->logged && pr->losses.lr != s->tune_lr) s->recipe_iters++;
+    if (s->logged && pr->losses.lr > s->max_lr) s->max_lr = pr->losses.lr;
+    return s->after >= 0 ? s->calls > s->after : s->after == -1 && s->logged;
 }
 
 static void inv_stop_log(void *user, const char *line)
 {
     inv_stop *s = (inv_stop *)user;
-    if (!s->logged) s->accepted = strstr(line, "(rejected)") == NULL;
+    if (!s->logged) s->accepted = strstr(line, "(rejected)") == NULL, s->calls_at_log = s->calls;
     s->logged = 1;
 }
 
-static void inverse_pinn_fit_stopped_by_its_callback_returns_the_estimate_so_far(void)
+static void inv_stop_at(inv_stop *s, long after)
+{
+    memset(s, 0, sizeof *s);
+    s->after = after;
+}
+
+static void inverse_pinn_fit_new_windows_at_the_recipe_rate_and_a_stop_returns_the_estimate_so_far(void)
 {
     impinn_observations o;
     impinn_scene sc;
@@ -575,12 +586,25 @@ static void inverse_pinn_fit_stopped_by_its_callback_returns_the_estimate_so_far
     inv_stop st;
     double k_true, uvt[3] = {0.5, 0.5, 0};
     const int K = IMPINN_COEF_K;
+    long W;
     memset(&w, 0, sizeof w);
     inv_pinn_fit_setup(&o, &sc, &k_true, &c);
-    /* stopped in the first march: the start, no spread measured (NaN, not 0), a model */
-    memset(&st, 0, sizeof st);
-    st.after = 10;
     c.callback = inv_stop_callback, c.callback_user = &st;
+    c.log_fn = inv_stop_log, c.log_user = &st;
+    /* the uninterrupted fit, counting: the first step's log comes after the first march (W
+       windows of 400 iterations) and three marches of W windows of 150 (reference, column,
+       trial) */
+    inv_stop_at(&st, -2);
+    st.tune_lr = c.tune_lr;
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &full, NULL, &e) == IMPINN_OK && st.logged);
+    W = st.calls_at_log / 850;
+    CHECK(W >= 1 && st.calls_at_log == 850 * W);
+    /* the second stage's new windows train at the recipe's schedule (warm-up and decay from
+       3e-3), whole windows of march_iters, not at the warm-started marches' tune_lr */
+    CHECK(st.recipe_iters > 0 && st.recipe_iters % c.march_iters == 0);
+    CHECK(st.max_lr > 2 * c.tune_lr);
+    /* stopped in the first march: the start, no spread measured (NaN, not 0), a model */
+    inv_stop_at(&st, 10);
     CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_INTERRUPTED);
     CHECK(strstr(e.message, "stopped by the callback in stage 1") != NULL);
     CHECK(m != NULL && r.iterations == 0 && r.n_history == 1 && r.solves == 0);
@@ -591,14 +615,25 @@ static void inverse_pinn_fit_stopped_by_its_callback_returns_the_estimate_so_far
     CHECK(m && impinn_pinn_predict(m, 1, uvt, 0, &y, NULL) == IMPINN_OK && impinn__finite(y.V));
     impinn_pinn_destroy(m);
     m = NULL;
+    /* stopped in the Jacobian's column march, then in the trial march: the start and the first
+       march's model (the step's marches are dropped); the spread is measured only once the
+       column is */
+    inv_stop_at(&st, 550 * W + 5);
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_INTERRUPTED && m != NULL);
+    CHECK(r.iterations == 0 && r.solves == 2 && r.estimate[K] == sc.k);
+    CHECK(r.spread[K] != r.spread[K] && m && impinn_pinn_iteration(m) == 400 * W);
+    impinn_pinn_destroy(m);
+    m = NULL;
+    inv_stop_at(&st, 700 * W + 5);
+    CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_INTERRUPTED && m != NULL);
+    CHECK(r.iterations == 0 && r.solves == 3 && r.estimate[K] == sc.k && !st.logged);
+    CHECK(r.spread[K] > 0 && impinn__finite(r.spread[K]));
+    CHECK(m && impinn_pinn_iteration(m) == 400 * W);
+    impinn_pinn_destroy(m);
+    m = NULL;
     /* stopped after the first step: that step's estimate, bit for bit the uninterrupted
        fit's, with a measured spread */
-    memset(&st, 0, sizeof st);
-    st.after = -1;
-    c.callback = NULL, c.log_fn = inv_stop_log, c.log_user = &st;
-    CHECK(impinn_pinn_fit(&sc, &o, &c, &full, NULL, &e) == IMPINN_OK && st.logged);
-    st.logged = 0;
-    c.callback = inv_stop_callback, c.callback_user = &st;
+    inv_stop_at(&st, -1);
     CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_ERR_INTERRUPTED && m != NULL);
     CHECK(r.iterations == st.accepted && r.n_history == 1 + st.accepted);
     CHECK(r.estimate[K] == full.history[st.accepted][K]);
@@ -631,10 +666,11 @@ static void inverse_pinn_fit_under_a_wall_budget_scales_its_marches_and_reports_
     long least = -1;
     inv_pinn_fit_setup(&o, &sc, &k_true, &c);
     memset(&w, 0, sizeof w);
-    c.seconds = 2; /* the iteration counts are then scaled to the machine, at least 10 */
+    c.seconds = 2; /* the iteration counts are then scaled to the machine, at least 10: */
+    c.march_iters = c.tune_iters = 100000; /* unscaled, hours */
     c.log_fn = inv_min_iters_log, c.log_user = &least;
     CHECK(impinn_pinn_fit(&sc, &o, &c, &r, &m, &e) == IMPINN_OK && m != NULL);
-    CHECK(least >= 10);
+    CHECK(least >= 10 && least < c.tune_iters / 100); /* scaled down, at least 10 */
     CHECK(r.solves % 3 == 0 && r.solves >= 3 && r.n_history == r.iterations + 1);
     CHECK(impinn__finite(r.estimate[IMPINN_COEF_K]) && r.estimate[IMPINN_COEF_K] > 0);
     CHECK(r.spread[IMPINN_COEF_K] > 0 && impinn__finite(r.spread[IMPINN_COEF_K]));
@@ -702,6 +738,6 @@ static void suite_inverse(void)
     RUN(inverse_pinn_refuses_learning_without_marching_and_bad_starts);
     RUN(inverse_pinn_fit_recovers_k_from_observations_of_its_own_recipe);
     RUN(inverse_pinn_fit_refuses_what_it_cannot_fit);
-    RUN(inverse_pinn_fit_stopped_by_its_callback_returns_the_estimate_so_far);
+    RUN(inverse_pinn_fit_new_windows_at_the_recipe_rate_and_a_stop_returns_the_estimate_so_far);
     RUN(inverse_pinn_fit_under_a_wall_budget_scales_its_marches_and_reports_alike);
 }
