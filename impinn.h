@@ -1,4 +1,4 @@
-/* impinn.h - v0.15.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.16.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -125,9 +125,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 15
+#define IMPINN_VERSION_MINOR 16
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.15.0"
+#define IMPINN_VERSION_STRING "0.16.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -408,8 +408,9 @@ IMPINN_DEF void impinn_pde_rates(const impinn_scene *scene, double u, double v, 
                                  double V, double lap_U, double lap_V, double *f_U, double *f_V);
 
 /* The initial condition, a C-infinity function of (u,v), the same for the PINN and the SFEM.
-   Smooth noise n_c(u,v) = sum_j c_j cos(pi a_j u) cos(pi b_j v) (Neumann-compatible, random
-   integer a_j, b_j in 1..16, c_j ~ N(0, 1/J)).
+   Smooth noise n_c(u,v) = sum_j c_j cos(pi a_j u) cos(pi b_j v) (zero normal slope in (u,v),
+   random integer a_j, b_j in 1..16, c_j ~ N(0, 1/J); on a curved surface the conormal flux
+   g^kj d_j is not zero, nor where a seed overlaps an edge: see config neumann_relax).
      noise: U = 1 - amp nU,  V = amp nV^2
      seeds: w = 1 - prod_j (1 - w_j), w_j = (1 - tanh((|x - c_j|^2 - r^2) / (r^2/2))) / 2
             U = 1 - w/2 + amp nU,  V = w/4 + amp nV^2 */
@@ -577,6 +578,19 @@ typedef struct impinn_pinn_config {
        "Time-marching"). Losses are unchanged; impinn_pinn_losses returns the loss's own
        gradient, impinn_pinn_step adds the term. 0.3, measured at no cost. */
     double pseudo_tau;
+    /* Neumann relaxation tau_b (time units; marching with hard_ic only; 0 = off, paper 0).
+       The Neumann residual is the conormal flux of N (section 5, "Time-marching"), so U keeps
+       the flux its window starts with: U_0's for good, and the scene's initial condition need
+       not have zero flux (the default cloth's U_0 has an RMS flux of 1.46 on the edges, 13.7
+       where a seed spot overlaps the right edge; the SFEM's is 0). With tau_b > 0 window k's
+       residual is flux(N) + rho_k flux(U_k) / (D_k sigma_k), rho_k = 1 - exp(-D_k / tau_b),
+       so U's flux falls to exp(-D_k / tau_b) of U_k's over the window: the initial flux
+       decays as exp(-t / tau_b). Measured at equal work: tau_b = 30 is worse to t ~ 50 (V at
+       t = 25 0.038 -> 0.087) and better from t ~ 100 on (0.122 -> 0.080 at t = 300); in the
+       30-minute t <= 2000 run of one seed 0.519 -> 0.427 at t = 2000 but 0.171 -> 0.210 at
+       t = 500, so off until more seeds decide (bench/README "The boundary flux the march
+       keeps"). */
+    double neumann_relax;
     /* trainer */
     uint64_t seed;     /* B, initial weights and every batch derive from it; 1 */
     int log_every;     /* a progress line every N iterations (to log_fn); 0 = none */
@@ -818,7 +832,9 @@ IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
    O(1). Residuals are in window units, divided by that scale:
        r_U = (U_s - D_k (Du Delta_M U + R_U)) / (D_k sigma_U,k),   U_s = dU/ds
    and the Neumann residual is the conormal flux of N, so U keeps the boundary flux of U_k
-   (which N cannot change at s = 0) instead of N chasing it. With hard_ic = 0,
+   (which N cannot change at s = 0) instead of N chasing it; neumann_relax tau_b > 0 adds
+   rho_k flux(U_k) / (D_k sigma_k), rho_k = 1 - exp(-D_k / tau_b), so that a flux the initial
+   condition has decays as exp(-t / tau_b) instead of staying. With hard_ic = 0,
    U = N_k^U and an IC loss pulls N_k(x, 0) to U_k (the paper's soft condition, per window).
    State inputs (march_state = 1): the first layer also reads q U_k(x) and q V_k(x), q =
    state_scale, beside the 2m Fourier features, so N_k(x, s, U_k, V_k). A front that travels
@@ -930,17 +946,17 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    scale and RNG state, little-endian with a CRC-32. Saving is atomic (temporary file, fsync,
    rename). A reader checks the magic, the version, the CRC and every size before it touches a
    model; impinn_pinn_restore into an existing model also checks the architecture.
-   The byte layout of version 10 (size in bytes, field):
+   The byte layout of version 11 (size in bytes, field):
      8       magic IMPINNCK
-     4       u32 format version (10)
+     4       u32 format version (11)
      96      24 x i32: fourier_m, depth, width, n_pde, n_bc, n_ic, mass_slices, sampler,
              warmup_iters, decay_steps, log_every, max_rollbacks, sample_blocks, data_ranks,
              max_total_rollbacks, march, march_iters, hard_ic, march_pool, gradnorm_every, learn,
              march_state, soap_every, decay_budget
-     192     24 x f64: fourier_sigma, w_pde, w_bc, w_ic, lr, beta1, beta2, adam_eps, decay_rate,
+     200     25 x f64: fourier_sigma, w_pde, w_bc, w_ic, lr, beta1, beta2, adam_eps, decay_rate,
              clip_norm, t_start, t_end, causal_eps, march_first, march_growth, march_max,
              fourier_sigma_t, gradnorm_momentum, march_focus, w_data, coef_lr, state_scale,
-             soap_beta, pseudo_tau
+             soap_beta, pseudo_tau, neumann_relax
      8       u64 seed
      8       i64 iteration
      8       f64 learning-rate scale (halved by each rollback)
@@ -978,19 +994,21 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    window's coefficients before its scales, as training did. The observations are not stored:
    attach the same ones with impinn_pinn_set_observations after loading (other ones are refused by
    their CRC).
-   Values are stored as f64 whatever impinn_real is, so float and double builds read each other's
-   checkpoints (float -> f64 -> float is exact). Version 9 files (v0.12) load with
-   decay_budget = 0 (the schedule they were trained with). Version 8 files (v0.11) load with
-   their own march_pool (16384, the default then). Version 7 files (v0.10) load without the
-   pseudo-time term (pseudo_tau = 0, as they were trained). Version 6 files (v0.9) load with Adam
-   (soap_every = 0, as they were trained). Version 5 files (v0.6-v0.8) load without state
-   inputs (march_state = 0, as they were trained). Version 4 files (v0.5) load without learned
-   coefficients. Version 3 files (v0.3-v0.4, 18 x f64) load with march_focus = 0 (uniform sampling,
-   as they were trained). Version 2 files (v0.2, 15 x i32 and 13 x f64, without the marching
-   fields) load as the paper's formulation (march = 0); version 1 files (v0.1, 12 x i32, without
-   sample_blocks, data_ranks and max_total_rollbacks) still load, as one block on one rank with
-   max_total_rollbacks = 20. The rank of a data-parallel replica and its allreduce hook belong to
-   the run, not to the file: set them again with impinn_pinn_set_parallel after loading. */
+   Values are stored as f64 whatever impinn_real is, so float and double builds read each
+   other's checkpoints (float -> f64 -> float is exact). Version 10 files (v0.13-v0.15) load
+   with neumann_relax = 0 (the boundary flux kept, as they were trained). Version 9 files
+   (v0.12) load with decay_budget = 0 (the schedule they were trained with). Version 8 files
+   (v0.11) load with their own march_pool (16384, the default then). Version 7 files (v0.10)
+   load without the pseudo-time term (pseudo_tau = 0, as they were trained). Version 6 files
+   (v0.9) load with Adam (soap_every = 0, as they were trained). Version 5 files (v0.6-v0.8)
+   load without state inputs (march_state = 0, as they were trained). Version 4 files (v0.5)
+   load without learned coefficients. Version 3 files (v0.3-v0.4, 18 x f64) load with
+   march_focus = 0 (uniform sampling, as they were trained). Version 2 files (v0.2, 15 x i32 and
+   13 x f64, without the marching fields) load as the paper's formulation (march = 0); version 1
+   files (v0.1, 12 x i32, without sample_blocks, data_ranks and max_total_rollbacks) still load,
+   as one block on one rank with max_total_rollbacks = 20. The rank of a data-parallel replica
+   and its allreduce hook belong to the run, not to the file: set them again with
+   impinn_pinn_set_parallel after loading. */
 IMPINN_DEF impinn_result impinn_pinn_save(const impinn_pinn *pinn, const char *path,
                                           impinn_error *err);
 /* Create a model from a checkpoint (its own scene and configuration). On error *out = NULL.
@@ -4381,7 +4399,12 @@ struct impinn_pinn {
        decay_budget 3000's stretch), but in the 30-minute t <= 500 command with 3000 V at
        t = 500 0.146 -> 0.154, so off by default (bench/README "The learning rate over a
        window's budget") */ \
-    X(I, decay_budget, 0, 0, 0, 1e9, 23, 10)
+    X(I, decay_budget, 0, 0, 0, 1e9, 23, 10) \
+    /* Neumann relaxation: at equal work V at t = 300 0.122 (0: U_0's flux on the cloth kept
+       for good) -> 0.080 (30), at t = 25 0.038 -> 0.087; 30-minute t <= 2000 run, one seed:
+       0.519 -> 0.427 at t = 2000, 0.171 -> 0.210 at t = 500 (bench/README "The boundary flux
+       the march keeps") */ \
+    X(D, neumann_relax, 0.0, 0.0, 0, 1e9, 24, 11)
 
 /* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
 #define IMPINN__COUNT_I(f) +1
@@ -6110,13 +6133,27 @@ static double impinn__loss_bc(impinn_pinn *p, int i0, int i1, int want_grad)
     impinn__pointset *ps = &p->bc;
     const int n = ps->n;
     const double w = p->cfg.w_bc * p->gn_w[2] * (p->term_mask & 4 ? 1.0 : 0.0);
-    double sum = 0.0;
+    /* marching with the hard condition: the flux of N, the increment (U - U_k) / (s A), so U
+       keeps the boundary flux of U_k (which N cannot change at s = 0); with neumann_relax
+       tau_b, plus rho flux(U_k) / A: U's flux then falls to 1 - rho of U_k's over the window */
+    const double tau_b = p->cfg.march && p->cfg.hard_ic ? p->cfg.neumann_relax : 0.0;
+    double sum = 0.0, rho = 0.0, A[2] = {1.0, 1.0};
     int i, sp;
+    if (tau_b > 0) {
+        const impinn__factors fa = impinn__march_factors(p, p->win);
+        rho = 1.0 - exp(-p->wins[p->win].D / tau_b);
+        A[0] = fa.A[0];
+        A[1] = fa.A[1];
+    }
+    const impinn__chain base = impinn__pool_chain(p, 1); /* U_k's jets (marching only) */
     for (i = i0; i < i1; ++i) {
         for (sp = 0; sp < 2; ++sp) {
-            /* marching with the hard condition: the flux of N, the increment (U - U_k) / (s A),
-               so U keeps the boundary flux of U_k (which N cannot change at s = 0) */
             double f = ps->a[i] * IMPINN__OUT(ps, Y, 1, i, sp) + ps->b[i] * IMPINN__OUT(ps, Y, 2, i, sp);
+            if (rho > 0) { /* U_k's flux at the boundary-pool point drawn */
+                const size_t q = (size_t)p->bidx[i];
+                f += rho * (ps->a[i] * impinn__chain_get(&base, sp, 1, q) +
+                            ps->b[i] * impinn__chain_get(&base, sp, 2, q)) / A[sp];
+            }
             sum += f * f;
             if (want_grad) {
                 IMPINN__OUT(ps, Ybar, 0, i, sp) = 0;
@@ -7750,7 +7787,7 @@ static double impinn__get_f64(impinn__bytes *b)
 }
 
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
-#define IMPINN__CKPT_VERSION 10u
+#define IMPINN__CKPT_VERSION 11u
 
 /* The configuration records of a version-`version` file: the int32 records by slot (I and E
    fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
@@ -12785,6 +12822,12 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.16.0 (2026-12-18) neumann_relax (new, off by default; checkpoint v11, v10 files load
+           with 0): the marching Neumann residual is the flux of the increment N, so U kept
+           the boundary flux of the initial condition for good (on the default cloth an RMS
+           of 1.46, where the SFEM's is 0); with tau_b > 0 that flux decays as exp(-t / tau_b).
+           At equal work tau_b = 30 gives V 0.080 against 0.122 at t = 300, 0.087 against
+           0.038 at t = 25 (bench/README "The boundary flux the march keeps").
      0.15.0 (2026-12-18) impinn_pinn_fit_config.callback: called after every training
            iteration of the fit's marches; non-zero stops the fit with IMPINN_ERR_INTERRUPTED
            and the last accepted estimate and its model in the report (a spread not yet

@@ -96,6 +96,96 @@ static void march_window_loss_gradients_match_finite_differences(void)
 #endif
 }
 
+#ifdef IMPINN_DOUBLE
+/* d/du (dir 0) or d/dv (dir 1) of the model's U (sp 0) or V at (u, v, t), by second-order
+   differences of its predictions: central inside [0, 1], one-sided at an edge. */
+static double march_fd_slope(impinn_pinn *p, double u, double v, double t, int dir, int sp)
+{
+    const double h = 1e-5, x = dir ? v : u;
+    const double off[3][3] = {{-h, 0, h}, {0, h, 2 * h}, {0, -h, -2 * h}};
+    const double wt[3][3] = {{-1, 0, 1}, {-3, 4, -1}, {3, -4, 1}}; /* over 2h */
+    const int k = x - h < 0 ? 1 : x + h > 1 ? 2 : 0;
+    double sum = 0.0;
+    int j;
+    for (j = 0; j < 3; ++j) {
+        double q[3];
+        impinn_prediction r;
+        q[0] = u + (dir ? 0 : off[k][j]);
+        q[1] = v + (dir ? off[k][j] : 0);
+        q[2] = t;
+        CHECK(impinn_pinn_predict(p, 1, q, 0, &r, NULL) == IMPINN_OK);
+        sum += wt[k][j] * (sp ? r.V : r.U);
+    }
+    return sum / (2 * h);
+}
+#endif
+
+/* The marching Neumann loss (window 1, hard initial condition, the cloth, whose initial
+   condition has a boundary flux): the mean over the boundary batch of f_U^2 + f_V^2 with
+   f = (flux(U(s)) - (1 - rho s) flux(U_1)) / (s D sigma), rho = 1 - exp(-D / neumann_relax)
+   (0 when off: the flux of the increment alone), flux = a d_u + b d_v with the metric row at
+   the point and the slopes from differences of the model's predictions at t = e + s D and at
+   e (U_1); on one model and batch, off and on, and the relaxation changes the loss by more
+   than 1%. With the relaxation on the loss gradients still match central differences, and
+   without the hard condition (U = N) it is ignored. */
+static void march_neumann_loss_is_the_flux_decay_by_differences(void)
+{
+#ifdef IMPINN_DOUBLE
+    const double taus[2] = {0.0, 5.0};
+    double loss[2] = {0, 0}, e, D;
+    impinn_scene sc;
+    impinn_pinn_config cfg;
+    impinn_pinn *p = NULL;
+    int c, i, sp;
+    impinn_scene_init_cloth(&sc, NULL);
+    march_small_config(&cfg);
+    CHECK(impinn_pinn_create(&p, &sc, &cfg, NULL) == IMPINN_OK);
+    if (!p) return;
+    march_into_window_1(p);
+    CHECK(p->win == 1);
+    impinn_pinn_sample(p);
+    for (i = 0; i < p->bc.n; ++i) p->bc.tau[i] = 0.1 + 0.8 * (i + 0.5) / p->bc.n; /* s */
+    e = p->wins[1].e;
+    D = p->wins[1].D;
+    for (c = 0; c < 2; ++c) {
+        impinn_losses L;
+        const double rho = taus[c] > 0 ? 1.0 - exp(-D / taus[c]) : 0.0;
+        double want = 0.0;
+        p->cfg.neumann_relax = taus[c];
+        impinn_pinn_losses(p, 0, &L);
+        for (i = 0; i < p->bc.n; ++i) {
+            const double u = p->bc.u[i], v = p->bc.v[i], s = p->bc.tau[i];
+            for (sp = 0; sp < 2; ++sp) {
+                const double fs = p->bc.a[i] * march_fd_slope(p, u, v, e + s * D, 0, sp) +
+                                  p->bc.b[i] * march_fd_slope(p, u, v, e + s * D, 1, sp);
+                const double f0 = p->bc.a[i] * march_fd_slope(p, u, v, e, 0, sp) +
+                                  p->bc.b[i] * march_fd_slope(p, u, v, e, 1, sp);
+                const double f = (fs - (1.0 - rho * s) * f0) / (s * D * p->wins[1].sigma[sp]);
+                want += f * f;
+            }
+        }
+        want /= p->bc.n;
+        CHECK_NEAR(L.bc / want, 1.0, 1e-5);
+        loss[c] = L.bc;
+    }
+    CHECK(fabs(loss[1] / loss[0] - 1.0) > 0.01);
+    CHECK_NEAR(march_gradient_gap(p), 0.0, 1e-6); /* relaxation on (the last case) */
+    impinn_pinn_destroy(p);
+    p = march_model(0, 0.0); /* soft condition: the flux of U = N itself */
+    if (!p) return;
+    march_into_window_1(p);
+    impinn_pinn_sample(p);
+    for (c = 0; c < 2; ++c) {
+        impinn_losses L;
+        p->cfg.neumann_relax = taus[c];
+        impinn_pinn_losses(p, 0, &L);
+        loss[c] = L.bc;
+    }
+    CHECK(loss[0] > 0 && loss[1] == loss[0]);
+    impinn_pinn_destroy(p);
+#endif
+}
+
 /* Front sampling (march_focus): the importance-weighted losses keep exact gradients. */
 static void march_focused_loss_gradients_match_finite_differences(void)
 {
@@ -591,6 +681,34 @@ static void march_decay_budget_stretches_the_schedule_over_the_window_budget(voi
     }
 }
 
+/* A version 10 file (v0.15, written by that release's build/train: the v9 fixture's small
+   marching model on the flat square, 3 iterations of window 0, SOAP) loads with
+   neumann_relax = 0, the Neumann residual it was trained with, and marches on; saved as the
+   current version (with neumann_relax set to 30) and loaded again it keeps the field and its
+   weights bit for bit. */
+static void march_version_10_checkpoint_loads_without_the_neumann_relaxation(void)
+{
+    const char *path = "build/tests/march_v10_to_current.ckpt";
+    impinn_pinn *p = NULL, *q = NULL;
+    CHECK(impinn_pinn_load(&p, "tests/fuzz/corpus_checkpoint/v10_march_flat_soap_small.ckpt",
+                           NULL) == IMPINN_OK);
+    if (!p) return;
+    CHECK(p->cfg.neumann_relax == 0.0 && p->cfg.soap_every == 2 && p->cfg.march_pool == 64);
+    CHECK(p->cfg.width == 4 && impinn_pinn_iteration(p) == 3 && p->win == 0);
+    p->cfg.log_every = 0;
+    CHECK(impinn_pinn_march(p, 2.0, 0.0, 40, NULL, NULL, NULL) == IMPINN_OK);
+    p->cfg.neumann_relax = 30.0; /* the new record round-trips */
+    CHECK(impinn_pinn_save(p, path, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_load(&q, path, NULL) == IMPINN_OK);
+    if (q) {
+        CHECK(q->cfg.neumann_relax == 30.0 && impinn_pinn_iteration(q) == 40);
+        CHECK(memcmp(p->params, q->params, p->n_params * sizeof(impinn_real)) == 0);
+        impinn_pinn_destroy(q);
+    }
+    impinn_pinn_destroy(p);
+    remove(path);
+}
+
 /* A version 9 file (v0.12, written by that release's build/train: a small marching model on
    the flat square, 3 iterations of window 0, SOAP) loads with decay_budget = 0, the schedule
    it was trained with, and marches on with the plain schedule; saved as the current version
@@ -937,6 +1055,7 @@ static void march_version_9_stores_the_scales_and_replays_the_pools_when_trainin
 static void suite_march(void)
 {
     RUN(march_window_loss_gradients_match_finite_differences);
+    RUN(march_neumann_loss_is_the_flux_decay_by_differences);
     RUN(march_initial_condition_jets_match_finite_differences);
     RUN(march_hard_ic_reproduces_the_initial_state_at_s_0);
     RUN(march_pool_holds_the_points_of_the_window_scales);
@@ -954,6 +1073,7 @@ static void suite_march(void)
     RUN(march_budgeted_loop_trains_each_window_to_its_budget);
     RUN(march_decay_budget_stretches_the_schedule_over_the_window_budget);
     RUN(march_version_9_checkpoint_loads_without_the_decay_budget_and_trains_on);
+    RUN(march_version_10_checkpoint_loads_without_the_neumann_relaxation);
     RUN(march_focused_loss_gradients_match_finite_differences);
     RUN(march_front_sampling_is_unbiased_and_concentrates_on_fast_points);
     RUN(march_focused_model_resumes_bit_exactly);
