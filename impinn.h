@@ -4400,10 +4400,8 @@ struct impinn_pinn {
        t = 500 0.146 -> 0.154, so off by default (bench/README "The learning rate over a
        window's budget") */ \
     X(I, decay_budget, 0, 0, 0, 1e9, 23, 10) \
-    /* Neumann relaxation: at equal work V at t = 300 0.122 (0: U_0's flux on the cloth kept
-       for good) -> 0.080 (30), at t = 25 0.038 -> 0.087; 30-minute t <= 2000 run, one seed:
-       0.519 -> 0.427 at t = 2000, 0.171 -> 0.210 at t = 500 (bench/README "The boundary flux
-       the march keeps") */ \
+    /* Neumann relaxation: off until more seeds decide (the measurements: the config's
+       comment) */ \
     X(D, neumann_relax, 0.0, 0.0, 0, 1e9, 24, 11)
 
 /* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
