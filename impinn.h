@@ -1,4 +1,4 @@
-/* impinn.h - v0.16.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
+/* impinn.h - v0.17.0 - Intrinsic-Metric PINN and Surface FEM for reaction-diffusion on cloth.
    Single-file C library, public domain or MIT (see end of file). libc and libm only.
 
    WHAT IT DOES
@@ -125,9 +125,9 @@
 #define IMPINN_H
 
 #define IMPINN_VERSION_MAJOR 0
-#define IMPINN_VERSION_MINOR 16
+#define IMPINN_VERSION_MINOR 17
 #define IMPINN_VERSION_PATCH 0
-#define IMPINN_VERSION_STRING "0.16.0"
+#define IMPINN_VERSION_STRING "0.17.0"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -591,6 +591,13 @@ typedef struct impinn_pinn_config {
        t = 500, so off until more seeds decide (bench/README "The boundary flux the march
        keeps"). */
     double neumann_relax;
+    /* Start of the Neumann relaxation t_on (time units; 0 = from t = 0, paper 0): windows
+       that start before t_on keep their flux (rho_k = 0). The first windows are short and
+       their rates small (D_k sigma_k tiny), so a relaxed flux is a large target in N's units
+       there (window 0's Neumann loss starts near 800 against a PDE loss near 1) and spoils
+       them; from t_on = 50 on, tau_b = 30 keeps them as they were (V at t = 25 0.038) and
+       still gets the later gain (0.064 against 0.122 at t = 300, one screen). */
+    double neumann_relax_from;
     /* trainer */
     uint64_t seed;     /* B, initial weights and every batch derive from it; 1 */
     int log_every;     /* a progress line every N iterations (to log_fn); 0 = none */
@@ -946,17 +953,17 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    scale and RNG state, little-endian with a CRC-32. Saving is atomic (temporary file, fsync,
    rename). A reader checks the magic, the version, the CRC and every size before it touches a
    model; impinn_pinn_restore into an existing model also checks the architecture.
-   The byte layout of version 11 (size in bytes, field):
+   The byte layout of version 12 (size in bytes, field):
      8       magic IMPINNCK
-     4       u32 format version (11)
+     4       u32 format version (12)
      96      24 x i32: fourier_m, depth, width, n_pde, n_bc, n_ic, mass_slices, sampler,
              warmup_iters, decay_steps, log_every, max_rollbacks, sample_blocks, data_ranks,
              max_total_rollbacks, march, march_iters, hard_ic, march_pool, gradnorm_every, learn,
              march_state, soap_every, decay_budget
-     200     25 x f64: fourier_sigma, w_pde, w_bc, w_ic, lr, beta1, beta2, adam_eps, decay_rate,
+     208     26 x f64: fourier_sigma, w_pde, w_bc, w_ic, lr, beta1, beta2, adam_eps, decay_rate,
              clip_norm, t_start, t_end, causal_eps, march_first, march_growth, march_max,
              fourier_sigma_t, gradnorm_momentum, march_focus, w_data, coef_lr, state_scale,
-             soap_beta, pseudo_tau, neumann_relax
+             soap_beta, pseudo_tau, neumann_relax, neumann_relax_from
      8       u64 seed
      8       i64 iteration
      8       f64 learning-rate scale (halved by each rollback)
@@ -994,15 +1001,16 @@ IMPINN_DEF impinn_result impinn_pinn_predict(impinn_pinn *pinn, size_t n, const 
    window's coefficients before its scales, as training did. The observations are not stored:
    attach the same ones with impinn_pinn_set_observations after loading (other ones are refused by
    their CRC).
-   Values are stored as f64 whatever impinn_real is, so float and double builds read each
-   other's checkpoints (float -> f64 -> float is exact). Version 10 files (v0.13-v0.15) load
-   with neumann_relax = 0 (the boundary flux kept, as they were trained). Version 9 files
-   (v0.12) load with decay_budget = 0 (the schedule they were trained with). Version 8 files
-   (v0.11) load with their own march_pool (16384, the default then). Version 7 files (v0.10)
-   load without the pseudo-time term (pseudo_tau = 0, as they were trained). Version 6 files
-   (v0.9) load with Adam (soap_every = 0, as they were trained). Version 5 files (v0.6-v0.8)
-   load without state inputs (march_state = 0, as they were trained). Version 4 files (v0.5)
-   load without learned coefficients. Version 3 files (v0.3-v0.4, 18 x f64) load with
+   Values are stored as f64 whatever impinn_real is, so float and double builds read each other's
+   checkpoints (float -> f64 -> float is exact). Version 11 files (v0.16) load with
+   neumann_relax_from = 0 (the relaxation from t = 0, as they were trained). Version 10 files
+   (v0.13-v0.15) load with neumann_relax = 0 (the boundary flux kept, as they were trained).
+   Version 9 files (v0.12) load with decay_budget = 0 (the schedule they were trained with).
+   Version 8 files (v0.11) load with their own march_pool (16384, the default then). Version 7
+   files (v0.10) load without the pseudo-time term (pseudo_tau = 0, as they were trained).
+   Version 6 files (v0.9) load with Adam (soap_every = 0, as they were trained). Version 5 files
+   (v0.6-v0.8) load without state inputs (march_state = 0, as they were trained). Version 4 files
+   (v0.5) load without learned coefficients. Version 3 files (v0.3-v0.4, 18 x f64) load with
    march_focus = 0 (uniform sampling, as they were trained). Version 2 files (v0.2, 15 x i32 and
    13 x f64, without the marching fields) load as the paper's formulation (march = 0); version 1
    files (v0.1, 12 x i32, without sample_blocks, data_ranks and max_total_rollbacks) still load,
@@ -4402,7 +4410,8 @@ struct impinn_pinn {
     X(I, decay_budget, 0, 0, 0, 1e9, 23, 10) \
     /* Neumann relaxation: off until more seeds decide (the measurements: the config's
        comment) */ \
-    X(D, neumann_relax, 0.0, 0.0, 0, 1e9, 24, 11)
+    X(D, neumann_relax, 0.0, 0.0, 0, 1e9, 24, 11) \
+    X(D, neumann_relax_from, 0.0, 0.0, 0, 1e9, 25, 12)
 
 /* Record counts of the table's kinds: int32 records (I and E) and float64 records. */
 #define IMPINN__COUNT_I(f) +1
@@ -6133,11 +6142,12 @@ static double impinn__loss_bc(impinn_pinn *p, int i0, int i1, int want_grad)
     const double w = p->cfg.w_bc * p->gn_w[2] * (p->term_mask & 4 ? 1.0 : 0.0);
     /* marching with the hard condition: the flux of N, the increment (U - U_k) / (s A), so U
        keeps the boundary flux of U_k (which N cannot change at s = 0); with neumann_relax
-       tau_b, plus rho flux(U_k) / A: U's flux then falls to 1 - rho of U_k's over the window */
+       tau_b (in windows from neumann_relax_from on), plus rho flux(U_k) / A: U's flux then
+       falls to 1 - rho of U_k's over the window */
     const double tau_b = p->cfg.march && p->cfg.hard_ic ? p->cfg.neumann_relax : 0.0;
     double sum = 0.0, rho = 0.0, A[2] = {1.0, 1.0};
     int i, sp;
-    if (tau_b > 0) {
+    if (tau_b > 0 && p->wins[p->win].e >= p->cfg.neumann_relax_from) {
         const impinn__factors fa = impinn__march_factors(p, p->win);
         rho = 1.0 - exp(-p->wins[p->win].D / tau_b);
         A[0] = fa.A[0];
@@ -7785,7 +7795,7 @@ static double impinn__get_f64(impinn__bytes *b)
 }
 
 #define IMPINN__CKPT_MAGIC "IMPINNCK"
-#define IMPINN__CKPT_VERSION 11u
+#define IMPINN__CKPT_VERSION 12u
 
 /* The configuration records of a version-`version` file: the int32 records by slot (I and E
    fields of IMPINN__PINN_FIELDS present since that version: 12 in version 1, 15 in version 2,
@@ -12820,6 +12830,9 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
 
 /*
    VERSION HISTORY
+     0.17.0 (2026-12-18) neumann_relax_from (new, 0 by default; checkpoint v12, v11 files load
+           with 0): the Neumann relaxation starts in the first window that starts at or after
+           it, so the short first windows keep their flux.
      0.16.0 (2026-12-18) neumann_relax (new, off by default; checkpoint v11, v10 files load
            with 0): the marching Neumann residual is the flux of the increment N, so U kept
            the boundary flux of the initial condition for good (on the default cloth an RMS

@@ -107,13 +107,13 @@ static void checkpoint_layout_in_the_manual_lists_the_fields_in_file_order(void)
 #undef CORE_D
     for (n = 0, i = 0; i < IMPINN__PINN_INTS; ++i)
         n += (size_t)snprintf(want + n, sizeof want - n, "%s%s", i ? ", " : "", ints[i]);
-    CHECK(core_layout_list((const char *)text, "24 x i32: ", "\n     200", got, sizeof got));
+    CHECK(core_layout_list((const char *)text, "24 x i32: ", "\n     208", got, sizeof got));
     CHECK(IMPINN__PINN_INTS == 24 && strcmp(got, want) == 0);
     for (n = 0, i = 0; i < IMPINN__PINN_REALS; ++i)
         n += (size_t)snprintf(want + n, sizeof want - n, "%s%s", i ? ", " : "", reals[i]);
-    CHECK(core_layout_list((const char *)text, "25 x f64: ", "\n     8       u64 seed", got,
+    CHECK(core_layout_list((const char *)text, "26 x f64: ", "\n     8       u64 seed", got,
                            sizeof got));
-    CHECK(IMPINN__PINN_REALS == 25 && strcmp(got, want) == 0);
+    CHECK(IMPINN__PINN_REALS == 26 && strcmp(got, want) == 0);
     free(text);
 }
 

@@ -126,8 +126,10 @@ static double march_fd_slope(impinn_pinn *p, double u, double v, double t, int d
    (0 when off: the flux of the increment alone), flux = a d_u + b d_v with the metric row at
    the point and the slopes from differences of the model's predictions at t = e + s D and at
    e (U_1); on one model and batch, off and on, and the relaxation changes the loss by more
-   than 1%. With the relaxation on the loss gradients still match central differences, and
-   without the hard condition (U = N) it is ignored. */
+   than 1%. neumann_relax_from just past the window's start gives the loss without the
+   relaxation exactly, at the start the loss with it. With the relaxation on the loss
+   gradients still match central differences, and without the hard condition (U = N) it is
+   ignored. */
 static void march_neumann_loss_is_the_flux_decay_by_differences(void)
 {
 #ifdef IMPINN_DOUBLE
@@ -169,6 +171,15 @@ static void march_neumann_loss_is_the_flux_decay_by_differences(void)
         loss[c] = L.bc;
     }
     CHECK(fabs(loss[1] / loss[0] - 1.0) > 0.01);
+    { /* neumann_relax_from: off in a window that starts before it, on in one starting at it */
+        impinn_losses L;
+        p->cfg.neumann_relax_from = e + 1e-9;
+        impinn_pinn_losses(p, 0, &L);
+        CHECK(L.bc == loss[0]);
+        p->cfg.neumann_relax_from = e;
+        impinn_pinn_losses(p, 0, &L);
+        CHECK(L.bc == loss[1]);
+    }
     CHECK_NEAR(march_gradient_gap(p), 0.0, 1e-6); /* relaxation on (the last case) */
     impinn_pinn_destroy(p);
     p = march_model(0, 0.0); /* soft condition: the flux of U = N itself */
@@ -681,31 +692,42 @@ static void march_decay_budget_stretches_the_schedule_over_the_window_budget(voi
     }
 }
 
-/* A version 10 file (v0.15, written by that release's build/train: the v9 fixture's small
-   marching model on the flat square, 3 iterations of window 0, SOAP) loads with
-   neumann_relax = 0, the Neumann residual it was trained with, and marches on; saved as the
-   current version (with neumann_relax set to 30) and loaded again it keeps the field and its
-   weights bit for bit. */
-static void march_version_10_checkpoint_loads_without_the_neumann_relaxation(void)
+/* Version 10 and 11 files (v0.15 and v0.16, written by those releases' build/train: the v9
+   fixture's small marching model on the flat square, 3 iterations of window 0, SOAP; the v11
+   one with neumann_relax = 30) load with the Neumann residual they were trained with
+   (neumann_relax 0 and 30, neumann_relax_from 0) and march on; saved as the current version
+   (with both records changed) and loaded again they keep the records and their weights bit
+   for bit. */
+static void march_version_10_and_11_checkpoints_load_with_their_neumann_residual(void)
 {
-    const char *path = "build/tests/march_v10_to_current.ckpt";
-    impinn_pinn *p = NULL, *q = NULL;
-    CHECK(impinn_pinn_load(&p, "tests/fuzz/corpus_checkpoint/v10_march_flat_soap_small.ckpt",
-                           NULL) == IMPINN_OK);
-    if (!p) return;
-    CHECK(p->cfg.neumann_relax == 0.0 && p->cfg.soap_every == 2 && p->cfg.march_pool == 64);
-    CHECK(p->cfg.width == 4 && impinn_pinn_iteration(p) == 3 && p->win == 0);
-    p->cfg.log_every = 0;
-    CHECK(impinn_pinn_march(p, 2.0, 0.0, 40, NULL, NULL, NULL) == IMPINN_OK);
-    p->cfg.neumann_relax = 30.0; /* the new record round-trips */
-    CHECK(impinn_pinn_save(p, path, NULL) == IMPINN_OK);
-    CHECK(impinn_pinn_load(&q, path, NULL) == IMPINN_OK);
-    if (q) {
-        CHECK(q->cfg.neumann_relax == 30.0 && impinn_pinn_iteration(q) == 40);
-        CHECK(memcmp(p->params, q->params, p->n_params * sizeof(impinn_real)) == 0);
-        impinn_pinn_destroy(q);
+    static const struct {
+        const char *file;
+        double relax;
+    } olds[2] = {{"tests/fuzz/corpus_checkpoint/v10_march_flat_soap_small.ckpt", 0.0},
+                 {"tests/fuzz/corpus_checkpoint/v11_march_flat_soap_small.ckpt", 30.0}};
+    const char *path = "build/tests/march_v10_v11_to_current.ckpt";
+    int k;
+    for (k = 0; k < 2; ++k) {
+        impinn_pinn *p = NULL, *q = NULL;
+        CHECK(impinn_pinn_load(&p, olds[k].file, NULL) == IMPINN_OK);
+        if (!p) return;
+        CHECK(p->cfg.neumann_relax == olds[k].relax && p->cfg.neumann_relax_from == 0.0);
+        CHECK(p->cfg.soap_every == 2 && p->cfg.march_pool == 64 && p->cfg.width == 4);
+        CHECK(impinn_pinn_iteration(p) == 3 && p->win == 0);
+        p->cfg.log_every = 0;
+        CHECK(impinn_pinn_march(p, 2.0, 0.0, 40, NULL, NULL, NULL) == IMPINN_OK);
+        p->cfg.neumann_relax = 30.0 + k; /* the new records round-trip */
+        p->cfg.neumann_relax_from = 50.0 + k;
+        CHECK(impinn_pinn_save(p, path, NULL) == IMPINN_OK);
+        CHECK(impinn_pinn_load(&q, path, NULL) == IMPINN_OK);
+        if (q) {
+            CHECK(q->cfg.neumann_relax == 30.0 + k && q->cfg.neumann_relax_from == 50.0 + k);
+            CHECK(impinn_pinn_iteration(q) == 40);
+            CHECK(memcmp(p->params, q->params, p->n_params * sizeof(impinn_real)) == 0);
+            impinn_pinn_destroy(q);
+        }
+        impinn_pinn_destroy(p);
     }
-    impinn_pinn_destroy(p);
     remove(path);
 }
 
@@ -1073,7 +1095,7 @@ static void suite_march(void)
     RUN(march_budgeted_loop_trains_each_window_to_its_budget);
     RUN(march_decay_budget_stretches_the_schedule_over_the_window_budget);
     RUN(march_version_9_checkpoint_loads_without_the_decay_budget_and_trains_on);
-    RUN(march_version_10_checkpoint_loads_without_the_neumann_relaxation);
+    RUN(march_version_10_and_11_checkpoints_load_with_their_neumann_residual);
     RUN(march_focused_loss_gradients_match_finite_differences);
     RUN(march_front_sampling_is_unbiased_and_concentrates_on_fast_points);
     RUN(march_focused_model_resumes_bit_exactly);

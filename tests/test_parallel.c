@@ -360,14 +360,14 @@ static void par_checkpoint_keeps_the_layout_and_reads_version_1(void)
         impinn_pinn_destroy(q);
         q = NULL;
     }
-    /* version 1 from version 11: drop the float64 after the first thirteen (marching,
+    /* version 1 from version 12: drop the float64 after the first thirteen (marching,
        march_focus, learning, state inputs, SOAP, the pseudo-time term and the Neumann
-       relaxation: the last twelve of twenty-five, at 12 + 96 + 104) and the int32 after the
-       first twelve of twenty-four (offset 12 + 48), renumber, re-CRC */
+       relaxation and its start: the last thirteen of twenty-six, at 12 + 96 + 104) and the
+       int32 after the first twelve of twenty-four (offset 12 + 48), renumber, re-CRC */
     CHECK(impinn__read_file(path, 1u << 30, &b, &n, NULL) == IMPINN_OK);
-    if (b && n > 308) {
-        memmove(b + 212, b + 308, n - 308);
-        n -= 96;
+    if (b && n > 316) {
+        memmove(b + 212, b + 316, n - 316);
+        n -= 104;
         memmove(b + 60, b + 108, n - 108);
         n -= 48;
         b[8] = 1;
