@@ -585,7 +585,7 @@ typedef struct impinn_pinn_config {
        where a seed spot overlaps the right edge; the SFEM's is 0). With tau_b > 0 window k's
        residual is flux(N) + rho_k flux(U_k) / (D_k sigma_k), rho_k = 1 - exp(-D_k / tau_b),
        so U's flux falls to exp(-D_k / tau_b) of U_k's over the window: the initial flux
-       decays as exp(-t / tau_b). Measured at equal work: tau_b = 30 is worse to t ~ 50 (V at
+       decays as exp(-t / tau_b) (from neumann_relax_from on). Measured at equal work: tau_b = 30 is worse to t ~ 50 (V at
        t = 25 0.038 -> 0.087) and better from t ~ 100 on (0.122 -> 0.080 at t = 300); in the
        30-minute t <= 2000 run of one seed 0.519 -> 0.427 at t = 2000 but 0.171 -> 0.210 at
        t = 500, so off until more seeds decide (bench/README "The boundary flux the march
@@ -595,8 +595,8 @@ typedef struct impinn_pinn_config {
        that start before t_on keep their flux (rho_k = 0). The first windows are short and
        their rates small (D_k sigma_k tiny), so a relaxed flux is a large target in N's units
        there (window 0's Neumann loss starts near 800 against a PDE loss near 1) and spoils
-       them; from t_on = 50 on, tau_b = 30 keeps them as they were (V at t = 25 0.038) and
-       still gets the later gain (0.064 against 0.122 at t = 300, one screen). */
+       them; from t_on = 50 on, tau_b = 30 keeps them as they were and still gets the later
+       gain: at equal work V at t = 300 0.122 -> 0.064 (seed 1), 0.128 -> 0.083 (seed 2). */
     double neumann_relax_from;
     /* trainer */
     uint64_t seed;     /* B, initial weights and every batch derive from it; 1 */
@@ -840,8 +840,9 @@ IMPINN_DEF int impinn_pinn_rank(const impinn_pinn *pinn);
        r_U = (U_s - D_k (Du Delta_M U + R_U)) / (D_k sigma_U,k),   U_s = dU/ds
    and the Neumann residual is the conormal flux of N, so U keeps the boundary flux of U_k
    (which N cannot change at s = 0) instead of N chasing it; neumann_relax tau_b > 0 adds
-   rho_k flux(U_k) / (D_k sigma_k), rho_k = 1 - exp(-D_k / tau_b), so that a flux the initial
-   condition has decays as exp(-t / tau_b) instead of staying. With hard_ic = 0,
+   rho_k flux(U_k) / (D_k sigma_k), rho_k = 1 - exp(-D_k / tau_b), in the windows that start
+   at or after neumann_relax_from t_on, so that a flux the initial condition has decays as
+   exp(-(t - e) / tau_b) from the first such edge e instead of staying. With hard_ic = 0,
    U = N_k^U and an IC loss pulls N_k(x, 0) to U_k (the paper's soft condition, per window).
    State inputs (march_state = 1): the first layer also reads q U_k(x) and q V_k(x), q =
    state_scale, beside the 2m Fourier features, so N_k(x, s, U_k, V_k). A front that travels
@@ -917,6 +918,27 @@ IMPINN_DEF int impinn_pinn_pool(const impinn_pinn *pinn, const double **u, const
    continues (warm start) in window k+1. Errors: ARGUMENT (march = 0), RANGE (k is the last
    window), NUMERIC (a non-finite state; the model is unchanged), NOMEM. */
 IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *pinn, impinn_error *err);
+/* Go back to the start of window k (1 <= k <= the current window) to train the windows from
+   there again, with config's training fields when config is not NULL: windows k, k+1, ... are
+   dropped, window k starts warm from window k-1's frozen weights (as impinn_pinn_next_window
+   left it), and U_k and the scales of window k are the ones training made (the frozen windows
+   replayed over the pools, deferred to the first call that trains: a forward pass over the
+   pools a window). The iteration count, the random stream, the optimizer's moments (Adam's,
+   SOAP's factors and bases), the grad-norm weights and the learning-rate scale that rollbacks
+   halved go on from where they are, so a retrained window draws new batches; the count of
+   consecutive rollbacks starts again. Changeable (read at every iteration or window): lr,
+   beta1, beta2, adam_eps, decay_rate, decay_steps, warmup_iters, decay_budget, clip_norm,
+   w_pde, w_bc, w_ic, gradnorm_momentum, soap_beta, pseudo_tau, neumann_relax,
+   neumann_relax_from, log_every, log_fn, log_user, max_rollbacks, max_total_rollbacks; every
+   other field sized buffers, pools, the window table, the batches' slices or the network at
+   create, or shaped the frozen windows, and must equal the model's (ic_fn and ic_user are
+   taken as given). The fast loop for late windows: rewind a trained model to a window edge,
+   retrain a few windows with one change, and score them against the exact dynamics from the
+   model's state there (impinn_sfem_set_state; bench/late_window.c). Errors (the model
+   unchanged): ARGUMENT (NULL model, march = 0, learned coefficients, a fixed field changed:
+   named), RANGE (k outside [1, current window], or a changed field out of its range). */
+IMPINN_DEF impinn_result impinn_pinn_rewind(impinn_pinn *pinn, int k,
+                                            const impinn_pinn_config *config, impinn_error *err);
 /* Train the windows up to the one that holds t_until (0 < t_until <= T), each for an even
    share of the wall seconds left (seconds > 0) and at most iters_per_window iterations of it
    (> 0); at least one of the two budgets must be set. A resumed model continues from its
@@ -6147,7 +6169,7 @@ static double impinn__loss_bc(impinn_pinn *p, int i0, int i1, int want_grad)
     const double tau_b = p->cfg.march && p->cfg.hard_ic ? p->cfg.neumann_relax : 0.0;
     double sum = 0.0, rho = 0.0, A[2] = {1.0, 1.0};
     int i, sp;
-    if (tau_b > 0 && p->wins[p->win].e >= p->cfg.neumann_relax_from) {
+    if (tau_b > 0 && p->wins[p->win].e >= p->cfg.neumann_relax_from * (1.0 - 1e-12)) {
         const impinn__factors fa = impinn__march_factors(p, p->win);
         rho = 1.0 - exp(-p->wins[p->win].D / tau_b);
         A[0] = fa.A[0];
@@ -7484,6 +7506,63 @@ IMPINN_DEF impinn_result impinn_pinn_next_window(impinn_pinn *p, impinn_error *e
     p->win_iter = 0;
     if (p->cfg.learn) impinn__coef_mark(p, p->win);
     impinn__march_scales(p, p->win);
+    impinn__data_window(p);
+    impinn__snapshot(p, 0);
+    impinn__ok(err);
+    return IMPINN_OK;
+}
+
+/* impinn_pinn_rewind's changeable fields (its comment says why these). */
+static int impinn__rewind_field(const char *name)
+{
+    static const char *const names[] = {
+        "lr", "beta1", "beta2", "adam_eps", "decay_rate", "decay_steps", "warmup_iters",
+        "decay_budget", "clip_norm", "w_pde", "w_bc", "w_ic", "gradnorm_momentum", "soap_beta",
+        "pseudo_tau", "neumann_relax", "neumann_relax_from", "log_every", "max_rollbacks",
+        "max_total_rollbacks"};
+    size_t i;
+    for (i = 0; i < sizeof names / sizeof names[0]; ++i)
+        if (strcmp(names[i], name) == 0) return 1;
+    return 0;
+}
+
+IMPINN_DEF impinn_result impinn_pinn_rewind(impinn_pinn *p, int k, const impinn_pinn_config *config,
+                                            impinn_error *err)
+{
+    impinn_result r;
+    if (!p || !p->cfg.march || p->cfg.learn)
+        return impinn__fail(err, IMPINN_ERR_ARGUMENT, "impinn_pinn_rewind: %s",
+                            !p ? "NULL model"
+                            : !p->cfg.march ? "the model is not marching (march = 0)"
+                                            : "a model with learned coefficients cannot rewind");
+    if (p->win < 1)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_pinn_rewind: the model is in window 0, no earlier one to "
+                            "rewind to");
+    if (k < 1 || k > p->win)
+        return impinn__fail(err, IMPINN_ERR_RANGE,
+                            "impinn_pinn_rewind: window %d is not in 1 ... %d (the current one)",
+                            k, p->win);
+    if (config) {
+        if ((r = impinn__check_config(config, err)) != IMPINN_OK) return r;
+#define IMPINN__SAME(kind, f, def, paper, lo, hi, slot, since)                                 \
+        if (config->f != p->cfg.f && !impinn__rewind_field(#f))                                \
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT,                                      \
+                                "impinn_pinn_rewind: pinn." #f " is fixed when the model is "  \
+                                "created (%g, asked %g)", (double)p->cfg.f, (double)config->f);
+        IMPINN__PINN_FIELDS(IMPINN__SAME)
+#undef IMPINN__SAME
+        if (config->seed != p->cfg.seed)
+            return impinn__fail(err, IMPINN_ERR_ARGUMENT,
+                                "impinn_pinn_rewind: pinn.seed is fixed when the model is created");
+        p->cfg = *config;
+    }
+    memcpy(p->params, p->wstore + (size_t)(k - 1) * p->n_params, p->n_params * sizeof(impinn_real));
+    p->win = k;
+    p->win_iter = 0;
+    p->consecutive_rollbacks = 0;
+    impinn__march_ic_base(p); /* the replay starts from U_0 */
+    p->pool_stale = 1;
     impinn__data_window(p);
     impinn__snapshot(p, 0);
     impinn__ok(err);
@@ -12832,7 +12911,9 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
    VERSION HISTORY
      0.17.0 (2026-12-18) neumann_relax_from (new, 0 by default; checkpoint v12, v11 files load
            with 0): the Neumann relaxation starts in the first window that starts at or after
-           it, so the short first windows keep their flux.
+           it, so the short first windows keep their flux. impinn_pinn_rewind (new): back to
+           the start of an earlier window, to train the windows from there again with changed
+           training fields (bench/late_window.c, the fast loop for late windows).
      0.16.0 (2026-12-18) neumann_relax (new, off by default; checkpoint v11, v10 files load
            with 0): the marching Neumann residual is the flux of the increment N, so U kept
            the boundary flux of the initial condition for good (on the default cloth an RMS

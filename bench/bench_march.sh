@@ -3,7 +3,7 @@
 # the core it runs on; run two rows side by side only on an idle machine with >= 2 cores).
 #   sh bench/bench_march.sh ROW...      rows: run recipe10 recipe30 long30 ablation screen300 state
 #                                       focus30 flat flat2 soap soap30 pseudo pool decay rings
-#                                       origin
+#                                       origin relax
 # Each row writes bench/results/march/<name>.txt (the train summary and the score table);
 # screen300 writes bench/results/long_horizon/s300_<name>.txt. Budgets are wall-clock, so
 # numbers depend on the machine; the table in README says which. screen300 is equal work
@@ -176,6 +176,19 @@ for r in "$@"; do
         cp "$W/rings_flat_scene/V_t000500.png" "$F/sfem_flat_V_t500.png"
         cp "$W/rings_cloth_no_ic_noise/V_t000500.png" "$F/sfem_no_ic_noise_V_t500.png"
         cp "$W/rings_cloth_no_grf/V_t000500.png" "$F/sfem_no_grf_V_t500.png" ;;
+    relax)                                      # the Neumann relaxation from t = 50 (v0.17):
+        P=bench/results/long_horizon/boundary   # a second seed at the 30-minute run's work
+        for f in "tb0_from0 0 0" "tb30_from50 30 50"; do # (2,800 iterations a window) to
+            set -- $f                           # t = 300, then the t <= 2000 command, seeds 1-3
+            equal_row 300 $P/t300_v017_s2_$1.txt "25 100 200 300" relax_s2_$1 2800 --seed 2 \
+                --set neumann_relax=$2 --set neumann_relax_from=$3
+        done
+        R=$P
+        for s in 1 2 3; do
+            row long30_tb30_from50_seed$s 2000 30 --seed $s --set neumann_relax=30 \
+                --set neumann_relax_from=50
+        done
+        R=bench/results/march ;;
     *) echo "bench_march: unknown row '$r'" >&2; exit 2 ;;
     esac
 done

@@ -17,6 +17,7 @@
 #define IMPINN_IMPLEMENTATION
 #include "impinn.h"
 #include "../examples/common.h"
+#include "bench_common.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -99,34 +100,19 @@ static void score(row *r, int j, const double *U, const double *V, const double 
     r->scored[j] = 1;
 }
 
-/* The restarts' buffers: the vertices as (u, v, t0) queries, the model's answers there, and
-   its U, V as the SFEM's state (nv values each). */
-typedef struct restart {
-    double *uvt, *UV;
-    impinn_prediction *pred;
-} restart;
-
 /* The SFEM s (the truth's, reused: impinn_sfem_set_state restarts its history) set to the
    model's state at t0 (its values at the vertices: the state a mesh of this n can hold) and
    scored at every time >= t0. truth: the truth's U, V on the grid, 2 G^2 values a time;
    work: 2 G^2 doubles. */
-static impinn_result restart_row(impinn_pinn *p, impinn_sfem *s, const restart *b,
-                                 const impinn_metric_grid *g, const options *o, double t0,
-                                 const double *truth, double *work, row *out, impinn_error *err)
+static impinn_result restart_row(impinn_pinn *p, impinn_sfem *s, const impinn_metric_grid *g,
+                                 const options *o, double t0, const double *truth, double *work,
+                                 row *out, impinn_error *err)
 {
     const size_t G2 = (size_t)g->n * g->n;
     impinn_result r;
-    int i, j;
+    int j;
     memset(out, 0, sizeof *out);
-    for (i = 0; i < s->nv; ++i) b->uvt[3 * i + 2] = t0;
-    if ((r = impinn_pinn_predict(p, (size_t)s->nv, b->uvt, 0, b->pred, err)) != IMPINN_OK)
-        return r;
-    for (i = 0; i < s->nv; ++i) b->UV[i] = b->pred[i].U, b->UV[s->nv + i] = b->pred[i].V;
-    if ((r = impinn_sfem_set_state(s, t0, b->UV, b->UV + s->nv, err)) != IMPINN_OK) {
-        size_t len = strlen(err->message); /* a non-finite model: say where */
-        snprintf(err->message + len, sizeof err->message - len, " (the model at t0 = %g)", t0);
-        return r;
-    }
+    if ((r = bench_sfem_from_model(p, s, t0, err)) != IMPINN_OK) return r;
     for (j = 0; j < o->nt; ++j) {
         if (o->times[j] < t0) continue;
         if ((r = impinn_sfem_advance_to(s, o->times[j], err)) != IMPINN_OK) return r;
@@ -173,11 +159,10 @@ int main(int argc, char **argv)
     const int nfrom_default = (int)(sizeof from_default / sizeof *from_default),
               nt_default = (int)(sizeof times_default / sizeof *times_default);
     options o;
-    double horizon, T, h, *truth = NULL, *work = NULL;
+    double horizon, T, *truth = NULL, *work = NULL;
     int a, j, rc;
     char label[32];
     row r;
-    restart b = {NULL, NULL, NULL};
     impinn_pinn *p = NULL;
     impinn_error err;
     impinn_sfem s;
@@ -226,16 +211,6 @@ int main(int argc, char **argv)
     if (impinn_metric_grid_create(&g, impinn_pinn_scene(p), (int)o.G, &err) != IMPINN_OK ||
         impinn_sfem_create(&s, impinn_pinn_scene(p), &opt, &err) != IMPINN_OK)
         goto done;
-    b.uvt = (double *)malloc(sizeof(double) * 3 * (size_t)s.nv);
-    b.UV = (double *)malloc(sizeof(double) * 2 * (size_t)s.nv);
-    b.pred = (impinn_prediction *)malloc(sizeof *b.pred * (size_t)s.nv);
-    if (!b.uvt || !b.UV || !b.pred) {
-        err.code = IMPINN_ERR_NOMEM;
-        snprintf(err.message, sizeof err.message, "out of memory (n %ld)", o.n);
-        goto done;
-    }
-    h = 1.0 / (s.n - 1); /* vertex a at ((a mod n) h, (a div n) h), as impinn_sfem_create */
-    for (a = 0; a < s.nv; ++a) b.uvt[3 * a] = (a % s.n) * h, b.uvt[3 * a + 1] = (a / s.n) * h;
     for (j = 0; j < o.nt && err.code == IMPINN_OK; ++j)
         if (impinn_sfem_advance_to(&s, o.times[j], &err) == IMPINN_OK)
             impinn_sfem_eval_grid(&s, &g, truth + 2 * (size_t)j * o.G * o.G,
@@ -247,7 +222,7 @@ int main(int argc, char **argv)
     for (j = 0; j < o.nt; ++j) printf("     t = %-7g ", o.times[j]);
     printf("\n");
     for (a = 0; a < o.nfrom; ++a) {
-        if (restart_row(p, &s, &b, &g, &o, o.from[a], truth, work, &r, &err) != IMPINN_OK)
+        if (restart_row(p, &s, &g, &o, o.from[a], truth, work, &r, &err) != IMPINN_OK)
             goto done;
         snprintf(label, sizeof label, "%g", o.from[a]);
         print_row(label, &o, &r);
@@ -260,7 +235,7 @@ int main(int argc, char **argv)
     err.code = IMPINN_OK;
 done:
     if (err.code != IMPINN_OK) fprintf(stderr, "error_origin: %s\n", err.message);
-    free(truth), free(work), free(b.uvt), free(b.UV), free(b.pred);
+    free(truth), free(work);
     impinn_sfem_destroy(&s);
     impinn_metric_grid_destroy(&g);
     impinn_pinn_destroy(p);

@@ -316,6 +316,28 @@ if have train && have probe; then
                 "$(head -c 600 "$tmp/origin.out")"
         fi
     fi
+    # late_window: rewound to the window edge t0 = 2 and retrained, the model starts from the
+    # state it had (at t0 the retrained and the as-trained scores agree digit for digit: the
+    # exact dynamics start from the model's values at the vertices); a field fixed at create
+    # is refused by name
+    if have late_window; then
+        help late_window_help late_window
+        expect late_window_needs_a_start_time 2 "--from T0 is required" \
+            late_window "$tmp/m_straight/model.ckpt"
+        expect late_window_refuses_a_start_past_the_last_window_edge 2 "no window edge >= T0" \
+            late_window "$tmp/m_straight/model.ckpt" --from 4
+        expect late_window_refuses_a_field_fixed_at_create 1 "pinn.n_bc is fixed when the model is created" \
+            late_window "$tmp/m_straight/model.ckpt" --from 1 --span 3 --n 40 --grid 32 --set n_bc=32
+        if "$B/late_window" "$tmp/m_straight/model.ckpt" --from 1 --span 3 --iters 20 --n 40 \
+            --grid 32 --set lr=5e-3 >"$tmp/late.out" 2>&1 &&
+            awk '$2 == "|" && $1 == "2" { start = ($3 == $9 && $5 == $11 && $5 > 0) }
+                 $2 == "|" && $1 == "5" { end = ($9 > 0 && $11 > 0 && $11 < 1) }
+                 END { exit !(start && end) }' "$tmp/late.out"; then
+            ok late_window_retrained_windows_start_from_the_models_state
+        else
+            fail late_window_retrained_windows_start_from_the_models_state "$(head -c 600 "$tmp/late.out")"
+        fi
+    fi
     # inverse_bias: the SFEM at k x 1.01 in the model's place gives back k +1% (log 1.01) and
     # the other coefficients 0 through the central-difference sensitivities, at both snapshot
     # sets; the model's rows are finite

@@ -1019,6 +1019,78 @@ static void march_version_7_checkpoint_loads_without_the_pseudo_term_and_trains_
     remove(path);
 }
 
+/* impinn_pinn_rewind: a model trained into window 3 and rewound to window 2 predicts the
+   frozen windows 0 and 1 as before and holds window 1's weights; at its first training call
+   its pools hold U_2 and its scales those of window 2, bit for bit as a copy trained the same
+   way had when it entered window 2; a changed training field takes effect, while a fixed
+   field (n_bc), a window outside [1, current] or a model that does not march are refused
+   with the model unchanged; rewound, it trains on through the next window edge, and a copy
+   saved and loaded right after the rewind trains on to the same weights bit for bit. */
+static void march_rewind_restarts_a_window_with_the_state_training_made(void)
+{
+    double uvt[6] = {0.2, 0.7, 0.0, 0.6, 0.3, 0.0}; /* t in windows 0 and 1: below */
+    impinn_prediction a[2], b[2];
+    const char *path = "build/tests/march_rewound.ckpt";
+    impinn_pinn *p = march_model(1, 0.0), *q = march_model(1, 0.0), *paper = NULL, *l = NULL;
+    impinn_pinn_config c;
+    impinn_scene sc;
+    impinn_error err;
+    const size_t np = p ? (size_t)p->pool.n * 8 : 0, nb = p ? (size_t)p->bpool.n * 6 : 0;
+    size_t bytes;
+    if (!p || !q) {
+        impinn_pinn_destroy(p);
+        impinn_pinn_destroy(q);
+        return;
+    }
+    bytes = p->n_params * sizeof(impinn_real);
+    march_into_window_1(p);
+    march_into_window_1(q);
+    CHECK(impinn_pinn_train(p, 10, NULL, NULL, NULL) == IMPINN_OK && p->win == 3);
+    CHECK(impinn_pinn_train(q, 7, NULL, NULL, NULL) == IMPINN_OK && q->win == 2);
+    uvt[2] = 0.5 * p->wins[0].D;
+    uvt[5] = p->wins[1].e + 0.5 * p->wins[1].D;
+    CHECK(impinn_pinn_predict(p, 2, uvt, 0, a, NULL) == IMPINN_OK);
+    c = p->cfg;
+    c.n_bc = 32;
+    CHECK(impinn_pinn_rewind(p, 2, &c, &err) == IMPINN_ERR_ARGUMENT);
+    CHECK(strstr(err.message, "pinn.n_bc is fixed") != NULL);
+    CHECK(impinn_pinn_rewind(p, 0, NULL, NULL) == IMPINN_ERR_RANGE);
+    CHECK(impinn_pinn_rewind(p, 4, NULL, NULL) == IMPINN_ERR_RANGE);
+    CHECK(p->win == 3 && p->cfg.n_bc == 16);
+    c = p->cfg;
+    c.lr *= 0.5;
+    c.neumann_relax = 30.0;
+    CHECK(impinn_pinn_rewind(p, 2, &c, &err) == IMPINN_OK);
+    CHECK(p->win == 2 && p->win_iter == 0 && p->cfg.lr == c.lr && p->cfg.neumann_relax == 30.0);
+    CHECK(memcmp(p->params, p->wstore + p->n_params, bytes) == 0);
+    CHECK(memcmp(p->wstore, q->wstore, 2 * bytes) == 0);
+    CHECK(impinn_pinn_predict(p, 2, uvt, 0, b, NULL) == IMPINN_OK);
+    CHECK(memcmp(a, b, sizeof a) == 0);
+    impinn__pool_ready(p); /* what the first training call does */
+    CHECK(memcmp(p->base, q->base, np * sizeof(double)) == 0);
+    CHECK(memcmp(p->bbase, q->bbase, nb * sizeof(double)) == 0);
+    CHECK(p->wins[2].sigma[0] == q->wins[2].sigma[0] && p->wins[2].sigma[1] == q->wins[2].sigma[1]);
+    CHECK(impinn_pinn_save(p, path, NULL) == IMPINN_OK); /* saved rewound, it resumes exactly */
+    CHECK(impinn_pinn_load(&l, path, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_train(p, p->iteration + 4, NULL, NULL, NULL) == IMPINN_OK && p->win == 3);
+    if (l) {
+        CHECK(l->win == 2 && l->cfg.neumann_relax == 30.0);
+        CHECK(impinn_pinn_train(l, l->iteration + 4, NULL, NULL, NULL) == IMPINN_OK);
+        CHECK(l->win == 3 && memcmp(p->params, l->params, bytes) == 0);
+        impinn_pinn_destroy(l);
+    }
+    remove(path);
+    impinn_scene_init_cloth(&sc, NULL);
+    march_small_config(&c);
+    c.march = 0;
+    CHECK(impinn_pinn_create(&paper, &sc, &c, NULL) == IMPINN_OK);
+    CHECK(impinn_pinn_rewind(paper, 1, NULL, NULL) == IMPINN_ERR_ARGUMENT);
+    CHECK(impinn_pinn_rewind(NULL, 1, NULL, NULL) == IMPINN_ERR_ARGUMENT);
+    impinn_pinn_destroy(paper);
+    impinn_pinn_destroy(p);
+    impinn_pinn_destroy(q);
+}
+
 /* Version 9 stores the window scales, so loading replays nothing: a version 8 file (v0.11,
    written by that release's build/train: a small model on the flat square after one window)
    replays at loading; saved in the current version and loaded again it has the same scales and
@@ -1085,6 +1157,7 @@ static void suite_march(void)
     RUN(march_gradnorm_weights_match_hand_computation);
     RUN(march_checkpoint_round_trip_and_mid_march_resume_are_bit_exact);
     RUN(march_window_api_refuses_bad_requests_with_named_errors);
+    RUN(march_rewind_restarts_a_window_with_the_state_training_made);
     RUN(march_version_1_and_2_checkpoints_load_as_the_paper_formulation);
     RUN(march_version_6_checkpoint_loads_with_adam_and_trains_on);
     RUN(march_version_7_checkpoint_loads_without_the_pseudo_term_and_trains_on);
