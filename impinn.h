@@ -585,18 +585,23 @@ typedef struct impinn_pinn_config {
        where a seed spot overlaps the right edge; the SFEM's is 0). With tau_b > 0 window k's
        residual is flux(N) + rho_k flux(U_k) / (D_k sigma_k), rho_k = 1 - exp(-D_k / tau_b),
        so U's flux falls to exp(-D_k / tau_b) of U_k's over the window: the initial flux
-       decays as exp(-t / tau_b) (from neumann_relax_from on). Measured at equal work: tau_b = 30 is worse to t ~ 50 (V at
-       t = 25 0.038 -> 0.087) and better from t ~ 100 on (0.122 -> 0.080 at t = 300); in the
-       30-minute t <= 2000 run of one seed 0.519 -> 0.427 at t = 2000 but 0.171 -> 0.210 at
-       t = 500, so off until more seeds decide (bench/README "The boundary flux the march
-       keeps"). */
+       decays as exp(-t / tau_b) (from neumann_relax_from on). Measured from t = 0 at equal
+       work: tau_b = 30 is worse to t ~ 50 (V at t = 25 0.038 -> 0.087) and better from t ~ 100
+       on (0.122 -> 0.080 at t = 300); the 30-minute t <= 2000 run of one seed 0.519 -> 0.427
+       at t = 2000 but 0.171 -> 0.210 at t = 500 (bench/README "The boundary flux the march
+       keeps"). From t = 50 on: neumann_relax_from. */
     double neumann_relax;
     /* Start of the Neumann relaxation t_on (time units; 0 = from t = 0, paper 0): windows
        that start before t_on keep their flux (rho_k = 0). The first windows are short and
        their rates small (D_k sigma_k tiny), so a relaxed flux is a large target in N's units
        there (window 0's Neumann loss starts near 800 against a PDE loss near 1) and spoils
        them; from t_on = 50 on, tau_b = 30 keeps them as they were and still gets the later
-       gain: at equal work V at t = 300 0.122 -> 0.064 (seed 1), 0.128 -> 0.083 (seed 2). */
+       gain: at equal work V at t = 300 0.122 -> 0.064 (seed 1), 0.128 -> 0.083 (seed 2); in
+       the 30-minute t <= 2000 runs of three seeds V at t = 500 0.156 / 0.165 / 0.171 ->
+       0.133 / 0.147 / 0.160 and at t = 2000 0.399 / 0.444 / 0.519 -> 0.388 / 0.415 / 0.470,
+       every seed below the best constant field. Off by default until make run, the t <= 500
+       command and the PINN fit are measured with it (bench/README "Starting the relaxation
+       later"). */
     double neumann_relax_from;
     /* trainer */
     uint64_t seed;     /* B, initial weights and every batch derive from it; 1 */
@@ -4430,8 +4435,8 @@ struct impinn_pinn {
        t = 500 0.146 -> 0.154, so off by default (bench/README "The learning rate over a
        window's budget") */ \
     X(I, decay_budget, 0, 0, 0, 1e9, 23, 10) \
-    /* Neumann relaxation: off until more seeds decide (the measurements: the config's
-       comment) */ \
+    /* Neumann relaxation and its start: off until every command is measured with them (the
+       measurements: the config's comments) */ \
     X(D, neumann_relax, 0.0, 0.0, 0, 1e9, 24, 11) \
     X(D, neumann_relax_from, 0.0, 0.0, 0, 1e9, 25, 12)
 
@@ -12911,7 +12916,11 @@ IMPINN_DEF impinn_result impinn_sfem_write_vtk(const impinn_sfem *s, const char 
    VERSION HISTORY
      0.17.0 (2026-12-18) neumann_relax_from (new, 0 by default; checkpoint v12, v11 files load
            with 0): the Neumann relaxation starts in the first window that starts at or after
-           it, so the short first windows keep their flux. impinn_pinn_rewind (new): back to
+           it, so the short first windows keep their flux. With neumann_relax 30 from t = 50
+           the 30-minute t <= 2000 runs of three seeds beat the default recipe from t = 250
+           on (V at t = 2000 0.39 / 0.42 / 0.47 against 0.40 / 0.44 / 0.52), every seed below
+           the best constant field (bench/README "Starting the relaxation later"); off by
+           default until the other commands are measured with it. impinn_pinn_rewind (new): back to
            the start of an earlier window, to train the windows from there again with changed
            training fields (bench/late_window.c, the fast loop for late windows).
      0.16.0 (2026-12-18) neumann_relax (new, off by default; checkpoint v11, v10 files load
